@@ -1,0 +1,1 @@
+"""Sub-commands of the ``slipplan`` CLI, one module each (see :mod:`slipplan.cli`)."""

@@ -1,0 +1,150 @@
+"""The one exception family of slipplan.
+
+Every error a user can cause or meet derives from :class:`SlipplanError`, carries the data
+that explains it as attributes, and has a one-line message that says what to change. The CLI
+prints that line and exits non-zero; Python callers can catch the family or one member.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class SlipplanError(Exception):
+    """Base class of every error raised by slipplan."""
+
+
+class ParameterError(SlipplanError, ValueError):
+    """A parameter is outside its valid range, not finite, or of the wrong shape.
+
+    Attributes:
+        name: Name of the parameter, as the caller spelled it.
+        value: The offending value (or a short description of it for arrays).
+        valid: Human-readable description of the valid range or shape.
+    """
+
+    def __init__(self, name: str, value: Any, valid: str, hint: str | None = None) -> None:
+        self.name = name
+        self.value = value
+        self.valid = valid
+        self.hint = hint
+        message = f"{name}={_short(value)} is invalid: expected {valid}"
+        if hint:
+            message += f" ({hint})"
+        super().__init__(message)
+
+
+class ProblemFileError(SlipplanError, ValueError):
+    """A problem file (TOML) cannot be read or holds a bad key or value.
+
+    Attributes:
+        path: The file.
+        key: Dotted key inside the file (``""`` when the whole file is at fault).
+        detail: What is wrong and what is valid.
+    """
+
+    def __init__(self, path: str, key: str, detail: str) -> None:
+        self.path = str(path)
+        self.key = key
+        self.detail = detail
+        where = f"{self.path}: {key}" if key else self.path
+        super().__init__(f"{where}: {detail}")
+
+
+class DataFileError(SlipplanError, ValueError):
+    """A data file (height map, trajectory CSV/JSON, plan JSON) is unreadable or malformed."""
+
+    def __init__(self, path: str, detail: str) -> None:
+        self.path = str(path)
+        self.detail = detail
+        super().__init__(f"{self.path}: {detail}")
+
+
+class NoSafeStep(SlipplanError):
+    """No posture with both feet sticking exists for the requested surface.
+
+    Attributes:
+        mu: Friction coefficient of the surface.
+        slope_rad: Slope of the surface (rad).
+        reason: Why no safe step exists.
+    """
+
+    def __init__(self, mu: float, slope_rad: float, reason: str) -> None:
+        self.mu = mu
+        self.slope_rad = slope_rad
+        self.reason = reason
+        super().__init__(f"no safe step: {reason}")
+
+
+class PlanInfeasible(SlipplanError):
+    """The planning problem has no solution that satisfies its hard constraints.
+
+    Attributes:
+        status: Solver return status (or ``"precheck"`` when detected before solving).
+        block: Name of the constraint block that is violated (e.g. ``"friction_cone"``).
+        detail: Human-readable explanation.
+    """
+
+    def __init__(self, status: str, block: str, detail: str) -> None:
+        self.status = status
+        self.block = block
+        self.detail = detail
+        super().__init__(f"infeasible ({status}): constraint block '{block}': {detail}")
+
+
+class SolverFailed(SlipplanError):
+    """The NLP solver stopped without a solution (iteration limit, numerical failure...).
+
+    Attributes:
+        status: Solver return status.
+        block: Constraint block with the largest violation at the last iterate.
+        detail: Human-readable explanation.
+    """
+
+    def __init__(self, status: str, block: str, detail: str) -> None:
+        self.status = status
+        self.block = block
+        self.detail = detail
+        super().__init__(f"solver failed ({status}): worst block '{block}': {detail}")
+
+
+class IKFailed(SlipplanError):
+    """Inverse kinematics could not track a target within tolerance.
+
+    Attributes:
+        sample: Index of the sample that failed.
+        time_s: Time of that sample (s).
+        task: Name of the task that was not tracked (e.g. ``"left_sole"``, ``"com"``).
+        error: Tracking error (m or rad).
+        tolerance: The tolerance it exceeded (same unit).
+    """
+
+    def __init__(
+        self, sample: int, time_s: float, task: str, error: float, tolerance: float
+    ) -> None:
+        self.sample = sample
+        self.time_s = time_s
+        self.task = task
+        self.error = error
+        self.tolerance = tolerance
+        super().__init__(
+            f"IK failed at sample {sample} (t={time_s:.3f} s): task '{task}' error "
+            f"{error:.3g} exceeds tolerance {tolerance:.3g}"
+        )
+
+
+class OutputExists(SlipplanError):
+    """An output file or folder exists and would be overwritten without ``force``."""
+
+    def __init__(self, path: str) -> None:
+        self.path = str(path)
+        super().__init__(f"{self.path} exists: refusing to overwrite it (use --force)")
+
+
+def _short(value: Any) -> str:
+    """Short representation of a value for an error message."""
+    text = repr(value)
+    if len(text) > 80:
+        shape = getattr(value, "shape", None)
+        text = f"<array shape {shape}>" if shape is not None else text[:77] + "..."
+    return text

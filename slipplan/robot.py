@@ -73,3 +73,16 @@ class RobotParams:
     def paper(cls) -> RobotParams:
         """The paper's Table 1: legs 55-200 mm, 5.12 kg, hips at the COM."""
         return cls()
+
+    @classmethod
+    def nao(cls) -> RobotParams:
+        """The real NAO H25 V5.0: leg range 99.9-202.9 mm (hip-pitch to ankle-pitch axis over
+        the knee's range, both legs), mass 5.305 kg, both from :mod:`slipplan.robots.nao`.
+
+        Hips stay at the COM (zero offsets) as in the paper's model; see
+        :mod:`slipplan.robots.nao.legs` for the closed form and the comparison with Table 1.
+        """
+        from slipplan.robots.nao.legs import leg_length_range_m, total_mass_kg
+
+        leg_min_m, leg_max_m = leg_length_range_m()
+        return cls(mass_kg=total_mass_kg(), leg_min_m=leg_min_m, leg_max_m=leg_max_m, name="nao")

@@ -1,0 +1,152 @@
+"""Swing-foot trajectories and the rotation and spline maths the gait targets need.
+
+A swing goes from one sole pose to the next in three quintic phases (zero velocity and
+acceleration at every phase boundary): a vertical lift-off to a travel height, a straight
+travel at that height, and a vertical touch-down. The travel height keeps a disc around the
+sole a clearance above the terrain along the whole path, so the foot cannot scuff the ground.
+Units: m, rad; rotations are 3x3 matrices, poses 4x4 homogeneous transforms.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan._validate import as_float_array
+from slipplan.errors import ParameterError
+
+
+def rpy_to_matrix(rpy_rad: Any) -> NDArray:
+    """Rotation matrices (..., 3, 3) R = Rz(yaw) Ry(pitch) Rx(roll) from (..., 3) angles (rad)."""
+    rpy = np.asarray(rpy_rad, dtype=float)
+    cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
+    sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
+    rows = [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def surface_rotation(normal: Any, yaw_rad: float = 0.0) -> NDArray:
+    """Sole rotation (3, 3): z along the unit ``normal``, x along the heading projected on it."""
+    z = as_float_array("normal", normal, shape=(3,)).reshape(3)
+    norm = float(np.linalg.norm(z))
+    if norm < 1e-9:
+        raise ParameterError("normal", tuple(z), "a non-zero vector")
+    z = z / norm
+    heading = np.array([np.cos(yaw_rad), np.sin(yaw_rad), 0.0])
+    x = heading - z * float(heading @ z)
+    if np.linalg.norm(x) < 1e-6:
+        raise ParameterError("normal", tuple(z), "a surface normal not horizontal")
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def swing_poses(
+    start: NDArray,
+    end: NDArray,
+    phase: NDArray,
+    height: Any,
+    clearance_m: float,
+    radius_m: float,
+    vertical_fraction: float,
+) -> NDArray:
+    """Sole poses (n, 4, 4) of one swing at ``phase`` in [0, 1] between two sole poses.
+
+    Lift vertically from ``start`` to the travel height over the first ``vertical_fraction`` of
+    the swing, travel straight at that height, then come down vertically onto ``end``. The
+    travel height keeps a disc of ``radius_m`` around the sole ``clearance_m`` above
+    ``height(x, y)`` along the path. The rotation blends geodesically during the travel.
+    """
+    s = np.clip(np.asarray(phase, dtype=float), 0.0, 1.0)
+    v = vertical_fraction
+    lift = _smoothstep(s / v)
+    travel = _smoothstep((s - v) / (1.0 - 2.0 * v))
+    drop = _smoothstep((s - (1.0 - v)) / v)
+    delta = end[:2, 3] - start[:2, 3]
+    # Terrain probes: the samples themselves and a dense path (<= 5 mm apart), each with a
+    # footprint of two rings around it, so the travel height clears every sample exactly.
+    dense = np.linspace(0.0, 1.0, max(33, int(np.ceil(np.linalg.norm(delta) / 0.005)) + 1))
+    centres = start[:2, 3] + np.concatenate([dense, travel])[:, None] * delta
+    ring = np.linspace(0.0, 2.0 * np.pi, 12, endpoint=False)
+    unit = np.column_stack([np.cos(ring), np.sin(ring)])
+    offsets = np.concatenate([[[0.0, 0.0]], 0.5 * radius_m * unit, radius_m * unit])
+    probe = centres[:, None, :] + offsets[None, :, :]
+    ground = float(np.max(height(probe[..., 0], probe[..., 1])))
+    top = max(ground, start[2, 3], end[2, 3]) + clearance_m
+    out = np.tile(np.eye(4), (s.size, 1, 1))
+    out[:, :2, 3] = start[:2, 3] + travel[:, None] * delta
+    z_up = start[2, 3] + lift * (top - start[2, 3])
+    out[:, 2, 3] = np.where(s < 1.0 - v, z_up, top + drop * (end[2, 3] - top))
+    rel = log_so3((start[:3, :3].T @ end[:3, :3])[None])[0]
+    out[:, :3, :3] = start[:3, :3] @ exp_so3(travel[:, None] * rel)
+    return out
+
+
+def _smoothstep(u: NDArray) -> NDArray:
+    """Quintic 0 -> 1 on [0, 1] with zero first and second derivatives at both ends."""
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
+
+
+def natural_cubic(x: NDArray, y: NDArray, xq: NDArray) -> NDArray:
+    """Natural cubic spline through (x, y) (y of shape (N, d)) evaluated at xq."""
+    n = x.size
+    h = np.diff(x)
+    if n == 2:
+        w = np.clip((xq - x[0]) / h[0], 0.0, 1.0)[:, None]
+        return y[0] + w * (y[1] - y[0])
+    # Second derivatives m (m_0 = m_{n-1} = 0): tridiagonal system, Thomas algorithm.
+    rhs = 6.0 * (np.diff(y[1:], axis=0) / h[1:, None] - np.diff(y[:-1], axis=0) / h[:-1, None])
+    diag = 2.0 * (h[:-1] + h[1:])
+    off = h[1:-1]
+    c = np.zeros(n - 2)
+    d = np.zeros_like(rhs)
+    for i in range(n - 2):
+        denom = diag[i] - (off[i - 1] * c[i - 1] if i > 0 else 0.0)
+        c[i] = off[i] / denom if i < n - 3 else 0.0
+        d[i] = (rhs[i] - (off[i - 1] * d[i - 1] if i > 0 else 0.0)) / denom
+    m = np.zeros_like(y)
+    for i in range(n - 3, -1, -1):
+        m[i + 1] = d[i] - (c[i] * m[i + 2] if i < n - 3 else 0.0)
+    k = np.clip(np.searchsorted(x, xq, side="right") - 1, 0, n - 2)
+    t = (xq - x[k])[:, None]
+    hk = h[k][:, None]
+    b = (y[k + 1] - y[k]) / hk - hk * (2.0 * m[k] + m[k + 1]) / 6.0
+    return y[k] + b * t + m[k] / 2.0 * t**2 + (m[k + 1] - m[k]) / (6.0 * hk) * t**3
+
+
+def log_so3(rot: NDArray) -> NDArray:
+    """Rotation vectors (n, 3) of rotation matrices (n, 3, 3)."""
+    cos = np.clip((np.trace(rot, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    vee = np.stack(
+        [rot[:, 2, 1] - rot[:, 1, 2], rot[:, 0, 2] - rot[:, 2, 0], rot[:, 1, 0] - rot[:, 0, 1]],
+        axis=1,
+    )
+    sin = np.sin(angle)
+    scale = np.where(sin > 1e-9, angle / (2.0 * np.where(sin > 1e-9, sin, 1.0)), 0.5)
+    out = vee * scale[:, None]
+    near_pi = angle > np.pi - 1e-6
+    if np.any(near_pi):
+        for k in np.flatnonzero(near_pi):
+            axis = np.sqrt(np.clip((np.diag(rot[k]) + 1.0) / 2.0, 0.0, None))
+            out[k] = angle[k] * axis
+    return out
+
+
+def exp_so3(vec: NDArray) -> NDArray:
+    """Rotation matrices (n, 3, 3) of rotation vectors (n, 3) (Rodrigues)."""
+    angle = np.linalg.norm(vec, axis=1)
+    safe = np.where(angle > 1e-12, angle, 1.0)
+    axis = vec / safe[:, None]
+    k = np.zeros((vec.shape[0], 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    k[:, 1, 0], k[:, 2, 0], k[:, 2, 1] = axis[:, 2], -axis[:, 1], axis[:, 0]
+    s = np.sin(angle)[:, None, None]
+    c = (1.0 - np.cos(angle))[:, None, None]
+    return np.eye(3) + s * k + c * (k @ k)

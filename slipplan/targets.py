@@ -1,0 +1,450 @@
+"""Whole-body gait targets: COM, sole poses and trunk orientation sampled in time.
+
+:class:`GaitTargets` is what the inverse kinematics (:mod:`slipplan.ik`) tracks. It is built
+from a COM trajectory and a sequence of footholds by :func:`targets_from_footholds`, which adds
+swing-foot trajectories between the footholds of each foot:
+
+* lift-off and touch-down are vertical (the sole moves along z only, above its foothold), so
+  the sole never slides over the surface it leaves or reaches;
+* between them the sole travels at a constant height chosen so that the whole footprint (a disc
+  of ``foot_radius_m`` around the sole frame) stays at least ``clearance_m`` above the terrain
+  along the straight path from one foothold to the next;
+* every phase is a quintic blend with zero velocity and acceleration at its ends, so positions,
+  velocities and accelerations are continuous;
+* on the ground the sole frame is the foothold: origin at its position, z axis along the
+  surface normal, x axis along the heading ``yaw_rad`` projected onto the surface.
+
+World frame: x forward, y left, z up (m). Contacts are ``[left, right]`` booleans.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan._validate import as_float_array, check_scalar
+from slipplan.errors import DataFileError, OutputExists, ParameterError
+from slipplan.swing import (
+    exp_so3,
+    log_so3,
+    natural_cubic,
+    rpy_to_matrix,
+    surface_rotation,
+    swing_poses,
+)
+
+SIDES = ("left", "right")
+_ORTHO_TOL = 1e-6
+_TIME_TOL_S = 1e-9
+
+
+class FootholdLike(Protocol):
+    """Anything with the fields of the planner's ``Foothold`` (duck-typed)."""
+
+    side: str
+    position_m: Any
+    normal: Any
+    t_start_s: float
+    t_end_s: float
+
+
+@dataclass(frozen=True)
+class ContactSpan:
+    """A sole resting on the ground at one place over a time span.
+
+    Attributes:
+        side: ``"left"`` or ``"right"``.
+        position_m: Sole-frame origin on the terrain (3,), m.
+        normal: Unit surface normal there (3,).
+        t_start_s: Touch-down time (s).
+        t_end_s: Lift-off time (s).
+    """
+
+    side: str
+    position_m: tuple[float, float, float]
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    t_start_s: float = 0.0
+    t_end_s: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class GaitTargets:
+    """Targets for whole-body IK, sampled at ``times_s`` (arrays are read-only copies).
+
+    Attributes:
+        times_s: Strictly increasing sample times (T,), s.
+        com_m: Whole-body centre of mass (T, 3), m, world frame.
+        left_sole: World pose of the left sole frame (T, 4, 4), homogeneous, m.
+        right_sole: World pose of the right sole frame (T, 4, 4).
+        trunk_rpy_rad: Trunk (torso) roll, pitch, yaw (T, 3), rad (R = Rz(yaw) Ry(pitch) Rx(roll)).
+        contacts: Whether each sole is on the ground (T, 2) bool, ``[left, right]``.
+    """
+
+    times_s: NDArray
+    com_m: NDArray
+    left_sole: NDArray
+    right_sole: NDArray
+    trunk_rpy_rad: NDArray
+    contacts: NDArray
+
+    def __post_init__(self) -> None:
+        times = as_float_array("times_s", self.times_s)
+        if times.ndim != 1 or times.size == 0:
+            raise ParameterError("times_s", f"<array shape {times.shape}>", "a non-empty 1-D array")
+        if np.any(np.diff(times) <= 0.0):
+            bad = int(np.argmax(np.diff(times) <= 0.0)) + 1
+            raise ParameterError("times_s", float(times[bad]), "strictly increasing times (s)")
+        n = times.size
+        fields = {"times_s": times}
+        for name, shape in (("com_m", (n, 3)), ("trunk_rpy_rad", (n, 3))):
+            fields[name] = _exact(name, getattr(self, name), shape)
+        for name in ("left_sole", "right_sole"):
+            fields[name] = _check_poses(name, _exact(name, getattr(self, name), (n, 4, 4)))
+        contacts = np.asarray(self.contacts)
+        if contacts.shape != (n, 2) or not np.all(np.isin(contacts, (0, 1))):
+            raise ParameterError(
+                "contacts", f"<array shape {contacts.shape}>", f"a ({n}, 2) array of booleans"
+            )
+        fields["contacts"] = contacts.astype(bool)
+        for name, value in fields.items():
+            value = np.array(value)
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    def __len__(self) -> int:
+        return int(self.times_s.size)
+
+    def sole(self, side: str) -> NDArray:
+        """Sole poses (T, 4, 4) of ``side`` ("left" or "right")."""
+        if side not in SIDES:
+            raise ParameterError("side", side, "'left' or 'right'")
+        return self.left_sole if side == "left" else self.right_sole
+
+    def trunk_rotation(self) -> NDArray:
+        """Trunk rotation matrices (T, 3, 3) from :attr:`trunk_rpy_rad`."""
+        return rpy_to_matrix(self.trunk_rpy_rad)
+
+    def resample(self, rate_hz: float) -> GaitTargets:
+        """The same targets sampled at ``rate_hz`` over the same time span.
+
+        Positions and roll/pitch/yaw are interpolated linearly, rotations of the soles by the
+        geodesic between neighbouring samples; a contact holds from its sample onwards.
+        """
+        rate = check_scalar("rate_hz", rate_hz, 0.0, None, low_inclusive=False, unit="Hz")
+        times = _sample_times(float(self.times_s[0]), float(self.times_s[-1]), rate)
+        idx = np.clip(np.searchsorted(self.times_s, times, side="right") - 1, 0, len(self) - 1)
+        nxt = np.minimum(idx + 1, len(self) - 1)
+        span = self.times_s[nxt] - self.times_s[idx]
+        w = np.where(span > 0, (times - self.times_s[idx]) / np.where(span > 0, span, 1.0), 0.0)
+
+        def lin(a: NDArray) -> NDArray:
+            shape = (-1,) + (1,) * (a.ndim - 1)
+            return a[idx] + (a[nxt] - a[idx]) * w.reshape(shape)
+
+        soles = []
+        for poses in (self.left_sole, self.right_sole):
+            out = lin(poses)
+            rel = np.einsum("tji,tjk->tik", poses[idx, :3, :3], poses[nxt, :3, :3])
+            out[:, :3, :3] = poses[idx, :3, :3] @ exp_so3(log_so3(rel) * w[:, None])
+            out[:, 3, :] = (0.0, 0.0, 0.0, 1.0)
+            soles.append(out)
+        return GaitTargets(
+            times,
+            lin(self.com_m),
+            soles[0],
+            soles[1],
+            lin(self.trunk_rpy_rad),
+            self.contacts[idx],
+        )
+
+    def to_npz(self, path: str | Path, *, force: bool = False) -> Path:
+        """Write the targets to a ``.npz`` file (no pickles); refuses to overwrite without force."""
+        path = Path(path)
+        if path.exists() and not force:
+            raise OutputExists(str(path))
+        with path.open("wb") as stream:
+            np.savez(stream, **{name: getattr(self, name) for name in _FIELDS})
+        return path
+
+    @classmethod
+    def from_npz(cls, path: str | Path) -> GaitTargets:
+        """Read targets written by :meth:`to_npz`.
+
+        Raises:
+            DataFileError: Unreadable file, a missing array, or arrays of the wrong shape.
+        """
+        try:
+            with np.load(Path(path), allow_pickle=False) as data:
+                arrays = {name: np.array(data[name]) for name in _FIELDS}
+        except (OSError, ValueError, KeyError) as exc:
+            raise DataFileError(str(path), f"not a slipplan targets file ({exc})") from exc
+        try:
+            return cls(**arrays)
+        except ParameterError as exc:
+            raise DataFileError(str(path), str(exc)) from exc
+
+
+_FIELDS = ("times_s", "com_m", "left_sole", "right_sole", "trunk_rpy_rad", "contacts")
+
+
+def targets_from_footholds(
+    times_s: Any,
+    com_m: Any,
+    footholds: Sequence[FootholdLike],
+    *,
+    rate_hz: float = 100.0,
+    terrain: Any = None,
+    clearance_m: float = 0.02,
+    foot_radius_m: float = 0.09,
+    vertical_fraction: float = 0.25,
+    yaw_rad: float = 0.0,
+    trunk_rpy_rad: Any = None,
+) -> GaitTargets:
+    """Targets sampled at ``rate_hz`` from a COM trajectory and footholds.
+
+    Args:
+        times_s: Times of the COM samples (N,), s, strictly increasing.
+        com_m: COM positions (N, 3), m; interpolated by a natural cubic spline (C2).
+        footholds: Objects with ``side``, ``position_m`` (3,), ``normal`` (3,), ``t_start_s``
+            and ``t_end_s`` (s), e.g. the planner's ``Foothold`` or :class:`ContactSpan`. Each
+            side's footholds must not overlap in time and must cover the first and last times.
+        rate_hz: Output sampling rate (Hz).
+        terrain: Object with a vectorised ``height(x_m, y_m)`` (m), e.g. a
+            :class:`slipplan.terrain.Terrain`; ``None`` means flat ground at z = 0.
+        clearance_m: Minimum height of the swinging footprint above the terrain (m).
+        foot_radius_m: Radius of the disc around the sole frame checked for clearance (m).
+        vertical_fraction: Share of each swing spent lifting off, and again touching down, in
+            (0, 0.5).
+        yaw_rad: Heading of the soles (rad), projected onto each surface.
+        trunk_rpy_rad: Constant trunk roll, pitch, yaw (3,), rad; default ``(0, 0, yaw_rad)``.
+
+    Raises:
+        ParameterError: Bad shapes or values, overlapping footholds, a foot with no foothold at
+            the start or end, or a foot asked to jump between footholds in zero time.
+    """
+    times_in = as_float_array("times_s", times_s)
+    if times_in.ndim != 1 or times_in.size < 2 or np.any(np.diff(times_in) <= 0):
+        raise ParameterError(
+            "times_s", f"<array shape {times_in.shape}>", "2+ increasing times (s)"
+        )
+    com_in = _exact("com_m", com_m, (times_in.size, 3))
+    rate = check_scalar("rate_hz", rate_hz, 0.0, None, low_inclusive=False, unit="Hz")
+    clearance = check_scalar("clearance_m", clearance_m, 0.0, None, unit="m")
+    radius = check_scalar("foot_radius_m", foot_radius_m, 0.0, None, unit="m")
+    frac = check_scalar(
+        "vertical_fraction", vertical_fraction, 0.0, 0.5, low_inclusive=False, high_inclusive=False
+    )
+    yaw = check_scalar("yaw_rad", yaw_rad, unit="rad")
+    trunk = (0.0, 0.0, yaw) if trunk_rpy_rad is None else trunk_rpy_rad
+    trunk = as_float_array("trunk_rpy_rad", trunk, shape=(3,)).reshape(3)
+
+    def height(x: NDArray, y: NDArray) -> NDArray:
+        if terrain is None:
+            return np.zeros(np.broadcast(x, y).shape)
+        return np.asarray(terrain.height(x, y), dtype=float)
+
+    times = _sample_times(float(times_in[0]), float(times_in[-1]), rate)
+    poses, contacts = [], []
+    for side in SIDES:
+        spans = _side_spans(footholds, side, yaw)
+        pose, contact = _sole_track(spans, side, times, height, clearance, radius, frac)
+        poses.append(pose)
+        contacts.append(contact)
+    com = natural_cubic(times_in, com_in, times)
+    rpy = np.broadcast_to(trunk, (times.size, 3))
+    return GaitTargets(times, com, poses[0], poses[1], rpy, np.stack(contacts, axis=1))
+
+
+def standing_targets(
+    duration_s: float = 1.0,
+    *,
+    rate_hz: float = 100.0,
+    feet_y_m: float = 0.05,
+    feet_x_m: float = 0.0,
+    com_m: Any = (0.0, 0.0, 0.26),
+    sway_m: Any = (0.0, 0.0, 0.0),
+    sway_period_s: float = 1.0,
+) -> GaitTargets:
+    """Both feet flat on z = 0 and a COM holding still or swaying sinusoidally.
+
+    Args:
+        duration_s: Length (s).
+        rate_hz: Sampling rate (Hz).
+        feet_y_m: Left sole at y = +feet_y_m, right sole at -feet_y_m (m).
+        feet_x_m: Left sole at x = +feet_x_m, right sole at -feet_x_m (m): a split stance.
+        com_m: Mean COM position (3,), m.
+        sway_m: Amplitude of the COM sway along x, y, z (3,), m.
+        sway_period_s: Period of the sway (s).
+    """
+    duration = check_scalar("duration_s", duration_s, 0.0, None, low_inclusive=False, unit="s")
+    rate = check_scalar("rate_hz", rate_hz, 0.0, None, low_inclusive=False, unit="Hz")
+    period = check_scalar("sway_period_s", sway_period_s, 0.0, None, low_inclusive=False, unit="s")
+    centre = as_float_array("com_m", com_m, shape=(3,)).reshape(3)
+    sway = as_float_array("sway_m", sway_m, shape=(3,)).reshape(3)
+    times = _sample_times(0.0, duration, rate)
+    com = centre + sway * np.sin(2.0 * np.pi * times / period)[:, None]
+    soles = []
+    for sign in (1.0, -1.0):
+        pose = np.tile(np.eye(4), (times.size, 1, 1))
+        pose[:, 0, 3] = sign * check_scalar("feet_x_m", feet_x_m, unit="m")
+        pose[:, 1, 3] = sign * check_scalar("feet_y_m", feet_y_m, 0.0, None, unit="m")
+        soles.append(pose)
+    contacts = np.ones((times.size, 2), dtype=bool)
+    return GaitTargets(times, com, soles[0], soles[1], np.zeros((times.size, 3)), contacts)
+
+
+def walk_targets(
+    n_steps: int = 3,
+    *,
+    step_length_m: float = 0.04,
+    feet_y_m: float = 0.05,
+    com_height_m: float = 0.26,
+    single_support_s: float = 0.4,
+    double_support_s: float = 0.2,
+    com_sway_m: float = 0.02,
+    rate_hz: float = 100.0,
+    clearance_m: float = 0.02,
+    terrain: Any = None,
+) -> GaitTargets:
+    """A hand-made straight walk (for tests and examples; kinematic, not dynamically planned).
+
+    The feet start side by side at x = 0, y = +-feet_y_m; the left foot swings first. Each of
+    the first ``n_steps - 1`` swings lands ``step_length_m`` ahead of the other foot; the last
+    swing closes the stance (feet side by side again). Phases: double support, then
+    ``n_steps`` times (single support, double support). The COM passes over each stance foot's
+    x at mid-swing, shifted ``com_sway_m`` towards it, at ``com_height_m`` above the ground.
+    """
+    if not isinstance(n_steps, int | np.integer) or n_steps < 2:
+        raise ParameterError("n_steps", n_steps, "an integer >= 2 (the last step closes)")
+    ss = check_scalar("single_support_s", single_support_s, 0.0, None, low_inclusive=False)
+    ds = check_scalar("double_support_s", double_support_s, 0.0, None, low_inclusive=False)
+    step = check_scalar("step_length_m", step_length_m, unit="m")
+    y = {"left": check_scalar("feet_y_m", feet_y_m, 0.0, None, low_inclusive=False)}
+    y["right"] = -y["left"]
+    x = {"left": 0.0, "right": 0.0}
+    since = {"left": 0.0, "right": 0.0}
+    ground = (lambda _x, _y: 0.0) if terrain is None else terrain.height
+    spans: list[ContactSpan] = []
+    knots_t = [0.0]
+    knots_com = [(0.0, 0.0, float(ground(0.0, 0.0)) + com_height_m)]
+    for k in range(n_steps):
+        swing, stance = ("left", "right") if k % 2 == 0 else ("right", "left")
+        lift = ds + k * (ss + ds)
+        z = float(ground(x[swing], y[swing]))
+        spans.append(
+            ContactSpan(swing, (x[swing], y[swing], z), t_start_s=since[swing], t_end_s=lift)
+        )
+        sway = com_sway_m if stance == "left" else -com_sway_m
+        z_stance = float(ground(x[stance], y[stance]))
+        knots_t.append(lift + 0.5 * ss)
+        knots_com.append((x[stance], sway, z_stance + com_height_m))
+        x[swing] = x[stance] + (step if k < n_steps - 1 else 0.0)
+        since[swing] = lift + ss
+    end = ds + n_steps * (ss + ds)
+    for side in SIDES:
+        z = float(ground(x[side], y[side]))
+        spans.append(ContactSpan(side, (x[side], y[side], z), t_start_s=since[side], t_end_s=end))
+    knots_t.append(end)
+    xm = x["left"]
+    knots_com.append((xm, 0.0, float(ground(xm, 0.0)) + com_height_m))
+    return targets_from_footholds(
+        np.array(knots_t),
+        np.array(knots_com),
+        spans,
+        rate_hz=rate_hz,
+        clearance_m=clearance_m,
+        terrain=terrain,
+    )
+
+
+# --- internals -------------------------------------------------------------------------------
+
+
+def _exact(name: str, value: Any, shape: tuple[int, ...]) -> NDArray:
+    arr = as_float_array(name, value)
+    if arr.shape != shape:
+        raise ParameterError(name, f"<array shape {arr.shape}>", f"an array of shape {shape}")
+    return arr
+
+
+def _check_poses(name: str, poses: NDArray) -> NDArray:
+    rot = poses[:, :3, :3]
+    gram = np.einsum("tji,tjk->tik", rot, rot) - np.eye(3)
+    bad = (np.abs(gram).max(axis=(1, 2)) > _ORTHO_TOL) | (np.linalg.det(rot) <= 0)
+    bad |= np.abs(poses[:, 3, :] - (0.0, 0.0, 0.0, 1.0)).max(axis=1) > 0
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise ParameterError(
+            f"{name}[{k}]", "<4x4 matrix>", "a rigid transform (rotation, last row 0 0 0 1)"
+        )
+    return poses
+
+
+def _sample_times(t0: float, t1: float, rate_hz: float) -> NDArray:
+    count = int(np.floor((t1 - t0) * rate_hz + 1e-6)) + 1
+    return t0 + np.arange(count) / rate_hz
+
+
+def _side_spans(footholds: Sequence[Any], side: str, yaw: float) -> list[tuple]:
+    spans = []
+    for i, fh in enumerate(footholds):
+        try:
+            fh_side, pos, normal = fh.side, fh.position_m, fh.normal
+            t0, t1 = float(fh.t_start_s), float(fh.t_end_s)
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise ParameterError(
+                f"footholds[{i}]", fh, "side, position_m, normal, t_start_s, t_end_s"
+            ) from exc
+        if fh_side not in SIDES:
+            raise ParameterError(f"footholds[{i}].side", fh_side, "'left' or 'right'")
+        if fh_side != side:
+            continue
+        if not t1 >= t0:
+            raise ParameterError(f"footholds[{i}].t_end_s", t1, f"a time >= t_start_s={t0:g} s")
+        pose = np.eye(4)
+        pose[:3, :3] = surface_rotation(normal, yaw)
+        pose[:3, 3] = as_float_array(f"footholds[{i}].position_m", pos, shape=(3,)).reshape(3)
+        spans.append((t0, t1, pose, i))
+    spans.sort(key=lambda s: s[0])
+    for a, b in itertools.pairwise(spans):
+        if b[0] < a[1] - _TIME_TOL_S:
+            raise ParameterError(
+                f"footholds[{b[3]}].t_start_s",
+                b[0],
+                f"a time after the previous {side} foothold ends ({a[1]:g} s)",
+            )
+        if b[0] - a[1] <= _TIME_TOL_S and np.abs(b[2] - a[2]).max() > 1e-9:
+            raise ParameterError(
+                f"footholds[{b[3]}].t_start_s",
+                b[0],
+                "a swing of non-zero duration before a foothold elsewhere",
+            )
+    return spans
+
+
+def _sole_track(spans, side, times, height, clearance, radius, frac):  # type: ignore[no-untyped-def]
+    if not spans or spans[0][0] > times[0] + _TIME_TOL_S or spans[-1][1] < times[-1] - _TIME_TOL_S:
+        raise ParameterError(
+            "footholds",
+            f"{len(spans)} {side} footholds",
+            f"{side} footholds covering the first and last times ({times[0]:g} s, {times[-1]:g} s)",
+        )
+    poses = np.tile(np.eye(4), (times.size, 1, 1))
+    contact = np.zeros(times.size, dtype=bool)
+    for t0, t1, pose, _ in spans:
+        on = (times >= t0 - _TIME_TOL_S) & (times <= t1 + _TIME_TOL_S)
+        poses[on] = pose
+        contact[on] = True
+    for (_, ta, pa, _), (tb, _, pb, _) in itertools.pairwise(spans):
+        inside = (times > ta + _TIME_TOL_S) & (times < tb - _TIME_TOL_S)
+        if np.any(inside):
+            poses[inside] = swing_poses(
+                pa, pb, (times[inside] - ta) / (tb - ta), height, clearance, radius, frac
+            )
+    return poses, contact

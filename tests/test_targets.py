@@ -1,0 +1,228 @@
+"""Gait targets: stance poses, swing clearance over terrain, smoothness, validation, files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from slipplan.errors import DataFileError, OutputExists, ParameterError
+from slipplan.swing import exp_so3, log_so3, natural_cubic, rpy_to_matrix, surface_rotation
+from slipplan.targets import (
+    ContactSpan,
+    GaitTargets,
+    standing_targets,
+    targets_from_footholds,
+    walk_targets,
+)
+
+
+class Bumps:
+    """Smooth random terrain: a plane plus Gaussian bumps (vectorised height in m)."""
+
+    def __init__(self, slope: tuple[float, float], bumps: list[tuple[float, float, float]]):
+        self.slope = slope
+        self.bumps = bumps
+
+    def height(self, x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        z = self.slope[0] * x + self.slope[1] * y
+        for bx, by, bh in self.bumps:
+            z = z + bh * np.exp(-((x - bx) ** 2 + (y - by) ** 2) / (2 * 0.03**2))
+        return z
+
+    def normal(self, x, y, eps=1e-6):
+        gx = (self.height(x + eps, y) - self.height(x - eps, y)) / (2 * eps)
+        gy = (self.height(x, y + eps) - self.height(x, y - eps)) / (2 * eps)
+        n = np.array([-gx, -gy, 1.0])
+        return n / np.linalg.norm(n)
+
+
+def _walk_on(terrain, steps_x, swing_s, stance_s, feet_y=0.05):
+    """Alternating footholds at the given x (left first), on the terrain, with their normals."""
+    spans, t = [], 0.0
+    x = {"left": 0.0, "right": 0.0}
+    since = {"left": 0.0, "right": 0.0}
+    y = {"left": feet_y, "right": -feet_y}
+    for k, step in enumerate(steps_x):
+        side = "left" if k % 2 == 0 else "right"
+        t += stance_s
+        p = (x[side], y[side], float(terrain.height(x[side], y[side])))
+        spans.append(ContactSpan(side, p, tuple(terrain.normal(*p[:2])), since[side], t))
+        x[side] += step
+        since[side] = t + swing_s
+        t += swing_s
+    t += stance_s
+    for side in ("left", "right"):
+        p = (x[side], y[side], float(terrain.height(x[side], y[side])))
+        spans.append(ContactSpan(side, p, tuple(terrain.normal(*p[:2])), since[side], t))
+    times = np.array([0.0, t])
+    com = np.array([[0.0, 0.0, 0.26], [max(x.values()), 0.0, 0.26]])
+    return times, com, spans
+
+
+terrains = st.builds(
+    Bumps,
+    st.tuples(st.floats(-0.15, 0.15), st.floats(-0.1, 0.1)),
+    st.lists(
+        st.tuples(st.floats(-0.05, 0.3), st.floats(-0.1, 0.1), st.floats(0.0, 0.04)), max_size=4
+    ),
+)
+
+
+@settings(max_examples=40)
+@given(
+    terrain=terrains,
+    steps=st.lists(st.floats(-0.04, 0.12), min_size=1, max_size=4),
+    swing_s=st.floats(0.2, 0.6),
+    clearance=st.floats(0.005, 0.04),
+)
+def test_swing_sole_never_below_terrain_plus_clearance(terrain, steps, swing_s, clearance):
+    times, com, spans = _walk_on(terrain, steps, swing_s, 0.15)
+    targets = targets_from_footholds(
+        times, com, spans, terrain=terrain, clearance_m=clearance, rate_hz=200.0
+    )
+    for k, side in enumerate(("left", "right")):
+        pose = targets.sole(side)
+        air = ~targets.contacts[:, k]
+        p = pose[air, :3, 3]
+        ground = terrain.height(p[:, 0], p[:, 1])
+        own = [s for s in spans if s.side == side]
+        footholds = np.array([s.position_m for s in own])
+        # Each airborne sample either sits exactly above a foothold (vertical lift-off or
+        # touch-down: no sliding over the surface) no lower than it, or clears the terrain.
+        dist = np.linalg.norm(p[:, None, :2] - footholds[None, :, :2], axis=2)
+        above = dist.min(axis=1) < 1e-12
+        nearest = footholds[dist.argmin(axis=1)]
+        assert np.all(p[above, 2] >= nearest[above, 2] - 1e-12)
+        assert np.all(p[~above, 2] >= ground[~above] + clearance - 1e-9)
+
+
+def test_stance_samples_hit_the_footholds_with_the_surface_normal():
+    terrain = Bumps((0.1, -0.05), [(0.1, 0.05, 0.02)])
+    times, com, spans = _walk_on(terrain, [0.06, 0.1, 0.06], 0.4, 0.2)
+    targets = targets_from_footholds(times, com, spans, terrain=terrain, yaw_rad=0.0)
+    for span in spans:
+        k = 0 if span.side == "left" else 1
+        on = (targets.times_s >= span.t_start_s - 1e-9) & (targets.times_s <= span.t_end_s + 1e-9)
+        assert on.any() and targets.contacts[on, k].all()
+        pose = targets.sole(span.side)[on]
+        np.testing.assert_allclose(pose[:, :3, 3], np.broadcast_to(span.position_m, (on.sum(), 3)))
+        np.testing.assert_allclose(pose[:, :3, 2], np.broadcast_to(span.normal, (on.sum(), 3)))
+        # Heading: the sole x axis is the world x axis (yaw 0) projected onto the surface.
+        heading = np.array([1.0, 0.0, 0.0])
+        np.testing.assert_allclose(pose[:, :3, 0] @ np.cross(span.normal, heading), 0.0, atol=1e-12)
+        assert np.all(pose[:, :3, 0] @ heading > 0.9)
+    # Out of every foothold's span the foot is in the air.
+    assert (~targets.contacts).any(axis=0).all()
+
+
+def test_swing_velocity_and_acceleration_match_the_quintic_bounds():
+    swing_s, frac, clearance, step = 0.4, 0.25, 0.02, 0.08
+    targets = walk_targets(
+        3, step_length_m=step, single_support_s=swing_s, clearance_m=clearance, rate_hz=1000.0
+    )
+    dt = 1e-3
+    p = targets.left_sole[:, :3, 3]
+    vel = np.diff(p, axis=0) / dt
+    acc = np.diff(p, n=2, axis=0) / dt**2
+    # Quintic smoothstep: peak slope 15/8, peak curvature 10/sqrt(3) (per unit phase).
+    t_lift, t_travel = frac * swing_s, (1 - 2 * frac) * swing_s
+    travel = 2 * step  # the middle swing of the left foot travels two step lengths
+    assert np.abs(vel[:, 2]).max() <= 15 / 8 * clearance / t_lift * 1.001
+    assert np.abs(vel[:, 0]).max() <= 15 / 8 * travel / t_travel * 1.001
+    assert np.abs(acc[:, 2]).max() <= 10 / np.sqrt(3) * clearance / t_lift**2 * 1.01
+    assert np.abs(acc[:, 0]).max() <= 10 / np.sqrt(3) * travel / t_travel**2 * 1.01
+    # The peaks are reached (the bound is tight, not vacuous).
+    assert np.abs(vel[:, 2]).max() >= 0.99 * 15 / 8 * clearance / t_lift
+    # No jumps anywhere: COM and feet move by a bounded amount per sample.
+    assert np.abs(np.diff(targets.com_m, axis=0)).max() / dt < 1.0
+
+
+def test_natural_cubic_spline_is_exact_on_lines_and_c2():
+    x = np.array([0.0, 0.3, 0.5, 1.2, 2.0])
+    y = np.column_stack([2 * x - 1, -x, np.full_like(x, 0.26)])
+    xq = np.linspace(0, 2, 401)
+    np.testing.assert_allclose(
+        natural_cubic(x, y, xq), np.column_stack([2 * xq - 1, -xq, 0 * xq + 0.26]), atol=1e-12
+    )
+    y2 = np.sin(x)[:, None]
+    f = natural_cubic(x, y2, xq)[:, 0]
+    np.testing.assert_allclose(natural_cubic(x, y2, x)[:, 0], np.sin(x), atol=1e-12)
+    h = xq[1] - xq[0]
+    second = np.diff(f, 2) / h**2
+    assert np.abs(np.diff(second)).max() < 0.1  # continuous second derivative
+    assert abs(second[0]) < 0.05 and abs(second[-1]) < 0.05  # natural ends
+
+
+def test_so3_helpers_round_trip_and_rpy_convention():
+    rng = np.random.default_rng(0)
+    vec = rng.uniform(-3.0, 3.0, (50, 3))
+    vec = vec[np.linalg.norm(vec, axis=1) < np.pi - 1e-3]
+    np.testing.assert_allclose(log_so3(exp_so3(vec)), vec, atol=1e-9)
+    roll, pitch, yaw = 0.1, -0.2, 0.3
+    rx = exp_so3(np.array([[roll, 0, 0]]))[0]
+    ry = exp_so3(np.array([[0, pitch, 0]]))[0]
+    rz = exp_so3(np.array([[0, 0, yaw]]))[0]
+    np.testing.assert_allclose(rpy_to_matrix([roll, pitch, yaw]), rz @ ry @ rx, atol=1e-12)
+    r = surface_rotation([0.0, -np.sin(0.2), np.cos(0.2)], yaw_rad=0.0)
+    np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(r[:, 2], [0.0, -np.sin(0.2), np.cos(0.2)], atol=1e-12)
+
+
+def test_standing_targets_and_resample():
+    t = standing_targets(1.0, rate_hz=50.0, sway_m=(0.0, 0.02, 0.0))
+    assert len(t) == 51 and t.contacts.all()
+    np.testing.assert_allclose(t.left_sole[:, 1, 3], 0.05)
+    fine = t.resample(100.0)
+    assert len(fine) == 101
+    np.testing.assert_allclose(fine.com_m[::2], t.com_m, atol=1e-12)
+    np.testing.assert_allclose(fine.com_m[1::2], 0.5 * (t.com_m[1:] + t.com_m[:-1]), atol=1e-12)
+    w = walk_targets(3, rate_hz=100.0)
+    half = w.resample(50.0)
+    np.testing.assert_allclose(half.left_sole, w.left_sole[::2], atol=1e-12)
+    np.testing.assert_array_equal(half.contacts, w.contacts[::2])
+
+
+def test_npz_round_trip_and_no_silent_overwrite(tmp_path):
+    w = walk_targets(2, rate_hz=50.0)
+    path = w.to_npz(tmp_path / "t.npz")
+    back = GaitTargets.from_npz(path)
+    for name in ("times_s", "com_m", "left_sole", "right_sole", "trunk_rpy_rad", "contacts"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(w, name))
+    with pytest.raises(OutputExists):
+        w.to_npz(path)
+    w.to_npz(path, force=True)
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    with pytest.raises(DataFileError):
+        GaitTargets.from_npz(tmp_path / "bad.npz")
+
+
+def test_bad_inputs_are_reported_by_name():
+    t = standing_targets(0.1)
+    bad = np.array(t.left_sole)
+    bad[3, :3, :3] *= 2.0
+    with pytest.raises(ParameterError, match=r"left_sole\[3\]"):
+        GaitTargets(t.times_s, t.com_m, bad, t.right_sole, t.trunk_rpy_rad, t.contacts)
+    with pytest.raises(ParameterError, match="times_s"):
+        GaitTargets(
+            t.times_s[::-1], t.com_m, t.left_sole, t.right_sole, t.trunk_rpy_rad, t.contacts
+        )
+    times, com = np.array([0.0, 1.0]), np.zeros((2, 3))
+    left = ContactSpan("left", (0, 0.05, 0), t_start_s=0.0, t_end_s=1.0)
+    with pytest.raises(ParameterError, match="right footholds covering"):
+        targets_from_footholds(times, com, [left])
+    overlap = [left, ContactSpan("left", (0.1, 0.05, 0), t_start_s=0.5, t_end_s=1.0)]
+    right = ContactSpan("right", (0, -0.05, 0), t_start_s=0.0, t_end_s=1.0)
+    with pytest.raises(ParameterError, match="t_start_s"):
+        targets_from_footholds(times, com, [*overlap, right])
+    teleport = [
+        ContactSpan("left", (0, 0.05, 0), t_start_s=0.0, t_end_s=0.5),
+        ContactSpan("left", (0.1, 0.05, 0), t_start_s=0.5, t_end_s=1.0),
+        right,
+    ]
+    with pytest.raises(ParameterError, match="swing"):
+        targets_from_footholds(times, com, teleport)
+    with pytest.raises(ParameterError, match="side"):
+        targets_from_footholds(times, com, [ContactSpan("middle", (0, 0, 0), t_end_s=1.0)])

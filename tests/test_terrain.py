@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from slipplan.errors import ParameterError
-from slipplan.terrain import Box, Flat, FrictionMap, FrictionPatch, Plane
+from slipplan.terrain import Box, Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Steps
 
 FD_STEP_M = 1e-6
 coords = st.floats(-3.0, 3.0, allow_nan=False)
@@ -299,3 +299,198 @@ def test_friction_map_validation():
         FrictionMap(0.5, ("ice",))
     with pytest.raises(ParameterError, match="x_max"):
         FrictionPatch.rectangle("ice", 0.2, 1.0, 1.0, 0.0, 1.0)
+
+
+# ------------------------------------------------------------------------------------ Steps
+STAIRS = Steps([0.2, 0.4, 0.6], [0.0, 0.02, 0.04, 0.06], edge_margin_m=0.01)
+MIXED_STEPS = Steps([-0.5, 0.1, 0.25, 1.0], [0.3, -0.2, 0.5, 0.5, 0.1], edge_margin_m=0.03)
+
+
+@pytest.mark.parametrize("terrain", [STAIRS, MIXED_STEPS])
+def test_steps_numeric_height_is_exact_on_treads(terrain):
+    edges, heights = terrain.edges_x_m, terrain.heights_m
+    lows = np.r_[edges[0] - 5.0, edges]
+    highs = np.r_[edges, edges[-1] + 5.0]
+    rng = np.random.default_rng(1)
+    for lo, hi, z in zip(lows, highs, heights, strict=True):
+        x = rng.uniform(lo, hi, 200)
+        x = x[x < hi]
+        assert np.all(terrain.height(x, rng.uniform(-3, 3, x.size)) == z)
+        assert (
+            float(terrain.height(lo, 0.0)) == z or lo == lows[0]
+        )  # an edge belongs to the tread after it
+    np.testing.assert_array_equal(
+        terrain.normal(edges, 0.0), np.tile([0.0, 0.0, 1.0], (edges.size, 1))
+    )
+
+
+@pytest.mark.parametrize("terrain", [STAIRS, MIXED_STEPS])
+def test_steps_casadi_height_matches_treads_in_foothold_regions(terrain):
+    fn = terrain.height_function()
+    for box in terrain.foothold_regions():
+        lo = box.x_min_m if math.isfinite(box.x_min_m) else box.x_max_m - 2.0
+        hi = box.x_max_m if math.isfinite(box.x_max_m) else box.x_min_m + 2.0
+        x = np.r_[np.linspace(lo, hi, 101), lo, hi]  # the margin itself is the worst case
+        smooth = casadi_eval(fn, x.reshape(1, -1), np.zeros((1, x.size)))
+        assert np.max(np.abs(smooth - box.z_m)) < 1e-9
+        np.testing.assert_array_equal(terrain.height(x, 0.0), box.z_m)
+        normals = np.asarray(terrain.normal_function()(x.reshape(1, -1), 0.0)).T
+        np.testing.assert_allclose(normals, np.tile([0.0, 0.0, 1.0], (x.size, 1)), atol=1e-6)
+
+
+def test_steps_regions_are_treads_minus_margin():
+    regions = STAIRS.foothold_regions()
+    assert [r.z_m for r in regions] == [0.0, 0.02, 0.04, 0.06]
+    assert regions[0].x_min_m == -math.inf and regions[-1].x_max_m == math.inf
+    for box, edge in zip(regions[:-1], STAIRS.edges_x_m, strict=True):
+        assert box.x_max_m == pytest.approx(edge - 0.01)
+    for box, edge in zip(regions[1:], STAIRS.edges_x_m, strict=True):
+        assert box.x_min_m == pytest.approx(edge + 0.01)
+    # no region reaches within the margin of an edge
+    rng = np.random.default_rng(2)
+    for edge in STAIRS.edges_x_m:
+        x = edge + rng.uniform(-0.0099, 0.0099, 100)
+        assert not any(np.any(r.contains(x, 0.0)) for r in regions)
+
+
+@pytest.mark.parametrize("sym", [casadi.SX, casadi.MX])
+def test_steps_smoothed_height_derivative_matches_finite_differences(sym):
+    fn = STAIRS.height_function()
+    for x0 in [0.2, 0.2003, 0.3995, 0.41, 0.55]:  # across and beside the transitions
+        h = 1e-7
+        fd = (float(fn(x0 + h, 0.1)) - float(fn(x0 - h, 0.1))) / (2 * h)
+        jac = casadi_height_jacobian(STAIRS, x0, 0.1, sym)
+        assert jac[0] == pytest.approx(fd, rel=1e-5, abs=1e-7)
+        assert jac[1] == 0.0
+        n = casadi_eval(STAIRS.normal_function(), x0, 0.1)
+        np.testing.assert_allclose(
+            n, np.array([-jac[0], 0.0, 1.0]) / math.hypot(jac[0], 1.0), atol=1e-12
+        )
+
+
+@pytest.mark.parametrize(
+    ("args", "name"),
+    [
+        (([0.4, 0.2], [0, 1, 2]), "edges_x_m"),
+        (([0.2, 0.2], [0, 1, 2]), "edges_x_m"),
+        (([], [0.0]), "edges_x_m"),
+        (([0.2, 0.4], [0, 1]), "heights_m"),
+        (([0.2, 0.4], [0, 1, math.nan]), "heights_m"),
+        (([0.2, 0.3], [0, 1, 2], 0.05), "edge_margin_m"),
+        (([0.2, 0.3], [0, 1, 2], 0.0), "edge_margin_m"),
+    ],
+)
+def test_steps_validation(args, name):
+    with pytest.raises(ParameterError) as info:
+        Steps(*args)
+    assert info.value.name == name
+
+
+# -------------------------------------------------------------------------------- HeightMap
+RNG_GRID = np.random.default_rng(5).normal(scale=0.01, size=(7, 11))
+RANDOM_MAP = HeightMap(RNG_GRID, 0.05, (0.3, -0.2))
+
+
+def smooth_surface(x, y):
+    return 0.02 * np.sin(2.0 * x) * np.cos(3.0 * y) + 0.01 * x
+
+
+def smooth_map():
+    xs = -0.4 + 0.02 * np.arange(81)
+    ys = 0.1 + 0.02 * np.arange(41)
+    xx, yy = np.meshgrid(xs, ys)
+    return HeightMap(smooth_surface(xx, yy), 0.02, (-0.4, 0.1))
+
+
+def interior_points(terrain, n, seed, inset=0.01):
+    x_min, x_max, y_min, y_max = terrain.bounds()
+    rng = np.random.default_rng(seed)
+    return rng.uniform(x_min + inset, x_max - inset, n), rng.uniform(
+        y_min + inset, y_max - inset, n
+    )
+
+
+def test_heightmap_reproduces_grid_values_at_nodes():
+    xx, yy = np.meshgrid(RANDOM_MAP.node_x_m, RANDOM_MAP.node_y_m)
+    np.testing.assert_allclose(RANDOM_MAP.height(xx, yy), RNG_GRID, atol=1e-12)
+    assert RANDOM_MAP.bounds() == pytest.approx((0.3, 0.8, -0.2, 0.1))
+
+
+def test_heightmap_of_a_plane_is_that_plane():
+    plane = Plane(math.radians(12), math.radians(40), 0.05)
+    xs, ys = 0.1 * np.arange(6), -0.3 + 0.1 * np.arange(5)
+    xx, yy = np.meshgrid(xs, ys)
+    terrain = HeightMap(plane.height(xx, yy), 0.1, (0.0, -0.3))
+    x, y = interior_points(terrain, 50, 7, inset=0.0)
+    np.testing.assert_allclose(terrain.height(x, y), plane.height(x, y), atol=1e-12)
+    np.testing.assert_allclose(terrain.normal(x, y), plane.normal(x, y), atol=1e-10)
+
+
+def test_heightmap_interpolates_a_smooth_surface_with_the_right_axes():
+    terrain = smooth_map()  # 81 columns (x) x 41 rows (y): a transposition would be caught
+    x, y = interior_points(terrain, 200, 8)
+    np.testing.assert_allclose(terrain.height(x, y), smooth_surface(x, y), atol=1e-7)
+    h = 1e-6
+    gx = (smooth_surface(x + h, y) - smooth_surface(x - h, y)) / (2 * h)
+    gy = (smooth_surface(x, y + h) - smooth_surface(x, y - h)) / (2 * h)
+    expected = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+    expected /= np.linalg.norm(expected, axis=-1, keepdims=True)
+    np.testing.assert_allclose(terrain.normal(x, y), expected, atol=1e-4)
+
+
+@pytest.mark.parametrize("sym", [casadi.SX, casadi.MX])
+def test_heightmap_casadi_jacobian_matches_finite_differences(sym):
+    x, y = interior_points(RANDOM_MAP, 10, 9)
+    for x0, y0 in zip(x, y, strict=True):
+        jac = casadi_height_jacobian(RANDOM_MAP, x0, y0, sym)
+        np.testing.assert_allclose(jac, fd_gradient(RANDOM_MAP, x0, y0), atol=1e-7)
+
+
+def test_heightmap_normal_is_unit_and_has_a_second_derivative():
+    x, y = interior_points(RANDOM_MAP, 60, 10)
+    check_normal_properties(RANDOM_MAP, x, y)
+    xs, ys = casadi.MX.sym("x"), casadi.MX.sym("y")
+    n = RANDOM_MAP.normal_expr(xs, ys)
+    dn = casadi.Function("dn", [xs, ys], [casadi.jacobian(n, casadi.vertcat(xs, ys))])
+    h = 1e-6
+    for x0, y0 in zip(x[:5], y[:5], strict=True):
+        fd_x = (RANDOM_MAP.normal(x0 + h, y0) - RANDOM_MAP.normal(x0 - h, y0)) / (2 * h)
+        fd_y = (RANDOM_MAP.normal(x0, y0 + h) - RANDOM_MAP.normal(x0, y0 - h)) / (2 * h)
+        np.testing.assert_allclose(np.asarray(dn(x0, y0)), np.c_[fd_x, fd_y], atol=1e-5)
+
+
+@given(u=st.floats(0, 1), v=st.floats(0, 1))
+def test_numeric_and_casadi_agree_at_random_points(u, v):
+    for terrain in (RANDOM_MAP, Plane(0.3, 1.0, 0.2), Flat(-0.1)):
+        x_min, x_max, y_min, y_max = terrain.bounds()
+        x = x_min + u * (x_max - x_min) if math.isfinite(x_min) else 4 * u - 2
+        y = y_min + v * (y_max - y_min) if math.isfinite(y_min) else 4 * v - 2
+        xs, ys = casadi.MX.sym("x"), casadi.MX.sym("y")
+        fn = casadi.Function(
+            "f", [xs, ys], [terrain.height_expr(xs, ys), terrain.normal_expr(xs, ys)]
+        )
+        z, n = fn(x, y)
+        assert float(z) == pytest.approx(float(terrain.height(x, y)), abs=1e-12)
+        np.testing.assert_allclose(np.asarray(n).ravel(), terrain.normal(x, y), atol=1e-12)
+    for box in STAIRS.foothold_regions():
+        x = (
+            box.x_min_m + u * (box.x_max_m - box.x_min_m)
+            if math.isfinite(box.x_max_m - box.x_min_m)
+            else 0.7 + u
+        )
+        if box.x_min_m <= x <= box.x_max_m:
+            assert float(STAIRS.height_expr(x, v)) == pytest.approx(
+                float(STAIRS.height(x, v)), abs=1e-9
+            )
+
+
+def test_heightmap_outside_domain_numeric_refuses_casadi_clamps():
+    with pytest.raises(ParameterError, match=r"x_m=0\.9.*\[0\.3, 0\.8\] m"):
+        RANDOM_MAP.height([0.5, 0.9], 0.0)
+    with pytest.raises(ParameterError, match="y_m"):
+        RANDOM_MAP.normal(0.5, -0.5)
+    assert not RANDOM_MAP.contains(0.9, 0.0) and RANDOM_MAP.contains(0.8, 0.1)
+    assert float(RANDOM_MAP.height_expr(2.0, 0.05)) == pytest.approx(
+        float(RANDOM_MAP.height(0.8, 0.05))
+    )
+    assert RANDOM_MAP.foothold_regions() == [Box(*RANDOM_MAP.bounds())]

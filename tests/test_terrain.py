@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import pickle
+from pathlib import Path
 
 import casadi
 import numpy as np
@@ -10,7 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from slipplan.errors import ParameterError
+from slipplan.errors import DataFileError, ParameterError
 from slipplan.terrain import Box, Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Steps
 
 FD_STEP_M = 1e-6
@@ -494,3 +497,135 @@ def test_heightmap_outside_domain_numeric_refuses_casadi_clamps():
         float(RANDOM_MAP.height(0.8, 0.05))
     )
     assert RANDOM_MAP.foothold_regions() == [Box(*RANDOM_MAP.bounds())]
+
+
+# ------------------------------------------------------------------------------ grid files
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+def write_csv(path, grid):
+    path.write_text("\n".join(",".join(repr(float(v)) for v in row) for row in grid) + "\n")
+    return path
+
+
+def test_heightmap_files_round_trip(tmp_path):
+    csv_path = write_csv(tmp_path / "grid.csv", RNG_GRID)
+    npy_path = tmp_path / "grid.NPY"
+    with npy_path.open("wb") as stream:  # np.save would append ".npy" to this name
+        np.save(stream, RNG_GRID.astype(np.float32))
+    from_csv = HeightMap.from_file(csv_path, 0.05, (0.3, -0.2))
+    from_npy = HeightMap.from_file(npy_path, 0.05, (0.3, -0.2))
+    np.testing.assert_array_equal(from_csv.grid_m, RNG_GRID)
+    np.testing.assert_allclose(from_npy.grid_m, RNG_GRID, atol=1e-8)
+    x, y = interior_points(RANDOM_MAP, 20, 11)
+    np.testing.assert_allclose(from_csv.height(x, y), RANDOM_MAP.height(x, y), atol=1e-15)
+
+
+def test_shipped_rough_heightmap_is_gentle_and_regenerates_exactly(tmp_path):
+    terrain = HeightMap.from_file(PROBLEMS / "rough_heightmap.csv", 0.02, (0.0, -0.5))
+    assert terrain.grid_m.shape == (51, 101)
+    assert terrain.bounds() == pytest.approx((0.0, 2.0, -0.5, 0.5))
+    assert 0.001 < np.max(np.abs(terrain.grid_m)) <= 0.005  # a few mm of bumps
+    x, y = interior_points(terrain, 500, 12, inset=0.0)
+    assert np.all(terrain.normal(x, y)[:, 2] > math.cos(math.radians(5)))  # gentle slopes
+    spec = importlib.util.spec_from_file_location(
+        "make_rough", PROBLEMS / "make_rough_heightmap.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "again.csv"
+    assert module.main(["-o", str(out)]) == 0
+    assert out.read_bytes() == (PROBLEMS / "rough_heightmap.csv").read_bytes()
+    with pytest.raises(SystemExit):
+        module.main(["-o", str(out)])  # refuses to overwrite without --force
+
+
+def bad_file(tmp_path, kind):
+    grid = np.zeros((5, 6))
+    if kind == "nan.csv":
+        path = tmp_path / kind
+        path.write_text("0,0,0,0\n0,nan,0,0\n0,0,0,0\n0,0,0,0\n")
+    elif kind == "inf.npy":
+        grid[2, 3] = np.inf
+        np.save(tmp_path / kind, grid)
+    elif kind == "absurd.csv":
+        grid[4, 1] = 1.0e3
+        write_csv(tmp_path / kind, grid)
+    elif kind == "1d.npy":
+        np.save(tmp_path / kind, np.zeros(20))
+    elif kind == "3d.npy":
+        np.save(tmp_path / kind, np.zeros((4, 4, 4)))
+    elif kind == "small.csv":
+        write_csv(tmp_path / kind, np.zeros((3, 10)))
+    elif kind == "ragged.csv":
+        (tmp_path / kind).write_text("0,0,0,0\n0,0,0\n0,0,0,0\n0,0,0,0\n")
+    elif kind == "text.csv":
+        (tmp_path / kind).write_text("0,0,0,0\n0,zero,0,0\n0,0,0,0\n0,0,0,0\n")
+    elif kind == "empty.csv":
+        (tmp_path / kind).write_text("# only a comment\n\n")
+    elif kind == "object.npy":
+        np.save(tmp_path / kind, np.array([[0.0] * 4] * 3 + [[0.0, 0.0, 0.0, "x"]], dtype=object))
+    elif kind == "pickle.npy":
+        (tmp_path / kind).write_bytes(pickle.dumps({"grid": [[0.0] * 4] * 4}))
+    elif kind == "complex.npy":
+        np.save(tmp_path / kind, np.zeros((4, 4), dtype=complex))
+    elif kind == "large.npy":
+        np.save(tmp_path / kind, np.zeros((4097, 4)))
+    elif kind == "large.csv":
+        (tmp_path / kind).write_text("0,0,0,0\n" * 4097)
+    elif kind == "grid.txt":
+        write_csv(tmp_path / kind, grid)
+    elif kind == "grid.npz":
+        np.savez(tmp_path / kind, grid=grid)
+    return tmp_path / kind
+
+
+@pytest.mark.parametrize(
+    ("kind", "message"),
+    [
+        ("nan.csv", r"row 1, column 1.*finite"),
+        ("inf.npy", r"value inf at row 2, column 3 is invalid: expected finite"),
+        ("absurd.csv", r"value 1000\.0 at row 4, column 1.*\[-100, 100\] m"),
+        ("1d.npy", r"<array shape \(20,\)> is invalid.*2-D"),
+        ("3d.npy", r"shape \(4, 4, 4\).*2-D"),
+        ("small.csv", r"shape \(3, 10\).*between 4 and 4096"),
+        ("ragged.csv", r"line 2: 3 values, expected 4"),
+        ("text.csv", r"line 2: not a number"),
+        ("empty.csv", r"no data rows"),
+        ("object.npy", r"not a plain numeric \.npy"),
+        ("pickle.npy", r"not a plain numeric \.npy"),
+        ("complex.npy", r"dtype complex128.*real numbers"),
+        ("large.npy", r"\(4097, 4\) is too large: at most 4096"),
+        ("large.csv", r"line 4097: grid too large: at most 4096"),
+        ("grid.txt", r"unsupported suffix '\.txt'"),
+        ("grid.npz", r"unsupported suffix '\.npz'"),
+        ("missing.csv", r"no such file"),
+    ],
+)
+def test_bad_grid_files_give_clear_errors(tmp_path, kind, message):
+    path = bad_file(tmp_path, kind)
+    with pytest.raises(DataFileError, match=message) as info:
+        HeightMap.from_file(path, 0.02)
+    assert info.value.path == str(path)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name", "message"),
+    [
+        ({"grid_m": np.zeros((3, 8))}, "grid_m", "between 4 and 4096"),
+        ({"grid_m": np.zeros(16)}, "grid_m", "2-D"),
+        ({"grid_m": np.full((4, 4), np.nan)}, "grid_m", "finite"),
+        ({"grid_m": [["a"] * 4] * 4}, "grid_m", "2-D"),
+        ({"grid_m": np.full((4, 4), -200.0)}, "grid_m", r"\[-100, 100\] m"),
+        ({"resolution_m": 0.0}, "resolution_m", r"\(0, 10\] m"),
+        ({"resolution_m": math.inf}, "resolution_m", "finite"),
+        ({"origin_m": (0.0,)}, "origin_m", r"\(\.\.\., 2\)"),
+        ({"origin_m": (0.0, math.nan)}, "origin_m", "finite"),
+    ],
+)
+def test_heightmap_parameter_validation(kwargs, name, message):
+    args = {"grid_m": np.zeros((4, 4)), "resolution_m": 0.1, "origin_m": (0.0, 0.0)} | kwargs
+    with pytest.raises(ParameterError, match=message) as info:
+        HeightMap(**args)
+    assert info.value.name == name

@@ -61,7 +61,7 @@ class HeightMap(Terrain):
             raise ParameterError("grid_m", grid_m, "a 2-D (ny, nx) array of heights") from exc
         problem = _grid_problem(grid)
         if problem is not None:
-            raise ParameterError("grid_m", problem[0], problem[1])
+            raise ParameterError("grid_m", problem[0], problem[1], problem[2])
         self._init(grid, resolution_m, origin_m)
 
     def _init(self, grid: NDArray, resolution_m: float, origin_m: Any) -> None:
@@ -103,7 +103,9 @@ class HeightMap(Terrain):
         grid = _read_npy(path) if suffix == ".npy" else _read_csv(path)
         problem = _grid_problem(grid)
         if problem is not None:
-            raise DataFileError(str(path), f"grid {problem[0]} is invalid: expected {problem[1]}")
+            value, valid, where = problem
+            at = f" at {where}" if where else ""
+            raise DataFileError(str(path), f"grid value {value}{at} is invalid: expected {valid}")
         terrain = cls.__new__(cls)
         terrain._init(grid, resolution_m, origin_m)
         return terrain
@@ -175,27 +177,23 @@ class HeightMap(Terrain):
         return self._spline(casadi.vertcat(xc, yc))
 
 
-def _grid_problem(grid: NDArray) -> tuple[str, str] | None:
-    """``(value, valid)`` describing what is wrong with a grid, or ``None`` if it is fine."""
+def _grid_problem(grid: NDArray) -> tuple[Any, str, str | None] | None:
+    """``(value, valid, where)`` describing what is wrong with a grid, ``None`` if it is fine."""
     if grid.ndim != 2:
-        return f"of shape {grid.shape}", "a 2-D (ny, nx) array of heights"
+        return f"<array shape {grid.shape}>", "a 2-D (ny, nx) array of heights", None
     ny, nx = grid.shape
     if not (MIN_NODES <= ny <= MAX_NODES and MIN_NODES <= nx <= MAX_NODES):
-        return (
-            f"of shape ({ny}, {nx})",
-            f"between {MIN_NODES} and {MAX_NODES} nodes per axis (rows y, columns x)",
-        )
+        valid = f"between {MIN_NODES} and {MAX_NODES} nodes per axis (rows y, columns x)"
+        return f"<array shape ({ny}, {nx})>", valid, None
     finite = np.isfinite(grid)
     if not np.all(finite):
         iy, ix = np.argwhere(~finite)[0]
-        return f"value {grid[iy, ix]} at row {iy}, column {ix}", "finite heights (no NaN or inf)"
+        return float(grid[iy, ix]), "finite heights (no NaN or inf)", f"row {iy}, column {ix}"
     absurd = np.abs(grid) > MAX_ABS_HEIGHT_M
     if np.any(absurd):
         iy, ix = np.argwhere(absurd)[0]
-        return (
-            f"value {grid[iy, ix]:g} at row {iy}, column {ix}",
-            f"heights within [-{MAX_ABS_HEIGHT_M:g}, {MAX_ABS_HEIGHT_M:g}] m",
-        )
+        valid = f"heights within [-{MAX_ABS_HEIGHT_M:g}, {MAX_ABS_HEIGHT_M:g}] m"
+        return float(grid[iy, ix]), valid, f"row {iy}, column {ix}"
     return None
 
 
@@ -203,8 +201,15 @@ def _read_npy(path: Path) -> NDArray:
     """Load a ``.npy`` grid without pickle, checking shape and dtype before reading it all."""
     try:
         mapped = np.load(path, mmap_mode="r", allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
-        raise DataFileError(str(path), f"not a plain numeric .npy array ({exc})") from exc
+    except OSError as exc:
+        raise DataFileError(str(path), f"cannot read the file ({exc})") from exc
+    except (ValueError, EOFError) as exc:
+        # numpy's own message invites loading pickles unsafely; grid files are data, not code
+        raise DataFileError(
+            str(path),
+            "not a plain numeric .npy array (corrupt, pickled or object data is refused; save "
+            "the grid with numpy.save of a float array)",
+        ) from exc
     if not isinstance(mapped, np.ndarray):
         raise DataFileError(str(path), "not a single .npy array (an .npz archive?)")
     if mapped.dtype.kind not in "iuf":

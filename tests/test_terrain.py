@@ -629,3 +629,14 @@ def test_heightmap_parameter_validation(kwargs, name, message):
     with pytest.raises(ParameterError, match=message) as info:
         HeightMap(**args)
     assert info.value.name == name
+
+
+def test_reprs_tell_different_terrains_apart():
+    """Caches key on repr: terrains that differ must not share one (the planner relies on it)."""
+    other = RNG_GRID.copy()
+    other[3, 4] += 1e-6
+    a, b = HeightMap(RNG_GRID, 0.05, (0.3, -0.2)), HeightMap(other, 0.05, (0.3, -0.2))
+    assert repr(a) == repr(RANDOM_MAP) and repr(a) != repr(b)
+    assert repr(Steps([0.2], [0.0, 0.02])) != repr(Steps([0.2], [0.0, 0.03]))
+    assert repr(Plane(0.1, 0.2)) != repr(Plane(0.1, 0.2 + 1e-12))
+    assert repr(Flat(0.0)) != repr(Flat(1e-9))

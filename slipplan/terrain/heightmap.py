@@ -13,6 +13,7 @@ files are read with ``allow_pickle=False``.
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 from typing import Any
 
@@ -136,8 +137,13 @@ class HeightMap(Terrain):
         return self._ys.copy()
 
     def __repr__(self) -> str:
+        """Names the grid by shape and content digest: equal reprs mean equal height maps."""
         ny, nx = self._grid.shape
-        return f"HeightMap(<{ny}x{nx} grid>, resolution_m={self._res!r}, origin_m={self._origin!r})"
+        digest = hashlib.sha256(self._grid.tobytes()).hexdigest()[:16]
+        return (
+            f"HeightMap(<{ny}x{nx} grid sha256:{digest}>, resolution_m={self._res!r}, "
+            f"origin_m={self._origin!r})"
+        )
 
     def bounds(self) -> tuple[float, float, float, float]:
         """The rectangle spanned by the nodes (m)."""

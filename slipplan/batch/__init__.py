@@ -1,0 +1,47 @@
+"""Batch gait generation: many problems (or a sweep over mu x slope x step count) in parallel.
+
+A :class:`Job` names one problem file, optionally with overrides (``mu``, ``slope_deg``,
+``steps``) applied to the loaded problem with :func:`dataclasses.replace`. :func:`run_batch`
+runs every job in worker processes, each into its own folder ``out_dir/<job name>/``, and writes
+``summary.csv`` and ``summary.md`` (job, outcome, reason, times) into ``out_dir``.
+
+Outcomes: ``solved-verified``; ``slipped`` (planned, but the verification found a slip);
+``infeasible`` (:class:`~slipplan.errors.PlanInfeasible`); ``failed`` (any other error, with its
+type and message); ``interrupted`` (not finished: Ctrl-C or a worker process that died).
+
+Resuming: a finished job writes ``done.json`` into its folder, atomically and last, holding the
+outcome and a fingerprint of its input (the problem file's SHA-256 and the overrides). Running
+the same batch again skips every job whose marker is present, matches its input and lists
+outputs that all exist, and re-runs the others (with ``force`` for their own left-over folder).
+Only deterministic outcomes get a marker: verified, slipped and every
+:class:`~slipplan.errors.SlipplanError`. An unexpected exception (a bug, a full disk) is
+recorded in the summary and in ``<job>/error.txt`` but gets no marker, so a resume retries it.
+Interrupted jobs get no marker either.
+
+Worker processes use the ``spawn`` start method: casadi, IPOPT and placo hold threads and
+native state that a forked child must not inherit, and ``spawn`` behaves the same on Linux,
+macOS and Windows. Each worker exits at once on SIGINT (Ctrl-C reaches the whole process group),
+leaving no marker; the parent then cancels the pending jobs, writes the summary of what finished
+and re-raises :class:`KeyboardInterrupt`.
+"""
+
+from slipplan.batch.engine import (
+    BatchSummary,
+    JobRecord,
+    Outcome,
+    default_workers,
+    run_batch,
+)
+from slipplan.batch.jobs import SWEEP_KEYS, Job, apply_overrides, expand_sweep
+
+__all__ = [
+    "SWEEP_KEYS",
+    "BatchSummary",
+    "Job",
+    "JobRecord",
+    "Outcome",
+    "apply_overrides",
+    "default_workers",
+    "expand_sweep",
+    "run_batch",
+]

@@ -1,0 +1,259 @@
+"""The batch engine: jobs in spawned worker processes, done markers, resume (internal)."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import pickle
+import signal
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any, TextIO
+
+from slipplan.batch.jobs import Job
+from slipplan.batch.report import (
+    BatchSummary,
+    JobRecord,
+    Outcome,
+    Progress,
+    one_line,
+    write_atomic,
+    write_summary,
+)
+from slipplan.errors import OutputExists, ParameterError, PlanInfeasible, SlipplanError
+
+_MANIFEST = "batch.json"
+_DONE = "done.json"
+
+
+def default_workers() -> int:
+    """``min(2, number of CPUs this process may use)``."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cpus = os.cpu_count() or 1
+    return max(1, min(2, cpus))
+
+
+def run_batch(
+    jobs: Sequence[Job],
+    out_dir: str | os.PathLike[str],
+    *,
+    workers: int | None = None,
+    job_fn: Callable[..., Any] | None = None,
+    force: bool = False,
+    progress: bool | TextIO = True,
+) -> BatchSummary:
+    """Run jobs in parallel worker processes, one folder each, and write the summary table.
+
+    Args:
+        jobs: The jobs; names must be unique.
+        out_dir: Batch output folder. Created if absent; if it exists it must be empty or an
+            earlier batch folder (holding ``batch.json``), unless ``force``.
+        workers: Worker processes (default :func:`default_workers`).
+        job_fn: ``job_fn(problem, job_dir, *, force, progress=None)`` returning an object with
+            ``.verified``, ``.status``, ``.timings_s`` and ``.outputs`` (default:
+            :func:`slipplan.pipeline.run`). It must be picklable (a module-level function);
+            ``problem`` is the problem file's path for jobs without overrides, else the
+            modified Problem.
+        force: Re-run every job, even those with a valid ``done.json``.
+        progress: True: a progress bar on stderr (one line per finished job when stderr is
+            not a terminal); False: silent; or a text stream to write to.
+
+    Raises:
+        OutputExists: ``out_dir`` holds files of something else than a batch, without ``force``.
+        ParameterError: Duplicate job names, ``workers`` < 1, or an unpicklable ``job_fn``.
+        KeyboardInterrupt: After writing the summary of the jobs that finished.
+    """
+    jobs = list(jobs)
+    names = [job.name for job in jobs]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise ParameterError("jobs", dupes, "unique job names")
+    workers = default_workers() if workers is None else workers
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError("workers", workers, "an integer >= 1")
+    try:
+        pickle.dumps(job_fn)
+    except (pickle.PicklingError, AttributeError, TypeError) as exc:
+        raise ParameterError("job_fn", job_fn, "a picklable, module-level function") from exc
+    out = Path(out_dir)
+    _prepare_out_dir(out, jobs, force)
+    records: dict[str, JobRecord] = {}
+    todo: list[Job] = []
+    for job in jobs:
+        earlier = None if force else _read_done(out / job.name, job)
+        if earlier is None:
+            todo.append(job)
+        else:
+            records[job.name] = earlier
+    bar = Progress(len(jobs), progress)
+    for job in jobs:
+        if job.name in records:
+            bar.finished(records[job.name])
+    try:
+        if todo:
+            _run_pool(todo, out, job_fn, force, min(workers, len(todo)), records, bar)
+    except KeyboardInterrupt:
+        _fill_interrupted(jobs, records, "interrupted (Ctrl-C)")
+        bar.close()
+        write_summary(out, jobs, records)
+        raise
+    bar.close()
+    return write_summary(out, jobs, records)
+
+
+def _prepare_out_dir(out: Path, jobs: Sequence[Job], force: bool) -> None:
+    manifest = out / _MANIFEST
+    if out.exists() and not out.is_dir():
+        raise OutputExists(str(out))
+    if out.is_dir() and any(out.iterdir()) and not manifest.is_file() and not force:
+        raise OutputExists(str(out))
+    out.mkdir(parents=True, exist_ok=True)
+    text = json.dumps(
+        {
+            "jobs": [
+                {"name": j.name, "problem": str(j.problem_path), "overrides": dict(j.overrides)}
+                for j in jobs
+            ]
+        },
+        indent=2,
+    )
+    write_atomic(manifest, text + "\n")
+
+
+def _read_done(job_dir: Path, job: Job) -> JobRecord | None:
+    """The record of an earlier, complete run of ``job``, or None when it must run again."""
+    try:
+        data = json.loads((job_dir / _DONE).read_text(encoding="utf-8"))
+        if data["fingerprint"] != job.fingerprint():
+            return None
+        outputs = {str(k): str(v) for k, v in data["outputs"].items()}
+        if not all((job_dir / p).exists() for p in outputs.values()):
+            return None
+        return JobRecord(
+            job.name,
+            Outcome(data["outcome"]),
+            str(data["reason"]),
+            str(data["error_type"]),
+            float(data["wall_s"]),
+            {str(k): float(v) for k, v in data["timings_s"].items()},
+            outputs,
+            resumed=True,
+        )
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def _run_pool(
+    todo: list[Job],
+    out: Path,
+    job_fn: Any,
+    force: bool,
+    workers: int,
+    records: dict[str, JobRecord],
+    bar: Progress,
+) -> None:
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
+    try:
+        pending: dict[Future[JobRecord], Job] = {}
+        for job in todo:
+            job_force = force or (out / job.name).exists()
+            pending[pool.submit(_run_job, job, out / job.name, job_fn, job_force)] = job
+        while pending:
+            done, _ = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
+            bar.tick()
+            for future in sorted(done, key=lambda f: pending[f].name):
+                job = pending.pop(future)
+                try:
+                    record = future.result()
+                except BrokenProcessPool:
+                    record = JobRecord(job.name, Outcome.INTERRUPTED, "a worker process died")
+                records[job.name] = record
+                bar.finished(record)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _worker_init() -> None:
+    """Worker start-up: leave at once on Ctrl-C, writing nothing more (no done marker)."""
+    signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
+
+
+def _run_job(job: Job, job_dir: Path, job_fn: Any, force: bool) -> JobRecord:
+    """Worker side of one job: run it, classify the outcome, write ``done.json`` last."""
+    start = time.perf_counter()
+    error_type, timings, outputs, reason = "", {}, {}, ""
+    try:
+        if job_fn is None:
+            from slipplan.pipeline import run as job_fn
+        problem = job.load() if job.overrides else job.problem_path
+        result = job_fn(problem, job_dir, force=force, progress=None)
+        timings = {str(k): float(v) for k, v in dict(result.timings_s).items()}
+        outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
+        if result.verified:
+            outcome = Outcome.VERIFIED
+        elif result.status == "slipped":
+            outcome = Outcome.SLIPPED
+            reason = str(getattr(result, "reason", "") or "the verification found a slip")
+        else:
+            outcome, reason = Outcome.FAILED, f"unexpected status {result.status!r}"
+    except PlanInfeasible as exc:
+        outcome, error_type, reason = Outcome.INFEASIBLE, type(exc).__name__, str(exc)
+    except SlipplanError as exc:
+        outcome, error_type, reason = Outcome.FAILED, type(exc).__name__, str(exc)
+    except Exception as exc:  # any bug in a job must not stop the batch: record it, no marker
+        record = JobRecord(
+            job.name,
+            Outcome.FAILED,
+            one_line(exc),
+            type(exc).__name__,
+            time.perf_counter() - start,
+        )
+        job_dir.mkdir(parents=True, exist_ok=True)
+        (job_dir / "error.txt").write_text(traceback.format_exc(), encoding="utf-8")
+        (job_dir / _DONE).unlink(missing_ok=True)
+        return record
+    record = JobRecord(
+        job.name,
+        outcome,
+        one_line(reason),
+        error_type,
+        time.perf_counter() - start,
+        timings,
+        outputs,
+    )
+    job_dir.mkdir(parents=True, exist_ok=True)
+    (job_dir / "error.txt").unlink(missing_ok=True)
+    marker = {
+        "job": job.name,
+        "problem": str(job.problem_path),
+        "overrides": dict(job.overrides),
+        "fingerprint": job.fingerprint(),
+        "outcome": outcome.value,
+        "reason": record.reason,
+        "error_type": error_type,
+        "wall_s": record.wall_s,
+        "timings_s": timings,
+        "outputs": outputs,
+    }
+    write_atomic(job_dir / _DONE, json.dumps(marker, indent=2) + "\n")
+    return record
+
+
+def _relative(path: Path, base: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(base.resolve()))
+    except ValueError:
+        return str(path)
+
+
+def _fill_interrupted(jobs: Iterable[Job], records: dict[str, JobRecord], reason: str) -> None:
+    for job in jobs:
+        records.setdefault(job.name, JobRecord(job.name, Outcome.INTERRUPTED, reason))

@@ -1,0 +1,310 @@
+"""Batch runs: sweep expansion, the parallel engine, failure isolation, resume and interruption.
+
+The engine tests use a real, cheap job function (:func:`standing_job`): can a rigid robot
+stand still on an inclined plane of the team's terrain family (:class:`slipplan.terrain.Plane`),
+and does it still stick under a horizontal push? It follows the job-function interface of
+``slipplan.pipeline.run`` (problem, out_dir, force, progress) and writes its own output file,
+so the tests count the calls by the files it leaves behind. Worker processes are spawned, so
+it must be a module-level function of this (importable) module.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import time
+import tomllib
+import uuid
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from slipplan.batch import Job, Outcome, expand_sweep, run_batch
+from slipplan.errors import OutputExists, ParameterError, PlanInfeasible, ProblemFileError
+
+G_MPS2 = 9.81
+REPO = Path(__file__).resolve().parents[1]
+
+
+# --- a real, cheap job function -----------------------------------------------------------------
+
+
+def standing_job(problem: Path, out_dir: Path, *, force: bool = False, progress: object = None):
+    """Static standing on a plane: the friction demand tan(slope) against mu, then a push.
+
+    Problem keys: mu, slope_deg, push_mps2 (horizontal acceleration of the verification),
+    calls_dir (where each call leaves a file), and the test hooks interrupt_once / exit_once
+    (raise KeyboardInterrupt / kill the worker on the job's first call).
+    """
+    from slipplan.terrain import Plane
+
+    data = tomllib.loads(Path(problem).read_text(encoding="utf-8"))
+    calls = Path(data["calls_dir"])
+    first_call = not any(calls.glob(f"{out_dir.name}--*"))
+    (calls / f"{out_dir.name}--{uuid.uuid4().hex}").write_text(str(os.getpid()))
+    if data.get("interrupt_once") and first_call:
+        raise KeyboardInterrupt
+    if data.get("exit_once") and first_call:
+        os._exit(3)
+    mu = float(data["mu"])  # mu = "wood" makes this a genuine unexpected ValueError
+    start = time.perf_counter()
+    slope_rad = math.radians(float(data["slope_deg"]))
+    normal = Plane(slope_rad).normal(0.0, 0.0)
+    weight = (0.0, 0.0, -G_MPS2)  # per unit mass; the ground pushes back with -weight
+    f_n = -sum(w * n for w, n in zip(weight, normal, strict=True))
+    f_t = math.sqrt(max(G_MPS2**2 - f_n**2, 0.0))
+    out_dir.mkdir(parents=True, exist_ok=force)
+    result = out_dir / "result.json"
+    result.write_text(json.dumps({"ratio": f_t / f_n, "mu": mu}))
+    if f_t / f_n >= mu:
+        raise PlanInfeasible("precheck", "friction_cone", f"tan(slope)={f_t / f_n:.3f} >= mu")
+    push = float(data.get("push_mps2", 0.0))  # along the downhill direction, worst case
+    pushed = (f_t + push * math.cos(slope_rad)) / (f_n - push * math.sin(slope_rad))
+    timings = {"plan": time.perf_counter() - start, "verify": 0.0}
+    verified = 0 < pushed < mu
+    return SimpleNamespace(
+        verified=verified,
+        status="verified" if verified else "slipped",
+        timings_s=timings,
+        outputs={"result": result},
+    )
+
+
+def write_problem(folder: Path, name: str, **values: object) -> Path:
+    calls = folder / "calls"
+    calls.mkdir(exist_ok=True)
+    values.setdefault("calls_dir", str(calls))
+    lines = [f"{k} = {json.dumps(v)}" for k, v in values.items()]
+    path = folder / f"{name}.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def calls(folder: Path, job: str) -> int:
+    return len(list((folder / "calls").glob(f"{job}--*")))
+
+
+def read_summary(out: Path) -> dict[str, dict[str, str]]:
+    with (out / "summary.csv").open(newline="") as handle:
+        return {row["job"]: row for row in csv.DictReader(handle)}
+
+
+# --- sweep expansion ------------------------------------------------------------------------------
+
+
+def write_sweep(folder: Path, text: str, base: str = "base.toml") -> Path:
+    (folder / base).write_text("# a base problem\n")
+    path = folder / "sweep.toml"
+    path.write_text(text)
+    return path
+
+
+def test_sweep_is_the_cartesian_product_in_file_order(tmp_path: Path) -> None:
+    sweep = write_sweep(
+        tmp_path,
+        'base = "base.toml"\nmu = [0.5, 0.25, 0.9]\nslope_deg = [10, -2.5]\nsteps = [8, 2]\n',
+    )
+    jobs = expand_sweep(sweep)
+    assert len(jobs) == 3 * 2 * 2
+    assert [dict(j.overrides) for j in jobs][:3] == [
+        {"mu": 0.5, "slope_deg": 10.0, "steps": 8},
+        {"mu": 0.5, "slope_deg": 10.0, "steps": 2},
+        {"mu": 0.5, "slope_deg": -2.5, "steps": 8},
+    ]
+    names = [j.name for j in jobs]
+    assert names[0] == "mu0.50_slope+10_steps8"
+    assert names[3] == "mu0.50_slope-2.5_steps2"
+    assert names[-1] == "mu0.90_slope-2.5_steps2"
+    assert len(set(names)) == len(names)
+    assert all(set(n) <= set("abcdefghijklmnopqrstuvwxyz0123456789._+-") for n in names)
+    assert {j.problem_path for j in jobs} == {tmp_path / "base.toml"}
+    assert expand_sweep(sweep) == jobs  # deterministic
+
+
+def test_sweep_names_keep_every_value_apart(tmp_path: Path) -> None:
+    sweep = write_sweep(tmp_path, 'base = "base.toml"\nmu = [0.25, 0.255, 1]\nslope_deg = [-0.0]\n')
+    names = [j.name for j in expand_sweep(sweep)]
+    assert names == ["mu0.25_slope+0", "mu0.255_slope+0", "mu1.00_slope+0"]
+
+
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ('base = "base.toml"\nmu = [0.5]\nfriction = [0.5]\n', "friction"),
+        ("mu = [0.5]\n", "base"),
+        ('base = "missing.toml"\nmu = [0.5]\n', "base"),
+        ('base = "base.toml"\n', ""),
+        ('base = "base.toml"\nmu = []\n', "mu"),
+        ('base = "base.toml"\nmu = 0.5\n', "mu"),
+        ('base = "base.toml"\nmu = [0.5, 0.0]\n', "mu[1]"),
+        ('base = "base.toml"\nmu = [true]\n', "mu[0]"),
+        ('base = "base.toml"\nmu = [0.5, 0.5]\n', "mu"),
+        ('base = "base.toml"\nslope_deg = [90]\n', "slope_deg[0]"),
+        ('base = "base.toml"\nsteps = [2.5]\n', "steps[0]"),
+        ('base = "base.toml"\nsteps = [0]\n', "steps[0]"),
+        ('base = "base.toml"\nmu = [0.5\n', ""),
+    ],
+)
+def test_bad_sweep_files_name_the_file_and_key(tmp_path: Path, text: str, key: str) -> None:
+    sweep = write_sweep(tmp_path, text)
+    with pytest.raises(ProblemFileError) as info:
+        expand_sweep(sweep)
+    assert info.value.path == str(sweep)
+    assert info.value.key == key
+
+
+def test_job_names_must_be_filesystem_safe() -> None:
+    for bad in ["", "../up", "a/b", "summary.csv", ".hidden", "x" * 101, "sp ace"]:
+        with pytest.raises(ParameterError):
+            Job(bad, Path("p.toml"))
+    assert Job.from_file("/some/dir/flat wood.v2.toml").name == "flat_wood.v2"
+
+
+# --- the engine -----------------------------------------------------------------------------------
+
+
+def test_two_jobs_one_folder_each_and_a_summary(tmp_path: Path) -> None:
+    wood = write_problem(tmp_path, "wood", mu=0.5, slope_deg=10.0)
+    ice = write_problem(tmp_path, "ice", mu=0.25, slope_deg=20.0)  # tan 20 deg = 0.36 > 0.25
+    pushed = write_problem(tmp_path, "pushed", mu=0.5, slope_deg=10.0, push_mps2=4.0)
+    out = tmp_path / "out"
+    stream = io.StringIO()
+    jobs = [Job.from_file(p) for p in (wood, ice, pushed)]
+    summary = run_batch(jobs, out, workers=2, job_fn=standing_job, progress=stream)
+    by_name = {r.name: r for r in summary.records}
+    assert [r.name for r in summary.records] == ["wood", "ice", "pushed"]
+    assert by_name["wood"].outcome is Outcome.VERIFIED
+    assert by_name["ice"].outcome is Outcome.INFEASIBLE
+    assert by_name["ice"].error_type == "PlanInfeasible"
+    assert "friction_cone" in by_name["ice"].reason
+    # (sin 10 + 4/g cos 10) / (cos 10 - 4/g sin 10) = 0.629 > 0.5: the push makes it slip
+    assert by_name["pushed"].outcome is Outcome.SLIPPED
+    assert not summary.all_verified
+    for name in ("wood", "ice", "pushed"):
+        ratio = json.loads((out / name / "result.json").read_text())["ratio"]
+        assert ratio == pytest.approx(math.tan(math.radians(10 if name != "ice" else 20)))
+        done = json.loads((out / name / "done.json").read_text())
+        assert done["outcome"] == by_name[name].outcome.value
+    table = read_summary(out)
+    assert {n: row["outcome"] for n, row in table.items()} == {
+        "wood": "solved-verified",
+        "ice": "infeasible",
+        "pushed": "slipped",
+    }
+    assert float(table["wood"]["wall_s"]) > 0 and table["wood"]["plan_s"] != ""
+    md = (out / "summary.md").read_text()
+    assert "| wood | solved-verified |" in md and "| ice | infeasible |" in md
+    lines = stream.getvalue().splitlines()  # not a terminal: one line per finished job
+    assert len(lines) == 3 and all(line.startswith("batch [") for line in lines)
+
+
+def test_a_failing_job_is_recorded_and_never_stops_the_others(tmp_path: Path) -> None:
+    jobs = [
+        Job.from_file(write_problem(tmp_path, "broken", mu="wood", slope_deg=0.0)),
+        Job.from_file(write_problem(tmp_path, "a", mu=0.5, slope_deg=5.0)),
+        Job.from_file(write_problem(tmp_path, "b", mu=0.9, slope_deg=5.0)),
+    ]
+    out = tmp_path / "out"
+    summary = run_batch(jobs, out, workers=1, job_fn=standing_job, progress=False)
+    outcomes = {r.name: r.outcome for r in summary.records}
+    assert outcomes == {"broken": Outcome.FAILED, "a": Outcome.VERIFIED, "b": Outcome.VERIFIED}
+    broken = summary.records[0]
+    assert broken.error_type == "ValueError" and "wood" in broken.reason
+    assert "ValueError" in (out / "broken" / "error.txt").read_text()
+    assert not (out / "broken" / "done.json").exists()  # unexpected errors are retried
+    assert read_summary(out)["broken"]["error_type"] == "ValueError"
+
+
+def test_resume_skips_completed_jobs_and_reruns_changed_ones(tmp_path: Path) -> None:
+    wood = write_problem(tmp_path, "wood", mu=0.5, slope_deg=10.0)
+    ice = write_problem(tmp_path, "ice", mu=0.25, slope_deg=20.0)
+    jobs = [Job.from_file(wood), Job.from_file(ice)]
+    out = tmp_path / "out"
+    run_batch(jobs, out, workers=2, job_fn=standing_job, progress=False)
+    again = run_batch(jobs, out, workers=2, job_fn=standing_job, progress=False)
+    assert (calls(tmp_path, "wood"), calls(tmp_path, "ice")) == (1, 1)
+    assert all(r.resumed for r in again.records)
+    assert [r.outcome for r in again.records] == [Outcome.VERIFIED, Outcome.INFEASIBLE]
+    assert read_summary(out)["ice"]["resumed"] == "yes"
+    # an edited problem file is a new job; a deleted output makes a job incomplete
+    write_problem(tmp_path, "ice", mu=0.5, slope_deg=20.0)
+    (out / "wood" / "result.json").unlink()
+    third = run_batch(jobs, out, workers=2, job_fn=standing_job, progress=False)
+    assert (calls(tmp_path, "wood"), calls(tmp_path, "ice")) == (2, 2)
+    assert [r.outcome for r in third.records] == [Outcome.VERIFIED, Outcome.VERIFIED]
+    run_batch(jobs, out, workers=2, job_fn=standing_job, progress=False, force=True)
+    assert (calls(tmp_path, "wood"), calls(tmp_path, "ice")) == (3, 3)
+
+
+def test_an_interrupted_run_leaves_no_marker_and_resumes_only_unfinished_jobs(
+    tmp_path: Path,
+) -> None:
+    names = ["a", "b", "c"]
+    problems = {
+        "a": write_problem(tmp_path, "a", mu=0.5, slope_deg=5.0),
+        "b": write_problem(tmp_path, "b", mu=0.5, slope_deg=5.0, interrupt_once=True),
+        "c": write_problem(tmp_path, "c", mu=0.5, slope_deg=5.0),
+    }
+    jobs = [Job.from_file(problems[n]) for n in names]
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        run_batch(jobs, out, workers=1, job_fn=standing_job, progress=False)
+    assert not (out / "b" / "done.json").exists()
+    assert read_summary(out)["b"]["outcome"] == "interrupted"
+    finished = {n for n in names if (out / n / "done.json").exists()}
+    assert "a" in finished  # ran before b on the single worker
+    summary = run_batch(jobs, out, workers=1, job_fn=standing_job, progress=False)
+    assert summary.all_verified
+    assert {r.name for r in summary.records if r.resumed} == finished
+    assert [calls(tmp_path, n) for n in names] == [1, 2, 1]  # every job completed exactly once
+
+
+def test_a_killed_worker_interrupts_its_jobs_and_resume_reruns_them(tmp_path: Path) -> None:
+    jobs = [
+        Job.from_file(write_problem(tmp_path, "killed", mu=0.5, slope_deg=5.0, exit_once=True)),
+        Job.from_file(write_problem(tmp_path, "other", mu=0.5, slope_deg=5.0)),
+    ]
+    out = tmp_path / "out"
+    summary = run_batch(jobs, out, workers=1, job_fn=standing_job, progress=False)
+    assert summary.records[0].outcome is Outcome.INTERRUPTED
+    assert not (out / "killed" / "done.json").exists()
+    resumed = run_batch(jobs, out, workers=1, job_fn=standing_job, progress=False)
+    assert resumed.all_verified
+    assert calls(tmp_path, "killed") == 2
+    assert calls(tmp_path, "other") == 1  # never completed twice
+
+
+def test_bad_batches_are_refused(tmp_path: Path) -> None:
+    problem = write_problem(tmp_path, "wood", mu=0.5, slope_deg=0.0)
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("a user's file")
+    with pytest.raises(OutputExists):
+        run_batch([Job.from_file(problem)], foreign, job_fn=standing_job, progress=False)
+    assert (foreign / "notes.txt").read_text() == "a user's file"
+    with pytest.raises(ParameterError, match="jobs"):
+        run_batch([Job.from_file(problem)] * 2, tmp_path / "o", job_fn=standing_job)
+    with pytest.raises(ParameterError, match="workers"):
+        run_batch([Job.from_file(problem)], tmp_path / "o", workers=0, job_fn=standing_job)
+    with pytest.raises(ParameterError, match="job_fn"):
+        run_batch([Job.from_file(problem)], tmp_path / "o", job_fn=lambda *a, **k: None)
+
+
+# --- the command ----------------------------------------------------------------------------------
+
+
+def test_command_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from slipplan.cli import main
+
+    assert main(["batch", str(tmp_path / "missing.toml"), "-o", str(tmp_path / "o")]) == 2
+    assert "missing.toml" in capsys.readouterr().err
+    assert main(["batch", "-o", str(tmp_path / "o")]) == 2
+    sweep = write_sweep(tmp_path, 'base = "base.toml"\nmu = [0.5]\nfrction = [1]\n')
+    assert main(["batch", "--sweep", str(sweep), "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "frction" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()

@@ -427,6 +427,11 @@ def test_heightmap_of_a_plane_is_that_plane():
     x, y = interior_points(terrain, 50, 7, inset=0.0)
     np.testing.assert_allclose(terrain.height(x, y), plane.height(x, y), atol=1e-12)
     np.testing.assert_allclose(terrain.normal(x, y), plane.normal(x, y), atol=1e-10)
+    # on the domain's edges and corners too (where an NLP bound may hold a foothold)
+    x = np.array([0.0, 0.5, 0.0, 0.5, 0.25, 0.25, 0.0, 0.5])
+    y = np.array([-0.3, -0.3, 0.1, 0.1, -0.3, 0.1, -0.05, -0.05])
+    np.testing.assert_allclose(terrain.normal(x, y), plane.normal(x, y), atol=1e-10)
+    np.testing.assert_allclose(terrain.height(x, y), plane.height(x, y), atol=1e-12)
 
 
 def test_heightmap_interpolates_a_smooth_surface_with_the_right_axes():

@@ -178,9 +178,16 @@ class HeightMap(Terrain):
 
     def _height_sym(self, x: casadi.SX, y: casadi.SX) -> casadi.SX:
         x_min, x_max, y_min, y_max = self.bounds()
-        xc = casadi.fmin(casadi.fmax(x, x_min), x_max)
-        yc = casadi.fmin(casadi.fmax(y, y_min), y_max)
-        return self._spline(casadi.vertcat(xc, yc))
+        return self._spline(casadi.vertcat(_clamp(x, x_min, x_max), _clamp(y, y_min, y_max)))
+
+
+def _clamp(value: casadi.SX, low: float, high: float) -> casadi.SX:
+    """Clamp to ``[low, high]``, passing ``value`` through (derivative 1) on the bounds too.
+
+    ``fmin``/``fmax`` would halve the derivative at a tie, i.e. halve the slope, and so tilt
+    the normal, of a foothold lying exactly on the domain's edge (an active NLP bound).
+    """
+    return casadi.if_else(value < low, low, casadi.if_else(value > high, high, value))
 
 
 def _grid_problem(grid: NDArray) -> tuple[Any, str, str | None] | None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import os
@@ -187,9 +188,30 @@ def _worker_init() -> None:
 
 
 def _run_job(job: Job, job_dir: Path, job_fn: Any, force: bool) -> JobRecord:
-    """Worker side of one job: run it, classify the outcome, write ``done.json`` last."""
+    """Worker side of one job; the only place that catches any ``Exception``.
+
+    A job that raises something outside the SlipplanError family (a bug, a full disk) is
+    recorded as failed with its type and message, its traceback goes to ``error.txt``, and it
+    gets no done marker. KeyboardInterrupt and SystemExit are not caught: they end the batch.
+    """
     start = time.perf_counter()
-    error_type, timings, outputs, reason = "", {}, {}, ""
+    try:
+        return _execute(job, job_dir, job_fn, force, start)
+    except Exception as exc:  # any bug in a job must not stop the batch: record it, no marker
+        with contextlib.suppress(OSError):
+            (job_dir / _DONE).unlink(missing_ok=True)
+            job_dir.mkdir(parents=True, exist_ok=True)
+            (job_dir / "error.txt").write_text(traceback.format_exc(), encoding="utf-8")
+        wall_s = time.perf_counter() - start
+        return JobRecord(job.name, Outcome.FAILED, one_line(exc), type(exc).__name__, wall_s)
+
+
+def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) -> JobRecord:
+    """Run one job, classify its outcome and write ``done.json`` last."""
+    fingerprint = job.fingerprint()  # of the input as it is when the job starts
+    error_type, reason = "", ""
+    timings: dict[str, float] = {}
+    outputs: dict[str, str] = {}
     try:
         if job_fn is None:
             from slipplan.pipeline import run as job_fn
@@ -208,38 +230,19 @@ def _run_job(job: Job, job_dir: Path, job_fn: Any, force: bool) -> JobRecord:
         outcome, error_type, reason = Outcome.INFEASIBLE, type(exc).__name__, str(exc)
     except SlipplanError as exc:
         outcome, error_type, reason = Outcome.FAILED, type(exc).__name__, str(exc)
-    except Exception as exc:  # any bug in a job must not stop the batch: record it, no marker
-        record = JobRecord(
-            job.name,
-            Outcome.FAILED,
-            one_line(exc),
-            type(exc).__name__,
-            time.perf_counter() - start,
-        )
-        job_dir.mkdir(parents=True, exist_ok=True)
-        (job_dir / "error.txt").write_text(traceback.format_exc(), encoding="utf-8")
-        (job_dir / _DONE).unlink(missing_ok=True)
-        return record
-    record = JobRecord(
-        job.name,
-        outcome,
-        one_line(reason),
-        error_type,
-        time.perf_counter() - start,
-        timings,
-        outputs,
-    )
+    wall_s = time.perf_counter() - start
+    record = JobRecord(job.name, outcome, one_line(reason), error_type, wall_s, timings, outputs)
     job_dir.mkdir(parents=True, exist_ok=True)
     (job_dir / "error.txt").unlink(missing_ok=True)
     marker = {
         "job": job.name,
         "problem": str(job.problem_path),
         "overrides": dict(job.overrides),
-        "fingerprint": job.fingerprint(),
+        "fingerprint": fingerprint,
         "outcome": outcome.value,
         "reason": record.reason,
         "error_type": error_type,
-        "wall_s": record.wall_s,
+        "wall_s": wall_s,
         "timings_s": timings,
         "outputs": outputs,
     }

@@ -645,3 +645,17 @@ def test_reprs_tell_different_terrains_apart():
     assert repr(Steps([0.2], [0.0, 0.02])) != repr(Steps([0.2], [0.0, 0.03]))
     assert repr(Plane(0.1, 0.2)) != repr(Plane(0.1, 0.2 + 1e-12))
     assert repr(Flat(0.0)) != repr(Flat(1e-9))
+
+
+def test_terrains_compare_by_value_and_pickle():
+    terrains = [Flat(0.1), Plane(0.2, 0.3), STAIRS, RANDOM_MAP]
+    for terrain in terrains:
+        terrain.normal_function()  # a cached casadi Function must not break pickling
+        copy = pickle.loads(pickle.dumps(terrain))
+        assert copy == terrain and hash(copy) == hash(terrain)
+        x, y = interior_points(RANDOM_MAP, 5, 13)
+        np.testing.assert_array_equal(copy.height(x, y), terrain.height(x, y))
+        np.testing.assert_array_equal(copy.normal(x, y), terrain.normal(x, y))
+    assert Flat(0.0) != Plane(0.0) and Flat(0.0) == Flat(0.0) and Flat(0.0) != 0.0
+    assert HeightMap(RNG_GRID, 0.05) != HeightMap(RNG_GRID, 0.05, (0.0, 1e-9))
+    assert pickle.loads(pickle.dumps(MIXED)) == MIXED

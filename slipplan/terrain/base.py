@@ -96,7 +96,8 @@ def unit_normal_from_gradient(dz_dx: NDArray, dz_dy: NDArray) -> NDArray:
 class Terrain(abc.ABC):
     """A height field ``z = h(x, y)`` with its surface normal, numerically and in CasADi.
 
-    Subclasses implement :meth:`height`, :meth:`normal`, :meth:`bounds`,
+    Subclasses implement ``__repr__`` (naming every parameter: equality and hashing use it),
+    :meth:`height`, :meth:`normal`, :meth:`bounds`,
     :meth:`foothold_regions` and :meth:`_height_sym` (the smooth height on CasADi SX symbols);
     the normal expression follows from the gradient of :meth:`_height_sym` unless a subclass
     overrides :meth:`_normal_sym`.
@@ -107,6 +108,16 @@ class Terrain(abc.ABC):
 
     _height_fn: casadi.Function | None = None
     _normal_fn: casadi.Function | None = None
+
+    # -------------------------------------------------------------------- value semantics
+    def __eq__(self, other: object) -> bool:
+        """Terrains are equal when they are of one type with one ``repr`` (all parameters)."""
+        if not isinstance(other, Terrain):
+            return NotImplemented
+        return type(self) is type(other) and repr(self) == repr(other)
+
+    def __hash__(self) -> int:
+        return hash((type(self).__name__, repr(self)))
 
     # ----------------------------------------------------------------- numeric interface
     @abc.abstractmethod

@@ -272,9 +272,9 @@ def test_regions_for_box():
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
-        ({"name": "ice", "mu": 0.0, "polygon_m": L_SHAPE}, "mu"),
-        ({"name": "ice", "mu": math.inf, "polygon_m": L_SHAPE}, "mu"),
-        ({"name": "ice", "mu": -0.3, "polygon_m": L_SHAPE}, "mu"),
+        ({"name": "ice", "mu": 0.0, "polygon_m": L_SHAPE}, "ice.mu"),
+        ({"name": "ice", "mu": math.inf, "polygon_m": L_SHAPE}, "ice.mu"),
+        ({"name": "ice", "mu": -0.3, "polygon_m": L_SHAPE}, "ice.mu"),
         ({"name": "ice", "mu": 0.3, "polygon_m": ((0, 0), (1, 0))}, "ice.polygon_m"),
         ({"name": "ice", "mu": 0.3, "polygon_m": ((0, 0), (1, 0), (2, 0))}, "ice.polygon_m"),
         (

@@ -46,7 +46,8 @@ class FrictionPatch:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError("name", self.name, "a non-empty string")
-        object.__setattr__(self, "mu", check_scalar("mu", self.mu, 0.0, low_inclusive=False))
+        mu = check_scalar(f"{self.name}.mu", self.mu, 0.0, low_inclusive=False)
+        object.__setattr__(self, "mu", mu)
         vertices = as_float_array(f"{self.name}.polygon_m", self.polygon_m, (None, 2))
         if vertices.ndim != 2 or len(vertices) < 3:
             raise ParameterError(

@@ -103,9 +103,14 @@ def run_batch(
     except KeyboardInterrupt:
         _fill_interrupted(jobs, records, "interrupted (Ctrl-C)")
         bar.close()
+        unfinished = sum(r.outcome is Outcome.INTERRUPTED for r in records.values())
+        bar.note(f"batch interrupted: {unfinished} job(s) unfinished; run again to resume")
         write_summary(out, jobs, records)
         raise
     bar.close()
+    unfinished = sum(r.outcome is Outcome.INTERRUPTED for r in records.values())
+    if unfinished:
+        bar.note(f"batch: a worker process died; {unfinished} job(s) unfinished; run again")
     return write_summary(out, jobs, records)
 
 

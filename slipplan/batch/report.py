@@ -174,6 +174,12 @@ class Progress:
         )
         self.stream.flush()
 
+    def note(self, text: str) -> None:
+        """One line of text on its own (not counted)."""
+        if self.stream is not None:
+            self.stream.write(f"{text}\n")
+            self.stream.flush()
+
     def close(self) -> None:
         """End the bar's line."""
         if self.stream is not None and self.tty:

@@ -1,0 +1,255 @@
+"""The result of planning: :class:`Plan` (COM, footholds, forces, margins), sampling and JSON.
+
+Between knots the COM follows the planner's model exactly: constant acceleration over each
+interval (``com_acc_mps2[k]`` on ``[t_k, t_k+1]``), so :meth:`Plan.sample` integrates it in
+closed form. ``plan.json`` keeps every field but the problem itself (it records the problem
+file's path) and the solver's raw solution.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from slipplan._validate import as_float_array
+from slipplan.errors import DataFileError
+from slipplan.problem import SIDES, Problem
+
+PLAN_FORMAT = "slipplan.plan/1"
+
+
+@dataclass(frozen=True)
+class Foothold:
+    """One foot placement.
+
+    Attributes:
+        side: ``"left"`` or ``"right"``.
+        position_m: (x, y, z) on the terrain (m).
+        mu: Coefficient of friction of the surface there (the true mu at the position).
+        normal: Unit surface normal there.
+        t_start_s: First time the foot stands here (s).
+        t_end_s: Last time the foot stands here (s).
+    """
+
+    side: str
+    position_m: tuple[float, float, float]
+    mu: float
+    normal: tuple[float, float, float]
+    t_start_s: float
+    t_end_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class PlanSample:
+    """The plan at given times (arrays with the shape of the times in front)."""
+
+    t_s: np.ndarray
+    com_m: np.ndarray
+    com_vel_mps: np.ndarray
+    com_acc_mps2: np.ndarray
+    contact: dict[str, np.ndarray]
+
+
+@dataclass(frozen=True, eq=False)
+class SolverState:
+    """The solver's raw primal-dual solution (for warm starts); not saved to JSON."""
+
+    key: tuple
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A solved, re-checked plan.
+
+    Attributes:
+        times_s: Knot times (N,), s.
+        com_m: COM positions (N, 3), m.
+        com_vel_mps: COM velocities (N, 3), m/s.
+        com_acc_mps2: COM acceleration on each interval, the last row the final one (N, 3).
+        footholds: Foot placements in time order (the two start feet first).
+        forces_n: Ground reaction on the robot per side, (N, 3), N, zero out of contact.
+        utilisation: Friction utilisation ``|f_t| / (mu f_n)`` per side, (N,), with ``mu``
+            the true mu under the foot; NaN out of contact.
+        status: Solver return status.
+        iterations: Solver iterations.
+        timings: ``build_s``, ``solve_s``, ``recheck_s`` (s).
+        residuals: Largest violation per constraint block at the solution.
+        objective: Objective value.
+        problem: The problem (``None`` for a plan read from JSON whose file is gone).
+        solver_state: Raw solution for warm starts (``None`` after JSON).
+    """
+
+    times_s: np.ndarray
+    com_m: np.ndarray
+    com_vel_mps: np.ndarray
+    com_acc_mps2: np.ndarray
+    footholds: tuple[Foothold, ...]
+    forces_n: dict[str, np.ndarray]
+    utilisation: dict[str, np.ndarray]
+    status: str
+    iterations: int
+    timings: dict[str, float]
+    residuals: dict[str, float]
+    objective: float = math.nan
+    problem: Problem | None = field(default=None, compare=False, repr=False)
+    solver_state: SolverState | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def duration_s(self) -> float:
+        """Total duration (s)."""
+        return float(self.times_s[-1])
+
+    @property
+    def max_utilisation(self) -> float:
+        """Largest friction utilisation over the plan."""
+        values = np.concatenate([u[np.isfinite(u)] for u in self.utilisation.values()])
+        return float(values.max()) if values.size else 0.0
+
+    def step_lengths_m(self) -> np.ndarray:
+        """Forward (x) distance of each placed foot ahead of the other foot when it lands (m)."""
+        lengths = []
+        current = {f.side: f for f in self.footholds[:2]}
+        for f in self.footholds[2:]:
+            other = current["right" if f.side == "left" else "left"]
+            lengths.append(f.position_m[0] - other.position_m[0])
+            current[f.side] = f
+        return np.array(lengths)
+
+    def in_contact(self, side: str, t_s: Any) -> np.ndarray:
+        """Whether ``side`` stands on a foothold at times ``t_s``."""
+        t = np.asarray(t_s, dtype=float)
+        out = np.zeros(t.shape, dtype=bool)
+        for f in self.footholds:
+            if f.side == side:
+                out |= (t >= f.t_start_s - 1e-12) & (t <= f.t_end_s + 1e-12)
+        return out
+
+    def sample(self, t_s: Any) -> PlanSample:
+        """COM position, velocity, acceleration and contacts at times ``t_s`` (s, clipped to
+        ``[0, duration]``), exact for the planner's piecewise-constant acceleration."""
+        t = np.clip(as_float_array("t_s", t_s), 0.0, self.duration_s)
+        k = np.clip(np.searchsorted(self.times_s, t, side="right") - 1, 0, len(self.times_s) - 2)
+        tau = (t - self.times_s[k])[..., None]
+        a = self.com_acc_mps2[k]
+        v = self.com_vel_mps[k] + a * tau
+        c = self.com_m[k] + self.com_vel_mps[k] * tau + 0.5 * a * tau**2
+        contact = {side: self.in_contact(side, t) for side in SIDES}
+        return PlanSample(t, c, v, a, contact)
+
+    # --------------------------------------------------------------------- JSON
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dictionary (lists of floats, SI units)."""
+        source = self.problem.source if self.problem is not None else None
+        return {
+            "format": PLAN_FORMAT,
+            "problem_file": str(source) if source is not None else None,
+            "problem_name": self.problem.name if self.problem is not None else None,
+            "times": self.times_s.tolist(),
+            "com": self.com_m.tolist(),
+            "com_vel": self.com_vel_mps.tolist(),
+            "com_acc": self.com_acc_mps2.tolist(),
+            "footholds": [
+                {
+                    "side": f.side,
+                    "position": list(f.position_m),
+                    "mu": f.mu,
+                    "normal": list(f.normal),
+                    "t_start": f.t_start_s,
+                    "t_end": f.t_end_s,
+                }
+                for f in self.footholds
+            ],
+            "forces": {side: self.forces_n[side].tolist() for side in SIDES},
+            "utilisation": {
+                side: [None if not math.isfinite(u) else u for u in self.utilisation[side]]
+                for side in SIDES
+            },
+            "status": self.status,
+            "iterations": self.iterations,
+            "timings": self.timings,
+            "residuals": self.residuals,
+            "objective": self.objective,
+        }
+
+    def to_json(self, path: str | Path) -> Path:
+        """Write ``plan.json`` to ``path``; returns the path."""
+        path = Path(path)
+        path.write_text(json.dumps(self.to_dict(), indent=1) + "\n", encoding="utf-8")
+        return path
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> Plan:
+        """Read a plan written by :meth:`to_json`.
+
+        Raises:
+            DataFileError: Unreadable file, not a plan, or malformed fields.
+        """
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise DataFileError(str(path), f"cannot read a plan: {exc}") from exc
+        if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
+            raise DataFileError(str(path), f"not a slipplan plan (format {PLAN_FORMAT!r})")
+        try:
+            return cls._from_dict(data)
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise DataFileError(str(path), f"malformed plan field: {exc!r}") from exc
+
+    @classmethod
+    def _from_dict(cls, data: dict[str, Any]) -> Plan:
+        times = np.asarray(data["times"], dtype=float)
+        n = len(times)
+
+        def rows(value: Any) -> np.ndarray:
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != (n, 3):
+                raise ValueError(f"expected {n} x 3 values, got shape {arr.shape}")
+            return arr
+
+        footholds = tuple(
+            Foothold(
+                side=str(f["side"]),
+                position_m=tuple(float(v) for v in f["position"]),  # type: ignore[arg-type]
+                mu=float(f["mu"]),
+                normal=tuple(float(v) for v in f["normal"]),  # type: ignore[arg-type]
+                t_start_s=float(f["t_start"]),
+                t_end_s=float(f["t_end"]),
+            )
+            for f in data["footholds"]
+        )
+        if any(f.side not in SIDES for f in footholds):
+            raise ValueError("foothold side must be 'left' or 'right'")
+        problem = None
+        source = data.get("problem_file")
+        if source and Path(source).is_file():
+            from slipplan.problem import load_problem
+
+            problem = load_problem(source)
+        util = {
+            side: np.array([math.nan if u is None else float(u) for u in data["utilisation"][side]])
+            for side in SIDES
+        }
+        return cls(
+            times_s=times,
+            com_m=rows(data["com"]),
+            com_vel_mps=rows(data["com_vel"]),
+            com_acc_mps2=rows(data["com_acc"]),
+            footholds=footholds,
+            forces_n={side: rows(data["forces"][side]) for side in SIDES},
+            utilisation=util,
+            status=str(data["status"]),
+            iterations=int(data["iterations"]),
+            timings={k: float(v) for k, v in data["timings"].items()},
+            residuals={k: float(v) for k, v in data["residuals"].items()},
+            objective=float(data.get("objective", math.nan)),
+            problem=problem,
+        )

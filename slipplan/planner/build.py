@@ -1,0 +1,322 @@
+"""Build the planning NLP: ``build_nlp(problem) -> Nlp`` (pure; the symbolic part is cached).
+
+The NLP is written in labelled sections (variables, objective, dynamics, path constraints,
+boundary conditions, initial guess). Every number of the problem enters either through the
+parameter vector ``p`` or through the bounds, so problems that share a structure (step count,
+knots, friction model, terrain, options) share one solver: it is built once and re-solved.
+
+Units and scalings: COM in m, velocities in m/s. Leg-axis forces are ``f_i = m w_i (c - foot_i)``
+with ``w_i >= 0`` in 1/s^2; cone forces are ``f_i = m g u_i`` with ``u_i`` dimensionless. Objective
+terms: goal ``|c_N,xy - goal|^2`` (m^2), effort ``sum dt |a|^2 / g^2``, smoothness
+``sum |a_k+1 - a_k|^2 / g^2``, COM height ``sum dt ((z - z_feet - h_nom) / h_nom)^2``, margin
+``-s``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi
+import numpy as np
+
+from slipplan.planner import physics
+from slipplan.planner.guess import initial_guess
+from slipplan.planner.layout import Constraints, Layout
+from slipplan.planner.schedule import Schedule, make_schedule
+from slipplan.problem import SIDES, Problem
+
+#: Constraint blocks, in report order.
+BLOCKS = (
+    "dynamics",
+    "boundary",
+    "leg_length",
+    "unilateral",
+    "friction_cone",
+    "moment",
+    "step_limits",
+    "terrain_contact",
+    "foothold_regions",
+)
+
+
+@dataclass
+class Structure:
+    """The symbolic NLP shared by every problem of one structure (cached, with its solvers)."""
+
+    key: tuple
+    schedule: Schedule
+    x: Layout
+    p: Layout
+    g: Constraints
+    nlp: dict[str, casadi.SX]
+    outputs: casadi.Function
+    g_function: casadi.Function
+    build_s: float
+    solvers: dict[tuple, casadi.Function] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Nlp:
+    """One problem's NLP: the cached structure and this problem's numbers.
+
+    Attributes:
+        problem: The problem.
+        structure: The symbolic NLP (shared, cached).
+        x0, lbx, ubx: Initial guess and variable bounds.
+        lbg, ubg: Constraint bounds.
+        p: Parameter values.
+        foothold_mu: The (conservative) mu of each foothold used in the cone constraints.
+        build_s: Time to build (s): the symbolic structure when it was not cached, plus numbers.
+        cached: Whether the structure came from the cache.
+    """
+
+    problem: Problem
+    structure: Structure
+    x0: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    p: np.ndarray
+    foothold_mu: np.ndarray
+    build_s: float
+    cached: bool
+
+    @property
+    def schedule(self) -> Schedule:
+        """The contact schedule."""
+        return self.structure.schedule
+
+
+_CACHE: dict[tuple, Structure] = {}
+
+
+def _terrain_key(terrain: Any) -> Any:
+    """Terrains with value-like reprs are keyed by them, others by identity."""
+    text = repr(terrain)
+    return text if " at 0x" not in text else terrain
+
+
+def structure_key(problem: Problem, n_steps: int) -> tuple:
+    """What fixes the symbolic NLP of ``problem`` with ``n_steps`` steps."""
+    t = problem.timing
+    return (
+        n_steps,
+        problem.steps.first_side,
+        round(t.single_support_s / t.knot_dt_s),
+        round(t.double_support_s / t.knot_dt_s),
+        t.free,
+        problem.model.kind,
+        problem.solver.maximise_margin,
+        _terrain_key(problem.terrain),
+    )
+
+
+def build_nlp(problem: Problem, n_steps: int | None = None) -> Nlp:
+    """The NLP of ``problem`` (``n_steps`` overrides the problem's step count)."""
+    start = time.perf_counter()
+    steps = n_steps if n_steps is not None else (problem.steps.count or problem.steps.max_count)
+    key = structure_key(problem, int(steps))
+    cached = key in _CACHE
+    if not cached:
+        _CACHE[key] = _build_structure(problem, int(steps), key)
+    structure = _CACHE[key]
+    numbers = initial_guess(problem, structure)
+    lbg, ubg = structure.g.bounds(numbers.bounds)
+    return Nlp(
+        problem=problem,
+        structure=structure,
+        x0=numbers.x0,
+        lbx=numbers.lbx,
+        ubx=numbers.ubx,
+        lbg=lbg,
+        ubg=ubg,
+        p=numbers.p,
+        foothold_mu=numbers.foothold_mu,
+        build_s=time.perf_counter() - start,
+        cached=cached,
+    )
+
+
+def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
+    start = time.perf_counter()
+    sched = make_schedule(n_steps, problem.steps.first_side, problem.timing)
+    cone_model = problem.model.kind == "cone"
+    n = sched.n_intervals
+    n_fh = sched.n_footholds
+    n_phase = len(sched.phase_kinds)
+
+    # ------------------------------------------------------------------ variables
+    x = Layout("x")
+    com = x.add("com", 3, n + 1)
+    vel = x.add("vel", 3, n + 1)
+    force = x.add("force", 6 if cone_model else 2, n + 1)
+    steps = x.add("footholds", 3, n_steps)
+    durations = x.add("durations", n_phase) if problem.timing.free else None
+    margin = x.add("margin", 1) if problem.solver.maximise_margin else None
+
+    # ----------------------------------------------------------------- parameters
+    p = Layout("p")
+    start_feet = p.add("start_feet", 3, 2)
+    start_normals = p.add("start_normals", 3, 2)
+    mu = p.add("mu", n_fh)
+    com0 = p.add("com0", 3)
+    goal = p.add("goal", 2)
+    weights = p.add("weights", 5)
+    gravity = p.add("gravity", 1)
+    hip = p.add("hip_offset", 3)
+    leg_scale = p.add("leg_scale", 1)
+    h_nom = p.add("com_height", 1)
+    safety = p.add("safety_factor", 1)
+    fixed_durations = p.add("durations", n_phase)
+
+    phase_s = durations if durations is not None else fixed_durations
+    dts = [
+        phase_s[int(sched.knot_phase[k])] / sched.phase_knots[sched.knot_phase[k]] for k in range(n)
+    ]
+    height = problem.terrain.height_function()
+    normal_fn = problem.terrain.normal_function()
+    feet = [start_feet[:, 0], start_feet[:, 1]] + [steps[:, j] for j in range(n_steps)]
+    normals = [start_normals[:, 0], start_normals[:, 1]] + [
+        normal_fn(steps[0, j], steps[1, j]) for j in range(n_steps)
+    ]
+    offsets = [hip, hip * casadi.DM([1.0, -1.0, 1.0])]
+    mu_eff = mu / safety
+    if margin is not None:
+        mu_eff = mu_eff * (1 - margin)
+    ez = casadi.DM([0.0, 0.0, 1.0])
+
+    def stance(k: int) -> list[tuple[int, int]]:
+        return [
+            (s, int(sched.knot_foothold[k, s])) for s in (0, 1) if sched.knot_foothold[k, s] >= 0
+        ]
+
+    def side_force(k: int, s: int) -> casadi.SX:
+        """Force on the robot from side ``s`` at knot ``k`` divided by the mass (m/s^2)."""
+        fh = int(sched.knot_foothold[k, s])
+        if cone_model:
+            return gravity * force[3 * s : 3 * s + 3, k]
+        return force[s, k] * (com[:, k] - feet[fh])
+
+    acc = [
+        sum((side_force(k, s) for s, _ in stance(k)), casadi.SX.zeros(3)) - gravity * ez
+        for k in range(n + 1)
+    ]
+
+    # ------------------------------------------------------------------ objective
+    w_goal, w_effort, w_smooth, w_height, w_margin = (weights[i] for i in range(5))
+    objective = w_goal * casadi.sumsqr(com[:2, n] - goal)
+    for k in range(n):
+        objective += w_effort * dts[k] * casadi.sumsqr(acc[k]) / gravity**2
+        if cone_model:
+            objective += w_effort * dts[k] * casadi.sumsqr(force[:, k])
+        z_feet = sum(feet[fh][2] for _, fh in stance(k)) / len(stance(k))
+        objective += w_height * dts[k] * ((com[2, k] - z_feet - h_nom) / h_nom) ** 2
+        if k + 1 < n:
+            objective += w_smooth * casadi.sumsqr(acc[k + 1] - acc[k]) / gravity**2
+    if margin is not None:
+        objective -= w_margin * margin
+
+    g = Constraints()
+    # ------------------------------------------------------------------- dynamics
+    step_fn = physics.dynamics_step()
+    for k in range(n):
+        c_next, v_next = step_fn(com[:, k], vel[:, k], acc[k], dts[k])
+        g.add(
+            "dynamics",
+            casadi.vertcat(com[:, k + 1] - c_next, vel[:, k + 1] - v_next),
+            f"knot {k}",
+            0.0,
+            0.0,
+        )
+
+    # ----------------------------------------------------------- path constraints
+    leg_fn, axis_fn, cone_fn, moment_fn = (
+        physics.leg_length_sq(),
+        physics.cone_leg_axis(),
+        physics.cone_force(),
+        physics.moment(),
+    )
+    for k in range(n + 1):
+        for s, fh in stance(k):
+            label = f"knot {k} {SIDES[s]} foot (foothold {fh})"
+            length_sq = leg_fn(com[:, k], offsets[s], feet[fh]) / leg_scale**2
+            g.add("leg_length", length_sq, label, ("leg_min_sq", 0), ("leg_max_sq", 0))
+            if cone_model:
+                along, cone = cone_fn(force[3 * s : 3 * s + 3, k], normals[fh], mu_eff[fh])
+            else:
+                along, cone = axis_fn(com[:, k], feet[fh], normals[fh], mu_eff[fh], leg_scale)
+            g.add("unilateral", along, label, 0.0, math.inf)
+            g.add("friction_cone", cone, label, 0.0, math.inf)
+        if cone_model:
+            total = sum(
+                (
+                    moment_fn(com[:, k], feet[fh], force[3 * s : 3 * s + 3, k])
+                    for s, fh in stance(k)
+                ),
+                casadi.SX.zeros(3),
+            )
+            g.add("moment", total, f"knot {k}", 0.0, 0.0)
+
+    for j in range(n_steps):
+        side = SIDES.index(sched.step_sides[j])
+        landing = int(np.flatnonzero(sched.knot_foothold[:, side] == 2 + j)[0])
+        other = int(sched.knot_foothold[landing, 1 - side])
+        d = steps[:, j] - feet[other]
+        label = f"step {j + 1} ({SIDES[side]})"
+        lateral = d[1] if side == 0 else -d[1]
+        g.add("step_limits", d[0], label + " length", ("step_x_lo", 0), ("step_x_hi", 0))
+        g.add("step_limits", lateral, label + " width", ("step_y_lo", 0), ("step_y_hi", 0))
+        g.add("step_limits", d[2], label + " height", ("step_z_lo", 0), ("step_z_hi", 0))
+        g.add("terrain_contact", steps[2, j] - height(steps[0, j], steps[1, j]), label, 0.0, 0.0)
+        g.add("foothold_regions", steps[0, j], label + " x", ("region_x_lo", j), ("region_x_hi", j))
+        g.add("foothold_regions", steps[1, j], label + " y", ("region_y_lo", j), ("region_y_hi", j))
+
+    # -------------------------------------------------------- boundary conditions
+    g.add("boundary", com[:, 0] - com0, "initial COM", 0.0, 0.0)
+    g.add("boundary", vel[:, 0], "initial velocity", 0.0, 0.0)
+    g.add("boundary", vel[:, n], "final velocity", 0.0, 0.0)
+    g.add("boundary", acc[n], "final acceleration (static end)", 0.0, 0.0)
+
+    # --------------------------------------------------------------- outputs
+    xv, pv, gv = x.vector(), p.vector(), g.vector()
+    mass_forces = [
+        casadi.horzcat(
+            *[
+                (side_force(k, s) if sched.knot_foothold[k, s] >= 0 else casadi.SX.zeros(3))
+                for k in range(n + 1)
+            ]
+        )
+        for s in (0, 1)
+    ]
+    outputs = casadi.Function(
+        "plan_outputs",
+        [xv, pv],
+        [
+            com,
+            vel,
+            casadi.horzcat(*acc),
+            mass_forces[0],
+            mass_forces[1],
+            casadi.horzcat(*feet),
+            casadi.horzcat(*normals),
+            casadi.vertcat(*[phase_s[i] for i in range(n_phase)]),
+        ],
+        ["x", "p"],
+        [
+            "com",
+            "vel",
+            "acc",
+            "left_force_per_kg",
+            "right_force_per_kg",
+            "feet",
+            "normals",
+            "durations",
+        ],
+    )
+    nlp = {"x": xv, "p": pv, "f": objective, "g": gv}
+    g_function = casadi.Function("constraints", [xv, pv], [gv], ["x", "p"], ["g"])
+    return Structure(key, sched, x, p, g, nlp, outputs, g_function, time.perf_counter() - start)

@@ -1,0 +1,211 @@
+"""The numbers of one problem's NLP: initial guess, bounds, parameters, foothold regions and mu.
+
+Initial guess: footholds evenly spaced from the start stance to the goal (step ``j`` of ``n``
+lands ``j / (n - 1)`` of the way, keeping its side's lateral offset, so the last two steps end
+side by side at the goal), on the terrain; the COM moves
+linearly in time from its start to the goal at the nominal height above the stance feet; the
+forces carry the weight, shared by the stance feet.
+
+Foothold regions and mu (conservative, documented in the README): each foothold must stay in
+the square of half-size ``solver.foothold_search_m`` around its guess, intersected with the
+terrain's foothold region (stair tread) nearest to that guess. Its mu is the friction map's
+:meth:`~slipplan.terrain.FrictionMap.min_mu_within` over the disc that covers that square, so
+wherever the foothold lands inside its square the true mu is at least the one planned with.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from slipplan.errors import PlanInfeasible
+from slipplan.problem import Problem
+
+if TYPE_CHECKING:
+    from slipplan.planner.build import Structure
+
+#: Stand-in for an unbounded variable bound, as IPOPT reads it (its nlp_upper_bound_inf).
+UNBOUNDED = math.inf
+
+
+@dataclass(frozen=True)
+class Numbers:
+    """Numeric data of one NLP."""
+
+    x0: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    p: np.ndarray
+    bounds: dict[str, np.ndarray]
+    foothold_mu: np.ndarray
+
+
+def start_feet(problem: Problem) -> np.ndarray:
+    """Start feet (x, y, z), shape (2, 3) (left, right), m."""
+    xy = np.array([problem.start.left_m, problem.start.right_m], dtype=float)
+    z = problem.terrain.height(xy[:, 0], xy[:, 1])
+    return np.column_stack([xy, z])
+
+
+def start_com(problem: Problem) -> np.ndarray:
+    """Initial COM (m): given, or above the feet's midpoint at the nominal height."""
+    if problem.start.com_m is not None:
+        return np.asarray(problem.start.com_m, dtype=float)
+    mid = start_feet(problem).mean(axis=0)
+    return mid + np.array([0.0, 0.0, problem.nominal_com_height_m])
+
+
+def _region_box(problem: Problem, x: float, y: float) -> tuple[float, ...]:
+    """Search box (x_lo, x_hi, y_lo, y_hi) around the guess ``(x, y)`` moved into the nearest
+    foothold region, clipped to that region, and the moved guess (gx, gy)."""
+    best: tuple[float, float, float, Any] | None = None
+    for box in problem.terrain.foothold_regions():
+        cx = min(max(x, box.x_min_m), box.x_max_m)
+        cy = min(max(y, box.y_min_m), box.y_max_m)
+        dist = math.hypot(cx - x, cy - y)
+        if best is None or dist < best[0]:
+            best = (dist, cx, cy, box)
+    if best is None:
+        raise PlanInfeasible("precheck", "foothold_regions", "the terrain has no foothold region")
+    _, gx, gy, box = best
+    half = problem.solver.foothold_search_m if problem.friction.patches else math.inf
+    x_lo, x_hi = max(gx - half, box.x_min_m), min(gx + half, box.x_max_m)
+    y_lo, y_hi = max(gy - half, box.y_min_m), min(gy + half, box.y_max_m)
+    return x_lo, x_hi, y_lo, y_hi, gx, gy
+
+
+def safe_stride_m(problem: Problem) -> float:
+    """A step length (m) the guess may use: within the step limits and, from the paper's
+    conclusion, short enough for the lowest mu near the path (double support with the COM
+    midway at 90 % of the longest leg: ``2 h tan(arctan(mu / safety))``)."""
+    feet0 = start_feet(problem)
+    mid0 = feet0[:, :2].mean(axis=0)
+    goal = np.asarray(problem.goal.position_m, dtype=float)
+    points = mid0 + np.linspace(0.0, 1.0, 21)[:, None] * (goal - mid0)
+    mu = float(np.min(problem.friction.min_mu_within(points[:, 0], points[:, 1], 0.1)))
+    h = 0.9 * problem.robot.leg_max_m
+    width = float(abs(feet0[0, 1] - feet0[1, 1]))
+    reach = 2.0 * h * mu / problem.model.safety_factor
+    length = math.sqrt(max(reach**2 - width**2, 0.0))
+    return max(min(0.8 * problem.limits.length_max_m, 0.8 * length), 0.01)
+
+
+def initial_guess(problem: Problem, structure: Structure) -> Numbers:
+    """Initial guess, bounds and parameters of ``problem`` for ``structure``."""
+    sched = structure.schedule
+    xl, pl = structure.x, structure.p
+    n = sched.n_intervals
+    robot = problem.robot
+    g0 = robot.gravity_mps2
+    h_nom = problem.nominal_com_height_m
+    feet0 = start_feet(problem)
+    com0 = start_com(problem)
+    goal = np.asarray(problem.goal.position_m, dtype=float)
+    n_steps = sched.n_steps
+
+    # --------------------------------------------------------------- footholds
+    mid0 = feet0[:, :2].mean(axis=0)
+    travel = goal - mid0
+    stride = safe_stride_m(problem) * max(n_steps - 1, 1)
+    if np.linalg.norm(travel) > stride:
+        travel *= stride / np.linalg.norm(travel)
+    feet = np.zeros((sched.n_footholds, 3))
+    feet[:2] = feet0
+    boxes = np.zeros((n_steps, 4))
+    for j in range(n_steps):
+        side = 0 if sched.step_sides[j] == "left" else 1
+        frac = min((j + 1) / max(n_steps - 1, 1), 1.0)  # the last two steps end at the goal
+        x, y = feet0[side, :2] + frac * travel
+        x_lo, x_hi, y_lo, y_hi, gx, gy = _region_box(problem, float(x), float(y))
+        boxes[j] = (x_lo, x_hi, y_lo, y_hi)
+        feet[2 + j, :2] = (gx, gy)
+    feet[2:, 2] = problem.terrain.height(feet[2:, 0], feet[2:, 1])
+    radius = problem.solver.foothold_search_m * math.sqrt(2.0)
+    mu = np.empty(sched.n_footholds)
+    mu[:2] = problem.friction.min_mu_within(feet0[:, 0], feet0[:, 1], 0.0)
+    if n_steps:
+        mu[2:] = problem.friction.min_mu_within(feet[2:, 0], feet[2:, 1], radius)
+
+    # ------------------------------------------------------------- COM and forces
+    durations = sched.phase_durations(problem.timing)
+    times = sched.knot_times(durations)
+    frac_t = times / times[-1]
+    com = np.zeros((3, n + 1))
+    com[:2] = com0[:2, None] + frac_t[None, :] * (goal - com0[:2])[:, None]
+    stance_z = np.array(
+        [feet[[fh for fh in sched.knot_foothold[k] if fh >= 0], 2].mean() for k in range(n + 1)]
+    )
+    com[2] = stance_z + h_nom
+    com[2, 0] = com0[2]
+    vel = np.zeros((3, n + 1))
+    vel[:, 1:-1] = (com[:, 2:] - com[:, :-2]) / (times[2:] - times[:-2])
+    in_contact = (sched.knot_foothold >= 0).T  # (2, n+1)
+    count = in_contact.sum(axis=0)
+
+    x0, lbx, ubx = xl.zeros(), xl.zeros() - UNBOUNDED, xl.zeros() + UNBOUNDED
+    xl.set(x0, "com", com)
+    xl.set(x0, "vel", vel)
+    if problem.model.kind == "cone":
+        force = np.zeros((6, n + 1))
+        force[2] = in_contact[0] / count
+        force[5] = in_contact[1] / count
+        hi = np.repeat(in_contact, 3, axis=0) * UNBOUNDED
+        xl.set(lbx, "force", np.where(hi > 0, -UNBOUNDED, 0.0))
+    else:
+        force = in_contact * (g0 / (h_nom * count))[None, :]
+        hi = np.where(in_contact, UNBOUNDED, 0.0)
+        xl.set(lbx, "force", 0.0)
+    xl.set(x0, "force", force)
+    xl.set(ubx, "force", hi)
+    if n_steps:
+        xl.set(x0, "footholds", feet[2:].T)
+    if xl.has("durations"):
+        t = problem.timing
+        kinds = sched.phase_kinds
+        xl.set(x0, "durations", durations)
+        xl.set(lbx, "durations", [getattr(t, f"{_kind(k)}_min_s") for k in kinds])
+        xl.set(ubx, "durations", [getattr(t, f"{_kind(k)}_max_s") for k in kinds])
+    if xl.has("margin"):
+        xl.set(x0, "margin", 0.0)
+        xl.set(lbx, "margin", 0.0)
+        xl.set(ubx, "margin", 0.99)
+
+    # -------------------------------------------------------------- parameters
+    p = pl.zeros()
+    w = problem.solver.weights
+    pl.set(p, "start_feet", feet0.T)
+    pl.set(p, "start_normals", problem.terrain.normal(feet0[:, 0], feet0[:, 1]).T)
+    pl.set(p, "mu", mu)
+    pl.set(p, "com0", com0)
+    pl.set(p, "goal", goal)
+    pl.set(p, "weights", [w.goal, w.effort, w.smoothness, w.com_height, w.margin])
+    pl.set(p, "gravity", g0)
+    pl.set(p, "hip_offset", np.asarray(robot.hip_offset_m))
+    pl.set(p, "leg_scale", robot.leg_max_m)
+    pl.set(p, "com_height", h_nom)
+    pl.set(p, "safety_factor", problem.model.safety_factor)
+    pl.set(p, "durations", durations)
+
+    lim = problem.limits
+    bounds = {
+        "leg_min_sq": np.array([(robot.leg_min_m / robot.leg_max_m) ** 2]),
+        "leg_max_sq": np.array([1.0]),
+        "step_x_lo": np.array([-lim.length_back_m]),
+        "step_x_hi": np.array([lim.length_max_m]),
+        "step_y_lo": np.array([lim.width_min_m]),
+        "step_y_hi": np.array([lim.width_max_m]),
+        "step_z_lo": np.array([-lim.height_max_m]),
+        "step_z_hi": np.array([lim.height_max_m]),
+        "region_x_lo": boxes[:, 0],
+        "region_x_hi": boxes[:, 1],
+        "region_y_lo": boxes[:, 2],
+        "region_y_hi": boxes[:, 3],
+    }
+    return Numbers(x0, lbx, ubx, p, bounds, mu)
+
+
+def _kind(kind: str) -> str:
+    return "single_support" if kind == "ss" else "double_support"

@@ -1,0 +1,95 @@
+"""Reusable physics of the planner as named :class:`casadi.Function` objects (SX).
+
+* ``dynamics_step``: exact integration of a point mass over one interval with a constant
+  acceleration: ``c+ = c + v dt + a dt^2 / 2``, ``v+ = v + a dt``.
+* ``leg_length_sq``: squared distance hip -> foot, the hip being ``com + hip_offset``.
+* ``cone_leg_axis``: the leg-axis friction cone (eq. 15 generalised to a slope): the force
+  along ``l = com - foot`` sticks when the angle between ``l`` and the surface normal ``n`` is
+  below ``arctan(mu)``; in squared form ``mu^2 (l.n)^2 - |l - (l.n) n|^2 >= 0`` with
+  ``l.n >= 0``, normalised by ``scale^2``.
+* ``cone_force``: the Coulomb cone of eq. 4 on a free force ``f``:
+  ``mu^2 (f.n)^2 - |f - (f.n) n|^2 >= 0`` with ``f.n >= 0``.
+* ``moment``: the moment of a force ``f`` applied at ``foot`` about the COM, ``(foot - com) x f``.
+
+The squared forms keep the gradients finite where the tangential force is zero (the plain norm
+``|f_t|`` has a NaN gradient there).
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi
+
+
+@cache
+def dynamics_step() -> casadi.Function:
+    """``(c, v, a, dt) -> (c_next, v_next)``, 3-vectors in m, m/s, m/s^2 and dt in s."""
+    c, v, a = (casadi.SX.sym(n, 3) for n in ("c", "v", "a"))
+    dt = casadi.SX.sym("dt")
+    return casadi.Function(
+        "dynamics_step",
+        [c, v, a, dt],
+        [c + v * dt + a * (dt**2 / 2), v + a * dt],
+        ["c_m", "v_mps", "a_mps2", "dt_s"],
+        ["c_next_m", "v_next_mps"],
+    )
+
+
+@cache
+def leg_length_sq() -> casadi.Function:
+    """``(com, hip_offset, foot) -> |com + hip_offset - foot|^2`` (m^2)."""
+    com, offset, foot = (casadi.SX.sym(n, 3) for n in ("com", "offset", "foot"))
+    d = com + offset - foot
+    return casadi.Function(
+        "leg_length_sq",
+        [com, offset, foot],
+        [casadi.dot(d, d)],
+        ["com_m", "hip_offset_m", "foot_m"],
+        ["length_sq_m2"],
+    )
+
+
+def _cone(vector: casadi.SX, normal: casadi.SX, mu: casadi.SX) -> tuple[casadi.SX, casadi.SX]:
+    along = casadi.dot(vector, normal)
+    tangential_sq = casadi.dot(vector, vector) - along**2
+    return along, mu**2 * along**2 - tangential_sq
+
+
+@cache
+def cone_leg_axis() -> casadi.Function:
+    """``(com, foot, n, mu, scale) -> (l.n / scale, cone / scale^2)``; both must be >= 0."""
+    com, foot, n = (casadi.SX.sym(k, 3) for k in ("com", "foot", "n"))
+    mu, scale = casadi.SX.sym("mu"), casadi.SX.sym("scale")
+    along, cone = _cone(com - foot, n, mu)
+    return casadi.Function(
+        "cone_leg_axis",
+        [com, foot, n, mu, scale],
+        [along / scale, cone / scale**2],
+        ["com_m", "foot_m", "normal", "mu", "scale_m"],
+        ["normal_part", "cone"],
+    )
+
+
+@cache
+def cone_force() -> casadi.Function:
+    """``(f, n, mu) -> (f.n, cone)`` for a (normalised) force ``f``; both must be >= 0."""
+    f, n = casadi.SX.sym("f", 3), casadi.SX.sym("n", 3)
+    mu = casadi.SX.sym("mu")
+    along, cone = _cone(f, n, mu)
+    return casadi.Function(
+        "cone_force", [f, n, mu], [along, cone], ["force", "normal", "mu"], ["normal_part", "cone"]
+    )
+
+
+@cache
+def moment() -> casadi.Function:
+    """``(com, foot, f) -> (foot - com) x f``."""
+    com, foot, f = (casadi.SX.sym(k, 3) for k in ("com", "foot", "f"))
+    return casadi.Function(
+        "moment",
+        [com, foot, f],
+        [casadi.cross(foot - com, f)],
+        ["com_m", "foot_m", "force"],
+        ["moment"],
+    )

@@ -1,0 +1,161 @@
+"""Solve a built NLP: ``solve(nlp, warm_start=None) -> Plan`` (thin; the checks live in
+:mod:`slipplan.planner.recheck`).
+
+Solvers are created once per (structure, solver, options, cold/warm) and cached on the
+structure. IPOPT runs with MUMPS, the exact Hessian and no output; a warm start passes the
+earlier plan's primal and dual solution and turns on IPOPT's ``warm_start_init_point``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import casadi
+import numpy as np
+
+from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
+from slipplan.plan import Plan, SolverState
+from slipplan.planner.build import BLOCKS, Nlp
+from slipplan.planner.recheck import assemble_plan
+
+#: IPOPT statuses that mean "no feasible point exists" rather than "the solver gave up".
+INFEASIBLE_STATUSES = frozenset({"Infeasible_Problem_Detected", "Local_Infeasibility"})
+#: Statuses accepted as a solution.
+SUCCESS_STATUSES = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
+
+
+def solver_options(name: str, max_iter: int, tol: float, warm: bool) -> dict[str, Any]:
+    """The nlpsol options of a solver."""
+    if name == "fatrop":
+        return {
+            "expand": True,
+            "print_time": False,
+            "structure_detection": "none",
+            "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": tol},
+        }
+    ipopt: dict[str, Any] = {
+        "print_level": 0,
+        "sb": "yes",
+        "max_iter": max_iter,
+        "tol": tol,
+        "constr_viol_tol": tol,
+        "linear_solver": "mumps",
+        "hessian_approximation": "exact",
+        "mu_strategy": "adaptive",
+    }
+    if warm:
+        ipopt.update(
+            {
+                "warm_start_init_point": "yes",
+                "warm_start_bound_push": 1e-8,
+                "warm_start_slack_bound_push": 1e-8,
+                "warm_start_mult_bound_push": 1e-8,
+                "mu_init": 1e-6,
+            }
+        )
+    return {"expand": True, "print_time": False, "ipopt": ipopt}
+
+
+def get_solver(nlp: Nlp, warm: bool) -> casadi.Function:
+    """The cached solver of ``nlp``'s structure for its solver options."""
+    opts = nlp.problem.solver
+    key = (opts.name, opts.max_iter, opts.tol, warm and opts.name == "ipopt")
+    solvers = nlp.structure.solvers
+    if key not in solvers:
+        solvers[key] = casadi.nlpsol(
+            "slipplan_" + opts.name,
+            opts.name,
+            nlp.structure.nlp,
+            solver_options(opts.name, opts.max_iter, opts.tol, key[3]),
+        )
+    return solvers[key]
+
+
+def block_residuals(
+    nlp: Nlp, x: np.ndarray
+) -> tuple[dict[str, float], dict[str, tuple[float, str]]]:
+    """Largest violation of each constraint block at ``x``, and where it is (its row label)."""
+    g = np.asarray(nlp.structure.g_function(x, nlp.p)).ravel()
+    viol = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0)
+    residuals: dict[str, float] = {}
+    worst: dict[str, tuple[float, str]] = {}
+    for name, rows in nlp.structure.g.block_indices().items():
+        if rows.size == 0:
+            continue
+        i = int(rows[np.argmax(viol[rows])])
+        residuals[name] = float(viol[i])
+        worst[name] = (float(viol[i]), nlp.structure.g.labels[i])
+    bound_viol = np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0)
+    residuals["bounds"] = float(bound_viol.max()) if bound_viol.size else 0.0
+    ordered = {b: residuals[b] for b in (*BLOCKS, "bounds") if b in residuals}
+    return ordered, worst
+
+
+def _worst_block(worst: dict[str, tuple[float, str]]) -> tuple[str, str]:
+    name = max(worst, key=lambda b: worst[b][0])
+    value, label = worst[name]
+    return name, f"largest violation {value:.3g} at {label}"
+
+
+def solve(nlp: Nlp, warm_start: Plan | None = None) -> Plan:
+    """Solve ``nlp`` and return its re-checked :class:`~slipplan.plan.Plan`.
+
+    Args:
+        nlp: From :func:`~slipplan.planner.build.build_nlp`.
+        warm_start: An earlier plan of a problem with the same structure; its primal and dual
+            solution start the solver.
+
+    Raises:
+        ParameterError: ``warm_start`` has no solver state or another structure.
+        PlanInfeasible: The solver proved the problem (locally) infeasible.
+        SolverFailed: The solver stopped without a solution, or its solution failed the
+            independent re-check.
+    """
+    args: dict[str, Any] = {
+        "x0": nlp.x0,
+        "lbx": nlp.lbx,
+        "ubx": nlp.ubx,
+        "lbg": nlp.lbg,
+        "ubg": nlp.ubg,
+        "p": nlp.p,
+    }
+    if warm_start is not None:
+        state = warm_start.solver_state
+        if state is None or state.key != nlp.structure.key:
+            raise ParameterError(
+                "warm_start",
+                "a plan of another structure (or read from JSON)",
+                "a Plan solved in this session for a problem with the same structure",
+            )
+        args.update({"x0": state.x, "lam_x0": state.lam_x, "lam_g0": state.lam_g})
+    solver = get_solver(nlp, warm_start is not None)
+    start = time.perf_counter()
+    result = solver(**args)
+    solve_s = time.perf_counter() - start
+    stats = solver.stats()
+    status = str(stats.get("return_status", stats.get("success")))
+    iterations = int(stats.get("iter_count", -1))
+    x = np.asarray(result["x"]).ravel()
+    residuals, worst = block_residuals(nlp, x)
+    if not (stats.get("success") or status in SUCCESS_STATUSES):
+        block, detail = _worst_block(worst)
+        if status in INFEASIBLE_STATUSES:
+            raise PlanInfeasible(status, block, detail + f" after {iterations} iterations")
+        raise SolverFailed(status, block, detail + f" after {iterations} iterations")
+    state = SolverState(
+        nlp.structure.key,
+        x,
+        np.asarray(result["lam_x"]).ravel(),
+        np.asarray(result["lam_g"]).ravel(),
+    )
+    timings = {"build_s": nlp.build_s, "solve_s": solve_s}
+    return assemble_plan(
+        nlp,
+        state,
+        status=status,
+        iterations=iterations,
+        timings=timings,
+        residuals=residuals,
+        objective=float(result["f"]),
+    )

@@ -1,0 +1,295 @@
+"""A validated planning problem: frozen dataclasses and the TOML loader.
+
+A :class:`Problem` holds everything the planner needs: the robot, the terrain and its friction
+map, the start stance, the goal, the step count, the phase durations, the friction model and the
+solver options. :func:`load_problem` reads one from a TOML file (format in the README, section
+"Planning: problem files"); every error names the file, the dotted key, the value and the valid
+range (:class:`~slipplan.errors.ProblemFileError`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from slipplan.errors import ParameterError
+from slipplan.robot import RobotParams
+from slipplan.terrain import FrictionMap, Terrain
+
+SIDES = ("left", "right")
+FRICTION_MODELS = ("leg_axis", "cone")
+SOLVERS = ("ipopt", "fatrop")
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(name, value, "a finite value > 0")
+    return value
+
+
+@dataclass(frozen=True)
+class TerrainSpec:
+    """The terrain as written in the problem file (kept for reports and JSON).
+
+    Attributes:
+        kind: ``"flat"``, ``"plane"``, ``"steps"`` or ``"heightmap"``.
+        parameters: The other keys of the ``[terrain]`` table, as read (SI units).
+    """
+
+    kind: str = "flat"
+    parameters: tuple[tuple[str, Any], ...] = ()
+
+
+@dataclass(frozen=True)
+class Stance:
+    """The start stance: both feet on the terrain, the robot at rest.
+
+    Attributes:
+        left_m: (x, y) of the left foot (m); z is the terrain height there.
+        right_m: (x, y) of the right foot (m).
+        com_m: Initial COM (x, y, z) in m, or ``None`` for "above the midpoint of the feet at the
+            nominal height".
+    """
+
+    left_m: tuple[float, float] = (0.0, 0.03)
+    right_m: tuple[float, float] = (0.0, -0.03)
+    com_m: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Where the COM should end, at rest.
+
+    Attributes:
+        position_m: Goal (x, y) of the COM (m).
+        tolerance_m: Distance (m) under which the goal counts as reached (used to choose the step
+            count when only a maximum is given).
+    """
+
+    position_m: tuple[float, float] = (0.5, 0.0)
+    tolerance_m: float = 0.01
+
+    def __post_init__(self) -> None:
+        _positive("goal.tolerance_m", self.tolerance_m)
+
+
+@dataclass(frozen=True)
+class Steps:
+    """The contact schedule: steps alternate sides, starting with ``first_side``.
+
+    Attributes:
+        count: Exact number of steps, or ``None`` when ``max_count`` is given.
+        max_count: Largest number of steps; the planner uses the fewest steps that reach the goal.
+        first_side: Side of the first swing foot, ``"left"`` or ``"right"``.
+    """
+
+    count: int | None = 6
+    max_count: int | None = None
+    first_side: str = "left"
+
+    def __post_init__(self) -> None:
+        if (self.count is None) == (self.max_count is None):
+            raise ParameterError("steps", (self.count, self.max_count), "count or max, not both")
+        for name, value in (("steps.count", self.count), ("steps.max", self.max_count)):
+            if value is not None and not (isinstance(value, int) and 1 <= value <= 40):
+                raise ParameterError(name, value, "an integer in [1, 40]")
+        if self.first_side not in SIDES:
+            raise ParameterError("steps.first", self.first_side, "'left' or 'right'")
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Phase durations and the knot spacing.
+
+    Attributes:
+        single_support_s: Duration of each single-support phase (s).
+        double_support_s: Duration of each double-support phase, the first and last included (s).
+        knot_dt_s: Target knot spacing (s); each phase gets ``round(duration / knot_dt_s)`` knots.
+        free: When true, each phase's duration is a variable within the bounds below.
+        single_support_min_s / single_support_max_s: Bounds of a free single support (s).
+        double_support_min_s / double_support_max_s: Bounds of a free double support (s).
+    """
+
+    single_support_s: float = 0.3
+    double_support_s: float = 0.1
+    knot_dt_s: float = 0.02
+    free: bool = False
+    single_support_min_s: float = 0.15
+    single_support_max_s: float = 0.6
+    double_support_min_s: float = 0.05
+    double_support_max_s: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("single_support_s", "double_support_s", "knot_dt_s"):
+            _positive(f"timing.{name}", getattr(self, name))
+        for kind in ("single_support", "double_support"):
+            lo, hi = getattr(self, f"{kind}_min_s"), getattr(self, f"{kind}_max_s")
+            _positive(f"timing.{kind}_min_s", lo)
+            if not lo <= getattr(self, f"{kind}_s") <= hi:
+                raise ParameterError(
+                    f"timing.{kind}_s", getattr(self, f"{kind}_s"), f"a value in [{lo}, {hi}] s"
+                )
+
+
+@dataclass(frozen=True)
+class FrictionModel:
+    """How contact forces are modelled.
+
+    Attributes:
+        kind: ``"leg_axis"`` (eq. 15, the paper's model: each foot pushes along foot -> COM) or
+            ``"cone"`` (eq. 4: a free 3D force per foot with ``|f_t| <= mu f_n`` and zero total
+            moment about the COM).
+        safety_factor: The NLP uses ``mu / safety_factor`` (>= 1); above 1 keeps every contact
+            strictly inside the cone, as the paper's strict stick condition asks.
+    """
+
+    kind: str = "leg_axis"
+    safety_factor: float = 1.05
+
+    def __post_init__(self) -> None:
+        if self.kind not in FRICTION_MODELS:
+            raise ParameterError("model.friction", self.kind, "'leg_axis' or 'cone'")
+        if not (math.isfinite(self.safety_factor) and 1.0 <= self.safety_factor <= 10.0):
+            raise ParameterError("model.safety_factor", self.safety_factor, "a value in [1, 10]")
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Objective weights (dimensionless; every term is normalised, see the planner docs)."""
+
+    goal: float = 1000.0
+    effort: float = 0.01
+    smoothness: float = 0.001
+    com_height: float = 1.0
+    margin: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("goal", "effort", "smoothness", "com_height", "margin"):
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value >= 0):
+                raise ParameterError(f"solver.weights.{name}", value, "a finite value >= 0")
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """NLP solver settings.
+
+    Attributes:
+        name: ``"ipopt"`` (MUMPS) or ``"fatrop"``.
+        max_iter: Iteration limit.
+        tol: Convergence and constraint-violation tolerance.
+        weights: Objective weights.
+        maximise_margin: Add a slack ``s`` with ``utilisation <= 1 - s`` at every contact and
+            reward a large ``s`` (the smallest friction margin).
+        foothold_search_m: Half-size of the square around each foothold's initial guess that the
+            foothold must stay in (m); its mu is the lowest mu within that square.
+    """
+
+    name: str = "ipopt"
+    max_iter: int = 300
+    tol: float = 1e-6
+    weights: Weights = field(default_factory=Weights)
+    maximise_margin: bool = False
+    foothold_search_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.name not in SOLVERS:
+            raise ParameterError("solver.name", self.name, "'ipopt' or 'fatrop'")
+        if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
+            raise ParameterError("solver.max_iter", self.max_iter, "an integer in [1, 100000]")
+        if not (math.isfinite(self.tol) and 0 < self.tol < 1):
+            raise ParameterError("solver.tol", self.tol, "a value in (0, 1)")
+        _positive("solver.foothold_search_m", self.foothold_search_m)
+
+
+@dataclass(frozen=True)
+class StepLimits:
+    """Kinematic limits of a step, relative to the stance foot (m).
+
+    Attributes:
+        length_max_m: Largest forward distance of the new foot ahead of the stance foot.
+        length_back_m: Largest distance of the new foot behind the stance foot.
+        width_min_m / width_max_m: Lateral distance between the feet (left foot on the left).
+        height_max_m: Largest height difference between the feet.
+    """
+
+    length_max_m: float = 0.14
+    length_back_m: float = 0.05
+    width_min_m: float = 0.04
+    width_max_m: float = 0.12
+    height_max_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("length_max_m", "length_back_m", "width_min_m", "width_max_m"):
+            _positive(f"limits.{name}", getattr(self, name))
+        _positive("limits.height_max_m", self.height_max_m)
+        if self.width_min_m >= self.width_max_m:
+            raise ParameterError("limits.width_min_m", self.width_min_m, "< limits.width_max_m")
+
+
+def default_robot() -> RobotParams:
+    """NAO when the NAO model provides its parameters, else the paper's Table 1."""
+    nao = getattr(RobotParams, "nao", None)
+    return nao() if callable(nao) else RobotParams.paper()
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A complete, validated planning problem (SI units).
+
+    Attributes:
+        name: Label used in reports.
+        terrain: The terrain (:mod:`slipplan.terrain`).
+        friction: Friction over the terrain.
+        start: Start stance.
+        goal: Goal of the COM.
+        steps: Contact schedule.
+        timing: Phase durations.
+        model: Friction model and safety factor.
+        solver: Solver options.
+        robot: Robot parameters (mass, leg range, hip offsets).
+        limits: Kinematic step limits.
+        com_height_m: Nominal COM height above the mean height of the stance feet (m); ``None``
+            = the hips' height ``-hip_offset_z`` plus 85 % of the longest leg.
+        terrain_spec: The terrain as written in the file.
+        source: The problem file, when loaded from one.
+    """
+
+    terrain: Terrain
+    friction: FrictionMap
+    start: Stance = field(default_factory=Stance)
+    goal: Goal = field(default_factory=Goal)
+    steps: Steps = field(default_factory=Steps)
+    timing: Timing = field(default_factory=Timing)
+    model: FrictionModel = field(default_factory=FrictionModel)
+    solver: SolverOptions = field(default_factory=SolverOptions)
+    robot: RobotParams = field(default_factory=default_robot)
+    limits: StepLimits = field(default_factory=StepLimits)
+    com_height_m: float | None = None
+    name: str = "problem"
+    terrain_spec: TerrainSpec = field(default_factory=TerrainSpec)
+    source: Path | None = None
+
+    @property
+    def nominal_com_height_m(self) -> float:
+        """The nominal COM height above the stance feet (m)."""
+        if self.com_height_m is not None:
+            return float(self.com_height_m)
+        return -self.robot.hip_offset_m[2] + 0.85 * self.robot.leg_max_m
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a TOML problem file (see README, "Planning: problem files").
+
+    Relative data paths inside (height maps) are resolved against the file's folder.
+
+    Raises:
+        ProblemFileError: Unreadable file, bad TOML, unknown key, or a value out of range; the
+            message names the file, the key, the value and the valid range.
+    """
+    from slipplan.planner._load import load_problem_file
+
+    return load_problem_file(Path(path))

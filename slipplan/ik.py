@@ -1,0 +1,400 @@
+"""Whole-body inverse kinematics of NAO with placo: gait targets -> joint trajectory.
+
+The only module (with its placo-baseline sibling :mod:`slipplan.ik_walk`) that imports placo,
+always inside functions. :func:`build_ik` builds the problem once; :meth:`WholeBodyIK.step`
+moves the robot one sample towards a set of targets; :func:`solve_ik` runs a whole
+:class:`~slipplan.targets.GaitTargets`; :func:`to_joints` does both.
+
+The QP solved at every sample (placo's ``KinematicsSolver``, one linearised step):
+
+* **hard**: the left and right sole poses (equalities), the coupling
+  LHipYawPitch = RHipYawPitch (NAO drives both with one motor), joint position limits, and
+  joint velocity limits over the sample period;
+* **soft**: the whole-body COM (weight ``com_weight`` per m^2), the trunk orientation (weight
+  ``trunk_weight`` per rad^2, small: the COM comes first), and a posture regularisation of the
+  leg joints;
+* head and arms are held at a rest posture (masked), so the legs and the floating base carry the
+  COM.
+
+Why the trunk yields: with the soles fixed, the base and the 11 leg DOFs (the hip yaw-pitch
+coupling removes one) leave 5 DOFs for 6 soft task coordinates. On flat ground the missing one
+is the trunk yaw, which the feet fix anyway; on a slope, a sideways COM shift with an upright
+trunk would need the two hips to yaw the same way, which the coupled joint cannot do, so the
+trunk yaws or rolls a little instead. Its error has its own, looser tolerance.
+
+The first sample is reached from the rest posture by iterating without velocity limits. After
+solving, every task's error is measured by independent forward kinematics with pinocchio
+(:func:`tracking_errors`); any error above tolerance raises :class:`~slipplan.errors.IKFailed`
+naming the first failing sample, its time, the task and the error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan._validate import check_scalar
+from slipplan.errors import IKFailed, ParameterError
+from slipplan.targets import GaitTargets
+
+#: NAO rest posture (rad; hands: open fraction), close to NAOqi's "StandInit".
+REST_POSTURE_RAD: dict[str, float] = {
+    "LShoulderPitch": 1.40,
+    "LShoulderRoll": 0.30,
+    "LElbowYaw": -1.39,
+    "LElbowRoll": -1.00,
+    "RShoulderPitch": 1.40,
+    "RShoulderRoll": -0.30,
+    "RElbowYaw": 1.39,
+    "RElbowRoll": 1.00,
+    "LHand": 0.25,
+    "RHand": 0.25,
+    "LHipPitch": -0.45,
+    "LKneePitch": 0.70,
+    "LAnklePitch": -0.35,
+    "RHipPitch": -0.45,
+    "RKneePitch": 0.70,
+    "RAnklePitch": -0.35,
+}
+
+#: Tasks whose tracking error is measured; suffix tells the unit (m or rad).
+TASKS = (
+    "com",
+    "left_sole_position",
+    "left_sole_orientation",
+    "right_sole_position",
+    "right_sole_orientation",
+    "trunk_orientation",
+    "hip_coupling",
+    "joint_limits",
+)
+_LEG_PREFIXES = ("LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle")
+_FRAMES = {"left": "l_sole", "right": "r_sole", "trunk": "torso"}
+
+
+@dataclass(frozen=True)
+class IKSample:
+    """Targets of one sample (world frame): COM (3,) m, soles (4, 4), trunk rotation (3, 3)."""
+
+    com_m: NDArray
+    left_sole: NDArray
+    right_sole: NDArray
+    trunk_rotation: NDArray
+
+
+class WholeBodyIK:
+    """A built IK problem (see :func:`build_ik`); holds placo's robot, solver and tasks."""
+
+    def __init__(self, robot: Any, solver: Any, tasks: dict[str, Any], urdf_path: Path) -> None:
+        self._robot = robot
+        self._solver = solver
+        self._tasks = tasks
+        self.urdf_path = urdf_path
+        self.joint_names: tuple[str, ...] = tuple(str(n) for n in robot.joint_names())
+
+    def reset(self, sample: IKSample) -> None:
+        """Put the robot in the rest posture with its soles' mid-point under the targets'."""
+        robot = self._robot
+        lower, upper = self.joint_limits()
+        for name, lo, hi in zip(self.joint_names, lower, upper, strict=True):
+            robot.set_joint(name, float(np.clip(REST_POSTURE_RAD.get(name, 0.0), lo, hi)))
+        robot.set_T_world_fbase(np.eye(4))
+        robot.update_kinematics()
+        mid_now = 0.5 * (self._pose("left")[:3, 3] + self._pose("right")[:3, 3])
+        mid_goal = 0.5 * (sample.left_sole[:3, 3] + sample.right_sole[:3, 3])
+        base = np.eye(4)
+        base[:3, :3] = sample.trunk_rotation
+        base[:3, 3] = mid_goal - sample.trunk_rotation @ mid_now
+        robot.set_T_world_fbase(base)
+        robot.update_kinematics()
+
+    def step(self, sample: IKSample, *, dt_s: float | None, iterations: int = 1) -> None:
+        """Move towards ``sample`` by ``iterations`` QP steps; ``dt_s=None``: no velocity limits.
+
+        Raises:
+            IKFailed: The QP is infeasible (a hard task conflicts with the joint limits); the
+                sample index and time are filled in by the caller (-1 and NaN here).
+        """
+        tasks = self._tasks
+        tasks["left"].T_world_frame = sample.left_sole
+        tasks["right"].T_world_frame = sample.right_sole
+        tasks["com"].target_world = sample.com_m
+        tasks["trunk"].R_world_frame = sample.trunk_rotation
+        solver = self._solver
+        solver.enable_velocity_limits(dt_s is not None)
+        solver.dt = (dt_s / iterations) if dt_s is not None else 0.0
+        for _ in range(iterations):
+            self._robot.update_kinematics()
+            try:
+                solver.solve(True)
+            except RuntimeError as exc:  # placo raises QPError as RuntimeError
+                self._robot.update_kinematics()
+                task, error = max(self._position_errors(sample).items(), key=lambda kv: kv[1])
+                raise IKFailed(
+                    -1, float("nan"), f"{task} (QP infeasible: {exc})", error, 0.0
+                ) from exc
+        self._robot.update_kinematics()
+
+    def configuration(self) -> NDArray:
+        """Current pinocchio configuration (torso position, quaternion xyzw, joint angles)."""
+        return np.array(self._robot.state.q, dtype=float)
+
+    def joint_limits(self) -> tuple[NDArray, NDArray]:
+        """(lower, upper) position limits of :attr:`joint_names` (rad)."""
+        limits = np.array([self._robot.get_joint_limits(n) for n in self.joint_names])
+        return limits[:, 0], limits[:, 1]
+
+    def joint_positions(self) -> NDArray:
+        """Current joint angles in :attr:`joint_names` order (rad)."""
+        return np.array([self._robot.get_joint(n) for n in self.joint_names])
+
+    def _pose(self, side: str) -> NDArray:
+        return np.asarray(self._robot.get_T_world_frame(_FRAMES[side]))
+
+    def _position_errors(self, sample: IKSample) -> dict[str, float]:
+        """Distances (m) of the COM and the soles from their targets, now."""
+        com = np.asarray(self._robot.com_world())
+        return {
+            "com": float(np.linalg.norm(com - sample.com_m)),
+            "left_sole": float(np.linalg.norm(self._pose("left")[:3, 3] - sample.left_sole[:3, 3])),
+            "right_sole": float(
+                np.linalg.norm(self._pose("right")[:3, 3] - sample.right_sole[:3, 3])
+            ),
+        }
+
+
+def build_ik(
+    urdf_path: str | Path | None = None,
+    *,
+    com_weight: float = 1.0,
+    trunk_weight: float = 1e-4,
+    posture_weight: float = 1e-6,
+) -> WholeBodyIK:
+    """Build the whole-body IK problem for NAO (see the module docstring for the tasks).
+
+    Args:
+        urdf_path: NAO URDF with frames ``l_sole``, ``r_sole`` and ``torso``; default the
+            packaged model (:func:`slipplan.robots.nao_urdf_path`).
+        com_weight: Weight of the COM task (per m^2).
+        trunk_weight: Weight of the trunk orientation task (per rad^2).
+        posture_weight: Weight of the leg-posture regularisation (per rad^2).
+    """
+    import placo
+
+    from slipplan.robots import nao_urdf_path
+
+    path = Path(urdf_path) if urdf_path is not None else nao_urdf_path()
+    if not path.is_file():
+        raise ParameterError("urdf_path", str(path), "an existing URDF file")
+    weights = {}
+    for name, value in (
+        ("com_weight", com_weight),
+        ("trunk_weight", trunk_weight),
+        ("posture_weight", posture_weight),
+    ):
+        weights[name] = check_scalar(name, value, 0.0, None, low_inclusive=False)
+    robot = placo.RobotWrapper(str(path))
+    names = [str(n) for n in robot.joint_names()]
+    for needed in ("LHipYawPitch", "RHipYawPitch", *_FRAMES.values()):
+        if needed not in names and needed not in list(robot.frame_names()):
+            raise ParameterError("urdf_path", str(path), f"a NAO model with '{needed}'")
+    solver = placo.KinematicsSolver(robot)
+    tasks: dict[str, Any] = {}
+    for side in ("left", "right"):
+        tasks[side] = solver.add_frame_task(_FRAMES[side], np.eye(4))
+        tasks[side].configure(f"{side}_sole", "hard", 1.0, 1.0)
+    tasks["com"] = solver.add_com_task(np.zeros(3))
+    tasks["com"].configure("com", "soft", weights["com_weight"])
+    tasks["trunk"] = solver.add_orientation_task(_FRAMES["trunk"], np.eye(3))
+    tasks["trunk"].configure("trunk_orientation", "soft", weights["trunk_weight"])
+    tasks["coupling"] = solver.add_gear_task()
+    tasks["coupling"].set_gear("RHipYawPitch", "LHipYawPitch", 1.0)
+    tasks["coupling"].configure("hip_coupling", "hard", 1.0)
+    legs = {n: REST_POSTURE_RAD.get(n, 0.0) for n in names if n.startswith(_LEG_PREFIXES)}
+    tasks["posture"] = solver.add_joints_task()
+    tasks["posture"].set_joints(legs)
+    tasks["posture"].configure("posture", "soft", weights["posture_weight"])
+    for name in names:
+        if name not in legs:
+            solver.mask_dof(name)
+    solver.enable_joint_limits(True)
+    return WholeBodyIK(robot, solver, tasks, path)
+
+
+def solve_ik(
+    ik: WholeBodyIK,
+    targets: GaitTargets,
+    *,
+    tolerance_m: float = 1e-3,
+    tolerance_rad: float = 1e-2,
+    trunk_tolerance_rad: float = 0.1,
+    iterations: int = 1,
+    warmup_iterations: int = 200,
+) -> tuple[NDArray, dict[str, NDArray]]:
+    """Track ``targets`` sample by sample; returns configurations (T, nq) and task errors.
+
+    Args:
+        ik: From :func:`build_ik`.
+        targets: The targets; their sample times set the velocity-limit horizon.
+        tolerance_m: Largest accepted COM / sole position error (m).
+        tolerance_rad: Largest accepted sole orientation and hip coupling error (rad).
+        trunk_tolerance_rad: Largest accepted trunk orientation error (rad).
+        iterations: QP steps per sample (velocity limits are split over them).
+        warmup_iterations: Most QP steps to reach the first sample from the rest posture.
+
+    Raises:
+        IKFailed: The first sample whose error exceeds its tolerance, or whose QP is
+            infeasible.
+    """
+    tol_m = check_scalar("tolerance_m", tolerance_m, 0.0, None, low_inclusive=False, unit="m")
+    tol_rad = check_scalar("tolerance_rad", tolerance_rad, 0.0, None, low_inclusive=False)
+    tol_trunk = check_scalar(
+        "trunk_tolerance_rad", trunk_tolerance_rad, 0.0, None, low_inclusive=False
+    )
+    if not isinstance(iterations, int) or iterations < 1:
+        raise ParameterError("iterations", iterations, "an integer >= 1")
+    trunk = targets.trunk_rotation()
+    qs = []
+    for k in range(len(targets)):
+        sample = IKSample(targets.com_m[k], targets.left_sole[k], targets.right_sole[k], trunk[k])
+        try:
+            if k == 0:
+                ik.reset(sample)
+                for _ in range(warmup_iterations // 10):
+                    ik.step(sample, dt_s=None, iterations=10)
+                    if _within(ik, sample, tol_m * 0.1):
+                        break
+            else:
+                dt = float(targets.times_s[k] - targets.times_s[k - 1])
+                ik.step(sample, dt_s=dt, iterations=iterations)
+        except IKFailed as exc:
+            raise IKFailed(k, float(targets.times_s[k]), exc.task, exc.error, tol_m) from exc
+        qs.append(ik.configuration())
+    q = np.array(qs)
+    errors = tracking_errors(q, targets, ik.urdf_path)
+    for k in range(len(targets)):
+        for task in TASKS:
+            tol = tol_m if task in ("com",) or task.endswith("position") else tol_rad
+            tol = tol_trunk if task == "trunk_orientation" else tol
+            if errors[task][k] > tol:
+                raise IKFailed(k, float(targets.times_s[k]), task, float(errors[task][k]), tol)
+    return q, errors
+
+
+def to_joints(
+    targets: GaitTargets,
+    *,
+    rate_hz: float | None = None,
+    tolerance_m: float = 1e-3,
+    tolerance_rad: float = 1e-2,
+    trunk_tolerance_rad: float = 0.1,
+    urdf_path: str | Path | None = None,
+    iterations: int = 1,
+) -> Any:
+    """NAO joint trajectory tracking ``targets`` (see :func:`build_ik` and :func:`solve_ik`).
+
+    Args:
+        targets: COM, sole poses, trunk orientation and contacts over time.
+        rate_hz: Resample the targets at this rate first (Hz); ``None`` keeps their samples.
+        tolerance_m: Largest accepted COM / sole position error (m).
+        tolerance_rad: Largest accepted sole orientation / hip coupling error (rad).
+        trunk_tolerance_rad: Largest accepted trunk orientation error (rad).
+        urdf_path: NAO URDF; default the packaged model.
+        iterations: QP steps per sample.
+
+    Returns:
+        A :class:`slipplan.trajectory.JointTrajectory`: times (s), NAOqi joint names, angles
+        (rad), the targets' contacts, and per-sample ``tracking_errors`` of every task in
+        :data:`TASKS` (m or rad).
+
+    Raises:
+        IKFailed: A target cannot be tracked within tolerance (sample, time, task, error).
+    """
+    from slipplan.trajectory import JointTrajectory
+
+    if rate_hz is not None:
+        targets = targets.resample(rate_hz)
+    ik = build_ik(urdf_path)
+    q, errors = solve_ik(
+        ik,
+        targets,
+        tolerance_m=tolerance_m,
+        tolerance_rad=tolerance_rad,
+        trunk_tolerance_rad=trunk_tolerance_rad,
+        iterations=iterations,
+    )
+    names, columns = _naoqi_columns(ik.urdf_path)
+    return JointTrajectory(
+        times_s=np.array(targets.times_s),
+        joint_names=names,
+        positions_rad=q[:, columns],
+        contacts=np.array(targets.contacts),
+        tracking_errors=errors,
+    )
+
+
+def tracking_errors(q: NDArray, targets: GaitTargets, urdf_path: str | Path) -> dict[str, NDArray]:
+    """Per-sample error of every task in :data:`TASKS`, by pinocchio forward kinematics.
+
+    Args:
+        q: Configurations (T, nq) (torso position, quaternion xyzw, joints in model order).
+        targets: The targets they should reach.
+        urdf_path: The URDF the configurations belong to.
+
+    Returns:
+        Task name -> (T,) errors: distances (m) for the COM and sole positions, geodesic
+        angles (rad) for orientations, |LHipYawPitch - RHipYawPitch| (rad) and the largest
+        joint-limit violation (rad, 0 inside the limits).
+    """
+    import pinocchio as pin
+
+    from slipplan.robots import load_nao
+
+    nao = load_nao(urdf_path)
+    model, data = nao.model, nao.data
+    frames = {side: nao.frame_id(frame) for side, frame in _FRAMES.items()}
+    trunk = targets.trunk_rotation()
+    out = {task: np.zeros(len(targets)) for task in TASKS}
+    il, ir = nao.q_index("LHipYawPitch"), nao.q_index("RHipYawPitch")
+    lower, upper = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    for k in range(len(targets)):
+        pin.forwardKinematics(model, data, q[k])
+        pin.updateFramePlacements(model, data)
+        out["com"][k] = np.linalg.norm(pin.centerOfMass(model, data, q[k]) - targets.com_m[k])
+        for side, goal in (("left", targets.left_sole[k]), ("right", targets.right_sole[k])):
+            pose = data.oMf[frames[side]]
+            out[f"{side}_sole_position"][k] = np.linalg.norm(pose.translation - goal[:3, 3])
+            out[f"{side}_sole_orientation"][k] = _angle(pose.rotation, goal[:3, :3])
+        out["trunk_orientation"][k] = _angle(data.oMf[frames["trunk"]].rotation, trunk[k])
+        out["hip_coupling"][k] = abs(q[k, il] - q[k, ir])
+        joints = q[k, 7:]
+        out["joint_limits"][k] = max(
+            0.0, float(np.max(lower - joints)), float(np.max(joints - upper))
+        )
+    return out
+
+
+def _angle(a: NDArray, b: NDArray) -> float:
+    cos = (np.trace(np.asarray(a).T @ b) - 1.0) / 2.0
+    return float(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _within(ik: WholeBodyIK, sample: IKSample, tol_m: float) -> bool:
+    com = np.asarray(ik._robot.com_world())
+    return bool(
+        np.linalg.norm(com - sample.com_m) < tol_m and ik._tasks["trunk"].error_norm() < tol_m
+    )
+
+
+def _naoqi_columns(urdf_path: Path) -> tuple[tuple[str, ...], list[int]]:
+    """NAOqi joint names present in the model, in NAOqi order, and their q columns."""
+    from slipplan.robots import load_nao
+    from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
+
+    nao = load_nao(urdf_path)
+    names = tuple(n for n in NAOQI_JOINT_NAMES if n in nao.joint_names)
+    return names, [nao.q_index(n) for n in names]

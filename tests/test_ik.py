@@ -1,0 +1,187 @@
+"""Whole-body IK: the joints reproduce the targets (checked by pinocchio FK, independently of
+placo), respect the joint limits, the velocity limits and the hip coupling, survive a CSV round
+trip, and unreachable targets raise IKFailed naming the sample."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from slipplan.errors import IKFailed
+from slipplan.ik import TASKS, to_joints
+from slipplan.robots import nao_urdf_path
+from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
+from slipplan.targets import GaitTargets, standing_targets, targets_from_footholds, walk_targets
+from slipplan.terrain import Plane
+from slipplan.trajectory import JointTrajectory
+
+TOL_M, TOL_RAD, TRUNK_TOL_RAD = 1e-3, 1e-2, 0.1
+
+
+@pytest.fixture(scope="module")
+def model():
+    return pin.buildModelFromUrdf(str(nao_urdf_path()), pin.JointModelFreeFlyer())
+
+
+@pytest.fixture(scope="module")
+def walk():
+    targets = walk_targets(3, step_length_m=0.04, com_height_m=0.25, rate_hz=100.0)
+    return targets, to_joints(targets, tolerance_m=TOL_M, tolerance_rad=TOL_RAD)
+
+
+def _relative_fk(model, names, positions):
+    """Per sample: base->(l_sole, r_sole, torso) poses and base COM, base at the identity."""
+    data = model.createData()
+    ids = {f: model.getFrameId(f) for f in ("l_sole", "r_sole", "torso")}
+    out = []
+    for row in positions:
+        q = pin.neutral(model)
+        for name, value in zip(names, row, strict=True):
+            q[model.joints[model.getJointId(name)].idx_q] = value
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+        com = pin.centerOfMass(model, data, q).copy()
+        out.append(({f: data.oMf[i].homogeneous.copy() for f, i in ids.items()}, com))
+    return out
+
+
+def _angle(a, b):
+    return float(np.arccos(np.clip((np.trace(a.T @ b) - 1) / 2, -1, 1)))
+
+
+def _check_fk_reproduces(model, targets: GaitTargets, traj: JointTrajectory, slack=3.0):
+    """Place the robot by a stance sole (joint angles carry no base pose) and compare the other
+    sole, the COM and the trunk orientation with the targets."""
+    fk = _relative_fk(model, traj.joint_names, traj.positions_rad)
+    worst = {"sole": 0.0, "sole_rot": 0.0, "com": 0.0, "trunk": 0.0}
+    for k, (frames, com) in enumerate(fk):
+        anchor, other = ("l_sole", "r_sole") if targets.contacts[k, 0] else ("r_sole", "l_sole")
+        goal = {"l_sole": targets.left_sole[k], "r_sole": targets.right_sole[k]}
+        world_base = goal[anchor] @ np.linalg.inv(frames[anchor])
+        placed = world_base @ frames[other]
+        worst["sole"] = max(worst["sole"], np.linalg.norm(placed[:3, 3] - goal[other][:3, 3]))
+        worst["sole_rot"] = max(worst["sole_rot"], _angle(placed[:3, :3], goal[other][:3, :3]))
+        com_w = world_base[:3, :3] @ com + world_base[:3, 3]
+        worst["com"] = max(worst["com"], np.linalg.norm(com_w - targets.com_m[k]))
+        trunk = world_base @ frames["torso"]
+        worst["trunk"] = max(worst["trunk"], _angle(trunk[:3, :3], targets.trunk_rotation()[k]))
+    assert worst["sole"] < slack * TOL_M, worst
+    assert worst["com"] < slack * TOL_M, worst
+    assert worst["sole_rot"] < TOL_RAD and worst["trunk"] < TRUNK_TOL_RAD, worst
+    return worst
+
+
+def test_walk_joints_reproduce_targets_by_independent_fk(model, walk):
+    targets, traj = walk
+    assert traj.joint_names == NAOQI_JOINT_NAMES
+    np.testing.assert_allclose(traj.times_s, targets.times_s)
+    np.testing.assert_array_equal(traj.contacts, targets.contacts)
+    assert set(traj.tracking_errors) == set(TASKS)
+    for task, errors in traj.tracking_errors.items():
+        tol = TOL_RAD if task.endswith(("orientation", "coupling", "limits")) else TOL_M
+        tol = TRUNK_TOL_RAD if task == "trunk_orientation" else tol
+        assert errors.max() <= tol, task
+    _check_fk_reproduces(model, targets, traj)
+
+
+def test_csv_round_tripped_joints_still_reproduce_targets(model, walk, tmp_path):
+    targets, traj = walk
+    back = JointTrajectory.from_csv(traj.to_csv(tmp_path / "joints.csv"))
+    np.testing.assert_array_equal(back.positions_rad, traj.positions_rad)
+    _check_fk_reproduces(model, targets, back)
+
+
+def test_joint_limits_velocity_limits_and_hip_coupling_hold_at_every_sample(model, walk):
+    _, traj = walk
+    idx = [model.joints[model.getJointId(n)].idx_q for n in traj.joint_names]
+    idx_v = [model.joints[model.getJointId(n)].idx_v for n in traj.joint_names]
+    lower, upper = model.lowerPositionLimit[idx], model.upperPositionLimit[idx]
+    assert np.all(traj.positions_rad >= lower - 1e-9)
+    assert np.all(traj.positions_rad <= upper + 1e-9)
+    speed = np.abs(np.diff(traj.positions_rad, axis=0)) / np.diff(traj.times_s)[:, None]
+    assert np.all(speed <= model.velocityLimit[idx_v] * (1 + 1e-6))
+    np.testing.assert_allclose(
+        traj.position("LHipYawPitch"), traj.position("RHipYawPitch"), atol=1e-9
+    )
+
+
+def test_sloped_footholds_are_tracked_with_the_sole_on_the_surface(model):
+    terrain = Plane(np.radians(3.0))
+
+    class Span:
+        def __init__(self, side, x, y, t0, t1):
+            self.side, self.t_start_s, self.t_end_s = side, t0, t1
+            self.position_m = (x, y, float(terrain.height(x, y)))
+            self.normal = tuple(np.asarray(terrain.normal(x, y)).reshape(3))
+
+    spans = [
+        Span("left", 0.0, 0.05, 0.0, 0.3),
+        Span("left", 0.04, 0.05, 0.7, 1.2),
+        Span("right", 0.0, -0.05, 0.0, 1.2),
+    ]
+    z = lambda x: float(terrain.height(x, 0.0)) + 0.25  # noqa: E731
+    times = np.array([0.0, 0.5, 1.2])
+    com = np.array([[0.0, 0.0, z(0.0)], [0.0, -0.02, z(0.0)], [0.02, 0.0, z(0.02)]])
+    targets = targets_from_footholds(times, com, spans, terrain=terrain, clearance_m=0.02)
+    traj = to_joints(targets, tolerance_m=TOL_M, tolerance_rad=TOL_RAD)
+    worst = _check_fk_reproduces(model, targets, traj)
+    assert worst["sole_rot"] < TOL_RAD
+    # The stance soles really are tilted with the slope (not flat).
+    assert _angle(targets.left_sole[0, :3, :3], np.eye(3)) == pytest.approx(np.radians(3.0))
+
+
+def test_resampling_rate(walk):
+    targets, _ = walk
+    traj = to_joints(targets.resample(50.0))
+    assert np.allclose(np.diff(traj.times_s), 0.02)
+
+
+def test_com_one_metre_high_raises_ikfailed_at_that_sample():
+    targets = standing_targets(0.5, rate_hz=100.0, com_m=(0.0, 0.0, 0.25))
+    com = np.array(targets.com_m)
+    com[20:, 2] = 1.0
+    bad = GaitTargets(
+        targets.times_s,
+        com,
+        targets.left_sole,
+        targets.right_sole,
+        targets.trunk_rpy_rad,
+        targets.contacts,
+    )
+    with pytest.raises(IKFailed) as info:
+        to_joints(bad)
+    assert info.value.sample == 20
+    assert info.value.time_s == pytest.approx(0.2)
+    assert info.value.task == "com"
+    assert info.value.error > 0.5
+    assert "sample 20" in str(info.value)
+    start_high = GaitTargets(
+        targets.times_s,
+        np.tile([0, 0, 1.0], (len(targets), 1)),
+        targets.left_sole,
+        targets.right_sole,
+        targets.trunk_rpy_rad,
+        targets.contacts,
+    )
+    with pytest.raises(IKFailed) as info:
+        to_joints(start_high)
+    assert info.value.sample == 0 and info.value.task.startswith("com")
+
+
+def test_unreachable_foot_raises_ikfailed_naming_the_sole():
+    targets = standing_targets(0.3, rate_hz=100.0, com_m=(0.0, 0.0, 0.25))
+    left = np.array(targets.left_sole)
+    left[10:, 0, 3] = 0.4  # 40 cm ahead: beyond the leg's reach
+    bad = GaitTargets(
+        targets.times_s,
+        targets.com_m,
+        left,
+        targets.right_sole,
+        targets.trunk_rpy_rad,
+        targets.contacts,
+    )
+    with pytest.raises(IKFailed) as info:
+        to_joints(bad)
+    assert info.value.sample == 10
+    assert info.value.task.startswith("left_sole")

@@ -23,7 +23,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from slipplan.batch import Job, Outcome, expand_sweep, run_batch
+from slipplan.batch import Job, Outcome, apply_overrides, expand_sweep, run_batch
 from slipplan.errors import OutputExists, ParameterError, PlanInfeasible, ProblemFileError
 
 G_MPS2 = 9.81
@@ -308,3 +308,47 @@ def test_command_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture
     err = capsys.readouterr().err
     assert "frction" in err and "Traceback" not in err
     assert not (tmp_path / "o").exists()
+
+
+# --- overrides on a real Problem --------------------------------------------------------------
+
+
+def test_overrides_replace_mu_slope_and_steps_on_a_copy() -> None:
+    from slipplan.problem import Goal, Problem, Stance
+    from slipplan.terrain import Flat, FrictionMap, FrictionPatch
+
+    ice = FrictionPatch.rectangle("ice", 0.2, 0.1, 0.2, -0.5, 0.5)
+    base = Problem(
+        terrain=Flat(0.02),
+        friction=FrictionMap(0.5, (ice,)),
+        start=Stance(left_m=(0.1, 0.05), right_m=(0.1, -0.05)),
+        goal=Goal(position_m=(0.1, 0.6)),  # walking along +y
+    )
+    for slope_deg in (10.0, -10.0):
+        new = apply_overrides(base, {"mu": 0.9, "slope_deg": slope_deg, "steps": 3})
+        assert new.friction.default_mu == 0.9 and new.friction.patches == (ice,)
+        assert (new.steps.count, new.steps.max_count) == (3, None)
+        # the plane passes through the start midpoint and rises (falls) towards the goal
+        assert float(new.terrain.height(0.1, 0.0)) == pytest.approx(0.02, abs=1e-12)
+        rise = float(new.terrain.height(0.1, 0.6)) - 0.02
+        assert rise == pytest.approx(0.6 * math.tan(math.radians(slope_deg)), rel=1e-12)
+        assert float(new.terrain.height(0.7, 0.0)) == pytest.approx(0.02, abs=1e-12)  # level across
+        normal = new.terrain.normal(0.0, 0.0)
+        assert math.degrees(math.acos(normal[2])) == pytest.approx(abs(slope_deg), rel=1e-12)
+    assert base.friction.default_mu == 0.5 and base.terrain == Flat(0.02)  # base untouched
+    level = apply_overrides(base, {"slope_deg": 0.0})
+    assert float(level.terrain.height(3.0, -2.0)) == pytest.approx(0.02)
+
+
+def test_overrides_that_do_not_fit_are_refused() -> None:
+    from slipplan.problem import Problem
+    from slipplan.terrain import Flat, FrictionMap, Steps
+
+    stairs = Problem(terrain=Steps([0.2], [0.0, 0.02]), friction=FrictionMap(0.5))
+    with pytest.raises(ParameterError, match="slope_deg"):
+        apply_overrides(stairs, {"slope_deg": 5.0})
+    flat = Problem(terrain=Flat(), friction=FrictionMap(0.5))
+    with pytest.raises(ParameterError, match="overrides"):
+        apply_overrides(flat, {"height": 1.0})
+    with pytest.raises(ParameterError):
+        apply_overrides(flat, {"mu": -0.5})

@@ -1,0 +1,402 @@
+"""Algorithm 1 of the paper: stick/slip regions of the hip for two feet on flat ground.
+
+Foot 1 stands at x = 0 and foot 2 at x = D; the hip (= the COM) at (x, h). Each cell of a hip
+grid is labelled (steps 1-8 of Algorithm 1):
+
+* :attr:`Region.UNREACHABLE` when the COM is not between the feet (``0 <= x <= D``, step 3)
+  or a leg is shorter than ``leg_min_m`` or longer than ``leg_max_m`` (closed range);
+* :attr:`Region.STICK` when both feet stick: ``mu * h > |x - x_foot|`` for both feet, which
+  is eq. 14 (``cos(alpha) < mu sin(alpha)``) multiplied by the leg length, i.e. eq. 15;
+* :attr:`Region.SLIP` otherwise (at least one foot slips; a leg exactly on the cone's edge,
+  ``mu * h == |x - x_foot|``, is limiting and counted as slip, as in :mod:`slipplan.stance`).
+
+The verdict does not depend on the weight shares of step 4 (eq. 15 holds for any load along
+the leg), so it is evaluated in that product form; it is the same float64 expression as
+:func:`slipplan.stance.check_stance`, and both agree cell for cell.
+
+Grid. The x axis is centred on the middle of the feet, ``x_k = D/2 + (k - N/2) * resolution``,
+so it is exactly mirror-symmetric; it spans ``[-x_margin_m, D + x_margin_m]`` (the margin cells
+are unreachable) and contains both feet when ``D`` is a multiple of the resolution. A cell
+within ``1e-9`` resolution of a foot counts as above it. Heights are ``h_j = j * resolution``
+from 0 to ``h_max_m`` (default ``leg_max_m``). Labels are stored ``labels[j, k]`` (height,
+x), int8.
+
+Critical mu. For every cell both feet stick iff ``mu > max_i |x - x_i| / h`` — a single
+number per cell, :func:`critical_mu`, so a whole range of mu costs one pass over the cells
+(inf where unreachable, and at h = 0). Along one x column the reachable heights form one
+interval (both legs lengthen with h: the shorter one must reach ``leg_min_m``, the longer
+one stay within ``leg_max_m``) and the stick heights
+are ``h > max offset / mu``: :func:`critical_mu_sweep` finds each column's reachable rows
+from the closed form (made exact by the cell rule at the interval ends) and then makes one
+pass over the cells for the critical mu.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan._validate import check_range, check_scalar
+from slipplan.robot import RobotParams
+
+__all__ = [
+    "CriticalMu",
+    "Region",
+    "RegionMap",
+    "critical_mu",
+    "critical_mu_sweep",
+    "hip_grid",
+    "region_map",
+    "region_map_loop",
+]
+
+#: A grid point within this fraction of a cell of a foot counts as above it.
+_FOOT_SNAP = 1e-9
+#: Largest grid one region map may hold (cells), to refuse absurd resolutions early.
+_MAX_CELLS = 5e7
+
+
+class Region(enum.IntEnum):
+    """Label of a hip cell in a region map."""
+
+    UNREACHABLE = 0
+    STICK = 1
+    SLIP = 2
+
+
+@dataclass(frozen=True)
+class RegionMap:
+    """Labelled hip grid for one feet distance and one friction coefficient.
+
+    Attributes:
+        D_m: Distance between the feet (m).
+        mu: Friction coefficient.
+        x_m: Hip positions along the feet, foot 1 at 0 and foot 2 at ``D_m``, (nx,), m.
+        h_m: Hip heights, (nh,), m.
+        labels: :class:`Region` values, int8, (nh, nx) (row = height).
+        robot: Leg range used.
+    """
+
+    D_m: float
+    mu: float
+    x_m: NDArray
+    h_m: NDArray
+    labels: NDArray
+    robot: RobotParams
+
+    def fraction(self, region: Region) -> float:
+        """Fraction of the grid cells carrying ``region``."""
+        return float(np.mean(self.labels == region))
+
+
+@dataclass(frozen=True)
+class CriticalMu:
+    """Per-cell critical friction coefficient for one feet distance.
+
+    Attributes:
+        D_m: Distance between the feet (m).
+        x_m: Hip positions along the feet, (nx,), m.
+        h_m: Hip heights, (nh,), m.
+        critical_mu: ``max offset / h`` where reachable, ``inf`` elsewhere, (nh, nx): both
+            feet stick for every mu above it (the edge itself is slip).
+        max_offset_m: ``max_i |x - x_i|``, horizontal offset of the farther foot, (nx,), m.
+        row_lo: First reachable row of each column, (nx,) (``row_lo > row_hi``: none).
+        row_hi: Last reachable row of each column, (nx,).
+        resolution_m: Grid spacing (m); ``h_m[j] = j * resolution_m``.
+        robot: Leg range used.
+    """
+
+    D_m: float
+    x_m: NDArray
+    h_m: NDArray
+    critical_mu: NDArray
+    max_offset_m: NDArray
+    row_lo: NDArray
+    row_hi: NDArray
+    resolution_m: float
+    robot: RobotParams
+
+    @property
+    def reachable(self) -> NDArray:
+        """Reachable cells, (nh, nx) bool."""
+        rows = np.arange(self.h_m.size)[:, None]
+        return (rows >= self.row_lo) & (rows <= self.row_hi)
+
+    def labels(self, mu: Any) -> NDArray:
+        """Region labels for one mu (nh, nx) or an array of mu (..., nh, nx), int8.
+
+        Exactly the labels of :func:`region_map` (same float64 product rule).
+        """
+        mu_arr = check_range("mu", mu, 0.0, None, low_inclusive=False)[..., None, None]
+        stick = mu_arr * self.h_m[:, None] > self.max_offset_m
+        out = np.where(stick, np.int8(Region.STICK), np.int8(Region.SLIP))
+        return np.where(self.reachable, out, np.int8(Region.UNREACHABLE)).astype(np.int8)
+
+    def first_stick_row(self, mu: Any) -> NDArray:
+        """Per column and mu, the lowest row where both feet stick, (..., nx) int.
+
+        Rows ``>=`` it and inside ``[row_lo, row_hi]`` are STICK, the other reachable rows
+        SLIP: with :attr:`row_lo` / :attr:`row_hi` this encodes the whole label cube in
+        ``O(columns * len(mu))`` numbers.
+        """
+        mu_arr = check_range("mu", mu, 0.0, None, low_inclusive=False)[..., None]
+        t = np.broadcast_to(self.max_offset_m, np.broadcast_shapes(mu_arr.shape, (self.x_m.size,)))
+        mu_b = np.broadcast_to(mu_arr, t.shape)
+        res = self.resolution_m
+        guess = np.floor(t / (mu_b * res)) + 1.0
+        return _first_true(
+            lambda j, sel: mu_b[sel] * (j * res) > t[sel], guess, self.h_m.size, t.shape
+        )
+
+
+def hip_grid(
+    D_m: float, resolution_m: float, x_margin_m: float, h_max_m: float
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """The hip grid of Algorithm 1 (steps 1-2).
+
+    Returns:
+        ``(x_m, h_m, u_m, between)``: x positions (nx,), heights (nh,), offsets from the middle
+        of the feet ``u = x - D/2`` (nx,), and whether the COM is between the feet (nx,).
+    """
+    half = D_m / 2.0 + x_margin_m
+    n = math.floor(2.0 * half / resolution_m + 1e-9)
+    u = (np.arange(n + 1) - n / 2.0) * resolution_m
+    between = np.abs(u) <= D_m / 2.0 + _FOOT_SNAP * resolution_m
+    h = np.arange(math.floor(h_max_m / resolution_m + 1e-9) + 1) * resolution_m
+    return D_m / 2.0 + u, h, u, between
+
+
+def critical_mu(
+    D_m: float,
+    *,
+    robot: RobotParams | None = None,
+    resolution_m: float = 0.001,
+    x_margin_m: float = 0.0,
+    h_max_m: float | None = None,
+) -> CriticalMu:
+    """Per-cell smallest mu above which both feet stick (Algorithm 1 for all mu at once).
+
+    Args:
+        D_m: Distance between the feet, > 0 (m).
+        robot: Leg range; defaults to the paper's Table 1 (55-200 mm).
+        resolution_m: Grid spacing, > 0 (m).
+        x_margin_m: Extra grid beyond each foot, >= 0 (m); those cells are unreachable.
+        h_max_m: Highest hip row (m); defaults to ``robot.leg_max_m``.
+
+    Raises:
+        ParameterError: A parameter out of range or not finite.
+    """
+    return critical_mu_sweep(
+        [D_m], robot=robot, resolution_m=resolution_m, x_margin_m=x_margin_m, h_max_m=h_max_m
+    )[0]
+
+
+def critical_mu_sweep(
+    D_values_m: Any,
+    *,
+    robot: RobotParams | None = None,
+    resolution_m: float = 0.001,
+    x_margin_m: float = 0.0,
+    h_max_m: float | None = None,
+) -> tuple[CriticalMu, ...]:
+    """:func:`critical_mu` for many feet distances in one vectorised pass.
+
+    The columns of every distance are stacked, so the whole sweep costs a few array
+    operations over all cells, independent of the number of mu values.
+    """
+    robot = RobotParams.paper() if robot is None else robot
+    d_arr = check_range("D_m", D_values_m, 0.0, None, low_inclusive=False, unit="m").ravel()
+    res, margin, h_max = _check_grid(robot, float(d_arr.max()), resolution_m, x_margin_m, h_max_m)
+    grids = [hip_grid(float(d), res, margin, h_max) for d in d_arr]
+    h = grids[0][1]
+    sizes = [g[0].size for g in grids]
+    u = np.concatenate([g[2] for g in grids])
+    between = np.concatenate([g[3] for g in grids])
+    half = np.repeat(d_arr / 2.0, sizes)
+    t1 = np.abs(half + u)
+    t2 = np.abs(half - u)
+    t_max = np.maximum(t1, t2)
+    t_min = np.minimum(t1, t2)
+    nh = h.size
+    shape = t_max.shape
+    lmin, lmax = robot.leg_min_m, robot.leg_max_m
+
+    # Reachable rows of each column: [first row whose shorter leg >= min, last row whose
+    # longer leg <= max]; candidates from the closed form, made exact by the cell rule.
+    lo_guess = np.ceil(np.sqrt(np.maximum(lmin * lmin - t_min * t_min, 0.0)) / res)
+    row_lo = _first_true(
+        lambda j, sel: np.sqrt(t_min[sel] * t_min[sel] + (j * res) * (j * res)) >= lmin,
+        lo_guess,
+        nh,
+        shape,
+    )
+    hi_guess = np.floor(np.sqrt(np.maximum(lmax * lmax - t_max * t_max, 0.0)) / res) + 1.0
+    hi_guess = np.where(t_max > lmax, 0.0, hi_guess)
+    row_hi = (
+        _first_true(
+            lambda j, sel: np.sqrt(t_max[sel] * t_max[sel] + (j * res) * (j * res)) > lmax,
+            hi_guess,
+            nh,
+            shape,
+        )
+        - 1
+    )
+    row_hi = np.where(between, row_hi, -1)
+
+    # One pass over the cells: critical mu = farther foot's offset / height.
+    rows = np.arange(nh)[:, None]
+    reach = (rows >= row_lo) & (rows <= row_hi)
+    with np.errstate(divide="ignore"):
+        cm = np.divide(t_max, h[:, None])
+    cm[~reach] = np.inf
+
+    out = []
+    start = 0
+    for d, (x, _, _, _), n in zip(d_arr, grids, sizes, strict=True):
+        sl = slice(start, start + n)
+        out.append(
+            CriticalMu(
+                D_m=float(d),
+                x_m=x,
+                h_m=h,
+                critical_mu=cm[:, sl],
+                max_offset_m=t_max[sl],
+                row_lo=row_lo[sl],
+                row_hi=row_hi[sl],
+                resolution_m=res,
+                robot=robot,
+            )
+        )
+        start += n
+    return tuple(out)
+
+
+def region_map(
+    D_m: float,
+    mu: float,
+    *,
+    robot: RobotParams | None = None,
+    resolution_m: float = 0.001,
+    x_margin_m: float = 0.0,
+    h_max_m: float | None = None,
+) -> RegionMap:
+    """Label every hip cell UNREACHABLE, STICK or SLIP (Algorithm 1, vectorised).
+
+    Args:
+        D_m: Distance between the feet, > 0 (m).
+        mu: Friction coefficient, > 0.
+        robot: Leg range; defaults to the paper's Table 1 (55-200 mm).
+        resolution_m: Grid spacing, > 0 (m); 1 mm by default.
+        x_margin_m: Extra grid beyond each foot, >= 0 (m).
+        h_max_m: Highest hip row (m); defaults to ``robot.leg_max_m``.
+
+    Returns:
+        A :class:`RegionMap`.
+
+    Raises:
+        ParameterError: A parameter out of range or not finite.
+    """
+    robot = RobotParams.paper() if robot is None else robot
+    d = check_scalar("D_m", D_m, 0.0, None, low_inclusive=False, unit="m")
+    mu_f = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
+    res, margin, h_max = _check_grid(robot, d, resolution_m, x_margin_m, h_max_m)
+    x, h, u, between = hip_grid(d, res, margin, h_max)
+    t_max = np.maximum(np.abs(d / 2.0 + u), np.abs(d / 2.0 - u))
+    t_min = np.minimum(np.abs(d / 2.0 + u), np.abs(d / 2.0 - u))
+    hc = h[:, None]
+    long_leg = np.sqrt(t_max * t_max + hc * hc)
+    short_leg = np.sqrt(t_min * t_min + hc * hc)
+    reach = between & (short_leg >= robot.leg_min_m) & (long_leg <= robot.leg_max_m)
+    stick = mu_f * hc > t_max
+    labels = np.where(reach, np.where(stick, Region.STICK, Region.SLIP), Region.UNREACHABLE)
+    return RegionMap(d, mu_f, x, h, labels.astype(np.int8), robot)
+
+
+def region_map_loop(
+    D_m: float,
+    mu: float,
+    *,
+    robot: RobotParams | None = None,
+    resolution_m: float = 0.001,
+    x_margin_m: float = 0.0,
+    h_max_m: float | None = None,
+) -> RegionMap:
+    """Reference: Algorithm 1 steps 2-7 as a literal Python loop over the cells.
+
+    Same arguments and result as :func:`region_map`; for tests and the benchmark.
+    """
+    robot = RobotParams.paper() if robot is None else robot
+    d = check_scalar("D_m", D_m, 0.0, None, low_inclusive=False, unit="m")
+    mu_f = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
+    res, margin, h_max = _check_grid(robot, d, resolution_m, x_margin_m, h_max_m)
+    x, h, _, _ = hip_grid(d, res, margin, h_max)
+    lmin, lmax = robot.leg_min_m, robot.leg_max_m
+    labels = np.zeros((h.size, x.size), dtype=np.int8)
+    for j in range(h.size):  # step 2: every hip position
+        hj = j * res
+        for k in range(x.size):
+            uk = (k - (x.size - 1) / 2.0) * res
+            # Step 3: the COM between the feet and both legs within their range.
+            if abs(uk) > d / 2.0 + _FOOT_SNAP * res:
+                continue
+            offsets = (abs(d / 2.0 + uk), abs(d / 2.0 - uk))
+            if not all(lmin <= math.sqrt(t * t + hj * hj) <= lmax for t in offsets):
+                continue
+            # Steps 4-6: eq. 14, cos(alpha_i) < mu sin(alpha_i), times the leg length.
+            sticks = all(mu_f * hj > t for t in offsets)
+            labels[j, k] = Region.STICK if sticks else Region.SLIP
+    return RegionMap(d, mu_f, x, h, labels, robot)
+
+
+def _check_grid(
+    robot: RobotParams,
+    D_m: float,
+    resolution_m: float,
+    x_margin_m: float,
+    h_max_m: float | None,
+) -> tuple[float, float, float]:
+    res = check_scalar("resolution_m", resolution_m, 0.0, None, low_inclusive=False, unit="m")
+    margin = check_scalar("x_margin_m", x_margin_m, 0.0, None, unit="m")
+    h_max = robot.leg_max_m if h_max_m is None else h_max_m
+    h_max = check_scalar("h_max_m", h_max, 0.0, None, low_inclusive=False, unit="m")
+    cells = (h_max / res + 1.0) * ((D_m + 2.0 * margin) / res + 1.0)
+    if cells > _MAX_CELLS:
+        finest = math.sqrt(h_max * (D_m + 2.0 * margin) / _MAX_CELLS)
+        check_scalar("resolution_m", res, finest, None, unit=f"m (at most {_MAX_CELLS:.0e} cells)")
+    return res, margin, h_max
+
+
+def _first_true(
+    pred: Callable[[NDArray, NDArray], NDArray], guess: NDArray, n: int, shape: tuple[int, ...]
+) -> NDArray:
+    """First index in ``[0, n]`` where a monotone (False..True) row predicate holds.
+
+    ``pred(j, sel)`` evaluates the predicate at rows ``j`` for the elements selected by the
+    boolean mask ``sel``. ``guess`` is a close estimate; it is corrected step by step.
+    """
+    j = np.clip(np.broadcast_to(guess, shape), 0, n).astype(np.int64)
+    while True:  # move down while the row below already satisfies the predicate
+        sel = j > 0
+        if not np.any(sel):
+            break
+        down = np.zeros(shape, dtype=bool)
+        down[sel] = pred(j[sel] - 1, sel)
+        if not np.any(down):
+            break
+        j[down] -= 1
+    while True:  # move up while the predicate fails
+        sel = j < n
+        if not np.any(sel):
+            break
+        up = np.zeros(shape, dtype=bool)
+        up[sel] = ~pred(j[sel], sel)
+        if not np.any(up):
+            break
+        j[up] += 1
+    return j

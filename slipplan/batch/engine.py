@@ -219,7 +219,9 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     outputs: dict[str, str] = {}
     try:
         if job_fn is None:
-            from slipplan.pipeline import run as job_fn
+            from slipplan.pipeline import run as pipeline_run
+
+            job_fn = pipeline_run
         problem = job.load() if job.overrides else job.problem_path
         result = job_fn(problem, job_dir, force=force, progress=None)
         timings = {str(k): float(v) for k, v in dict(result.timings_s).items()}

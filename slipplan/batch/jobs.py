@@ -133,7 +133,7 @@ def expand_sweep(path: str | os.PathLike[str]) -> list[Job]:
     jobs = []
     for combo in itertools.product(*(values for _, values in lists)):
         overrides = dict(zip((key for key, _ in lists), combo, strict=True))
-        jobs.append(Job(_sweep_name(overrides), base_path, overrides))
+        jobs.append(Job(_sweep_name(overrides), base_path, tuple(overrides.items())))
     return jobs
 
 
@@ -200,7 +200,8 @@ def apply_overrides(problem: Any, overrides: Mapping[str, float | int]) -> Any:
     Raises:
         ParameterError: An unknown key, a bad value, or a slope on a non-planar base terrain.
     """
-    from slipplan.terrain import Flat, Plane
+    from slipplan.problem import TerrainSpec
+    from slipplan.terrain import Flat, Plane, Terrain
 
     unknown = sorted(set(overrides) - set(SWEEP_KEYS))
     if unknown:
@@ -238,17 +239,13 @@ def apply_overrides(problem: Any, overrides: Mapping[str, float | int]) -> Any:
         slope = math.radians(abs(slope_deg))
         grade = math.tan(slope)
         z0 = z_mid - grade * (mid_x * math.cos(direction) + mid_y * math.sin(direction))
-        if slope == 0.0:
-            terrain, params = Flat(z_mid), (("z_m", z_mid),)
-        else:
+        terrain: Terrain = Flat(z_mid)
+        params: tuple[tuple[str, float], ...] = (("z_m", z_mid),)
+        if slope != 0.0:
             terrain = Plane(slope, direction, z0)
             params = (("slope_rad", slope), ("direction_rad", direction), ("z0_m", z0))
         changes["terrain"] = terrain
-        spec = getattr(problem, "terrain_spec", None)
-        if dataclasses.is_dataclass(spec):
-            changes["terrain_spec"] = dataclasses.replace(
-                spec, kind="flat" if slope == 0.0 else "plane", parameters=params
-            )
+        changes["terrain_spec"] = TerrainSpec("flat" if slope == 0.0 else "plane", params)
     text = ", ".join(f"{k}={v:g}" for k, v in sorted(overrides.items()))
     if text:
         changes["name"] = f"{problem.name} ({text})"

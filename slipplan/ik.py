@@ -43,23 +43,11 @@ from slipplan.targets import GaitTargets
 
 #: NAO rest posture (rad; hands: open fraction), close to NAOqi's "StandInit".
 REST_POSTURE_RAD: dict[str, float] = {
-    "LShoulderPitch": 1.40,
-    "LShoulderRoll": 0.30,
-    "LElbowYaw": -1.39,
-    "LElbowRoll": -1.00,
-    "RShoulderPitch": 1.40,
-    "RShoulderRoll": -0.30,
-    "RElbowYaw": 1.39,
-    "RElbowRoll": 1.00,
-    "LHand": 0.25,
-    "RHand": 0.25,
-    "LHipPitch": -0.45,
-    "LKneePitch": 0.70,
-    "LAnklePitch": -0.35,
-    "RHipPitch": -0.45,
-    "RKneePitch": 0.70,
-    "RAnklePitch": -0.35,
-}
+    "LShoulderPitch": 1.40, "LShoulderRoll": 0.30, "LElbowYaw": -1.39, "LElbowRoll": -1.00,
+    "RShoulderPitch": 1.40, "RShoulderRoll": -0.30, "RElbowYaw": 1.39, "RElbowRoll": 1.00,
+    "LHand": 0.25, "RHand": 0.25, "LHipPitch": -0.45, "LKneePitch": 0.70, "LAnklePitch": -0.35,
+    "RHipPitch": -0.45, "RKneePitch": 0.70, "RAnklePitch": -0.35,
+}  # fmt: skip
 
 #: Tasks whose tracking error is measured; suffix tells the unit (m or rad).
 TASKS = (

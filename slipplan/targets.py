@@ -261,6 +261,39 @@ def targets_from_footholds(
     return GaitTargets(times, com, poses[0], poses[1], rpy, np.stack(contacts, axis=1))
 
 
+def targets_from_plan(
+    plan: Any,
+    *,
+    rate_hz: float = 100.0,
+    terrain: Any = None,
+    clearance_m: float = 0.02,
+    **options: Any,
+) -> GaitTargets:
+    """Targets from a :class:`slipplan.plan.Plan` (or any object with ``times_s``, ``com_m``
+    and ``footholds``; a ``sample(t_s)`` method, if present, gives the exact COM).
+
+    The terrain defaults to the plan's problem's terrain when it is known, else flat ground.
+    Other keyword options go to :func:`targets_from_footholds`.
+    """
+    rate = check_scalar("rate_hz", rate_hz, 0.0, None, low_inclusive=False, unit="Hz")
+    times_in = as_float_array("plan.times_s", plan.times_s)
+    times, com = times_in, plan.com_m
+    if callable(getattr(plan, "sample", None)):
+        times = _sample_times(float(times_in[0]), float(times_in[-1]), rate)
+        com = plan.sample(times).com_m
+    if terrain is None:
+        terrain = getattr(getattr(plan, "problem", None), "terrain", None)
+    return targets_from_footholds(
+        times,
+        com,
+        plan.footholds,
+        rate_hz=rate,
+        terrain=terrain,
+        clearance_m=clearance_m,
+        **options,
+    )
+
+
 def standing_targets(
     duration_s: float = 1.0,
     *,

@@ -160,7 +160,7 @@ def build_ik(
     *,
     com_weight: float = 1.0,
     trunk_weight: float = 1e-4,
-    posture_weight: float = 1e-6,
+    posture_weight: float = 1e-8,
 ) -> WholeBodyIK:
     """Build the whole-body IK problem for NAO (see the module docstring for the tasks).
 

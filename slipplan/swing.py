@@ -150,3 +150,13 @@ def exp_so3(vec: NDArray) -> NDArray:
     s = np.sin(angle)[:, None, None]
     c = (1.0 - np.cos(angle))[:, None, None]
     return np.eye(3) + s * k + c * (k @ k)
+
+
+def matrix_to_rpy(rot: Any) -> NDArray:
+    """Roll, pitch, yaw (..., 3) of rotation matrices (..., 3, 3), inverse of
+    :func:`rpy_to_matrix` for pitch in (-pi/2, pi/2)."""
+    r = np.asarray(rot, dtype=float)
+    roll = np.arctan2(r[..., 2, 1], r[..., 2, 2])
+    pitch = np.arcsin(np.clip(-r[..., 2, 0], -1.0, 1.0))
+    yaw = np.arctan2(r[..., 1, 0], r[..., 0, 0])
+    return np.stack([roll, pitch, yaw], axis=-1)

@@ -290,6 +290,6 @@ def load_problem(path: str | Path) -> Problem:
         ProblemFileError: Unreadable file, bad TOML, unknown key, or a value out of range; the
             message names the file, the key, the value and the valid range.
     """
-    from slipplan.planner._load import load_problem_file
+    from slipplan.planner.problem_file import load_problem_file
 
     return load_problem_file(Path(path))

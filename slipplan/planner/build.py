@@ -194,12 +194,21 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
             (s, int(sched.knot_foothold[k, s])) for s in (0, 1) if sched.knot_foothold[k, s] >= 0
         ]
 
+    def free_force(k: int) -> bool:
+        """Cone model in double support: a free 3D force per foot (else along the leg)."""
+        return cone_model and len(stance(k)) == 2
+
     def side_force(k: int, s: int) -> casadi.SX:
-        """Force on the robot from side ``s`` at knot ``k`` divided by the mass (m/s^2)."""
+        """Force on the robot from side ``s`` at knot ``k`` divided by the mass (m/s^2).
+
+        With one foot, zero moment about the COM makes the cone model's force lie along the
+        leg, so it is written as in the leg-axis model (the three moment equations would be
+        rank-deficient there).
+        """
         fh = int(sched.knot_foothold[k, s])
-        if cone_model:
+        if free_force(k):
             return gravity * force[3 * s : 3 * s + 3, k]
-        return force[s, k] * (com[:, k] - feet[fh])
+        return force[3 * s if cone_model else s, k] * (com[:, k] - feet[fh])
 
     acc = [
         sum((side_force(k, s) for s, _ in stance(k)), casadi.SX.zeros(3)) - gravity * ez
@@ -211,7 +220,7 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
     objective = w_goal * casadi.sumsqr(com[:2, n] - goal)
     for k in range(n):
         objective += w_effort * dts[k] * casadi.sumsqr(acc[k]) / gravity**2
-        if cone_model:
+        if free_force(k):
             objective += w_effort * dts[k] * casadi.sumsqr(force[:, k])
         z_feet = sum(feet[fh][2] for _, fh in stance(k)) / len(stance(k))
         objective += w_height * dts[k] * ((com[2, k] - z_feet - h_nom) / h_nom) ** 2
@@ -245,13 +254,16 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
             label = f"knot {k} {SIDES[s]} foot (foothold {fh})"
             length_sq = leg_fn(com[:, k], offsets[s], feet[fh]) / leg_scale**2
             g.add("leg_length", length_sq, label, ("leg_min_sq", 0), ("leg_max_sq", 0))
-            if cone_model:
+            if free_force(k):
                 along, cone = cone_fn(force[3 * s : 3 * s + 3, k], normals[fh], mu_eff[fh])
             else:
                 along, cone = axis_fn(com[:, k], feet[fh], normals[fh], mu_eff[fh], leg_scale)
-            g.add("unilateral", along, label, 0.0, math.inf)
+            # A free force keeps a minimum normal load: the squared cone's absolute tolerance
+            # would otherwise admit any direction for a vanishing force.
+            low = ("min_normal_force", 0) if free_force(k) else 0.0
+            g.add("unilateral", along, label, low, math.inf)
             g.add("friction_cone", cone, label, 0.0, math.inf)
-        if cone_model:
+        if free_force(k):
             total = sum(
                 (
                     moment_fn(com[:, k], feet[fh], force[3 * s : 3 * s + 3, k])

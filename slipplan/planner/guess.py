@@ -1,8 +1,10 @@
 """The numbers of one problem's NLP: initial guess, bounds, parameters, foothold regions and mu.
 
-Initial guess: footholds evenly spaced from the start stance to the goal (step ``j`` of ``n``
-lands ``j / (n - 1)`` of the way, keeping its side's lateral offset, so the last two steps end
-side by side at the goal), on the terrain; the COM moves
+Initial guess: footholds along the line from the start stance to the goal, keeping each side's
+lateral offset: the steps share the distance evenly, each no longer than a safe stride for the
+lowest mu near it (the paper's conclusion: shorter steps on lower mu), the first step stays
+level with the other foot (it starts the motion) and the last step closes the stance side by
+side; on the terrain, moved into the nearest foothold region; the COM moves
 linearly in time from its start to the goal at the nominal height above the stance feet; the
 forces carry the weight, shared by the stance feet.
 
@@ -29,6 +31,12 @@ if TYPE_CHECKING:
 
 #: Stand-in for an unbounded variable bound, as IPOPT reads it (its nlp_upper_bound_inf).
 UNBOUNDED = math.inf
+
+
+#: Least normal force of a free (cone-model) contact force, as a fraction of the weight. With
+#: it, the squared cone at tolerance ``tol`` bounds the utilisation by
+#: ``sqrt(1 + tol / (mu * MIN_NORMAL_FORCE)**2) / safety_factor``, below 1 for tol <= 1e-6.
+MIN_NORMAL_FORCE = 0.02
 
 
 @dataclass(frozen=True)
@@ -77,20 +85,44 @@ def _region_box(problem: Problem, x: float, y: float) -> tuple[float, ...]:
     return x_lo, x_hi, y_lo, y_hi, gx, gy
 
 
-def safe_stride_m(problem: Problem) -> float:
-    """A step length (m) the guess may use: within the step limits and, from the paper's
-    conclusion, short enough for the lowest mu near the path (double support with the COM
-    midway at 90 % of the longest leg: ``2 h tan(arctan(mu / safety))``)."""
+def safe_stride_m(problem: Problem, xy_m: np.ndarray) -> float:
+    """A step length (m) for the guess near ``xy_m``: within the step limits and, from the
+    paper's conclusion, short enough for the lowest mu within 0.1 m (double support with the
+    COM midway at 90 % of the longest leg: reach ``2 h mu / safety``, less the stance width)."""
     feet0 = start_feet(problem)
-    mid0 = feet0[:, :2].mean(axis=0)
-    goal = np.asarray(problem.goal.position_m, dtype=float)
-    points = mid0 + np.linspace(0.0, 1.0, 21)[:, None] * (goal - mid0)
-    mu = float(np.min(problem.friction.min_mu_within(points[:, 0], points[:, 1], 0.1)))
+    mu = float(problem.friction.min_mu_within(xy_m[0], xy_m[1], 0.1))
     h = 0.9 * problem.robot.leg_max_m
     width = float(abs(feet0[0, 1] - feet0[1, 1]))
     reach = 2.0 * h * mu / problem.model.safety_factor
     length = math.sqrt(max(reach**2 - width**2, 0.0))
     return max(min(0.8 * problem.limits.length_max_m, 0.8 * length), 0.01)
+
+
+def _progress(problem: Problem, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Distance of each step's foothold along the start -> goal line (m), and that line's unit
+    vector. The first step (of three or more) stays level with the other foot, the next ones
+    share the distance evenly, each no longer than the safe stride where it lands, and the last
+    step closes the stance side by side."""
+    feet0 = start_feet(problem)
+    mid0 = feet0[:, :2].mean(axis=0)
+    travel = np.asarray(problem.goal.position_m, dtype=float) - mid0
+    total = float(np.linalg.norm(travel))
+    unit = travel / total if total > 0 else np.array([1.0, 0.0])
+    s = np.zeros(n_steps)
+    done = 0.0
+    for j in range(n_steps):
+        left = n_steps - 1 - j  # steps still to come after this one
+        if j == 0 and n_steps >= 3:
+            # At rest above point feet that push along the legs, the COM can only start moving
+            # forward once a foot is behind it: the first step stays beside the other foot.
+            continue
+        if left == 0:
+            s[j] = done
+            break
+        share = (total - done) / left
+        s[j] = done + min(share, safe_stride_m(problem, mid0 + unit * (done + 0.5 * share)))
+        done = s[j]
+    return s, unit
 
 
 def initial_guess(problem: Problem, structure: Structure) -> Numbers:
@@ -107,18 +139,13 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     n_steps = sched.n_steps
 
     # --------------------------------------------------------------- footholds
-    mid0 = feet0[:, :2].mean(axis=0)
-    travel = goal - mid0
-    stride = safe_stride_m(problem) * max(n_steps - 1, 1)
-    if np.linalg.norm(travel) > stride:
-        travel *= stride / np.linalg.norm(travel)
+    progress, unit = _progress(problem, n_steps)
     feet = np.zeros((sched.n_footholds, 3))
     feet[:2] = feet0
     boxes = np.zeros((n_steps, 4))
     for j in range(n_steps):
         side = 0 if sched.step_sides[j] == "left" else 1
-        frac = min((j + 1) / max(n_steps - 1, 1), 1.0)  # the last two steps end at the goal
-        x, y = feet0[side, :2] + frac * travel
+        x, y = feet0[side, :2] + progress[j] * unit
         x_lo, x_hi, y_lo, y_hi, gx, gy = _region_box(problem, float(x), float(y))
         boxes[j] = (x_lo, x_hi, y_lo, y_hi)
         feet[2 + j, :2] = (gx, gy)
@@ -134,7 +161,8 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     times = sched.knot_times(durations)
     frac_t = times / times[-1]
     com = np.zeros((3, n + 1))
-    com[:2] = com0[:2, None] + frac_t[None, :] * (goal - com0[:2])[:, None]
+    target = feet[-2:, :2].mean(axis=0) if n_steps else goal
+    com[:2] = com0[:2, None] + frac_t[None, :] * (target - com0[:2])[:, None]
     stance_z = np.array(
         [feet[[fh for fh in sched.knot_foothold[k] if fh >= 0], 2].mean() for k in range(n + 1)]
     )
@@ -148,14 +176,23 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     x0, lbx, ubx = xl.zeros(), xl.zeros() - UNBOUNDED, xl.zeros() + UNBOUNDED
     xl.set(x0, "com", com)
     xl.set(x0, "vel", vel)
+    axis = in_contact * (g0 / (h_nom * count))[None, :]  # w (1/s^2) along the legs
     if problem.model.kind == "cone":
+        # double support: free forces u = f / (m g); single support: w along the leg (row 3s)
+        double = count == 2
+        free = np.repeat(in_contact & double, 3, axis=0)
         force = np.zeros((6, n + 1))
-        force[2] = in_contact[0] / count
-        force[5] = in_contact[1] / count
-        hi = np.repeat(in_contact, 3, axis=0) * UNBOUNDED
-        xl.set(lbx, "force", np.where(hi > 0, -UNBOUNDED, 0.0))
+        force[2] = np.where(double, 0.5, 0.0)
+        force[5] = np.where(double, 0.5, 0.0)
+        for s in (0, 1):
+            single = in_contact[s] & ~double
+            force[3 * s] = np.where(single, axis[s], force[3 * s])
+            free[3 * s] |= single
+        lo = np.where(np.repeat(in_contact & double, 3, axis=0), -UNBOUNDED, 0.0)
+        hi = np.where(free, UNBOUNDED, 0.0)
+        xl.set(lbx, "force", lo)
     else:
-        force = in_contact * (g0 / (h_nom * count))[None, :]
+        force = axis
         hi = np.where(in_contact, UNBOUNDED, 0.0)
         xl.set(lbx, "force", 0.0)
     xl.set(x0, "force", force)
@@ -193,6 +230,7 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     bounds = {
         "leg_min_sq": np.array([(robot.leg_min_m / robot.leg_max_m) ** 2]),
         "leg_max_sq": np.array([1.0]),
+        "min_normal_force": np.array([MIN_NORMAL_FORCE]),
         "step_x_lo": np.array([-lim.length_back_m]),
         "step_x_hi": np.array([lim.length_max_m]),
         "step_y_lo": np.array([lim.width_min_m]),

@@ -1,0 +1,368 @@
+"""Read a TOML problem file into a :class:`~slipplan.problem.Problem` (internal; the public
+entry point is :func:`slipplan.problem.load_problem`).
+
+Each table's keys are checked against its schema (unknown keys are refused), every value is
+checked for type and range, and every error is a :class:`~slipplan.errors.ProblemFileError`
+naming the file, the dotted key, the value and the valid range. Angles are in degrees in the
+file (``slope_deg``, ``direction_deg``), like the paper; everything else is SI.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from slipplan.errors import DataFileError, ParameterError, ProblemFileError
+from slipplan.problem import (
+    FRICTION_MODELS,
+    SIDES,
+    SOLVERS,
+    FrictionModel,
+    Goal,
+    Problem,
+    SolverOptions,
+    Stance,
+    StepLimits,
+    Steps,
+    TerrainSpec,
+    Timing,
+    Weights,
+)
+from slipplan.robot import RobotParams
+from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane
+from slipplan.terrain import Steps as StepsTerrain
+
+TOP_KEYS = {"name", "description", "robot", "limits", "terrain", "friction", "start", "goal",
+            "steps", "timing", "model", "solver"}  # fmt: skip
+TERRAIN_KEYS = {
+    "flat": {"kind", "z_m"},
+    "plane": {"kind", "slope_deg", "direction_deg", "z0_m"},
+    "steps": {"kind", "edges_x_m", "heights_m", "edge_margin_m"},
+    "heightmap": {"kind", "file", "resolution_m", "origin_m"},
+}
+ROBOT_KEYS = {"model", "mass_kg", "leg_min_m", "leg_max_m", "hip_offset_m", "com_height_m"}
+LIMIT_KEYS = {"length_max_m", "length_back_m", "width_min_m", "width_max_m", "height_max_m"}
+TIMING_KEYS = {"single_support_s", "double_support_s", "knot_dt_s", "free",
+               "single_support_min_s", "single_support_max_s", "double_support_min_s",
+               "double_support_max_s"}  # fmt: skip
+WEIGHT_KEYS = {"goal", "effort", "smoothness", "com_height", "margin"}
+
+
+class _Reader:
+    """Typed, range-checked access to one file's tables."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def error(self, key: str, detail: str) -> ProblemFileError:
+        return ProblemFileError(str(self.path), key, detail)
+
+    def table(self, data: Any, key: str, allowed: set[str]) -> dict[str, Any]:
+        if not isinstance(data, dict):
+            raise self.error(key, f"value {data!r} is invalid: expected a table")
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            where = f"{key}.{unknown[0]}" if key else unknown[0]
+            raise self.error(where, f"unknown key; valid keys here: {', '.join(sorted(allowed))}")
+        return data
+
+    def number(self, tbl: dict, key: str, prefix: str, default: float | None, *,
+               low: float | None = None, high: float | None = None,
+               low_open: bool = False) -> float | None:  # fmt: skip
+        name = f"{prefix}.{key}"
+        if key not in tbl:
+            return default
+        value = tbl[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(name, f"value {value!r} is invalid: expected a number")
+        value = float(value)
+        ok = math.isfinite(value)
+        ok = ok and (low is None or (value > low if low_open else value >= low))
+        ok = ok and (high is None or value <= high)
+        if not ok:
+            lo = "-inf" if low is None else f"{low:g}"
+            hi = "inf" if high is None else f"{high:g}"
+            bracket = "(" if low_open or low is None else "["
+            raise self.error(name, f"value {value!r} is invalid: expected a finite value in "
+                                   f"{bracket}{lo}, {hi}]")  # fmt: skip
+        return value
+
+    def integer(self, tbl: dict, key: str, prefix: str, low: int, high: int) -> int | None:
+        if key not in tbl:
+            return None
+        value = tbl[key]
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise self.error(
+                f"{prefix}.{key}",
+                f"value {value!r} is invalid: expected an integer in [{low}, {high}]",
+            )
+        return value
+
+    def choice(self, tbl: dict, key: str, prefix: str, default: str, options: tuple) -> str:
+        value = tbl.get(key, default)
+        if value not in options:
+            valid = " or ".join(repr(o) for o in options)
+            raise self.error(f"{prefix}.{key}", f"value {value!r} is invalid: expected {valid}")
+        return value
+
+    def flag(self, tbl: dict, key: str, prefix: str, default: bool) -> bool:
+        value = tbl.get(key, default)
+        if not isinstance(value, bool):
+            raise self.error(f"{prefix}.{key}", f"value {value!r} is invalid: expected true/false")
+        return value
+
+    def vector(self, tbl: dict, key: str, prefix: str, size: int | None,
+               default: Any = None) -> tuple[float, ...] | None:  # fmt: skip
+        if key not in tbl:
+            return default
+        value = tbl[key]
+        ok = (
+            isinstance(value, list)
+            and (size is None or len(value) == size)
+            and all(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                for v in value
+            )
+        )
+        if not ok or (size is None and not value):
+            want = f"{size} numbers" if size else "a non-empty list of numbers"
+            raise self.error(f"{prefix}.{key}", f"value {value!r} is invalid: expected {want}")
+        return tuple(float(v) for v in value)
+
+    def wrap(self, prefix: str, build: Callable[..., Any], *args: Any) -> Any:
+        """Run ``build(*args)``, turning its ParameterError into a ProblemFileError."""
+        try:
+            return build(*args)
+        except ParameterError as exc:
+            key = exc.name if "." in exc.name or not prefix else f"{prefix}.{exc.name}"
+            raise self.error(key, f"value {exc.value!r} is invalid: expected {exc.valid}") from exc
+
+
+def load_problem_file(path: Path) -> Problem:
+    """Read and validate ``path`` (see :func:`slipplan.problem.load_problem`)."""
+    r = _Reader(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise r.error("", f"cannot read the file: {exc.strerror or exc}") from exc
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise r.error("", f"not valid TOML: {exc}") from exc
+    data = r.table(data, "", TOP_KEYS)
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not name:
+        raise r.error("name", f"value {name!r} is invalid: expected a non-empty string")
+
+    robot, com_height = _robot(r, r.table(data.get("robot", {}), "robot", ROBOT_KEYS))
+    lim = r.table(data.get("limits", {}), "limits", LIMIT_KEYS)
+    limits = r.wrap("limits", lambda: StepLimits(
+        **{k: r.number(lim, k, "limits", getattr(StepLimits(), k), low=0.0) for k in LIMIT_KEYS}
+    ))  # fmt: skip
+    terrain, spec = _terrain(r, data.get("terrain", {"kind": "flat"}))
+    friction = _friction(r, data.get("friction"))
+    start = _start(r, data.get("start", {}), terrain)
+    goal = _goal(r, data.get("goal"), start, terrain)
+    steps = _steps(r, data.get("steps"))
+    tim = r.table(data.get("timing", {}), "timing", TIMING_KEYS)
+    timing = r.wrap("", lambda: Timing(
+        **{k: r.number(tim, k, "timing", getattr(Timing(), k), low=0.0, low_open=True)
+           for k in TIMING_KEYS - {"free"}}, free=r.flag(tim, "free", "timing", False),
+    ))  # fmt: skip
+    mod = r.table(data.get("model", {}), "model", {"friction", "safety_factor"})
+    model = r.wrap("", lambda: FrictionModel(
+        r.choice(mod, "friction", "model", "leg_axis", FRICTION_MODELS),
+        r.number(mod, "safety_factor", "model", 1.05, low=1.0, high=10.0),
+    ))  # fmt: skip
+    solver = _solver(r, data.get("solver", {}))
+    return Problem(
+        terrain=terrain, friction=friction, start=start, goal=goal, steps=steps, timing=timing,
+        model=model, solver=solver, robot=robot, limits=limits, com_height_m=com_height,
+        name=name, terrain_spec=spec, source=path.resolve(),
+    )  # fmt: skip
+
+
+def _robot(r: _Reader, tbl: dict) -> tuple[RobotParams, float | None]:
+    from slipplan.problem import default_robot
+
+    kind = r.choice(tbl, "model", "robot", "nao", ("nao", "paper"))
+    base = default_robot() if kind == "nao" else RobotParams.paper()
+    changes = {k: r.number(tbl, k, "robot", getattr(base, k), low=0.0, low_open=True)
+               for k in ("mass_kg", "leg_min_m", "leg_max_m")}  # fmt: skip
+    offset = r.vector(tbl, "hip_offset_m", "robot", 3, base.hip_offset_m)
+    robot = r.wrap("robot", lambda: RobotParams(**changes, hip_offset_m=offset, name=kind))
+    height = r.number(tbl, "com_height_m", "robot", None, low=0.0, low_open=True)
+    return robot, height
+
+
+def _terrain(r: _Reader, tbl: Any) -> tuple[Any, TerrainSpec]:
+    if not isinstance(tbl, dict):
+        raise r.error("terrain", f"value {tbl!r} is invalid: expected a table")
+    kind = r.choice(tbl, "kind", "terrain", "flat", tuple(TERRAIN_KEYS))
+    tbl = r.table(tbl, "terrain", TERRAIN_KEYS[kind])
+    t = "terrain"
+    if kind == "flat":
+        params: dict[str, Any] = {"z_m": r.number(tbl, "z_m", t, 0.0)}
+        terrain = r.wrap(t, lambda: Flat(params["z_m"]))
+    elif kind == "plane":
+        params = {
+            "slope_deg": r.number(tbl, "slope_deg", t, None, low=0.0, high=60.0),
+            "direction_deg": r.number(tbl, "direction_deg", t, 0.0, low=-360.0, high=360.0),
+            "z0_m": r.number(tbl, "z0_m", t, 0.0),
+        }
+        if params["slope_deg"] is None:
+            raise r.error("terrain.slope_deg", "required for kind = 'plane' (degrees, in [0, 60))")
+        terrain = r.wrap(
+            t,
+            lambda: Plane(
+                math.radians(params["slope_deg"]),
+                math.radians(params["direction_deg"]),
+                params["z0_m"],
+            ),
+        )
+    elif kind == "steps":
+        params = {
+            "edges_x_m": r.vector(tbl, "edges_x_m", t, None),
+            "heights_m": r.vector(tbl, "heights_m", t, None),
+            "edge_margin_m": r.number(tbl, "edge_margin_m", t, 0.01, low=0.0, low_open=True),
+        }
+        for key in ("edges_x_m", "heights_m"):
+            if params[key] is None:
+                raise r.error(f"terrain.{key}", "required for kind = 'steps' (list of numbers, m)")
+        terrain = r.wrap(
+            t,
+            lambda: StepsTerrain(params["edges_x_m"], params["heights_m"], params["edge_margin_m"]),
+        )
+    else:
+        file = tbl.get("file")
+        if not isinstance(file, str) or not file:
+            raise r.error(
+                "terrain.file",
+                f"value {file!r} is invalid: expected a file name "
+                "(.csv or .npy, relative to the problem file)",
+            )
+        params = {
+            "file": file,
+            "resolution_m": r.number(tbl, "resolution_m", t, None, low=0.0, low_open=True),
+            "origin_m": r.vector(tbl, "origin_m", t, 2, (0.0, 0.0)),
+        }
+        if params["resolution_m"] is None:
+            raise r.error("terrain.resolution_m", "required for kind = 'heightmap' (m, > 0)")
+        grid_path = (r.path.parent / file).resolve()
+        try:
+            terrain = r.wrap(
+                t,
+                lambda: HeightMap.from_file(grid_path, params["resolution_m"], params["origin_m"]),
+            )
+        except DataFileError as exc:
+            raise r.error("terrain.file", f"{exc}") from exc
+    return terrain, TerrainSpec(kind, tuple(params.items()))
+
+
+def _friction(r: _Reader, tbl: Any) -> FrictionMap:
+    if tbl is None:
+        raise r.error("friction.mu", "required: the default coefficient of friction (> 0)")
+    tbl = r.table(tbl, "friction", {"mu", "patches"})
+    mu = r.number(tbl, "mu", "friction", None, low=0.0, low_open=True)
+    if mu is None:
+        raise r.error("friction.mu", "required: the default coefficient of friction (> 0)")
+    patches = []
+    raw = tbl.get("patches", [])
+    if not isinstance(raw, list):
+        raise r.error("friction.patches", "expected an array of tables ([[friction.patches]])")
+    for i, item in enumerate(raw):
+        key = f"friction.patches[{i}]"
+        item = r.table(item, key, {"name", "mu", "polygon_m", "box_m"})
+        name = item.get("name", f"patch{i}")
+        pmu = r.number(item, "mu", key, None, low=0.0, low_open=True)
+        if pmu is None:
+            raise r.error(f"{key}.mu", "required (> 0)")
+        box = r.vector(item, "box_m", key, 4)
+        polygon = item.get("polygon_m")
+        if (box is None) == (polygon is None):
+            raise r.error(key, "give exactly one of box_m = [x_min, x_max, y_min, y_max] (m) "
+                               "or polygon_m = [[x, y], ...] (m)")  # fmt: skip
+        if box is not None:
+            patches.append(r.wrap(key, FrictionPatch.rectangle, name, pmu, *box))
+        else:
+            patches.append(r.wrap(key, FrictionPatch, name, pmu, polygon))
+    return r.wrap("friction", lambda: FrictionMap(mu, tuple(patches)))
+
+
+def _inside(r: _Reader, terrain: Any, key: str, xy: tuple[float, ...]) -> None:
+    x_min, x_max, y_min, y_max = terrain.bounds()
+    if not (x_min <= xy[0] <= x_max and y_min <= xy[1] <= y_max):
+        raise r.error(
+            key,
+            f"value {list(xy)!r} is off the terrain: expected x in "
+            f"[{x_min:g}, {x_max:g}] m and y in [{y_min:g}, {y_max:g}] m",
+        )
+
+
+def _start(r: _Reader, tbl: dict, terrain: Any) -> Stance:
+    tbl = r.table(tbl, "start", {"left_m", "right_m", "com_m"})
+    default = Stance()
+    left = r.vector(tbl, "left_m", "start", 2, default.left_m)
+    right = r.vector(tbl, "right_m", "start", 2, default.right_m)
+    com = r.vector(tbl, "com_m", "start", 3, None)
+    _inside(r, terrain, "start.left_m", left)
+    _inside(r, terrain, "start.right_m", right)
+    if left[1] <= right[1]:
+        raise r.error(
+            "start.left_m",
+            f"value {list(left)!r} is invalid: expected the left foot "
+            f"at a larger y than the right foot {list(right)!r}",
+        )
+    return Stance(left, right, com)  # type: ignore[arg-type]
+
+
+def _goal(r: _Reader, tbl: Any, start: Stance, terrain: Any) -> Goal:
+    if tbl is None:
+        raise r.error("goal", "required: position_m = [x, y] or distance_m (m)")
+    tbl = r.table(tbl, "goal", {"position_m", "distance_m", "tolerance_m"})
+    position = r.vector(tbl, "position_m", "goal", 2)
+    distance = r.number(tbl, "distance_m", "goal", None)
+    if (position is None) == (distance is None):
+        raise r.error("goal", "give exactly one of position_m = [x, y] or distance_m (m, along +x "
+                              "from the start feet's midpoint)")  # fmt: skip
+    if distance is not None:
+        mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
+        mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
+        position = (mid_x + distance, mid_y)
+    key = "goal.position_m" if distance is None else "goal.distance_m"
+    _inside(r, terrain, key, position)  # type: ignore[arg-type]
+    tol = r.number(tbl, "tolerance_m", "goal", 0.01, low=0.0, low_open=True)
+    return r.wrap("goal", lambda: Goal(position, tol))  # type: ignore[arg-type]
+
+
+def _steps(r: _Reader, tbl: Any) -> Steps:
+    if tbl is None:
+        raise r.error("steps", "required: count = N or max = N (integer in [1, 40])")
+    tbl = r.table(tbl, "steps", {"count", "max", "first"})
+    count = r.integer(tbl, "count", "steps", 1, 40)
+    maximum = r.integer(tbl, "max", "steps", 1, 40)
+    if (count is None) == (maximum is None):
+        raise r.error("steps.count", "give exactly one of count = N or max = N (integer in "
+                                     "[1, 40])")  # fmt: skip
+    first = r.choice(tbl, "first", "steps", "left", SIDES)
+    return Steps(count=count, max_count=maximum, first_side=first)
+
+
+def _solver(r: _Reader, tbl: Any) -> SolverOptions:
+    tbl = r.table(tbl, "solver", {"name", "max_iter", "tol", "maximise_margin",
+                                  "foothold_search_m", "weights"})  # fmt: skip
+    wt = r.table(tbl.get("weights", {}), "solver.weights", WEIGHT_KEYS)
+    base = Weights()
+    weights = Weights(**{k: r.number(wt, k, "solver.weights", getattr(base, k), low=0.0)
+                         for k in WEIGHT_KEYS})  # fmt: skip
+    default = SolverOptions()
+    return r.wrap("", lambda: SolverOptions(
+        name=r.choice(tbl, "name", "solver", "ipopt", SOLVERS),
+        max_iter=r.integer(tbl, "max_iter", "solver", 1, 100000) or default.max_iter,
+        tol=r.number(tbl, "tol", "solver", default.tol, low=0.0, high=0.1, low_open=True),
+        weights=weights,
+        maximise_margin=r.flag(tbl, "maximise_margin", "solver", False),
+        foothold_search_m=r.number(tbl, "foothold_search_m", "solver", default.foothold_search_m,
+                                   low=0.0, low_open=True),
+    ))  # fmt: skip

@@ -1,0 +1,132 @@
+"""Why friction-aware: placo's own walk generator on slippery floors.
+
+placo's ``WalkPatternGenerator`` plans NAO walks on flat ground at a constant COM height with a
+ZMP preview controller; friction is not part of its model. This script generates walks of a
+few steps, from slow and short (4 cm steps) to NAOqi's limit (8 cm) with a shorter single
+support, turns each into NAO joint angles with slipplan's IK, and verifies the joint angles
+with slipplan's classifier on floors of decreasing friction (carpet 0.9 to ice 0.1). It prints
+a Markdown table: per walk and mu, the share of stance samples that slip, the share whose
+force lies outside the friction cone, and the worst friction utilisation (|f_t| / (mu f_n)).
+
+Run headless::
+
+    python examples/placo_walk_comparison.py            # the README table
+    python examples/placo_walk_comparison.py --walks 4cm --mu 0.5 0.1 --steps 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from slipplan.contact import ContactState
+from slipplan.ik import to_joints
+from slipplan.ik_walk import WalkSpec, placo_walk_targets
+from slipplan.verify import verify
+
+#: The walks of the comparison (name -> step length m, single / double support s).
+WALKS = {
+    "4cm": (0.04, 0.5, 0.25),
+    "6cm": (0.06, 0.4, 0.2),
+    "8cm": (0.08, 0.4, 0.2),
+    "8cm-fast": (0.08, 0.3, 0.1),
+}
+#: Friction coefficients: carpet, wood, polished floor, wet floor, ice.
+MUS = (0.9, 0.5, 0.25, 0.15, 0.1)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One walk verified on one surface (shares in [0, 1])."""
+
+    walk: str
+    step_length_m: float
+    single_support_s: float
+    double_support_s: float
+    mu: float
+    stance_samples: int
+    slip_share: float
+    over_cone_share: float
+    worst_utilisation: float
+    verified: bool
+
+
+def compare(
+    walks: Sequence[str] = tuple(WALKS),
+    mus: Sequence[float] = MUS,
+    *,
+    n_steps: int = 4,
+    rate_hz: float = 100.0,
+) -> list[Row]:
+    """Generate, track and verify every walk on every mu."""
+    rows = []
+    for name in walks:
+        step, single, double = WALKS[name]
+        spec = WalkSpec(name, step, n_steps, single, double)
+        trajectory = to_joints(placo_walk_targets(spec, rate_hz=rate_hz))
+        for mu in mus:
+            report = verify(trajectory, float(mu))
+            loaded = report.state != ContactState.SEPARATION
+            stance = int(loaded.sum())
+            rows.append(
+                Row(
+                    walk=name,
+                    step_length_m=step,
+                    single_support_s=single,
+                    double_support_s=double,
+                    mu=float(mu),
+                    stance_samples=stance,
+                    slip_share=float(report.slip[loaded].sum() / max(stance, 1)),
+                    over_cone_share=float(
+                        (report.utilisation[loaded] >= 1.0).sum() / max(stance, 1)
+                    ),
+                    worst_utilisation=report.max_utilisation,
+                    verified=report.verified,
+                )
+            )
+    return rows
+
+
+def markdown_table(rows: Sequence[Row]) -> str:
+    """The rows as a Markdown table (shares in %)."""
+    lines = [
+        "| walk | step | single / double support | mu | stance samples | slip | outside the "
+        "cone | worst utilisation | verdict |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r.walk} | {r.step_length_m * 100:.0f} cm | {r.single_support_s:.2f} / "
+            f"{r.double_support_s:.2f} s | {r.mu:g} | {r.stance_samples} | "
+            f"{r.slip_share * 100:.1f} % | {r.over_cone_share * 100:.1f} % | "
+            f"{r.worst_utilisation:.2f} | {'verified' if r.verified else 'slip'} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the comparison table; returns 0."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--walks", nargs="+", choices=tuple(WALKS), default=list(WALKS))
+    parser.add_argument("--mu", nargs="+", type=float, default=list(MUS))
+    parser.add_argument("--steps", type=int, default=4, help="footsteps per walk (>= 2)")
+    parser.add_argument("--rate-hz", type=float, default=100.0, help="sampling rate (Hz)")
+    args = parser.parse_args(argv)
+    rows = compare(args.walks, args.mu, n_steps=args.steps, rate_hz=args.rate_hz)
+    print(markdown_table(rows))
+    worst = max(rows, key=lambda r: r.slip_share)
+    print(
+        f"\nworst: {worst.walk} on mu={worst.mu:g}: {worst.slip_share * 100:.0f} % of the "
+        f"stance samples slip (utilisation up to {worst.worst_utilisation:.2f})",
+        file=sys.stdout,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=3)
+    sys.exit(main())

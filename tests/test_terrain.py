@@ -419,6 +419,26 @@ def test_heightmap_reproduces_grid_values_at_nodes():
     assert RANDOM_MAP.bounds() == pytest.approx((0.3, 0.8, -0.2, 0.1))
 
 
+def test_heightmap_is_casadis_own_bspline_interpolant():
+    """The axis-by-axis fit equals casadi.interpolant("bspline"), fitted in one system."""
+    grid = np.random.default_rng(14).normal(scale=0.01, size=(9, 13))
+    terrain = HeightMap(grid, 0.04, (-0.1, 0.2))
+    reference = casadi.interpolant(
+        "ref", "bspline", [terrain.node_x_m, terrain.node_y_m], grid.ravel(order="C")
+    )
+    x, y = interior_points(terrain, 100, 15, inset=0.0)
+    expected = np.asarray(reference(np.vstack([x, y])), dtype=float).ravel()
+    np.testing.assert_allclose(terrain.height(x, y), expected, atol=1e-12)
+    p = casadi.MX.sym("p", 2)
+    ref_jac = casadi.Function("rj", [p], [casadi.jacobian(reference(p), p)])
+    for x0, y0 in zip(x[:10], y[:10], strict=True):
+        np.testing.assert_allclose(
+            casadi_height_jacobian(terrain, x0, y0),
+            np.asarray(ref_jac([x0, y0])).ravel(),
+            atol=1e-9,
+        )
+
+
 def test_heightmap_of_a_plane_is_that_plane():
     plane = Plane(math.radians(12), math.radians(40), 0.05)
     xs, ys = 0.1 * np.arange(6), -0.3 + 0.1 * np.arange(5)

@@ -5,10 +5,16 @@ and ``y = origin_m[1] + iy * resolution_m``: rows run along y, columns along x. 
 row ``k`` (counting data rows only) is ``iy = k``; lines starting with ``#`` and blank lines are
 skipped; values are separated by commas.
 
-One CasADi ``bspline`` interpolant (cubic, twice differentiable, passing through every node)
-serves both the CasADi expressions and the numeric :meth:`HeightMap.height` /
-:meth:`HeightMap.normal`, so the two always agree. Grid files are data, never code: ``.npy``
-files are read with ``allow_pickle=False``.
+The surface is the bicubic "not-a-knot" interpolating spline of the nodes (the spline that
+``casadi.interpolant(name, "bspline", ...)`` and Matlab build: twice continuously
+differentiable, through every node). Its coefficients are fitted here axis by axis
+(``C = Ay^-1 G Ax^-T`` with the 1-D collocation matrices ``Ax``, ``Ay``), which costs
+``O(n^3)`` for an ``n x n`` grid, where ``casadi.interpolant`` solves one sparse system in all
+``n^2`` unknowns (minutes beyond a few hundred nodes per axis). The fitted tensor-product
+B-spline is one named CasADi function (``casadi.bspline``) that serves both the CasADi
+expressions and the numeric :meth:`HeightMap.height` / :meth:`HeightMap.normal`, so the two
+always agree. Grid files are data, never code: ``.npy`` files are read with
+``allow_pickle=False``.
 """
 
 from __future__ import annotations
@@ -78,11 +84,7 @@ class HeightMap(Terrain):
         ny, nx = grid.shape
         self._xs = self._origin[0] + self._res * np.arange(nx)
         self._ys = self._origin[1] + self._res * np.arange(ny)
-        # casadi wants the values with the first grid axis (x) varying fastest (Fortran order of
-        # an (nx, ny) array), which is the C order of our (ny, nx) grid.
-        self._spline = casadi.interpolant(
-            "heightmap_z", "bspline", [self._xs, self._ys], self._grid.ravel(order="C")
-        )
+        self._spline = _bicubic_spline("heightmap_z", self._xs, self._ys, self._grid)
 
     @classmethod
     def from_file(
@@ -179,6 +181,38 @@ class HeightMap(Terrain):
     def _height_sym(self, x: casadi.SX, y: casadi.SX) -> casadi.SX:
         x_min, x_max, y_min, y_max = self.bounds()
         return self._spline(casadi.vertcat(_clamp(x, x_min, x_max), _clamp(y, y_min, y_max)))
+
+
+def _not_a_knot(nodes: NDArray) -> tuple[NDArray, NDArray]:
+    """Knots of the cubic not-a-knot spline through ``nodes`` and its collocation matrix.
+
+    The knots repeat each end node four times and leave out the second and the last-but-one
+    node; ``colloc[i, j]`` is the B-spline basis function ``j`` at ``nodes[i]`` (evaluated by
+    casadi itself, with identity coefficients, so the conventions cannot drift apart).
+    """
+    n = nodes.size
+    knots = np.concatenate([np.full(4, nodes[0]), nodes[2:-2], np.full(4, nodes[-1])])
+    basis = casadi.Function.bspline("basis", [knots], np.eye(n).ravel(), [3], n)
+    colloc = np.asarray(basis.map(n)(nodes.reshape(1, -1)), dtype=float).T
+    return knots, colloc
+
+
+def _bicubic_spline(name: str, xs: NDArray, ys: NDArray, grid: NDArray) -> casadi.Function:
+    """The named CasADi function ``p (2x1) -> z`` of the bicubic spline through ``grid``.
+
+    ``grid[iy, ix]`` is the value at ``(xs[ix], ys[iy])``. The function is never inlined, so
+    SX graphs hold it as one call node (its B-spline has no SX form) with exact derivatives.
+    """
+    knots_x, ax = _not_a_knot(xs)
+    knots_y, ay = _not_a_knot(ys)
+    # sum_jk C[k, j] Bx_j(x) By_k(y) = grid at the nodes  <=>  Ay C Ax^T = grid
+    coeffs = np.linalg.solve(ay, np.linalg.solve(ax, grid.T).T)
+    p = casadi.MX.sym("p", 2)
+    # casadi wants the coefficients with the first axis (x) varying fastest: C order of (ny, nx)
+    z = casadi.bspline(
+        p, casadi.DM(coeffs.ravel(order="C")), [list(knots_x), list(knots_y)], [3, 3], 1, {}
+    )
+    return casadi.Function(name, [p], [z], ["p_m"], ["z_m"], {"never_inline": True})
 
 
 def _clamp(value: casadi.SX, low: float, high: float) -> casadi.SX:

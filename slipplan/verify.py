@@ -1,0 +1,413 @@
+"""Verification of a NAO joint trajectory by the paper's stick/slip classifier.
+
+From the joint angles alone (:mod:`slipplan.kinematics`): pinocchio forward kinematics gives
+the whole-body COM, the sole positions and velocities, and the COM acceleration (second finite
+differences). Per sample, the feet in contact (given, or inferred from gap and speed) carry the
+robot as in the paper's leg-axis model (:func:`slipplan.stance.check_stance`): each pushes
+along sole -> COM, magnitudes by non-negative least squares of
+``sum_i lambda_i u_i = m (g + a)`` (two feet: least squares, the residual is reported). The
+contact classifier (:func:`slipplan.contact.classify_contact`) then labels each foot
+SEPARATION / STICK / SLIP from its gap, its velocity and that reaction, with the surface's mu
+and normal under it. The trajectory is **verified** when no foot slips at any sample.
+
+A stance foot that the joint angles make slide (speed above ``velocity_tol_mps``) is SLIP
+whatever its force ratio; a foot declared in contact but more than ``gap_tol_m`` above the
+terrain is SEPARATION.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan._validate import check_scalar
+from slipplan.contact import ContactState, classify_contact
+from slipplan.errors import OutputExists, ParameterError
+from slipplan.kinematics import FlatGround, trajectory_kinematics
+from slipplan.robot import RobotParams
+from slipplan.robots import NaoModel, load_nao
+from slipplan.stance import check_stance
+from slipplan.trajectory import JointTrajectory
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["VerificationReport", "WorstContact", "verify"]
+
+FEET = ("left", "right")
+#: A force-balance residual above this fraction of m|g + a| counts as unbalanced.
+UNBALANCED_FRACTION = 1e-3
+
+
+@dataclass(frozen=True)
+class WorstContact:
+    """Where the smallest angle margin occurs.
+
+    Attributes:
+        sample: Sample index.
+        time_s: Its time (s).
+        foot: ``"left"`` or ``"right"``.
+        margin_rad: ``arctan(mu) - angle(leg, normal)`` there (rad; negative slips).
+        utilisation: ``|f_t| / (mu f_n)`` there.
+        state: Contact state there.
+    """
+
+    sample: int
+    time_s: float
+    foot: str
+    margin_rad: float
+    utilisation: float
+    state: ContactState
+
+
+@dataclass(frozen=True, eq=False)
+class VerificationReport:
+    """Per-contact, per-sample verification figures (index 0 = left foot, 1 = right foot).
+
+    Attributes:
+        times_s: Sample times (T,), s.
+        contacts: Feet in contact (T, 2), given or inferred.
+        contacts_inferred: Whether the contacts were inferred from the kinematics.
+        state: :class:`~slipplan.contact.ContactState` per foot (T, 2), int8.
+        utilisation: ``|f_t| / (mu f_n)`` of each foot's leg-axis reaction (T, 2); NaN out
+            of contact; below 1 sticks.
+        angle_margin_rad: ``arctan(mu) - angle(leg, normal)`` (T, 2), rad; NaN out of contact.
+        force_n: Ground reaction on the robot at each foot (T, 2, 3), N (zero out of contact).
+        mu: Friction coefficient under each foot (T, 2).
+        normal: Terrain normal under each foot (T, 2, 3).
+        gap_m: Sole height above the terrain along its normal (T, 2), m.
+        sole_position_m: Sole origins (T, 2, 3), m.
+        sole_velocity_mps: Sole origin velocities (T, 2, 3), m/s.
+        com_m: Whole-body COM (T, 3), m.
+        com_acc_mps2: COM acceleration (T, 3), m/s^2.
+        leg_length_m: Sole -> COM distance (T, 2), m; NaN out of contact.
+        residual_n: Force-balance residual of the leg-axis model (T,), N (0 in flight).
+        unbalanced: Residual above :data:`UNBALANCED_FRACTION` of the load (T,).
+        mass_kg: Robot mass used (kg).
+        missing_joints: Model joints absent from the trajectory (held at 0 rad).
+        surface: Description of the surface.
+    """
+
+    times_s: NDArray
+    contacts: NDArray
+    contacts_inferred: bool
+    state: NDArray
+    utilisation: NDArray
+    angle_margin_rad: NDArray
+    force_n: NDArray
+    mu: NDArray
+    normal: NDArray
+    gap_m: NDArray
+    sole_position_m: NDArray
+    sole_velocity_mps: NDArray
+    com_m: NDArray
+    com_acc_mps2: NDArray
+    leg_length_m: NDArray
+    residual_n: NDArray
+    unbalanced: NDArray
+    mass_kg: float
+    missing_joints: tuple[str, ...]
+    surface: str
+
+    @property
+    def slip(self) -> NDArray:
+        """Samples and feet that slip (T, 2) bool."""
+        return self.state == ContactState.SLIP
+
+    @property
+    def verified(self) -> bool:
+        """No foot slips at any sample."""
+        return not bool(np.any(self.slip))
+
+    @property
+    def verdict(self) -> str:
+        """``"verified"`` or ``"slip found"``."""
+        return "verified" if self.verified else "slip found"
+
+    @property
+    def stance_samples(self) -> NDArray:
+        """Samples where each foot is loaded on the ground (STICK or SLIP), (2,) counts."""
+        return np.sum(self.state != ContactState.SEPARATION, axis=0)
+
+    @property
+    def slip_share(self) -> NDArray:
+        """Share of each foot's stance samples that slip (2,); NaN without stance."""
+        stance = self.stance_samples
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(stance > 0, np.sum(self.slip, axis=0) / np.maximum(stance, 1), np.nan)
+
+    @property
+    def max_utilisation(self) -> float:
+        """Largest utilisation of a loaded foot (NaN when no foot is ever loaded)."""
+        loaded = self.state != ContactState.SEPARATION
+        return float(np.max(self.utilisation[loaded])) if np.any(loaded) else math.nan
+
+    @property
+    def worst(self) -> WorstContact | None:
+        """The smallest angle margin of a loaded foot and where it occurs (None if none)."""
+        loaded = self.state != ContactState.SEPARATION
+        if not np.any(loaded):
+            return None
+        margins = np.where(loaded, self.angle_margin_rad, np.inf)
+        k, i = np.unravel_index(int(np.argmin(margins)), margins.shape)
+        return WorstContact(
+            sample=int(k),
+            time_s=float(self.times_s[k]),
+            foot=FEET[i],
+            margin_rad=float(self.angle_margin_rad[k, i]),
+            utilisation=float(self.utilisation[k, i]),
+            state=ContactState(int(self.state[k, i])),
+        )
+
+    def summary(self) -> str:
+        """A few lines of text: verdict, worst margin and where, slip shares."""
+        lines = [
+            f"verdict: {self.verdict} ({self.times_s.size} samples, "
+            f"{self.times_s[-1] - self.times_s[0]:.3f} s, surface {self.surface})"
+        ]
+        worst = self.worst
+        if worst is None:
+            lines.append("no foot is loaded on the ground at any sample")
+        else:
+            lines.append(
+                f"worst angle margin {math.degrees(worst.margin_rad):+.2f} deg "
+                f"(utilisation {worst.utilisation:.3f}) at sample {worst.sample}, "
+                f"t={worst.time_s:.3f} s, {worst.foot} foot ({worst.state.name.lower()})"
+            )
+        for i, foot in enumerate(FEET):
+            share = self.slip_share[i]
+            text = "no stance" if math.isnan(share) else f"{100 * share:.1f}% slip"
+            lines.append(f"{foot} foot: {int(self.stance_samples[i])} stance samples, {text}")
+        if np.any(self.unbalanced):
+            lines.append(
+                f"{int(np.sum(self.unbalanced))} samples the leg-axis model cannot balance "
+                f"(max residual {float(np.max(self.residual_n)):.3g} N)"
+            )
+        if self.contacts_inferred:
+            lines.append("contacts inferred from sole gap and speed")
+        if self.missing_joints:
+            lines.append(f"joints held at 0 rad: {', '.join(self.missing_joints)}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (NaN and infinity become ``null``)."""
+        worst = self.worst
+        return {
+            "verdict": self.verdict,
+            "verified": self.verified,
+            "surface": self.surface,
+            "mass_kg": self.mass_kg,
+            "contacts_inferred": self.contacts_inferred,
+            "missing_joints": list(self.missing_joints),
+            "max_utilisation": _clean(self.max_utilisation),
+            "slip_share": {f: _clean(float(s)) for f, s in zip(FEET, self.slip_share, strict=True)},
+            "worst": None
+            if worst is None
+            else {
+                "sample": worst.sample,
+                "time_s": worst.time_s,
+                "foot": worst.foot,
+                "margin_rad": worst.margin_rad,
+                "utilisation": _clean(worst.utilisation),
+                "state": worst.state.name.lower(),
+            },
+            "samples": {
+                "times_s": _clean(self.times_s),
+                "contacts": self.contacts.tolist(),
+                "state": [[ContactState(int(s)).name.lower() for s in row] for row in self.state],
+                "utilisation": _clean(self.utilisation),
+                "angle_margin_rad": _clean(self.angle_margin_rad),
+                "force_n": _clean(self.force_n),
+                "mu": _clean(self.mu),
+                "gap_m": _clean(self.gap_m),
+                "sole_position_m": _clean(self.sole_position_m),
+                "sole_velocity_mps": _clean(self.sole_velocity_mps),
+                "com_m": _clean(self.com_m),
+                "com_acc_mps2": _clean(self.com_acc_mps2),
+                "residual_n": _clean(self.residual_n),
+            },
+        }
+
+    def to_json(self, path: str | Path, *, force: bool = False) -> Path:
+        """Write :meth:`to_dict` as JSON; never overwrites without ``force``."""
+        out = Path(path)
+        text = json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
+        try:
+            with out.open("w" if force else "x", encoding="utf-8") as handle:
+                handle.write(text)
+        except FileExistsError:
+            raise OutputExists(str(out)) from None
+        return out
+
+    def plot(self) -> Figure:
+        """Utilisation and angle margin over time (see :mod:`slipplan.plots.verify`)."""
+        from slipplan.plots.verify import utilisation_figure
+
+        return utilisation_figure(self)
+
+
+def _clean(value: Any) -> Any:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        v = float(arr)
+        return v if math.isfinite(v) else None
+    return [_clean(v) for v in arr]
+
+
+class _ConstantMu:
+    def __init__(self, mu: float) -> None:
+        self.value = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
+
+    def mu(self, x_m: Any, y_m: Any) -> NDArray:
+        return np.full(np.broadcast_shapes(np.shape(x_m), np.shape(y_m)), self.value)
+
+
+def _is_terrain(obj: Any) -> bool:
+    return callable(getattr(obj, "height", None)) and callable(getattr(obj, "normal", None))
+
+
+def _surface(surface: Any) -> tuple[Any, Any, str]:
+    """(terrain, friction, description) from a mu, a FrictionMap or (Terrain, friction)."""
+    valid = "a friction coefficient > 0, a FrictionMap, or a (Terrain, FrictionMap or mu) pair"
+    if isinstance(surface, numbers.Real) and not isinstance(surface, bool):
+        return FlatGround(), _ConstantMu(float(surface)), f"flat, mu={float(surface):g}"
+    if isinstance(surface, tuple | list) and len(surface) == 2:
+        terrain, friction = surface
+        if not _is_terrain(terrain):
+            raise ParameterError("surface[0]", terrain, "a terrain with height() and normal()")
+        if isinstance(friction, numbers.Real) and not isinstance(friction, bool):
+            return (
+                terrain,
+                _ConstantMu(float(friction)),
+                f"{type(terrain).__name__}, mu={friction:g}",
+            )
+        if not callable(getattr(friction, "mu", None)):
+            raise ParameterError("surface[1]", friction, "a mu > 0 or a FrictionMap with mu()")
+        return terrain, friction, f"{type(terrain).__name__}, {type(friction).__name__}"
+    if callable(getattr(surface, "mu", None)):
+        terrain = surface if _is_terrain(surface) else FlatGround()
+        return terrain, surface, f"{type(terrain).__name__}, {type(surface).__name__}"
+    raise ParameterError("surface", surface, valid)
+
+
+def verify(
+    trajectory: JointTrajectory,
+    surface: Any,
+    contacts: Any = None,
+    *,
+    robot: RobotParams | None = None,
+    nao: NaoModel | None = None,
+    anchor_xy_m: Any = (0.0, 0.0),
+    anchor_yaw_rad: float = 0.0,
+    gap_tol_m: float = 1e-3,
+    velocity_tol_mps: float = 5e-3,
+) -> VerificationReport:
+    """Verify a joint trajectory against slipping, from its joint angles alone.
+
+    Args:
+        trajectory: NAO joint angles over time.
+        surface: A friction coefficient (level ground at z = 0), a FrictionMap (level
+            ground), or a ``(terrain, friction)`` pair: any terrain with vectorised
+            ``height(x, y)`` / ``normal(x, y)`` and a mu or anything with ``mu(x, y)``.
+        contacts: Feet in contact (T, 2) ``[left, right]``; default ``trajectory.contacts``;
+            inferred (gap and speed within the tolerances) when both are ``None``.
+        robot: Mass and gravity for the forces; default :meth:`RobotParams.nao` (the model's
+            mass).
+        nao: Loaded model (default :func:`~slipplan.robots.load_nao`).
+        anchor_xy_m: World (x, y) of the first stance sole (m); matters on uneven terrain
+            and friction maps.
+        anchor_yaw_rad: Heading of the first stance sole (rad).
+        gap_tol_m: Largest gap of a sole in contact (m).
+        velocity_tol_mps: Largest speed of a sole at rest (m/s).
+
+    Returns:
+        A :class:`VerificationReport`.
+
+    Raises:
+        ParameterError: A bad surface, contacts of the wrong shape, or a bad tolerance.
+    """
+    terrain, friction, description = _surface(surface)
+    nao = load_nao() if nao is None else nao
+    robot = RobotParams.nao() if robot is None else robot
+    kin = trajectory_kinematics(
+        trajectory,
+        contacts=contacts,
+        terrain=terrain,
+        nao=nao,
+        anchor_xy_m=anchor_xy_m,
+        anchor_yaw_rad=anchor_yaw_rad,
+        gap_tol_m=gap_tol_m,
+        velocity_tol_mps=velocity_tol_mps,
+    )
+    n = trajectory.n_samples
+    soles = kin.sole_position_m
+    mu = np.asarray(friction.mu(soles[..., 0], soles[..., 1]), dtype=float).reshape(n, 2)
+    if not np.all(np.isfinite(mu) & (mu > 0.0)):
+        raise ParameterError("surface mu", float(mu[~(mu > 0.0)].flat[0]), "mu > 0 everywhere")
+    force = np.zeros((n, 2, 3))
+    utilisation = np.full((n, 2), np.nan)
+    margin = np.full((n, 2), np.nan)
+    leg_length = np.full((n, 2), np.nan)
+    residual = np.zeros(n)
+    load = robot.mass_kg * np.linalg.norm(
+        kin.com_acc_mps2 + np.array([0.0, 0.0, robot.gravity_mps2]), axis=-1
+    )
+    for feet in ((0, 1), (0,), (1,)):
+        pattern = np.zeros(2, dtype=bool)
+        pattern[list(feet)] = True
+        rows = np.flatnonzero(np.all(kin.contacts == pattern, axis=1))
+        if rows.size == 0:
+            continue
+        idx = np.ix_(rows, feet)
+        check = check_stance(
+            soles[rows][:, feet],
+            kin.com_m[rows],
+            mu[idx],
+            kin.normal[rows][:, feet],
+            robot=robot,
+            com_acc_mps2=kin.com_acc_mps2[rows],
+        )
+        force[idx] = check.force_n
+        utilisation[idx] = check.utilisation
+        margin[idx] = check.angle_margin_rad
+        leg_length[idx] = check.leg_length_m
+        residual[rows] = check.residual_n
+    classified = classify_contact(
+        kin.gap_m,
+        kin.sole_velocity_mps,
+        force,
+        mu,
+        kin.normal,
+        gap_tol_m=gap_tol_m,
+        velocity_tol_mps=velocity_tol_mps,
+    )
+    flying = ~np.any(kin.contacts, axis=1)
+    return VerificationReport(
+        times_s=kin.times_s,
+        contacts=kin.contacts,
+        contacts_inferred=kin.contacts_inferred,
+        state=classified.state,
+        utilisation=utilisation,
+        angle_margin_rad=margin,
+        force_n=force,
+        mu=mu,
+        normal=kin.normal,
+        gap_m=kin.gap_m,
+        sole_position_m=soles,
+        sole_velocity_mps=kin.sole_velocity_mps,
+        com_m=kin.com_m,
+        com_acc_mps2=kin.com_acc_mps2,
+        leg_length_m=leg_length,
+        residual_n=residual,
+        unbalanced=~flying & (residual > UNBALANCED_FRACTION * load),
+        mass_kg=robot.mass_kg,
+        missing_joints=tuple(j for j in nao.joint_names if j not in trajectory.joint_names),
+        surface=description,
+    )

@@ -1,0 +1,317 @@
+"""Kinematics of joint trajectories and their verification against the foundation's classifier."""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from matplotlib.figure import Figure
+
+from slipplan.contact import ContactState
+from slipplan.errors import OutputExists, ParameterError
+from slipplan.kinematics import derivative, surface_frame, trajectory_kinematics
+from slipplan.regions import critical_mu
+from slipplan.robot import RobotParams
+from slipplan.robots import load_nao
+from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG
+from slipplan.robots.nao.posture import stance_posture
+from slipplan.stance import check_stance
+from slipplan.trajectory import JointTrajectory
+from slipplan.verify import verify
+
+HIP_Y_M = 0.05
+
+
+@cache
+def _nao():
+    return load_nao()
+
+
+def _standing(left, right, com, n=4, rate_hz=100.0, contacts=True, **kwargs) -> JointTrajectory:
+    posture = stance_posture(left, right, com, nao=_nao(), **kwargs)
+    names = tuple(posture.joints_rad)
+    positions = np.tile([posture.joints_rad[n_] for n_ in names], (n, 1))
+    flags = np.ones((n, 2), dtype=bool) if contacts is True else contacts
+    return JointTrajectory(np.arange(n) / rate_hz, names, positions, contacts=flags)
+
+
+# --- finite differences -------------------------------------------------------------------
+
+
+def test_derivative_is_exact_for_quadratics_on_uneven_grids() -> None:
+    rng = np.random.default_rng(1)
+    t = np.cumsum(rng.uniform(0.005, 0.02, 30))
+    y = 3.0 - 2.0 * t + 4.5 * t**2
+    np.testing.assert_allclose(derivative(y, t), -2.0 + 9.0 * t, atol=1e-9)
+    np.testing.assert_allclose(derivative(y, t, order=2), np.full_like(t, 9.0), atol=1e-6)
+    # Second order inside (halving the step quarters the error), first order at the ends.
+    inner, ends = [], []
+    for dt in (0.02, 0.01):
+        tt = np.arange(0.0, 1.0, dt)
+        err = np.abs(derivative(np.sin(5 * tt), tt, 2) + 25 * np.sin(5 * tt))
+        inner.append(err[1:-1].max())
+        ends.append(err[[0, -1]].max())
+    assert 3.5 < inner[0] / inner[1] < 4.5
+    assert 1.5 < ends[0] / ends[1] < 2.5
+
+
+# --- placement and kinematics ------------------------------------------------------------
+
+
+def test_placement_reproduces_the_posture_in_the_world() -> None:
+    left, right = np.array([0.2, 0.3, 0.0]), np.array([0.28, 0.2, 0.0])
+    com = 0.6 * left + 0.4 * right + np.array([0.0, 0.0, 0.25])
+    trajectory = _standing(left, right, com)
+    kin = trajectory_kinematics(trajectory, nao=_nao(), anchor_xy_m=left[:2])
+    np.testing.assert_allclose(kin.com_m, np.tile(com, (4, 1)), atol=1e-9)
+    np.testing.assert_allclose(kin.sole_position_m[:, 1], np.tile(right, (4, 1)), atol=1e-9)
+    np.testing.assert_allclose(
+        kin.sole_pose[:, :, :3, :3], np.broadcast_to(np.eye(3), (4, 2, 3, 3)), atol=1e-9
+    )
+    np.testing.assert_allclose(kin.com_acc_mps2, 0.0, atol=1e-9)
+    # A heading turns the whole posture about the anchor sole.
+    yaw = 0.7
+    turned = trajectory_kinematics(trajectory, nao=_nao(), anchor_xy_m=left[:2], anchor_yaw_rad=yaw)
+    rot = surface_frame((0.0, 0.0, 1.0), yaw)
+    np.testing.assert_allclose(turned.com_m[0], left + rot @ (com - left), atol=1e-9)
+
+
+def test_com_acceleration_and_sole_velocity_match_pinocchio() -> None:
+    """Left sole anchored, the right leg and arms swing: finite differences vs pin's exact."""
+    nao = _nao()
+    base = stance_posture((0, HIP_Y_M, 0), (0, -HIP_Y_M, 0), (0, 0, 0.26), nao=nao).joints_rad
+    t = np.arange(0.0, 0.5, 0.002)
+    names = tuple(base)
+    amp = {"RHipPitch": 0.3, "RKneePitch": 0.4, "RHipRoll": -0.1, "LShoulderPitch": 0.5}
+    omega = 2.0 * math.pi * 2.0
+    pos = np.array([[base[n] + amp.get(n, 0.0) * math.sin(omega * s) for n in names] for s in t])
+    vel = np.array([[amp.get(n, 0.0) * omega * math.cos(omega * s) for n in names] for s in t])
+    acc = np.array([[-amp.get(n, 0.0) * omega**2 * math.sin(omega * s) for n in names] for s in t])
+    contacts = np.tile([True, False], (t.size, 1))
+    kin = trajectory_kinematics(JointTrajectory(t, names, pos, contacts), nao=nao)
+    np.testing.assert_allclose(
+        kin.torso_pose, np.broadcast_to(kin.torso_pose[0], kin.torso_pose.shape), atol=1e-12
+    )
+    rot = kin.torso_pose[0, :3, :3]
+    model, data = nao.model, nao.data
+    frame = nao.frame_id("r_sole")
+    inner = slice(2, -2)
+    for k in range(t.size)[inner][::25]:
+        q, v, a = (
+            nao.configuration(dict(zip(names, x, strict=True))) for x in (pos[k], vel[k], acc[k])
+        )
+        v, a = v[1:], a[1:]  # tangent vectors: nv = nq - 1 (quaternion)
+        v[:6] = a[:6] = 0.0
+        pin.centerOfMass(model, data, q, v, a)
+        np.testing.assert_allclose(kin.com_acc_mps2[k], rot @ data.acom[0], atol=2e-3)
+        pin.forwardKinematics(model, data, q, v)
+        sole_v = pin.getFrameVelocity(model, data, frame, pin.LOCAL_WORLD_ALIGNED).linear
+        np.testing.assert_allclose(kin.sole_velocity_mps[k, 1], rot @ sole_v, rtol=1e-3, atol=1e-6)
+    np.testing.assert_allclose(kin.sole_velocity_mps[:, 0], 0.0, atol=1e-12)  # the anchor
+
+
+def test_anchor_hands_over_and_contacts_are_inferred() -> None:
+    """Shift weight, lift the right foot, put it down, lift the left: both anchors used."""
+    nao = _nao()
+    left, right = np.array([0.0, HIP_Y_M, 0.0]), np.array([0.0, -HIP_Y_M, 0.0])
+    keys = [  # (left sole, right sole, COM)
+        (left, right, np.array([0.0, 0.0, 0.25])),
+        (left, right + np.array([0, 0, 0.02]), np.array([0.0, HIP_Y_M, 0.25])),
+        (left, right, np.array([0.0, 0.0, 0.25])),
+        (left + np.array([0, 0, 0.02]), right, np.array([0.0, -HIP_Y_M, 0.25])),
+    ]
+    rows = []
+    for lsole, rsole, com in keys:
+        posture = stance_posture(lsole, rsole, com, nao=nao)
+        rows += [posture.joints_rad] * 3
+    names = tuple(rows[0])
+    trajectory = JointTrajectory(
+        np.arange(len(rows)) * 0.5, names, [[r[n] for n in names] for r in rows]
+    )
+    kin = trajectory_kinematics(trajectory, nao=nao, anchor_xy_m=left[:2], velocity_tol_mps=1.0)
+    assert kin.contacts_inferred
+    expected = np.repeat([[1, 1], [1, 0], [1, 1], [0, 1]], 3, axis=0).astype(bool)
+    np.testing.assert_array_equal(kin.contacts, expected)
+    assert kin.anchor[-1] == 1 and kin.anchor[0] == 0
+    for k, (lsole, rsole, com) in enumerate(np.repeat(np.array(keys), 3, axis=0)):
+        np.testing.assert_allclose(kin.sole_position_m[k], [lsole, rsole], atol=1e-9)
+        np.testing.assert_allclose(kin.com_m[k], com, atol=1e-9)
+
+
+# --- verification against the foundation --------------------------------------------------
+
+STANCES = [(D, s, h) for D in (0.0, 0.06, 0.1) for s in (0.3, 0.5) for h in (0.22, 0.25)]
+
+
+@pytest.mark.parametrize(("D", "s", "h"), STANCES)
+def test_standing_verdict_is_check_stance_and_the_closed_form(D: float, s: float, h: float) -> None:
+    left, right = np.array([0.0, HIP_Y_M, 0.0]), np.array([D, -HIP_Y_M, 0.0])
+    com = left + s * (right - left) + np.array([0.0, 0.0, h])
+    trajectory = _standing(left, right, com)
+    offsets = np.hypot(
+        com[0] - np.array([left[0], right[0]]), com[1] - np.array([left[1], right[1]])
+    )
+    robot = RobotParams.nao()
+    for mu in sorted({0.12, 0.25, 0.4, *(offsets / h + 0.01), *(offsets / h - 0.01)} - {0.0}):
+        if mu <= 0.0:
+            continue
+        report = verify(trajectory, mu, anchor_xy_m=left[:2])
+        stance = check_stance(np.stack([left, right]), com, mu, robot=robot)
+        closed_form = offsets < mu * h  # eq. 15: horizontal offset < mu * height
+        for k in range(trajectory.n_samples):
+            stick = report.state[k] == ContactState.STICK
+            np.testing.assert_array_equal(stick, stance.stick)
+            np.testing.assert_array_equal(stick, closed_form)
+            np.testing.assert_array_equal(report.state[k] == ContactState.SLIP, ~closed_form)
+        np.testing.assert_allclose(report.force_n[0], stance.force_n, atol=1e-7)
+        np.testing.assert_allclose(report.utilisation[0], offsets / (mu * h), rtol=1e-8)
+        assert report.verified == bool(np.all(closed_form))
+        assert report.residual_n.max() < 1e-6
+
+
+@pytest.mark.parametrize("D", [0.04, 0.08])
+def test_tandem_stance_matches_the_region_chart(D: float) -> None:
+    """Feet on one line (y = 0): the paper's 2D chart applies cell for cell."""
+    res = 0.005
+    robot = RobotParams(mass_kg=RobotParams.nao().mass_kg, leg_min_m=0.01, leg_max_m=1.0)
+    chart = critical_mu(D, robot=robot, resolution_m=res, h_max_m=0.26)
+    for j_h, k_x in ((44, len(chart.x_m) // 2), (48, 3), (46, len(chart.x_m) - 2)):
+        x, h = chart.x_m[k_x], chart.h_m[j_h]
+        trajectory = _standing((0.0, 0.0, 0.0), (D, 0.0, 0.0), (x, 0.0, h))
+        crit = chart.critical_mu[j_h, k_x]
+        for mu in (crit * 0.95, crit * 1.05):
+            report = verify(trajectory, mu)
+            label = chart.labels(mu)[j_h, k_x]
+            assert report.verified == (label == 1), (x, h, mu)
+
+
+def test_inferred_contacts_give_the_same_verdict() -> None:
+    left, right = np.array([0.0, HIP_Y_M, 0.0]), np.array([0.08, -HIP_Y_M, 0.0])
+    com = 0.5 * (left + right) + np.array([0.0, 0.0, 0.24])
+    given = _standing(left, right, com)
+    inferred = JointTrajectory(given.times_s, given.joint_names, given.positions_rad)
+    for mu in (0.2, 0.3):
+        a, b = verify(given, mu), verify(inferred, mu)
+        assert b.contacts_inferred and not a.contacts_inferred
+        np.testing.assert_array_equal(a.state, b.state)
+
+
+def test_lifted_foot_separates_and_single_support_above_the_foot_sticks() -> None:
+    left, right = np.array([0.0, HIP_Y_M, 0.0]), np.array([0.0, -HIP_Y_M, 0.03])
+    trajectory = _standing(left, right, left + np.array([0.0, 0.0, 0.25]), contacts=None)
+    report = verify(
+        JointTrajectory(trajectory.times_s, trajectory.joint_names, trajectory.positions_rad), 0.1
+    )
+    assert np.all(report.state[:, 1] == ContactState.SEPARATION)
+    assert np.all(report.state[:, 0] == ContactState.STICK)
+    np.testing.assert_allclose(
+        report.force_n[:, 0], [[0, 0, report.mass_kg * 9.80665]] * 4, atol=1e-6
+    )
+    assert report.verified
+
+
+def test_sliding_stance_foot_is_a_slip_whatever_the_friction() -> None:
+    """The joint angles spread the feet apart in double support: the right sole slides."""
+    nao = _nao()
+    rows = []
+    for D in np.linspace(0.06, 0.065, 11):  # 5 mm in 0.1 s = 5 cm/s
+        left, right = np.array([0.0, HIP_Y_M, 0.0]), np.array([D, -HIP_Y_M, 0.0])
+        rows.append(
+            stance_posture(left, right, 0.5 * (left + right) + [0, 0, 0.24], nao=nao).joints_rad
+        )
+    names = tuple(rows[0])
+    trajectory = JointTrajectory(
+        np.arange(11) * 0.01, names, [[r[n] for n in names] for r in rows], np.ones((11, 2), bool)
+    )
+    report = verify(trajectory, 2.0)
+    assert np.all(report.state[:, 0] == ContactState.STICK)  # the anchor
+    assert np.all(report.state[:, 1] == ContactState.SLIP)
+    assert np.all(report.utilisation < 1.0)  # the force alone would stick
+    np.testing.assert_allclose(report.sole_velocity_mps[:, 1, 0], 0.05, rtol=1e-3)
+
+
+def test_friction_map_and_terrain_pairs() -> None:
+    class Patchy:  # duck-typed FrictionMap: slippery for x > 0.04 m
+        def mu(self, x_m, y_m):
+            return np.where(np.asarray(x_m) > 0.04, 0.05, 1.0)
+
+    class Level:
+        def height(self, x_m, y_m):
+            return np.zeros(np.broadcast_shapes(np.shape(x_m), np.shape(y_m)))
+
+        def normal(self, x_m, y_m):
+            shape = np.broadcast_shapes(np.shape(x_m), np.shape(y_m))
+            return np.broadcast_to([0.0, 0.0, 1.0], (*shape, 3))
+
+    left, right = np.array([0.0, HIP_Y_M, 0.0]), np.array([0.08, -HIP_Y_M, 0.0])
+    trajectory = _standing(left, right, 0.5 * (left + right) + [0.0, 0.0, 0.24])
+    for surface in (Patchy(), (Level(), Patchy())):
+        report = verify(trajectory, surface, anchor_xy_m=left[:2])
+        np.testing.assert_array_equal(report.mu[0], [1.0, 0.05])
+        assert np.all(report.state[:, 0] == ContactState.STICK)
+        assert np.all(report.state[:, 1] == ContactState.SLIP)
+        assert report.worst.foot == "right" and report.verdict == "slip found"
+
+
+def test_on_a_slope_the_verdict_uses_the_surface_normal() -> None:
+    from slipplan.terrain import Plane
+
+    slope = math.radians(8.0)
+    plane = Plane(slope)
+    rot = surface_frame(np.asarray(plane.normal(0.0, 0.0)).ravel(), 0.0)
+    left = np.array([0.0, HIP_Y_M, 0.0])
+    right = np.array([0.06, -HIP_Y_M, float(plane.height(0.06, -HIP_Y_M))])
+    com = 0.5 * (left + right) + np.array([0.0, 0.0, 0.24])
+    trajectory = _standing(left, right, com, left_rotation=rot, right_rotation=rot)
+    normals = np.asarray(plane.normal(np.array([0.0, 0.06]), np.array([HIP_Y_M, -HIP_Y_M])))
+    for mu in (0.2, 0.3, 0.45):
+        report = verify(trajectory, (plane, mu), anchor_xy_m=left[:2])
+        np.testing.assert_allclose(report.sole_position_m[0], [left, right], atol=1e-9)
+        stance = check_stance(np.stack([left, right]), com, mu, normals, robot=RobotParams.nao())
+        np.testing.assert_array_equal(report.state[0] == ContactState.STICK, stance.stick)
+        np.testing.assert_allclose(report.angle_margin_rad[0], stance.angle_margin_rad, atol=1e-9)
+
+
+# --- report -----------------------------------------------------------------------------------
+
+
+def test_report_json_summary_and_plot(tmp_path: Path) -> None:
+    left, right = np.array([0.0, HIP_Y_M, 0.0]), np.array([0.08, -HIP_Y_M, 0.0])
+    trajectory = _standing(left, right, 0.5 * (left + right) + [0.0, 0.0, 0.24])
+    report = verify(trajectory, 0.2)
+    out = report.to_json(tmp_path / "report.json")
+    data = json.loads(out.read_text())
+    assert data["verdict"] == "slip found" and data["verified"] is False
+    assert data["worst"]["sample"] == report.worst.sample
+    assert data["samples"]["state"][0] == ["slip", "slip"]
+    assert math.isclose(data["worst"]["margin_rad"], report.worst.margin_rad)
+    assert report.worst.margin_rad < 0.0
+    with pytest.raises(OutputExists):
+        report.to_json(out)
+    report.to_json(out, force=True)
+    assert "slip found" in report.summary() and "worst angle margin" in report.summary()
+    figure = report.plot()
+    assert isinstance(figure, Figure) and len(figure.axes) == 2
+
+
+def test_bad_input_is_a_parameter_error() -> None:
+    trajectory = JointTrajectory([0.0], ("HeadYaw",), [[0.0]])
+    with pytest.raises(ParameterError, match="surface"):
+        verify(trajectory, "ice")
+    with pytest.raises(ParameterError, match="mu"):
+        verify(trajectory, -0.5)
+    with pytest.raises(ParameterError, match="contacts"):
+        verify(trajectory, 0.5, contacts=np.ones((2, 2), bool))
+
+
+def test_missing_joints_are_reported() -> None:
+    names = (*LEFT_LEG, *RIGHT_LEG)
+    trajectory = JointTrajectory([0.0, 0.01], names, np.zeros((2, 12)))
+    report = verify(trajectory, 0.5)
+    assert "HeadYaw" in report.missing_joints and "LKneePitch" not in report.missing_joints
+    assert "joints held at 0 rad" in report.summary()

@@ -74,6 +74,23 @@ def standing_job(problem: Path, out_dir: Path, *, force: bool = False, progress:
     )
 
 
+def planner_job(problem: object, out_dir: Path, *, force: bool = False, progress: object = None):
+    """The planner as a job: plan the (sweep-modified) problem and write plan.json."""
+    from slipplan.planner import plan
+    from slipplan.problem import load_problem
+
+    start = time.perf_counter()
+    result = plan(problem if not isinstance(problem, Path) else load_problem(problem))
+    out_dir.mkdir(parents=True, exist_ok=force)
+    path = result.to_json(out_dir / "plan.json")
+    return SimpleNamespace(
+        verified=True,  # plan() re-checks every plan with the classifier, or raises
+        status="verified",
+        timings_s={"plan": time.perf_counter() - start},
+        outputs={"plan": path},
+    )
+
+
 def write_problem(folder: Path, name: str, **values: object) -> Path:
     calls = folder / "calls"
     calls.mkdir(exist_ok=True)
@@ -352,3 +369,23 @@ def test_overrides_that_do_not_fit_are_refused() -> None:
         apply_overrides(flat, {"height": 1.0})
     with pytest.raises(ParameterError):
         apply_overrides(flat, {"mu": -0.5})
+
+
+def test_a_sweep_runs_the_planner_with_its_overrides(tmp_path: Path) -> None:
+    base = REPO / "problems" / "flat_wood.toml"
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{base}"\nmu = [0.1, 0.9]\nslope_deg = [10]\nsteps = [4]\n')
+    jobs = expand_sweep(sweep)
+    out = tmp_path / "out"
+    summary = run_batch(jobs, out, workers=2, job_fn=planner_job, progress=False)
+    by_name = {r.name: r for r in summary.records}
+    # tan(10 deg) = 0.176 > 0.1: no static stance sticks on that slope
+    assert by_name["mu0.10_slope+10_steps4"].outcome is Outcome.INFEASIBLE
+    assert by_name["mu0.90_slope+10_steps4"].outcome is Outcome.VERIFIED
+    footholds = json.loads((out / "mu0.90_slope+10_steps4" / "plan.json").read_text())["footholds"]
+    assert len(footholds) >= 4
+    grade = math.tan(math.radians(10))
+    for foothold in footholds:
+        x, _, z = foothold["position"]
+        assert z == pytest.approx(grade * x, abs=1e-6)  # on the swept plane
+        assert foothold["mu"] == pytest.approx(0.9)

@@ -243,7 +243,12 @@ def apply_overrides(problem: Any, overrides: Mapping[str, float | int]) -> Any:
         params: tuple[tuple[str, float], ...] = (("z_m", z_mid),)
         if slope != 0.0:
             terrain = Plane(slope, direction, z0)
-            params = (("slope_rad", slope), ("direction_rad", direction), ("z0_m", z0))
+            # as a problem file writes it: degrees for the angles (see TerrainSpec)
+            params = (
+                ("slope_deg", abs(slope_deg)),
+                ("direction_deg", math.degrees(direction)),
+                ("z0_m", z0),
+            )
         changes["terrain"] = terrain
         changes["terrain_spec"] = TerrainSpec("flat" if slope == 0.0 else "plane", params)
     text = ", ".join(f"{k}={v:g}" for k, v in sorted(overrides.items()))

@@ -160,7 +160,7 @@ class FrictionModel:
 class Weights:
     """Objective weights (dimensionless; every term is normalised, see the planner docs)."""
 
-    goal: float = 1000.0
+    goal: float = 100.0
     effort: float = 0.01
     smoothness: float = 0.001
     com_height: float = 1.0

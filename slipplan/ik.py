@@ -30,6 +30,7 @@ naming the first failing sample, its time, the task and the error.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -51,15 +52,9 @@ REST_POSTURE_RAD: dict[str, float] = {
 
 #: Tasks whose tracking error is measured; suffix tells the unit (m or rad).
 TASKS = (
-    "com",
-    "left_sole_position",
-    "left_sole_orientation",
-    "right_sole_position",
-    "right_sole_orientation",
-    "trunk_orientation",
-    "hip_coupling",
-    "joint_limits",
-)
+    "com", "left_sole_position", "left_sole_orientation", "right_sole_position",
+    "right_sole_orientation", "trunk_orientation", "hip_coupling", "joint_limits",
+)  # fmt: skip
 _LEG_PREFIXES = ("LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle")
 _FRAMES = {"left": "l_sole", "right": "r_sole", "trunk": "torso"}
 
@@ -135,10 +130,6 @@ class WholeBodyIK:
         """(lower, upper) position limits of :attr:`joint_names` (rad)."""
         limits = np.array([self._robot.get_joint_limits(n) for n in self.joint_names])
         return limits[:, 0], limits[:, 1]
-
-    def joint_positions(self) -> NDArray:
-        """Current joint angles in :attr:`joint_names` order (rad)."""
-        return np.array([self._robot.get_joint(n) for n in self.joint_names])
 
     def _pose(self, side: str) -> NDArray:
         return np.asarray(self._robot.get_T_world_frame(_FRAMES[side]))
@@ -264,12 +255,15 @@ def solve_ik(
         qs.append(ik.configuration())
     q = np.array(qs)
     errors = tracking_errors(q, targets, ik.urdf_path)
-    for k in range(len(targets)):
-        for task in TASKS:
-            tol = tol_m if task in ("com",) or task.endswith("position") else tol_rad
-            tol = tol_trunk if task == "trunk_orientation" else tol
-            if errors[task][k] > tol:
-                raise IKFailed(k, float(targets.times_s[k]), task, float(errors[task][k]), tol)
+    tols = np.array([tol_trunk if task == "trunk_orientation" else
+                     tol_m if task == "com" or task.endswith("position") else tol_rad
+                     for task in TASKS])  # fmt: skip
+    table = np.column_stack([errors[task] for task in TASKS])  # (T, tasks)
+    bad = table > tols
+    if np.any(bad):
+        k = int(np.argmax(bad.any(axis=1)))
+        j = int(np.argmax(bad[k]))
+        raise IKFailed(k, float(targets.times_s[k]), TASKS[j], float(table[k, j]), float(tols[j]))
     return q, errors
 
 
@@ -282,6 +276,7 @@ def to_joints(
     trunk_tolerance_rad: float = 0.1,
     urdf_path: str | Path | None = None,
     iterations: int = 1,
+    ik: WholeBodyIK | None = None,
 ) -> Any:
     """NAO joint trajectory tracking ``targets`` (see :func:`build_ik` and :func:`solve_ik`).
 
@@ -293,6 +288,8 @@ def to_joints(
         trunk_tolerance_rad: Largest accepted trunk orientation error (rad).
         urdf_path: NAO URDF; default the packaged model.
         iterations: QP steps per sample.
+        ik: A problem from :func:`build_ik` to reuse (saves loading the model, ~20 ms);
+            ``urdf_path`` is then ignored.
 
     Returns:
         A :class:`slipplan.trajectory.JointTrajectory`: times (s), NAOqi joint names, angles
@@ -306,7 +303,7 @@ def to_joints(
 
     if rate_hz is not None:
         targets = targets.resample(rate_hz)
-    ik = build_ik(urdf_path)
+    ik = build_ik(urdf_path) if ik is None else ik
     q, errors = solve_ik(
         ik,
         targets,
@@ -340,35 +337,45 @@ def tracking_errors(q: NDArray, targets: GaitTargets, urdf_path: str | Path) -> 
     """
     import pinocchio as pin
 
-    from slipplan.robots import load_nao
-
-    nao = load_nao(urdf_path)
+    nao = _nao(str(urdf_path))
     model, data = nao.model, nao.data
     frames = {side: nao.frame_id(frame) for side, frame in _FRAMES.items()}
-    trunk = targets.trunk_rotation()
-    out = {task: np.zeros(len(targets)) for task in TASKS}
+    count = len(targets)
+    com = np.empty((count, 3))
+    rot = {side: np.empty((count, 3, 3)) for side in _FRAMES}
+    pos = {side: np.empty((count, 3)) for side in _FRAMES}
+    for k in range(count):
+        com[k] = pin.centerOfMass(model, data, q[k])  # also runs the forward kinematics
+        for side, frame in frames.items():
+            pose = pin.updateFramePlacement(model, data, frame)
+            rot[side][k], pos[side][k] = pose.rotation, pose.translation
+    out = {"com": np.linalg.norm(com - targets.com_m, axis=1)}
+    for side in ("left", "right"):
+        goal = targets.sole(side)
+        out[f"{side}_sole_position"] = np.linalg.norm(pos[side] - goal[:, :3, 3], axis=1)
+        out[f"{side}_sole_orientation"] = _angles(rot[side], goal[:, :3, :3])
+    out["trunk_orientation"] = _angles(rot["trunk"], targets.trunk_rotation())
     il, ir = nao.q_index("LHipYawPitch"), nao.q_index("RHipYawPitch")
-    lower, upper = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
-    for k in range(len(targets)):
-        pin.forwardKinematics(model, data, q[k])
-        pin.updateFramePlacements(model, data)
-        out["com"][k] = np.linalg.norm(pin.centerOfMass(model, data, q[k]) - targets.com_m[k])
-        for side, goal in (("left", targets.left_sole[k]), ("right", targets.right_sole[k])):
-            pose = data.oMf[frames[side]]
-            out[f"{side}_sole_position"][k] = np.linalg.norm(pose.translation - goal[:3, 3])
-            out[f"{side}_sole_orientation"][k] = _angle(pose.rotation, goal[:3, :3])
-        out["trunk_orientation"][k] = _angle(data.oMf[frames["trunk"]].rotation, trunk[k])
-        out["hip_coupling"][k] = abs(q[k, il] - q[k, ir])
-        joints = q[k, 7:]
-        out["joint_limits"][k] = max(
-            0.0, float(np.max(lower - joints)), float(np.max(joints - upper))
-        )
-    return out
+    out["hip_coupling"] = np.abs(q[:, il] - q[:, ir])
+    joints = q[:, 7:]
+    below = model.lowerPositionLimit[7:] - joints
+    above = joints - model.upperPositionLimit[7:]
+    out["joint_limits"] = np.maximum(0.0, np.maximum(below, above).max(axis=1))
+    return {task: out[task] for task in TASKS}
 
 
-def _angle(a: NDArray, b: NDArray) -> float:
-    cos = (np.trace(np.asarray(a).T @ b) - 1.0) / 2.0
-    return float(np.arccos(np.clip(cos, -1.0, 1.0)))
+def _angles(a: NDArray, b: NDArray) -> NDArray:
+    """Geodesic angles (rad) between rotation stacks a and b, (T, 3, 3) each."""
+    cos = (np.einsum("tij,tij->t", a, b) - 1.0) / 2.0
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+@functools.lru_cache(maxsize=4)
+def _nao(urdf_path: str) -> Any:
+    """The pinocchio model of ``urdf_path`` (cached: loading parses the URDF)."""
+    from slipplan.robots import load_nao
+
+    return load_nao(urdf_path)
 
 
 def _within(ik: WholeBodyIK, sample: IKSample, tol_m: float) -> bool:
@@ -380,9 +387,8 @@ def _within(ik: WholeBodyIK, sample: IKSample, tol_m: float) -> bool:
 
 def _naoqi_columns(urdf_path: Path) -> tuple[tuple[str, ...], list[int]]:
     """NAOqi joint names present in the model, in NAOqi order, and their q columns."""
-    from slipplan.robots import load_nao
     from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
 
-    nao = load_nao(urdf_path)
+    nao = _nao(str(urdf_path))
     names = tuple(n for n in NAOQI_JOINT_NAMES if n in nao.joint_names)
     return names, [nao.q_index(n) for n in names]

@@ -11,10 +11,14 @@ it must be a module-level function of this (importable) module.
 from __future__ import annotations
 
 import csv
+import importlib.util
 import io
 import json
 import math
 import os
+import signal
+import subprocess
+import sys
 import time
 import tomllib
 import uuid
@@ -389,3 +393,74 @@ def test_a_sweep_runs_the_planner_with_its_overrides(tmp_path: Path) -> None:
         x, _, z = foothold["position"]
         assert z == pytest.approx(grade * x, abs=1e-6)  # on the swept plane
         assert foothold["mu"] == pytest.approx(0.9)
+
+
+SMALL_PROBLEM = """\
+name = "{name}"
+[terrain]
+kind = "flat"
+[friction]
+mu = {mu}
+[start]
+left_m = [0.0, 0.03]
+right_m = [0.0, -0.03]
+[goal]
+distance_m = 0.1
+[steps]
+count = 2
+"""
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("slipplan.pipeline") is None,
+    reason="slipplan.pipeline (the lead's part of issue 5) is not in the tree yet",
+)
+def test_batch_command_on_two_problems_interrupted_then_resumed(tmp_path: Path) -> None:
+    from slipplan.cli import main
+
+    problems = []
+    for name, mu in (("a_wood", 0.5), ("b_carpet", 0.9)):
+        problems.append(tmp_path / f"{name}.toml")
+        problems[-1].write_text(SMALL_PROBLEM.format(name=name, mu=mu))
+    out = tmp_path / "out"
+    args = ["batch", *map(str, problems), "-o", str(out), "--workers", "1"]
+    # Ctrl-C as a terminal sends it: SIGINT to the whole process group, once job a is done
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "slipplan", *args],
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 300
+    try:
+        while not (out / "a_wood" / "done.json").exists():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "job a did not finish in time"
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert not (out / "b_carpet" / "done.json").exists()
+    assert read_summary(out)["b_carpet"]["outcome"] == "interrupted"
+    marker_a = out / "a_wood" / "done.json"
+    before = (marker_a.read_bytes(), marker_a.stat().st_mtime_ns)
+
+    assert main(args) == 0  # resumed: only b runs
+    assert (marker_a.read_bytes(), marker_a.stat().st_mtime_ns) == before
+    table = read_summary(out)
+    assert {n: (r["outcome"], r["resumed"]) for n, r in table.items()} == {
+        "a_wood": ("solved-verified", "yes"),
+        "b_carpet": ("solved-verified", "no"),
+    }
+    for job in ("a_wood", "b_carpet"):
+        done = json.loads((out / job / "done.json").read_text())
+        for name in ("plan.json", "joints.csv", "joints_naoqi.json", "verification.json"):
+            assert (out / job / name).is_file()
+        assert all((out / job / rel).exists() for rel in done["outputs"].values())
+        plan = json.loads((out / job / "plan.json").read_text())
+        assert {f["mu"] for f in plan["footholds"]} == {0.5 if job == "a_wood" else 0.9}

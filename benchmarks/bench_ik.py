@@ -36,8 +36,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
-    # A hand-made walk of 16 steps: 0.2 + 16 * 0.6 = 9.8 s, then held to 10 s by resampling.
-    targets = walk_targets(16, step_length_m=0.04, com_height_m=0.25, rate_hz=100.0)
+    # A hand-made walk of 14 steps of 4 cm: 0.2 + 14 * (0.5 + 0.2) = 10.0 s, 1001 samples.
+    targets = walk_targets(
+        14,
+        step_length_m=0.04,
+        single_support_s=0.5,
+        double_support_s=0.2,
+        com_height_m=0.25,
+        rate_hz=100.0,
+    )
     n = len(targets)
     duration = float(targets.times_s[-1] - targets.times_s[0])
 

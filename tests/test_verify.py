@@ -315,3 +315,69 @@ def test_missing_joints_are_reported() -> None:
     report = verify(trajectory, 0.5)
     assert "HeadYaw" in report.missing_joints and "LKneePitch" not in report.missing_joints
     assert "joints held at 0 rad" in report.summary()
+
+
+# --- CLI ------------------------------------------------------------------------------------------
+
+
+@cache
+def _step_stance() -> JointTrajectory:
+    """Feet 12 cm apart (6 cm across), COM 24 cm high in the middle: both legs lean by
+    arctan(hypot(0.06, 0.03) / 0.24), so the feet stick for mu > 0.2795 and slip below."""
+    left, right = np.array([0.0, 0.03, 0.0]), np.array([0.12, -0.03, 0.0])
+    return _standing(left, right, 0.5 * (left + right) + np.array([0.0, 0.0, 0.24]))
+
+
+def test_cli_exit_codes_and_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from slipplan.cli import main
+
+    joints = _step_stance().to_csv(tmp_path / "joints.csv")
+    assert main(["verify", str(joints), "--mu", "0.5"]) == 0
+    assert "verdict: verified" in capsys.readouterr().out
+    report = tmp_path / "report.json"
+    plot = tmp_path / "utilisation.png"
+    assert main(["verify", str(joints), "--mu", "0.2", "-o", str(report), "--plot", str(plot)]) == 1
+    assert json.loads(report.read_text())["verdict"] == "slip found"
+    assert plot.stat().st_size > 0
+    before = report.read_text()
+    assert main(["verify", str(joints), "--mu", "0.5", "-o", str(report)]) == 2
+    assert "exists" in capsys.readouterr().err and report.read_text() == before
+    assert main(["verify", str(joints), "--mu", "0.5", "-o", str(report), "--force"]) == 0
+    assert json.loads(report.read_text())["verdict"] == "verified"
+    # NAOqi JSON input, and contacts inferred instead of read: same verdicts.
+    naoqi = _step_stance().to_naoqi_json(tmp_path / "joints.json")
+    assert main(["verify", str(naoqi), "--mu", "0.2", "--infer-contacts"]) == 1
+    assert main(["verify", str(naoqi), "--mu", "0.5"]) == 0
+
+
+def test_cli_bad_input_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from slipplan.cli import main
+
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time_s,Elbow\n0,1\n")
+    joints = _step_stance().to_csv(tmp_path / "joints.csv")
+    for argv in (
+        ["verify", str(bad), "--mu", "0.5"],
+        ["verify", str(tmp_path / "absent.csv"), "--mu", "0.5"],
+        ["verify", str(joints), "--mu", "-1"],
+        ["verify", str(tmp_path / "joints.txt"), "--mu", "0.5"],
+        ["verify", str(joints), "--mu", "0.5", "-o", str(tmp_path / "no" / "r.json")],
+    ):
+        capsys.readouterr()
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("slipplan verify: error:") and "\n" not in err, err
+
+
+def test_cli_problem_file_gives_terrain_and_friction(tmp_path: Path) -> None:
+    from slipplan.cli import main
+
+    problems = Path(__file__).resolve().parents[1] / "problems"
+    wood, ice = problems / "flat_wood.toml", problems / "flat_ice.toml"
+    if not (wood.is_file() and ice.is_file()):
+        pytest.skip("problems/flat_wood.toml or flat_ice.toml not present")
+    joints = _step_stance().to_csv(tmp_path / "joints.csv")
+    assert main(["verify", str(joints), "--problem", str(wood)]) == 0  # mu 0.5
+    assert main(["verify", str(joints), "--problem", str(ice)]) == 1  # mu 0.25

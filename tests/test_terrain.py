@@ -319,9 +319,9 @@ def test_steps_numeric_height_is_exact_on_treads(terrain):
         x = rng.uniform(lo, hi, 200)
         x = x[x < hi]
         assert np.all(terrain.height(x, rng.uniform(-3, 3, x.size)) == z)
-        assert (
-            float(terrain.height(lo, 0.0)) == z or lo == lows[0]
-        )  # an edge belongs to the tread after it
+    # a point exactly on an edge belongs to the tread after it
+    np.testing.assert_array_equal(terrain.height(edges, 0.0), heights[1:])
+    np.testing.assert_array_equal(terrain.height(np.nextafter(edges, -np.inf), 0.0), heights[:-1])
     np.testing.assert_array_equal(
         terrain.normal(edges, 0.0), np.tile([0.0, 0.0, 1.0], (edges.size, 1))
     )

@@ -33,8 +33,8 @@ from slipplan.terrain.base import Box, Terrain, broadcast_xy, evaluate_function
 
 #: Fewest nodes per axis (a cubic spline needs 4).
 MIN_NODES = 4
-#: Most nodes per axis (4096 x 4096 is the largest grid accepted; fitting it takes about 50 s
-#: and 1 GB on a 2-core machine, 1024 x 1024 about 1.5 s).
+#: Most nodes per axis (4096 x 4096 is the largest grid accepted; fitting it took 33-49 s
+#: and 2 GB peak memory on a 2-core machine, 1024 x 1024 about 1.5 s).
 MAX_NODES = 4096
 #: Largest accepted |height| of a node (m).
 MAX_ABS_HEIGHT_M = 100.0

@@ -45,13 +45,18 @@ _TIME_TOL_S = 1e-9
 
 
 class FootholdLike(Protocol):
-    """Anything with the fields of the planner's ``Foothold`` (duck-typed)."""
+    """Anything with the fields of the planner's ``Foothold`` (duck-typed, read-only)."""
 
-    side: str
-    position_m: Any
-    normal: Any
-    t_start_s: float
-    t_end_s: float
+    @property
+    def side(self) -> str: ...
+    @property
+    def position_m(self) -> Any: ...
+    @property
+    def normal(self) -> Any: ...
+    @property
+    def t_start_s(self) -> float: ...
+    @property
+    def t_end_s(self) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -267,13 +272,16 @@ def targets_from_plan(
     rate_hz: float = 100.0,
     terrain: Any = None,
     clearance_m: float = 0.02,
+    com_offset_m: Any = (0.0, 0.0, 0.0),
     **options: Any,
 ) -> GaitTargets:
     """Targets from a :class:`slipplan.plan.Plan` (or any object with ``times_s``, ``com_m``
     and ``footholds``; a ``sample(t_s)`` method, if present, gives the exact COM).
 
     The terrain defaults to the plan's problem's terrain when it is known, else flat ground.
-    Other keyword options go to :func:`targets_from_footholds`.
+    ``com_offset_m`` (3,), m, is added to the plan's COM: the planner's point mass sits at the
+    hips (the paper's model) while the IK tracks the whole-body COM. Other keyword options go
+    to :func:`targets_from_footholds`.
     """
     rate = check_scalar("rate_hz", rate_hz, 0.0, None, low_inclusive=False, unit="Hz")
     times_in = as_float_array("plan.times_s", plan.times_s)
@@ -281,6 +289,7 @@ def targets_from_plan(
     if callable(getattr(plan, "sample", None)):
         times = _sample_times(float(times_in[0]), float(times_in[-1]), rate)
         com = plan.sample(times).com_m
+    com = np.asarray(com, dtype=float) + as_float_array("com_offset_m", com_offset_m, shape=(3,))
     if terrain is None:
         terrain = getattr(getattr(plan, "problem", None), "terrain", None)
     return targets_from_footholds(

@@ -14,6 +14,7 @@ from slipplan.targets import (
     GaitTargets,
     standing_targets,
     targets_from_footholds,
+    targets_from_plan,
     walk_targets,
 )
 
@@ -226,3 +227,43 @@ def test_bad_inputs_are_reported_by_name():
         targets_from_footholds(times, com, teleport)
     with pytest.raises(ParameterError, match="side"):
         targets_from_footholds(times, com, [ContactSpan("middle", (0, 0, 0), t_end_s=1.0)])
+
+
+def test_targets_from_plan_use_the_exact_com_sampler_offset_and_problem_terrain():
+    class Sample:
+        def __init__(self, com):
+            self.com_m = com
+
+    class FakePlan:
+        """COM with a kink at t = 0.5 (piecewise quadratic), on a 3 cm platform."""
+
+        times_s = np.array([0.0, 0.5, 1.0])
+        com_m = np.array([[0.0, 0.0, 0.28], [0.01, 0.0, 0.28], [0.04, 0.0, 0.28]])
+        footholds = (
+            ContactSpan("left", (0.0, 0.05, 0.03), t_start_s=0.0, t_end_s=1.0),
+            ContactSpan("right", (0.0, -0.05, 0.03), t_start_s=0.0, t_end_s=0.3),
+            ContactSpan("right", (0.05, -0.05, 0.03), t_start_s=0.7, t_end_s=1.0),
+        )
+
+        class problem:  # noqa: N801 - mimics plan.problem.terrain
+            terrain = Bumps((0.0, 0.0), [])
+
+        @staticmethod
+        def com(t):
+            t = np.asarray(t)
+            x = np.where(t < 0.5, 0.04 * t**2, 0.01 + 0.04 * (t - 0.5) + 0.04 * (t - 0.5) ** 2)
+            return np.stack([x, 0 * t, 0 * t + 0.28], axis=-1)
+
+        def sample(self, t):
+            return Sample(self.com(t))
+
+    plan = FakePlan()
+    plan.problem.terrain = Bumps((0.0, 0.0), [(0.02, -0.05, 0.03)])  # a 3 cm bump on the path
+    targets = targets_from_plan(plan, rate_hz=100.0, com_offset_m=(0.0, 0.0, 0.02))
+    np.testing.assert_allclose(
+        targets.com_m, plan.com(targets.times_s) + np.array([0, 0, 0.02]), atol=1e-9
+    )
+    air = ~targets.contacts[:, 1]
+    assert air.any()
+    # The bump of the plan's terrain (0.03 m) is cleared by the default 2 cm clearance.
+    assert targets.right_sole[air, 2, 3].max() >= 0.03 + 0.02 - 1e-9

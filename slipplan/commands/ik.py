@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 NAME = "ik"
 HELP = "turn a plan.json or a targets .npz into NAO joint angles with whole-body IK (placo)"
@@ -84,6 +85,7 @@ def _load_targets(path: Path, rate_hz: float, clearance_m: float):  # type: igno
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise DataFileError(str(path), f"cannot read JSON: {exc}") from exc
+    plan: Any
     if isinstance(data, dict) and "format" in data:
         from slipplan.plan import Plan
 

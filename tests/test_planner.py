@@ -1,0 +1,305 @@
+"""The CasADi planner: every shipped problem solves and its Plan obeys the physics, recomputed
+here from the plan's numbers and the problem (not from the NLP's own constraints)."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from pathlib import Path
+
+import casadi
+import numpy as np
+import pytest
+
+from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
+from slipplan.plan import Plan
+from slipplan.planner import BLOCKS, build_nlp, physics, plan, precheck, solve
+from slipplan.planner.recheck import assemble_plan
+from slipplan.problem import SIDES, load_problem
+from slipplan.terrain import FrictionMap
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+FEASIBLE = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+
+
+@pytest.fixture(scope="module")
+def plans() -> dict[str, Plan]:
+    """Every feasible shipped problem, solved once."""
+    return {p.stem: plan(load_problem(p)) for p in FEASIBLE}
+
+
+def contacts(p: Plan):  # type: ignore[no-untyped-def]
+    """(side, knot indices, foothold per knot) for both feet, from the footholds' intervals."""
+    for side in SIDES:
+        for f in p.footholds:
+            if f.side != side:
+                continue
+            knots = np.flatnonzero(
+                (p.times_s >= f.t_start_s - 1e-9) & (p.times_s <= f.t_end_s + 1e-9)
+            )
+            yield side, knots, f
+
+
+@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+def test_every_feasible_problem_solves_with_small_residuals(path: Path, plans) -> None:
+    p = plans[path.stem]
+    assert p.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert set(p.residuals) <= {*BLOCKS, "bounds"}
+    assert {"dynamics", "friction_cone", "leg_length", "boundary"} <= set(p.residuals)
+    assert max(p.residuals.values()) < 1e-6
+    assert p.timings["build_s"] > 0 and p.timings["solve_s"] > 0
+
+
+@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+def test_footholds_lie_on_the_terrain_in_its_regions(path: Path, plans) -> None:
+    p = plans[path.stem]
+    terrain = p.problem.terrain
+    feet = np.array([f.position_m for f in p.footholds])
+    assert np.allclose(terrain.height(feet[:, 0], feet[:, 1]), feet[:, 2], atol=1e-7)
+    inside = np.zeros(len(feet), dtype=bool)
+    for box in terrain.foothold_regions():
+        inside |= box.contains(feet[:, 0], feet[:, 1])
+    assert inside.all()
+    normals = np.array([f.normal for f in p.footholds])
+    assert np.allclose(normals, terrain.normal(feet[:, 0], feet[:, 1]))
+    # sides alternate after the start stance and every step lands after the previous one
+    sides = [f.side for f in p.footholds[2:]]
+    assert all(a != b for a, b in itertools.pairwise(sides))
+    starts = [f.t_start_s for f in p.footholds[2:]]
+    assert starts == sorted(starts)
+
+
+@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+def test_forces_stick_in_the_cone_of_the_surface_under_each_foot(path: Path, plans) -> None:
+    p = plans[path.stem]
+    friction, terrain = p.problem.friction, p.problem.terrain
+    in_contact = {side: np.zeros(len(p.times_s), dtype=bool) for side in SIDES}
+    for side, knots, f in contacts(p):
+        in_contact[side][knots] = True
+        mu = float(friction.mu(f.position_m[0], f.position_m[1]))  # recomputed, not f.mu
+        n = terrain.normal(f.position_m[0], f.position_m[1])
+        force = p.forces_n[side][knots]
+        f_n = force @ n
+        f_t = np.linalg.norm(force - f_n[:, None] * n, axis=1)
+        loaded = np.linalg.norm(force, axis=1) > 1e-6
+        assert np.all(f_n[loaded] > 0)
+        assert np.all(f_t[loaded] < mu * f_n[loaded])  # strict: the cone's edge is slip
+        # leg-axis model: the force points along foot -> COM
+        leg = p.com_m[knots] - np.asarray(f.position_m)
+        assert np.allclose(np.cross(leg, force), 0.0, atol=1e-6)
+        # leg-axis stick condition is geometric: the leg is inside the friction angle
+        angle = np.arccos(leg @ n / np.linalg.norm(leg, axis=1))
+        assert np.all(angle < math.atan(mu))
+    for side in SIDES:
+        assert np.all(p.forces_n[side][~in_contact[side]] == 0.0)
+
+
+@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+def test_dynamics_and_newton_recomputed_from_the_plan(path: Path, plans) -> None:
+    p = plans[path.stem]
+    robot = p.problem.robot
+    dt = np.diff(p.times_s)[:, None]
+    c, v, a = p.com_m, p.com_vel_mps, p.com_acc_mps2
+    assert np.allclose(c[1:], c[:-1] + v[:-1] * dt + 0.5 * a[:-1] * dt**2, atol=1e-6)
+    assert np.allclose(v[1:], v[:-1] + a[:-1] * dt, atol=1e-6)
+    total = p.forces_n["left"] + p.forces_n["right"]
+    gravity = np.array([0.0, 0.0, -robot.gravity_mps2])
+    assert np.allclose(total / robot.mass_kg + gravity, a, atol=1e-6)
+    # starts and ends at rest; the start COM is the problem's
+    assert np.allclose(v[0], 0.0, atol=1e-7) and np.allclose(v[-1], 0.0, atol=1e-7)
+    assert np.allclose(a[-1], 0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+def test_leg_lengths_stay_in_range(path: Path, plans) -> None:
+    p = plans[path.stem]
+    robot = p.problem.robot
+    offsets = dict(zip(SIDES, robot.hip_offsets(), strict=True))
+    for side, knots, f in contacts(p):
+        length = np.linalg.norm(p.com_m[knots] + offsets[side] - np.asarray(f.position_m), axis=1)
+        assert np.all(length >= robot.leg_min_m - 1e-7)
+        assert np.all(length <= robot.leg_max_m + 1e-7)
+
+
+def test_lower_mu_gives_shorter_steps_and_a_higher_com(plans) -> None:
+    """The paper's conclusion, emerging from the plans: same goal and step count."""
+    carpet, wood, ice = plans["flat_carpet"], plans["flat_wood"], plans["flat_ice"]
+    assert ice.step_lengths_m().max() < 0.8 * carpet.step_lengths_m().max()
+    assert ice.com_m[:, 2].mean() > carpet.com_m[:, 2].mean() + 0.003
+    assert ice.step_lengths_m().max() <= wood.step_lengths_m().max() + 1e-9
+    # the goal (0.6 m) is out of reach on ice in eight safe steps, reached on carpet
+    assert np.linalg.norm(carpet.com_m[-1, :2] - carpet.problem.goal.position_m) < 0.01
+    assert np.linalg.norm(ice.com_m[-1, :2] - ice.problem.goal.position_m) > 0.05
+
+
+def test_double_support_foot_spread_obeys_the_closed_form_bound(plans) -> None:
+    """Both legs within the friction angle and at most leg_max long: the feet are at most
+    2 leg_max sin(atan(mu)) apart horizontally (two-leg geometry, eq. 15)."""
+    for name in ("flat_carpet", "flat_wood", "flat_ice"):
+        p = plans[name]
+        mu = p.problem.friction.default_mu
+        bound = 2 * p.problem.robot.leg_max_m * mu / math.sqrt(1 + mu**2)
+        current = {f.side: f for f in p.footholds[:2]}
+        for f in p.footholds[2:]:
+            current[f.side] = f
+            d = np.subtract(current["left"].position_m, current["right"].position_m)
+            assert np.hypot(d[0], d[1]) < bound
+
+
+def test_ice_patch_shortens_the_steps_on_the_ice(plans) -> None:
+    p = plans["mixed_ice_patch"]
+    ice = [f for f in p.footholds if f.mu == 0.25]
+    assert ice, "some footholds are on the ice"
+    lengths = p.step_lengths_m()
+    on_ice = np.array([f.mu == 0.25 for f in p.footholds[2:]])
+    assert lengths[on_ice].max() < lengths[~on_ice].max()
+
+
+def test_infeasible_problem_is_reported_with_its_reason() -> None:
+    problem = load_problem(PROBLEMS / "infeasible_steep_ice.toml")
+    with pytest.raises(PlanInfeasible) as err:
+        plan(problem)
+    assert err.value.status == "precheck" and err.value.block == "friction_cone"
+    assert "20.0 deg" in str(err.value) and "friction angle" in str(err.value)
+    with pytest.raises(PlanInfeasible):
+        precheck(problem)
+
+
+def test_unreachable_start_is_an_error_naming_a_block_never_a_plan() -> None:
+    base = load_problem(PROBLEMS / "flat_wood.toml")
+    problem = dataclasses.replace(
+        base,
+        start=dataclasses.replace(base.start, com_m=(0.0, 0.0, 0.5)),  # above the longest leg
+        solver=dataclasses.replace(base.solver, max_iter=40),
+    )
+    with pytest.raises((PlanInfeasible, SolverFailed)) as err:
+        plan(problem)
+    assert err.value.block in BLOCKS
+
+
+def test_recheck_refuses_a_solution_that_slips_on_the_true_surface(plans) -> None:
+    """A carpet solution re-checked against ice is caught by the classifier."""
+    carpet = plans["flat_carpet"]
+    nlp = build_nlp(carpet.problem)
+    icy = dataclasses.replace(carpet.problem, friction=FrictionMap(0.25))
+    fake = dataclasses.replace(nlp, problem=icy, foothold_mu=np.full_like(nlp.foothold_mu, 0.25))
+    with pytest.raises(SolverFailed) as err:
+        assemble_plan(
+            fake,
+            carpet.solver_state,
+            status="x",
+            iterations=0,
+            timings={"build_s": 0.0, "solve_s": 0.0},
+            residuals={},
+            objective=0.0,
+        )
+    assert err.value.block == "friction_cone" and "slips" in str(err.value)
+
+
+def test_warm_start_converges_in_fewer_iterations(plans) -> None:
+    base = plans["flat_wood"]
+    moved = dataclasses.replace(
+        base.problem, goal=dataclasses.replace(base.problem.goal, position_m=(0.62, 0.0))
+    )
+    cold = plan(moved)
+    warm = plan(moved, warm_start=base)
+    assert warm.iterations < cold.iterations
+    assert np.allclose(warm.com_m, cold.com_m, atol=2e-3)
+    with pytest.raises(ParameterError, match="warm_start"):
+        solve(build_nlp(moved, 3), warm_start=base)
+
+
+def test_cone_model_forces_stick_with_zero_moment_about_the_com() -> None:
+    base = load_problem(PROBLEMS / "flat_wood.toml")
+    problem = dataclasses.replace(base, model=dataclasses.replace(base.model, kind="cone"))
+    p = plan(problem)
+    moment = np.zeros((len(p.times_s), 3))
+    for side, knots, f in contacts(p):
+        force = p.forces_n[side][knots]
+        f_t = np.linalg.norm(force[:, :2], axis=1)
+        assert np.all(f_t < 0.5 * force[:, 2] + 1e-12)
+        moment[knots] += np.cross(np.asarray(f.position_m) - p.com_m[knots], force)
+    assert np.allclose(moment, 0.0, atol=1e-4)  # N m: the solver tolerance on u = f / (m g)
+
+
+def test_maximise_margin_lowers_the_worst_utilisation(plans) -> None:
+    base = plans["flat_wood"]
+    problem = dataclasses.replace(
+        base.problem, solver=dataclasses.replace(base.problem.solver, maximise_margin=True)
+    )
+    assert plan(problem).max_utilisation < base.max_utilisation - 0.1
+
+
+def test_max_step_count_uses_the_fewest_steps_that_reach_the_goal() -> None:
+    base = load_problem(PROBLEMS / "flat_wood.toml")
+    problem = dataclasses.replace(
+        base,
+        goal=dataclasses.replace(base.goal, position_m=(0.3, 0.0)),
+        steps=dataclasses.replace(base.steps, count=None, max_count=8),
+    )
+    p = plan(problem)
+    n = len(p.footholds) - 2
+    assert n <= 8
+    assert np.linalg.norm(p.com_m[-1, :2] - (0.3, 0.0)) <= problem.goal.tolerance_m
+    fewer = dataclasses.replace(problem, steps=dataclasses.replace(base.steps, count=n - 1))
+    assert np.linalg.norm(plan(fewer).com_m[-1, :2] - (0.3, 0.0)) > problem.goal.tolerance_m
+
+
+def test_sample_is_exact_between_knots_and_its_velocity_is_the_derivative(plans) -> None:
+    p = plans["flat_carpet"]
+    s = p.sample(p.times_s)
+    assert np.allclose(s.com_m, p.com_m, atol=1e-12)
+    t = np.linspace(0.0, p.duration_s, 777)
+    h = 1e-6
+    mid = np.clip(t, h, p.duration_s - h)
+    fd = (p.sample(mid + h).com_m - p.sample(mid - h).com_m) / (2 * h)
+    assert np.allclose(fd, p.sample(mid).com_vel_mps, atol=1e-6)
+    assert s.contact["left"][0] and s.contact["right"][0]
+
+
+def test_json_round_trip(plans, tmp_path: Path) -> None:
+    p = plans["mixed_ice_patch"]
+    back = Plan.from_json(p.to_json(tmp_path / "plan.json"))
+    for field in ("times_s", "com_m", "com_vel_mps", "com_acc_mps2"):
+        assert np.array_equal(getattr(back, field), getattr(p, field))
+    assert back.footholds == p.footholds
+    for side in SIDES:
+        assert np.array_equal(back.forces_n[side], p.forces_n[side])
+        assert np.array_equal(back.utilisation[side], p.utilisation[side], equal_nan=True)
+    assert (back.status, back.iterations, back.residuals) == (p.status, p.iterations, p.residuals)
+    assert back.problem is not None and back.problem.name == p.problem.name
+
+
+def test_structure_is_cached_and_blocks_partition_the_constraints() -> None:
+    problem = load_problem(PROBLEMS / "flat_wood.toml")
+    first = build_nlp(problem, 5)
+    again = build_nlp(dataclasses.replace(problem, friction=FrictionMap(0.3)), 5)
+    assert again.cached and again.structure is first.structure
+    rows = np.concatenate(list(first.structure.g.block_indices().values()))
+    assert np.array_equal(np.sort(rows), np.arange(first.structure.g.size))
+    assert np.all(again.p[first.structure.p.indices("mu")] == 0.3)
+
+
+def test_physics_functions_match_closed_forms() -> None:
+    c, v, a, dt = (
+        np.array([0.1, 0.2, 0.3]),
+        np.array([1.0, -0.5, 0.2]),
+        np.array([0.0, 2.0, -9.8]),
+        0.03,
+    )
+    c1, v1 = physics.dynamics_step()(c, v, a, dt)
+    assert np.allclose(np.asarray(c1).ravel(), c + v * dt + 0.5 * a * dt**2)
+    assert np.allclose(np.asarray(v1).ravel(), v + a * dt)
+    # the leg-axis cone is >= 0 exactly when the leg is within atan(mu) of the normal
+    n = np.array([0.0, 0.0, 1.0])
+    for angle in np.radians([5.0, 20.0, 26.0, 27.0, 40.0]):
+        com = np.array([np.sin(angle), 0.0, np.cos(angle)]) * 0.2
+        along, cone = physics.cone_leg_axis()(com, np.zeros(3), n, 0.5, 0.2)
+        assert (float(cone) >= 0) == (angle <= math.atan(0.5))
+        assert float(along) == pytest.approx(math.cos(angle))
+    # gradient of the squared cone is finite at zero tangential force (the plain norm's is not)
+    f = casadi.SX.sym("f", 3)
+    _, cone = physics.cone_force()(f, n, 0.5)
+    grad = casadi.Function("g", [f], [casadi.gradient(cone, f)])(np.array([0.0, 0.0, 1.0]))
+    assert np.all(np.isfinite(np.asarray(grad)))

@@ -136,14 +136,16 @@ class WholeBodyIK:
 
     def _position_errors(self, sample: IKSample) -> dict[str, float]:
         """Distances (m) of the COM and the soles from their targets, now."""
+        now = {"com": np.asarray(self._robot.com_world()), "left_sole": self._pose("left")[:3, 3],
+               "right_sole": self._pose("right")[:3, 3]}  # fmt: skip
+        goal = {"com": sample.com_m, "left_sole": sample.left_sole[:3, 3],
+                "right_sole": sample.right_sole[:3, 3]}  # fmt: skip
+        return {task: float(np.linalg.norm(now[task] - goal[task])) for task in now}
+
+    def _converged(self, sample: IKSample, tol_m: float, tol_rad: float) -> bool:
         com = np.asarray(self._robot.com_world())
-        return {
-            "com": float(np.linalg.norm(com - sample.com_m)),
-            "left_sole": float(np.linalg.norm(self._pose("left")[:3, 3] - sample.left_sole[:3, 3])),
-            "right_sole": float(
-                np.linalg.norm(self._pose("right")[:3, 3] - sample.right_sole[:3, 3])
-            ),
-        }
+        trunk = self._tasks["trunk"].error_norm()
+        return bool(np.linalg.norm(com - sample.com_m) < tol_m and trunk < tol_rad)
 
 
 def build_ik(
@@ -169,13 +171,9 @@ def build_ik(
     path = Path(urdf_path) if urdf_path is not None else nao_urdf_path()
     if not path.is_file():
         raise ParameterError("urdf_path", str(path), "an existing URDF file")
-    weights = {}
-    for name, value in (
-        ("com_weight", com_weight),
-        ("trunk_weight", trunk_weight),
-        ("posture_weight", posture_weight),
-    ):
-        weights[name] = check_scalar(name, value, 0.0, None, low_inclusive=False)
+    weights = {name: check_scalar(name, value, 0.0, None, low_inclusive=False)
+               for name, value in (("com_weight", com_weight), ("trunk_weight", trunk_weight),
+                                   ("posture_weight", posture_weight))}  # fmt: skip
     robot = placo.RobotWrapper(str(path))
     names = [str(n) for n in robot.joint_names()]
     for needed in ("LHipYawPitch", "RHipYawPitch", *_FRAMES.values()):
@@ -245,7 +243,7 @@ def solve_ik(
                 ik.reset(sample)
                 for _ in range(warmup_iterations // 10):
                     ik.step(sample, dt_s=None, iterations=10)
-                    if _within(ik, sample, tol_m * 0.1):
+                    if ik._converged(sample, 0.1 * tol_m, 0.1 * tol_rad):
                         break
             else:
                 dt = float(targets.times_s[k] - targets.times_s[k - 1])
@@ -376,13 +374,6 @@ def _nao(urdf_path: str) -> Any:
     from slipplan.robots import load_nao
 
     return load_nao(urdf_path)
-
-
-def _within(ik: WholeBodyIK, sample: IKSample, tol_m: float) -> bool:
-    com = np.asarray(ik._robot.com_world())
-    return bool(
-        np.linalg.norm(com - sample.com_m) < tol_m and ik._tasks["trunk"].error_norm() < tol_m
-    )
 
 
 def _naoqi_columns(urdf_path: Path) -> tuple[tuple[str, ...], list[int]]:

@@ -33,7 +33,8 @@ exactly the sign of ``mu*c - t``. **Boundary:** a leg exactly on the cone's edge
 counted as SLIP, as the paper's strict ``<`` demands. A leg at or below the surface plane
 (``c <= 0``) never sticks. A foot the balance leaves unloaded is still judged by its leg
 direction (eq. 15 does not depend on the load); ``ratio`` is then the ratio it would have under
-any load.
+any load. A COM on a foot (zero leg) is degenerate: that foot carries nothing, is out of its
+leg range and does not stick.
 
 Hip offsets in :class:`~slipplan.robot.RobotParams` are not used here: the leg runs from the
 foot to the COM, as in the paper.
@@ -146,7 +147,7 @@ def check_stance(
         A :class:`StanceCheck` with per-foot geometry, forces and margins.
 
     Raises:
-        ParameterError: Non-finite input, wrong shapes, mu <= 0, or the COM on a foot.
+        ParameterError: Non-finite input, wrong shapes or mu <= 0.
     """
     robot = RobotParams.paper() if robot is None else robot
     feet = as_float_array("feet_m", feet_m, shape=(None, 3))
@@ -168,8 +169,7 @@ def check_stance(
     leg = np.broadcast_to(com[..., None, :], (*lead, n_feet, 3)) - feet
     nrm = unit_normals("normal", normal, leg.shape)
     length = np.sqrt(np.sum(leg * leg, axis=-1))
-    if np.any(length < _MIN_LEG_M):
-        raise ParameterError("com_m", "a point on a foot", "a COM away from every foot (m)")
+    degenerate = length < _MIN_LEG_M  # COM on the foot: no leg direction, no force
 
     # Geometry of each leg relative to its surface: normal part c, in-plane part t.
     c = np.sum(leg * nrm, axis=-1)
@@ -183,7 +183,7 @@ def check_stance(
     # Force balance along the legs (non-negative least squares).
     load = robot.mass_kg * (acc + np.array([0.0, 0.0, robot.gravity_mps2]))
     load = np.broadcast_to(load, (*lead, 3))
-    units = leg / length[..., None]
+    units = np.where(degenerate[..., None], 0.0, leg / np.where(degenerate, 1.0, length)[..., None])
     lam = _axial_forces(units, load)
     force = lam[..., None] * units
     residual = np.linalg.norm(load - np.sum(force, axis=-2), axis=-1)

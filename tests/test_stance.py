@@ -162,6 +162,12 @@ def test_single_foot_below_com_carries_the_weight() -> None:
     assert res.stick[0] and res.balanced
 
 
+def test_com_on_a_foot_is_degenerate_not_an_error() -> None:
+    res = check_stance([[0, 0, 0], [0.1, 0, 0]], [0, 0, 0], 0.5)
+    assert not res.stick[0] and not res.leg_in_range[0] and res.axial_force_n[0] == 0.0
+    assert not res.balanced
+
+
 def test_batched_shapes_broadcast() -> None:
     feet = np.zeros((4, 5, 2, 3))
     feet[..., 1, 0] = 0.1
@@ -182,7 +188,6 @@ def test_batched_shapes_broadcast() -> None:
         ({"feet_m": [[0, 0], [1, 0]]}, "feet_m"),
         ({"feet_m": np.zeros((3, 3))}, "feet_m"),
         ({"com_m": [0, 0]}, "com_m"),
-        ({"com_m": [0, 0, 0]}, "com_m"),
         ({"normal": [0, 0, 0]}, "normal"),
         ({"normal": [0, 1]}, "normal"),
         ({"mu": [0.5, 0.5, 0.5]}, "mu"),

@@ -5,8 +5,10 @@ world placement is reconstructed the way a robot's odometry does it, under one a
 **a sole in contact does not move and lies flat on the terrain** (its z axis along the surface
 normal):
 
-1. pinocchio gives, per sample, the COM and both sole poses relative to the torso
-   (:func:`relative_kinematics`);
+1. forward kinematics of the pinocchio model gives, per sample, the COM and both sole poses
+   relative to the torso (:func:`relative_kinematics`, all samples at once with
+   :class:`~slipplan.robots.batched.BatchedForwardKinematics`; checked against pinocchio's
+   own per-sample forward kinematics, :func:`relative_kinematics_pinocchio`);
 2. one sole is the *anchor*. The first anchor (the left sole, or the right one when only it is
    in contact at the first sample) is put on the terrain at ``anchor_xy_m`` with heading
    ``anchor_yaw_rad``; the torso pose follows from the anchor's relative pose, and from it the
@@ -38,12 +40,14 @@ from numpy.typing import NDArray
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
 from slipplan.robots import NaoModel, load_nao
+from slipplan.robots.batched import BatchedForwardKinematics
 from slipplan.trajectory import JointTrajectory
 
 __all__ = [
     "TrajectoryKinematics",
     "derivative",
     "relative_kinematics",
+    "relative_kinematics_pinocchio",
     "surface_frame",
     "trajectory_kinematics",
 ]
@@ -51,6 +55,8 @@ __all__ = [
 SOLE_FRAMES = ("l_sole", "r_sole")
 #: The other sole is below the terrain by more than this (m) when the anchor has lifted.
 _SINK_M = 1e-6
+#: Samples placed per look-ahead step of the anchor hand-over search.
+_CHUNK = 64
 
 
 class TerrainLike(Protocol):
@@ -122,10 +128,11 @@ def configurations(trajectory: JointTrajectory, nao: NaoModel) -> NDArray:
     return q
 
 
-def relative_kinematics(
+def relative_kinematics_pinocchio(
     trajectory: JointTrajectory, nao: NaoModel | None = None
 ) -> tuple[NDArray, NDArray]:
-    """COM (T, 3) and sole poses (T, 2, 4, 4) in the torso frame, by pinocchio."""
+    """COM (T, 3) and sole poses (T, 2, 4, 4) in the torso frame, one pinocchio call per
+    sample (the reference :func:`relative_kinematics` is checked against)."""
     import pinocchio as pin
 
     nao = load_nao() if nao is None else nao
@@ -139,6 +146,24 @@ def relative_kinematics(
         for i, frame in enumerate(frames):
             soles[k, i] = pin.updateFramePlacement(model, data, frame).homogeneous
     return com, soles
+
+
+def relative_kinematics(
+    trajectory: JointTrajectory, nao: NaoModel | None = None
+) -> tuple[NDArray, NDArray]:
+    """COM (T, 3) and sole poses (T, 2, 4, 4) in the torso frame, all samples at once."""
+    nao = load_nao() if nao is None else nao
+    return _batched(nao)(configurations(trajectory, nao))
+
+
+_LAST_BATCHED: list[tuple[NaoModel, BatchedForwardKinematics]] = []
+
+
+def _batched(nao: NaoModel) -> BatchedForwardKinematics:
+    """The batched kinematics of ``nao``, rebuilt only when another model is passed."""
+    if not _LAST_BATCHED or _LAST_BATCHED[0][0] is not nao:
+        _LAST_BATCHED[:] = [(nao, BatchedForwardKinematics(nao))]
+    return _LAST_BATCHED[0][1]
 
 
 def surface_frame(normal: Any, yaw_rad: float) -> NDArray:
@@ -262,23 +287,28 @@ def trajectory_kinematics(
     torso = np.empty((n, 4, 4))
     current, k, swapped_at_start = first, 0, False
     while k < n:
-        # Place samples k.. with the current anchor until the anchor has to be handed over.
-        torso_seg = world_anchor @ _invert(sole_rel[k:, current])
-        other = 1 - current
-        if given is not None:
-            leave = ~given[k:, current] & given[k:, other]
-        else:
-            other_pos = np.einsum("sij,sj->si", torso_seg, sole_rel[k:, other, :, 3])[:, :3]
-            gap_other, _ = _gaps(terrain, other_pos)
-            leave = gap_other < -_SINK_M
-        if k > 0 or swapped_at_start:
-            leave[0] = False  # a new anchor keeps at least its first sample
-        stop = int(np.argmax(leave)) if np.any(leave) else n - k
-        anchor[k : k + stop] = current
-        torso[k : k + stop] = torso_seg[:stop]
-        if k + stop >= n:
+        # Place samples k.. with the current anchor until the anchor has to be handed over,
+        # looking ahead in chunks so that the cost stays linear in the number of samples.
+        other, switch, chunk = 1 - current, n, k
+        while chunk < n:
+            end = min(n, chunk + _CHUNK)
+            torso_seg = world_anchor @ _invert(sole_rel[chunk:end, current])
+            if given is not None:
+                leave = ~given[chunk:end, current] & given[chunk:end, other]
+            else:
+                other_pos = np.einsum("sij,sj->si", torso_seg, sole_rel[chunk:end, other, :, 3])
+                leave = _gaps(terrain, other_pos[:, :3])[0] < -_SINK_M
+            if chunk == k and (k > 0 or swapped_at_start):
+                leave[0] = False  # a new anchor keeps at least its first sample
+            stop = int(np.argmax(leave)) if np.any(leave) else end - chunk
+            anchor[chunk : chunk + stop] = current
+            torso[chunk : chunk + stop] = torso_seg[:stop]
+            if chunk + stop < end:
+                switch = chunk + stop
+                break
+            chunk = end
+        if switch >= n:
             break
-        switch = k + stop
         if switch == 0:  # the other sole is the one on the ground at the start
             current, swapped_at_start = other, True
             continue

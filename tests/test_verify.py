@@ -14,7 +14,13 @@ from matplotlib.figure import Figure
 
 from slipplan.contact import ContactState
 from slipplan.errors import OutputExists, ParameterError
-from slipplan.kinematics import derivative, surface_frame, trajectory_kinematics
+from slipplan.kinematics import (
+    derivative,
+    relative_kinematics,
+    relative_kinematics_pinocchio,
+    surface_frame,
+    trajectory_kinematics,
+)
 from slipplan.regions import critical_mu
 from slipplan.robot import RobotParams
 from slipplan.robots import load_nao
@@ -61,6 +67,18 @@ def test_derivative_is_exact_for_quadratics_on_uneven_grids() -> None:
 
 
 # --- placement and kinematics ------------------------------------------------------------
+
+
+def test_batched_forward_kinematics_matches_pinocchio() -> None:
+    nao = _nao()
+    rng = np.random.default_rng(4)
+    lower, upper = nao.joint_limits()
+    positions = rng.uniform(lower, upper, size=(40, len(nao.joint_names)))
+    trajectory = JointTrajectory(np.arange(40) * 0.01, nao.joint_names, positions)
+    com, soles = relative_kinematics(trajectory, nao)
+    com_ref, soles_ref = relative_kinematics_pinocchio(trajectory, nao)
+    np.testing.assert_allclose(com, com_ref, atol=1e-14)
+    np.testing.assert_allclose(soles, soles_ref, atol=1e-14)
 
 
 def test_placement_reproduces_the_posture_in_the_world() -> None:

@@ -1,0 +1,122 @@
+"""Forward kinematics of many configurations at once (numpy), from a pinocchio model.
+
+Used by :mod:`slipplan.kinematics` to place whole joint trajectories: one pass of array
+operations per joint for all samples instead of one pinocchio call per sample.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan.errors import ParameterError
+from slipplan.robots import NaoModel
+
+__all__ = ["BatchedForwardKinematics"]
+
+_AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+
+
+class BatchedForwardKinematics:
+    """Forward kinematics of every sample at once (numpy), from a pinocchio model.
+
+    The joint tree, placements, axes, masses and centres of mass are read from the
+    ``pinocchio.Model``. Orientations are kept as three column arrays (3, T) each; a joint
+    about x, y or z mixes two columns with ``cos q`` and ``sin q``, any other axis uses
+    Rodrigues' formula, so all T samples cost a few array operations per joint instead of T
+    pinocchio calls. The free-flyer root stays at the identity (torso frame). Tests check the
+    result against pinocchio's own forward kinematics.
+    """
+
+    def __init__(self, nao: NaoModel, frames: tuple[str, ...] = ("l_sole", "r_sole")) -> None:
+        model = nao.model
+        self.joints: list[tuple[int, int, int, NDArray | None, NDArray, NDArray, float]] = []
+        self.root_mass = float(model.inertias[1].mass)
+        self.root_lever = np.array(model.inertias[1].lever)
+        for j in range(2, model.njoints):
+            joint = model.joints[j]
+            kind = joint.shortname()
+            placement = model.jointPlacements[j]
+            if not np.allclose(placement.rotation, np.eye(3), atol=1e-15):
+                raise ParameterError("joint placement", model.names[j], "no rotation (rpy 0 0 0)")
+            if kind in _AXES:
+                axis_id, axis = _AXES[kind], None
+            elif kind == "JointModelRevoluteUnaligned":
+                axis_id = -1
+                axis = np.array(joint.extract().axis, dtype=float)
+                axis = axis / np.linalg.norm(axis)
+            else:
+                raise ParameterError("joint type", kind, "revolute joints below the free flyer")
+            self.joints.append(
+                (
+                    int(joint.idx_q),
+                    int(model.parents[j]),
+                    axis_id,
+                    axis,
+                    np.array(placement.translation),
+                    np.array(model.inertias[j].lever),
+                    float(model.inertias[j].mass),
+                )
+            )
+        self.total_mass = self.root_mass + sum(item[-1] for item in self.joints)
+        self.frames = []
+        for name in frames:
+            frame = model.frames[nao.frame_id(name)]
+            self.frames.append((int(frame.parentJoint), frame.placement.homogeneous.copy()))
+
+    def __call__(self, q: NDArray) -> tuple[NDArray, NDArray]:
+        """COM (T, 3) and frame poses (T, F, 4, 4) in the root frame for configurations q."""
+        n = q.shape[0]
+        eye = [np.repeat(e[:, None], n, axis=1) for e in np.eye(3)]  # columns, (3, T) each
+        cols: dict[int, list[NDArray]] = {1: eye}
+        pos: dict[int, NDArray] = {1: np.zeros((3, n))}
+        com = np.repeat((self.root_mass * self.root_lever)[:, None], n, axis=1)
+        angles = np.ascontiguousarray(q[:, [item[0] for item in self.joints]].T)
+        cosines, sines = np.cos(angles), np.sin(angles)
+        for j, (_, parent, axis_id, axis, offset, lever, mass) in enumerate(self.joints, 2):
+            c_par, p_par = cols[parent], pos[parent]
+            cq, sq = cosines[j - 2], sines[j - 2]
+            if axis_id >= 0:  # R @ rot_axis(q): the two other columns turn
+                a, b = (axis_id + 1) % 3, (axis_id + 2) % 3
+                new = list(c_par)
+                new[a] = cq * c_par[a] + sq * c_par[b]
+                new[b] = cq * c_par[b] - sq * c_par[a]
+            else:  # Rodrigues: R (I + s K + (1 - c) K^2), column by column
+                k1 = _cross_matrix(axis)
+                k2 = k1 @ k1
+                new = [
+                    c_par[m]
+                    + sum(
+                        (sq * k1[r, m] + (1.0 - cq) * k2[r, m]) * c_par[r]
+                        for r in range(3)
+                        if k1[r, m] != 0.0 or k2[r, m] != 0.0
+                    )
+                    for m in range(3)
+                ]
+            cols[j] = new
+            pos[j] = p_par + _combine(c_par, offset)
+            if mass > 0.0:
+                com += mass * (pos[j] + _combine(new, lever))
+        soles = np.zeros((n, len(self.frames), 4, 4))
+        for f, (joint, placement) in enumerate(self.frames):
+            c = cols[joint]
+            for m in range(3):
+                soles[:, f, :3, m] = _combine(c, placement[:3, m]).T
+            soles[:, f, :3, 3] = (pos[joint] + _combine(c, placement[:3, 3])).T
+            soles[:, f, 3, 3] = 1.0
+        return (com / self.total_mass).T, soles
+
+
+def _cross_matrix(v: NDArray) -> NDArray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _combine(columns: list[NDArray], weights: NDArray) -> NDArray:
+    """``sum_m weights[m] * columns[m]`` over the non-zero weights, (3, T)."""
+    terms = [weights[m] * columns[m] for m in range(3) if weights[m] != 0.0]
+    if not terms:
+        return np.zeros_like(columns[0])
+    out = terms[0]
+    for term in terms[1:]:
+        out += term
+    return out

@@ -17,13 +17,16 @@ Run headless::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from slipplan.contact import ContactState
+from slipplan.errors import SlipplanError
 from slipplan.ik import to_joints
 from slipplan.ik_walk import WalkSpec, placo_walk_targets
 from slipplan.verify import verify
@@ -91,6 +94,45 @@ def compare(
     return rows
 
 
+#: slipplan's own plans: this problem, its mu replaced by each surface's.
+PLAN_PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "flat_wood.toml"
+#: The planner's point mass sits where the paper puts it, at the hips, and its legs end at the
+#: ankle axis; the IK tracks the whole-body COM above the soles: NAO's sole-to-ankle height
+#: (45 mm) plus the COM's height above the hip-pitch axes in the rest posture (about 38 mm).
+PLAN_COM_OFFSET_M = (0.0, 0.0, 0.083)
+
+
+def plan_rows(mus: Sequence[float], problem_path: Path = PLAN_PROBLEM) -> list[tuple[float, str]]:
+    """slipplan's plan for each mu through the same IK and verification: (mu, outcome text)."""
+    from slipplan.planner import plan
+    from slipplan.problem import load_problem
+    from slipplan.targets import targets_from_plan
+
+    base = load_problem(problem_path)
+    out = []
+    for mu in mus:
+        problem = dataclasses.replace(
+            base, friction=dataclasses.replace(base.friction, default_mu=float(mu))
+        )
+        try:
+            result = plan(problem)
+            targets = targets_from_plan(result, com_offset_m=PLAN_COM_OFFSET_M)
+            report = verify(to_joints(targets), (problem.terrain, problem.friction))
+        except SlipplanError as exc:
+            out.append((float(mu), f"{type(exc).__name__}: {exc}"))
+            continue
+        loaded = report.state != ContactState.SEPARATION
+        share = report.slip[loaded].sum() / max(int(loaded.sum()), 1)
+        out.append(
+            (
+                float(mu),
+                f"{report.verdict}: slip {share * 100:.1f} %, worst utilisation "
+                f"{report.max_utilisation:.2f}",
+            )
+        )
+    return out
+
+
 def markdown_table(rows: Sequence[Row]) -> str:
     """The rows as a Markdown table (shares in %)."""
     lines = [
@@ -115,9 +157,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--mu", nargs="+", type=float, default=list(MUS))
     parser.add_argument("--steps", type=int, default=4, help="footsteps per walk (>= 2)")
     parser.add_argument("--rate-hz", type=float, default=100.0, help="sampling rate (Hz)")
+    parser.add_argument(
+        "--plans", action="store_true", help=f"also run slipplan's plans of {PLAN_PROBLEM.name}"
+    )
     args = parser.parse_args(argv)
     rows = compare(args.walks, args.mu, n_steps=args.steps, rate_hz=args.rate_hz)
     print(markdown_table(rows))
+    if args.plans:
+        print("\n| slipplan plan | outcome |\n| ---: | --- |")
+        for mu, outcome in plan_rows(args.mu):
+            print(f"| mu {mu:g} | {outcome} |")
     worst = max(rows, key=lambda r: r.slip_share)
     print(
         f"\nworst: {worst.walk} on mu={worst.mu:g}: {worst.slip_share * 100:.0f} % of the "

@@ -9,6 +9,8 @@ Units: m, rad; rotations are 3x3 matrices, poses 4x4 homogeneous transforms.
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -16,6 +18,9 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
+
+SIDES = ("left", "right")
+_TIME_TOL_S = 1e-9
 
 
 def rpy_to_matrix(rpy_rad: Any) -> NDArray:
@@ -160,3 +165,71 @@ def matrix_to_rpy(rot: Any) -> NDArray:
     pitch = np.arcsin(np.clip(-r[..., 2, 0], -1.0, 1.0))
     yaw = np.arctan2(r[..., 1, 0], r[..., 0, 0])
     return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def side_spans(footholds: Sequence[Any], side: str, yaw: float) -> list[tuple]:
+    """The contact spans of one side as (t_start_s, t_end_s, sole pose (4, 4), index), sorted.
+
+    Raises:
+        ParameterError: A foothold without the fields, on no side, ending before it starts,
+            overlapping the previous one, or reached from elsewhere in zero time.
+    """
+    spans = []
+    for i, fh in enumerate(footholds):
+        try:
+            fh_side, pos, normal = fh.side, fh.position_m, fh.normal
+            t0, t1 = float(fh.t_start_s), float(fh.t_end_s)
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise ParameterError(
+                f"footholds[{i}]", fh, "side, position_m, normal, t_start_s, t_end_s"
+            ) from exc
+        if fh_side not in SIDES:
+            raise ParameterError(f"footholds[{i}].side", fh_side, "'left' or 'right'")
+        if fh_side != side:
+            continue
+        if not t1 >= t0:
+            raise ParameterError(f"footholds[{i}].t_end_s", t1, f"a time >= t_start_s={t0:g} s")
+        pose = np.eye(4)
+        pose[:3, :3] = surface_rotation(normal, yaw)
+        pose[:3, 3] = as_float_array(f"footholds[{i}].position_m", pos, shape=(3,)).reshape(3)
+        spans.append((t0, t1, pose, i))
+    spans.sort(key=lambda s: s[0])
+    for a, b in itertools.pairwise(spans):
+        if b[0] < a[1] - _TIME_TOL_S:
+            raise ParameterError(
+                f"footholds[{b[3]}].t_start_s",
+                b[0],
+                f"a time after the previous {side} foothold ends ({a[1]:g} s)",
+            )
+        if b[0] - a[1] <= _TIME_TOL_S and np.abs(b[2] - a[2]).max() > 1e-9:
+            raise ParameterError(
+                f"footholds[{b[3]}].t_start_s",
+                b[0],
+                "a swing of non-zero duration before a foothold elsewhere",
+            )
+    return spans
+
+
+def sole_track(  # type: ignore[no-untyped-def]
+    spans, side, times, height, clearance, radius, frac
+) -> tuple[NDArray, NDArray]:
+    """Sole poses (T, 4, 4) and contact flags (T,) of one side at ``times`` from its spans."""
+    if not spans or spans[0][0] > times[0] + _TIME_TOL_S or spans[-1][1] < times[-1] - _TIME_TOL_S:
+        raise ParameterError(
+            "footholds",
+            f"{len(spans)} {side} footholds",
+            f"{side} footholds covering the first and last times ({times[0]:g} s, {times[-1]:g} s)",
+        )
+    poses = np.tile(np.eye(4), (times.size, 1, 1))
+    contact = np.zeros(times.size, dtype=bool)
+    for t0, t1, pose, _ in spans:
+        on = (times >= t0 - _TIME_TOL_S) & (times <= t1 + _TIME_TOL_S)
+        poses[on] = pose
+        contact[on] = True
+    for (_, ta, pa, _), (tb, _, pb, _) in itertools.pairwise(spans):
+        inside = (times > ta + _TIME_TOL_S) & (times < tb - _TIME_TOL_S)
+        if np.any(inside):
+            poses[inside] = swing_poses(
+                pa, pb, (times[inside] - ta) / (tb - ta), height, clearance, radius, frac
+            )
+    return poses, contact

@@ -19,7 +19,6 @@ World frame: x forward, y left, z up (m). Contacts are ``[left, right]`` boolean
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,17 +30,16 @@ from numpy.typing import NDArray
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import DataFileError, OutputExists, ParameterError
 from slipplan.swing import (
+    SIDES,
     exp_so3,
     log_so3,
     natural_cubic,
     rpy_to_matrix,
-    surface_rotation,
-    swing_poses,
+    side_spans,
+    sole_track,
 )
 
-SIDES = ("left", "right")
 _ORTHO_TOL = 1e-6
-_TIME_TOL_S = 1e-9
 
 
 class FootholdLike(Protocol):
@@ -257,8 +255,8 @@ def targets_from_footholds(
     times = _sample_times(float(times_in[0]), float(times_in[-1]), rate)
     poses, contacts = [], []
     for side in SIDES:
-        spans = _side_spans(footholds, side, yaw)
-        pose, contact = _sole_track(spans, side, times, height, clearance, radius, frac)
+        spans = side_spans(footholds, side, yaw)
+        pose, contact = sole_track(spans, side, times, height, clearance, radius, frac)
         poses.append(pose)
         contacts.append(contact)
     com = natural_cubic(times_in, com_in, times)
@@ -431,62 +429,3 @@ def _check_poses(name: str, poses: NDArray) -> NDArray:
 def _sample_times(t0: float, t1: float, rate_hz: float) -> NDArray:
     count = int(np.floor((t1 - t0) * rate_hz + 1e-6)) + 1
     return t0 + np.arange(count) / rate_hz
-
-
-def _side_spans(footholds: Sequence[Any], side: str, yaw: float) -> list[tuple]:
-    spans = []
-    for i, fh in enumerate(footholds):
-        try:
-            fh_side, pos, normal = fh.side, fh.position_m, fh.normal
-            t0, t1 = float(fh.t_start_s), float(fh.t_end_s)
-        except (AttributeError, TypeError, ValueError) as exc:
-            raise ParameterError(
-                f"footholds[{i}]", fh, "side, position_m, normal, t_start_s, t_end_s"
-            ) from exc
-        if fh_side not in SIDES:
-            raise ParameterError(f"footholds[{i}].side", fh_side, "'left' or 'right'")
-        if fh_side != side:
-            continue
-        if not t1 >= t0:
-            raise ParameterError(f"footholds[{i}].t_end_s", t1, f"a time >= t_start_s={t0:g} s")
-        pose = np.eye(4)
-        pose[:3, :3] = surface_rotation(normal, yaw)
-        pose[:3, 3] = as_float_array(f"footholds[{i}].position_m", pos, shape=(3,)).reshape(3)
-        spans.append((t0, t1, pose, i))
-    spans.sort(key=lambda s: s[0])
-    for a, b in itertools.pairwise(spans):
-        if b[0] < a[1] - _TIME_TOL_S:
-            raise ParameterError(
-                f"footholds[{b[3]}].t_start_s",
-                b[0],
-                f"a time after the previous {side} foothold ends ({a[1]:g} s)",
-            )
-        if b[0] - a[1] <= _TIME_TOL_S and np.abs(b[2] - a[2]).max() > 1e-9:
-            raise ParameterError(
-                f"footholds[{b[3]}].t_start_s",
-                b[0],
-                "a swing of non-zero duration before a foothold elsewhere",
-            )
-    return spans
-
-
-def _sole_track(spans, side, times, height, clearance, radius, frac):  # type: ignore[no-untyped-def]
-    if not spans or spans[0][0] > times[0] + _TIME_TOL_S or spans[-1][1] < times[-1] - _TIME_TOL_S:
-        raise ParameterError(
-            "footholds",
-            f"{len(spans)} {side} footholds",
-            f"{side} footholds covering the first and last times ({times[0]:g} s, {times[-1]:g} s)",
-        )
-    poses = np.tile(np.eye(4), (times.size, 1, 1))
-    contact = np.zeros(times.size, dtype=bool)
-    for t0, t1, pose, _ in spans:
-        on = (times >= t0 - _TIME_TOL_S) & (times <= t1 + _TIME_TOL_S)
-        poses[on] = pose
-        contact[on] = True
-    for (_, ta, pa, _), (tb, _, pb, _) in itertools.pairwise(spans):
-        inside = (times > ta + _TIME_TOL_S) & (times < tb - _TIME_TOL_S)
-        if np.any(inside):
-            poses[inside] = swing_poses(
-                pa, pb, (times[inside] - ta) / (tb - ta), height, clearance, radius, frac
-            )
-    return poses, contact

@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from slipplan.cli import main
 from slipplan.ik import to_joints
+from slipplan.robots import nao_urdf_path
 from slipplan.targets import GaitTargets, standing_targets, walk_targets
 from slipplan.trajectory import JointTrajectory
 
@@ -43,8 +45,17 @@ def test_minimal_plan_json_and_naoqi_output(tmp_path):
     src = tmp_path / "plan.json"
     src.write_text(json.dumps(plan))
     out = tmp_path / "joints.json"
-    assert main(["ik", str(src), "-o", str(out), "--rate-hz", "50"]) == 0
+    assert main(["ik", str(src), "-o", str(out), "--rate-hz", "50", "--com-offset-m", "0.01"]) == 0
     traj = JointTrajectory.from_naoqi_json(out)
+    # The COM offset reached the joints: pinocchio FK puts the COM 0.26 m above the right sole.
+    model = pin.buildModelFromUrdf(str(nao_urdf_path()), pin.JointModelFreeFlyer())
+    data = model.createData()
+    q = pin.neutral(model)
+    for name, value in zip(traj.joint_names, traj.positions_rad[0], strict=True):
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    com = pin.centerOfMass(model, data, q)
+    sole = pin.updateFramePlacement(model, data, model.getFrameId("r_sole"))
+    assert (sole.rotation.T @ (com - sole.translation))[2] == pytest.approx(0.26, abs=1e-3)
     np.testing.assert_allclose(np.diff(traj.times_s), 0.02)
     left_down = (traj.times_s <= 0.4 + 1e-9) | (traj.times_s >= 0.8 - 1e-9)
     np.testing.assert_array_equal(traj.contacts[:, 0], left_down)

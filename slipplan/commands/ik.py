@@ -39,6 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="swing-foot clearance over the terrain, for plans (m, default 0.02)",
     )
     parser.add_argument(
+        "--com-offset-m",
+        type=float,
+        default=0.0,
+        help="height added to a plan's COM (m, default 0): the planner's point mass sits at the "
+        "hips, the IK tracks the whole-body COM (about 0.083 m higher relative to the soles)",
+    )
+    parser.add_argument(
         "--tolerance-m", type=float, default=1e-3, help="COM/sole tolerance (m, default 0.001)"
     )
     parser.add_argument("--force", action="store_true", help="overwrite JOINTS if it exists")
@@ -56,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         raise OutputExists(str(out))
     if not out.parent.is_dir():
         raise ParameterError("--out", str(out), "a file in an existing folder")
-    targets = _load_targets(Path(args.targets), args.rate_hz, args.clearance_m)
+    targets = _load_targets(Path(args.targets), args.rate_hz, args.clearance_m, args.com_offset_m)
     trajectory = to_joints(targets, rate_hz=args.rate_hz, tolerance_m=args.tolerance_m)
     if out.suffix.lower() == ".csv":
         trajectory.to_csv(out, force=args.force)
@@ -72,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_targets(path: Path, rate_hz: float, clearance_m: float):  # type: ignore[no-untyped-def]
+def _load_targets(path: Path, rate_hz: float, clearance_m: float, com_dz_m: float):  # type: ignore[no-untyped-def]
     """GaitTargets from a targets .npz or a plan JSON."""
     from slipplan.errors import DataFileError, ParameterError
     from slipplan.targets import GaitTargets, targets_from_plan
@@ -93,7 +100,9 @@ def _load_targets(path: Path, rate_hz: float, clearance_m: float):  # type: igno
     else:
         plan = _minimal_plan(path, data)
     try:
-        return targets_from_plan(plan, rate_hz=rate_hz, clearance_m=clearance_m)
+        return targets_from_plan(
+            plan, rate_hz=rate_hz, clearance_m=clearance_m, com_offset_m=(0.0, 0.0, com_dz_m)
+        )
     except ParameterError as exc:
         raise DataFileError(
             str(path), f"footholds and COM do not make gait targets: {exc}"

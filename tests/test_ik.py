@@ -185,3 +185,33 @@ def test_unreachable_foot_raises_ikfailed_naming_the_sole():
         to_joints(bad)
     assert info.value.sample == 10
     assert info.value.task.startswith("left_sole")
+
+
+def _yawed_stance(left_yaw, right_yaw):
+    t = standing_targets(0.2, rate_hz=100.0, com_m=(0.0, 0.0, 0.25))
+    soles = []
+    for poses, yaw in ((t.left_sole, left_yaw), (t.right_sole, right_yaw)):
+        out = np.array(poses)
+        c, s = np.cos(yaw), np.sin(yaw)
+        out[:, :3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+        soles.append(out)
+    return GaitTargets(t.times_s, t.com_m, soles[0], soles[1], t.trunk_rpy_rad, t.contacts)
+
+
+def test_coupled_hip_yaw_pitch_turns_the_feet_out_symmetrically(model):
+    # Toes out by 0.15 rad each: only the (coupled) hip yaw-pitch joints can yaw the feet.
+    targets = _yawed_stance(0.15, -0.15)
+    traj = to_joints(targets)
+    left, right = traj.position("LHipYawPitch"), traj.position("RHipYawPitch")
+    np.testing.assert_allclose(left, right, atol=1e-9)
+    assert np.all(np.abs(left) > 0.1)
+    _check_fk_reproduces(model, targets, traj)
+
+
+def test_both_feet_yawed_the_same_way_cannot_keep_the_trunk_straight():
+    # Mirror-image hip joints driven by one motor yaw the feet in opposite directions: turning
+    # both feet left needs the trunk to turn with them, so a straight trunk target fails.
+    with pytest.raises(IKFailed) as info:
+        to_joints(_yawed_stance(0.15, 0.15))
+    assert info.value.task == "trunk_orientation" and info.value.sample == 0
+    assert info.value.error == pytest.approx(0.15, abs=0.03)

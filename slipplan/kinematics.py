@@ -30,6 +30,7 @@ accelerations are zero and velocities the two-point slope.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -283,38 +284,10 @@ def trajectory_kinematics(
     world_anchor[:3, :3] = surface_frame(np.asarray(terrain.normal(xy[0], xy[1])).ravel(), yaw)
     world_anchor[:3, 3] = start
 
-    anchor = np.empty(n, dtype=int)
-    torso = np.empty((n, 4, 4))
-    current, k, swapped_at_start = first, 0, False
-    while k < n:
-        # Place samples k.. with the current anchor until the anchor has to be handed over,
-        # looking ahead in chunks so that the cost stays linear in the number of samples.
-        other, switch, chunk = 1 - current, n, k
-        while chunk < n:
-            end = min(n, chunk + _CHUNK)
-            torso_seg = world_anchor @ _invert(sole_rel[chunk:end, current])
-            if given is not None:
-                leave = ~given[chunk:end, current] & given[chunk:end, other]
-            else:
-                other_pos = np.einsum("sij,sj->si", torso_seg, sole_rel[chunk:end, other, :, 3])
-                leave = _gaps(terrain, other_pos[:, :3])[0] < -_SINK_M
-            if chunk == k and (k > 0 or swapped_at_start):
-                leave[0] = False  # a new anchor keeps at least its first sample
-            stop = int(np.argmax(leave)) if np.any(leave) else end - chunk
-            anchor[chunk : chunk + stop] = current
-            torso[chunk : chunk + stop] = torso_seg[:stop]
-            if chunk + stop < end:
-                switch = chunk + stop
-                break
-            chunk = end
-        if switch >= n:
-            break
-        if switch == 0:  # the other sole is the one on the ground at the start
-            current, swapped_at_start = other, True
-            continue
-        # New anchor: the other sole, where it was at the previous sample.
-        world_anchor = torso[switch - 1] @ sole_rel[switch - 1, other]
-        current, k = other, switch
+    if given is not None:
+        anchor, torso = _place_given(given, sole_rel, world_anchor, first)
+    else:
+        anchor, torso = _place_inferred(terrain, sole_rel, world_anchor)
 
     sole_world = torso[:, None] @ sole_rel
     com = np.einsum("sij,sj->si", torso[:, :3, :3], com_rel) + torso[:, :3, 3]
@@ -341,3 +314,67 @@ def trajectory_kinematics(
         contacts_inferred=given is None,
         anchor=anchor,
     )
+
+
+def _place_given(
+    given: NDArray, sole_rel: NDArray, world_anchor: NDArray, first: int
+) -> tuple[NDArray, NDArray]:
+    """Anchor per sample and torso poses when the contacts are known (vectorised)."""
+    n = given.shape[0]
+    anchor = np.empty(n, dtype=int)
+    starts, anchors = [0], [first]
+    k, current = 0, first
+    while True:
+        other = 1 - current
+        leave = ~given[k + 1 :, current] & given[k + 1 :, other]
+        if not np.any(leave):
+            break
+        k = k + 1 + int(np.argmax(leave))
+        current = other
+        starts.append(k)
+        anchors.append(current)
+    bounds = [*starts, n]
+    worlds = np.empty((n, 4, 4))
+    for s, (lo, hi) in enumerate(itertools.pairwise(bounds)):
+        if s > 0:  # the new anchor, where it was at the previous sample
+            previous = worlds[lo - 1] @ _invert(sole_rel[lo - 1, anchors[s - 1]])
+            world_anchor = previous @ sole_rel[lo - 1, anchors[s]]
+        anchor[lo:hi] = anchors[s]
+        worlds[lo:hi] = world_anchor
+    return anchor, worlds @ _invert(sole_rel[np.arange(n), anchor])
+
+
+def _place_inferred(
+    terrain: TerrainLike, sole_rel: NDArray, world_anchor: NDArray
+) -> tuple[NDArray, NDArray]:
+    """Anchor per sample and torso poses, handing over when the other sole would sink."""
+    n = sole_rel.shape[0]
+    anchor = np.empty(n, dtype=int)
+    torso = np.empty((n, 4, 4))
+    current, k, swapped_at_start = 0, 0, False
+    while k < n:
+        # Place samples k.. with the current anchor until the other sole sinks, looking ahead
+        # in chunks so that the cost stays linear in the number of samples.
+        other, switch, chunk = 1 - current, n, k
+        while chunk < n:
+            end = min(n, chunk + _CHUNK)
+            torso_seg = world_anchor @ _invert(sole_rel[chunk:end, current])
+            other_pos = np.einsum("sij,sj->si", torso_seg, sole_rel[chunk:end, other, :, 3])
+            leave = _gaps(terrain, other_pos[:, :3])[0] < -_SINK_M
+            if chunk == k and (k > 0 or swapped_at_start):
+                leave[0] = False  # a new anchor keeps at least its first sample
+            stop = int(np.argmax(leave)) if np.any(leave) else end - chunk
+            anchor[chunk : chunk + stop] = current
+            torso[chunk : chunk + stop] = torso_seg[:stop]
+            if chunk + stop < end:
+                switch = chunk + stop
+                break
+            chunk = end
+        if switch >= n:
+            break
+        if switch == 0:  # the other sole is the one on the ground at the start
+            current, swapped_at_start = other, True
+            continue
+        world_anchor = torso[switch - 1] @ sole_rel[switch - 1, other]
+        current, k = other, switch
+    return anchor, torso

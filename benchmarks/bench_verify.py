@@ -1,0 +1,101 @@
+"""Benchmark: verification time of a 10 s NAO walk at 100 Hz, against the IK in the same run.
+
+The trajectory is the one of ``bench_ik.py`` (a hand-made walk of 14 steps of 4 cm, 10.0 s at
+100 Hz = 1001 samples) turned into joints by :func:`slipplan.ik.to_joints`. Measured, as
+medians over the repeats (wall clock, ``time.perf_counter``):
+
+* ``to_joints`` - the IK baseline (target: verification at least 10 times faster);
+* ``verify(trajectory, 0.5)`` with the IK's contacts, and with contacts inferred;
+* its parts: relative forward kinematics (batched numpy) against the same quantities from one
+  pinocchio call per sample (the baseline the batching replaces), and the world placement.
+
+Run: ``python benchmarks/bench_verify.py --repeats 15``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Callable, Sequence
+
+from slipplan.ik import to_joints
+from slipplan.kinematics import (
+    relative_kinematics,
+    relative_kinematics_pinocchio,
+    trajectory_kinematics,
+)
+from slipplan.robots import load_nao
+from slipplan.targets import walk_targets
+from slipplan.trajectory import JointTrajectory
+from slipplan.verify import verify
+
+
+def _median_time(fn: Callable[[], object], repeats: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=9)
+    args = parser.parse_args(argv)
+    targets = walk_targets(
+        14,
+        step_length_m=0.04,
+        single_support_s=0.5,
+        double_support_s=0.2,
+        com_height_m=0.25,
+        rate_hz=100.0,
+    )
+    trajectory = to_joints(targets)
+    bare = JointTrajectory(trajectory.times_s, trajectory.joint_names, trajectory.positions_rad)
+    n = trajectory.n_samples
+    nao = load_nao()
+    rows = [
+        ("to_joints (IK baseline)", _median_time(lambda: to_joints(targets), args.repeats)),
+        (
+            "verify, IK contacts",
+            _median_time(lambda: verify(trajectory, 0.5, nao=nao), args.repeats),
+        ),
+        (
+            "verify, inferred contacts",
+            _median_time(lambda: verify(bare, 0.5, nao=nao), args.repeats),
+        ),
+        (
+            "relative FK, batched numpy",
+            _median_time(lambda: relative_kinematics(trajectory, nao), args.repeats),
+        ),
+        (
+            "relative FK, one pinocchio call per sample",
+            _median_time(lambda: relative_kinematics_pinocchio(trajectory, nao), args.repeats),
+        ),
+        (
+            "world kinematics (FK + placement + differences)",
+            _median_time(lambda: trajectory_kinematics(trajectory, nao=nao), args.repeats),
+        ),
+    ]
+    report = verify(trajectory, 0.5, nao=nao)
+    print(f"{n} samples, {trajectory.duration_s:.1f} s; median of {args.repeats} runs")
+    print("| measurement | per sample | whole trajectory |")
+    print("| --- | ---: | ---: |")
+    for label, seconds in rows:
+        print(f"| {label} | {seconds / n * 1e3:.4f} ms | {seconds * 1e3:.2f} ms |")
+    timings = dict(rows)
+    ik, ver = timings["to_joints (IK baseline)"], timings["verify, IK contacts"]
+    batched = timings["relative FK, batched numpy"]
+    looped = timings["relative FK, one pinocchio call per sample"]
+    print(f"verification speed-up over to_joints: {ik / ver:.1f}x (target >= 10x): "
+          f"{'met' if ik / ver >= 10 else 'MISSED'}")  # fmt: skip
+    print(f"batched FK speed-up over per-sample pinocchio: {looped / batched:.1f}x")
+    print(f"verdict on mu=0.5: {report.verdict}; max utilisation {report.max_utilisation:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -15,8 +15,9 @@ the leg), so it is evaluated in that product form; it is the same float64 expres
 :func:`slipplan.stance.check_stance`, and both agree cell for cell.
 
 Grid. The x axis is centred on the middle of the feet, ``x_k = D/2 + (k - N/2) * resolution``,
-so it is exactly mirror-symmetric; it spans ``[-x_margin_m, D + x_margin_m]`` (the margin cells
-are unreachable) and contains both feet when ``D`` is a multiple of the resolution. A cell
+so it is exactly mirror-symmetric; it spans ``[0, D]`` plus whole cells up to ``x_margin_m``
+beyond each foot (the margin cells are unreachable; a margin never shifts the cells inside),
+and contains both feet when ``D`` is a multiple of the resolution. A cell
 within ``1e-9`` resolution of a foot counts as above it. Heights are ``h_j = j * resolution``
 from 0 to ``h_max_m`` (default ``leg_max_m``). Labels are stored ``labels[j, k]`` (height,
 x), int8.
@@ -164,8 +165,8 @@ def hip_grid(
         ``(x_m, h_m, u_m, between)``: x positions (nx,), heights (nh,), offsets from the middle
         of the feet ``u = x - D/2`` (nx,), and whether the COM is between the feet (nx,).
     """
-    half = D_m / 2.0 + x_margin_m
-    n = math.floor(2.0 * half / resolution_m + 1e-9)
+    # The feet's lattice (as without margin), extended by whole cells on both sides.
+    n = math.floor(D_m / resolution_m + 1e-9) + 2 * math.floor(x_margin_m / resolution_m + 1e-9)
     u = (np.arange(n + 1) - n / 2.0) * resolution_m
     between = np.abs(u) <= D_m / 2.0 + _FOOT_SNAP * resolution_m
     h = np.arange(math.floor(h_max_m / resolution_m + 1e-9) + 1) * resolution_m

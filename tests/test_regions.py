@@ -163,3 +163,16 @@ def test_bad_input_names_the_parameter(call, name: str) -> None:  # type: ignore
     with pytest.raises(ParameterError) as info:
         call()
     assert info.value.name == name
+
+
+@given(D=distances, mu=mus, res=resolutions, margin=st.floats(0.0, 0.03))
+def test_margin_adds_unreachable_cells_without_shifting_the_grid(
+    D: float, mu: float, res: float, margin: float
+) -> None:
+    base = region_map(D, mu, resolution_m=res)
+    wide = region_map(D, mu, resolution_m=res, x_margin_m=margin)
+    extra = (wide.x_m.size - base.x_m.size) // 2
+    inner = slice(extra, extra + base.x_m.size)
+    np.testing.assert_array_equal(wide.x_m[inner], base.x_m)
+    np.testing.assert_array_equal(wide.labels[:, inner], base.labels)
+    assert np.all(wide.labels[:, :extra] == U) and np.all(wide.labels[:, inner.stop :] == U)

@@ -23,9 +23,11 @@ contact when its gap to the terrain is within ``gap_tol_m`` and it moves slower 
 
 Velocities and accelerations are three-point finite differences over the (possibly
 non-uniform) sample times (:func:`derivative`): central inside, one-sided at both ends, exact
-for quadratics. Velocities are second-order accurate everywhere; accelerations second-order
-inside and first-order at the first and last samples. With fewer than three samples,
-accelerations are zero and velocities the two-point slope.
+for quadratics. A sole's velocity while in contact is differenced within its contact run
+(one-sided at touch-down and lift-off), so that the swing's motion does not leak into the
+first and last samples on the ground. Velocities are second-order accurate everywhere;
+accelerations second-order inside and first-order at the first and last samples. With
+fewer than three samples, accelerations are zero and velocities the two-point slope.
 """
 
 from __future__ import annotations
@@ -300,6 +302,7 @@ def trajectory_kinematics(
         used = inferred
     else:
         used = given
+    sole_vel = _contact_velocities(sole_world[..., :3, 3], times, used, sole_vel)
     return TrajectoryKinematics(
         times_s=times,
         com_m=com,
@@ -378,3 +381,22 @@ def _place_inferred(
         world_anchor = torso[switch - 1] @ sole_rel[switch - 1, other]
         current, k = other, switch
     return anchor, torso
+
+
+def _contact_velocities(
+    positions: NDArray, times: NDArray, contacts: NDArray, velocities: NDArray
+) -> NDArray:
+    """Sole velocities with the differences of each contact run taken inside the run.
+
+    A central difference at a touch-down or lift-off sample would mix the swing's motion
+    into the first or last sample on the ground; within a run of two or more samples in
+    contact the differences are one-sided at its ends instead.
+    """
+    out = velocities.copy()
+    for foot in range(2):
+        flags = np.concatenate([[False], contacts[:, foot], [False]]).astype(np.int8)
+        edges = np.flatnonzero(np.diff(flags))
+        for lo, hi in zip(edges[::2], edges[1::2], strict=True):
+            if hi - lo >= 2:
+                out[lo:hi, foot] = derivative(positions[lo:hi, foot], times[lo:hi])
+    return out

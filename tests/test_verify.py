@@ -399,3 +399,24 @@ def test_cli_problem_file_gives_terrain_and_friction(tmp_path: Path) -> None:
     joints = _step_stance().to_csv(tmp_path / "joints.csv")
     assert main(["verify", str(joints), "--problem", str(wood)]) == 0  # mu 0.5
     assert main(["verify", str(joints), "--problem", str(ice)]) == 1  # mu 0.25
+
+
+def test_touch_down_sample_is_at_rest_not_sliding() -> None:
+    """The right sole comes straight down and stays: its first sample on the ground sticks."""
+    nao = _nao()
+    left = np.array([0.0, HIP_Y_M, 0.0])
+    rows = []
+    for z in (0.03, 0.02, 0.01, 0.0, 0.0, 0.0, 0.0):
+        right = np.array([0.06, -HIP_Y_M, z])
+        com = np.array([0.03, 0.0, 0.24])
+        rows.append(stance_posture(left, right, com, nao=nao).joints_rad)
+    names = tuple(rows[0])
+    contacts = np.array([[True, z == 0.0] for z in (0.03, 0.02, 0.01, 0.0, 0.0, 0.0, 0.0)])
+    trajectory = JointTrajectory(
+        np.arange(7) * 0.01, names, [[r[n] for n in names] for r in rows], contacts
+    )
+    report = verify(trajectory, 1.0, anchor_xy_m=left[:2])
+    np.testing.assert_allclose(report.sole_velocity_mps[3:, 1], 0.0, atol=1e-9)
+    np.testing.assert_allclose(report.sole_velocity_mps[1, 1], [0.0, 0.0, -1.0], atol=1e-6)
+    assert np.all(report.state[3:, 1] == ContactState.STICK)
+    assert np.all(report.state[:3, 1] == ContactState.SEPARATION)

@@ -43,6 +43,7 @@ def test_slip_grows_as_friction_drops_and_ice_defeats_placo(rows):
         assert all(r.over_cone_share <= r.slip_share for r in mine)
         carpet, ice = mine[0], mine[-1]
         assert carpet.over_cone_share == 0.0 and carpet.worst_utilisation < 1.0
+        assert carpet.verified and carpet.slip_share == 0.0
         assert ice.over_cone_share > 0.5 and not ice.verified
 
 

@@ -153,7 +153,11 @@ class JointTrajectory:
             return False
         if (self.contacts is None) != (other.contacts is None):
             return False
-        if self.contacts is not None and not np.array_equal(self.contacts, other.contacts):
+        if (
+            self.contacts is not None
+            and other.contacts is not None
+            and not np.array_equal(self.contacts, other.contacts)
+        ):
             return False
         if set(self.tracking_errors) != set(other.tracking_errors):
             return False

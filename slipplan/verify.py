@@ -359,13 +359,14 @@ def verify(
     load = robot.mass_kg * np.linalg.norm(
         kin.com_acc_mps2 + np.array([0.0, 0.0, robot.gravity_mps2]), axis=-1
     )
-    for feet in ((0, 1), (0,), (1,)):
+    patterns: tuple[list[int], ...] = ([0, 1], [0], [1])
+    for feet in patterns:
         pattern = np.zeros(2, dtype=bool)
-        pattern[list(feet)] = True
+        pattern[feet] = True
         rows = np.flatnonzero(np.all(kin.contacts == pattern, axis=1))
         if rows.size == 0:
             continue
-        idx = np.ix_(rows, feet)
+        idx = np.ix_(rows, np.array(feet))
         check = check_stance(
             soles[rows][:, feet],
             kin.com_m[rows],

@@ -30,7 +30,7 @@ class BatchedForwardKinematics:
 
     def __init__(self, nao: NaoModel, frames: tuple[str, ...] = ("l_sole", "r_sole")) -> None:
         model = nao.model
-        self.joints: list[tuple[int, int, int, NDArray | None, NDArray, NDArray, float]] = []
+        self.joints: list[tuple[int, int, int, NDArray, NDArray, NDArray, float]] = []
         self.root_mass = float(model.inertias[1].mass)
         self.root_lever = np.array(model.inertias[1].lever)
         for j in range(2, model.njoints):
@@ -40,11 +40,11 @@ class BatchedForwardKinematics:
             if not np.allclose(placement.rotation, np.eye(3), atol=1e-15):
                 raise ParameterError("joint placement", model.names[j], "no rotation (rpy 0 0 0)")
             if kind in _AXES:
-                axis_id, axis = _AXES[kind], None
+                axis_id, cross = _AXES[kind], np.zeros((3, 3))
             elif kind == "JointModelRevoluteUnaligned":
                 axis_id = -1
                 axis = np.array(joint.extract().axis, dtype=float)
-                axis = axis / np.linalg.norm(axis)
+                cross = _cross_matrix(axis / np.linalg.norm(axis))
             else:
                 raise ParameterError("joint type", kind, "revolute joints below the free flyer")
             self.joints.append(
@@ -52,7 +52,7 @@ class BatchedForwardKinematics:
                     int(joint.idx_q),
                     int(model.parents[j]),
                     axis_id,
-                    axis,
+                    cross,
                     np.array(placement.translation),
                     np.array(model.inertias[j].lever),
                     float(model.inertias[j].mass),
@@ -73,7 +73,7 @@ class BatchedForwardKinematics:
         com = np.repeat((self.root_mass * self.root_lever)[:, None], n, axis=1)
         angles = np.ascontiguousarray(q[:, [item[0] for item in self.joints]].T)
         cosines, sines = np.cos(angles), np.sin(angles)
-        for j, (_, parent, axis_id, axis, offset, lever, mass) in enumerate(self.joints, 2):
+        for j, (_, parent, axis_id, k1, offset, lever, mass) in enumerate(self.joints, 2):
             c_par, p_par = cols[parent], pos[parent]
             cq, sq = cosines[j - 2], sines[j - 2]
             if axis_id >= 0:  # R @ rot_axis(q): the two other columns turn
@@ -82,7 +82,6 @@ class BatchedForwardKinematics:
                 new[a] = cq * c_par[a] + sq * c_par[b]
                 new[b] = cq * c_par[b] - sq * c_par[a]
             else:  # Rodrigues: R (I + s K + (1 - c) K^2), column by column
-                k1 = _cross_matrix(axis)
                 k2 = k1 @ k1
                 new = [
                     c_par[m]

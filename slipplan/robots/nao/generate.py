@@ -92,7 +92,7 @@ def generate_urdf() -> str:
             f'  <joint name="{joint.name}" type="revolute">',
             f'    <parent link="{joint.parent}"/>',
             f'    <child link="{joint.child}"/>',
-            f'    <origin xyz="{_vec(v / 1000.0 for v in joint.offset_mm)}" rpy="0 0 0"/>',
+            f'    <origin xyz="{_vec([v / 1000.0 for v in joint.offset_mm])}" rpy="0 0 0"/>',
             f'    <axis xyz="{_vec(joint.axis)}"/>',
             f'    <limit lower="{_f(joint.lower_rad)}" upper="{_f(joint.upper_rad)}" '
             f'velocity="{_f(joint.velocity_radps)}" effort="{_f(joint.effort_nm)}"/>',

@@ -36,9 +36,9 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,6 +48,7 @@ from slipplan.robot import RobotParams
 
 __all__ = [
     "CriticalMu",
+    "CriticalMuSweep",
     "Region",
     "RegionMap",
     "critical_mu",
@@ -146,14 +147,7 @@ class CriticalMu:
         SLIP: with :attr:`row_lo` / :attr:`row_hi` this encodes the whole label cube in
         ``O(columns * len(mu))`` numbers.
         """
-        mu_arr = check_range("mu", mu, 0.0, None, low_inclusive=False)[..., None]
-        t = np.broadcast_to(self.max_offset_m, np.broadcast_shapes(mu_arr.shape, (self.x_m.size,)))
-        mu_b = np.broadcast_to(mu_arr, t.shape)
-        res = self.resolution_m
-        guess = np.floor(t / (mu_b * res)) + 1.0
-        return _first_true(
-            lambda j, sel: mu_b[sel] * (j * res) > t[sel], guess, self.h_m.size, t.shape
-        )
+        return _first_stick_row(self.max_offset_m, mu, self.resolution_m, self.h_m.size)
 
 
 def hip_grid(
@@ -193,8 +187,9 @@ def critical_mu(
     Raises:
         ParameterError: A parameter out of range or not finite.
     """
+    d = check_scalar("D_m", D_m, 0.0, None, low_inclusive=False, unit="m")
     return critical_mu_sweep(
-        [D_m], robot=robot, resolution_m=resolution_m, x_margin_m=x_margin_m, h_max_m=h_max_m
+        [d], robot=robot, resolution_m=resolution_m, x_margin_m=x_margin_m, h_max_m=h_max_m
     )[0]
 
 
@@ -205,21 +200,27 @@ def critical_mu_sweep(
     resolution_m: float = 0.001,
     x_margin_m: float = 0.0,
     h_max_m: float | None = None,
-) -> tuple[CriticalMu, ...]:
+) -> CriticalMuSweep:
     """:func:`critical_mu` for many feet distances in one vectorised pass.
 
-    The columns of every distance are stacked, so the whole sweep costs a few array
-    operations over all cells, independent of the number of mu values.
+    The x columns of every distance are stacked side by side, so the whole sweep costs a few
+    array operations over all cells, independent of the number of mu values.
+
+    Returns:
+        A :class:`CriticalMuSweep`: a sequence of :class:`CriticalMu`, one per distance.
     """
     robot = RobotParams.paper() if robot is None else robot
     d_arr = check_range("D_m", D_values_m, 0.0, None, low_inclusive=False, unit="m").ravel()
     res, margin, h_max = _check_grid(robot, float(d_arr.max()), resolution_m, x_margin_m, h_max_m)
-    grids = [hip_grid(float(d), res, margin, h_max) for d in d_arr]
-    h = grids[0][1]
-    sizes = [g[0].size for g in grids]
-    u = np.concatenate([g[2] for g in grids])
-    between = np.concatenate([g[3] for g in grids])
+    # Every distance's hip grid (as hip_grid builds it), stacked column-wise.
+    n_d = np.floor(d_arr / res + 1e-9).astype(np.int64) + 2 * math.floor(margin / res + 1e-9)
+    sizes = n_d + 1
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    k = np.arange(int(sizes.sum())) - np.repeat(starts, sizes)
+    u = (k - np.repeat(n_d / 2.0, sizes)) * res
     half = np.repeat(d_arr / 2.0, sizes)
+    between = np.abs(u) <= half + _FOOT_SNAP * res
+    h = np.arange(math.floor(h_max / res + 1e-9) + 1) * res
     t1 = np.abs(half + u)
     t2 = np.abs(half - u)
     t_max = np.maximum(t1, t2)
@@ -232,7 +233,7 @@ def critical_mu_sweep(
     # longer leg <= max]; candidates from the closed form, made exact by the cell rule.
     lo_guess = np.ceil(np.sqrt(np.maximum(lmin * lmin - t_min * t_min, 0.0)) / res)
     row_lo = _first_true(
-        lambda j, sel: np.sqrt(t_min[sel] * t_min[sel] + (j * res) * (j * res)) >= lmin,
+        lambda j: np.sqrt(t_min * t_min + (j * res) * (j * res)) >= lmin,
         lo_guess,
         nh,
         shape,
@@ -241,7 +242,7 @@ def critical_mu_sweep(
     hi_guess = np.where(t_max > lmax, 0.0, hi_guess)
     row_hi = (
         _first_true(
-            lambda j, sel: np.sqrt(t_max[sel] * t_max[sel] + (j * res) * (j * res)) > lmax,
+            lambda j: np.sqrt(t_max * t_max + (j * res) * (j * res)) > lmax,
             hi_guess,
             nh,
             shape,
@@ -251,31 +252,82 @@ def critical_mu_sweep(
     row_hi = np.where(between, row_hi, -1)
 
     # One pass over the cells: critical mu = farther foot's offset / height.
-    rows = np.arange(nh)[:, None]
-    reach = (rows >= row_lo) & (rows <= row_hi)
+    small = np.int16 if nh < np.iinfo(np.int16).max else np.int64
+    rows = np.arange(nh, dtype=small)[:, None]
+    reach = (rows >= row_lo.astype(small)) & (rows <= row_hi.astype(small))
     with np.errstate(divide="ignore"):
-        cm = np.divide(t_max, h[:, None])
-    cm[~reach] = np.inf
+        cm = np.where(reach, np.divide(t_max, h[:, None]), np.inf)
+    return CriticalMuSweep(
+        D_m=d_arr,
+        starts=starts,
+        sizes=sizes,
+        x_m=half + u,
+        h_m=h,
+        critical_mu=cm,
+        max_offset_m=t_max,
+        row_lo=row_lo,
+        row_hi=row_hi,
+        resolution_m=res,
+        robot=robot,
+    )
 
-    out = []
-    start = 0
-    for d, (x, _, _, _), n in zip(d_arr, grids, sizes, strict=True):
-        sl = slice(start, start + n)
-        out.append(
-            CriticalMu(
-                D_m=float(d),
-                x_m=x,
-                h_m=h,
-                critical_mu=cm[:, sl],
-                max_offset_m=t_max[sl],
-                row_lo=row_lo[sl],
-                row_hi=row_hi[sl],
-                resolution_m=res,
-                robot=robot,
-            )
+
+@dataclass(frozen=True)
+class CriticalMuSweep(Sequence[CriticalMu]):
+    """Critical mu of many feet distances, columns stacked; item ``i`` is distance ``i``.
+
+    Attributes:
+        D_m: Distances (m), (n_D,).
+        starts: First stacked column of each distance, (n_D,).
+        sizes: Number of columns of each distance, (n_D,).
+        x_m, max_offset_m, row_lo, row_hi: Per stacked column, as in :class:`CriticalMu`.
+        h_m: Hip heights shared by all distances (m).
+        critical_mu: (nh, total columns).
+        resolution_m: Grid spacing (m).
+        robot: Leg range used.
+    """
+
+    D_m: NDArray
+    starts: NDArray
+    sizes: NDArray
+    x_m: NDArray
+    h_m: NDArray
+    critical_mu: NDArray
+    max_offset_m: NDArray
+    row_lo: NDArray
+    row_hi: NDArray
+    resolution_m: float
+    robot: RobotParams
+
+    def __len__(self) -> int:
+        return int(self.D_m.size)
+
+    @overload
+    def __getitem__(self, index: int) -> CriticalMu: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> Sequence[CriticalMu]: ...
+
+    def __getitem__(self, index: int | slice) -> CriticalMu | Sequence[CriticalMu]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        i = range(len(self))[index]
+        sl = slice(int(self.starts[i]), int(self.starts[i] + self.sizes[i]))
+        return CriticalMu(
+            D_m=float(self.D_m[i]),
+            x_m=self.x_m[sl],
+            h_m=self.h_m,
+            critical_mu=self.critical_mu[:, sl],
+            max_offset_m=self.max_offset_m[sl],
+            row_lo=self.row_lo[sl],
+            row_hi=self.row_hi[sl],
+            resolution_m=self.resolution_m,
+            robot=self.robot,
         )
-        start += n
-    return tuple(out)
+
+    def first_stick_row(self, mu: Any) -> NDArray:
+        """:meth:`CriticalMu.first_stick_row` for every stacked column at once, (..., cols)."""
+        return _first_stick_row(self.max_offset_m, mu, self.resolution_m, self.h_m.size)
 
 
 def region_map(
@@ -373,31 +425,33 @@ def _check_grid(
     return res, margin, h_max
 
 
+def _first_stick_row(t_m: NDArray, mu: Any, res: float, nh: int) -> NDArray:
+    """Lowest row ``j`` with ``mu * (j * res) > t`` per column and mu (``nh`` if none)."""
+    mu_arr = check_range("mu", mu, 0.0, None, low_inclusive=False)[..., None]
+    shape = np.broadcast_shapes(mu_arr.shape, t_m.shape)
+    t = np.broadcast_to(t_m, shape)
+    mu_b = np.broadcast_to(mu_arr, shape)
+    guess = np.floor(t / (mu_b * res)) + 1.0
+    return _first_true(lambda j: mu_b * (j * res) > t, guess, nh, shape)
+
+
 def _first_true(
-    pred: Callable[[NDArray, NDArray], NDArray], guess: NDArray, n: int, shape: tuple[int, ...]
+    pred: Callable[[NDArray], NDArray], guess: NDArray, n: int, shape: tuple[int, ...]
 ) -> NDArray:
     """First index in ``[0, n]`` where a monotone (False..True) row predicate holds.
 
-    ``pred(j, sel)`` evaluates the predicate at rows ``j`` for the elements selected by the
-    boolean mask ``sel``. ``guess`` is a close estimate; it is corrected step by step.
+    ``pred(j)`` evaluates the predicate (pure arithmetic, any integer rows) element-wise at
+    rows ``j`` of shape ``shape``. ``guess`` is a close estimate; it is corrected step by step.
     """
     j = np.clip(np.broadcast_to(guess, shape), 0, n).astype(np.int64)
     while True:  # move down while the row below already satisfies the predicate
-        sel = j > 0
-        if not np.any(sel):
+        down = (j > 0) & pred(j - 1)
+        if not down.any():
             break
-        down = np.zeros(shape, dtype=bool)
-        down[sel] = pred(j[sel] - 1, sel)
-        if not np.any(down):
-            break
-        j[down] -= 1
+        j -= down
     while True:  # move up while the predicate fails
-        sel = j < n
-        if not np.any(sel):
+        up = (j < n) & ~pred(j)
+        if not up.any():
             break
-        up = np.zeros(shape, dtype=bool)
-        up[sel] = ~pred(j[sel], sel)
-        if not np.any(up):
-            break
-        j[up] += 1
+        j += up
     return j

@@ -420,3 +420,24 @@ def test_touch_down_sample_is_at_rest_not_sliding() -> None:
     np.testing.assert_allclose(report.sole_velocity_mps[1, 1], [0.0, 0.0, -1.0], atol=1e-6)
     assert np.all(report.state[3:, 1] == ContactState.STICK)
     assert np.all(report.state[:3, 1] == ContactState.SEPARATION)
+
+
+def test_world_placement_of_an_ik_walk_returns_its_targets() -> None:
+    """Odometry from the joint angles of a placo IK walk lands on the walk's own targets."""
+    pytest.importorskip("placo")
+    from slipplan.ik import to_joints
+    from slipplan.targets import walk_targets
+
+    targets = walk_targets(4, step_length_m=0.04, rate_hz=100.0)
+    trajectory = to_joints(targets)
+    start = np.asarray(targets.left_sole[0])
+    yaw = math.atan2(start[1, 0], start[0, 0])
+    kin = trajectory_kinematics(
+        trajectory, nao=_nao(), anchor_xy_m=start[:2, 3], anchor_yaw_rad=yaw
+    )
+    assert set(kin.anchor) == {0, 1}  # both soles carried the odometry
+    soles = np.stack([np.asarray(targets.left_sole), np.asarray(targets.right_sole)], axis=1)
+    np.testing.assert_allclose(kin.sole_position_m, soles[..., :3, 3], atol=1e-3)
+    np.testing.assert_allclose(kin.com_m, np.asarray(targets.com_m), atol=1e-3)
+    report = verify(trajectory, 0.9, anchor_xy_m=start[:2, 3], anchor_yaw_rad=yaw)
+    assert report.verified  # slipplan's own swing profile on carpet

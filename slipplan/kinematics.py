@@ -389,14 +389,42 @@ def _contact_velocities(
     """Sole velocities with the differences of each contact run taken inside the run.
 
     A central difference at a touch-down or lift-off sample would mix the swing's motion
-    into the first or last sample on the ground; within a run of two or more samples in
-    contact the differences are one-sided at its ends instead.
+    into the first or last sample on the ground; at the first and last samples of a run of
+    two or more samples in contact the differences are one-sided into the run instead
+    (three points when the run has them, else two).
     """
     out = velocities.copy()
-    for foot in range(2):
-        flags = np.concatenate([[False], contacts[:, foot], [False]]).astype(np.int8)
-        edges = np.flatnonzero(np.diff(flags))
-        for lo, hi in zip(edges[::2], edges[1::2], strict=True):
-            if hi - lo >= 2:
-                out[lo:hi, foot] = derivative(positions[lo:hi, foot], times[lo:hi])
+    n = times.size
+    if n < 3:
+        return out
+    on = np.asarray(contacts, dtype=bool)
+    prev = np.zeros_like(on)
+    prev[1:] = on[1:] & on[:-1]
+    nxt = np.zeros_like(on)
+    nxt[:-1] = on[:-1] & on[1:]
+    nxt2 = np.zeros_like(on)
+    nxt2[:-1] = nxt[1:]
+    prev2 = np.zeros_like(on)
+    prev2[1:] = prev[:-1]
+    start, end = on & ~prev & nxt, on & prev & ~nxt
+    t, y = times, positions
+    fwd, bwd = np.zeros_like(y), np.zeros_like(y)
+    fwd[:-1] = (y[1:] - y[:-1]) / (t[1:] - t[:-1])[:, None, None]
+    bwd[1:] = fwd[:-1]
+    fwd3, bwd3 = np.zeros_like(y), np.zeros_like(y)
+    fwd3[:-2] = _lagrange_end(y[:-2], y[1:-1], y[2:], t[:-2], t[1:-1], t[2:])
+    bwd3[2:] = _lagrange_end(y[2:], y[1:-1], y[:-2], t[2:], t[1:-1], t[:-2])
+    for mask, two, three, more in ((start, fwd, fwd3, nxt2), (end, bwd, bwd3, prev2)):
+        out = np.where((mask & more)[..., None], three, np.where(mask[..., None], two, out))
     return out
+
+
+def _lagrange_end(
+    ya: NDArray, yb: NDArray, yc: NDArray, ta: NDArray, tb: NDArray, tc: NDArray
+) -> NDArray:
+    """Derivative at ``ta`` of the parabola through (ta, ya), (tb, yb), (tc, yc) (vectorised)."""
+    shape = (-1,) + (1,) * (ya.ndim - 1)
+    wa = (((ta - tb) + (ta - tc)) / ((ta - tb) * (ta - tc))).reshape(shape)
+    wb = ((ta - tc) / ((tb - ta) * (tb - tc))).reshape(shape)
+    wc = ((ta - tb) / ((tc - ta) * (tc - tb))).reshape(shape)
+    return wa * ya + wb * yb + wc * yc

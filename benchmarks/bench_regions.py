@@ -46,28 +46,34 @@ def best_of(fn: Callable[[], object], repeats: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=7)
-    parser.add_argument("--loop-subset", type=int, default=3, help="D values in the loop subset")
+    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--loop-subset", type=int, default=5, help="D values in the loop subset")
     args = parser.parse_args()
 
     sweep = critical_mu_sweep(D_M, resolution_m=RES_M)
     cells = sum(c.critical_mu.size for c in sweep)
     labels = cells * MU.size
 
-    t_sweep = best_of(lambda: critical_mu_sweep(D_M, resolution_m=RES_M), args.repeats)
-    t_rle = best_of(
-        lambda: critical_mu_sweep(D_M, resolution_m=RES_M).first_stick_row(MU), args.repeats
-    )
-    t_cube = best_of(lambda: [c.labels(MU) for c in sweep], max(1, args.repeats // 3))
+    touched = np.empty(labels, dtype=np.int8)
+    touched.fill(0)
 
     def write_fresh() -> None:
         buf = np.empty(labels, dtype=np.int8)
         buf.fill(1)
 
-    touched = np.empty(labels, dtype=np.int8)
-    touched.fill(0)
-    t_write_fresh = best_of(write_fresh, args.repeats)
-    t_write_touched = best_of(lambda: touched.fill(2), args.repeats)
+    # Interleaved repeats, so that the code and its baselines see the same machine load.
+    timed = {
+        "sweep": lambda: critical_mu_sweep(D_M, resolution_m=RES_M),
+        "rle": lambda: critical_mu_sweep(D_M, resolution_m=RES_M).first_stick_row(MU),
+        "fresh": write_fresh,
+        "touched": lambda: touched.fill(2),
+    }
+    best = dict.fromkeys(timed, np.inf)
+    for _ in range(args.repeats):
+        for key, fn in timed.items():
+            best[key] = min(best[key], best_of(fn, 1))
+    t_sweep, t_rle, t_write_fresh, t_write_touched = (best[k] for k in timed)
+    t_cube = best_of(lambda: [c.labels(MU) for c in sweep], max(1, args.repeats // 3))
 
     # The literal loop on a subset of (D, mu) pairs, timed per label.
     subset_d = D_M[np.linspace(0, D_M.size - 1, args.loop_subset).round().astype(int)]

@@ -255,8 +255,10 @@ def critical_mu_sweep(
     small = np.int16 if nh < np.iinfo(np.int16).max else np.int64
     rows = np.arange(nh, dtype=small)[:, None]
     reach = (rows >= row_lo.astype(small)) & (rows <= row_hi.astype(small))
+    # Unreachable cells get a zero height, hence inf (t_max >= D/2 > 0): two plain passes.
+    cm = np.multiply(h[:, None], reach)
     with np.errstate(divide="ignore"):
-        cm = np.where(reach, np.divide(t_max, h[:, None]), np.inf)
+        np.divide(t_max, cm, out=cm)
     return CriticalMuSweep(
         D_m=d_arr,
         starts=starts,

@@ -1,0 +1,161 @@
+"""Planner benchmark: solve time and iterations of every shipped problem, cold and warm, with
+IPOPT and fatrop, against a plain ``casadi.Opti`` + IPOPT formulation (MX symbols, default
+options) of the same flat problem, measured in the same run.
+
+    /work/venv/bin/python benchmarks/bench_planner.py [--repeats 7] [--solvers ipopt fatrop]
+
+"cold" = a solve from the default initial guess with the solver already built (the build is
+reported separately); "warm" = a re-solve of the problem with its goal moved by 1 cm, started
+from the first solution's primal and dual values. Times are medians over ``--repeats`` runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+from pathlib import Path
+
+import casadi
+import numpy as np
+
+from slipplan.errors import SlipplanError
+from slipplan.planner import build_nlp, solve
+from slipplan.planner.build import _CACHE
+from slipplan.planner.solve import get_solver
+from slipplan.problem import load_problem
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+def median_ms(fn, repeats: int) -> tuple[float, object]:  # type: ignore[no-untyped-def]
+    times, result = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = fn()
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times), result
+
+
+def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
+    problem = load_problem(path)
+    problem = dataclasses.replace(problem, solver=dataclasses.replace(problem.solver, name=solver))
+    _CACHE.clear()
+    start = time.perf_counter()
+    nlp = build_nlp(problem)
+    get_solver(nlp, warm=False)
+    build_ms = 1e3 * (time.perf_counter() - start)
+    row: dict[str, object] = {"problem": path.stem, "solver": solver, "build_ms": build_ms,
+                              "knots": nlp.schedule.n_intervals + 1}  # fmt: skip
+    try:
+        cold_ms, first = median_ms(lambda: solve(nlp), repeats)
+    except SlipplanError as exc:
+        row["error"] = str(exc)
+        return row
+    moved = dataclasses.replace(problem, goal=dataclasses.replace(
+        problem.goal, position_m=(problem.goal.position_m[0] + 0.01, problem.goal.position_m[1])))  # fmt: skip
+    nlp2 = build_nlp(moved)
+    get_solver(nlp2, warm=True)
+    warm_ms, warm = median_ms(lambda: solve(nlp2, warm_start=first), repeats)
+    row.update(cold_ms=cold_ms, cold_iter=first.iterations, warm_ms=warm_ms,  # type: ignore[attr-defined]
+               warm_iter=warm.iterations)  # type: ignore[attr-defined]  # fmt: skip
+    return row
+
+
+def plain_opti(path: Path, repeats: int) -> dict[str, object]:
+    """The same leg-axis NLP written plainly with casadi.Opti (MX, default IPOPT options)."""
+    problem = load_problem(path)
+    nlp = build_nlp(problem)
+    sched, xl, pl = nlp.schedule, nlp.structure.x, nlp.structure.p
+    par = {name: pl.get(nlp.p, name) for name in pl.entries}
+    g0 = float(par["gravity"][0, 0])
+    n, n_steps = sched.n_intervals, sched.n_steps
+    opti = casadi.Opti()
+    com, vel = opti.variable(3, n + 1), opti.variable(3, n + 1)
+    w, steps = opti.variable(2, n + 1), opti.variable(3, n_steps)
+    feet = [casadi.MX(par["start_feet"][:, 0]), casadi.MX(par["start_feet"][:, 1])]
+    feet += [steps[:, j] for j in range(n_steps)]
+    dts = sched.phase_durations(problem.timing) / np.array(sched.phase_knots)
+    dt = np.repeat(dts, sched.phase_knots)
+    mu = par["mu"].ravel() / problem.model.safety_factor
+    h_nom = problem.nominal_com_height_m
+    wts = par["weights"].ravel()
+    acc, cost = [], 0
+    for k in range(n + 1):
+        a = casadi.MX(np.array([0.0, 0.0, -g0]))
+        stance = [(s, int(sched.knot_foothold[k, s])) for s in (0, 1) if sched.knot_foothold[k, s] >= 0]
+        for s, fh in stance:
+            leg = com[:, k] - feet[fh]
+            a = a + w[s, k] * leg
+            opti.subject_to(w[s, k] >= 0)
+            opti.subject_to(opti.bounded(problem.robot.leg_min_m**2, casadi.sumsqr(leg),
+                                         problem.robot.leg_max_m**2))  # fmt: skip
+            opti.subject_to(leg[2] >= 0)
+            opti.subject_to(mu[fh] ** 2 * leg[2] ** 2 - leg[0] ** 2 - leg[1] ** 2 >= 0)
+        for s in (0, 1):
+            if sched.knot_foothold[k, s] < 0:
+                opti.subject_to(w[s, k] == 0)
+        acc.append(a)
+        if k < n:
+            z_feet = sum(feet[fh][2] for _, fh in stance) / len(stance)
+            cost += wts[1] * dt[k] * casadi.sumsqr(a) / g0**2
+            cost += wts[3] * dt[k] * ((com[2, k] - z_feet - h_nom) / h_nom) ** 2
+    for k in range(n):
+        opti.subject_to(com[:, k + 1] == com[:, k] + vel[:, k] * dt[k] + acc[k] * dt[k] ** 2 / 2)
+        opti.subject_to(vel[:, k + 1] == vel[:, k] + acc[k] * dt[k])
+        if k + 1 < n:
+            cost += wts[2] * casadi.sumsqr(acc[k + 1] - acc[k]) / g0**2
+    lim = problem.limits
+    for j in range(n_steps):
+        side = 0 if sched.step_sides[j] == "left" else 1
+        landing = int(np.flatnonzero(sched.knot_foothold[:, side] == 2 + j)[0])
+        d = steps[:, j] - feet[int(sched.knot_foothold[landing, 1 - side])]
+        opti.subject_to(opti.bounded(-lim.length_back_m, d[0], lim.length_max_m))
+        opti.subject_to(opti.bounded(lim.width_min_m, d[1] if side == 0 else -d[1], lim.width_max_m))
+        opti.subject_to(steps[2, j] == 0.0)
+    opti.subject_to(com[:, 0] == par["com0"].ravel())
+    opti.subject_to(vel[:, 0] == 0)
+    opti.subject_to(vel[:, n] == 0)
+    opti.subject_to(acc[n] == 0)
+    cost += wts[0] * casadi.sumsqr(com[:2, n] - par["goal"].ravel())
+    opti.minimize(cost)
+    for sym, name in ((com, "com"), (vel, "vel"), (w, "force"), (steps, "footholds")):
+        opti.set_initial(sym, xl.get(nlp.x0, name))
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
+    ms, sol = median_ms(opti.solve, repeats)
+    return {"problem": path.stem + " (plain Opti, MX)", "solver": "ipopt", "cold_ms": ms,
+            "cold_iter": sol.stats()["iter_count"], "objective": float(sol.value(cost))}  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--solvers", nargs="+", default=["ipopt", "fatrop"])
+    args = parser.parse_args()
+    paths = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+    print(f"casadi {casadi.__version__}; medians of {args.repeats} runs\n")
+    print("| problem | solver | knots | build ms | cold ms | cold iter | warm ms | warm iter |")
+    print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    flat_cold = None
+    for solver in args.solvers:
+        for path in paths:
+            r = bench_problem(path, solver, args.repeats)
+            if "error" in r:
+                print(f"| {r['problem']} | {solver} | {r['knots']} | {r['build_ms']:.0f} | "
+                      f"failed: {r['error'][:80]} | | | |")  # fmt: skip
+                continue
+            if path.stem == "flat_carpet" and solver == "ipopt":
+                flat_cold = r["cold_ms"]
+            print(f"| {r['problem']} | {solver} | {r['knots']} | {r['build_ms']:.0f} | "
+                  f"{r['cold_ms']:.1f} | {r['cold_iter']} | {r['warm_ms']:.1f} | "
+                  f"{r['warm_iter']} |")  # fmt: skip
+    plain = plain_opti(PROBLEMS / "flat_carpet.toml", max(3, args.repeats // 2))
+    print(f"| {plain['problem']} | ipopt | | | {plain['cold_ms']:.1f} | {plain['cold_iter']} | | |")
+    if flat_cold:
+        print(f"\nspeed-up of the cached SX formulation over plain Opti (flat_carpet, IPOPT, "
+              f"cold): {plain['cold_ms'] / flat_cold:.1f}x")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

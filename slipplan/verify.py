@@ -359,19 +359,22 @@ def verify(
     load = robot.mass_kg * np.linalg.norm(
         kin.com_acc_mps2 + np.array([0.0, 0.0, robot.gravity_mps2]), axis=-1
     )
-    patterns: tuple[list[int], ...] = ([0, 1], [0], [1])
-    for feet in patterns:
-        pattern = np.zeros(2, dtype=bool)
-        pattern[feet] = True
-        rows = np.flatnonzero(np.all(kin.contacts == pattern, axis=1))
+    # Double support: both feet in one batch; single support: each sample's stance foot.
+    double = np.flatnonzero(kin.contacts[:, 0] & kin.contacts[:, 1])
+    single = np.flatnonzero(kin.contacts[:, 0] ^ kin.contacts[:, 1])
+    stance_foot = np.where(kin.contacts[single, 0], 0, 1)
+    for rows, feet in ((double, None), (single, stance_foot)):
         if rows.size == 0:
             continue
-        idx = np.ix_(rows, np.array(feet))
+        if feet is None:
+            idx: tuple[NDArray, NDArray] = (rows[:, None], np.array([[0, 1]]))
+        else:
+            idx = (rows[:, None], feet[:, None])
         check = check_stance(
-            soles[rows][:, feet],
+            soles[idx],
             kin.com_m[rows],
             mu[idx],
-            kin.normal[rows][:, feet],
+            kin.normal[idx],
             robot=robot,
             com_acc_mps2=kin.com_acc_mps2[rows],
         )

@@ -95,6 +95,6 @@ def run(args: argparse.Namespace) -> int:
                 arrays[f"x_m_{i}_{j}"] = m.x_m
                 arrays[f"labels_{i}_{j}"] = m.labels
         with open(outputs[1], "wb") as handle:
-            np.savez_compressed(handle, **arrays)
+            np.savez_compressed(handle, allow_pickle=False, **arrays)  # type: ignore[arg-type]
         print(f"wrote {outputs[1]}")
     return 0

@@ -86,7 +86,7 @@ def figure6(maps: Sequence[Sequence[RegionMap]], *, panel_size_in: float = 2.6) 
     return fig
 
 
-def shared_margins_m(D_values_m: Sequence[float], pad_m: float = 0.01) -> list[float]:
+def shared_margins_m(D_values_m: Sequence[float] | np.ndarray, pad_m: float = 0.01) -> list[float]:
     """Grid margins that give every panel the same x span (the widest D plus ``pad_m``)."""
     widest = float(np.max(D_values_m))
     return [(widest - float(d)) / 2.0 + pad_m for d in D_values_m]

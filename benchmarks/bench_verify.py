@@ -4,7 +4,8 @@ The trajectory is the one of ``bench_ik.py`` (a hand-made walk of 14 steps of 4 
 100 Hz = 1001 samples) turned into joints by :func:`slipplan.ik.to_joints`. Measured, as
 medians over the repeats (wall clock, ``time.perf_counter``):
 
-* ``to_joints`` - the IK baseline (target: verification at least 10 times faster);
+* ``to_joints`` - the IK baseline (target: verification at least 10 times faster; the ratio
+  is the median over interleaved IK / verification pairs, so that both see the same load);
 * ``verify(trajectory, 0.5)`` with the IK's contacts, and with contacts inferred;
 * its parts: relative forward kinematics (batched numpy) against the same quantities from one
   pinocchio call per sample (the baseline the batching replaces), and the world placement.
@@ -87,11 +88,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     for label, seconds in rows:
         print(f"| {label} | {seconds / n * 1e3:.4f} ms | {seconds * 1e3:.2f} ms |")
     timings = dict(rows)
-    ik, ver = timings["to_joints (IK baseline)"], timings["verify, IK contacts"]
     batched = timings["relative FK, batched numpy"]
     looped = timings["relative FK, one pinocchio call per sample"]
-    print(f"verification speed-up over to_joints: {ik / ver:.1f}x (target >= 10x): "
-          f"{'met' if ik / ver >= 10 else 'MISSED'}")  # fmt: skip
+    # The ratio from interleaved pairs (IK, then verification), so both see the same load.
+    ratios = []
+    for _ in range(args.repeats):
+        ik = _median_time(lambda: to_joints(targets), 1)
+        ver = _median_time(lambda: verify(trajectory, 0.5, nao=nao), 1)
+        ratios.append(ik / ver)
+    ratio = statistics.median(ratios)
+    print(f"verification speed-up over to_joints (median of {args.repeats} interleaved pairs): "
+          f"{ratio:.1f}x, range {min(ratios):.1f}-{max(ratios):.1f}x (target >= 10x): "
+          f"{'met' if ratio >= 10 else 'MISSED'}")  # fmt: skip
     print(f"batched FK speed-up over per-sample pinocchio: {looped / batched:.1f}x")
     print(f"verdict on mu=0.5: {report.verdict}; max utilisation {report.max_utilisation:.3f}")
     return 0

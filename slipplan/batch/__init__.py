@@ -22,7 +22,15 @@ Worker processes use the ``spawn`` start method: casadi, IPOPT and placo hold th
 native state that a forked child must not inherit, and ``spawn`` behaves the same on Linux,
 macOS and Windows. Each worker exits at once on SIGINT (Ctrl-C reaches the whole process group),
 leaving no marker; the parent then cancels the pending jobs, writes the summary of what finished
-and re-raises :class:`KeyboardInterrupt`.
+and re-raises :class:`KeyboardInterrupt`. When only the parent is interrupted (a notebook
+kernel, ``kill -INT`` of its pid), the running jobs finish first (their markers are valid).
+A worker that dies (killed, out of memory, a crash in native code) breaks the pool: every job
+not finished by then is reported ``interrupted``, without a marker, and the batch returns;
+running it again resumes them.
+
+Module layout: :mod:`slipplan.batch.jobs` (jobs, sweep files, overrides),
+:mod:`slipplan.batch.engine` (worker processes, markers, resume) and
+:mod:`slipplan.batch.report` (records, summary table, progress bar).
 """
 
 from slipplan.batch.engine import (

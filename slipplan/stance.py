@@ -157,17 +157,24 @@ def check_stance(
     acc = as_float_array("com_acc_mps2", com_acc_mps2, shape=(3,))
     mu_arr = check_range("mu", mu, 0.0, None, low_inclusive=False)
     n_feet = feet.shape[-2]
+    nrm_in = as_float_array("normal", normal, shape=(3,))
     try:
-        lead = np.broadcast_shapes(feet.shape[:-2], com.shape[:-1], acc.shape[:-1])
+        lead = np.broadcast_shapes(
+            feet.shape[:-2],
+            com.shape[:-1],
+            acc.shape[:-1],
+            mu_arr.shape[:-1],
+            nrm_in.shape[:-2],
+        )
         mu_b = np.broadcast_to(mu_arr, (*lead, n_feet))
     except ValueError as exc:
         raise ParameterError(
-            "feet_m/com_m/mu/com_acc_mps2",
-            f"shapes {feet.shape}, {com.shape}, {mu_arr.shape}, {acc.shape}",
+            "feet_m/com_m/mu/normal/com_acc_mps2",
+            f"shapes {feet.shape}, {com.shape}, {mu_arr.shape}, {nrm_in.shape}, {acc.shape}",
             "leading dimensions that broadcast together (mu: scalar or (..., n_feet))",
         ) from exc
     leg = np.broadcast_to(com[..., None, :], (*lead, n_feet, 3)) - feet
-    nrm = unit_normals("normal", normal, leg.shape)
+    nrm = unit_normals("normal", nrm_in, leg.shape)
     length = np.sqrt(np.sum(leg * leg, axis=-1))
     degenerate = length < _MIN_LEG_M  # COM on the foot: no leg direction, no force
 

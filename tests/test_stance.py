@@ -175,6 +175,11 @@ def test_batched_shapes_broadcast() -> None:
     res = check_stance(feet, com, np.full((4, 5, 2), 0.4))
     assert res.stick.shape == (4, 5, 2) and res.all_stick.shape == (4, 5)
     assert res.force_n.shape == (4, 5, 2, 3)
+    # Per-sample normals and mu may carry the leading dimensions alone.
+    one = check_stance(
+        [[0, 0, 0], [0.1, 0, 0]], com, np.full((6, 2), 0.4), np.tile([0, 0, 1], (6, 2, 1))
+    )
+    assert one.stick.shape == (6, 2) and np.all(one.stick == one.stick[0])
 
 
 @pytest.mark.parametrize(

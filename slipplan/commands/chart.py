@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
 
     d_m = check_range("--d-mm", args.d_mm, 0.0, None, low_inclusive=False, unit="mm") * 1e-3
     mus = check_range("--mu", args.mu, 0.0, None, low_inclusive=False)
-    res_m = 1e-3 * check_scalar("--resolution-mm", args.resolution_mm, 0.01, 50.0, unit="mm")
+    res_m = 1e-3 * check_scalar("--resolution-mm", args.resolution_mm, 0.1, 50.0, unit="mm")
     outputs = [Path(args.output)] + ([Path(args.data)] if args.data else [])
     for path, flag in zip(outputs, ("--output", "--data"), strict=False):
         if not path.parent.is_dir():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -166,12 +167,20 @@ def test_urdf_path_is_package_data_and_has_no_ros_paths() -> None:
 
 
 def _build_wheel(out: Path) -> Path:
-    """Build the slipplan wheel (the venv's setuptools first, else an isolated build)."""
+    """Build the slipplan wheel from a copy of the sources (the repository stays untouched;
+    the venv's setuptools first, else an isolated build)."""
+    source = out.parent / "source"
+    shutil.copytree(
+        REPO / "slipplan", source / "slipplan", ignore=shutil.ignore_patterns("__pycache__")
+    )
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        if (REPO / name).is_file():
+            shutil.copy2(REPO / name, source / name)
     base = [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out)]
     errors = []
     for extra in (["--no-build-isolation"], []):
         result = subprocess.run(
-            [*base, *extra, str(REPO)], capture_output=True, text=True, check=False, timeout=300
+            [*base, *extra, str(source)], capture_output=True, text=True, check=False, timeout=300
         )
         if result.returncode == 0:
             return next(out.glob("slipplan-*.whl"))

@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 from matplotlib.figure import Figure
 
 from slipplan.contact import ContactState
-from slipplan.errors import OutputExists, ParameterError
+from slipplan.errors import IKFailed, OutputExists, ParameterError
 from slipplan.kinematics import (
     derivative,
     relative_kinematics,
@@ -441,3 +443,42 @@ def test_world_placement_of_an_ik_walk_returns_its_targets() -> None:
     np.testing.assert_allclose(kin.com_m, np.asarray(targets.com_m), atol=1e-3)
     report = verify(trajectory, 0.9, anchor_xy_m=start[:2, 3], anchor_yaw_rad=yaw)
     assert report.verified  # slipplan's own swing profile on carpet
+
+
+def test_worst_margin_is_found_where_the_leg_leans_most() -> None:
+    """The COM moves towards the right foot: the left leg leans more at every sample."""
+    nao = _nao()
+    left, right = np.array([0.0, HIP_Y_M, 0.0]), np.array([0.1, -HIP_Y_M, 0.0])
+    h, mu = 0.24, 0.5
+    shares = (0.5, 0.6, 0.7, 0.8)
+    coms = [left + s * (right - left) + np.array([0.0, 0.0, h]) for s in shares]
+    rows = [stance_posture(left, right, c, nao=nao).joints_rad for c in coms]
+    names = tuple(rows[0])
+    trajectory = JointTrajectory(
+        np.arange(4) * 0.2, names, [[r[n] for n in names] for r in rows], np.ones((4, 2), bool)
+    )
+    report = verify(trajectory, mu, anchor_xy_m=left[:2])
+    for k, com in enumerate(coms):
+        for i, foot in enumerate((left, right)):
+            offset = math.hypot(*(com[:2] - foot[:2]))
+            expected = math.atan(mu) - math.atan2(offset, h)
+            assert report.angle_margin_rad[k, i] == pytest.approx(expected, abs=1e-6)
+    worst = report.worst
+    assert (worst.sample, worst.foot, worst.time_s) == (3, "left", pytest.approx(0.6))
+    assert worst.margin_rad == pytest.approx(np.nanmin(report.angle_margin_rad))
+
+
+@settings(max_examples=30)
+@given(st.floats(0.0, 0.1), st.floats(0.2, 0.8), st.floats(0.22, 0.25), st.floats(0.05, 0.6))
+def test_random_stances_verify_as_equation_15(D: float, s: float, h: float, mu: float) -> None:
+    left, right = np.array([0.0, HIP_Y_M, 0.0]), np.array([D, -HIP_Y_M, 0.0])
+    com = left + s * (right - left) + np.array([0.0, 0.0, h])
+    try:
+        trajectory = _standing(left, right, com, n=2)
+    except IKFailed:
+        assume(False)
+    offsets = np.hypot(com[0] - np.array([0.0, D]), com[1] - np.array([HIP_Y_M, -HIP_Y_M]))
+    assume(np.all(np.abs(offsets - mu * h) > 1e-6))  # not on the cone's edge
+    report = verify(trajectory, mu, anchor_xy_m=left[:2])
+    np.testing.assert_array_equal(report.state[0] == ContactState.STICK, offsets < mu * h)
+    assert report.verified == bool(np.all(offsets < mu * h))

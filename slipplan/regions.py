@@ -17,19 +17,20 @@ the leg), so it is evaluated in that product form; it is the same float64 expres
 Grid. The x axis is centred on the middle of the feet, ``x_k = D/2 + (k - N/2) * resolution``,
 so it is exactly mirror-symmetric; it spans ``[0, D]`` plus whole cells up to ``x_margin_m``
 beyond each foot (the margin cells are unreachable; a margin never shifts the cells inside),
-and contains both feet when ``D`` is a multiple of the resolution. A cell
-within ``1e-9`` resolution of a foot counts as above it. Heights are ``h_j = j * resolution``
-from 0 to ``h_max_m`` (default ``leg_max_m``). Labels are stored ``labels[j, k]`` (height,
-x), int8.
+and contains both feet when ``D`` is a multiple of the resolution. A cell within ``1e-9``
+resolution of a foot counts as above it. Heights are ``h_j = j * resolution`` from 0 to
+``h_max_m`` (default ``leg_max_m``). Labels are stored ``labels[j, k]`` (height, x), int8.
 
 Critical mu. For every cell both feet stick iff ``mu > max_i |x - x_i| / h`` — a single
 number per cell, :func:`critical_mu`, so a whole range of mu costs one pass over the cells
 (inf where unreachable, and at h = 0). Along one x column the reachable heights form one
-interval (both legs lengthen with h: the shorter one must reach ``leg_min_m``, the longer
-one stay within ``leg_max_m``) and the stick heights
-are ``h > max offset / mu``: :func:`critical_mu_sweep` finds each column's reachable rows
-from the closed form (made exact by the cell rule at the interval ends) and then makes one
-pass over the cells for the critical mu.
+interval (both legs lengthen with h: the shorter one must reach ``leg_min_m``, the longer one
+stay within ``leg_max_m``) and the stick heights are ``h > max offset / mu``:
+:func:`critical_mu_sweep` finds each column's reachable rows from the closed form (made exact
+by the cell rule at the interval ends) and then makes one pass over the cells. Labels derived
+from it (:meth:`CriticalMu.labels`, :meth:`CriticalMu.first_stick_row`) use the product rule
+and equal :func:`region_map` exactly; comparing ``mu > critical_mu`` directly can differ from
+them only for cells within float rounding of the cone's edge.
 """
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ terrain is SEPARATION.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import numbers
@@ -318,8 +319,8 @@ def verify(
             ``height(x, y)`` / ``normal(x, y)`` and a mu or anything with ``mu(x, y)``.
         contacts: Feet in contact (T, 2) ``[left, right]``; default ``trajectory.contacts``;
             inferred (gap and speed within the tolerances) when both are ``None``.
-        robot: Mass and gravity for the forces; default :meth:`RobotParams.nao` (the model's
-            mass).
+        robot: Mass and gravity for the forces; default :meth:`RobotParams.nao` with the mass
+            of the loaded model.
         nao: Loaded model (default :func:`~slipplan.robots.load_nao`).
         anchor_xy_m: World (x, y) of the first stance sole (m); matters on uneven terrain
             and friction maps.
@@ -335,7 +336,8 @@ def verify(
     """
     terrain, friction, description = _surface(surface)
     nao = load_nao() if nao is None else nao
-    robot = RobotParams.nao() if robot is None else robot
+    if robot is None:  # NAO's leg range, the loaded model's mass
+        robot = dataclasses.replace(RobotParams.nao(), mass_kg=nao.mass_kg)
     kin = trajectory_kinematics(
         trajectory,
         contacts=contacts,
@@ -349,8 +351,9 @@ def verify(
     n = trajectory.n_samples
     soles = kin.sole_position_m
     mu = np.asarray(friction.mu(soles[..., 0], soles[..., 1]), dtype=float).reshape(n, 2)
-    if not np.all(np.isfinite(mu) & (mu > 0.0)):
-        raise ParameterError("surface mu", float(mu[~(mu > 0.0)].flat[0]), "mu > 0 everywhere")
+    bad = ~(np.isfinite(mu) & (mu > 0.0))
+    if np.any(bad):
+        raise ParameterError("surface mu", float(mu[bad].flat[0]), "finite mu > 0 everywhere")
     force = np.zeros((n, 2, 3))
     utilisation = np.full((n, 2), np.nan)
     margin = np.full((n, 2), np.nan)

@@ -328,6 +328,13 @@ def test_bad_input_is_a_parameter_error() -> None:
     with pytest.raises(ParameterError, match="contacts"):
         verify(trajectory, 0.5, contacts=np.ones((2, 2), bool))
 
+    class Frictionless:
+        def mu(self, x_m, y_m):
+            return np.full(np.shape(x_m), np.inf)
+
+    with pytest.raises(ParameterError, match="surface mu"):
+        verify(trajectory, Frictionless())
+
 
 def test_missing_joints_are_reported() -> None:
     names = (*LEFT_LEG, *RIGHT_LEG)

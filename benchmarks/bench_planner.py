@@ -46,20 +46,32 @@ def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
     nlp = build_nlp(problem)
     get_solver(nlp, warm=False)
     build_ms = 1e3 * (time.perf_counter() - start)
-    row: dict[str, object] = {"problem": path.stem, "solver": solver, "build_ms": build_ms,
-                              "knots": nlp.schedule.n_intervals + 1}  # fmt: skip
+    row: dict[str, object] = {
+        "problem": path.stem,
+        "solver": solver,
+        "build_ms": build_ms,
+        "knots": nlp.schedule.n_intervals + 1,
+    }
     try:
         cold_ms, first = median_ms(lambda: solve(nlp), repeats)
     except SlipplanError as exc:
         row["error"] = str(exc)
         return row
-    moved = dataclasses.replace(problem, goal=dataclasses.replace(
-        problem.goal, position_m=(problem.goal.position_m[0] + 0.01, problem.goal.position_m[1])))  # fmt: skip
+    moved = dataclasses.replace(
+        problem,
+        goal=dataclasses.replace(
+            problem.goal, position_m=(problem.goal.position_m[0] + 0.01, problem.goal.position_m[1])
+        ),
+    )
     nlp2 = build_nlp(moved)
     get_solver(nlp2, warm=True)
     warm_ms, warm = median_ms(lambda: solve(nlp2, warm_start=first), repeats)
-    row.update(cold_ms=cold_ms, cold_iter=first.iterations, warm_ms=warm_ms,  # type: ignore[attr-defined]
-               warm_iter=warm.iterations)  # type: ignore[attr-defined]  # fmt: skip
+    row.update(
+        cold_ms=cold_ms,
+        cold_iter=first.iterations,
+        warm_ms=warm_ms,  # type: ignore[attr-defined]
+        warm_iter=warm.iterations,
+    )  # type: ignore[attr-defined]
     return row
 
 
@@ -68,7 +80,7 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
     problem = load_problem(path)
     nlp = build_nlp(problem)
     sched, xl, pl = nlp.schedule, nlp.structure.x, nlp.structure.p
-    par = {name: pl.get(nlp.p, name) for name in pl.entries}
+    par = {name: pl.get(nlp.p, name) for name in pl.shapes}
     g0 = float(par["gravity"][0, 0])
     n, n_steps = sched.n_intervals, sched.n_steps
     opti = casadi.Opti()
@@ -84,13 +96,18 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
     acc, cost = [], 0
     for k in range(n + 1):
         a = casadi.MX(np.array([0.0, 0.0, -g0]))
-        stance = [(s, int(sched.knot_foothold[k, s])) for s in (0, 1) if sched.knot_foothold[k, s] >= 0]
+        stance = [
+            (s, int(sched.knot_foothold[k, s])) for s in (0, 1) if sched.knot_foothold[k, s] >= 0
+        ]
         for s, fh in stance:
             leg = com[:, k] - feet[fh]
             a = a + w[s, k] * leg
             opti.subject_to(w[s, k] >= 0)
-            opti.subject_to(opti.bounded(problem.robot.leg_min_m**2, casadi.sumsqr(leg),
-                                         problem.robot.leg_max_m**2))  # fmt: skip
+            opti.subject_to(
+                opti.bounded(
+                    problem.robot.leg_min_m**2, casadi.sumsqr(leg), problem.robot.leg_max_m**2
+                )
+            )
             opti.subject_to(leg[2] >= 0)
             opti.subject_to(mu[fh] ** 2 * leg[2] ** 2 - leg[0] ** 2 - leg[1] ** 2 >= 0)
         for s in (0, 1):
@@ -112,7 +129,9 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
         landing = int(np.flatnonzero(sched.knot_foothold[:, side] == 2 + j)[0])
         d = steps[:, j] - feet[int(sched.knot_foothold[landing, 1 - side])]
         opti.subject_to(opti.bounded(-lim.length_back_m, d[0], lim.length_max_m))
-        opti.subject_to(opti.bounded(lim.width_min_m, d[1] if side == 0 else -d[1], lim.width_max_m))
+        opti.subject_to(
+            opti.bounded(lim.width_min_m, d[1] if side == 0 else -d[1], lim.width_max_m)
+        )
         opti.subject_to(steps[2, j] == 0.0)
     opti.subject_to(com[:, 0] == par["com0"].ravel())
     opti.subject_to(vel[:, 0] == 0)
@@ -124,8 +143,13 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
         opti.set_initial(sym, xl.get(nlp.x0, name))
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
     ms, sol = median_ms(opti.solve, repeats)
-    return {"problem": path.stem + " (plain Opti, MX)", "solver": "ipopt", "cold_ms": ms,
-            "cold_iter": sol.stats()["iter_count"], "objective": float(sol.value(cost))}  # fmt: skip
+    return {
+        "problem": path.stem + " (plain Opti, MX)",
+        "solver": "ipopt",
+        "cold_ms": ms,
+        "cold_iter": sol.stats()["iter_count"],
+        "objective": float(sol.value(cost)),
+    }
 
 
 def main() -> None:
@@ -142,19 +166,25 @@ def main() -> None:
         for path in paths:
             r = bench_problem(path, solver, args.repeats)
             if "error" in r:
-                print(f"| {r['problem']} | {solver} | {r['knots']} | {r['build_ms']:.0f} | "
-                      f"failed: {r['error'][:80]} | | | |")  # fmt: skip
+                print(
+                    f"| {r['problem']} | {solver} | {r['knots']} | {r['build_ms']:.0f} | "
+                    f"failed: {r['error'][:80]} | | | |"
+                )
                 continue
             if path.stem == "flat_carpet" and solver == "ipopt":
                 flat_cold = r["cold_ms"]
-            print(f"| {r['problem']} | {solver} | {r['knots']} | {r['build_ms']:.0f} | "
-                  f"{r['cold_ms']:.1f} | {r['cold_iter']} | {r['warm_ms']:.1f} | "
-                  f"{r['warm_iter']} |")  # fmt: skip
+            print(
+                f"| {r['problem']} | {solver} | {r['knots']} | {r['build_ms']:.0f} | "
+                f"{r['cold_ms']:.1f} | {r['cold_iter']} | {r['warm_ms']:.1f} | "
+                f"{r['warm_iter']} |"
+            )
     plain = plain_opti(PROBLEMS / "flat_carpet.toml", max(3, args.repeats // 2))
     print(f"| {plain['problem']} | ipopt | | | {plain['cold_ms']:.1f} | {plain['cold_iter']} | | |")
     if flat_cold:
-        print(f"\nspeed-up of the cached SX formulation over plain Opti (flat_carpet, IPOPT, "
-              f"cold): {plain['cold_ms'] / flat_cold:.1f}x")  # fmt: skip
+        print(
+            f"\nspeed-up of the cached SX formulation over plain Opti (flat_carpet, IPOPT, "
+            f"cold): {plain['cold_ms'] / flat_cold:.1f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -81,3 +81,12 @@ def test_out_must_not_be_a_file(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert main(["plan", str(PROBLEMS / "flat_wood.toml"), "-o", str(target)]) == 2
     assert target.read_text() == "mine"
     assert "--out" in capsys.readouterr().err
+
+
+def test_solver_option_selects_fatrop(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "fatrop"
+    assert (
+        main(["plan", str(PROBLEMS / "flat_wood.toml"), "-o", str(out), "--solver", "fatrop"]) == 0
+    )
+    assert "flat_wood" in capsys.readouterr().out
+    assert (out / "plan.json").is_file()

@@ -303,3 +303,22 @@ def test_physics_functions_match_closed_forms() -> None:
     _, cone = physics.cone_force()(f, n, 0.5)
     grad = casadi.Function("g", [f], [casadi.gradient(cone, f)])(np.array([0.0, 0.0, 1.0]))
     assert np.all(np.isfinite(np.asarray(grad)))
+
+
+def test_fatrop_finds_the_ipopt_plan(plans) -> None:
+    """The staged (fatrop) formulation is the same NLP: same plan within solver tolerance."""
+    base = plans["flat_wood"]
+    problem = dataclasses.replace(
+        base.problem, solver=dataclasses.replace(base.problem.solver, name="fatrop")
+    )
+    nlp = build_nlp(problem)
+    assert nlp.structure is not build_nlp(base.problem).structure  # its own (staged) layout
+    p = plan(problem)
+    assert np.allclose(p.com_m, base.com_m, atol=3e-3)
+    feet = np.array([f.position_m for f in p.footholds])
+    assert np.allclose(feet, [f.position_m for f in base.footholds], atol=3e-3)
+    assert max(p.residuals.values()) < 1e-6
+    with pytest.raises(ParameterError, match=r"timing\.free"):
+        build_nlp(
+            dataclasses.replace(problem, timing=dataclasses.replace(problem.timing, free=True))
+        )

@@ -37,9 +37,16 @@ def write(tmp_path: Path, text: str, name: str = "p.toml") -> Path:
 def test_all_nine_problems_are_shipped() -> None:
     names = {p.stem for p in SHIPPED}
     assert {
-        "flat_carpet", "flat_wood", "flat_ice", "slope_up_10deg", "slope_down_10deg",
-        "stairs_2cm", "rough", "mixed_ice_patch", "infeasible_steep_ice",
-    } <= names  # fmt: skip
+        "flat_carpet",
+        "flat_wood",
+        "flat_ice",
+        "slope_up_10deg",
+        "slope_down_10deg",
+        "stairs_2cm",
+        "rough",
+        "mixed_ice_patch",
+        "infeasible_steep_ice",
+    } <= names
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)

@@ -33,9 +33,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
     parser.add_argument("--force", action="store_true", help="overwrite existing output files")
     parser.add_argument(
-        "--solver", choices=("ipopt", "fatrop"), default=None,
+        "--solver",
+        choices=("ipopt", "fatrop"),
+        default=None,
         help="NLP solver (default: the problem file's, else ipopt)",
-    )  # fmt: skip
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -22,6 +22,7 @@ from typing import Any
 import casadi
 import numpy as np
 
+from slipplan.errors import ParameterError
 from slipplan.planner import physics
 from slipplan.planner.guess import initial_guess
 from slipplan.planner.layout import Constraints, Layout
@@ -111,6 +112,7 @@ def structure_key(problem: Problem, n_steps: int) -> tuple:
         t.free,
         problem.model.kind,
         problem.solver.maximise_margin,
+        problem.solver.name == "fatrop",  # staged layout
         _terrain_key(problem.terrain),
     )
 
@@ -142,21 +144,40 @@ def build_nlp(problem: Problem, n_steps: int | None = None) -> Nlp:
 
 
 def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
+    """The symbolic NLP. With ``staged`` (fatrop) the feet are carried as states (so every
+    constraint of knot ``k`` depends on knot ``k``'s variables only), the variables are ordered
+    ``x_0, u_0, x_1, u_1, ...`` and each stage's constraints start with its dynamics."""
     start = time.perf_counter()
     sched = make_schedule(n_steps, problem.steps.first_side, problem.timing)
     cone_model = problem.model.kind == "cone"
+    staged = problem.solver.name == "fatrop"
+    if staged and problem.timing.free:
+        raise ParameterError("timing.free", True, "false with solver 'fatrop' (use ipopt)")
     n = sched.n_intervals
     n_fh = sched.n_footholds
     n_phase = len(sched.phase_kinds)
+    landing = {}  # step index -> knot where its foot lands
+    for j in range(n_steps):
+        side = SIDES.index(sched.step_sides[j])
+        landing[j] = int(np.flatnonzero(sched.knot_foothold[:, side] == 2 + j)[0])
 
     # ------------------------------------------------------------------ variables
     x = Layout("x")
     com = x.add("com", 3, n + 1)
     vel = x.add("vel", 3, n + 1)
-    force = x.add("force", 6 if cone_model else 2, n + 1)
+    foot_state = x.add("foot_state", 6, n + 1) if staged else None
+    margin = x.add("margin", 1, n + 1 if staged else 1) if problem.solver.maximise_margin else None
+    force = x.add("force", 6 if cone_model else 2, n)  # knots 0..N-1: the last is at rest
     steps = x.add("footholds", 3, n_steps)
     durations = x.add("durations", n_phase) if problem.timing.free else None
-    margin = x.add("margin", 1) if problem.solver.maximise_margin else None
+    if staged:
+        order: list[tuple[str, int]] = []
+        for k in range(n + 1):
+            order += [("com", k), ("vel", k), ("foot_state", k)]
+            order += [("margin", k)] if margin is not None else []
+            if k < n:
+                order += [("force", k)] + [("footholds", j) for j in landing if landing[j] == k + 1]
+        x.reorder(order)
 
     # ----------------------------------------------------------------- parameters
     p = Layout("p")
@@ -184,15 +205,29 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
         normal_fn(steps[0, j], steps[1, j]) for j in range(n_steps)
     ]
     offsets = [hip, hip * casadi.DM([1.0, -1.0, 1.0])]
-    mu_eff = mu / safety
-    if margin is not None:
-        mu_eff = mu_eff * (1 - margin)
     ez = casadi.DM([0.0, 0.0, 1.0])
 
     def stance(k: int) -> list[tuple[int, int]]:
         return [
             (s, int(sched.knot_foothold[k, s])) for s in (0, 1) if sched.knot_foothold[k, s] >= 0
         ]
+
+    def foot(k: int, s: int) -> casadi.SX:
+        """Position of side ``s``'s foot at knot ``k`` (the state when staged)."""
+        if foot_state is not None:
+            return foot_state[3 * s : 3 * s + 3, k]
+        return feet[int(sched.knot_foothold[k, s])]
+
+    def normal(k: int, s: int) -> casadi.SX:
+        if foot_state is not None:
+            return normal_fn(foot_state[3 * s, k], foot_state[3 * s + 1, k])
+        return normals[int(sched.knot_foothold[k, s])]
+
+    def mu_eff(k: int, fh: int) -> casadi.SX:
+        value = mu[fh] / safety
+        if margin is not None:
+            value = value * (1 - margin[0, k if staged else 0])
+        return value
 
     def free_force(k: int) -> bool:
         """Cone model in double support: a free 3D force per foot (else along the leg)."""
@@ -205,15 +240,17 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
         leg, so it is written as in the leg-axis model (the three moment equations would be
         rank-deficient there).
         """
-        fh = int(sched.knot_foothold[k, s])
+        if k == n:  # at rest over the last interval: the same forces and COM as knot N - 1
+            return side_force(n - 1, s)
         if free_force(k):
             return gravity * force[3 * s : 3 * s + 3, k]
-        return force[3 * s if cone_model else s, k] * (com[:, k] - feet[fh])
+        return force[3 * s if cone_model else s, k] * (com[:, k] - foot(k, s))
 
     acc = [
         sum((side_force(k, s) for s, _ in stance(k)), casadi.SX.zeros(3)) - gravity * ez
-        for k in range(n + 1)
+        for k in range(n)
     ]
+    acc.append(acc[n - 1])  # the plan ends at rest: zero acceleration on the last interval
 
     # ------------------------------------------------------------------ objective
     w_goal, w_effort, w_smooth, w_height, w_margin = (weights[i] for i in range(5))
@@ -222,27 +259,15 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
         objective += w_effort * dts[k] * casadi.sumsqr(acc[k]) / gravity**2
         if free_force(k):
             objective += w_effort * dts[k] * casadi.sumsqr(force[:, k])
-        z_feet = sum(feet[fh][2] for _, fh in stance(k)) / len(stance(k))
+        z_feet = sum(foot(k, s)[2] for s, _ in stance(k)) / len(stance(k))
         objective += w_height * dts[k] * ((com[2, k] - z_feet - h_nom) / h_nom) ** 2
         if k + 1 < n:
             objective += w_smooth * casadi.sumsqr(acc[k + 1] - acc[k]) / gravity**2
     if margin is not None:
-        objective -= w_margin * margin
+        objective -= w_margin * margin[0, 0]
 
     g = Constraints()
-    # ------------------------------------------------------------------- dynamics
     step_fn = physics.dynamics_step()
-    for k in range(n):
-        c_next, v_next = step_fn(com[:, k], vel[:, k], acc[k], dts[k])
-        g.add(
-            "dynamics",
-            casadi.vertcat(com[:, k + 1] - c_next, vel[:, k + 1] - v_next),
-            f"knot {k}",
-            0.0,
-            0.0,
-        )
-
-    # ----------------------------------------------------------- path constraints
     leg_fn, axis_fn, cone_fn, moment_fn = (
         physics.leg_length_sq(),
         physics.cone_leg_axis(),
@@ -250,48 +275,83 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
         physics.moment(),
     )
     for k in range(n + 1):
+        # --------------------------------------------------------------- dynamics
+        if k < n:
+            c_next, v_next = step_fn(com[:, k], vel[:, k], acc[k], dts[k])
+            rows = [com[:, k + 1] - c_next, vel[:, k + 1] - v_next]
+            if foot_state is not None:
+                for s in (0, 1):
+                    new = [
+                        j
+                        for j in landing
+                        if landing[j] == k + 1 and SIDES.index(sched.step_sides[j]) == s
+                    ]
+                    carried = steps[:, new[0]] if new else foot_state[3 * s : 3 * s + 3, k]
+                    rows.append(foot_state[3 * s : 3 * s + 3, k + 1] - carried)
+            if margin is not None and staged:
+                rows.append(margin[0, k + 1] - margin[0, k])
+            g.add("dynamics", casadi.vertcat(*rows), f"knot {k}", 0.0, 0.0)
+        # ------------------------------------------------------- boundary conditions
+        if k == 0:
+            g.add("boundary", com[:, 0] - com0, "initial COM", 0.0, 0.0)
+            g.add("boundary", vel[:, 0], "initial velocity", 0.0, 0.0)
+            if foot_state is not None:
+                g.add("boundary", foot_state[:, 0] - casadi.vec(start_feet), "start feet", 0.0, 0.0)
+        if k == n - 1:
+            g.add("boundary", acc[n - 1], "final acceleration (at rest)", 0.0, 0.0)
+        if k == n:
+            g.add("boundary", vel[:, n], "final velocity", 0.0, 0.0)
+        # ------------------------------------------------------- path constraints
         for s, fh in stance(k):
             label = f"knot {k} {SIDES[s]} foot (foothold {fh})"
-            length_sq = leg_fn(com[:, k], offsets[s], feet[fh]) / leg_scale**2
+            length_sq = leg_fn(com[:, k], offsets[s], foot(k, s)) / leg_scale**2
             g.add("leg_length", length_sq, label, ("leg_min_sq", 0), ("leg_max_sq", 0))
+            if free_force(k) and k == n:
+                continue  # the forces of knot N are those of knot N - 1, checked there
             if free_force(k):
-                along, cone = cone_fn(force[3 * s : 3 * s + 3, k], normals[fh], mu_eff[fh])
+                along, cone = cone_fn(force[3 * s : 3 * s + 3, k], normal(k, s), mu_eff(k, fh))
             else:
-                along, cone = axis_fn(com[:, k], feet[fh], normals[fh], mu_eff[fh], leg_scale)
+                along, cone = axis_fn(com[:, k], foot(k, s), normal(k, s), mu_eff(k, fh), leg_scale)
             # A free force keeps a minimum normal load: the squared cone's absolute tolerance
             # would otherwise admit any direction for a vanishing force.
             low = ("min_normal_force", 0) if free_force(k) else 0.0
             g.add("unilateral", along, label, low, math.inf)
             g.add("friction_cone", cone, label, 0.0, math.inf)
-        if free_force(k):
+        if free_force(k) and k < n:
             total = sum(
                 (
-                    moment_fn(com[:, k], feet[fh], force[3 * s : 3 * s + 3, k])
-                    for s, fh in stance(k)
+                    moment_fn(com[:, k], foot(k, s), force[3 * s : 3 * s + 3, k])
+                    for s, _ in stance(k)
                 ),
                 casadi.SX.zeros(3),
             )
             g.add("moment", total, f"knot {k}", 0.0, 0.0)
-
-    for j in range(n_steps):
-        side = SIDES.index(sched.step_sides[j])
-        landing = int(np.flatnonzero(sched.knot_foothold[:, side] == 2 + j)[0])
-        other = int(sched.knot_foothold[landing, 1 - side])
-        d = steps[:, j] - feet[other]
-        label = f"step {j + 1} ({SIDES[side]})"
-        lateral = d[1] if side == 0 else -d[1]
-        g.add("step_limits", d[0], label + " length", ("step_x_lo", 0), ("step_x_hi", 0))
-        g.add("step_limits", lateral, label + " width", ("step_y_lo", 0), ("step_y_hi", 0))
-        g.add("step_limits", d[2], label + " height", ("step_z_lo", 0), ("step_z_hi", 0))
-        g.add("terrain_contact", steps[2, j] - height(steps[0, j], steps[1, j]), label, 0.0, 0.0)
-        g.add("foothold_regions", steps[0, j], label + " x", ("region_x_lo", j), ("region_x_hi", j))
-        g.add("foothold_regions", steps[1, j], label + " y", ("region_y_lo", j), ("region_y_hi", j))
-
-    # -------------------------------------------------------- boundary conditions
-    g.add("boundary", com[:, 0] - com0, "initial COM", 0.0, 0.0)
-    g.add("boundary", vel[:, 0], "initial velocity", 0.0, 0.0)
-    g.add("boundary", vel[:, n], "final velocity", 0.0, 0.0)
-    g.add("boundary", acc[n], "final acceleration (static end)", 0.0, 0.0)
+        # ------------------------------------------- the steps landing at knot k + 1
+        for j in (j for j in landing if landing[j] == k + 1):
+            side = SIDES.index(sched.step_sides[j])
+            d = steps[:, j] - foot(k, 1 - side)
+            label = f"step {j + 1} ({SIDES[side]})"
+            lateral = d[1] if side == 0 else -d[1]
+            g.add("step_limits", d[0], label + " length", ("step_x_lo", 0), ("step_x_hi", 0))
+            g.add("step_limits", lateral, label + " width", ("step_y_lo", 0), ("step_y_hi", 0))
+            g.add("step_limits", d[2], label + " height", ("step_z_lo", 0), ("step_z_hi", 0))
+            g.add(
+                "terrain_contact", steps[2, j] - height(steps[0, j], steps[1, j]), label, 0.0, 0.0
+            )
+            g.add(
+                "foothold_regions",
+                steps[0, j],
+                label + " x",
+                ("region_x_lo", j),
+                ("region_x_hi", j),
+            )
+            g.add(
+                "foothold_regions",
+                steps[1, j],
+                label + " y",
+                ("region_y_lo", j),
+                ("region_y_hi", j),
+            )
 
     # --------------------------------------------------------------- outputs
     xv, pv, gv = x.vector(), p.vector(), g.vector()

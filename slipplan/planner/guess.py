@@ -190,13 +190,13 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
             free[3 * s] |= single
         lo = np.where(np.repeat(in_contact & double, 3, axis=0), -UNBOUNDED, 0.0)
         hi = np.where(free, UNBOUNDED, 0.0)
-        xl.set(lbx, "force", lo)
+        xl.set(lbx, "force", lo[:, :-1])
     else:
         force = axis
         hi = np.where(in_contact, UNBOUNDED, 0.0)
         xl.set(lbx, "force", 0.0)
-    xl.set(x0, "force", force)
-    xl.set(ubx, "force", hi)
+    xl.set(x0, "force", force[:, :-1])
+    xl.set(ubx, "force", hi[:, :-1])
     if n_steps:
         xl.set(x0, "footholds", feet[2:].T)
     if xl.has("durations"):
@@ -205,6 +205,11 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
         xl.set(x0, "durations", durations)
         xl.set(lbx, "durations", [getattr(t, f"{_kind(k)}_min_s") for k in kinds])
         xl.set(ubx, "durations", [getattr(t, f"{_kind(k)}_max_s") for k in kinds])
+    if xl.has("foot_state"):  # staged layout: each foot's last foothold, carried in the air
+        carried = np.maximum.accumulate(
+            np.where(sched.knot_foothold >= 0, sched.knot_foothold, 0), axis=0
+        )
+        xl.set(x0, "foot_state", np.vstack([feet[carried[:, 0]].T, feet[carried[:, 1]].T]))
     if xl.has("margin"):
         xl.set(x0, "margin", 0.0)
         xl.set(lbx, "margin", 0.0)

@@ -11,51 +11,72 @@ import numpy as np
 
 @dataclass
 class Layout:
-    """Allocates named SX symbols (matrices, column-major) inside one flat vector."""
+    """Named SX matrices (column-major) inside one flat vector.
+
+    By default the vector stacks the symbols in the order they were added; :meth:`reorder`
+    interleaves their columns instead (stage-wise ordering, as fatrop's structure detection
+    needs: ``x_0, u_0, x_1, u_1, ...``).
+    """
 
     prefix: str
-    entries: dict[str, tuple[int, tuple[int, int]]] = field(default_factory=dict)
-    symbols: list[casadi.SX] = field(default_factory=list)
+    shapes: dict[str, tuple[int, int]] = field(default_factory=dict)
+    syms: dict[str, casadi.SX] = field(default_factory=dict)
+    where: dict[str, np.ndarray] = field(default_factory=dict)
+    order: list[tuple[str, int]] | None = None
     size: int = 0
 
     def add(self, name: str, rows: int, cols: int = 1) -> casadi.SX:
         """A new ``rows x cols`` symbol called ``name``."""
         sym = casadi.SX.sym(f"{self.prefix}_{name}", rows, cols)
-        self.entries[name] = (self.size, (rows, cols))
-        self.symbols.append(casadi.vec(sym))
+        self.shapes[name] = (rows, cols)
+        self.syms[name] = sym
+        self.where[name] = self.size + np.arange(rows * cols).reshape((rows, cols), order="F")
         self.size += rows * cols
         return sym
 
+    def reorder(self, order: list[tuple[str, int]]) -> None:
+        """Lay the vector out as the given ``(name, column)`` pieces, in order (every column of
+        every symbol exactly once)."""
+        position = 0
+        for name, col in order:
+            rows = self.shapes[name][0]
+            self.where[name][:, col] = position + np.arange(rows)
+            position += rows
+        if position != self.size:
+            raise ValueError("reorder must place every column of every symbol once")
+        self.order = order
+
     def vector(self) -> casadi.SX:
-        """All symbols, stacked."""
-        return casadi.vertcat(*self.symbols) if self.symbols else casadi.SX(0, 1)
+        """All symbols, stacked in layout order."""
+        if not self.syms:
+            return casadi.SX(0, 1)
+        if self.order is None:
+            return casadi.vertcat(*(casadi.vec(s) for s in self.syms.values()))
+        return casadi.vertcat(*(self.syms[name][:, col] for name, col in self.order))
 
     def zeros(self) -> np.ndarray:
         """A numeric vector of this layout's size."""
         return np.zeros(self.size)
 
-    def indices(self, name: str) -> slice:
-        """The slice of ``name``."""
-        start, (rows, cols) = self.entries[name]
-        return slice(start, start + rows * cols)
+    def indices(self, name: str) -> np.ndarray:
+        """Positions of ``name``'s entries in the vector (column-major order)."""
+        return self.where[name].ravel(order="F")
 
     def get(self, vector: np.ndarray, name: str) -> np.ndarray:
         """The ``(rows, cols)`` values of ``name`` in a numeric vector."""
-        start, (rows, cols) = self.entries[name]
-        return np.asarray(vector[start : start + rows * cols]).reshape((rows, cols), order="F")
+        return np.asarray(vector)[self.where[name]]
 
     def set(self, vector: np.ndarray, name: str, value: np.ndarray | float) -> None:
         """Write ``value`` (broadcast to ``(rows, cols)``) into ``vector``."""
-        start, (rows, cols) = self.entries[name]
+        rows, cols = self.shapes[name]
         arr = np.asarray(value, dtype=float)
         if arr.ndim == 1 and cols == 1:
             arr = arr[:, None]
-        full = np.broadcast_to(arr, (rows, cols))
-        vector[start : start + rows * cols] = full.reshape(-1, order="F")
+        vector[self.where[name]] = np.broadcast_to(arr, (rows, cols))
 
     def has(self, name: str) -> bool:
         """Whether ``name`` was allocated."""
-        return name in self.entries
+        return name in self.shapes
 
 
 #: A bound: a constant, or ``(name, index)`` looked up in the problem's numeric bound table.
@@ -87,6 +108,13 @@ class Constraints:
         self.lower.extend([lb] * n)
         self.upper.extend([ub] * n)
         self.size += n
+
+    def equality(self) -> list[bool]:
+        """Which rows are equalities (both bounds the same constant)."""
+        return [
+            isinstance(lo, float) and lo == hi
+            for lo, hi in zip(self.lower, self.upper, strict=True)
+        ]
 
     def bounds(self, table: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Numeric ``(lbg, ubg)`` with named bounds taken from ``table``."""

@@ -35,8 +35,20 @@ from slipplan.robot import RobotParams
 from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane
 from slipplan.terrain import Steps as StepsTerrain
 
-TOP_KEYS = {"name", "description", "robot", "limits", "terrain", "friction", "start", "goal",
-            "steps", "timing", "model", "solver"}  # fmt: skip
+TOP_KEYS = {
+    "name",
+    "description",
+    "robot",
+    "limits",
+    "terrain",
+    "friction",
+    "start",
+    "goal",
+    "steps",
+    "timing",
+    "model",
+    "solver",
+}
 TERRAIN_KEYS = {
     "flat": {"kind", "z_m"},
     "plane": {"kind", "slope_deg", "direction_deg", "z0_m"},
@@ -45,9 +57,16 @@ TERRAIN_KEYS = {
 }
 ROBOT_KEYS = {"model", "mass_kg", "leg_min_m", "leg_max_m", "hip_offset_m", "com_height_m"}
 LIMIT_KEYS = {"length_max_m", "length_back_m", "width_min_m", "width_max_m", "height_max_m"}
-TIMING_KEYS = {"single_support_s", "double_support_s", "knot_dt_s", "free",
-               "single_support_min_s", "single_support_max_s", "double_support_min_s",
-               "double_support_max_s"}  # fmt: skip
+TIMING_KEYS = {
+    "single_support_s",
+    "double_support_s",
+    "knot_dt_s",
+    "free",
+    "single_support_min_s",
+    "single_support_max_s",
+    "double_support_min_s",
+    "double_support_max_s",
+}
 WEIGHT_KEYS = {"goal", "effort", "smoothness", "com_height", "margin"}
 
 
@@ -69,9 +88,17 @@ class _Reader:
             raise self.error(where, f"unknown key; valid keys here: {', '.join(sorted(allowed))}")
         return data
 
-    def number(self, tbl: dict, key: str, prefix: str, default: float | None, *,
-               low: float | None = None, high: float | None = None,
-               low_open: bool = False) -> float | None:  # fmt: skip
+    def number(
+        self,
+        tbl: dict,
+        key: str,
+        prefix: str,
+        default: float | None,
+        *,
+        low: float | None = None,
+        high: float | None = None,
+        low_open: bool = False,
+    ) -> float | None:
         name = f"{prefix}.{key}"
         if key not in tbl:
             return default
@@ -86,8 +113,9 @@ class _Reader:
             lo = "-inf" if low is None else f"{low:g}"
             hi = "inf" if high is None else f"{high:g}"
             bracket = "(" if low_open or low is None else "["
-            raise self.error(name, f"value {value!r} is invalid: expected a finite value in "
-                                   f"{bracket}{lo}, {hi}]")  # fmt: skip
+            raise self.error(
+                name, f"value {value!r} is invalid: expected a finite value in {bracket}{lo}, {hi}]"
+            )
         return value
 
     def integer(self, tbl: dict, key: str, prefix: str, low: int, high: int) -> int | None:
@@ -114,8 +142,9 @@ class _Reader:
             raise self.error(f"{prefix}.{key}", f"value {value!r} is invalid: expected true/false")
         return value
 
-    def vector(self, tbl: dict, key: str, prefix: str, size: int | None,
-               default: Any = None) -> tuple[float, ...] | None:  # fmt: skip
+    def vector(
+        self, tbl: dict, key: str, prefix: str, size: int | None, default: Any = None
+    ) -> tuple[float, ...] | None:
         if key not in tbl:
             return default
         value = tbl[key]
@@ -157,30 +186,53 @@ def load_problem_file(path: Path) -> Problem:
 
     robot, com_height = _robot(r, r.table(data.get("robot", {}), "robot", ROBOT_KEYS))
     lim = r.table(data.get("limits", {}), "limits", LIMIT_KEYS)
-    limits = r.wrap("limits", lambda: StepLimits(
-        **{k: r.number(lim, k, "limits", getattr(StepLimits(), k), low=0.0) for k in LIMIT_KEYS}
-    ))  # fmt: skip
+    limits = r.wrap(
+        "limits",
+        lambda: StepLimits(
+            **{k: r.number(lim, k, "limits", getattr(StepLimits(), k), low=0.0) for k in LIMIT_KEYS}
+        ),
+    )
     terrain, spec = _terrain(r, data.get("terrain", {"kind": "flat"}))
     friction = _friction(r, data.get("friction"))
     start = _start(r, data.get("start", {}), terrain)
     goal = _goal(r, data.get("goal"), start, terrain)
     steps = _steps(r, data.get("steps"))
     tim = r.table(data.get("timing", {}), "timing", TIMING_KEYS)
-    timing = r.wrap("", lambda: Timing(
-        **{k: r.number(tim, k, "timing", getattr(Timing(), k), low=0.0, low_open=True)
-           for k in TIMING_KEYS - {"free"}}, free=r.flag(tim, "free", "timing", False),
-    ))  # fmt: skip
+    timing = r.wrap(
+        "",
+        lambda: Timing(
+            **{
+                k: r.number(tim, k, "timing", getattr(Timing(), k), low=0.0, low_open=True)
+                for k in TIMING_KEYS - {"free"}
+            },
+            free=r.flag(tim, "free", "timing", False),
+        ),
+    )
     mod = r.table(data.get("model", {}), "model", {"friction", "safety_factor"})
-    model = r.wrap("", lambda: FrictionModel(
-        r.choice(mod, "friction", "model", "leg_axis", FRICTION_MODELS),
-        r.number(mod, "safety_factor", "model", 1.05, low=1.0, high=10.0),
-    ))  # fmt: skip
+    model = r.wrap(
+        "",
+        lambda: FrictionModel(
+            r.choice(mod, "friction", "model", "leg_axis", FRICTION_MODELS),
+            r.number(mod, "safety_factor", "model", 1.05, low=1.0, high=10.0),
+        ),
+    )
     solver = _solver(r, data.get("solver", {}))
     return Problem(
-        terrain=terrain, friction=friction, start=start, goal=goal, steps=steps, timing=timing,
-        model=model, solver=solver, robot=robot, limits=limits, com_height_m=com_height,
-        name=name, terrain_spec=spec, source=path.resolve(),
-    )  # fmt: skip
+        terrain=terrain,
+        friction=friction,
+        start=start,
+        goal=goal,
+        steps=steps,
+        timing=timing,
+        model=model,
+        solver=solver,
+        robot=robot,
+        limits=limits,
+        com_height_m=com_height,
+        name=name,
+        terrain_spec=spec,
+        source=path.resolve(),
+    )
 
 
 def _robot(r: _Reader, tbl: dict) -> tuple[RobotParams, float | None]:
@@ -188,8 +240,10 @@ def _robot(r: _Reader, tbl: dict) -> tuple[RobotParams, float | None]:
 
     kind = r.choice(tbl, "model", "robot", "nao", ("nao", "paper"))
     base = default_robot() if kind == "nao" else RobotParams.paper()
-    changes = {k: r.number(tbl, k, "robot", getattr(base, k), low=0.0, low_open=True)
-               for k in ("mass_kg", "leg_min_m", "leg_max_m")}  # fmt: skip
+    changes = {
+        k: r.number(tbl, k, "robot", getattr(base, k), low=0.0, low_open=True)
+        for k in ("mass_kg", "leg_min_m", "leg_max_m")
+    }
     offset = r.vector(tbl, "hip_offset_m", "robot", 3, base.hip_offset_m)
     robot = r.wrap("robot", lambda: RobotParams(**changes, hip_offset_m=offset, name=kind))
     height = r.number(tbl, "com_height_m", "robot", None, low=0.0, low_open=True)
@@ -281,8 +335,11 @@ def _friction(r: _Reader, tbl: Any) -> FrictionMap:
         box = r.vector(item, "box_m", key, 4)
         polygon = item.get("polygon_m")
         if (box is None) == (polygon is None):
-            raise r.error(key, "give exactly one of box_m = [x_min, x_max, y_min, y_max] (m) "
-                               "or polygon_m = [[x, y], ...] (m)")  # fmt: skip
+            raise r.error(
+                key,
+                "give exactly one of box_m = [x_min, x_max, y_min, y_max] (m) "
+                "or polygon_m = [[x, y], ...] (m)",
+            )
         if box is not None:
             patches.append(r.wrap(key, FrictionPatch.rectangle, name, pmu, *box))
         else:
@@ -324,8 +381,11 @@ def _goal(r: _Reader, tbl: Any, start: Stance, terrain: Any) -> Goal:
     position = r.vector(tbl, "position_m", "goal", 2)
     distance = r.number(tbl, "distance_m", "goal", None)
     if (position is None) == (distance is None):
-        raise r.error("goal", "give exactly one of position_m = [x, y] or distance_m (m, along +x "
-                              "from the start feet's midpoint)")  # fmt: skip
+        raise r.error(
+            "goal",
+            "give exactly one of position_m = [x, y] or distance_m (m, along +x "
+            "from the start feet's midpoint)",
+        )
     if distance is not None:
         mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
         mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
@@ -343,26 +403,40 @@ def _steps(r: _Reader, tbl: Any) -> Steps:
     count = r.integer(tbl, "count", "steps", 1, 40)
     maximum = r.integer(tbl, "max", "steps", 1, 40)
     if (count is None) == (maximum is None):
-        raise r.error("steps.count", "give exactly one of count = N or max = N (integer in "
-                                     "[1, 40])")  # fmt: skip
+        raise r.error(
+            "steps.count", "give exactly one of count = N or max = N (integer in [1, 40])"
+        )
     first = r.choice(tbl, "first", "steps", "left", SIDES)
     return Steps(count=count, max_count=maximum, first_side=first)
 
 
 def _solver(r: _Reader, tbl: Any) -> SolverOptions:
-    tbl = r.table(tbl, "solver", {"name", "max_iter", "tol", "maximise_margin",
-                                  "foothold_search_m", "weights"})  # fmt: skip
+    tbl = r.table(
+        tbl,
+        "solver",
+        {"name", "max_iter", "tol", "maximise_margin", "foothold_search_m", "weights"},
+    )
     wt = r.table(tbl.get("weights", {}), "solver.weights", WEIGHT_KEYS)
     base = Weights()
-    weights = Weights(**{k: r.number(wt, k, "solver.weights", getattr(base, k), low=0.0)
-                         for k in WEIGHT_KEYS})  # fmt: skip
+    weights = Weights(
+        **{k: r.number(wt, k, "solver.weights", getattr(base, k), low=0.0) for k in WEIGHT_KEYS}
+    )
     default = SolverOptions()
-    return r.wrap("", lambda: SolverOptions(
-        name=r.choice(tbl, "name", "solver", "ipopt", SOLVERS),
-        max_iter=r.integer(tbl, "max_iter", "solver", 1, 100000) or default.max_iter,
-        tol=r.number(tbl, "tol", "solver", default.tol, low=0.0, high=0.1, low_open=True),
-        weights=weights,
-        maximise_margin=r.flag(tbl, "maximise_margin", "solver", False),
-        foothold_search_m=r.number(tbl, "foothold_search_m", "solver", default.foothold_search_m,
-                                   low=0.0, low_open=True),
-    ))  # fmt: skip
+    return r.wrap(
+        "",
+        lambda: SolverOptions(
+            name=r.choice(tbl, "name", "solver", "ipopt", SOLVERS),
+            max_iter=r.integer(tbl, "max_iter", "solver", 1, 100000) or default.max_iter,
+            tol=r.number(tbl, "tol", "solver", default.tol, low=0.0, high=0.1, low_open=True),
+            weights=weights,
+            maximise_margin=r.flag(tbl, "maximise_margin", "solver", False),
+            foothold_search_m=r.number(
+                tbl,
+                "foothold_search_m",
+                "solver",
+                default.foothold_search_m,
+                low=0.0,
+                low_open=True,
+            ),
+        ),
+    )

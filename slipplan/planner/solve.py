@@ -25,14 +25,20 @@ INFEASIBLE_STATUSES = frozenset({"Infeasible_Problem_Detected", "Local_Infeasibi
 SUCCESS_STATUSES = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 
 
-def solver_options(name: str, max_iter: int, tol: float, warm: bool) -> dict[str, Any]:
-    """The nlpsol options of a solver."""
+def solver_options(
+    name: str, max_iter: int, tol: float, warm: bool, equality: list[bool] | None = None
+) -> dict[str, Any]:
+    """The nlpsol options of a solver (``equality``: fatrop's equality rows)."""
     if name == "fatrop":
+        fatrop: dict[str, Any] = {"print_level": 0, "max_iter": max_iter, "tol": tol}
+        if warm:  # fatrop starts from x0, lam_g0 given by the caller; a small barrier
+            fatrop.update({"mu_init": 1e-5, "bound_push": 1e-8, "bound_frac": 1e-8})
         return {
             "expand": True,
             "print_time": False,
-            "structure_detection": "none",
-            "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": tol},
+            "structure_detection": "auto",
+            "equality": equality,
+            "fatrop": fatrop,
         }
     ipopt: dict[str, Any] = {
         "print_level": 0,
@@ -60,14 +66,14 @@ def solver_options(name: str, max_iter: int, tol: float, warm: bool) -> dict[str
 def get_solver(nlp: Nlp, warm: bool) -> casadi.Function:
     """The cached solver of ``nlp``'s structure for its solver options."""
     opts = nlp.problem.solver
-    key = (opts.name, opts.max_iter, opts.tol, warm and opts.name == "ipopt")
+    key = (opts.name, opts.max_iter, opts.tol, warm)
     solvers = nlp.structure.solvers
     if key not in solvers:
         solvers[key] = casadi.nlpsol(
             "slipplan_" + opts.name,
             opts.name,
             nlp.structure.nlp,
-            solver_options(opts.name, opts.max_iter, opts.tol, key[3]),
+            solver_options(opts.name, opts.max_iter, opts.tol, warm, nlp.structure.g.equality()),
         )
     return solvers[key]
 

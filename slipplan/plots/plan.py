@@ -60,16 +60,28 @@ def top_view(plan: Plan) -> Figure:
             ax.fill(v[:, 0], v[:, 1], color="lightsteelblue", alpha=0.5)
             ax.plot(v[:, 0], v[:, 1], color="steelblue", lw=1)
             inside = v[:-1][np.argmin(np.abs(v[:-1, 1] - feet[:, 1].min()))]
-            ax.annotate(f"{patch.name} (mu {patch.mu:g})", (inside[0], feet[:, 1].min() - 0.03),
-                        fontsize=8, color="steelblue")  # fmt: skip
+            ax.annotate(
+                f"{patch.name} (mu {patch.mu:g})",
+                (inside[0], feet[:, 1].min() - 0.03),
+                fontsize=8,
+                color="steelblue",
+            )
     ax.plot(plan.com_m[:, 0], plan.com_m[:, 1], color="k", lw=1, label="COM")
     for side, marker in (("left", "^"), ("right", "v")):
         sel = np.array([f.side == side for f in plan.footholds])
-        art = ax.scatter(feet[sel, 0], feet[sel, 1], c=mu[sel], cmap="viridis", norm=norm,
-                         marker=marker, s=70, edgecolors="k", label=f"{side} foothold")  # fmt: skip
+        art = ax.scatter(
+            feet[sel, 0],
+            feet[sel, 1],
+            c=mu[sel],
+            cmap="viridis",
+            norm=norm,
+            marker=marker,
+            s=70,
+            edgecolors="k",
+            label=f"{side} foothold",
+        )
     for i, f in enumerate(plan.footholds):
-        ax.annotate(str(i), f.position_m[:2], textcoords="offset points", xytext=(4, 4),
-                    fontsize=7)  # fmt: skip
+        ax.annotate(str(i), f.position_m[:2], textcoords="offset points", xytext=(4, 4), fontsize=7)
     fig.colorbar(art, ax=ax, label="mu under the foot")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

@@ -293,7 +293,9 @@ def trajectory_kinematics(
 
     sole_world = torso[:, None] @ sole_rel
     com = np.einsum("sij,sj->si", torso[:, :3, :3], com_rel) + torso[:, :3, 3]
-    sole_vel = derivative(sole_world[..., :3, 3], times)
+    # One difference pass for the COM and both soles (same stencil).
+    rates = derivative(np.concatenate([com, sole_world[..., :3, 3].reshape(n, 6)], axis=1), times)
+    com_vel, sole_vel = rates[:, :3], rates[:, 3:].reshape(n, 2, 3)
     gap, normal = _gaps(terrain, sole_world[..., :3, 3])
     if given is None:
         speed = np.linalg.norm(sole_vel, axis=-1)
@@ -306,7 +308,7 @@ def trajectory_kinematics(
     return TrajectoryKinematics(
         times_s=times,
         com_m=com,
-        com_vel_mps=derivative(com, times),
+        com_vel_mps=com_vel,
         com_acc_mps2=derivative(com, times, order=2),
         torso_pose=torso,
         sole_pose=sole_world,
@@ -337,14 +339,16 @@ def _place_given(
         starts.append(k)
         anchors.append(current)
     bounds = [*starts, n]
+    inverse = _invert(sole_rel)  # torso pose in each sole's frame, (T, 2, 4, 4)
     worlds = np.empty((n, 4, 4))
     for s, (lo, hi) in enumerate(itertools.pairwise(bounds)):
         if s > 0:  # the new anchor, where it was at the previous sample
-            previous = worlds[lo - 1] @ _invert(sole_rel[lo - 1, anchors[s - 1]])
-            world_anchor = previous @ sole_rel[lo - 1, anchors[s]]
+            world_anchor = (
+                world_anchor @ inverse[lo - 1, anchors[s - 1]] @ sole_rel[lo - 1, anchors[s]]
+            )
         anchor[lo:hi] = anchors[s]
         worlds[lo:hi] = world_anchor
-    return anchor, worlds @ _invert(sole_rel[np.arange(n), anchor])
+    return anchor, worlds @ inverse[np.arange(n), anchor]
 
 
 def _place_inferred(

@@ -38,6 +38,18 @@ def median_ms(fn, repeats: int) -> tuple[float, object]:  # type: ignore[no-unty
     return 1e3 * statistics.median(times), result
 
 
+def median_plan(fn, repeats: int) -> tuple[float, float, object]:  # type: ignore[no-untyped-def]
+    """Median wall time of ``fn()`` (solve + re-check + Plan, ms), median time of the NLP solver
+    call alone (ms), and the last Plan."""
+    walls, solver_s, plan = [], [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        plan = fn()
+        walls.append(time.perf_counter() - start)
+        solver_s.append(plan.timings["solve_s"])
+    return 1e3 * statistics.median(walls), 1e3 * statistics.median(solver_s), plan
+
+
 def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
     problem = load_problem(path)
     problem = dataclasses.replace(problem, solver=dataclasses.replace(problem.solver, name=solver))
@@ -53,7 +65,7 @@ def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
         "knots": nlp.schedule.n_intervals + 1,
     }
     try:
-        cold_ms, first = median_ms(lambda: solve(nlp), repeats)
+        cold_wall, cold_ms, first = median_plan(lambda: solve(nlp), repeats)
     except SlipplanError as exc:
         row["error"] = str(exc)
         return row
@@ -65,13 +77,15 @@ def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
     )
     nlp2 = build_nlp(moved)
     get_solver(nlp2, warm=True)
-    warm_ms, warm = median_ms(lambda: solve(nlp2, warm_start=first), repeats)
+    warm_wall, warm_ms, warm = median_plan(lambda: solve(nlp2, warm_start=first), repeats)
     row.update(
         cold_ms=cold_ms,
-        cold_iter=first.iterations,
-        warm_ms=warm_ms,  # type: ignore[attr-defined]
-        warm_iter=warm.iterations,
-    )  # type: ignore[attr-defined]
+        cold_wall=cold_wall,
+        cold_iter=first.iterations,  # type: ignore[attr-defined]
+        warm_ms=warm_ms,
+        warm_wall=warm_wall,
+        warm_iter=warm.iterations,  # type: ignore[attr-defined]
+    )
     return row
 
 
@@ -85,7 +99,7 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
     n, n_steps = sched.n_intervals, sched.n_steps
     opti = casadi.Opti()
     com, vel = opti.variable(3, n + 1), opti.variable(3, n + 1)
-    w, steps = opti.variable(2, n + 1), opti.variable(3, n_steps)
+    w, steps = opti.variable(2, n), opti.variable(3, n_steps)
     feet = [casadi.MX(par["start_feet"][:, 0]), casadi.MX(par["start_feet"][:, 1])]
     feet += [steps[:, j] for j in range(n_steps)]
     dts = sched.phase_durations(problem.timing) / np.array(sched.phase_knots)
@@ -101,8 +115,9 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
         ]
         for s, fh in stance:
             leg = com[:, k] - feet[fh]
-            a = a + w[s, k] * leg
-            opti.subject_to(w[s, k] >= 0)
+            if k < n:
+                a = a + w[s, k] * leg
+                opti.subject_to(w[s, k] >= 0)
             opti.subject_to(
                 opti.bounded(
                     problem.robot.leg_min_m**2, casadi.sumsqr(leg), problem.robot.leg_max_m**2
@@ -111,9 +126,9 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
             opti.subject_to(leg[2] >= 0)
             opti.subject_to(mu[fh] ** 2 * leg[2] ** 2 - leg[0] ** 2 - leg[1] ** 2 >= 0)
         for s in (0, 1):
-            if sched.knot_foothold[k, s] < 0:
+            if k < n and sched.knot_foothold[k, s] < 0:
                 opti.subject_to(w[s, k] == 0)
-        acc.append(a)
+        acc.append(a if k < n else acc[n - 1])
         if k < n:
             z_feet = sum(feet[fh][2] for _, fh in stance) / len(stance)
             cost += wts[1] * dt[k] * casadi.sumsqr(a) / g0**2
@@ -136,14 +151,18 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
     opti.subject_to(com[:, 0] == par["com0"].ravel())
     opti.subject_to(vel[:, 0] == 0)
     opti.subject_to(vel[:, n] == 0)
-    opti.subject_to(acc[n] == 0)
+    opti.subject_to(acc[n - 1] == 0)
     cost += wts[0] * casadi.sumsqr(com[:2, n] - par["goal"].ravel())
     opti.minimize(cost)
     for sym, name in ((com, "com"), (vel, "vel"), (w, "force"), (steps, "footholds")):
         opti.set_initial(sym, xl.get(nlp.x0, name))
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
+    start = time.perf_counter()
+    opti.solve()
+    first_ms = 1e3 * (time.perf_counter() - start)
     ms, sol = median_ms(opti.solve, repeats)
     return {
+        "first_ms": first_ms,
         "problem": path.stem + " (plain Opti, MX)",
         "solver": "ipopt",
         "cold_ms": ms,
@@ -159,8 +178,11 @@ def main() -> None:
     args = parser.parse_args()
     paths = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
     print(f"casadi {casadi.__version__}; medians of {args.repeats} runs\n")
-    print("| problem | solver | knots | build ms | cold ms | cold iter | warm ms | warm iter |")
-    print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print(
+        "| problem | solver | knots | build ms | cold ms | cold iter | warm ms | warm iter "
+        "| cold / warm ms incl. re-check |"
+    )
+    print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     flat_cold = None
     for solver in args.solvers:
         for path in paths:
@@ -176,14 +198,18 @@ def main() -> None:
             print(
                 f"| {r['problem']} | {solver} | {r['knots']} | {r['build_ms']:.0f} | "
                 f"{r['cold_ms']:.1f} | {r['cold_iter']} | {r['warm_ms']:.1f} | "
-                f"{r['warm_iter']} |"
+                f"{r['warm_iter']} | {r['cold_wall']:.1f} / {r['warm_wall']:.1f} |"
             )
     plain = plain_opti(PROBLEMS / "flat_carpet.toml", max(3, args.repeats // 2))
-    print(f"| {plain['problem']} | ipopt | | | {plain['cold_ms']:.1f} | {plain['cold_iter']} | | |")
+    print(
+        f"| {plain['problem']} | ipopt | | {plain['first_ms']:.0f} (first solve) | "
+        f"{plain['cold_ms']:.1f} | {plain['cold_iter']} | | | |"
+    )
     if flat_cold:
         print(
-            f"\nspeed-up of the cached SX formulation over plain Opti (flat_carpet, IPOPT, "
-            f"cold): {plain['cold_ms'] / flat_cold:.1f}x"
+            f"\nspeed-up of the cached SX formulation over plain Opti (flat_carpet, IPOPT, cold "
+            f"solver call): {plain['cold_ms'] / flat_cold:.1f}x on repeated solves, "
+            f"{plain['first_ms'] / flat_cold:.1f}x against Opti's first solve (which builds)"
         )
 
 

@@ -322,3 +322,24 @@ def test_fatrop_finds_the_ipopt_plan(plans) -> None:
         build_nlp(
             dataclasses.replace(problem, timing=dataclasses.replace(problem.timing, free=True))
         )
+
+
+def test_free_timing_keeps_each_phase_within_its_bounds(plans) -> None:
+    base = plans["flat_wood"]
+    timing = dataclasses.replace(base.problem.timing, free=True)
+    problem = dataclasses.replace(base.problem, timing=timing)
+    p = plan(problem)
+    sched = build_nlp(problem).schedule
+    dt = np.diff(p.times_s)
+    bounds = {
+        "ss": (timing.single_support_min_s, timing.single_support_max_s),
+        "ds": (timing.double_support_min_s, timing.double_support_max_s),
+    }
+    start = 0
+    for kind, count in zip(sched.phase_kinds, sched.phase_knots, strict=True):
+        phase = dt[start : start + count]
+        assert np.allclose(phase, phase[0])  # equal knots inside a phase
+        lo, hi = bounds[kind]
+        assert lo - 1e-9 <= phase.sum() <= hi + 1e-9
+        start += count
+    assert not np.allclose(dt, np.diff(base.times_s))  # the durations did move

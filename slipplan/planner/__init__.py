@@ -98,6 +98,8 @@ def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
         if miss <= problem.goal.tolerance_m:
             return result
         best = result
+    if best is None:  # pragma: no cover - counts is never empty
+        raise PlanInfeasible("none", "boundary", "no step count to try")
     miss = float(np.linalg.norm(best.com_m[-1, :2] - np.asarray(problem.goal.position_m)))
     raise PlanInfeasible(
         best.status,

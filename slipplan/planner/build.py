@@ -120,7 +120,7 @@ def structure_key(problem: Problem, n_steps: int) -> tuple:
 def build_nlp(problem: Problem, n_steps: int | None = None) -> Nlp:
     """The NLP of ``problem`` (``n_steps`` overrides the problem's step count)."""
     start = time.perf_counter()
-    steps = n_steps if n_steps is not None else (problem.steps.count or problem.steps.max_count)
+    steps = int(n_steps or problem.steps.count or problem.steps.max_count or 1)
     key = structure_key(problem, int(steps))
     cached = key in _CACHE
     if not cached:

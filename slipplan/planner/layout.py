@@ -4,6 +4,7 @@ constraint blocks of ``g`` (internal)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi
 import numpy as np
@@ -66,7 +67,7 @@ class Layout:
         """The ``(rows, cols)`` values of ``name`` in a numeric vector."""
         return np.asarray(vector)[self.where[name]]
 
-    def set(self, vector: np.ndarray, name: str, value: np.ndarray | float) -> None:
+    def set(self, vector: np.ndarray, name: str, value: Any) -> None:
         """Write ``value`` (broadcast to ``(rows, cols)``) into ``vector``."""
         rows, cols = self.shapes[name]
         arr = np.asarray(value, dtype=float)

@@ -118,6 +118,11 @@ class _Reader:
             )
         return value
 
+    def num(self, tbl: dict, key: str, prefix: str, default: float, **bounds: Any) -> float:
+        """Like :meth:`number` with a default: always a float."""
+        value = self.number(tbl, key, prefix, default, **bounds)
+        return default if value is None else value
+
     def integer(self, tbl: dict, key: str, prefix: str, low: int, high: int) -> int | None:
         if key not in tbl:
             return None
@@ -144,7 +149,7 @@ class _Reader:
 
     def vector(
         self, tbl: dict, key: str, prefix: str, size: int | None, default: Any = None
-    ) -> tuple[float, ...] | None:
+    ) -> Any:
         if key not in tbl:
             return default
         value = tbl[key]
@@ -189,7 +194,7 @@ def load_problem_file(path: Path) -> Problem:
     limits = r.wrap(
         "limits",
         lambda: StepLimits(
-            **{k: r.number(lim, k, "limits", getattr(StepLimits(), k), low=0.0) for k in LIMIT_KEYS}
+            **{k: r.num(lim, k, "limits", getattr(StepLimits(), k), low=0.0) for k in LIMIT_KEYS}
         ),
     )
     terrain, spec = _terrain(r, data.get("terrain", {"kind": "flat"}))
@@ -202,7 +207,7 @@ def load_problem_file(path: Path) -> Problem:
         "",
         lambda: Timing(
             **{
-                k: r.number(tim, k, "timing", getattr(Timing(), k), low=0.0, low_open=True)
+                k: r.num(tim, k, "timing", getattr(Timing(), k), low=0.0, low_open=True)
                 for k in TIMING_KEYS - {"free"}
             },
             free=r.flag(tim, "free", "timing", False),
@@ -213,7 +218,7 @@ def load_problem_file(path: Path) -> Problem:
         "",
         lambda: FrictionModel(
             r.choice(mod, "friction", "model", "leg_axis", FRICTION_MODELS),
-            r.number(mod, "safety_factor", "model", 1.05, low=1.0, high=10.0),
+            r.num(mod, "safety_factor", "model", 1.05, low=1.0, high=10.0),
         ),
     )
     solver = _solver(r, data.get("solver", {}))
@@ -241,7 +246,7 @@ def _robot(r: _Reader, tbl: dict) -> tuple[RobotParams, float | None]:
     kind = r.choice(tbl, "model", "robot", "nao", ("nao", "paper"))
     base = default_robot() if kind == "nao" else RobotParams.paper()
     changes = {
-        k: r.number(tbl, k, "robot", getattr(base, k), low=0.0, low_open=True)
+        k: r.num(tbl, k, "robot", getattr(base, k), low=0.0, low_open=True)
         for k in ("mass_kg", "leg_min_m", "leg_max_m")
     }
     offset = r.vector(tbl, "hip_offset_m", "robot", 3, base.hip_offset_m)
@@ -392,7 +397,7 @@ def _goal(r: _Reader, tbl: Any, start: Stance, terrain: Any) -> Goal:
         position = (mid_x + distance, mid_y)
     key = "goal.position_m" if distance is None else "goal.distance_m"
     _inside(r, terrain, key, position)  # type: ignore[arg-type]
-    tol = r.number(tbl, "tolerance_m", "goal", 0.01, low=0.0, low_open=True)
+    tol = r.num(tbl, "tolerance_m", "goal", 0.01, low=0.0, low_open=True)
     return r.wrap("goal", lambda: Goal(position, tol))  # type: ignore[arg-type]
 
 
@@ -419,7 +424,7 @@ def _solver(r: _Reader, tbl: Any) -> SolverOptions:
     wt = r.table(tbl.get("weights", {}), "solver.weights", WEIGHT_KEYS)
     base = Weights()
     weights = Weights(
-        **{k: r.number(wt, k, "solver.weights", getattr(base, k), low=0.0) for k in WEIGHT_KEYS}
+        **{k: r.num(wt, k, "solver.weights", getattr(base, k), low=0.0) for k in WEIGHT_KEYS}
     )
     default = SolverOptions()
     return r.wrap(
@@ -427,10 +432,10 @@ def _solver(r: _Reader, tbl: Any) -> SolverOptions:
         lambda: SolverOptions(
             name=r.choice(tbl, "name", "solver", "ipopt", SOLVERS),
             max_iter=r.integer(tbl, "max_iter", "solver", 1, 100000) or default.max_iter,
-            tol=r.number(tbl, "tol", "solver", default.tol, low=0.0, high=0.1, low_open=True),
+            tol=r.num(tbl, "tol", "solver", default.tol, low=0.0, high=0.1, low_open=True),
             weights=weights,
             maximise_margin=r.flag(tbl, "maximise_margin", "solver", False),
-            foothold_search_m=r.number(
+            foothold_search_m=r.num(
                 tbl,
                 "foothold_search_m",
                 "solver",

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from slipplan.errors import DataFileError, ParameterError, ProblemFileError
+from slipplan.errors import DataFileError
+from slipplan.planner.toml_reader import Reader
 from slipplan.problem import (
     FRICTION_MODELS,
     SIDES,
@@ -70,114 +70,9 @@ TIMING_KEYS = {
 WEIGHT_KEYS = {"goal", "effort", "smoothness", "com_height", "margin"}
 
 
-class _Reader:
-    """Typed, range-checked access to one file's tables."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-
-    def error(self, key: str, detail: str) -> ProblemFileError:
-        return ProblemFileError(str(self.path), key, detail)
-
-    def table(self, data: Any, key: str, allowed: set[str]) -> dict[str, Any]:
-        if not isinstance(data, dict):
-            raise self.error(key, f"value {data!r} is invalid: expected a table")
-        unknown = sorted(set(data) - allowed)
-        if unknown:
-            where = f"{key}.{unknown[0]}" if key else unknown[0]
-            raise self.error(where, f"unknown key; valid keys here: {', '.join(sorted(allowed))}")
-        return data
-
-    def number(
-        self,
-        tbl: dict,
-        key: str,
-        prefix: str,
-        default: float | None,
-        *,
-        low: float | None = None,
-        high: float | None = None,
-        low_open: bool = False,
-    ) -> float | None:
-        name = f"{prefix}.{key}"
-        if key not in tbl:
-            return default
-        value = tbl[key]
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.error(name, f"value {value!r} is invalid: expected a number")
-        value = float(value)
-        ok = math.isfinite(value)
-        ok = ok and (low is None or (value > low if low_open else value >= low))
-        ok = ok and (high is None or value <= high)
-        if not ok:
-            lo = "-inf" if low is None else f"{low:g}"
-            hi = "inf" if high is None else f"{high:g}"
-            bracket = "(" if low_open or low is None else "["
-            raise self.error(
-                name, f"value {value!r} is invalid: expected a finite value in {bracket}{lo}, {hi}]"
-            )
-        return value
-
-    def num(self, tbl: dict, key: str, prefix: str, default: float, **bounds: Any) -> float:
-        """Like :meth:`number` with a default: always a float."""
-        value = self.number(tbl, key, prefix, default, **bounds)
-        return default if value is None else value
-
-    def integer(self, tbl: dict, key: str, prefix: str, low: int, high: int) -> int | None:
-        if key not in tbl:
-            return None
-        value = tbl[key]
-        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-            raise self.error(
-                f"{prefix}.{key}",
-                f"value {value!r} is invalid: expected an integer in [{low}, {high}]",
-            )
-        return value
-
-    def choice(self, tbl: dict, key: str, prefix: str, default: str, options: tuple) -> str:
-        value = tbl.get(key, default)
-        if value not in options:
-            valid = " or ".join(repr(o) for o in options)
-            raise self.error(f"{prefix}.{key}", f"value {value!r} is invalid: expected {valid}")
-        return value
-
-    def flag(self, tbl: dict, key: str, prefix: str, default: bool) -> bool:
-        value = tbl.get(key, default)
-        if not isinstance(value, bool):
-            raise self.error(f"{prefix}.{key}", f"value {value!r} is invalid: expected true/false")
-        return value
-
-    def vector(
-        self, tbl: dict, key: str, prefix: str, size: int | None, default: Any = None
-    ) -> Any:
-        if key not in tbl:
-            return default
-        value = tbl[key]
-        ok = (
-            isinstance(value, list)
-            and (size is None or len(value) == size)
-            and all(
-                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                for v in value
-            )
-        )
-        if not ok or (size is None and not value):
-            want = f"{size} numbers" if size else "a non-empty list of numbers"
-            raise self.error(f"{prefix}.{key}", f"value {value!r} is invalid: expected {want}")
-        return tuple(float(v) for v in value)
-
-    def wrap(self, prefix: str, build: Callable[..., Any], *args: Any) -> Any:
-        """Run ``build(*args)``, turning its ParameterError into a ProblemFileError."""
-        try:
-            return build(*args)
-        except ParameterError as exc:
-            key = exc.name if "." in exc.name or not prefix else f"{prefix}.{exc.name}"
-            raise self.error(key, f"value {exc.value!r} is invalid: expected {exc.valid}") from exc
-
-
 def load_problem_file(path: Path) -> Problem:
     """Read and validate ``path`` (see :func:`slipplan.problem.load_problem`)."""
-    r = _Reader(path)
+    r = Reader(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
@@ -240,7 +135,7 @@ def load_problem_file(path: Path) -> Problem:
     )
 
 
-def _robot(r: _Reader, tbl: dict) -> tuple[RobotParams, float | None]:
+def _robot(r: Reader, tbl: dict) -> tuple[RobotParams, float | None]:
     from slipplan.problem import default_robot
 
     kind = r.choice(tbl, "model", "robot", "nao", ("nao", "paper"))
@@ -255,7 +150,7 @@ def _robot(r: _Reader, tbl: dict) -> tuple[RobotParams, float | None]:
     return robot, height
 
 
-def _terrain(r: _Reader, tbl: Any) -> tuple[Any, TerrainSpec]:
+def _terrain(r: Reader, tbl: Any) -> tuple[Any, TerrainSpec]:
     if not isinstance(tbl, dict):
         raise r.error("terrain", f"value {tbl!r} is invalid: expected a table")
     kind = r.choice(tbl, "kind", "terrain", "flat", tuple(TERRAIN_KEYS))
@@ -319,7 +214,7 @@ def _terrain(r: _Reader, tbl: Any) -> tuple[Any, TerrainSpec]:
     return terrain, TerrainSpec(kind, tuple(params.items()))
 
 
-def _friction(r: _Reader, tbl: Any) -> FrictionMap:
+def _friction(r: Reader, tbl: Any) -> FrictionMap:
     if tbl is None:
         raise r.error("friction.mu", "required: the default coefficient of friction (> 0)")
     tbl = r.table(tbl, "friction", {"mu", "patches"})
@@ -352,7 +247,7 @@ def _friction(r: _Reader, tbl: Any) -> FrictionMap:
     return r.wrap("friction", lambda: FrictionMap(mu, tuple(patches)))
 
 
-def _inside(r: _Reader, terrain: Any, key: str, xy: tuple[float, ...]) -> None:
+def _inside(r: Reader, terrain: Any, key: str, xy: tuple[float, ...]) -> None:
     x_min, x_max, y_min, y_max = terrain.bounds()
     if not (x_min <= xy[0] <= x_max and y_min <= xy[1] <= y_max):
         raise r.error(
@@ -362,7 +257,7 @@ def _inside(r: _Reader, terrain: Any, key: str, xy: tuple[float, ...]) -> None:
         )
 
 
-def _start(r: _Reader, tbl: dict, terrain: Any) -> Stance:
+def _start(r: Reader, tbl: dict, terrain: Any) -> Stance:
     tbl = r.table(tbl, "start", {"left_m", "right_m", "com_m"})
     default = Stance()
     left = r.vector(tbl, "left_m", "start", 2, default.left_m)
@@ -379,7 +274,7 @@ def _start(r: _Reader, tbl: dict, terrain: Any) -> Stance:
     return Stance(left, right, com)  # type: ignore[arg-type]
 
 
-def _goal(r: _Reader, tbl: Any, start: Stance, terrain: Any) -> Goal:
+def _goal(r: Reader, tbl: Any, start: Stance, terrain: Any) -> Goal:
     if tbl is None:
         raise r.error("goal", "required: position_m = [x, y] or distance_m (m)")
     tbl = r.table(tbl, "goal", {"position_m", "distance_m", "tolerance_m"})
@@ -401,7 +296,7 @@ def _goal(r: _Reader, tbl: Any, start: Stance, terrain: Any) -> Goal:
     return r.wrap("goal", lambda: Goal(position, tol))  # type: ignore[arg-type]
 
 
-def _steps(r: _Reader, tbl: Any) -> Steps:
+def _steps(r: Reader, tbl: Any) -> Steps:
     if tbl is None:
         raise r.error("steps", "required: count = N or max = N (integer in [1, 40])")
     tbl = r.table(tbl, "steps", {"count", "max", "first"})
@@ -415,7 +310,7 @@ def _steps(r: _Reader, tbl: Any) -> Steps:
     return Steps(count=count, max_count=maximum, first_side=first)
 
 
-def _solver(r: _Reader, tbl: Any) -> SolverOptions:
+def _solver(r: Reader, tbl: Any) -> SolverOptions:
     tbl = r.table(
         tbl,
         "solver",

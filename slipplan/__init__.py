@@ -1,5 +1,21 @@
-"""slipplan: friction-aware gait planning for the NAO humanoid robot."""
+"""slipplan: friction-aware gait planning for the NAO humanoid robot.
 
+The verbs, in the order of the pipeline (SI units throughout: m, s, rad, N, kg; world frame x
+forward, y left, z up, gravity along -z):
+
+* the paper's model: :func:`classify_contact` (eq. 1-6), :func:`check_stance` (eq. 7-15),
+  :func:`region_map` and :func:`critical_mu` (Algorithm 1, Figure 6), :func:`max_safe_step`;
+* planning: :func:`load_problem` -> :class:`Problem` -> :func:`plan` -> :class:`Plan`;
+* joints: :func:`targets_from_plan` -> :class:`GaitTargets` -> :func:`to_joints` ->
+  :class:`JointTrajectory` (NAOqi joint names, rad);
+* verification from the joint angles alone: :func:`verify` -> :class:`VerificationReport`;
+* all of it at once: :func:`run` -> :class:`RunResult`; many at once: :func:`run_batch`.
+
+placo is imported only when :func:`to_joints` runs; pinocchio only when a NAO model is loaded.
+"""
+
+from slipplan.batch import BatchSummary, Job, expand_sweep, run_batch
+from slipplan.contact import ContactClassification, ContactState, classify_contact
 from slipplan.errors import (
     DataFileError,
     IKFailed,
@@ -11,20 +27,68 @@ from slipplan.errors import (
     SlipplanError,
     SolverFailed,
 )
+from slipplan.ik import to_joints
+from slipplan.oscillator import OscillatorResult, simulate_oscillator
+from slipplan.pipeline import RunResult, run
+from slipplan.plan import Foothold, Plan
+from slipplan.planner import plan
+from slipplan.problem import Problem, load_problem
+from slipplan.regions import CriticalMu, Region, RegionMap, critical_mu, region_map
 from slipplan.robot import RobotParams
+from slipplan.robots import load_nao, nao_urdf_path
+from slipplan.safestep import SURFACES, SafeStep, max_safe_step, surface_table
+from slipplan.stance import StanceCheck, check_stance
+from slipplan.targets import GaitTargets, targets_from_plan
+from slipplan.trajectory import JointTrajectory
+from slipplan.verify import VerificationReport, verify
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "SURFACES",
+    "BatchSummary",
+    "ContactClassification",
+    "ContactState",
+    "CriticalMu",
     "DataFileError",
+    "Foothold",
+    "GaitTargets",
     "IKFailed",
+    "Job",
+    "JointTrajectory",
     "NoSafeStep",
+    "OscillatorResult",
     "OutputExists",
     "ParameterError",
+    "Plan",
     "PlanInfeasible",
+    "Problem",
     "ProblemFileError",
+    "Region",
+    "RegionMap",
     "RobotParams",
+    "RunResult",
+    "SafeStep",
     "SlipplanError",
     "SolverFailed",
+    "StanceCheck",
+    "VerificationReport",
     "__version__",
+    "check_stance",
+    "classify_contact",
+    "critical_mu",
+    "expand_sweep",
+    "load_nao",
+    "load_problem",
+    "max_safe_step",
+    "nao_urdf_path",
+    "plan",
+    "region_map",
+    "run",
+    "run_batch",
+    "simulate_oscillator",
+    "surface_table",
+    "targets_from_plan",
+    "to_joints",
+    "verify",
 ]

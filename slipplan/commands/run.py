@@ -1,0 +1,63 @@
+"""``slipplan run``: plan, map to NAO joints, verify from the joint angles, write everything."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+NAME = "run"
+HELP = "the whole job: plan a problem, map it to NAO joints, verify them, write the outputs"
+
+_EPILOG = """\
+PROBLEM is a TOML problem file (see the README, "Planning: problem files"); without it the
+built-in default runs: a few steps on level wood (mu 0.5). The outputs go into OUT: plan.json
+and the plan's figures, joints.csv (time s, then one column per NAOqi joint, rad),
+joints_naoqi.json (ALMotion.angleInterpolation names / angleLists / timeLists),
+verification.json and verification.png (the verdict and margins, checked from the joint angles
+alone) and summary.txt. An OUT that already holds any of them is refused unless --force.
+Progress goes to stderr, one line per stage with its time.
+
+Exit status: 0 planned and verified; 1 the joints slip somewhere (outputs kept for inspection);
+2 bad input, an infeasible problem, a solver failure or an IK failure (one line: the reason;
+the outputs of the stages that finished are kept).
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``slipplan run``."""
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = _EPILOG
+    parser.add_argument("problem", metavar="PROBLEM", nargs="?", help="problem file (.toml)")
+    parser.add_argument(
+        "-o", "--out", metavar="OUT", default="slipplan-out", help="output folder (slipplan-out)"
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite outputs in OUT")
+    parser.add_argument(
+        "--rate-hz", type=float, default=100.0, help="joint trajectory rate (Hz, default 100)"
+    )
+    parser.add_argument(
+        "--clearance-mm", type=float, default=20.0,
+        help="swing-foot clearance over the terrain (mm, default 20)",
+    )  # fmt: skip
+    parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``slipplan run``."""
+    from slipplan.pipeline import run as run_pipeline
+
+    def progress(stage: str, seconds: float) -> None:
+        if not args.quiet:
+            print(f"slipplan run: {stage:<8} {seconds:8.3f} s", file=sys.stderr)
+
+    result = run_pipeline(
+        args.problem,
+        args.out,
+        force=args.force,
+        rate_hz=args.rate_hz,
+        clearance_m=args.clearance_mm * 1e-3,
+        progress=progress,
+    )
+    print(result.summary(), end="")
+    print(f"outputs: {args.out}/")
+    return 0 if result.verified else 1

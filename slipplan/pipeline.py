@@ -1,0 +1,242 @@
+"""The whole job: problem -> plan -> NAO joint trajectory -> verified outputs.
+
+:func:`run` chains the planner (:func:`slipplan.planner.plan`), the gait targets
+(:func:`slipplan.targets.targets_from_plan`), the whole-body inverse kinematics
+(:func:`slipplan.ik.to_joints`) and the verification from the joint angles alone
+(:func:`slipplan.verify.verify`), and writes every output into one folder:
+
+=====================  ==========================================================
+``plan.json``          the plan (COM, footholds, forces, margins, solver record)
+``side.png`` ...       the plan's figures (side view, top view, utilisation)
+``joints.csv``         time (s), then one column per NAOqi joint (rad), contacts
+``joints_naoqi.json``  ``ALMotion.angleInterpolation`` names / angleLists / timeLists
+``verification.json``  per-sample, per-contact verification figures and the verdict
+``verification.png``   friction utilisation and angle margin over time, from the joints
+``summary.txt``        a short text summary of every stage
+=====================  ==========================================================
+
+An output folder that already holds any of these files is refused unless ``force`` is set, so
+nothing a user wrote is overwritten silently. When a stage fails, the outputs of the stages
+before it stay in the folder for inspection and the stage's error is raised.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from slipplan.errors import OutputExists, ParameterError
+from slipplan.plan import Plan
+from slipplan.problem import Problem, load_problem
+from slipplan.targets import GaitTargets
+from slipplan.trajectory import JointTrajectory
+from slipplan.verify import VerificationReport
+
+__all__ = ["OUTPUT_FILES", "RunResult", "default_problem", "default_problem_path", "run"]
+
+#: The files :func:`run` writes (the plan's figures are listed by :func:`_plan_figures`).
+OUTPUT_FILES = (
+    "plan.json",
+    "side.png",
+    "top.png",
+    "utilisation.png",
+    "joints.csv",
+    "joints_naoqi.json",
+    "verification.json",
+    "verification.png",
+    "summary.txt",
+)
+
+#: ``progress(stage, seconds)`` is called after each stage with its wall time (s).
+Progress = Callable[[str, float], None]
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """Everything one run produced.
+
+    Attributes:
+        problem: The problem that was solved.
+        plan: The re-checked plan.
+        targets: COM, sole and trunk targets sampled for the IK.
+        trajectory: NAO joint trajectory (NAOqi names, rad).
+        report: Verification of the trajectory from its joint angles alone.
+        outputs: Output name -> path.
+        timings_s: Stage -> wall time (s): ``plan``, ``targets``, ``ik``, ``verify``, ``write``.
+    """
+
+    problem: Problem
+    plan: Plan
+    targets: GaitTargets
+    trajectory: JointTrajectory
+    report: VerificationReport
+    outputs: dict[str, Path] = field(default_factory=dict)
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def verified(self) -> bool:
+        """No foot slips at any sample of the joint trajectory."""
+        return self.report.verified
+
+    @property
+    def status(self) -> str:
+        """``"verified"`` or ``"slipped"``."""
+        return "verified" if self.verified else "slipped"
+
+    def summary(self) -> str:
+        """A few lines of text: the problem, each stage and the verdict."""
+        plan = self.plan
+        steps = plan.step_lengths_m()
+        longest = float(steps.max()) if steps.size else 0.0
+        ik_error = max(float(err.max()) for err in self.trajectory.tracking_errors.values())
+        lines = [
+            f"problem: {self.problem.name}"
+            + (f" ({self.problem.source})" if self.problem.source else ""),
+            f"plan: {plan.status}, {plan.iterations} iterations, {len(steps)} steps "
+            f"(longest {longest * 1e3:.1f} mm), {plan.duration_s:.2f} s, "
+            f"planned max utilisation {plan.max_utilisation:.3f}",
+            f"joints: {self.trajectory.n_samples} samples of {len(self.trajectory.joint_names)} "
+            f"NAOqi joints, largest IK tracking error {ik_error:.2e} (m or rad)",
+            self.report.summary(),
+            "timings: " + ", ".join(f"{k} {v:.3f} s" for k, v in self.timings_s.items()),
+        ]
+        return "\n".join(lines) + "\n"
+
+
+def default_problem_path() -> Path:
+    """The built-in default problem: a few steps on level wood (mu 0.5)."""
+    return Path(str(resources.files("slipplan") / "data" / "default_wood.toml"))
+
+
+def default_problem() -> Problem:
+    """Load :func:`default_problem_path`."""
+    return load_problem(default_problem_path())
+
+
+def run(
+    problem: Problem | str | Path | None,
+    out_dir: str | Path,
+    *,
+    force: bool = False,
+    rate_hz: float = 100.0,
+    clearance_m: float = 0.02,
+    progress: Progress | None = None,
+    warm_start: Plan | None = None,
+) -> RunResult:
+    """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
+
+    Args:
+        problem: A :class:`~slipplan.problem.Problem`, a TOML problem file, or ``None`` for
+            the built-in default (:func:`default_problem_path`).
+        out_dir: Output folder (created if needed).
+        force: Overwrite outputs that already exist in ``out_dir``.
+        rate_hz: Sampling rate of the joint trajectory (Hz).
+        clearance_m: Swing-foot clearance over the terrain (m).
+        progress: Called as ``progress(stage, seconds)`` after each stage.
+        warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
+
+    Returns:
+        A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
+
+    Raises:
+        OutputExists: ``out_dir`` holds an output file and ``force`` is not set.
+        ProblemFileError: The problem file is bad.
+        PlanInfeasible, SolverFailed: No plan (nothing but the folder is written).
+        IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
+    """
+    from slipplan.ik import to_joints
+    from slipplan.planner import plan as make_plan
+    from slipplan.targets import targets_from_plan
+    from slipplan.verify import verify
+
+    out = _prepare_folder(Path(out_dir), force)
+    if problem is None:
+        problem = default_problem()
+    elif not isinstance(problem, Problem):
+        problem = load_problem(problem)
+    timings: dict[str, float] = {}
+    outputs: dict[str, Path] = {}
+
+    def stage(name: str, started: float) -> None:
+        timings[name] = time.perf_counter() - started
+        if progress is not None:
+            progress(name, timings[name])
+
+    t = time.perf_counter()
+    planned = make_plan(problem, warm_start=warm_start)
+    stage("plan", t)
+    outputs.update(_write_plan(planned, out))
+
+    t = time.perf_counter()
+    targets = targets_from_plan(
+        planned, rate_hz=rate_hz, terrain=problem.terrain, clearance_m=clearance_m
+    )
+    stage("targets", t)
+
+    t = time.perf_counter()
+    trajectory = to_joints(targets)
+    stage("ik", t)
+    outputs["joints.csv"] = trajectory.to_csv(out / "joints.csv", force=True)
+    outputs["joints_naoqi.json"] = trajectory.to_naoqi_json(out / "joints_naoqi.json", force=True)
+
+    t = time.perf_counter()
+    anchor = _first_anchor(planned)
+    report = verify(
+        trajectory,
+        (problem.terrain, problem.friction),
+        anchor_xy_m=anchor[:2],
+    )
+    stage("verify", t)
+
+    t = time.perf_counter()
+    outputs["verification.json"] = report.to_json(out / "verification.json", force=True)
+    figure = report.plot()
+    figure.savefig(out / "verification.png", dpi=120)
+    outputs["verification.png"] = out / "verification.png"
+    stage("write", t)
+
+    result = RunResult(problem, planned, targets, trajectory, report, outputs, timings)
+    summary = out / "summary.txt"
+    summary.write_text(result.summary(), encoding="utf-8")
+    outputs["summary.txt"] = summary
+    return result
+
+
+def _prepare_folder(out: Path, force: bool) -> Path:
+    if out.exists() and not out.is_dir():
+        raise ParameterError("out_dir", str(out), "a folder (it exists as a file)")
+    if not force:
+        for name in OUTPUT_FILES:
+            if (out / name).exists():
+                raise OutputExists(str(out / name))
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
+    from slipplan.plots.plan import all_figures
+
+    written = {"plan.json": planned.to_json(out / "plan.json")}
+    for stem, figure in all_figures(planned).items():
+        path = out / f"{stem}.png"
+        figure.savefig(path, dpi=120)
+        written[path.name] = path
+    return written
+
+
+def _first_anchor(planned: Plan) -> Any:
+    """World position of the sole :func:`slipplan.verify.verify` anchors first.
+
+    The verifier anchors the left sole when it is in contact at the first sample, else the
+    right one; the plan starts in double support, so it is the left start foothold.
+    """
+    first = planned.times_s[0]
+    for side in ("left", "right"):
+        for foothold in planned.footholds:
+            if foothold.side == side and foothold.t_start_s <= first <= foothold.t_end_s:
+                return foothold.position_m
+    raise ParameterError("plan.footholds", "no foothold at the start", "a stance at t = 0")

@@ -230,7 +230,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
             outcome = Outcome.VERIFIED
         elif result.status == "slipped":
             outcome = Outcome.SLIPPED
-            reason = str(getattr(result, "reason", "") or "the verification found a slip")
+            reason = _slip_reason(result)
         else:
             outcome, reason = Outcome.FAILED, f"unexpected status {result.status!r}"
     except PlanInfeasible as exc:
@@ -255,6 +255,15 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     }
     write_atomic(job_dir / _DONE, json.dumps(marker, indent=2) + "\n")
     return record
+
+
+def _slip_reason(result: Any) -> str:
+    """Why a run slipped: its ``reason``, else the verdict and worst-margin lines of its report."""
+    reason = str(getattr(result, "reason", "") or "")
+    summary = getattr(getattr(result, "report", None), "summary", None)
+    if not reason and callable(summary):
+        reason = "; ".join(str(summary()).splitlines()[:2])
+    return reason or "the verification found a slip"
 
 
 def _relative(path: Path, base: Path) -> str:

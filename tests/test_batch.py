@@ -64,6 +64,8 @@ def standing_job(problem: Path, out_dir: Path, *, force: bool = False, progress:
     out_dir.mkdir(parents=True, exist_ok=force)
     result = out_dir / "result.json"
     result.write_text(json.dumps({"ratio": f_t / f_n, "mu": mu}))
+    if callable(progress):
+        progress("plan", time.perf_counter() - start)
     if f_t / f_n >= mu:
         raise PlanInfeasible("precheck", "friction_cone", f"tan(slope)={f_t / f_n:.3f} >= mu")
     push = float(data.get("push_mps2", 0.0))  # along the downhill direction, worst case
@@ -217,6 +219,7 @@ def test_two_jobs_one_folder_each_and_a_summary(tmp_path: Path) -> None:
         "pushed": "slipped",
     }
     assert float(table["wood"]["wall_s"]) > 0 and table["wood"]["plan_s"] != ""
+    assert table["ice"]["plan_s"] != "" and table["ice"]["verify_s"] == ""  # failed after plan
     md = (out / "summary.md").read_text()
     assert "| wood | solved-verified |" in md and "| ice | infeasible |" in md
     lines = stream.getvalue().splitlines()  # not a terminal: one line per finished job

@@ -13,6 +13,7 @@ import traceback
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from functools import partial
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -223,7 +224,9 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
 
             job_fn = pipeline_run
         problem = job.load() if job.overrides else job.problem_path
-        result = job_fn(problem, job_dir, force=force, progress=None)
+        # progress(stage, seconds) is called in this process: it keeps the stage times of a
+        # job that fails half-way, for the summary
+        result = job_fn(problem, job_dir, force=force, progress=partial(_stage_time, timings))
         timings = {str(k): float(v) for k, v in dict(result.timings_s).items()}
         outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
         if result.verified:
@@ -255,6 +258,10 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     }
     write_atomic(job_dir / _DONE, json.dumps(marker, indent=2) + "\n")
     return record
+
+
+def _stage_time(timings: dict[str, float], stage: str, seconds: float) -> None:
+    timings[str(stage)] = float(seconds)
 
 
 def _slip_reason(result: Any) -> str:

@@ -83,6 +83,10 @@ class Plan:
         timings: ``build_s``, ``solve_s``, ``recheck_s`` (s).
         residuals: Largest violation per constraint block at the solution.
         objective: Objective value.
+        goal_error_m: Horizontal distance of the final COM from the goal (m). With an exact
+            step count the plan may stop short of the goal; :attr:`goal_reached` says whether it
+            is within the goal's tolerance.
+        goal_tolerance_m: The goal's tolerance (m).
         problem: The problem (``None`` for a plan read from JSON whose file is gone).
         solver_state: Raw solution for warm starts (``None`` after JSON).
     """
@@ -99,6 +103,8 @@ class Plan:
     timings: dict[str, float]
     residuals: dict[str, float]
     objective: float = math.nan
+    goal_error_m: float = math.nan
+    goal_tolerance_m: float = math.nan
     problem: Problem | None = field(default=None, compare=False, repr=False)
     solver_state: SolverState | None = field(default=None, compare=False, repr=False)
 
@@ -106,6 +112,11 @@ class Plan:
     def duration_s(self) -> float:
         """Total duration (s)."""
         return float(self.times_s[-1])
+
+    @property
+    def goal_reached(self) -> bool:
+        """Whether the final COM is within the goal's tolerance (False when unknown)."""
+        return bool(self.goal_error_m <= self.goal_tolerance_m)
 
     @property
     def max_utilisation(self) -> float:
@@ -177,6 +188,9 @@ class Plan:
             "timings": self.timings,
             "residuals": self.residuals,
             "objective": self.objective,
+            "goal_error": self.goal_error_m,
+            "goal_tolerance": self.goal_tolerance_m,
+            "goal_reached": self.goal_reached,
         }
 
     def to_json(self, path: str | Path) -> Path:
@@ -251,5 +265,7 @@ class Plan:
             timings={k: float(v) for k, v in data["timings"].items()},
             residuals={k: float(v) for k, v in data["residuals"].items()},
             objective=float(data.get("objective", math.nan)),
+            goal_error_m=float(data.get("goal_error", math.nan)),
+            goal_tolerance_m=float(data.get("goal_tolerance", math.nan)),
             problem=problem,
         )

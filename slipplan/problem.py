@@ -21,6 +21,9 @@ from slipplan.terrain import FrictionMap, Terrain
 SIDES = ("left", "right")
 FRICTION_MODELS = ("leg_axis", "cone")
 SOLVERS = ("ipopt", "fatrop")
+#: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
+#: height when the problem gives none.
+NOMINAL_LEG_FRACTION = 0.9
 
 
 def _positive(name: str, value: float) -> float:
@@ -54,8 +57,8 @@ class Stance:
             nominal height".
     """
 
-    left_m: tuple[float, float] = (0.0, 0.03)
-    right_m: tuple[float, float] = (0.0, -0.03)
+    left_m: tuple[float, float] = (0.0, 0.05)
+    right_m: tuple[float, float] = (0.0, -0.05)
     com_m: tuple[float, float, float] | None = None
 
 
@@ -104,6 +107,11 @@ class Steps:
 class Timing:
     """Phase durations and the knot spacing.
 
+    The defaults suit NAO: with a single support of 0.6 s a swing of two 8 cm steps (16 cm) keeps
+    the swing leg's hip and ankle pitch joints at their velocity limits (6.4 rad/s) for a few
+    samples at most, so the whole-body IK still tracks the COM and soles; at 0.3 s they
+    saturate for a third of the swing and the COM cannot be tracked.
+
     Attributes:
         single_support_s: Duration of each single-support phase (s).
         double_support_s: Duration of each double-support phase, the first and last included (s).
@@ -113,14 +121,14 @@ class Timing:
         double_support_min_s / double_support_max_s: Bounds of a free double support (s).
     """
 
-    single_support_s: float = 0.3
-    double_support_s: float = 0.1
+    single_support_s: float = 0.7
+    double_support_s: float = 0.2
     knot_dt_s: float = 0.02
     free: bool = False
-    single_support_min_s: float = 0.15
-    single_support_max_s: float = 0.6
-    double_support_min_s: float = 0.05
-    double_support_max_s: float = 0.3
+    single_support_min_s: float = 0.3
+    single_support_max_s: float = 1.0
+    double_support_min_s: float = 0.1
+    double_support_max_s: float = 0.4
 
     def __post_init__(self) -> None:
         for name in ("single_support_s", "double_support_s", "knot_dt_s"):
@@ -209,6 +217,10 @@ class SolverOptions:
 class StepLimits:
     """Kinematic limits of a step, relative to the stance foot (m).
 
+    The defaults are NAO's (:meth:`nao`): NAOqi's largest forward step (MaxStepX = 8 cm), a short
+    step back, and feet (88 mm wide, hips 100 mm apart) 9 to 14 cm apart between sole frames so
+    that they never overlap. :meth:`paper` gives the looser limits used with the paper's model.
+
     Attributes:
         length_max_m: Largest forward distance of the new foot ahead of the stance foot.
         length_back_m: Largest distance of the new foot behind the stance foot.
@@ -216,11 +228,11 @@ class StepLimits:
         height_max_m: Largest height difference between the feet.
     """
 
-    length_max_m: float = 0.14
-    length_back_m: float = 0.05
-    width_min_m: float = 0.04
-    width_max_m: float = 0.12
-    height_max_m: float = 0.05
+    length_max_m: float = 0.08
+    length_back_m: float = 0.04
+    width_min_m: float = 0.09
+    width_max_m: float = 0.14
+    height_max_m: float = 0.04
 
     def __post_init__(self) -> None:
         for name in ("length_max_m", "length_back_m", "width_min_m", "width_max_m"):
@@ -228,6 +240,27 @@ class StepLimits:
         _positive("limits.height_max_m", self.height_max_m)
         if self.width_min_m >= self.width_max_m:
             raise ParameterError("limits.width_min_m", self.width_min_m, "< limits.width_max_m")
+
+    @classmethod
+    def nao(cls) -> StepLimits:
+        """NAO's limits (the defaults)."""
+        return cls()
+
+    @classmethod
+    def paper(cls) -> StepLimits:
+        """Looser limits for the paper's point-mass model (no feet to collide)."""
+        return cls(
+            length_max_m=0.14,
+            length_back_m=0.05,
+            width_min_m=0.04,
+            width_max_m=0.12,
+            height_max_m=0.05,
+        )
+
+    @classmethod
+    def for_robot(cls, model: str) -> StepLimits:
+        """The default limits of robot model ``"nao"`` or ``"paper"``."""
+        return cls.paper() if model == "paper" else cls.nao()
 
 
 def default_robot() -> RobotParams:
@@ -253,7 +286,7 @@ class Problem:
         robot: Robot parameters (mass, leg range, hip offsets).
         limits: Kinematic step limits.
         com_height_m: Nominal COM height above the mean height of the stance feet (m); ``None``
-            = the hips' height ``-hip_offset_z`` plus 85 % of the longest leg.
+            = the geometry's: ``-hip_offset_z + ankle_height_m + 0.9 * leg_max_m``.
         terrain_spec: The terrain as written in the file.
         source: The problem file, when loaded from one.
     """
@@ -278,7 +311,10 @@ class Problem:
         """The nominal COM height above the stance feet (m)."""
         if self.com_height_m is not None:
             return float(self.com_height_m)
-        return -self.robot.hip_offset_m[2] + 0.85 * self.robot.leg_max_m
+        robot = self.robot
+        return (
+            -robot.hip_offset_m[2] + robot.ankle_height_m + NOMINAL_LEG_FRACTION * robot.leg_max_m
+        )
 
 
 def load_problem(path: str | Path) -> Problem:

@@ -1,9 +1,10 @@
 """Swing-foot trajectories and the rotation and spline maths the gait targets need.
 
 A swing goes from one sole pose to the next in three quintic phases (zero velocity and
-acceleration at every phase boundary): a vertical lift-off to a travel height, a straight
-travel at that height, and a vertical touch-down. The travel height keeps a disc around the
-sole a clearance above the terrain along the whole path, so the foot cannot scuff the ground.
+acceleration at every phase boundary): a vertical lift-off, a straight travel parallel to the
+line between the two footholds (so on a slope the foot follows the slope), and a vertical
+touch-down. The lift keeps a disc around the sole a clearance above the terrain along the
+whole path, so the foot cannot scuff the ground.
 Units: m, rad; rotations are 3x3 matrices, poses 4x4 homogeneous transforms.
 """
 
@@ -62,10 +63,12 @@ def swing_poses(
 ) -> NDArray:
     """Sole poses (n, 4, 4) of one swing at ``phase`` in [0, 1] between two sole poses.
 
-    Lift vertically from ``start`` to the travel height over the first ``vertical_fraction`` of
-    the swing, travel straight at that height, then come down vertically onto ``end``. The
-    travel height keeps a disc of ``radius_m`` around the sole ``clearance_m`` above
-    ``height(x, y)`` along the path. The rotation blends geodesically during the travel.
+    Lift vertically from ``start`` over the first ``vertical_fraction`` of the swing, travel
+    straight along the line from ``start`` to ``end`` raised by a constant lift, then come down
+    vertically onto ``end``. The lift is the least that keeps a disc of ``radius_m`` around the
+    sole, in the plane of the sole (the mean of the two footholds' surface planes),
+    ``clearance_m`` above ``height(x, y)`` along the path (at least ``clearance_m``). The
+    rotation blends geodesically during the travel.
     """
     s = np.clip(np.asarray(phase, dtype=float), 0.0, 1.0)
     v = vertical_fraction
@@ -81,12 +84,21 @@ def swing_poses(
     unit = np.column_stack([np.cos(ring), np.sin(ring)])
     offsets = np.concatenate([[[0.0, 0.0]], 0.5 * radius_m * unit, radius_m * unit])
     probe = centres[:, None, :] + offsets[None, :, :]
-    ground = float(np.max(height(probe[..., 0], probe[..., 1])))
-    top = max(ground, start[2, 3], end[2, 3]) + clearance_m
+    # The travel runs parallel to the line from the start to the end height, raised by the
+    # least lift that keeps every footprint probe ``clearance_m`` above the terrain: on a slope
+    # the foot follows the slope instead of travelling at the height of its highest end.
+    # The footprint lies in the sole's plane (tilted like the footholds' surfaces), so each
+    # probe is compared with the sole plane's height there, not with the sole origin's.
+    u = np.concatenate([dense, travel])[:, None]
+    line = start[2, 3] + u * (end[2, 3] - start[2, 3])
+    axis = start[:3, 2] + end[:3, 2]
+    slope = -axis[:2] / axis[2]
+    plane = line + offsets @ slope
+    excess = float(np.max(height(probe[..., 0], probe[..., 1]) - plane))
+    raise_m = max(excess, 0.0) + clearance_m
     out = np.tile(np.eye(4), (s.size, 1, 1))
     out[:, :2, 3] = start[:2, 3] + travel[:, None] * delta
-    z_up = start[2, 3] + lift * (top - start[2, 3])
-    out[:, 2, 3] = np.where(s < 1.0 - v, z_up, top + drop * (end[2, 3] - top))
+    out[:, 2, 3] = start[2, 3] + travel * (end[2, 3] - start[2, 3]) + raise_m * (lift - drop)
     rel = log_so3((start[:3, :3].T @ end[:3, :3])[None])[0]
     out[:, :3, :3] = start[:3, :3] @ exp_so3(travel[:, None] * rel)
     return out

@@ -6,9 +6,9 @@ swing-foot trajectories between the footholds of each foot:
 
 * lift-off and touch-down are vertical (the sole moves along z only, above its foothold), so
   the sole never slides over the surface it leaves or reaches;
-* between them the sole travels at a constant height chosen so that the whole footprint (a disc
-  of ``foot_radius_m`` around the sole frame) stays at least ``clearance_m`` above the terrain
-  along the straight path from one foothold to the next;
+* between them the sole travels along the straight line from one foothold to the next, raised
+  by a constant lift chosen so that the whole footprint (a disc of ``foot_radius_m`` around the
+  sole frame) stays at least ``clearance_m`` above the terrain along the path;
 * every phase is a quintic blend with zero velocity and acceleration at its ends, so positions,
   velocities and accelerations are continuous;
 * on the ground the sole frame is the foothold: origin at its position, z axis along the

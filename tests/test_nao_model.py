@@ -18,7 +18,15 @@ from slipplan.robot import RobotParams
 from slipplan.robots import load_nao, nao_urdf_path
 from slipplan.robots.nao import params
 from slipplan.robots.nao.generate import generate_urdf
-from slipplan.robots.nao.legs import leg_length_m, leg_length_range_m
+from slipplan.robots.nao.legs import (
+    IK_MARGIN_M,
+    NOMINAL_COM_HEIGHT_M,
+    NOMINAL_HIP_OFFSET_M,
+    NOMINAL_LEG_FRACTION,
+    leg_length_m,
+    leg_length_range_m,
+    nominal_hip_offset_m,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -274,10 +282,29 @@ def test_leg_length_closed_form_matches_forward_kinematics_sweep() -> None:
 def test_robot_params_nao_uses_the_model() -> None:
     nao = RobotParams.nao()
     low, high = leg_length_range_m()
-    assert (nao.leg_min_m, nao.leg_max_m) == (low, high)
+    assert (nao.leg_min_m, nao.leg_max_m) == (low, high - IK_MARGIN_M)
+    assert nao.ankle_height_m == params.link_m("FootHeight")
+    paper = RobotParams.paper()
+    assert paper.hip_offset_m == (0.0, 0.0, 0.0) and paper.ankle_height_m == 0.0
+    assert (paper.leg_min_m, paper.leg_max_m, paper.mass_kg) == (0.055, 0.200, 5.12)
     assert nao.mass_kg == pytest.approx(load_nao().mass_kg, abs=1e-12)
     # Longest leg = straight knee = ThighLength + TibiaLength; the paper's 200 mm is close to it,
     # its 55 mm minimum is far below what NAO's knee allows.
     assert high == pytest.approx(0.1000 + 0.1029, abs=1e-12)
     assert 0.099 < low < 0.100
     assert RobotParams.paper().leg_min_m < low
+
+
+def test_nominal_hip_offset_constants_match_the_model() -> None:
+    """The shipped constants are what the documented procedure computes from the model now."""
+    offset, height = nominal_hip_offset_m()
+    assert np.allclose(offset, NOMINAL_HIP_OFFSET_M, atol=1e-4)
+    assert height == pytest.approx(NOMINAL_COM_HEIGHT_M, abs=1e-4)
+    # independent check of the posture: hip y is HipOffsetY (feet under the hips, legs
+    # vertical sideways) and hip-to-ankle is the nominal fraction of the straight leg
+    assert offset[1] == pytest.approx(params.link_m("HipOffsetY"), abs=1e-6)
+    assert RobotParams.nao().hip_offset_m == NOMINAL_HIP_OFFSET_M
+    # the nominal COM height follows: hip below the COM + leg + ankle above the sole
+    leg = NOMINAL_LEG_FRACTION * leg_length_range_m()[1]
+    vertical = math.sqrt(leg**2 - offset[0] ** 2)  # the ankle under the COM, the hip behind
+    assert height == pytest.approx(-offset[2] + vertical + params.link_m("FootHeight"), abs=1e-5)

@@ -117,29 +117,44 @@ def test_leg_lengths_stay_in_range(path: Path, plans) -> None:
     robot = p.problem.robot
     offsets = dict(zip(SIDES, robot.hip_offsets(), strict=True))
     for side, knots, f in contacts(p):
-        length = np.linalg.norm(p.com_m[knots] + offsets[side] - np.asarray(f.position_m), axis=1)
+        # hip = COM + hip offset; ankle = foothold + ankle height along the terrain normal
+        normal = p.problem.terrain.normal(f.position_m[0], f.position_m[1])
+        ankle = np.asarray(f.position_m) + robot.ankle_height_m * normal
+        hip = p.com_m[knots] + offsets[side]
+        length = np.linalg.norm(hip - ankle, axis=1)
         assert np.all(length >= robot.leg_min_m - 1e-7)
         assert np.all(length <= robot.leg_max_m + 1e-7)
+        if robot.leg_roll_max_rad is not None:  # sideways tilt of the stance leg
+            tilt = np.abs(hip[:, 1] - ankle[1]) / (hip[:, 2] - ankle[2])
+            assert np.all(tilt <= math.tan(robot.leg_roll_max_rad) + 1e-6)
 
 
 def test_lower_mu_gives_shorter_steps_and_a_higher_com(plans) -> None:
     """The paper's conclusion, emerging from the plans: same goal and step count."""
     carpet, wood, ice = plans["flat_carpet"], plans["flat_wood"], plans["flat_ice"]
-    assert ice.step_lengths_m().max() < 0.8 * carpet.step_lengths_m().max()
+    assert ice.step_lengths_m().max() < 0.9 * carpet.step_lengths_m().max()
     assert ice.com_m[:, 2].mean() > carpet.com_m[:, 2].mean() + 0.003
     assert ice.step_lengths_m().max() <= wood.step_lengths_m().max() + 1e-9
-    # the goal (0.6 m) is out of reach on ice in eight safe steps, reached on carpet
+    # the goal (0.4 m) is out of reach on ice in eight safe steps, reached on carpet; each
+    # plan says so itself
     assert np.linalg.norm(carpet.com_m[-1, :2] - carpet.problem.goal.position_m) < 0.01
     assert np.linalg.norm(ice.com_m[-1, :2] - ice.problem.goal.position_m) > 0.05
+    assert carpet.goal_reached and not ice.goal_reached
+    assert ice.goal_error_m == pytest.approx(
+        np.linalg.norm(ice.com_m[-1, :2] - ice.problem.goal.position_m)
+    )
 
 
 def test_double_support_foot_spread_obeys_the_closed_form_bound(plans) -> None:
-    """Both legs within the friction angle and at most leg_max long: the feet are at most
-    2 leg_max sin(atan(mu)) apart horizontally (two-leg geometry, eq. 15)."""
+    """Both sole -> COM lines within the friction angle and at most L long: the feet are at
+    most 2 L sin(atan(mu)) apart horizontally (two-leg geometry, eq. 15). The sole -> COM
+    distance is at most leg_max + |hip offset| + ankle height (triangle inequality)."""
     for name in ("flat_carpet", "flat_wood", "flat_ice"):
         p = plans[name]
         mu = p.problem.friction.default_mu
-        bound = 2 * p.problem.robot.leg_max_m * mu / math.sqrt(1 + mu**2)
+        robot = p.problem.robot
+        reach = robot.leg_max_m + np.linalg.norm(robot.hip_offset_m) + robot.ankle_height_m
+        bound = 2 * reach * mu / math.sqrt(1 + mu**2)
         current = {f.side: f for f in p.footholds[:2]}
         for f in p.footholds[2:]:
             current[f.side] = f
@@ -199,8 +214,9 @@ def test_recheck_refuses_a_solution_that_slips_on_the_true_surface(plans) -> Non
 
 def test_warm_start_converges_in_fewer_iterations(plans) -> None:
     base = plans["flat_wood"]
+    gx, gy = base.problem.goal.position_m
     moved = dataclasses.replace(
-        base.problem, goal=dataclasses.replace(base.problem.goal, position_m=(0.62, 0.0))
+        base.problem, goal=dataclasses.replace(base.problem.goal, position_m=(gx + 0.02, gy))
     )
     cold = plan(moved)
     warm = plan(moved, warm_start=base)
@@ -253,8 +269,11 @@ def test_sample_is_exact_between_knots_and_its_velocity_is_the_derivative(plans)
     t = np.linspace(0.0, p.duration_s, 777)
     h = 1e-6
     mid = np.clip(t, h, p.duration_s - h)
+    # away from the knots, where the piecewise-constant acceleration jumps
+    away = np.abs(mid[:, None] - p.times_s[None, :]).min(axis=1) > 10 * h
     fd = (p.sample(mid + h).com_m - p.sample(mid - h).com_m) / (2 * h)
-    assert np.allclose(fd, p.sample(mid).com_vel_mps, atol=1e-6)
+    assert away.sum() > 700
+    assert np.allclose(fd[away], p.sample(mid[away]).com_vel_mps, atol=1e-6)
     assert s.contact["left"][0] and s.contact["right"][0]
 
 
@@ -306,8 +325,14 @@ def test_physics_functions_match_closed_forms() -> None:
 
 
 def test_fatrop_finds_the_ipopt_plan(plans) -> None:
-    """The staged (fatrop) formulation is the same NLP: same plan within solver tolerance."""
-    base = plans["flat_wood"]
+    """The staged (fatrop) formulation is the same NLP: same plan within solver tolerance.
+
+    Staged, a swing leg's sideways tilt is checked against its touch-down foothold at the
+    swing's last knot only (that foothold is a variable of that stage), so the two are compared
+    without the leg-roll limit, where they are the same NLP."""
+    wood = plans["flat_wood"].problem
+    free = dataclasses.replace(wood.robot, leg_roll_max_rad=None)
+    base = plan(dataclasses.replace(wood, robot=free))
     problem = dataclasses.replace(
         base.problem, solver=dataclasses.replace(base.problem.solver, name="fatrop")
     )

@@ -72,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
         f"({result.timings['solve_s'] * 1e3:.1f} ms); {len(steps)} steps, longest "
         f"{steps.max() * 1e3 if steps.size else 0.0:.1f} mm; final COM "
         f"({result.com_m[-1, 0]:.3f}, {result.com_m[-1, 1]:.3f}, {result.com_m[-1, 2]:.3f}) m; "
+        f"goal {'reached' if result.goal_reached else 'NOT reached'} (error "
+        f"{result.goal_error_m * 1e3:.1f} mm, tolerance {result.goal_tolerance_m * 1e3:.1f} mm); "
         f"max friction utilisation {result.max_utilisation:.3f}; wrote {out}/"
     )
     return 0

@@ -65,6 +65,10 @@ def _step_counts(problem: Problem) -> list[int]:
 def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
     """Plan COM and footsteps for ``problem``; the returned Plan has passed the re-check.
 
+    With ``steps.count`` the plan takes exactly that many steps and may stop short of the goal:
+    ``Plan.goal_error_m`` / ``Plan.goal_reached`` say so. With ``steps.max`` a plan that misses
+    the goal is never returned.
+
     Args:
         problem: The problem (e.g. from :func:`slipplan.problem.load_problem`).
         warm_start: An earlier Plan of a problem with the same structure (same step count,
@@ -94,13 +98,12 @@ def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
         result = solve(nlp, warm_start=warm)
         if problem.steps.count is not None:
             return result
-        miss = float(np.linalg.norm(result.com_m[-1, :2] - np.asarray(problem.goal.position_m)))
-        if miss <= problem.goal.tolerance_m:
+        if result.goal_reached:
             return result
         best = result
     if best is None:  # pragma: no cover - counts is never empty
         raise PlanInfeasible("none", "boundary", "no step count to try")
-    miss = float(np.linalg.norm(best.com_m[-1, :2] - np.asarray(problem.goal.position_m)))
+    miss = best.goal_error_m
     raise PlanInfeasible(
         best.status,
         "boundary",

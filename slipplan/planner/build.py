@@ -34,6 +34,7 @@ BLOCKS = (
     "dynamics",
     "boundary",
     "leg_length",
+    "leg_roll",
     "unilateral",
     "friction_cone",
     "moment",
@@ -41,6 +42,11 @@ BLOCKS = (
     "terrain_contact",
     "foothold_regions",
 )
+
+#: Height of a swinging ankle above its foothold's ankle point in the ``leg_roll`` constraint
+#: (m): the swing clearance of :func:`slipplan.targets.targets_from_plan` (2 cm by default)
+#: plus 1 cm, since a raised foot tilts the leg further for the same sideways offset.
+SWING_LIFT_M = 0.03
 
 
 @dataclass
@@ -113,6 +119,7 @@ def structure_key(problem: Problem, n_steps: int) -> tuple:
         problem.model.kind,
         problem.solver.maximise_margin,
         problem.solver.name == "fatrop",  # staged layout
+        problem.robot.leg_roll_max_rad is not None,
         _terrain_key(problem.terrain),
     )
 
@@ -189,6 +196,8 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
     weights = p.add("weights", 5)
     gravity = p.add("gravity", 1)
     hip = p.add("hip_offset", 3)
+    ankle_height = p.add("ankle_height", 1)
+    roll_tan = p.add("leg_roll_tan", 1)
     leg_scale = p.add("leg_scale", 1)
     h_nom = p.add("com_height", 1)
     safety = p.add("safety_factor", 1)
@@ -222,6 +231,34 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
         if foot_state is not None:
             return normal_fn(foot_state[3 * s, k], foot_state[3 * s + 1, k])
         return normals[int(sched.knot_foothold[k, s])]
+
+    def legs_at(k: int) -> list[tuple[int, int, casadi.SX]]:
+        """(side, foothold, ankle point) of both legs at knot ``k``: a stance leg's foothold; a
+        swing leg's lift-off and touch-down footholds (staged: the lift-off foothold is the
+        foot's state, the touch-down one enters at the swing's last knot only)."""
+        out = []
+        for s in (0, 1):
+            fh = int(sched.knot_foothold[k, s])
+            if fh >= 0:
+                out.append((s, fh, foot(k, s) + ankle_height * normal(k, s)))
+                continue
+            before = sched.knot_foothold[: k + 1, s]
+            last = int(before[before >= 0][-1])
+            if foot_state is not None:
+                lifted = foot_state[3 * s : 3 * s + 3, k]
+                n_lift = normal_fn(foot_state[3 * s, k], foot_state[3 * s + 1, k])
+            else:
+                lifted, n_lift = feet[last], normals[last]
+            lift = casadi.DM([0.0, 0.0, SWING_LIFT_M])
+            out.append((s, last, lifted + ankle_height * n_lift + lift))
+            after = sched.knot_foothold[k:, s]
+            nxt = int(after[after >= 0][0])
+            # The straight swing path is a convex combination of the two footholds and the
+            # tilt constraint is linear in the ankle: both ends bound the whole path. Staged
+            # (fatrop), the touch-down foothold is a variable of the swing's last stage only.
+            if foot_state is None or sched.knot_foothold[k + 1, s] >= 0:
+                out.append((s, nxt, feet[nxt] + ankle_height * normals[nxt] + lift))
+        return out
 
     def mu_eff(k: int, fh: int) -> casadi.SX:
         value = mu[fh] / safety
@@ -302,9 +339,16 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
         if k == n:
             g.add("boundary", vel[:, n], "final velocity", 0.0, 0.0)
         # ------------------------------------------------------- path constraints
+        if problem.robot.leg_roll_max_rad is not None:
+            for s, fh, ankle in legs_at(k):
+                hip_ankle = com[:, k] + offsets[s] - ankle
+                tilt = casadi.vertcat(hip_ankle[1], -hip_ankle[1]) - roll_tan * hip_ankle[2]
+                label = f"knot {k} {SIDES[s]} leg (foothold {fh})"
+                g.add("leg_roll", tilt / leg_scale, label, -math.inf, 0.0)
         for s, fh in stance(k):
             label = f"knot {k} {SIDES[s]} foot (foothold {fh})"
-            length_sq = leg_fn(com[:, k], offsets[s], foot(k, s)) / leg_scale**2
+            ankle = foot(k, s) + ankle_height * normal(k, s)
+            length_sq = leg_fn(com[:, k], offsets[s], ankle) / leg_scale**2
             g.add("leg_length", length_sq, label, ("leg_min_sq", 0), ("leg_max_sq", 0))
             if free_force(k) and k == n:
                 continue  # the forces of knot N are those of knot N - 1, checked there

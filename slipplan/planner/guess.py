@@ -29,6 +29,9 @@ from slipplan.problem import Problem
 if TYPE_CHECKING:
     from slipplan.planner.build import Structure
 
+#: How far inside a bounded foothold region the NLP keeps a foothold (m).
+_INSIDE_M = 1e-6
+
 #: Stand-in for an unbounded variable bound, as IPOPT reads it (its nlp_upper_bound_inf).
 UNBOUNDED = math.inf
 
@@ -79,9 +82,24 @@ def _region_box(problem: Problem, x: float, y: float) -> tuple[float, ...]:
     if best is None:
         raise PlanInfeasible("precheck", "foothold_regions", "the terrain has no foothold region")
     _, gx, gy, box = best
+    # The whole foot stays on a bounded region (a stair tread): its heel behind, its toe ahead
+    # of the sole point; a hair inside, so the re-check's closed boxes contain the bound.
+    heel, toe = problem.robot.foot_extent_m
+    box_lo = box.x_min_m + heel + _INSIDE_M if math.isfinite(box.x_min_m) else box.x_min_m
+    box_hi = box.x_max_m - toe - _INSIDE_M if math.isfinite(box.x_max_m) else box.x_max_m
+    if box_lo > box_hi:
+        raise PlanInfeasible(
+            "precheck",
+            "foothold_regions",
+            f"the foothold region x in [{box.x_min_m:g}, {box.x_max_m:g}] m is shorter than "
+            f"the foot ({heel + toe:g} m)",
+        )
+    gx = min(max(gx, box_lo), box_hi)
+    y_lo_box = box.y_min_m + _INSIDE_M if math.isfinite(box.y_min_m) else box.y_min_m
+    y_hi_box = box.y_max_m - _INSIDE_M if math.isfinite(box.y_max_m) else box.y_max_m
     half = problem.solver.foothold_search_m if problem.friction.patches else math.inf
-    x_lo, x_hi = max(gx - half, box.x_min_m), min(gx + half, box.x_max_m)
-    y_lo, y_hi = max(gy - half, box.y_min_m), min(gy + half, box.y_max_m)
+    x_lo, x_hi = max(gx - half, box_lo), min(gx + half, box_hi)
+    y_lo, y_hi = max(gy - half, y_lo_box), min(gy + half, y_hi_box)
     return x_lo, x_hi, y_lo, y_hi, gx, gy
 
 
@@ -176,6 +194,10 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     x0, lbx, ubx = xl.zeros(), xl.zeros() - UNBOUNDED, xl.zeros() + UNBOUNDED
     xl.set(x0, "com", com)
     xl.set(x0, "vel", vel)
+    if robot.com_speed_max_mps is not None:
+        speed = np.asarray(robot.com_speed_max_mps)[:, None]
+        xl.set(lbx, "vel", np.broadcast_to(-speed, (3, n + 1)))
+        xl.set(ubx, "vel", np.broadcast_to(speed, (3, n + 1)))
     axis = in_contact * (g0 / (h_nom * count))[None, :]  # w (1/s^2) along the legs
     if problem.model.kind == "cone":
         # double support: free forces u = f / (m g); single support: w along the leg (row 3s)
@@ -226,6 +248,9 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     pl.set(p, "weights", [w.goal, w.effort, w.smoothness, w.com_height, w.margin])
     pl.set(p, "gravity", g0)
     pl.set(p, "hip_offset", np.asarray(robot.hip_offset_m))
+    pl.set(p, "ankle_height", robot.ankle_height_m)
+    roll = robot.leg_roll_max_rad
+    pl.set(p, "leg_roll_tan", math.tan(roll) if roll is not None else 0.0)
     pl.set(p, "leg_scale", robot.leg_max_m)
     pl.set(p, "com_height", h_nom)
     pl.set(p, "safety_factor", problem.model.safety_factor)

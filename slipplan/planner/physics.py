@@ -2,7 +2,8 @@
 
 * ``dynamics_step``: exact integration of a point mass over one interval with a constant
   acceleration: ``c+ = c + v dt + a dt^2 / 2``, ``v+ = v + a dt``.
-* ``leg_length_sq``: squared distance hip -> foot, the hip being ``com + hip_offset``.
+* ``leg_length_sq``: squared distance hip -> ankle, the hip being ``com + hip_offset`` and the
+  ankle ``foot + ankle_height * n`` (the caller passes the ankle point).
 * ``cone_leg_axis``: the leg-axis friction cone (eq. 15 generalised to a slope): the force
   along ``l = com - foot`` sticks when the angle between ``l`` and the surface normal ``n`` is
   below ``arctan(mu)``; in squared form ``mu^2 (l.n)^2 - |l - (l.n) n|^2 >= 0`` with
@@ -38,14 +39,14 @@ def dynamics_step() -> casadi.Function:
 
 @cache
 def leg_length_sq() -> casadi.Function:
-    """``(com, hip_offset, foot) -> |com + hip_offset - foot|^2`` (m^2)."""
-    com, offset, foot = (casadi.SX.sym(n, 3) for n in ("com", "offset", "foot"))
-    d = com + offset - foot
+    """``(com, hip_offset, ankle) -> |com + hip_offset - ankle|^2`` (m^2)."""
+    com, offset, ankle = (casadi.SX.sym(n, 3) for n in ("com", "offset", "ankle"))
+    d = com + offset - ankle
     return casadi.Function(
         "leg_length_sq",
-        [com, offset, foot],
+        [com, offset, ankle],
         [casadi.dot(d, d)],
-        ["com_m", "hip_offset_m", "foot_m"],
+        ["com_m", "hip_offset_m", "ankle_m"],
         ["length_sq_m2"],
     )
 

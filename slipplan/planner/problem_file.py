@@ -55,7 +55,15 @@ TERRAIN_KEYS = {
     "steps": {"kind", "edges_x_m", "heights_m", "edge_margin_m"},
     "heightmap": {"kind", "file", "resolution_m", "origin_m"},
 }
-ROBOT_KEYS = {"model", "mass_kg", "leg_min_m", "leg_max_m", "hip_offset_m", "com_height_m"}
+ROBOT_KEYS = {
+    "model",
+    "mass_kg",
+    "leg_min_m",
+    "leg_max_m",
+    "hip_offset_m",
+    "ankle_height_m",
+    "com_height_m",
+}
 LIMIT_KEYS = {"length_max_m", "length_back_m", "width_min_m", "width_max_m", "height_max_m"}
 TIMING_KEYS = {
     "single_support_s",
@@ -86,10 +94,11 @@ def load_problem_file(path: Path) -> Problem:
 
     robot, com_height = _robot(r, r.table(data.get("robot", {}), "robot", ROBOT_KEYS))
     lim = r.table(data.get("limits", {}), "limits", LIMIT_KEYS)
+    base_limits = StepLimits.for_robot(robot.name)
     limits = r.wrap(
         "limits",
         lambda: StepLimits(
-            **{k: r.num(lim, k, "limits", getattr(StepLimits(), k), low=0.0) for k in LIMIT_KEYS}
+            **{k: r.num(lim, k, "limits", getattr(base_limits, k), low=0.0) for k in LIMIT_KEYS}
         ),
     )
     terrain, spec = _terrain(r, data.get("terrain", {"kind": "flat"}))
@@ -145,7 +154,19 @@ def _robot(r: Reader, tbl: dict) -> tuple[RobotParams, float | None]:
         for k in ("mass_kg", "leg_min_m", "leg_max_m")
     }
     offset = r.vector(tbl, "hip_offset_m", "robot", 3, base.hip_offset_m)
-    robot = r.wrap("robot", lambda: RobotParams(**changes, hip_offset_m=offset, name=kind))
+    ankle = r.num(tbl, "ankle_height_m", "robot", base.ankle_height_m, low=0.0)
+    robot = r.wrap(
+        "robot",
+        lambda: RobotParams(
+            **changes,
+            hip_offset_m=offset,
+            ankle_height_m=ankle,
+            leg_roll_max_rad=base.leg_roll_max_rad,
+            com_speed_max_mps=base.com_speed_max_mps,
+            foot_extent_m=base.foot_extent_m,
+            name=kind,
+        ),
+    )
     height = r.number(tbl, "com_height_m", "robot", None, low=0.0, low_open=True)
     return robot, height
 

@@ -2,7 +2,9 @@
 
 The re-check does not trust the NLP's constraints: it recomputes, from the plan's numbers and
 the problem, the dynamics (exact integration), the footholds' heights and regions, the leg
-lengths (hip = COM + hip offset), and every contact with the foundation's classifier
+lengths and sideways tilts (hip = COM + hip offset, ankle = foothold + ankle height along the
+normal), and every
+contact with the foundation's classifier
 (:func:`slipplan.stance.check_stance` for the leg-axis model,
 :func:`slipplan.contact.classify_contact` for the forces of both models), using the **true**
 mu and normal of the terrain under each foot. Any failure raises
@@ -90,7 +92,8 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
         knots = np.flatnonzero(sched.knot_foothold[:, s] >= 0)
         fh = sched.knot_foothold[knots, s]
         hip = com[knots] + offsets[s]
-        length = np.linalg.norm(hip - feet[fh], axis=1)
+        ankle = feet[fh] + robot.ankle_height_m * normals[fh]
+        length = np.linalg.norm(hip - ankle, axis=1)
         if np.any(length < robot.leg_min_m - POSITION_TOL_M) or np.any(
             length > robot.leg_max_m + POSITION_TOL_M
         ):
@@ -98,6 +101,13 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
                 knots[np.argmax(np.abs(length - length.clip(robot.leg_min_m, robot.leg_max_m)))]
             )
             raise _fail("leg_length", f"{side} leg out of range at t={times[k]:.3f} s")
+        if robot.leg_roll_max_rad is not None:
+            tilt = np.abs(hip[:, 1] - ankle[:, 1]) - np.tan(robot.leg_roll_max_rad) * (
+                hip[:, 2] - ankle[:, 2]
+            )
+            if np.any(tilt > POSITION_TOL_M):
+                k = int(knots[np.argmax(tilt)])
+                raise _fail("leg_roll", f"{side} leg tilted sideways too far at t={times[k]:.3f} s")
         contact = classify_contact(
             np.zeros(len(knots)),
             np.zeros((len(knots), 3)),
@@ -126,7 +136,10 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
         for i in range(sched.n_footholds)
     )
     timings = dict(fields.pop("timings"), recheck_s=time.perf_counter() - start)
+    goal_error = float(np.linalg.norm(com[-1, :2] - np.asarray(problem.goal.position_m)))
     return Plan(
+        goal_error_m=goal_error,
+        goal_tolerance_m=float(problem.goal.tolerance_m),
         times_s=times,
         com_m=com,
         com_vel_mps=vel,

@@ -132,7 +132,7 @@ def test_bad_values_name_the_key_and_the_valid_range(
 
 
 def test_goal_off_the_terrain_is_refused(tmp_path: Path) -> None:
-    text = (PROBLEMS / "rough.toml").read_text().replace("distance_m = 0.6", "distance_m = 5.0")
+    text = (PROBLEMS / "rough.toml").read_text().replace("distance_m = 0.4", "distance_m = 5.0")
     shutil.copy(PROBLEMS / "rough_heightmap.csv", tmp_path / "rough_heightmap.csv")
     with pytest.raises(ProblemFileError) as err:
         load_problem(write(tmp_path, text))

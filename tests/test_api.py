@@ -71,3 +71,24 @@ def test_bad_mu_is_a_parameter_error() -> None:
 def test_nao_urdf_is_packaged() -> None:
     path = slipplan.nao_urdf_path()
     assert path.is_file() and path.suffix == ".urdf"
+
+
+def test_the_pipeline_verbs_chain_by_hand(tmp_path) -> None:
+    # load_problem -> plan -> targets_from_plan -> to_joints -> verify, as a control pipeline
+    # would call them, gives the same verdict as run().
+    from slipplan.pipeline import default_problem_path
+
+    problem = slipplan.load_problem(default_problem_path())
+    planned = slipplan.plan(problem)
+    assert planned.goal_reached
+    targets = slipplan.targets_from_plan(planned, rate_hz=50.0)
+    joints = slipplan.to_joints(targets)
+    assert joints.n_samples == len(targets.times_s)
+    left_start = next(f for f in planned.footholds if f.side == "left")
+    report = slipplan.verify(
+        joints, (problem.terrain, problem.friction), anchor_xy_m=left_start.position_m[:2]
+    )
+    assert report.verified
+    result = slipplan.run(problem, tmp_path / "out", rate_hz=50.0)
+    assert result.verified
+    np.testing.assert_allclose(result.trajectory.positions_rad, joints.positions_rad, atol=1e-9)

@@ -106,10 +106,11 @@ def _region_box(problem: Problem, x: float, y: float) -> tuple[float, ...]:
 def safe_stride_m(problem: Problem, xy_m: np.ndarray) -> float:
     """A step length (m) for the guess near ``xy_m``: within the step limits and, from the
     paper's conclusion, short enough for the lowest mu within 0.1 m (double support with the
-    COM midway at 90 % of the longest leg: reach ``2 h mu / safety``, less the stance width)."""
+    COM midway at its nominal height h above the soles: reach ``2 h mu / safety``, less the
+    stance width)."""
     feet0 = start_feet(problem)
     mu = float(problem.friction.min_mu_within(xy_m[0], xy_m[1], 0.1))
-    h = 0.9 * problem.robot.leg_max_m
+    h = problem.nominal_com_height_m
     width = float(abs(feet0[0, 1] - feet0[1, 1]))
     reach = 2.0 * h * mu / problem.model.safety_factor
     length = math.sqrt(max(reach**2 - width**2, 0.0))

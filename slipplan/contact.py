@@ -33,7 +33,7 @@ from slipplan._validate import as_float_array, check_range, check_scalar
 from slipplan.errors import ParameterError
 from slipplan.stance import unit_normals
 
-__all__ = ["ContactClassification", "ContactState", "classify_contact"]
+__all__ = ["ContactClassification", "ContactState", "classify_contact", "contact_states"]
 
 
 class ContactState(enum.IntEnum):
@@ -65,6 +65,20 @@ class ContactClassification:
     tangential_reaction_n: NDArray
     sliding_speed_mps: NDArray
     admissible: NDArray
+
+
+def contact_states(closed: NDArray, pushed: NDArray, at_rest: NDArray, inside: NDArray) -> NDArray:
+    """The decision of :func:`classify_contact` from its four conditions (int8 states).
+
+    Args:
+        closed: Gap within the tolerance.
+        pushed: Normal reaction ``R_n > 0``.
+        at_rest: Speed within the tolerance.
+        inside: ``|R_t| < mu R_n`` (strictly inside the cone).
+    """
+    stick = at_rest & inside
+    # closed & pushed: STICK (1) or SLIP (2); otherwise SEPARATION (0).
+    return ((closed & pushed) * (2 - stick.astype(np.int8))).astype(np.int8)
 
 
 def classify_contact(
@@ -133,10 +147,8 @@ def classify_contact(
     inside = r_t < cap
     on_edge = pushed & (np.abs(r_t - cap) <= rtol * cap)
 
-    state = np.full(shape, ContactState.SEPARATION, dtype=np.int8)
+    state = contact_states(closed, pushed, at_rest, inside)
     in_contact = closed & pushed
-    state[in_contact & at_rest & inside] = ContactState.STICK
-    state[in_contact & ~(at_rest & inside)] = ContactState.SLIP
 
     r_norm = np.sqrt(np.sum(reac * reac, axis=-1))
     r_scale = np.maximum(r_norm, 1.0)

@@ -32,9 +32,9 @@ fewer than three samples, accelerations are zero and velocities the two-point sl
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
+from functools import cache
 from typing import Any, Protocol
 
 import numpy as np
@@ -85,6 +85,18 @@ class FlatGround:
         return np.broadcast_to(np.array([0.0, 0.0, 1.0]), (*shape, 3)).copy()
 
 
+#: The default terrain: level ground at z = 0.
+FLAT = FlatGround()
+
+
+def scalar(name: str, value: Any, low: float | None, unit: str) -> float:
+    """:func:`~slipplan._validate.check_scalar` (finite, ``>= low``), without its array work
+    for a plain float."""
+    if type(value) is float and math.isfinite(value) and (low is None or value >= low):
+        return value
+    return check_scalar(name, value, low, None, unit=unit)
+
+
 @dataclass(frozen=True)
 class TrajectoryKinematics:
     """World kinematics of a joint trajectory (index 0 = left sole, 1 = right sole).
@@ -125,10 +137,32 @@ class TrajectoryKinematics:
 
 def configurations(trajectory: JointTrajectory, nao: NaoModel) -> NDArray:
     """pinocchio configurations (T, nq), torso at the origin; absent joints stay at 0 rad."""
-    q = np.tile(nao.neutral(), (trajectory.n_samples, 1))
-    for j, name in enumerate(trajectory.joint_names):
-        q[:, nao.q_index(name)] = trajectory.positions_rad[:, j]
+    neutral, index = _q_layout(nao, trajectory.joint_names)
+    q = np.empty((trajectory.n_samples, neutral.size))
+    q[:] = neutral
+    q[:, index] = trajectory.positions_rad
     return q
+
+
+_LAST_LAYOUT: list[tuple[NaoModel, tuple[str, ...], NDArray, NDArray | slice]] = []
+
+
+def _q_layout(nao: NaoModel, names: tuple[str, ...]) -> tuple[NDArray, NDArray | slice]:
+    """Neutral configuration and the q indices of the joint names (a slice when they are
+    consecutive), cached for the last model and names."""
+    if not _LAST_LAYOUT or _LAST_LAYOUT[0][0] is not nao or _LAST_LAYOUT[0][1] != names:
+        index: NDArray | slice = np.array([nao.q_index(name) for name in names], dtype=np.intp)
+        if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+            index = slice(int(index[0]), int(index[0]) + index.size)
+        _LAST_LAYOUT[:] = [(nao, names, nao.neutral(), index)]
+    return _LAST_LAYOUT[0][2], _LAST_LAYOUT[0][3]
+
+
+@cache
+def default_nao() -> NaoModel:
+    """The packaged NAO model, loaded once per process (its pinocchio ``data`` is not used by
+    the batched kinematics, so sharing it is safe)."""
+    return load_nao()
 
 
 def relative_kinematics_pinocchio(
@@ -155,7 +189,7 @@ def relative_kinematics(
     trajectory: JointTrajectory, nao: NaoModel | None = None
 ) -> tuple[NDArray, NDArray]:
     """COM (T, 3) and sole poses (T, 2, 4, 4) in the torso frame, all samples at once."""
-    nao = load_nao() if nao is None else nao
+    nao = default_nao() if nao is None else nao
     return _batched(nao)(configurations(trajectory, nao))
 
 
@@ -179,7 +213,10 @@ def surface_frame(normal: Any, yaw_rad: float) -> NDArray:
     if np.linalg.norm(x) < 1e-9:
         raise ParameterError("normal", tuple(n), "a surface normal not horizontal")
     x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(n, x), n])
+    frame = np.empty((3, 3))
+    frame[:, 0], frame[:, 2] = x, n
+    frame[:, 1] = n[[1, 2, 0]] * x[[2, 0, 1]] - n[[2, 0, 1]] * x[[1, 2, 0]]  # n x x
+    return frame
 
 
 def derivative(values: Any, times_s: Any, order: int = 1) -> NDArray:
@@ -199,26 +236,48 @@ def derivative(values: Any, times_s: Any, order: int = 1) -> NDArray:
         return np.zeros_like(y)
     if n == 2:
         return np.broadcast_to((y[1] - y[0]) / (t[1] - t[0]), y.shape).copy()
-    # Lagrange weights for the stencil (t_a, t_b, t_c) evaluated at t_at.
-    idx = np.arange(n)
-    a = np.clip(idx - 1, 0, n - 3)
-    b, c = a + 1, a + 2
-    ta, tb, tc = t[a], t[b], t[c]
-    x = t
+    if y.ndim == 0 or y.shape[0] != n:
+        raise ParameterError("values", f"<array shape {y.shape}>", f"{n} samples along axis 0")
+    rows = np.ascontiguousarray(y.reshape(n, -1).T)  # one row per component: (m, T)
+    return _derivative_rows(rows, _weights(t, order)).T.reshape(y.shape)
+
+
+def _weights(t: NDArray, order: int) -> tuple[NDArray, NDArray, NDArray]:
+    """Lagrange weights (T,) of the stencil (t_a, t_b, t_c) of each sample (T >= 3)."""
+    n = t.size
+    a = np.clip(np.arange(n) - 1, 0, n - 3)
+    ta, tb, tc = t[a], t[a + 1], t[a + 2]
     if order == 1:
-        wa = ((x - tb) + (x - tc)) / ((ta - tb) * (ta - tc))
-        wb = ((x - ta) + (x - tc)) / ((tb - ta) * (tb - tc))
-        wc = ((x - ta) + (x - tb)) / ((tc - ta) * (tc - tb))
-    else:
-        wa = 2.0 / ((ta - tb) * (ta - tc))
-        wb = 2.0 / ((tb - ta) * (tb - tc))
-        wc = 2.0 / ((tc - ta) * (tc - tb))
-    shape = (n,) + (1,) * (y.ndim - 1)
-    return wa.reshape(shape) * y[a] + wb.reshape(shape) * y[b] + wc.reshape(shape) * y[c]
+        x = t
+        return (
+            ((x - tb) + (x - tc)) / ((ta - tb) * (ta - tc)),
+            ((x - ta) + (x - tc)) / ((tb - ta) * (tb - tc)),
+            ((x - ta) + (x - tb)) / ((tc - ta) * (tc - tb)),
+        )
+    return (
+        2.0 / ((ta - tb) * (ta - tc)),
+        2.0 / ((tb - ta) * (tb - tc)),
+        2.0 / ((tc - ta) * (tc - tb)),
+    )
+
+
+def _derivative_rows(rows: NDArray, weights: tuple[NDArray, NDArray, NDArray]) -> NDArray:
+    """Apply the stencil weights to samples laid out as rows (m, T): central inside, the
+    stencils of the first and last samples shifted inwards."""
+    wa, wb, wc = weights
+    out = np.empty_like(rows)
+    out[:, 1:-1] = wa[1:-1] * rows[:, :-2] + wb[1:-1] * rows[:, 1:-1] + wc[1:-1] * rows[:, 2:]
+    out[:, 0] = wa[0] * rows[:, 0] + wb[0] * rows[:, 1] + wc[0] * rows[:, 2]
+    out[:, -1] = wa[-1] * rows[:, -3] + wb[-1] * rows[:, -2] + wc[-1] * rows[:, -1]
+    return out
 
 
 def _gaps(terrain: TerrainLike, points: NDArray) -> tuple[NDArray, NDArray]:
     """Gap along the normal (...,) and normal (..., 3) of points (..., 3) above a terrain."""
+    if type(terrain) is FlatGround:  # normal exactly (0, 0, 1): the same numbers, no calls
+        normal = np.zeros(points.shape)
+        normal[..., 2] = 1.0
+        return points[..., 2] - terrain.z_m, normal
     x, y = points[..., 0], points[..., 1]
     h = np.asarray(terrain.height(x, y), dtype=float)
     n = np.asarray(terrain.normal(x, y), dtype=float).reshape((*points.shape[:-1], 3))
@@ -259,19 +318,19 @@ def trajectory_kinematics(
         gap_tol_m: Inference: largest gap (m) of a sole in contact.
         velocity_tol_mps: Inference: largest speed (m/s) of a sole in contact.
     """
-    nao = load_nao() if nao is None else nao
-    terrain = FlatGround() if terrain is None else terrain
+    nao = default_nao() if nao is None else nao
+    terrain = FLAT if terrain is None else terrain
     xy = as_float_array("anchor_xy_m", anchor_xy_m, shape=(2,))
-    yaw = check_scalar("anchor_yaw_rad", anchor_yaw_rad, unit="rad")
-    gap_tol = check_scalar("gap_tol_m", gap_tol_m, 0.0, None, unit="m")
-    vel_tol = check_scalar("velocity_tol_mps", velocity_tol_mps, 0.0, None, unit="m/s")
+    yaw = scalar("anchor_yaw_rad", anchor_yaw_rad, None, "rad")
+    gap_tol = scalar("gap_tol_m", gap_tol_m, 0.0, "m")
+    vel_tol = scalar("velocity_tol_mps", velocity_tol_mps, 0.0, "m/s")
     n = trajectory.n_samples
     if contacts is None:
         contacts = trajectory.contacts
     given = None
     if contacts is not None:
         given = np.asarray(contacts)
-        if given.shape != (n, 2) or not np.all(np.isin(given, (0, 1))):
+        if given.shape != (n, 2) or (given.dtype != bool and not np.all(np.isin(given, (0, 1)))):
             raise ParameterError(
                 "contacts", f"<array shape {given.shape}>", f"booleans of shape ({n}, 2)"
             )
@@ -293,9 +352,17 @@ def trajectory_kinematics(
 
     sole_world = torso[:, None] @ sole_rel
     com = np.einsum("sij,sj->si", torso[:, :3, :3], com_rel) + torso[:, :3, 3]
-    # One difference pass for the COM and both soles (same stencil).
-    rates = derivative(np.concatenate([com, sole_world[..., :3, 3].reshape(n, 6)], axis=1), times)
-    com_vel, sole_vel = rates[:, :3], rates[:, 3:].reshape(n, 2, 3)
+    # One difference pass for the COM and both soles (same stencil), one row per coordinate.
+    rows = np.empty((9, n))
+    rows[:3] = com.T
+    rows[3:] = sole_world[..., :3, 3].reshape(n, 6).T
+    if n >= 3:
+        rates = _derivative_rows(rows, _weights(times, 1)).T
+        com_acc = np.ascontiguousarray(_derivative_rows(rows[:3], _weights(times, 2)).T)
+    else:
+        rates, com_acc = derivative(rows.T, times), derivative(com, times, order=2)
+    com_vel = np.ascontiguousarray(rates[:, :3])
+    sole_vel = np.ascontiguousarray(rates[:, 3:]).reshape(n, 2, 3)
     gap, normal = _gaps(terrain, sole_world[..., :3, 3])
     if given is None:
         speed = np.linalg.norm(sole_vel, axis=-1)
@@ -309,7 +376,7 @@ def trajectory_kinematics(
         times_s=times,
         com_m=com,
         com_vel_mps=com_vel,
-        com_acc_mps2=derivative(com, times, order=2),
+        com_acc_mps2=com_acc,
         torso_pose=torso,
         sole_pose=sole_world,
         sole_velocity_mps=sole_vel,
@@ -324,31 +391,28 @@ def trajectory_kinematics(
 def _place_given(
     given: NDArray, sole_rel: NDArray, world_anchor: NDArray, first: int
 ) -> tuple[NDArray, NDArray]:
-    """Anchor per sample and torso poses when the contacts are known (vectorised)."""
+    """Anchor per sample and torso poses when the contacts are known (vectorised).
+
+    A hand-over candidate is a sample (after the first) where one sole is off the ground and
+    the other on it; the anchor passes at a candidate whose lifted sole is the anchor, i.e.
+    at every candidate whose lifted sole differs from the previous candidate's (the first
+    anchor counts as following a lift of the other sole).
+    """
     n = given.shape[0]
-    anchor = np.empty(n, dtype=int)
-    starts, anchors = [0], [first]
-    k, current = 0, first
-    while True:
-        other = 1 - current
-        leave = ~given[k + 1 :, current] & given[k + 1 :, other]
-        if not np.any(leave):
-            break
-        k = k + 1 + int(np.argmax(leave))
-        current = other
-        starts.append(k)
-        anchors.append(current)
-    bounds = [*starts, n]
-    inverse = _invert(sole_rel)  # torso pose in each sole's frame, (T, 2, 4, 4)
-    worlds = np.empty((n, 4, 4))
-    for s, (lo, hi) in enumerate(itertools.pairwise(bounds)):
-        if s > 0:  # the new anchor, where it was at the previous sample
-            world_anchor = (
-                world_anchor @ inverse[lo - 1, anchors[s - 1]] @ sole_rel[lo - 1, anchors[s]]
-            )
-        anchor[lo:hi] = anchors[s]
-        worlds[lo:hi] = world_anchor
-    return anchor, worlds @ inverse[np.arange(n), anchor]
+    lifted = given[1:] < given[1:, ::-1]  # (T-1, 2): this sole off, the other on
+    events = np.flatnonzero(lifted[:, 0] | lifted[:, 1])
+    kinds = lifted[events, 1].astype(np.intp)  # which sole lifts
+    handover = kinds != np.concatenate(([1 - first], kinds[:-1]))
+    starts = np.concatenate(([0], events[handover] + 1))
+    anchors = np.concatenate(([first], 1 - kinds[handover]))
+    anchor = np.repeat(anchors, np.diff(np.append(starts, n)))
+    inverse = _invert(sole_rel[np.arange(n), anchor])  # torso pose in the anchor's frame
+    worlds = [world_anchor]
+    for lo, new in zip(starts[1:], anchors[1:], strict=True):
+        # the new anchor, where it was at the previous sample
+        worlds.append(worlds[-1] @ inverse[lo - 1] @ sole_rel[lo - 1, new])
+    placed = np.repeat(np.array(worlds), np.diff(np.append(starts, n)), axis=0)
+    return anchor, placed @ inverse
 
 
 def _place_inferred(
@@ -356,16 +420,17 @@ def _place_inferred(
 ) -> tuple[NDArray, NDArray]:
     """Anchor per sample and torso poses, handing over when the other sole would sink."""
     n = sole_rel.shape[0]
+    inverse = _invert(sole_rel)  # torso pose in each sole's frame, (T, 2, 4, 4)
     anchor = np.empty(n, dtype=int)
     torso = np.empty((n, 4, 4))
     current, k, swapped_at_start = 0, 0, False
     while k < n:
         # Place samples k.. with the current anchor until the other sole sinks, looking ahead
-        # in chunks so that the cost stays linear in the number of samples.
-        other, switch, chunk = 1 - current, n, k
+        # in chunks (doubling) so that the cost stays linear in the number of samples.
+        other, switch, chunk, size = 1 - current, n, k, _CHUNK
         while chunk < n:
-            end = min(n, chunk + _CHUNK)
-            torso_seg = world_anchor @ _invert(sole_rel[chunk:end, current])
+            end = min(n, chunk + size)
+            torso_seg = world_anchor @ inverse[chunk:end, current]
             other_pos = np.einsum("sij,sj->si", torso_seg, sole_rel[chunk:end, other, :, 3])
             leave = _gaps(terrain, other_pos[:, :3])[0] < -_SINK_M
             if chunk == k and (k > 0 or swapped_at_start):
@@ -376,7 +441,7 @@ def _place_inferred(
             if chunk + stop < end:
                 switch = chunk + stop
                 break
-            chunk = end
+            chunk, size = end, 2 * size
         if switch >= n:
             break
         if switch == 0:  # the other sole is the one on the ground at the start
@@ -395,31 +460,28 @@ def _contact_velocities(
     A central difference at a touch-down or lift-off sample would mix the swing's motion
     into the first or last sample on the ground; at the first and last samples of a run of
     two or more samples in contact the differences are one-sided into the run instead
-    (three points when the run has them, else two).
+    (three points when the run has them, else two). Only those samples are recomputed.
     """
     out = velocities.copy()
     n = times.size
     if n < 3:
         return out
     on = np.asarray(contacts, dtype=bool)
+    pair = on[1:] & on[:-1]  # samples k and k + 1 both in contact, (T-1, 2)
     prev = np.zeros_like(on)
-    prev[1:] = on[1:] & on[:-1]
+    prev[1:] = pair
     nxt = np.zeros_like(on)
-    nxt[:-1] = on[:-1] & on[1:]
-    nxt2 = np.zeros_like(on)
-    nxt2[:-1] = nxt[1:]
-    prev2 = np.zeros_like(on)
-    prev2[1:] = prev[:-1]
-    start, end = on & ~prev & nxt, on & prev & ~nxt
+    nxt[:-1] = pair
     t, y = times, positions
-    fwd, bwd = np.zeros_like(y), np.zeros_like(y)
-    fwd[:-1] = (y[1:] - y[:-1]) / (t[1:] - t[:-1])[:, None, None]
-    bwd[1:] = fwd[:-1]
-    fwd3, bwd3 = np.zeros_like(y), np.zeros_like(y)
-    fwd3[:-2] = _lagrange_end(y[:-2], y[1:-1], y[2:], t[:-2], t[1:-1], t[2:])
-    bwd3[2:] = _lagrange_end(y[2:], y[1:-1], y[:-2], t[2:], t[1:-1], t[:-2])
-    for mask, two, three, more in ((start, fwd, fwd3, nxt2), (end, bwd, bwd3, prev2)):
-        out = np.where((mask & more)[..., None], three, np.where(mask[..., None], two, out))
+    for mask, later, step in ((on & ~prev & nxt, nxt, 1), (on & prev & ~nxt, prev, -1)):
+        k, foot = np.nonzero(mask)  # run starts (step 1) or ends (step -1)
+        three = later[k + step, foot]  # the run has a third sample that way
+        k2, f2 = k[~three], foot[~three]
+        lo, hi = (k2, k2 + 1) if step > 0 else (k2 - 1, k2)
+        out[k2, f2] = (y[hi, f2] - y[lo, f2]) / (t[hi] - t[lo])[:, None]
+        k, foot = k[three], foot[three]
+        k1, k2 = k + step, k + 2 * step
+        out[k, foot] = _lagrange_end(y[k, foot], y[k1, foot], y[k2, foot], t[k], t[k1], t[k2])
     return out
 
 

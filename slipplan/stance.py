@@ -43,7 +43,7 @@ foot to the COM, as in the paper.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,7 +52,7 @@ from slipplan._validate import as_float_array, check_range
 from slipplan.errors import ParameterError
 from slipplan.robot import RobotParams
 
-__all__ = ["StanceCheck", "check_stance", "unit_normals"]
+__all__ = ["LegAxis", "StanceCheck", "check_stance", "leg_axis", "unit_normals"]
 
 #: Legs shorter than this (m) are degenerate: the COM sits on the foot.
 _MIN_LEG_M = 1e-12
@@ -175,74 +175,136 @@ def check_stance(
         ) from exc
     leg = np.broadcast_to(com[..., None, :], (*lead, n_feet, 3)) - feet
     nrm = unit_normals("normal", nrm_in, leg.shape)
-    length = np.sqrt(np.sum(leg * leg, axis=-1))
-    degenerate = length < _MIN_LEG_M  # COM on the foot: no leg direction, no force
-
-    # Geometry of each leg relative to its surface: normal part c, in-plane part t.
-    c = np.sum(leg * nrm, axis=-1)
-    tan_vec = leg - c[..., None] * nrm
-    t = np.sqrt(np.sum(tan_vec * tan_vec, axis=-1))
-    angle_to_normal = np.arctan2(t, c)
-    margin = np.arctan2(mu_b * c - t, c + mu_b * t)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(c > 0.0, t / np.where(c > 0.0, c, 1.0), np.inf)
-
-    # Force balance along the legs (non-negative least squares).
     load = robot.mass_kg * (acc + np.array([0.0, 0.0, robot.gravity_mps2]))
     load = np.broadcast_to(load, (*lead, 3))
-    units = np.where(degenerate[..., None], 0.0, leg / np.where(degenerate, 1.0, length)[..., None])
-    lam = _axial_forces(units, load)
-    force = lam[..., None] * units
-    residual = np.linalg.norm(load - np.sum(force, axis=-2), axis=-1)
-    f_n = np.sum(force * nrm, axis=-1)
-    f_t_vec = force - f_n[..., None] * nrm
-    f_t = np.sqrt(np.sum(f_t_vec * f_t_vec, axis=-1))
-
-    stick = margin > 0.0
+    legs = leg_axis(_xyz(leg), _xyz(nrm), mu_b, _xyz(load))
+    force = np.stack(legs.force_n, axis=-1)
+    angle_to_normal = np.arctan2(legs.tangential_m, legs.normal_m)
+    stick = legs.margin_rad > 0.0
     return StanceCheck(
         leg_m=leg,
-        leg_length_m=length,
+        leg_length_m=legs.length_m,
         alpha_rad=np.pi / 2 - angle_to_normal,
         angle_to_normal_rad=angle_to_normal,
         force_n=force,
         weight_share_n=force[..., 2],
-        axial_force_n=lam,
-        normal_force_n=f_n,
-        tangential_force_n=f_t,
-        ratio=ratio,
-        utilisation=ratio / mu_b,
-        angle_margin_rad=margin,
+        axial_force_n=legs.axial_n,
+        normal_force_n=legs.normal_force_n,
+        tangential_force_n=legs.tangential_force_n,
+        ratio=legs.ratio,
+        utilisation=legs.ratio / mu_b,
+        angle_margin_rad=legs.margin_rad,
         stick=stick,
-        leg_in_range=(length >= robot.leg_min_m) & (length <= robot.leg_max_m),
-        residual_n=residual,
-        balanced=residual <= 1e-9 * np.linalg.norm(load, axis=-1),
+        leg_in_range=(legs.length_m >= robot.leg_min_m) & (legs.length_m <= robot.leg_max_m),
+        residual_n=legs.residual_n,
+        balanced=legs.residual_n <= 1e-9 * np.linalg.norm(load, axis=-1),
         all_stick=np.all(stick, axis=-1),
     )
 
 
-def _axial_forces(units: NDArray, load: NDArray) -> NDArray:
+def _xyz(vectors: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    return vectors[..., 0], vectors[..., 1], vectors[..., 2]
+
+
+class LegAxis(NamedTuple):
+    """Per-foot figures of :func:`leg_axis`, shape (..., n) unless noted."""
+
+    length_m: NDArray
+    normal_m: NDArray  # leg . n
+    tangential_m: NDArray  # length of the leg's part in the surface plane
+    margin_rad: NDArray
+    ratio: NDArray
+    axial_n: NDArray
+    force_n: tuple[NDArray, NDArray, NDArray]  # x, y, z components
+    normal_force_n: NDArray
+    tangential_force_n: NDArray
+    residual_n: NDArray  # (...)
+
+
+Vec3 = tuple[NDArray, NDArray, NDArray]
+
+
+def leg_axis(
+    leg_m: Vec3, normal: Vec3, mu: NDArray, load_n: Vec3, support: NDArray | None = None
+) -> LegAxis:
+    """The arithmetic of :func:`check_stance` on validated inputs, one array per coordinate.
+
+    Args:
+        leg_m: x, y, z of the foot -> COM vectors, (..., n) each (n = 1 or 2), m.
+        normal: x, y, z of the unit surface normals, (..., n) each.
+        mu: Friction coefficients, (..., n).
+        load_n: x, y, z of ``m (g_vec + a)``, (...) each, N.
+        support: Feet in the force balance (..., 2) (two feet only); default all. A foot
+            outside it carries nothing (force +0) and a sample without one has residual 0.
+    """
+    lx, ly, lz = leg_m
+    nx, ny, nz = normal
+    length = np.sqrt(lx * lx + ly * ly + lz * lz)
+    degenerate = length < _MIN_LEG_M  # COM on the foot: no leg direction, no force
+
+    # Geometry of each leg relative to its surface: normal part c, in-plane part t.
+    c = lx * nx + ly * ny + lz * nz
+    tx, ty, tz = lx - c * nx, ly - c * ny, lz - c * nz
+    t = np.sqrt(tx * tx + ty * ty + tz * tz)
+    margin = np.arctan2(mu * c - t, c + mu * t)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(c > 0.0, t / np.where(c > 0.0, c, 1.0), np.inf)
+
+    # Force balance along the legs (non-negative least squares).
+    safe = np.where(degenerate, 1.0, length)
+    units = tuple(np.where(degenerate, 0.0, v / safe) for v in leg_m)
+    lam = _axial_forces(units, load_n, support)
+    force = tuple(lam * u for u in units)
+    if support is not None:
+        force = tuple(np.where(support, f, 0.0) for f in force)
+    total = force if lam.shape[-1] == 1 else tuple(f[..., 0:1] + f[..., 1:2] for f in force)
+    rx, ry, rz = (g - f[..., 0] for g, f in zip(load_n, total, strict=True))
+    residual = np.sqrt(rx * rx + ry * ry + rz * rz)
+    if support is not None:
+        residual = np.where(support[..., 0] | support[..., 1], residual, 0.0)
+    fx, fy, fz = force
+    f_n = fx * nx + fy * ny + fz * nz
+    ftx, fty, ftz = fx - f_n * nx, fy - f_n * ny, fz - f_n * nz
+    f_t = np.sqrt(ftx * ftx + fty * fty + ftz * ftz)
+    return LegAxis(length, c, t, margin, ratio, lam, force, f_n, f_t, residual)
+
+
+def _axial_forces(units: Vec3, load: Vec3, support: NDArray | None) -> NDArray:
     """Non-negative least squares ``min |load - sum_i lam_i u_i|, lam >= 0`` for 1 or 2 legs.
 
     Exact active-set enumeration: the unconstrained two-leg solution when both forces are
     non-negative (it is then optimal), otherwise the better single-leg solution
-    ``lam_i = max(0, u_i . load)``.
+    ``lam_i = max(0, u_i . load)``. With ``support``, a sample with one foot in it takes that
+    foot's single-leg solution, and one with none carries nothing.
     """
-    proj = np.sum(units * load[..., None, :], axis=-1)  # u_i . load, (..., n)
+    ux, uy, uz = units
+    gx, gy, gz = (g[..., None] for g in load)
+    proj = ux * gx + uy * gy + uz * gz  # u_i . load, (..., n)
     single = np.maximum(proj, 0.0)
-    if units.shape[-2] == 1:
+    if ux.shape[-1] == 1:
         return single
-    u1, u2 = units[..., 0, :], units[..., 1, :]
-    cos12 = np.sum(u1 * u2, axis=-1)
+    u1 = ux[..., 0], uy[..., 0], uz[..., 0]
+    u2 = ux[..., 1], uy[..., 1], uz[..., 1]
+    cos12 = u1[0] * u2[0] + u1[1] * u2[1] + u1[2] * u2[2]
     det = 1.0 - cos12 * cos12
     ok = det > _PARALLEL_DET
     safe = np.where(ok, det, 1.0)
-    lam1 = (proj[..., 0] - cos12 * proj[..., 1]) / safe
-    lam2 = (proj[..., 1] - cos12 * proj[..., 0]) / safe
+    p1, p2 = proj[..., 0], proj[..., 1]
+    s1, s2 = single[..., 0], single[..., 1]
+    lam1 = (p1 - cos12 * p2) / safe
+    lam2 = (p2 - cos12 * p1) / safe
     pair_ok = ok & (lam1 >= 0.0) & (lam2 >= 0.0)
-    res1 = np.linalg.norm(load - single[..., 0, None] * u1, axis=-1)
-    res2 = np.linalg.norm(load - single[..., 1, None] * u2, axis=-1)
-    use1 = res1 <= res2
-    out = np.zeros(units.shape[:-1])
-    out[..., 0] = np.where(pair_ok, lam1, np.where(use1, single[..., 0], 0.0))
-    out[..., 1] = np.where(pair_ok, lam2, np.where(use1, 0.0, single[..., 1]))
+    use1 = _norm3(load, s1, u1) <= _norm3(load, s2, u2)
+    out = np.empty(ux.shape)
+    out[..., 0] = np.where(pair_ok, lam1, np.where(use1, s1, 0.0))
+    out[..., 1] = np.where(pair_ok, lam2, np.where(use1, 0.0, s2))
+    if support is not None:
+        both = support[..., 0] & support[..., 1]
+        out = np.where(both[..., None], out, np.where(support, single, 0.0))
     return out
+
+
+def _norm3(load: Vec3, lam: NDArray, unit: Vec3) -> NDArray:
+    """``|load - lam * unit|``."""
+    dx, dy, dz = (g - lam * u for g, u in zip(load, unit, strict=True))
+    return np.sqrt(dx * dx + dy * dy + dz * dz)

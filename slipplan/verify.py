@@ -29,12 +29,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan._validate import check_scalar
-from slipplan.contact import ContactState, classify_contact
+from slipplan.contact import ContactState, contact_states
 from slipplan.errors import OutputExists, ParameterError
-from slipplan.kinematics import FlatGround, trajectory_kinematics
+from slipplan.kinematics import FLAT, default_nao, trajectory_kinematics
 from slipplan.robot import RobotParams
-from slipplan.robots import NaoModel, load_nao
-from slipplan.stance import check_stance
+from slipplan.robots import NaoModel
+from slipplan.stance import leg_axis
 from slipplan.trajectory import JointTrajectory
 
 if TYPE_CHECKING:
@@ -264,10 +264,28 @@ def _clean(value: Any) -> Any:
 
 class _ConstantMu:
     def __init__(self, mu: float) -> None:
-        self.value = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
+        ok = type(mu) is float and math.isfinite(mu) and mu > 0.0
+        self.value = mu if ok else check_scalar("mu", mu, 0.0, None, low_inclusive=False)
 
     def mu(self, x_m: Any, y_m: Any) -> NDArray:
         return np.full(np.broadcast_shapes(np.shape(x_m), np.shape(y_m)), self.value)
+
+
+def _unit_xyz(normal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """x, y, z of ``normal / |normal|`` (..., 3), the normalisation of the classifier."""
+    x, y, z = normal[..., 0], normal[..., 1], normal[..., 2]
+    norm = np.sqrt(x * x + y * y + z * z)
+    return x / norm, y / norm, z / norm
+
+
+_LAST_ROBOT: list[tuple[NaoModel, RobotParams]] = []
+
+
+def _default_robot(nao: NaoModel) -> RobotParams:
+    """NAO's leg range with the loaded model's mass (kept for the last model)."""
+    if not _LAST_ROBOT or _LAST_ROBOT[0][0] is not nao:
+        _LAST_ROBOT[:] = [(nao, dataclasses.replace(RobotParams.nao(), mass_kg=nao.mass_kg))]
+    return _LAST_ROBOT[0][1]
 
 
 def _is_terrain(obj: Any) -> bool:
@@ -278,7 +296,7 @@ def _surface(surface: Any) -> tuple[Any, Any, str]:
     """(terrain, friction, description) from a mu, a FrictionMap or (Terrain, friction)."""
     valid = "a friction coefficient > 0, a FrictionMap, or a (Terrain, FrictionMap or mu) pair"
     if isinstance(surface, numbers.Real) and not isinstance(surface, bool):
-        return FlatGround(), _ConstantMu(float(surface)), f"flat, mu={float(surface):g}"
+        return FLAT, _ConstantMu(float(surface)), f"flat, mu={float(surface):g}"
     if isinstance(surface, tuple | list) and len(surface) == 2:
         terrain, friction = surface
         if not _is_terrain(terrain):
@@ -293,7 +311,7 @@ def _surface(surface: Any) -> tuple[Any, Any, str]:
             raise ParameterError("surface[1]", friction, "a mu > 0 or a FrictionMap with mu()")
         return terrain, friction, f"{type(terrain).__name__}, {type(friction).__name__}"
     if callable(getattr(surface, "mu", None)):
-        terrain = surface if _is_terrain(surface) else FlatGround()
+        terrain = surface if _is_terrain(surface) else FLAT
         return terrain, surface, f"{type(terrain).__name__}, {type(surface).__name__}"
     raise ParameterError("surface", surface, valid)
 
@@ -335,9 +353,8 @@ def verify(
         ParameterError: A bad surface, contacts of the wrong shape, or a bad tolerance.
     """
     terrain, friction, description = _surface(surface)
-    nao = load_nao() if nao is None else nao
-    if robot is None:  # NAO's leg range, the loaded model's mass
-        robot = dataclasses.replace(RobotParams.nao(), mass_kg=nao.mass_kg)
+    nao = default_nao() if nao is None else nao
+    robot = _default_robot(nao) if robot is None else robot
     kin = trajectory_kinematics(
         trajectory,
         contacts=contacts,
@@ -354,56 +371,42 @@ def verify(
     bad = ~(np.isfinite(mu) & (mu > 0.0))
     if np.any(bad):
         raise ParameterError("surface mu", float(mu[bad].flat[0]), "finite mu > 0 everywhere")
-    force = np.zeros((n, 2, 3))
-    utilisation = np.full((n, 2), np.nan)
-    margin = np.full((n, 2), np.nan)
-    leg_length = np.full((n, 2), np.nan)
-    residual = np.zeros(n)
-    load = robot.mass_kg * np.linalg.norm(
-        kin.com_acc_mps2 + np.array([0.0, 0.0, robot.gravity_mps2]), axis=-1
+    # One pass over both feet of every sample, one array per coordinate: the feet in contact
+    # carry the robot (both: two-leg least squares; one: that leg alone), the others nothing.
+    on = kin.contacts
+    com, acc = kin.com_m, kin.com_acc_mps2
+    g = (0.0, 0.0, robot.gravity_mps2)
+    support = tuple(acc[:, i] + g[i] for i in range(3))  # g + a
+    load = tuple(robot.mass_kg * a for a in support)
+    nrm = _unit_xyz(kin.normal)
+    for name, value in (("gap_m", kin.gap_m), ("normal", kin.normal)):  # from the terrain
+        if not np.all(np.isfinite(value)):
+            raise ParameterError(name, float(value[~np.isfinite(value)][0]), "finite values")
+    legs = leg_axis(
+        tuple(com[:, i, None] - soles[..., i] for i in range(3)), nrm, mu, load, support=on
     )
-    # Double support: both feet in one batch; single support: each sample's stance foot.
-    double = np.flatnonzero(kin.contacts[:, 0] & kin.contacts[:, 1])
-    single = np.flatnonzero(kin.contacts[:, 0] ^ kin.contacts[:, 1])
-    stance_foot = np.where(kin.contacts[single, 0], 0, 1)
-    for rows, feet in ((double, None), (single, stance_foot)):
-        if rows.size == 0:
-            continue
-        if feet is None:
-            idx: tuple[NDArray, NDArray] = (rows[:, None], np.array([[0, 1]]))
-        else:
-            idx = (rows[:, None], feet[:, None])
-        check = check_stance(
-            soles[idx],
-            kin.com_m[rows],
-            mu[idx],
-            kin.normal[idx],
-            robot=robot,
-            com_acc_mps2=kin.com_acc_mps2[rows],
-        )
-        force[idx] = check.force_n
-        utilisation[idx] = check.utilisation
-        margin[idx] = check.angle_margin_rad
-        leg_length[idx] = check.leg_length_m
-        residual[rows] = check.residual_n
-    classified = classify_contact(
-        kin.gap_m,
-        kin.sole_velocity_mps,
-        force,
-        mu,
-        kin.normal,
-        gap_tol_m=gap_tol_m,
-        velocity_tol_mps=velocity_tol_mps,
+    vel = kin.sole_velocity_mps
+    speed = np.sqrt(
+        vel[..., 0] * vel[..., 0] + vel[..., 1] * vel[..., 1] + vel[..., 2] * vel[..., 2]
     )
-    flying = ~np.any(kin.contacts, axis=1)
+    state = contact_states(
+        kin.gap_m <= gap_tol_m,
+        legs.normal_force_n > 0.0,
+        speed <= velocity_tol_mps,
+        legs.tangential_force_n < mu * legs.normal_force_n,
+    )
+    utilisation = np.where(on, legs.ratio / mu, np.nan)
+    flying = ~(on[:, 0] | on[:, 1])
+    ax, ay, az = support
+    weight = robot.mass_kg * np.sqrt(ax * ax + ay * ay + az * az)
     return VerificationReport(
         times_s=kin.times_s,
         contacts=kin.contacts,
         contacts_inferred=kin.contacts_inferred,
-        state=classified.state,
+        state=state,
         utilisation=utilisation,
-        angle_margin_rad=margin,
-        force_n=force,
+        angle_margin_rad=np.where(on, legs.margin_rad, np.nan),
+        force_n=np.stack(legs.force_n, axis=-1),
         mu=mu,
         normal=kin.normal,
         gap_m=kin.gap_m,
@@ -411,9 +414,9 @@ def verify(
         sole_velocity_mps=kin.sole_velocity_mps,
         com_m=kin.com_m,
         com_acc_mps2=kin.com_acc_mps2,
-        leg_length_m=leg_length,
-        residual_n=residual,
-        unbalanced=~flying & (residual > UNBALANCED_FRACTION * load),
+        leg_length_m=np.where(on, legs.length_m, np.nan),
+        residual_n=legs.residual_n,
+        unbalanced=~flying & (legs.residual_n > UNBALANCED_FRACTION * weight),
         mass_kg=robot.mass_kg,
         missing_joints=tuple(j for j in nao.joint_names if j not in trajectory.joint_names),
         surface=description,

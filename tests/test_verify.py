@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from functools import cache
@@ -489,3 +490,82 @@ def test_random_stances_verify_as_equation_15(D: float, s: float, h: float, mu: 
     report = verify(trajectory, mu, anchor_xy_m=left[:2])
     np.testing.assert_array_equal(report.state[0] == ContactState.STICK, offsets < mu * h)
     assert report.verified == bool(np.all(offsets < mu * h))
+
+
+# --- the fused verification against the straightforward composition ----------------------
+
+
+def _reference_report(trajectory, surface_mu, terrain, *, gap_tol_m=1e-3, velocity_tol_mps=5e-3):
+    """verify() spelt out with the public pieces, batch by batch: world kinematics, then
+    check_stance on each double-support sample (both feet) and on each single-support sample
+    (its stance foot), then classify_contact on every foot with the forces found."""
+    from slipplan.contact import classify_contact
+
+    nao = _nao()
+    robot = dataclasses.replace(RobotParams.nao(), mass_kg=nao.mass_kg)
+    kin = trajectory_kinematics(
+        trajectory, terrain=terrain, nao=nao, gap_tol_m=gap_tol_m, velocity_tol_mps=velocity_tol_mps
+    )
+    n = trajectory.n_samples
+    soles = kin.sole_position_m
+    mu = np.broadcast_to(np.asarray(surface_mu(soles[..., 0], soles[..., 1]), dtype=float), (n, 2))
+    force, residual = np.zeros((n, 2, 3)), np.zeros(n)
+    util, margin, length = (np.full((n, 2), np.nan) for _ in range(3))
+    for k in range(n):
+        feet = np.flatnonzero(kin.contacts[k])
+        if feet.size == 0:
+            continue
+        check = check_stance(
+            soles[k, feet], kin.com_m[k], mu[k, feet], kin.normal[k, feet],
+            robot=robot, com_acc_mps2=kin.com_acc_mps2[k],
+        )  # fmt: skip
+        force[k, feet] = check.force_n
+        util[k, feet], margin[k, feet] = check.utilisation, check.angle_margin_rad
+        length[k, feet], residual[k] = check.leg_length_m, check.residual_n
+    state = classify_contact(
+        kin.gap_m, kin.sole_velocity_mps, force, mu, kin.normal,
+        gap_tol_m=gap_tol_m, velocity_tol_mps=velocity_tol_mps,
+    ).state  # fmt: skip
+    return kin, state, force, util, margin, length, residual
+
+
+@settings(max_examples=20)
+@given(st.integers(0, 2**31 - 1), st.sampled_from(["flat", "plane", "map"]))
+def test_fused_verification_equals_the_sample_by_sample_composition(seed: int, kind: str) -> None:
+    from slipplan.terrain import Plane
+    from slipplan.terrain.friction import FrictionMap, FrictionPatch
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 120))
+    base = stance_posture((0, HIP_Y_M, 0), (0.03, -HIP_Y_M, 0), (0.01, 0, 0.25), nao=_nao())
+    names = tuple(base.joints_rad)
+    drift = np.cumsum(rng.normal(0.0, 0.004, (n, len(names))), axis=0)
+    positions = np.array([base.joints_rad[name] for name in names]) + drift
+    contacts = rng.random((n, 2)) < rng.uniform(0.4, 0.95)  # double, single and flight
+    times = np.cumsum(rng.uniform(0.005, 0.02, n))
+    trajectory = JointTrajectory(times, names, positions, contacts=contacts)
+    mu = float(rng.uniform(0.05, 1.2))
+    terrain = None if kind == "flat" else Plane(float(rng.uniform(0.0, 0.2)), 0.4)
+    if kind == "map":
+        patch = FrictionPatch("ice", 0.1, ((-1.0, -1.0), (1.0, -1.0), (1.0, 0.0), (-1.0, 0.0)))
+        friction = FrictionMap(mu, (patch,))
+        surface, surface_mu = (terrain, friction), friction.mu
+    else:
+        surface = mu if terrain is None else (terrain, mu)
+        surface_mu = lambda x, y: np.full(np.shape(x), mu)  # noqa: E731
+    report = verify(trajectory, surface, nao=_nao())
+    kin, state, force, util, margin, length, residual = _reference_report(
+        trajectory, surface_mu, terrain
+    )
+    np.testing.assert_array_equal(report.state, state)
+    np.testing.assert_array_equal(report.contacts, kin.contacts)
+    for got, want in (
+        (report.force_n, force),
+        (report.utilisation, util),
+        (report.angle_margin_rad, margin),
+        (report.leg_length_m, length),
+        (report.residual_n, residual),
+        (report.com_acc_mps2, kin.com_acc_mps2),
+        (report.sole_velocity_mps, kin.sole_velocity_mps),
+    ):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

@@ -7,6 +7,8 @@ medians over the repeats (wall clock, ``time.perf_counter``):
 * ``to_joints`` - the IK baseline (target: verification at least 10 times faster; the ratio
   is the median over interleaved IK / verification pairs, so that both see the same load);
 * ``verify(trajectory, 0.5)`` with the IK's contacts, and with contacts inferred;
+* the same right after each ``to_joints`` run (the pipeline's order), with the minor page
+  faults it takes, and with the default model (``nao=None``, loaded once per process);
 * its parts: relative forward kinematics (batched numpy) against the same quantities from one
   pinocchio call per sample (the baseline the batching replaces), and the world placement.
 
@@ -16,6 +18,8 @@ Run: ``python benchmarks/bench_verify.py --repeats 15``.
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import time
 from collections.abc import Callable, Sequence
@@ -42,6 +46,16 @@ def _median_time(fn: Callable[[], object], repeats: int) -> float:
     return statistics.median(times)
 
 
+def _thread_pools() -> str:
+    """BLAS / OpenMP thread pools loaded in this process (threadpoolctl, when installed)."""
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:
+        return "thread pools: threadpoolctl not installed"
+    pools = [f"{p['internal_api']} {p['num_threads']} threads" for p in threadpool_info()]
+    return "thread pools: " + (", ".join(pools) or "none")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=9)
@@ -63,6 +77,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         (
             "verify, IK contacts",
             _median_time(lambda: verify(trajectory, 0.5, nao=nao), args.repeats),
+        ),
+        (
+            "verify, IK contacts, default model (nao=None)",
+            _median_time(lambda: verify(trajectory, 0.5), args.repeats),
         ),
         (
             "verify, inferred contacts",
@@ -90,18 +108,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     timings = dict(rows)
     batched = timings["relative FK, batched numpy"]
     looped = timings["relative FK, one pinocchio call per sample"]
-    # The ratio from interleaved pairs (IK, then verification), so both see the same load.
-    ratios = []
+    # The ratio from interleaved pairs (IK, then verification), so both see the same load;
+    # minor page faults counted around each verification (fresh heap pages after placo).
+    ratios, after_ik, faults = [], [], []
     for _ in range(args.repeats):
-        ik = _median_time(lambda: to_joints(targets), 1)
-        ver = _median_time(lambda: verify(trajectory, 0.5, nao=nao), 1)
+        start = time.perf_counter()
+        to_joints(targets)
+        ik = time.perf_counter() - start
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        start = time.perf_counter()
+        verify(trajectory, 0.5, nao=nao)
+        ver = time.perf_counter() - start
+        faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+        after_ik.append(ver)
         ratios.append(ik / ver)
     ratio = statistics.median(ratios)
+    block_faults = []
+    for _ in range(args.repeats):
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        verify(trajectory, 0.5, nao=nao)
+        block_faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+    print(f"verify right after to_joints: {statistics.median(after_ik) * 1e3:.2f} ms "
+          f"(median), {statistics.median(faults):.0f} minor page faults per call; "
+          f"in a block: {statistics.median(block_faults):.0f}")  # fmt: skip
     print(f"verification speed-up over to_joints (median of {args.repeats} interleaved pairs): "
           f"{ratio:.1f}x, range {min(ratios):.1f}-{max(ratios):.1f}x (target >= 10x): "
           f"{'met' if ratio >= 10 else 'MISSED'}")  # fmt: skip
     print(f"batched FK speed-up over per-sample pinocchio: {looped / batched:.1f}x")
     print(f"verdict on mu=0.5: {report.verdict}; max utilisation {report.max_utilisation:.3f}")
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; {_thread_pools()}")
     return 0
 
 

@@ -137,25 +137,30 @@ class TrajectoryKinematics:
 
 def configurations(trajectory: JointTrajectory, nao: NaoModel) -> NDArray:
     """pinocchio configurations (T, nq), torso at the origin; absent joints stay at 0 rad."""
-    neutral, index = _q_layout(nao, trajectory.joint_names)
+    neutral, target, order = _q_layout(nao, trajectory.joint_names)
     q = np.empty((trajectory.n_samples, neutral.size))
     q[:] = neutral
-    q[:, index] = trajectory.positions_rad
+    q[:, target] = trajectory.positions_rad if order is None else trajectory.positions_rad[:, order]
     return q
 
 
-_LAST_LAYOUT: list[tuple[NaoModel, tuple[str, ...], NDArray, NDArray | slice]] = []
+_LAST_LAYOUT: list[tuple[NaoModel, tuple[str, ...], Any]] = []
 
 
-def _q_layout(nao: NaoModel, names: tuple[str, ...]) -> tuple[NDArray, NDArray | slice]:
-    """Neutral configuration and the q indices of the joint names (a slice when they are
-    consecutive), cached for the last model and names."""
+def _q_layout(nao: NaoModel, names: tuple[str, ...]) -> Any:
+    """Neutral configuration, the q columns of the joints (a slice when they are consecutive)
+    and the order of the trajectory's columns into them (None: as they are); cached for the
+    last model and names."""
     if not _LAST_LAYOUT or _LAST_LAYOUT[0][0] is not nao or _LAST_LAYOUT[0][1] != names:
-        index: NDArray | slice = np.array([nao.q_index(name) for name in names], dtype=np.intp)
-        if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
-            index = slice(int(index[0]), int(index[0]) + index.size)
-        _LAST_LAYOUT[:] = [(nao, names, nao.neutral(), index)]
-    return _LAST_LAYOUT[0][2], _LAST_LAYOUT[0][3]
+        index = np.array([nao.q_index(name) for name in names], dtype=np.intp)
+        layout: tuple[NDArray, Any, Any] = (nao.neutral(), index, None)
+        order = np.argsort(index)
+        if index.size and np.array_equal(index[order], np.arange(index.min(), index.max() + 1)):
+            columns = slice(int(index.min()), int(index.max()) + 1)
+            same = np.array_equal(order, np.arange(index.size))
+            layout = (layout[0], columns, None if same else order)
+        _LAST_LAYOUT[:] = [(nao, names, layout)]
+    return _LAST_LAYOUT[0][2]
 
 
 @cache
@@ -239,26 +244,19 @@ def derivative(values: Any, times_s: Any, order: int = 1) -> NDArray:
     if y.ndim == 0 or y.shape[0] != n:
         raise ParameterError("values", f"<array shape {y.shape}>", f"{n} samples along axis 0")
     rows = np.ascontiguousarray(y.reshape(n, -1).T)  # one row per component: (m, T)
-    return _derivative_rows(rows, _weights(t, order)).T.reshape(y.shape)
+    return _derivative_rows(rows, _weights(t)[order - 1]).T.reshape(y.shape)
 
 
-def _weights(t: NDArray, order: int) -> tuple[NDArray, NDArray, NDArray]:
-    """Lagrange weights (T,) of the stencil (t_a, t_b, t_c) of each sample (T >= 3)."""
+def _weights(t: NDArray) -> tuple[tuple[NDArray, NDArray, NDArray], ...]:
+    """Lagrange weights (T,) of the stencil (t_a, t_b, t_c) of each sample (T >= 3), for the
+    first and the second derivative."""
     n = t.size
     a = np.clip(np.arange(n) - 1, 0, n - 3)
     ta, tb, tc = t[a], t[a + 1], t[a + 2]
-    if order == 1:
-        x = t
-        return (
-            ((x - tb) + (x - tc)) / ((ta - tb) * (ta - tc)),
-            ((x - ta) + (x - tc)) / ((tb - ta) * (tb - tc)),
-            ((x - ta) + (x - tb)) / ((tc - ta) * (tc - tb)),
-        )
-    return (
-        2.0 / ((ta - tb) * (ta - tc)),
-        2.0 / ((tb - ta) * (tb - tc)),
-        2.0 / ((tc - ta) * (tc - tb)),
-    )
+    da, db, dc = (ta - tb) * (ta - tc), (tb - ta) * (tb - tc), (tc - ta) * (tc - tb)
+    x = t
+    first = (((x - tb) + (x - tc)) / da, ((x - ta) + (x - tc)) / db, ((x - ta) + (x - tb)) / dc)
+    return first, (2.0 / da, 2.0 / db, 2.0 / dc)
 
 
 def _derivative_rows(rows: NDArray, weights: tuple[NDArray, NDArray, NDArray]) -> NDArray:
@@ -357,8 +355,9 @@ def trajectory_kinematics(
     rows[:3] = com.T
     rows[3:] = sole_world[..., :3, 3].reshape(n, 6).T
     if n >= 3:
-        rates = _derivative_rows(rows, _weights(times, 1)).T
-        com_acc = np.ascontiguousarray(_derivative_rows(rows[:3], _weights(times, 2)).T)
+        first, second = _weights(times)
+        rates = _derivative_rows(rows, first).T
+        com_acc = np.ascontiguousarray(_derivative_rows(rows[:3], second).T)
     else:
         rates, com_acc = derivative(rows.T, times), derivative(com, times, order=2)
     com_vel = np.ascontiguousarray(rates[:, :3])

@@ -247,12 +247,19 @@ def leg_axis(
     tx, ty, tz = lx - c * nx, ly - c * ny, lz - c * nz
     t = np.sqrt(tx * tx + ty * ty + tz * tz)
     margin = np.arctan2(mu * c - t, c + mu * t)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(c > 0.0, t / np.where(c > 0.0, c, 1.0), np.inf)
+    upward = c > 0.0
+    if np.all(upward):  # the same numbers as the general branch, fewer array passes
+        ratio = t / c
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(upward, t / np.where(upward, c, 1.0), np.inf)
 
     # Force balance along the legs (non-negative least squares).
-    safe = np.where(degenerate, 1.0, length)
-    units = tuple(np.where(degenerate, 0.0, v / safe) for v in leg_m)
+    if np.any(degenerate):
+        safe = np.where(degenerate, 1.0, length)
+        units = tuple(np.where(degenerate, 0.0, v / safe) for v in leg_m)
+    else:
+        units = tuple(v / length for v in leg_m)
     lam = _axial_forces(units, load_n, support)
     force = tuple(lam * u for u in units)
     if support is not None:
@@ -288,7 +295,7 @@ def _axial_forces(units: Vec3, load: Vec3, support: NDArray | None) -> NDArray:
     cos12 = u1[0] * u2[0] + u1[1] * u2[1] + u1[2] * u2[2]
     det = 1.0 - cos12 * cos12
     ok = det > _PARALLEL_DET
-    safe = np.where(ok, det, 1.0)
+    safe = det if np.all(ok) else np.where(ok, det, 1.0)
     p1, p2 = proj[..., 0], proj[..., 1]
     s1, s2 = single[..., 0], single[..., 1]
     lam1 = (p1 - cos12 * p2) / safe

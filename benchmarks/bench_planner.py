@@ -22,7 +22,7 @@ import numpy as np
 
 from slipplan.errors import SlipplanError
 from slipplan.planner import build_nlp, solve
-from slipplan.planner.build import _CACHE
+from slipplan.planner.build import _CACHE, SWING_LIFT_M
 from slipplan.planner.solve import get_solver
 from slipplan.problem import load_problem
 
@@ -107,6 +107,17 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
     mu = par["mu"].ravel() / problem.model.safety_factor
     h_nom = problem.nominal_com_height_m
     wts = par["weights"].ravel()
+    robot = problem.robot
+    offsets = robot.hip_offsets()
+    up = np.array([0.0, 0.0, robot.ankle_height_m])  # flat: the ankle straight above the sole
+    lift = np.array([0.0, 0.0, SWING_LIFT_M])
+    roll_tan = np.tan(robot.leg_roll_max_rad) if robot.leg_roll_max_rad is not None else None
+
+    def tilt_ok(k: int, s: int, ankle: casadi.MX) -> None:
+        hip_ankle = com[:, k] + offsets[s] - ankle
+        opti.subject_to(hip_ankle[1] <= roll_tan * hip_ankle[2])
+        opti.subject_to(-hip_ankle[1] <= roll_tan * hip_ankle[2])
+
     acc, cost = [], 0
     for k in range(n + 1):
         a = casadi.MX(np.array([0.0, 0.0, -g0]))
@@ -118,16 +129,21 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
             if k < n:
                 a = a + w[s, k] * leg
                 opti.subject_to(w[s, k] >= 0)
+            hip_ankle = com[:, k] + offsets[s] - feet[fh] - up
             opti.subject_to(
-                opti.bounded(
-                    problem.robot.leg_min_m**2, casadi.sumsqr(leg), problem.robot.leg_max_m**2
-                )
+                opti.bounded(robot.leg_min_m**2, casadi.sumsqr(hip_ankle), robot.leg_max_m**2)
             )
+            if roll_tan is not None:
+                tilt_ok(k, s, feet[fh] + up)
             opti.subject_to(leg[2] >= 0)
             opti.subject_to(mu[fh] ** 2 * leg[2] ** 2 - leg[0] ** 2 - leg[1] ** 2 >= 0)
         for s in (0, 1):
             if k < n and sched.knot_foothold[k, s] < 0:
                 opti.subject_to(w[s, k] == 0)
+            if roll_tan is not None and sched.knot_foothold[k, s] < 0:  # swing: both ends
+                before, after = sched.knot_foothold[: k + 1, s], sched.knot_foothold[k:, s]
+                tilt_ok(k, s, feet[int(before[before >= 0][-1])] + up + lift)
+                tilt_ok(k, s, feet[int(after[after >= 0][0])] + up + lift)
         acc.append(a if k < n else acc[n - 1])
         if k < n:
             z_feet = sum(feet[fh][2] for _, fh in stance) / len(stance)
@@ -148,6 +164,10 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
             opti.bounded(lim.width_min_m, d[1] if side == 0 else -d[1], lim.width_max_m)
         )
         opti.subject_to(steps[2, j] == 0.0)
+    if robot.com_speed_max_mps is not None:
+        speed = np.asarray(robot.com_speed_max_mps)
+        for i in range(3):
+            opti.subject_to(opti.bounded(-speed[i], vel[i, :], speed[i]))
     opti.subject_to(com[:, 0] == par["com0"].ravel())
     opti.subject_to(vel[:, 0] == 0)
     opti.subject_to(vel[:, n] == 0)

@@ -27,7 +27,7 @@ from slipplan.errors import PlanInfeasible
 from slipplan.problem import Problem
 
 if TYPE_CHECKING:
-    from slipplan.planner.build import Structure
+    from slipplan.planner.structure import Structure
 
 #: How far inside a bounded foothold region the NLP keeps a foothold (m).
 _INSIDE_M = 1e-6

@@ -130,14 +130,15 @@ def nominal_hip_offset_m(
     hip_id, ankle_id = model.getJointId("LHipPitch"), model.getJointId("LAnklePitch")
     target = leg_fraction * leg_length_range_m()[1]
 
-    def measure(height_m: float) -> tuple[object, float]:
+    def measure(height_m: float) -> tuple[tuple[float, float, float], float]:
         posture = stance_posture(
             (0.0, feet_y_m, 0.0), (0.0, -feet_y_m, 0.0), (0.0, 0.0, height_m), nao=nao
         )
         pin.forwardKinematics(model, data, posture.q)
         com = pin.centerOfMass(model, data, posture.q)
         hip = data.oMi[hip_id].translation.copy()
-        return hip - com, float(math.dist(hip, data.oMi[ankle_id].translation))
+        x, y, z = (float(v) for v in hip - com)
+        return (x, y, z), float(math.dist(hip, data.oMi[ankle_id].translation))
 
     low, high = 0.20, 0.28  # COM heights (m) the posture reaches
     for _ in range(40):
@@ -147,4 +148,4 @@ def nominal_hip_offset_m(
         else:
             high = mid
     offset, _ = measure(mid)
-    return tuple(float(v) for v in offset), mid  # type: ignore[return-value]
+    return offset, mid

@@ -447,15 +447,15 @@ def test_batch_command_on_two_problems_interrupted_then_resumed(tmp_path: Path) 
     assert (table["a_wood"]["resumed"], table["b_carpet"]["resumed"]) == ("yes", "no")
     assert table["a_wood"]["outcome"] == json.loads(before[0])["outcome"]
     outcomes = {name: row["outcome"] for name, row in table.items()}
-    assert "interrupted" not in outcomes.values()
-    # whatever the pipeline concluded, the exit status says it: 0 only when all verified
-    assert rc == (0 if set(outcomes.values()) == {"solved-verified"} else 1), outcomes
+    # the default problem verifies end to end (the pipeline's own test); on carpet too
+    assert outcomes == {"a_wood": "solved-verified", "b_carpet": "solved-verified"}
+    assert rc == 0
     for job, mu in (("a_wood", 0.5), ("b_carpet", 0.9)):
         done = json.loads((out / job / "done.json").read_text())
-        assert done["outcome"] == outcomes[job]
+        assert done["outcome"] == "solved-verified"
         assert all((out / job / rel).exists() for rel in done["outputs"].values())
-        if done["outcome"] in ("solved-verified", "slipped"):
-            for name in ("plan.json", "joints.csv", "joints_naoqi.json", "verification.json"):
-                assert name in done["outputs"]
-            plan = json.loads((out / job / "plan.json").read_text())
-            assert {f["mu"] for f in plan["footholds"]} == {mu}
+        for name in ("plan.json", "joints.csv", "joints_naoqi.json", "verification.json"):
+            assert name in done["outputs"]
+        assert {"plan", "ik", "verify"} <= set(done["timings_s"])
+        plan = json.loads((out / job / "plan.json").read_text())
+        assert {f["mu"] for f in plan["footholds"]} == {mu}

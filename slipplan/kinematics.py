@@ -310,7 +310,7 @@ def trajectory_kinematics(
         contacts: Contact flags (T, 2) ``[left, right]``; default ``trajectory.contacts``;
             inferred when both are ``None``.
         terrain: Ground (``height``/``normal``); default level ground at z = 0.
-        nao: Loaded model (default :func:`~slipplan.robots.load_nao`).
+        nao: Loaded model (default :func:`default_nao`, the packaged model loaded once).
         anchor_xy_m: World (x, y) of the first anchor sole (m).
         anchor_yaw_rad: Heading of the first anchor sole (rad).
         gap_tol_m: Inference: largest gap (m) of a sole in contact.
@@ -355,9 +355,9 @@ def trajectory_kinematics(
     rows[:3] = com.T
     rows[3:] = sole_world[..., :3, 3].reshape(n, 6).T
     if n >= 3:
-        first, second = _weights(times)
-        rates = _derivative_rows(rows, first).T
-        com_acc = np.ascontiguousarray(_derivative_rows(rows[:3], second).T)
+        slope, curvature = _weights(times)
+        rates = _derivative_rows(rows, slope).T
+        com_acc = np.ascontiguousarray(_derivative_rows(rows[:3], curvature).T)
     else:
         rates, com_acc = derivative(rows.T, times), derivative(com, times, order=2)
     com_vel = np.ascontiguousarray(rates[:, :3])
@@ -404,14 +404,14 @@ def _place_given(
     handover = kinds != np.concatenate(([1 - first], kinds[:-1]))
     starts = np.concatenate(([0], events[handover] + 1))
     anchors = np.concatenate(([first], 1 - kinds[handover]))
-    anchor = np.repeat(anchors, np.diff(np.append(starts, n)))
+    counts = np.diff(np.append(starts, n))
+    anchor = np.repeat(anchors, counts)
     inverse = _invert(sole_rel[np.arange(n), anchor])  # torso pose in the anchor's frame
     worlds = [world_anchor]
-    for lo, new in zip(starts[1:], anchors[1:], strict=True):
+    for lo, new in zip(starts[1:].tolist(), anchors[1:].tolist(), strict=True):
         # the new anchor, where it was at the previous sample
         worlds.append(worlds[-1] @ inverse[lo - 1] @ sole_rel[lo - 1, new])
-    placed = np.repeat(np.array(worlds), np.diff(np.append(starts, n)), axis=0)
-    return anchor, placed @ inverse
+    return anchor, np.repeat(np.stack(worlds), counts, axis=0) @ inverse
 
 
 def _place_inferred(

@@ -257,9 +257,13 @@ def leg_axis(
     # Force balance along the legs (non-negative least squares).
     if np.any(degenerate):
         safe = np.where(degenerate, 1.0, length)
-        units = tuple(np.where(degenerate, 0.0, v / safe) for v in leg_m)
+        units: Vec3 = (
+            np.where(degenerate, 0.0, lx / safe),
+            np.where(degenerate, 0.0, ly / safe),
+            np.where(degenerate, 0.0, lz / safe),
+        )
     else:
-        units = tuple(v / length for v in leg_m)
+        units = (lx / length, ly / length, lz / length)
     lam = _axial_forces(units, load_n, support)
     force = tuple(lam * u for u in units)
     if support is not None:

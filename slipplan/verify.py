@@ -10,6 +10,12 @@ contact classifier (:func:`slipplan.contact.classify_contact`) then labels each 
 SEPARATION / STICK / SLIP from its gap, its velocity and that reaction, with the surface's mu
 and normal under it. The trajectory is **verified** when no foot slips at any sample.
 
+Both feet of all samples are evaluated in one pass of array operations, one array per
+coordinate (:func:`slipplan.stance.leg_axis`, the arithmetic of ``check_stance``, with the feet
+in contact as its support; :func:`slipplan.contact.contact_states`, the decision of
+``classify_contact``): the same numbers as calling those two per sample, without their
+validation and broadcasting on every batch (``tests/test_verify.py`` compares them).
+
 A stance foot that the joint angles make slide (speed above ``velocity_tol_mps``) is SLIP
 whatever its force ratio; a foot declared in contact but more than ``gap_tol_m`` above the
 terrain is SEPARATION.
@@ -339,7 +345,8 @@ def verify(
             inferred (gap and speed within the tolerances) when both are ``None``.
         robot: Mass and gravity for the forces; default :meth:`RobotParams.nao` with the mass
             of the loaded model.
-        nao: Loaded model (default :func:`~slipplan.robots.load_nao`).
+        nao: Loaded model (default :func:`~slipplan.kinematics.default_nao`, the packaged
+            model loaded once per process).
         anchor_xy_m: World (x, y) of the first stance sole (m); matters on uneven terrain
             and friction maps.
         anchor_yaw_rad: Heading of the first stance sole (rad).
@@ -375,9 +382,8 @@ def verify(
     # carry the robot (both: two-leg least squares; one: that leg alone), the others nothing.
     on = kin.contacts
     com, acc = kin.com_m, kin.com_acc_mps2
-    g = (0.0, 0.0, robot.gravity_mps2)
-    support = tuple(acc[:, i] + g[i] for i in range(3))  # g + a
-    load = tuple(robot.mass_kg * a for a in support)
+    ax, ay, az = acc[:, 0] + 0.0, acc[:, 1] + 0.0, acc[:, 2] + robot.gravity_mps2  # a + g
+    load = (robot.mass_kg * ax, robot.mass_kg * ay, robot.mass_kg * az)
     nrm = _unit_xyz(kin.normal)
     for name, value in (("gap_m", kin.gap_m), ("normal", kin.normal)):  # from the terrain
         if not np.all(np.isfinite(value)):
@@ -397,7 +403,6 @@ def verify(
     )
     utilisation = np.where(on, legs.ratio / mu, np.nan)
     flying = ~(on[:, 0] | on[:, 1])
-    ax, ay, az = support
     weight = robot.mass_kg * np.sqrt(ax * ax + ay * ay + az * az)
     return VerificationReport(
         times_s=kin.times_s,

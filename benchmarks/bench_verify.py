@@ -23,8 +23,9 @@ import resource
 import statistics
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
-from slipplan.ik import to_joints
+from slipplan.ik import build_ik, solve_ik, to_joints
 from slipplan.kinematics import (
     relative_kinematics,
     relative_kinematics_pinocchio,
@@ -44,6 +45,15 @@ def _median_time(fn: Callable[[], object], repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
+
+
+def _rss_mb() -> float:
+    """Resident set size (MB, Linux /proc; NaN elsewhere)."""
+    try:
+        pages = int(Path("/proc/self/statm").read_text().split()[1])
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
 def _thread_pools() -> str:
@@ -128,6 +138,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         verify(trajectory, 0.5, nao=nao)
         block_faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+    # The same after solve_ik on one reused placo robot (no new RobotWrapper per run).
+    ik = build_ik()
+    reused, reused_faults = [], []
+    for _ in range(args.repeats):
+        solve_ik(ik, targets)
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        start = time.perf_counter()
+        verify(trajectory, 0.5, nao=nao)
+        reused.append(time.perf_counter() - start)
+        reused_faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+    rss = _rss_mb()
+    for _ in range(10):
+        to_joints(targets)
+    print(f"resident memory growth per to_joints run: {(_rss_mb() - rss) / 10:.2f} MB")
+    print(f"verify right after solve_ik on a reused robot: {statistics.median(reused) * 1e3:.2f} "
+          f"ms, {statistics.median(reused_faults):.0f} minor page faults")  # fmt: skip
     print(f"verify right after to_joints: {statistics.median(after_ik) * 1e3:.2f} ms "
           f"(median), {statistics.median(faults):.0f} minor page faults per call; "
           f"in a block: {statistics.median(block_faults):.0f}")  # fmt: skip

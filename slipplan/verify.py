@@ -385,9 +385,10 @@ def verify(
     ax, ay, az = acc[:, 0] + 0.0, acc[:, 1] + 0.0, acc[:, 2] + robot.gravity_mps2  # a + g
     load = (robot.mass_kg * ax, robot.mass_kg * ay, robot.mass_kg * az)
     nrm = _unit_xyz(kin.normal)
-    for name, value in (("gap_m", kin.gap_m), ("normal", kin.normal)):  # from the terrain
+    for name, value in (("normal", kin.normal), ("gap_m", kin.gap_m)):  # from the terrain
         if not np.all(np.isfinite(value)):
-            raise ParameterError(name, float(value[~np.isfinite(value)][0]), "finite values")
+            found = float(value[~np.isfinite(value)][0])
+            raise ParameterError(name, found, "finite values (no NaN or infinity)")
     legs = leg_axis(
         tuple(com[:, i, None] - soles[..., i] for i in range(3)), nrm, mu, load, support=on
     )

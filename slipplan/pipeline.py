@@ -98,7 +98,10 @@ class RunResult:
             + (f" ({self.problem.source})" if self.problem.source else ""),
             f"plan: {plan.status}, {plan.iterations} iterations, {len(steps)} steps "
             f"(longest {longest * 1e3:.1f} mm), {plan.duration_s:.2f} s, "
-            f"planned max utilisation {plan.max_utilisation:.3f}",
+            f"planned max utilisation {plan.max_utilisation:.3f}; goal "
+            + ("reached" if plan.goal_reached else "NOT reached")
+            + f" (final COM {plan.goal_error_m * 1e3:.1f} mm from it, tolerance "
+            f"{plan.goal_tolerance_m * 1e3:.1f} mm)",
             f"joints: {self.trajectory.n_samples} samples of {len(self.trajectory.joint_names)} "
             f"NAOqi joints, largest IK tracking error {ik_error:.2e} (m or rad)",
             self.report.summary(),

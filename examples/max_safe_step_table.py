@@ -8,7 +8,7 @@ slope steeper than the friction angle has no safe step at all.
 Run headless::
 
     python examples/max_safe_step_table.py
-    python examples/max_safe_step_table.py --slopes-deg 0 10 --robot nao
+    python examples/max_safe_step_table.py --slopes-deg 0 10 --leg-mm 99.9 202.9
 """
 
 from __future__ import annotations
@@ -27,11 +27,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Print one Markdown table per slope."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--slopes-deg", type=float, nargs="+", default=[0.0, 5.0, 10.0, 20.0])
-    parser.add_argument("--robot", choices=("paper", "nao"), default="paper")
+    parser.add_argument(
+        "--leg-mm",
+        type=float,
+        nargs=2,
+        default=[55.0, 200.0],
+        metavar=("MIN", "MAX"),
+        help="leg-length range, hip to foot (mm; default the paper's Table 1, 55-200)",
+    )
     args = parser.parse_args(argv)
-    robot = RobotParams.nao() if args.robot == "nao" else RobotParams.paper()
+    robot = RobotParams(leg_min_m=args.leg_mm[0] * 1e-3, leg_max_m=args.leg_mm[1] * 1e-3)
 
-    print(f"robot: {robot.name}, legs {robot.leg_min_m * 1e3:.1f}-{robot.leg_max_m * 1e3:.1f} mm")
+    print(f"point-leg robot, legs {robot.leg_min_m * 1e3:.1f}-{robot.leg_max_m * 1e3:.1f} mm")
     for slope in args.slopes_deg:
         print(f"\nslope {slope:g} deg (up; COM free / centred above the feet)\n")
         print("| surface | mu | free step (mm) | centred step (mm) | binding |")

@@ -211,6 +211,7 @@ def critical_mu_sweep(
         A :class:`CriticalMuSweep`: a sequence of :class:`CriticalMu`, one per distance.
     """
     robot = RobotParams.paper() if robot is None else robot
+    robot.require_point_legs("Algorithm 1")
     d_arr = check_range("D_m", D_values_m, 0.0, None, low_inclusive=False, unit="m").ravel()
     res, margin, h_max = _check_grid(robot, float(d_arr.max()), resolution_m, x_margin_m, h_max_m)
     # Every distance's hip grid (as hip_grid builds it), stacked column-wise.
@@ -359,6 +360,7 @@ def region_map(
         ParameterError: A parameter out of range or not finite.
     """
     robot = RobotParams.paper() if robot is None else robot
+    robot.require_point_legs("Algorithm 1")
     d = check_scalar("D_m", D_m, 0.0, None, low_inclusive=False, unit="m")
     mu_f = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
     res, margin, h_max = _check_grid(robot, d, resolution_m, x_margin_m, h_max_m)
@@ -388,6 +390,7 @@ def region_map_loop(
     Same arguments and result as :func:`region_map`; for tests and the benchmark.
     """
     robot = RobotParams.paper() if robot is None else robot
+    robot.require_point_legs("Algorithm 1")
     d = check_scalar("D_m", D_m, 0.0, None, low_inclusive=False, unit="m")
     mu_f = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
     res, margin, h_max = _check_grid(robot, d, resolution_m, x_margin_m, h_max_m)

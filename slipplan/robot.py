@@ -103,6 +103,23 @@ class RobotParams:
         """Weight m*g (N)."""
         return self.mass_kg * self.gravity_mps2
 
+    @property
+    def point_legs(self) -> bool:
+        """True when the legs run from the COM to the sole point (the paper's model): zero hip
+        offsets and zero ankle height. The paper's closed forms (regions, safe steps) need it."""
+        return not any(self.hip_offset_m) and self.ankle_height_m == 0.0
+
+    def require_point_legs(self, what: str) -> None:
+        """Raise :class:`ParameterError` unless :attr:`point_legs` (``what`` names the caller)."""
+        if not self.point_legs:
+            raise ParameterError(
+                "robot",
+                self.name,
+                f"a point-leg robot for {what} (hip_offset_m = 0 and ankle_height_m = 0, as in "
+                "the paper's model, e.g. RobotParams(leg_min_m=..., leg_max_m=...)); the "
+                "planner handles hip offsets and ankle heights",
+            )
+
     def hip_offsets(self) -> np.ndarray:
         """Offsets of the (left, right) hips from the COM, shape (2, 3), m."""
         left = np.asarray(self.hip_offset_m, dtype=float)

@@ -162,6 +162,7 @@ def max_safe_step(
             inputs give NaN with ``feasible`` False and a ``reason`` instead).
     """
     robot = RobotParams.paper() if robot is None else robot
+    robot.require_point_legs("the safe-step closed forms")
     mu_arr = check_range("mu", mu, 0.0, None, low_inclusive=False)
     slope_arr = check_range("slope_deg", slope_deg, 0.0, 90.0, high_inclusive=False, unit="deg")
     if policy not in POLICIES:

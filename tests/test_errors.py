@@ -40,3 +40,19 @@ def test_robot_params_defaults_are_table_1() -> None:
     assert (robot.leg_min_m, robot.leg_max_m, robot.mass_kg) == (0.055, 0.200, 5.12)
     offsets = robot.hip_offsets()
     assert offsets.shape == (2, 3) and not offsets.any()
+
+
+def test_paper_closed_forms_refuse_robots_with_hip_offsets_or_ankles() -> None:
+    # Algorithm 1 and the safe-step closed forms assume legs from the COM to the sole point;
+    # NAO's real geometry (hips below the COM, ankles above the soles) is the planner's job.
+    from slipplan.regions import region_map
+    from slipplan.safestep import max_safe_step
+
+    nao = RobotParams.nao()
+    assert not nao.point_legs and RobotParams.paper().point_legs
+    with pytest.raises(ParameterError, match="point-leg"):
+        max_safe_step(0.5, robot=nao)
+    with pytest.raises(ParameterError, match="point-leg"):
+        region_map(0.07, 0.5, robot=nao)
+    stretched = RobotParams(leg_min_m=0.1, leg_max_m=0.19)
+    assert float(max_safe_step(0.5, robot=stretched).step_m) < float(max_safe_step(0.5).step_m)

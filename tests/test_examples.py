@@ -1,0 +1,61 @@
+"""Every example runs headless and says what it is for (small options keep them quick)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def load(name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(f"example_{name}", EXAMPLES / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_figure6_example(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "f6.png"
+    args = ["-o", str(out), "--d-mm", "5", "140", "--mu", "0.25", "0.9", "--resolution-mm", "2"]
+    assert load("figure6").main(args) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    lines = capsys.readouterr().out.splitlines()
+    # The paper's observation: at D = 140 mm the stick share grows with mu.
+    share = {
+        " ".join(line.split(":")[0].split()): float(line.split(":")[1].split("%")[0])
+        for line in lines[:-1]
+    }
+    assert share["D = 5.0 mm, mu = 0.25"] == 100.0  # feet together: every reachable hip sticks
+    assert share["D = 140.0 mm, mu = 0.25"] == 0.0  # the paper: no stick region at all
+    assert 0.0 < share["D = 140.0 mm, mu = 0.90"] < 100.0
+
+
+def test_max_safe_step_table_example(capsys: pytest.CaptureFixture[str]) -> None:
+    assert load("max_safe_step_table").main(["--slopes-deg", "0", "20"]) == 0
+    text = capsys.readouterr().out
+    assert "| ice | 0.25 | 97.0 | 97.0 |" in text  # 2 * 200 mm * sin(atan 0.25)
+    assert "| ice | 0.25 | none | none |" in text  # 20 deg is beyond ice's 14 deg
+
+
+def test_plan_on_slope_example(capsys: pytest.CaptureFixture[str]) -> None:
+    assert load("plan_on_slope").main(["--mu", "0.9", "0.5"]) == 0
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| 0.")]
+    assert len(rows) == 2
+    utilisation = [float(r.split("|")[4]) for r in rows]
+    assert all(0.0 < u < 1.0 for u in utilisation)
+
+
+def test_full_pipeline_example_writes_naoqi_json(tmp_path: Path) -> None:
+    out = tmp_path / "pipeline"
+    assert load("full_pipeline_naoqi").main(["-o", str(out)]) == 0
+    data = json.loads((out / "joints_naoqi.json").read_text(encoding="utf-8"))
+    assert set(data) >= {"names", "angleLists", "timeLists"}
+    assert all(len(a) == len(t) for a, t in zip(data["angleLists"], data["timeLists"], strict=True))

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
 from slipplan.robot import RobotParams
 from slipplan.terrain import FrictionMap, Terrain
@@ -48,18 +49,33 @@ class TerrainSpec:
 
 @dataclass(frozen=True)
 class Stance:
-    """The start stance: both feet on the terrain, the robot at rest.
+    """The start stance: both feet on the terrain, and the COM's position and velocity.
+
+    A control pipeline re-plans from the robot's measured state: the feet in contact, the COM
+    and its velocity (the robot need not be at rest).
 
     Attributes:
         left_m: (x, y) of the left foot (m); z is the terrain height there.
         right_m: (x, y) of the right foot (m).
         com_m: Initial COM (x, y, z) in m, or ``None`` for "above the midpoint of the feet at the
             nominal height".
+        com_vel_mps: Initial COM velocity (x, y, z) in m/s; (0, 0, 0) starts at rest.
     """
 
     left_m: tuple[float, float] = (0.0, 0.05)
     right_m: tuple[float, float] = (0.0, -0.05)
     com_m: tuple[float, float, float] | None = None
+    com_vel_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name, size in (("left_m", 2), ("right_m", 2), ("com_m", 3), ("com_vel_mps", 3)):
+            value = getattr(self, name)
+            if value is None and name == "com_m":
+                continue
+            arr = as_float_array(f"start.{name}", value, shape=(size,))
+            if arr.ndim != 1:
+                raise ParameterError(f"start.{name}", value, f"{size} finite numbers")
+            object.__setattr__(self, name, tuple(float(v) for v in arr))
 
 
 @dataclass(frozen=True)

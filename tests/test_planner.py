@@ -16,7 +16,7 @@ from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
 from slipplan.plan import Plan
 from slipplan.planner import BLOCKS, build_nlp, physics, plan, precheck, solve
 from slipplan.planner.recheck import assemble_plan
-from slipplan.problem import SIDES, load_problem
+from slipplan.problem import SIDES, Stance, load_problem
 from slipplan.terrain import FrictionMap
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -368,3 +368,63 @@ def test_free_timing_keeps_each_phase_within_its_bounds(plans) -> None:
         assert lo - 1e-9 <= phase.sum() <= hi + 1e-9
         start += count
     assert not np.allclose(dt, np.diff(base.times_s))  # the durations did move
+
+
+def assert_plan_physics(p: Plan) -> None:
+    """Dynamics integrated exactly, Newton's law, and every contact force inside the cone of
+    the true surface under its foot, along foot -> COM (recomputed from the plan's numbers)."""
+    robot = p.problem.robot
+    dt = np.diff(p.times_s)[:, None]
+    c, v, a = p.com_m, p.com_vel_mps, p.com_acc_mps2
+    assert np.allclose(c[1:], c[:-1] + v[:-1] * dt + 0.5 * a[:-1] * dt**2, atol=1e-6)
+    assert np.allclose(v[1:], v[:-1] + a[:-1] * dt, atol=1e-6)
+    total = p.forces_n["left"] + p.forces_n["right"]
+    assert np.allclose(total / robot.mass_kg - [0.0, 0.0, robot.gravity_mps2], a, atol=1e-6)
+    for side, knots, f in contacts(p):
+        knots = knots[knots < len(p.times_s) - 1]  # the force of interval [t_k, t_k+1]
+        mu = float(p.problem.friction.mu(f.position_m[0], f.position_m[1]))
+        n = p.problem.terrain.normal(f.position_m[0], f.position_m[1])
+        force = p.forces_n[side][knots]
+        f_n = force @ n
+        f_t = np.linalg.norm(force - f_n[:, None] * n, axis=1)
+        loaded = np.linalg.norm(force, axis=1) > 1e-6
+        assert np.all(f_t[loaded] < mu * f_n[loaded])
+        leg = p.com_m[knots] - np.asarray(f.position_m)
+        assert np.allclose(np.cross(leg, force), 0.0, atol=1e-6)
+
+
+def measured_start(p: Plan, t_s: float) -> Stance:
+    """The start stance of a re-plan from plan ``p``'s state at ``t_s`` (both feet down)."""
+    s = p.sample(t_s)
+    feet = {f.side: f.position_m for f in p.footholds if f.t_start_s <= t_s <= f.t_end_s}
+    assert set(feet) == set(SIDES), "both feet on the ground at the re-plan time"
+    return dataclasses.replace(
+        p.problem.start,
+        left_m=tuple(feet["left"][:2]),
+        right_m=tuple(feet["right"][:2]),
+        com_m=tuple(s.com_m),
+        com_vel_mps=tuple(s.com_vel_mps),
+    )
+
+
+def test_a_plan_from_a_moving_measured_state_starts_there_and_obeys_the_physics(plans) -> None:
+    """Re-planning mid-walk (double support after the second step, the COM moving forward at
+    about 0.15 m/s): the plan starts at the measured COM, velocity and feet, re-uses the
+    cached solver (same structure), and its physics re-check holds."""
+    base = plans["flat_wood"]
+    start = measured_start(base, 1.9)
+    assert start.com_vel_mps[0] > 0.1
+    problem = dataclasses.replace(base.problem, start=start)
+    assert build_nlp(problem).cached  # the velocity is a parameter: no rebuild
+    p = plan(problem)
+    assert np.allclose(p.com_vel_mps[0], start.com_vel_mps, atol=1e-9)
+    assert np.allclose(p.com_m[0], start.com_m, atol=1e-9)
+    assert np.allclose(p.footholds[0].position_m[:2], start.left_m)
+    assert np.allclose(p.footholds[1].position_m[:2], start.right_m)
+    assert_plan_physics(p)
+    assert np.allclose(p.com_vel_mps[-1], 0.0, atol=1e-6)  # it still ends at rest
+    # a start faster than NAO's COM speed limit is refused before any solve
+    fast = dataclasses.replace(start, com_vel_mps=(0.9, 0.0, 0.0))
+    with pytest.raises(PlanInfeasible, match="velocity") as err:
+        plan(dataclasses.replace(problem, start=fast))
+    assert err.value.block == "boundary"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from slipplan.errors import ParameterError, ProblemFileError
-from slipplan.problem import Goal, Problem, Steps, Timing, load_problem
+from slipplan.problem import Goal, Problem, Stance, Steps, Timing, load_problem
 from slipplan.terrain import Flat, HeightMap, Plane
 from slipplan.terrain import Steps as StepsTerrain
 
@@ -112,6 +112,8 @@ def test_distance_goal_is_measured_from_the_start_midpoint(tmp_path: Path) -> No
         (MINIMAL + "[timing]\nsingle_support_s = -1\n", "timing.single_support_s", "(0, inf]"),
         (MINIMAL + "[solver]\nname = 'snopt'\n", "solver.name", "'ipopt' or 'fatrop'"),
         (MINIMAL + "[start]\nleft_m = [0.0]\n", "start.left_m", "2 numbers"),
+        (MINIMAL + "[start]\ncom_vel_mps = [0.1, 0.0]\n", "start.com_vel_mps", "3 numbers"),
+        (MINIMAL + "[start]\ncom_vel_mps = [0.1, 'x', 0]\n", "start.com_vel_mps", "3 numbers"),
         (MINIMAL + "[robot]\nleg_min_m = 0.3\n", "robot.leg_min_m", "leg_max_m"),
         (
             MINIMAL + "[[friction.patches]]\nmu = -1\nbox_m = [0, 1, 0, 1]\n",
@@ -156,3 +158,13 @@ def test_dataclasses_validate_their_own_fields() -> None:
         Goal((1.0, 0.0), tolerance_m=0.0)
     with pytest.raises(ParameterError, match="single_support_s"):
         Timing(single_support_s=0.1, single_support_min_s=0.2)
+
+
+def test_start_velocity_is_read_and_defaults_to_rest(tmp_path: Path) -> None:
+    assert load_problem(write(tmp_path, MINIMAL)).start.com_vel_mps == (0.0, 0.0, 0.0)
+    text = MINIMAL + "[start]\ncom_vel_mps = [0.12, -0.03, 0]\n"
+    assert load_problem(write(tmp_path, text)).start.com_vel_mps == (0.12, -0.03, 0.0)
+    with pytest.raises(ParameterError, match=r"start\.com_vel_mps"):
+        Stance(com_vel_mps=(0.1, float("nan"), 0.0))
+    with pytest.raises(ParameterError, match=r"start\.com_m"):
+        Stance(com_m=(0.0, 0.25))

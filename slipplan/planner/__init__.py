@@ -27,11 +27,20 @@ def precheck(problem: Problem) -> None:
     A robot at rest on two feet needs the vertical (its weight) inside the friction cones at its
     feet, so where the terrain is steeper than the friction angle ``arctan(mu / safety)`` no
     static stance sticks. The plan ends at rest at the goal, so this is checked at the goal;
-    the start stance is checked too (the robot starts at rest).
+    the start stance is checked too, and the start COM velocity against the COM speed limits.
 
     Raises:
         PlanInfeasible: With status ``"precheck"``, the block and the reason.
     """
+    speed = problem.robot.com_speed_max_mps
+    vel0 = np.asarray(problem.start.com_vel_mps, dtype=float)
+    if speed is not None and np.any(np.abs(vel0) > np.asarray(speed)):
+        raise PlanInfeasible(
+            "precheck",
+            "boundary",
+            f"the start COM velocity {vel0.tolist()} m/s exceeds the COM speed limits "
+            f"{list(speed)} m/s along x, y, z",
+        )
     goal = np.asarray(problem.goal.position_m, dtype=float)
     feet = start_feet(problem)
     places = [("the goal", goal)] + [

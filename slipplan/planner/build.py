@@ -143,6 +143,7 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
     start_normals = p.add("start_normals", 3, 2)
     mu = p.add("mu", n_fh)
     com0 = p.add("com0", 3)
+    vel0 = p.add("vel0", 3)
     goal = p.add("goal", 2)
     weights = p.add("weights", 5)
     gravity = p.add("gravity", 1)
@@ -282,7 +283,7 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
         # ------------------------------------------------------- boundary conditions
         if k == 0:
             g.add("boundary", com[:, 0] - com0, "initial COM", 0.0, 0.0)
-            g.add("boundary", vel[:, 0], "initial velocity", 0.0, 0.0)
+            g.add("boundary", vel[:, 0] - vel0, "initial velocity", 0.0, 0.0)
             if foot_state is not None:
                 g.add("boundary", foot_state[:, 0] - casadi.vec(start_feet), "start feet", 0.0, 0.0)
         if k == n - 1:

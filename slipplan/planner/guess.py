@@ -189,6 +189,7 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     com[2, 0] = com0[2]
     vel = np.zeros((3, n + 1))
     vel[:, 1:-1] = (com[:, 2:] - com[:, :-2]) / (times[2:] - times[:-2])
+    vel[:, 0] = problem.start.com_vel_mps
     in_contact = (sched.knot_foothold >= 0).T  # (2, n+1)
     count = in_contact.sum(axis=0)
 
@@ -245,6 +246,7 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     pl.set(p, "start_normals", problem.terrain.normal(feet0[:, 0], feet0[:, 1]).T)
     pl.set(p, "mu", mu)
     pl.set(p, "com0", com0)
+    pl.set(p, "vel0", np.asarray(problem.start.com_vel_mps, dtype=float))
     pl.set(p, "goal", goal)
     pl.set(p, "weights", [w.goal, w.effort, w.smoothness, w.com_height, w.margin])
     pl.set(p, "gravity", g0)

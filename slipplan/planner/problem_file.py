@@ -279,11 +279,12 @@ def _inside(r: Reader, terrain: Any, key: str, xy: tuple[float, ...]) -> None:
 
 
 def _start(r: Reader, tbl: dict, terrain: Any) -> Stance:
-    tbl = r.table(tbl, "start", {"left_m", "right_m", "com_m"})
+    tbl = r.table(tbl, "start", {"left_m", "right_m", "com_m", "com_vel_mps"})
     default = Stance()
     left = r.vector(tbl, "left_m", "start", 2, default.left_m)
     right = r.vector(tbl, "right_m", "start", 2, default.right_m)
     com = r.vector(tbl, "com_m", "start", 3, None)
+    vel = r.vector(tbl, "com_vel_mps", "start", 3, default.com_vel_mps)
     _inside(r, terrain, "start.left_m", left)
     _inside(r, terrain, "start.right_m", right)
     if left[1] <= right[1]:
@@ -292,7 +293,7 @@ def _start(r: Reader, tbl: dict, terrain: Any) -> Stance:
             f"value {list(left)!r} is invalid: expected the left foot "
             f"at a larger y than the right foot {list(right)!r}",
         )
-    return Stance(left, right, com)  # type: ignore[arg-type]
+    return r.wrap("", Stance, left, right, com, vel)
 
 
 def _goal(r: Reader, tbl: Any, start: Stance, terrain: Any) -> Goal:

@@ -21,6 +21,7 @@ import numpy as np
 from slipplan.contact import ContactState, classify_contact
 from slipplan.errors import SolverFailed
 from slipplan.plan import Foothold, Plan, SolverState
+from slipplan.planner.guess import start_com
 from slipplan.problem import SIDES
 from slipplan.stance import check_stance
 
@@ -79,6 +80,11 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
         or np.max(np.abs(v_pred - vel[1:])) > VELOCITY_TOL_MPS
     ):
         raise _fail("dynamics", "the COM does not follow its accelerations")
+    initial = (start_com(problem), np.asarray(problem.start.com_vel_mps, dtype=float))
+    if np.max(np.abs(com[0] - initial[0])) > POSITION_TOL_M or (
+        np.max(np.abs(vel[0] - initial[1])) > VELOCITY_TOL_MPS
+    ):
+        raise _fail("boundary", "the plan does not start at the start COM and velocity")
     total = forces["left"] + forces["right"]
     weight = mass * problem.robot.gravity_mps2
     newton = total - mass * (acc + np.array([0.0, 0.0, problem.robot.gravity_mps2]))

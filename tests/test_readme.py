@@ -1,0 +1,34 @@
+"""The README's Python API example runs as written, and its set-up commands are the CI's."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def _section(title: str) -> str:
+    start = README.index(f"## {title}")
+    end = README.find("\n## ", start + 1)
+    return README[start : end if end >= 0 else None]
+
+
+def test_python_api_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (block,) = re.findall(r"```python\n(.*?)```", _section("Python API"), flags=re.S)
+    (tmp_path / "problems").symlink_to(ROOT / "problems")
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block, "README.md", "exec"), {})
+    assert (tmp_path / "out" / "wood" / "joints_naoqi.json").is_file()
+
+
+def test_readme_starts_with_exactly_two_setup_commands() -> None:
+    first = re.search(r"```bash\n(.*?)```", README, flags=re.S)
+    assert first is not None and README.index(first.group(0)) < README.index("\n## ")
+    commands = [line for line in first.group(1).splitlines() if line.strip()]
+    assert len(commands) == 2
+    assert "slipplan run" in commands[0] and "pytest" in commands[1]
+    assert "sed -n 2p" in (ROOT / ".ci" / "run").read_text(encoding="utf-8")

@@ -1,9 +1,14 @@
 """The result of planning: :class:`Plan` (COM, footholds, forces, margins), sampling and JSON.
 
 Between knots the COM follows the planner's model exactly: constant acceleration over each
-interval (``com_acc_mps2[k]`` on ``[t_k, t_k+1]``), so :meth:`Plan.sample` integrates it in
-closed form. ``plan.json`` keeps every field but the problem itself (it records the problem
-file's path) and the solver's raw solution.
+interval (``com_acc_mps2[k]`` on ``[t_k, t_k+1]``), produced by the contact forces of knot ``k``
+(``forces_n[side][k]``, also constant over the interval), so :meth:`Plan.sample` integrates it
+in closed form. A foothold's contact interval ``[t_start_s, t_end_s]`` runs from its touch-down
+knot to the end of the last interval over which it carries force: wherever
+:meth:`Plan.sample` reports a foot out of contact its force is zero, and the acceleration is
+the sum of the in-contact forces over the mass, less gravity. At ``t_end_s`` itself (lift-off)
+the foot is still down and unloaded. ``plan.json`` keeps every field but the problem itself
+(it records the problem file's path) and the solver's raw solution.
 """
 
 from __future__ import annotations
@@ -32,8 +37,9 @@ class Foothold:
         position_m: (x, y, z) on the terrain (m).
         mu: Coefficient of friction of the surface there (the true mu at the position).
         normal: Unit surface normal there.
-        t_start_s: First time the foot stands here (s).
-        t_end_s: Last time the foot stands here (s).
+        t_start_s: Touch-down time (s): the foot carries force from here on.
+        t_end_s: Lift-off time (s): the end of the last interval over which the foot carries
+            force (the foot is down, unloaded, at this instant).
     """
 
     side: str
@@ -46,13 +52,23 @@ class Foothold:
 
 @dataclass(frozen=True, eq=False)
 class PlanSample:
-    """The plan at given times (arrays with the shape of the times in front)."""
+    """The plan at given times (arrays with the shape of the times in front).
+
+    Attributes:
+        t_s: Times (s), clipped to the plan.
+        com_m, com_vel_mps, com_acc_mps2: COM position (m), velocity (m/s), acceleration
+            (m/s^2).
+        contact: Per side, whether the foot is on the ground (bool).
+        forces_n: Per side, the ground reaction on the robot acting at that time (N), zero
+            where the foot is not in contact.
+    """
 
     t_s: np.ndarray
     com_m: np.ndarray
     com_vel_mps: np.ndarray
     com_acc_mps2: np.ndarray
     contact: dict[str, np.ndarray]
+    forces_n: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,8 +160,9 @@ class Plan:
         return out
 
     def sample(self, t_s: Any) -> PlanSample:
-        """COM position, velocity, acceleration and contacts at times ``t_s`` (s, clipped to
-        ``[0, duration]``), exact for the planner's piecewise-constant acceleration."""
+        """COM position, velocity, acceleration, contacts and contact forces at times ``t_s``
+        (s, clipped to ``[0, duration]``), exact for the planner's piecewise-constant
+        acceleration (the values of the interval ``[t_k, t_k+1)`` that holds each time)."""
         t = np.clip(as_float_array("t_s", t_s), 0.0, self.duration_s)
         k = np.clip(np.searchsorted(self.times_s, t, side="right") - 1, 0, len(self.times_s) - 2)
         tau = (t - self.times_s[k])[..., None]
@@ -153,7 +170,8 @@ class Plan:
         v = self.com_vel_mps[k] + a * tau
         c = self.com_m[k] + self.com_vel_mps[k] * tau + 0.5 * a * tau**2
         contact = {side: self.in_contact(side, t) for side in SIDES}
-        return PlanSample(t, c, v, a, contact)
+        forces = {side: self.forces_n[side][k] for side in SIDES}
+        return PlanSample(t, c, v, a, contact, forces)
 
     # --------------------------------------------------------------------- JSON
     def to_dict(self) -> dict[str, Any]:

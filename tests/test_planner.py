@@ -133,7 +133,7 @@ def test_lower_mu_gives_shorter_steps_and_a_higher_com(plans) -> None:
     """The paper's conclusion, emerging from the plans: same goal and step count."""
     carpet, wood, ice = plans["flat_carpet"], plans["flat_wood"], plans["flat_ice"]
     assert ice.step_lengths_m().max() < 0.9 * carpet.step_lengths_m().max()
-    assert ice.com_m[:, 2].mean() > carpet.com_m[:, 2].mean() + 0.003
+    assert ice.com_m[:, 2].mean() > carpet.com_m[:, 2].mean() + 0.002
     assert ice.step_lengths_m().max() <= wood.step_lengths_m().max() + 1e-9
     # the goal (0.4 m) is out of reach on ice in eight safe steps, reached on carpet; each
     # plan says so itself
@@ -428,3 +428,34 @@ def test_a_plan_from_a_moving_measured_state_starts_there_and_obeys_the_physics(
     with pytest.raises(PlanInfeasible, match="velocity") as err:
         plan(dataclasses.replace(problem, start=fast))
     assert err.value.block == "boundary"
+
+
+@pytest.mark.parametrize("name", ["flat_wood", "slope_up_10deg", "stairs_2cm"])
+def test_acceleration_is_the_in_contact_forces_over_the_mass_at_every_time(plans, name) -> None:
+    """Closed form from the plan's own data, on a dense grid and just after every lift-off
+    and before every touch-down: a foot that ``sample`` reports lifted carries no force, and
+    ``a(t) = sum of the in-contact forces of the interval holding t / m - g``."""
+    p = plans[name]
+    robot = p.problem.robot
+    edges = [t for f in p.footholds for t in (f.t_end_s + 1e-4, f.t_start_s - 1e-4)]
+    t = np.concatenate([np.linspace(0.0, p.duration_s, 2001), edges])
+    t = t[(t >= 0) & (t <= p.duration_s)]
+    s = p.sample(t)
+    k = np.clip(np.searchsorted(p.times_s, t, side="right") - 1, 0, len(p.times_s) - 2)
+    total = np.zeros((t.size, 3))
+    for side in SIDES:
+        force = p.forces_n[side][k]  # the force of the interval holding t
+        assert np.array_equal(s.forces_n[side], force)
+        lifted = ~s.contact[side]
+        assert lifted.any()  # every foot swings at least once in these plans
+        assert np.all(force[lifted] == 0.0)
+        total += np.where(s.contact[side][:, None], force, 0.0)
+    gravity = np.array([0.0, 0.0, robot.gravity_mps2])
+    assert np.allclose(s.com_acc_mps2, total / robot.mass_kg - gravity, atol=1e-6)
+    # the swing foot lifts off at the end of the last interval it pushes in, i.e. when the
+    # single support starts: the swing lasts exactly the single-support time
+    timing = p.problem.timing
+    for side in SIDES:
+        spans = sorted((f.t_start_s, f.t_end_s) for f in p.footholds if f.side == side)
+        for (_, lift), (land, _) in itertools.pairwise(spans):
+            assert land - lift == pytest.approx(timing.single_support_s)

@@ -168,21 +168,28 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
     offsets = [hip, hip * casadi.DM([1.0, -1.0, 1.0])]
     ez = casadi.DM([0.0, 0.0, 1.0])
 
+    touched = sched.contact_foothold  # knot_foothold plus the (unloaded) lift-off knots
+
     def stance(k: int) -> list[tuple[int, int]]:
+        """(side, foothold) of the feet carrying force over the interval of knot ``k``."""
         return [
             (s, int(sched.knot_foothold[k, s])) for s in (0, 1) if sched.knot_foothold[k, s] >= 0
         ]
+
+    def touching(k: int) -> list[tuple[int, int]]:
+        """(side, foothold) of the feet on the ground at knot ``k`` (stance and lift-off)."""
+        return [(s, int(touched[k, s])) for s in (0, 1) if touched[k, s] >= 0]
 
     def foot(k: int, s: int) -> casadi.SX:
         """Position of side ``s``'s foot at knot ``k`` (the state when staged)."""
         if foot_state is not None:
             return foot_state[3 * s : 3 * s + 3, k]
-        return feet[int(sched.knot_foothold[k, s])]
+        return feet[int(touched[k, s])]
 
     def normal(k: int, s: int) -> casadi.SX:
         if foot_state is not None:
             return normal_fn(foot_state[3 * s, k], foot_state[3 * s + 1, k])
-        return normals[int(sched.knot_foothold[k, s])]
+        return normals[int(touched[k, s])]
 
     def legs_at(k: int) -> list[tuple[int, int, casadi.SX]]:
         """(side, foothold, ankle point) of both legs at knot ``k``: a stance leg's foothold; a
@@ -297,11 +304,22 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
                 tilt = casadi.vertcat(hip_ankle[1], -hip_ankle[1]) - roll_tan * hip_ankle[2]
                 label = f"knot {k} {SIDES[s]} leg (foothold {fh})"
                 g.add("leg_roll", tilt / leg_scale, label, -math.inf, 0.0)
-        for s, fh in stance(k):
+        for s, fh in touching(k):
             label = f"knot {k} {SIDES[s]} foot (foothold {fh})"
             ankle = foot(k, s) + ankle_height * normal(k, s)
             length_sq = leg_fn(com[:, k], offsets[s], ankle) / leg_scale**2
             g.add("leg_length", length_sq, label, ("leg_min_sq", 0), ("leg_max_sq", 0))
+            if sched.knot_foothold[k, s] < 0:
+                # Lift-off instant: the foot is still down, unloaded. Its leg stays within the
+                # friction angle (the paper's geometric stick condition, as verification
+                # checks it from the joint angles); a free (cone) force has no such geometry.
+                if not cone_model:
+                    along, cone = axis_fn(
+                        com[:, k], foot(k, s), normal(k, s), mu_eff(k, fh), leg_scale
+                    )
+                    g.add("unilateral", along, label + " lift-off", 0.0, math.inf)
+                    g.add("friction_cone", cone, label + " lift-off", 0.0, math.inf)
+                continue
             if free_force(k) and k == n:
                 continue  # the forces of knot N are those of knot N - 1, checked there
             if free_force(k):

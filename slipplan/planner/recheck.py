@@ -94,9 +94,10 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
     utilisation = {side: np.full(len(times), np.nan) for side in SIDES}
     robot = problem.robot
     offsets = robot.hip_offsets()
+    touched = sched.contact_foothold  # the feet on the ground, lift-off instants included
     for s, side in enumerate(SIDES):
-        knots = np.flatnonzero(sched.knot_foothold[:, s] >= 0)
-        fh = sched.knot_foothold[knots, s]
+        knots = np.flatnonzero(touched[:, s] >= 0)
+        fh = touched[knots, s]
         hip = com[knots] + offsets[s]
         ankle = feet[fh] + robot.ankle_height_m * normals[fh]
         length = np.linalg.norm(hip - ankle, axis=1)
@@ -172,14 +173,16 @@ def _check_leg_axis(
     utilisation: dict[str, np.ndarray],
     times: np.ndarray,
 ) -> None:
-    """The paper's stick condition (eq. 15) with check_stance at every knot, both stances."""
+    """The paper's stick condition (eq. 15) with check_stance at every knot, both stances, with
+    the feet on the ground (a foot at its lift-off instant is down and carries nothing)."""
     weight = problem.robot.weight_n
+    touched = sched.contact_foothold
     for count in (1, 2):
-        knots = np.flatnonzero((sched.knot_foothold >= 0).sum(axis=1) == count)
+        knots = np.flatnonzero((touched >= 0).sum(axis=1) == count)
         if knots.size == 0:
             continue
         cols = [s for s in (0, 1)]
-        fh = sched.knot_foothold[knots]
+        fh = touched[knots]
         sides = np.array([[s for s in cols if row[s] >= 0] for row in fh])
         idx = np.take_along_axis(fh, sides, axis=1)
         check = check_stance(

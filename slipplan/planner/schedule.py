@@ -5,6 +5,14 @@ foot placed by step ``j`` (1-based). Phases run double support, then for each st
 support (the swing foot in the air) followed by a double support (the foot has landed). Knot
 ``k < N`` belongs to the phase of the interval ``[t_k, t_{k+1}]``; the last knot ``N`` belongs
 to the final double support.
+
+Contact convention: the force of knot ``k`` acts over the whole interval ``[t_k, t_{k+1}]``
+(piecewise-constant acceleration), so a foot carries force from the knot where it lands to the
+end of the last interval whose knot has it in stance. Its contact interval
+(:meth:`Schedule.contact_interval`, the footholds' ``t_start_s`` / ``t_end_s``) is that closed
+interval: at ``t_end`` (the lift-off instant, the first knot of the next single support) the
+foot is still on the ground but unloaded. :attr:`Schedule.contact_foothold` gives the foothold
+under each foot at each knot by that convention (the lift-off knots included).
 """
 
 from __future__ import annotations
@@ -65,10 +73,21 @@ class Schedule:
         dt = np.repeat(np.asarray(durations_s) / np.array(self.phase_knots), self.phase_knots)
         return np.concatenate([[0.0], np.cumsum(dt)])
 
+    @property
+    def contact_foothold(self) -> np.ndarray:
+        """Foothold touched by each side at each knot (``-1`` in the air), shape ``(N + 1, 2)``:
+        :attr:`knot_foothold` plus the lift-off knots, where a foot that carried force over the
+        previous interval is still on the ground (unloaded)."""
+        out = self.knot_foothold.copy()
+        lift = (self.knot_foothold[1:] < 0) & (self.knot_foothold[:-1] >= 0)
+        out[1:][lift] = self.knot_foothold[:-1][lift]
+        return out
+
     def contact_interval(self, index: int, times_s: np.ndarray) -> tuple[float, float]:
-        """First and last time (s) at which foothold ``index`` carries its foot."""
+        """Touch-down and lift-off time (s) of foothold ``index``: from the knot where it lands
+        to the end of the last interval over which it carries force."""
         side = SIDES.index(self.foothold_side(index))
-        knots = np.flatnonzero(self.knot_foothold[:, side] == index)
+        knots = np.flatnonzero(self.contact_foothold[:, side] == index)
         return float(times_s[knots[0]]), float(times_s[knots[-1]])
 
     @property

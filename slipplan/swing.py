@@ -3,8 +3,8 @@
 A swing goes from one sole pose to the next in three quintic phases (zero velocity and
 acceleration at every phase boundary): a vertical lift-off, a straight travel parallel to the
 line between the two footholds (so on a slope the foot follows the slope), and a vertical
-touch-down. The lift keeps a disc around the sole a clearance above the terrain along the
-whole path, so the foot cannot scuff the ground.
+touch-down. The lift keeps the whole sole rectangle a clearance above the terrain along the
+travel, so the foot cannot scuff the ground.
 Units: m, rad; rotations are 3x3 matrices, poses 4x4 homogeneous transforms.
 """
 
@@ -19,9 +19,25 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
+from slipplan.robots.nao.params import (
+    SOLE_CENTRE_X_M,
+    SOLE_CENTRE_Y_OUT_M,
+    SOLE_LENGTH_M,
+    SOLE_WIDTH_M,
+)
 
 SIDES = ("left", "right")
 _TIME_TOL_S = 1e-9
+
+#: NAO's left sole outline (x_min, x_max, y_min, y_max) in the ``l_sole`` frame (m): the
+#: 160 x 88 mm sole box of :mod:`slipplan.robots.nao.params`, centred 20 mm ahead of the sole
+#: frame and 3.4 mm outwards (the right sole is its mirror image).
+NAO_FOOTPRINT_M = (
+    SOLE_CENTRE_X_M - SOLE_LENGTH_M / 2,
+    SOLE_CENTRE_X_M + SOLE_LENGTH_M / 2,
+    SOLE_CENTRE_Y_OUT_M - SOLE_WIDTH_M / 2,
+    SOLE_CENTRE_Y_OUT_M + SOLE_WIDTH_M / 2,
+)
 
 
 def rpy_to_matrix(rpy_rad: Any) -> NDArray:
@@ -52,54 +68,61 @@ def surface_rotation(normal: Any, yaw_rad: float = 0.0) -> NDArray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
+def footprint_points(box_m: Any, spacing_m: float = 0.01) -> NDArray:
+    """Points (n, 3) covering a sole rectangle in its own frame (z = 0), edges included.
+
+    Args:
+        box_m: ``(x_min, x_max, y_min, y_max)`` of the sole outline in the sole frame (m).
+        spacing_m: Largest distance between neighbouring points along x and y (m).
+    """
+    box = as_float_array("footprint_m", box_m, shape=(4,)).reshape(4)
+    if not (box[0] <= box[1] and box[2] <= box[3]):
+        raise ParameterError("footprint_m", tuple(box), "(x_min <= x_max, y_min <= y_max) in m")
+    nx = max(2, int(np.ceil((box[1] - box[0]) / spacing_m)) + 1)
+    ny = max(2, int(np.ceil((box[3] - box[2]) / spacing_m)) + 1)
+    gx, gy = np.meshgrid(np.linspace(box[0], box[1], nx), np.linspace(box[2], box[3], ny))
+    return np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
+
+
 def swing_poses(
     start: NDArray,
     end: NDArray,
     phase: NDArray,
     height: Any,
     clearance_m: float,
-    radius_m: float,
+    footprint: NDArray,
     vertical_fraction: float,
 ) -> NDArray:
     """Sole poses (n, 4, 4) of one swing at ``phase`` in [0, 1] between two sole poses.
 
     Lift vertically from ``start`` over the first ``vertical_fraction`` of the swing, travel
-    straight along the line from ``start`` to ``end`` raised by a constant lift, then come down
-    vertically onto ``end``. The lift is the least that keeps a disc of ``radius_m`` around the
-    sole, in the plane of the sole (the mean of the two footholds' surface planes),
-    ``clearance_m`` above ``height(x, y)`` along the path (at least ``clearance_m``). The
-    rotation blends geodesically during the travel.
+    along the straight line from ``start`` to ``end`` raised by a constant lift, then come down
+    vertically onto ``end``. The lift is the least that keeps every point of ``footprint``
+    ((k, 3) in the sole frame, e.g. :func:`footprint_points` of the sole rectangle), carried by
+    the sole pose along the path, ``clearance_m`` above ``height(x, y)`` (at least
+    ``clearance_m``). The rotation blends geodesically during the travel.
     """
     s = np.clip(np.asarray(phase, dtype=float), 0.0, 1.0)
     v = vertical_fraction
     lift = _smoothstep(s / v)
     travel = _smoothstep((s - v) / (1.0 - 2.0 * v))
     drop = _smoothstep((s - (1.0 - v)) / v)
-    delta = end[:2, 3] - start[:2, 3]
-    # Terrain probes: the samples themselves and a dense path (<= 5 mm apart), each with a
-    # footprint of two rings around it, so the travel height clears every sample exactly.
-    dense = np.linspace(0.0, 1.0, max(33, int(np.ceil(np.linalg.norm(delta) / 0.005)) + 1))
-    centres = start[:2, 3] + np.concatenate([dense, travel])[:, None] * delta
-    ring = np.linspace(0.0, 2.0 * np.pi, 12, endpoint=False)
-    unit = np.column_stack([np.cos(ring), np.sin(ring)])
-    offsets = np.concatenate([[[0.0, 0.0]], 0.5 * radius_m * unit, radius_m * unit])
-    probe = centres[:, None, :] + offsets[None, :, :]
-    # The travel runs parallel to the line from the start to the end height, raised by the
-    # least lift that keeps every footprint probe ``clearance_m`` above the terrain: on a slope
-    # the foot follows the slope instead of travelling at the height of its highest end.
-    # The footprint lies in the sole's plane (tilted like the footholds' surfaces), so each
-    # probe is compared with the sole plane's height there, not with the sole origin's.
-    u = np.concatenate([dense, travel])[:, None]
-    line = start[2, 3] + u * (end[2, 3] - start[2, 3])
-    axis = start[:3, 2] + end[:3, 2]
-    slope = -axis[:2] / axis[2]
-    plane = line + offsets @ slope
-    excess = float(np.max(height(probe[..., 0], probe[..., 1]) - plane))
+    delta = end[:3, 3] - start[:3, 3]
+    rel = log_so3((start[:3, :3].T @ end[:3, :3])[None])[0]
+    # Terrain probes: the samples themselves and a dense path (<= 5 mm apart); at each, every
+    # footprint point where the sole (on the line between the footholds, tilted as it is
+    # there) would put it, so the travel height clears every sample exactly. On a slope the
+    # foot follows the slope instead of travelling at the height of its highest end.
+    dense = np.linspace(0.0, 1.0, max(33, int(np.ceil(np.linalg.norm(delta[:2]) / 0.005)) + 1))
+    u = np.concatenate([dense, travel])
+    rot = start[:3, :3] @ exp_so3(u[:, None] * rel)
+    probe = start[:3, 3] + u[:, None] * delta
+    probe = probe[:, None, :] + np.einsum("nij,kj->nki", rot, footprint)
+    excess = float(np.max(height(probe[..., 0], probe[..., 1]) - probe[..., 2]))
     raise_m = max(excess, 0.0) + clearance_m
     out = np.tile(np.eye(4), (s.size, 1, 1))
-    out[:, :2, 3] = start[:2, 3] + travel[:, None] * delta
-    out[:, 2, 3] = start[2, 3] + travel * (end[2, 3] - start[2, 3]) + raise_m * (lift - drop)
-    rel = log_so3((start[:3, :3].T @ end[:3, :3])[None])[0]
+    out[:, :3, 3] = start[:3, 3] + travel[:, None] * delta
+    out[:, 2, 3] += raise_m * (lift - drop)
     out[:, :3, :3] = start[:3, :3] @ exp_so3(travel[:, None] * rel)
     return out
 
@@ -223,9 +246,10 @@ def side_spans(footholds: Sequence[Any], side: str, yaw: float) -> list[tuple]:
 
 
 def sole_track(  # type: ignore[no-untyped-def]
-    spans, side, times, height, clearance, radius, frac
+    spans, side, times, height, clearance, footprint, frac
 ) -> tuple[NDArray, NDArray]:
-    """Sole poses (T, 4, 4) and contact flags (T,) of one side at ``times`` from its spans."""
+    """Sole poses (T, 4, 4) and contact flags (T,) of one side at ``times`` from its spans;
+    ``footprint`` (k, 3): the sole's clearance points in its frame (see :func:`swing_poses`)."""
     if not spans or spans[0][0] > times[0] + _TIME_TOL_S or spans[-1][1] < times[-1] - _TIME_TOL_S:
         raise ParameterError(
             "footholds",
@@ -242,6 +266,6 @@ def sole_track(  # type: ignore[no-untyped-def]
         inside = (times > ta + _TIME_TOL_S) & (times < tb - _TIME_TOL_S)
         if np.any(inside):
             poses[inside] = swing_poses(
-                pa, pb, (times[inside] - ta) / (tb - ta), height, clearance, radius, frac
+                pa, pb, (times[inside] - ta) / (tb - ta), height, clearance, footprint, frac
             )
     return poses, contact

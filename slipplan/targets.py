@@ -7,8 +7,9 @@ swing-foot trajectories between the footholds of each foot:
 * lift-off and touch-down are vertical (the sole moves along z only, above its foothold), so
   the sole never slides over the surface it leaves or reaches;
 * between them the sole travels along the straight line from one foothold to the next, raised
-  by a constant lift chosen so that the whole footprint (a disc of ``foot_radius_m`` around the
-  sole frame) stays at least ``clearance_m`` above the terrain along the path;
+  by a constant lift chosen so that the whole sole rectangle (``footprint_m``, default NAO's
+  160 x 88 mm sole, 100 mm ahead of and 60 mm behind the sole frame), carried along the path
+  with the sole's orientation, stays at least ``clearance_m`` above the terrain;
 * every phase is a quintic blend with zero velocity and acceleration at its ends, so positions,
   velocities and accelerations are continuous;
 * on the ground the sole frame is the foothold: origin at its position, z axis along the
@@ -30,8 +31,10 @@ from numpy.typing import NDArray
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import DataFileError, OutputExists, ParameterError
 from slipplan.swing import (
+    NAO_FOOTPRINT_M,
     SIDES,
     exp_so3,
+    footprint_points,
     log_so3,
     natural_cubic,
     rpy_to_matrix,
@@ -204,7 +207,7 @@ def targets_from_footholds(
     rate_hz: float = 100.0,
     terrain: Any = None,
     clearance_m: float = 0.02,
-    foot_radius_m: float = 0.09,
+    footprint_m: Any = None,
     vertical_fraction: float = 0.25,
     yaw_rad: float = 0.0,
     trunk_rpy_rad: Any = None,
@@ -221,7 +224,9 @@ def targets_from_footholds(
         terrain: Object with a vectorised ``height(x_m, y_m)`` (m), e.g. a
             :class:`slipplan.terrain.Terrain`; ``None`` means flat ground at z = 0.
         clearance_m: Minimum height of the swinging footprint above the terrain (m).
-        foot_radius_m: Radius of the disc around the sole frame checked for clearance (m).
+        footprint_m: The left sole's outline ``(x_min, x_max, y_min, y_max)`` in its sole
+            frame (m), checked for clearance along each swing; the right sole's is its mirror
+            image (y negated). Default: NAO's sole box, :data:`slipplan.swing.NAO_FOOTPRINT_M`.
         vertical_fraction: Share of each swing spent lifting off, and again touching down, in
             (0, 0.5).
         yaw_rad: Heading of the soles (rad), projected onto each surface.
@@ -239,7 +244,9 @@ def targets_from_footholds(
     com_in = _exact("com_m", com_m, (times_in.size, 3))
     rate = check_scalar("rate_hz", rate_hz, 0.0, None, low_inclusive=False, unit="Hz")
     clearance = check_scalar("clearance_m", clearance_m, 0.0, None, unit="m")
-    radius = check_scalar("foot_radius_m", foot_radius_m, 0.0, None, unit="m")
+    box = NAO_FOOTPRINT_M if footprint_m is None else footprint_m
+    points = {"left": footprint_points(box)}
+    points["right"] = points["left"] * (1.0, -1.0, 1.0)
     frac = check_scalar(
         "vertical_fraction", vertical_fraction, 0.0, 0.5, low_inclusive=False, high_inclusive=False
     )
@@ -256,7 +263,7 @@ def targets_from_footholds(
     poses, contacts = [], []
     for side in SIDES:
         spans = side_spans(footholds, side, yaw)
-        pose, contact = sole_track(spans, side, times, height, clearance, radius, frac)
+        pose, contact = sole_track(spans, side, times, height, clearance, points[side], frac)
         poses.append(pose)
         contacts.append(contact)
     com = natural_cubic(times_in, com_in, times)

@@ -267,3 +267,38 @@ def test_targets_from_plan_use_the_exact_com_sampler_offset_and_problem_terrain(
     assert air.any()
     # The bump of the plan's terrain (0.03 m) is cleared by the default 2 cm clearance.
     assert targets.right_sole[air, 2, 3].max() >= 0.03 + 0.02 - 1e-9
+
+
+def test_whole_sole_rectangle_clears_a_stair_edge_including_the_toe():
+    """Brute force over the true 160 x 88 mm sole (a finer grid than the planner's probes):
+    crossing a 2 cm riser whose edge is 5 mm ahead of the toe, every point of the sole stays
+    ``clearance`` above the treads once the foot has left its foothold, and never dips below
+    them on the vertical lift-off and touch-down. A 9 cm disc would leave the toe's last
+    centimetre unchecked and 1 mm short of the clearance here."""
+    from slipplan.swing import NAO_FOOTPRINT_M
+    from slipplan.terrain import Steps
+
+    terrain = Steps(edges_x_m=[0.105], heights_m=[0.0, 0.02], edge_margin_m=0.005)
+    clearance = 0.02
+    spans = [
+        ContactSpan("left", (0.0, 0.05, 0.0), t_start_s=0.0, t_end_s=0.3),
+        ContactSpan("left", (0.2, 0.05, 0.02), t_start_s=1.0, t_end_s=1.3),
+        ContactSpan("right", (0.0, -0.05, 0.0), t_start_s=0.0, t_end_s=1.3),
+    ]
+    times, com = np.array([0.0, 1.3]), np.array([[0.0, 0.0, 0.26], [0.1, 0.0, 0.28]])
+    targets = targets_from_footholds(
+        times, com, spans, terrain=terrain, clearance_m=clearance, rate_hz=500.0
+    )
+    x0, x1, y0, y1 = NAO_FOOTPRINT_M
+    gx, gy = np.meshgrid(np.linspace(x0, x1, 65), np.linspace(y0, y1, 37))
+    sole_pts = np.column_stack([gx.ravel(), gy.ravel(), 0 * gx.ravel(), 1 + 0 * gx.ravel()])
+    air = ~targets.contacts[:, 0]
+    poses = targets.left_sole[air]
+    world = np.einsum("tij,kj->tki", poses, sole_pts)[..., :3]
+    gap = world[..., 2] - terrain.height(world[..., 0], world[..., 1])
+    moved = np.abs(poses[:, 0, 3] - np.round(poses[:, 0, 3] / 0.2) * 0.2) > 1e-12
+    assert moved.sum() > 100 and (~moved).sum() > 100
+    assert gap[moved].min() >= clearance - 1e-9
+    assert gap[~moved].min() >= -1e-12
+    # The bound is tight: the toe passes the edge with exactly the clearance (least lift).
+    assert gap[moved].min() == pytest.approx(clearance, abs=2e-4)

@@ -7,10 +7,12 @@ support, turns each into NAO joint angles with slipplan's IK, and verifies the j
 with slipplan's classifier on floors of decreasing friction (carpet 0.9 to ice 0.1). It prints
 a Markdown table: per walk and mu, the share of stance samples that slip, the share whose
 force lies outside the friction cone, and the worst friction utilisation (|f_t| / (mu f_n)).
+With ``--plans`` it adds slipplan's own plans for the same floors (``problems/flat_wood.toml``
+with each mu), through the same IK and verification, or the planner's reason for refusing.
 
 Run headless::
 
-    python examples/placo_walk_comparison.py            # the README table
+    python examples/placo_walk_comparison.py --plans    # the README tables
     python examples/placo_walk_comparison.py --walks 4cm --mu 0.5 0.1 --steps 3
 """
 
@@ -94,16 +96,40 @@ def compare(
     return rows
 
 
-#: slipplan's own plans: this problem, its mu replaced by each surface's.
+#: slipplan's own plans: this problem, its mu replaced by each surface's. The planner plans
+#: NAO's whole-body COM, so its plans go to the IK as they are (no COM offset).
 PLAN_PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "flat_wood.toml"
-#: The planner's point mass sits where the paper puts it, at the hips, and its legs end at the
-#: ankle axis; the IK tracks the whole-body COM above the soles: NAO's sole-to-ankle height
-#: (45 mm) plus the COM's height above the hip-pitch axes in the rest posture (about 38 mm).
-PLAN_COM_OFFSET_M = (0.0, 0.0, 0.083)
 
 
-def plan_rows(mus: Sequence[float], problem_path: Path = PLAN_PROBLEM) -> list[tuple[float, str]]:
-    """slipplan's plan for each mu through the same IK and verification: (mu, outcome text)."""
+@dataclass(frozen=True)
+class PlanRow:
+    """slipplan's plan for one surface, through the same IK and verification (shares in [0, 1]).
+
+    ``outcome`` is ``"verified"``, ``"slip"``, or the name of the error that stopped it
+    (``"PlanInfeasible"``, ``"IKFailed"``, ...), with the error's message in ``reason``; the
+    figures are NaN / 0 when there is no trajectory.
+    """
+
+    mu: float
+    outcome: str
+    reason: str = ""
+    longest_step_m: float = float("nan")
+    single_support_s: float = float("nan")
+    double_support_s: float = float("nan")
+    stance_samples: int = 0
+    slip_share: float = float("nan")
+    over_cone_share: float = float("nan")
+    worst_utilisation: float = float("nan")
+    planned_utilisation: float = float("nan")
+
+    @property
+    def verified(self) -> bool:
+        """A plan was returned and its joint trajectory sticks at every stance sample."""
+        return self.outcome == "verified"
+
+
+def plan_rows(mus: Sequence[float], problem_path: Path = PLAN_PROBLEM) -> list[PlanRow]:
+    """slipplan's plan for each mu, turned into joints and verified like placo's walks."""
     from slipplan.planner import plan
     from slipplan.problem import load_problem
     from slipplan.targets import targets_from_plan
@@ -116,18 +142,31 @@ def plan_rows(mus: Sequence[float], problem_path: Path = PLAN_PROBLEM) -> list[t
         )
         try:
             result = plan(problem)
-            targets = targets_from_plan(result, com_offset_m=PLAN_COM_OFFSET_M)
-            report = verify(to_joints(targets), (problem.terrain, problem.friction))
+            trajectory = to_joints(targets_from_plan(result, terrain=problem.terrain))
+            # Anchor the verifier's forward kinematics at the first sole it anchors (the left
+            # start foothold), as slipplan.pipeline does.
+            left = next(f for f in result.footholds if f.side == "left")
+            report = verify(
+                trajectory, (problem.terrain, problem.friction), anchor_xy_m=left.position_m[:2]
+            )
         except SlipplanError as exc:
-            out.append((float(mu), f"{type(exc).__name__}: {exc}"))
+            out.append(PlanRow(float(mu), type(exc).__name__, str(exc)))
             continue
         loaded = report.state != ContactState.SEPARATION
-        share = report.slip[loaded].sum() / max(int(loaded.sum()), 1)
+        stance = int(loaded.sum())
+        timing = problem.timing
         out.append(
-            (
-                float(mu),
-                f"{report.verdict}: slip {share * 100:.1f} %, worst utilisation "
-                f"{report.max_utilisation:.2f}",
+            PlanRow(
+                mu=float(mu),
+                outcome="verified" if report.verified else "slip",
+                longest_step_m=float(result.step_lengths_m().max()),
+                single_support_s=float(timing.single_support_s),
+                double_support_s=float(timing.double_support_s),
+                stance_samples=stance,
+                slip_share=float(report.slip[loaded].sum() / max(stance, 1)),
+                over_cone_share=float((report.utilisation[loaded] >= 1.0).sum() / max(stance, 1)),
+                worst_utilisation=report.max_utilisation,
+                planned_utilisation=float(result.max_utilisation),
             )
         )
     return out
@@ -150,6 +189,29 @@ def markdown_table(rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
+def plan_table(rows: Sequence[PlanRow]) -> str:
+    """slipplan's plan rows as a Markdown table (shares in %), refusals with their reason."""
+    lines = [
+        "| slipplan plan | longest step | single / double support | mu | stance samples | slip "
+        "| outside the cone | worst utilisation (planned) | verdict |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for r in rows:
+        if r.stance_samples == 0:
+            lines.append(
+                f"| {PLAN_PROBLEM.stem} | - | - | {r.mu:g} | - | - | - | - | "
+                f"{r.outcome}: {r.reason} |"
+            )
+            continue
+        lines.append(
+            f"| {PLAN_PROBLEM.stem} | {r.longest_step_m * 100:.1f} cm | "
+            f"{r.single_support_s:.2f} / {r.double_support_s:.2f} s | {r.mu:g} | "
+            f"{r.stance_samples} | {r.slip_share * 100:.1f} % | {r.over_cone_share * 100:.1f} % | "
+            f"{r.worst_utilisation:.2f} ({r.planned_utilisation:.2f}) | {r.outcome} |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the comparison table; returns 0."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -164,9 +226,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = compare(args.walks, args.mu, n_steps=args.steps, rate_hz=args.rate_hz)
     print(markdown_table(rows))
     if args.plans:
-        print("\n| slipplan plan | outcome |\n| ---: | --- |")
-        for mu, outcome in plan_rows(args.mu):
-            print(f"| mu {mu:g} | {outcome} |")
+        print()
+        print(plan_table(plan_rows(args.mu)))
     worst = max(rows, key=lambda r: r.slip_share)
     print(
         f"\nworst: {worst.walk} on mu={worst.mu:g}: {worst.slip_share * 100:.0f} % of the "

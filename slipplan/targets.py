@@ -284,9 +284,12 @@ def targets_from_plan(
     and ``footholds``; a ``sample(t_s)`` method, if present, gives the exact COM).
 
     The terrain defaults to the plan's problem's terrain when it is known, else flat ground.
-    ``com_offset_m`` (3,), m, is added to the plan's COM: the planner's point mass sits at the
-    hips (the paper's model) while the IK tracks the whole-body COM. Other keyword options go
-    to :func:`targets_from_footholds`.
+    Plans made with NAO's geometry (:meth:`slipplan.robot.RobotParams.nao`) plan the
+    whole-body COM the IK tracks, so they need no offset (the default). ``com_offset_m`` (3,),
+    m, is added to the plan's COM for plans whose point mass is not the whole-body COM: e.g. a
+    plan made with the paper's model (:meth:`~slipplan.robot.RobotParams.paper`, point mass at
+    the hips, legs to the soles), or a plan file written by another tool, tracked by NAO. Other
+    keyword options go to :func:`targets_from_footholds`.
     """
     rate = check_scalar("rate_hz", rate_hz, 0.0, None, low_inclusive=False, unit="Hz")
     times_in = as_float_array("plan.times_s", plan.times_s)

@@ -52,3 +52,43 @@ def test_main_prints_one_row_per_walk_and_mu(example, capsys):
     out = capsys.readouterr().out
     table = [line for line in out.splitlines() if line.startswith("| 4cm")]
     assert len(table) == 2 and "| 0.5 |" in table[0] and "| 0.1 |" in table[1]
+
+
+@pytest.fixture(scope="module")
+def plan_rows(example):
+    return example.plan_rows([0.5, 0.25, 0.1])
+
+
+def test_slipplans_own_plans_never_slip_where_it_returns_a_plan(plan_rows):
+    returned = [r for r in plan_rows if r.stance_samples > 0]
+    assert {r.mu for r in returned} >= {0.5, 0.25}
+    for r in returned:
+        # From the joint angles alone (forward kinematics + the paper's classifier), on the
+        # same floor: no stance sample slips or leaves the cone.
+        assert r.verified and r.slip_share == 0.0 and r.over_cone_share == 0.0
+        assert r.worst_utilisation < 1.0
+        # The planner's own margin is what the joints realise.
+        assert r.worst_utilisation == pytest.approx(r.planned_utilisation, abs=0.05)
+        assert r.longest_step_m <= 0.08 + 1e-6  # NAO's step limit in the planner
+    # Less friction, the planner uses more of it (the same walk would not be safe on less).
+    by_mu = sorted(returned, key=lambda r: r.mu)
+    assert by_mu[0].worst_utilisation > by_mu[-1].worst_utilisation
+
+
+def test_planner_refuses_floors_where_nao_cannot_even_stand_at_the_start(example, plan_rows):
+    """Closed form: standing with the feet 2 b apart, each leg axis (sole -> COM) leans by
+    arctan(b / h) from the normal, so the start stance sticks only if mu > b / h. The highest
+    COM NAO can hold there (legs vertical below the hips, at their longest) bounds h."""
+    from slipplan.problem import load_problem
+
+    problem = load_problem(example.PLAN_PROBLEM)
+    robot = problem.robot
+    b = 0.5 * abs(problem.start.left_m[1] - problem.start.right_m[1])
+    h_max = robot.ankle_height_m + robot.leg_max_m - robot.hip_offset_m[2]
+    needed = b / h_max
+    assert 0.15 < needed < 0.25  # feet 10 cm apart, COM at most 0.27 m above the soles
+    assert any(r.mu < needed for r in plan_rows)
+    for r in plan_rows:
+        if r.mu < needed:
+            assert r.outcome == "PlanInfeasible" and "friction_cone" in r.reason
+            assert r.stance_samples == 0

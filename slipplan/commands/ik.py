@@ -42,8 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--com-offset-m",
         type=float,
         default=0.0,
-        help="height added to a plan's COM (m, default 0): the planner's point mass sits at the "
-        "hips, the IK tracks the whole-body COM (about 0.083 m higher relative to the soles)",
+        help="height added to a plan's COM (m, default 0). Plans of the NAO model already "
+        "carry the whole-body COM the IK tracks; use it only for plans made with the paper's "
+        "point-leg robot (`model = \"paper\"`), whose point mass sits at the hips",
     )
     parser.add_argument(
         "--tolerance-m", type=float, default=1e-3, help="COM/sole tolerance (m, default 0.001)"

@@ -286,8 +286,11 @@ def to_joints(
         trunk_tolerance_rad: Largest accepted trunk orientation error (rad).
         urdf_path: NAO URDF; default the packaged model.
         iterations: QP steps per sample.
-        ik: A problem from :func:`build_ik` to reuse (saves loading the model, ~20 ms);
-            ``urdf_path`` is then ignored.
+        ik: A problem from :func:`build_ik` to reuse; ``urdf_path`` is then ignored. By
+            default one problem per URDF is built once per process and reused: solving resets
+            it at the first sample, so the result is the same bit for bit, and placo's robot
+            is not rebuilt (each ``placo.RobotWrapper`` keeps about 1.5 MB of native memory
+            that is never returned). Not thread-safe: give each thread its own ``build_ik()``.
 
     Returns:
         A :class:`slipplan.trajectory.JointTrajectory`: times (s), NAOqi joint names, angles
@@ -301,7 +304,7 @@ def to_joints(
 
     if rate_hz is not None:
         targets = targets.resample(rate_hz)
-    ik = build_ik(urdf_path) if ik is None else ik
+    ik = _shared_ik(str(urdf_path) if urdf_path is not None else None) if ik is None else ik
     q, errors = solve_ik(
         ik,
         targets,
@@ -318,6 +321,12 @@ def to_joints(
         contacts=np.array(targets.contacts),
         tracking_errors=errors,
     )
+
+
+@functools.lru_cache(maxsize=4)
+def _shared_ik(urdf_path: str | None) -> WholeBodyIK:
+    """The process-wide IK problem with the default weights for one URDF (see to_joints)."""
+    return build_ik(urdf_path)
 
 
 def tracking_errors(q: NDArray, targets: GaitTargets, urdf_path: str | Path) -> dict[str, NDArray]:

@@ -215,3 +215,18 @@ def test_both_feet_yawed_the_same_way_cannot_keep_the_trunk_straight():
         to_joints(_yawed_stance(0.15, 0.15))
     assert info.value.task == "trunk_orientation" and info.value.sample == 0
     assert info.value.error == pytest.approx(0.15, abs=0.03)
+
+
+def test_to_joints_reuses_one_ik_per_process_with_identical_results() -> None:
+    # The shared problem is reset at every call: reusing it changes nothing, bit for bit,
+    # compared with a freshly built one.
+    from slipplan.ik import _shared_ik, build_ik, to_joints
+    from slipplan.targets import walk_targets
+
+    targets = walk_targets()
+    first = to_joints(targets)
+    again = to_joints(targets)
+    fresh = to_joints(targets, ik=build_ik())
+    assert _shared_ik(None) is _shared_ik(None)
+    np.testing.assert_array_equal(first.positions_rad, again.positions_rad)
+    np.testing.assert_array_equal(first.positions_rad, fresh.positions_rad)

@@ -49,8 +49,11 @@ if TYPE_CHECKING:
 __all__ = ["VerificationReport", "WorstContact", "verify"]
 
 FEET = ("left", "right")
-#: A force-balance residual above this fraction of m|g + a| counts as unbalanced.
-UNBALANCED_FRACTION = 1e-3
+#: A force-balance residual above this fraction of m|g + a| counts as unbalanced. The COM
+#: acceleration is a second difference of the forward-kinematics COM: at 100 Hz a 10 um
+#: wiggle of an IK that tracks the COM within 1 mm already reads as 0.1 m/s^2, 1 % of g, so
+#: the threshold sits above that noise floor (planned, tracked walks stay below 1 %).
+UNBALANCED_FRACTION = 0.02
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,10 @@ def test_verification_from_joints_agrees_with_the_plan(default_run) -> None:
     loaded = report.state != ContactState.SEPARATION
     assert np.all(report.state[loaded] == ContactState.STICK)
     assert np.nanmax(report.utilisation[loaded]) < 1.0
+    # The joints' COM dynamics are the plan's: the leg-axis forces balance m (g + a) at every
+    # sample to within the finite-difference noise floor (2 % of the weight).
+    assert not report.unbalanced.any()
+    assert report.residual_n.max() < 0.02 * report.mass_kg * 9.80665
     verification = json.loads(Path(result.outputs["verification.json"]).read_text("utf-8"))
     assert verification["verdict"] == "verified"
 

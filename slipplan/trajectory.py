@@ -39,8 +39,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from slipplan._io import write_new_text
 from slipplan._validate import as_float_array
-from slipplan.errors import DataFileError, OutputExists, ParameterError, SlipplanError
+from slipplan.errors import DataFileError, ParameterError, SlipplanError
 from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
 
 __all__ = ["JointTrajectory"]
@@ -183,7 +184,7 @@ class JointTrajectory:
         writer.writerow(header)
         for row in table:
             writer.writerow([_num(v) for v in row])
-        return _write_new(path, buffer.getvalue(), force)
+        return write_new_text(path, buffer.getvalue(), force=force)
 
     @classmethod
     def from_csv(cls, path: str | Path) -> JointTrajectory:
@@ -264,7 +265,7 @@ class JointTrajectory:
                 "tracking_errors": {k: v.tolist() for k, v in self.tracking_errors.items()},
             },
         }
-        return _write_new(path, json.dumps(payload, indent=1) + "\n", force)
+        return write_new_text(path, json.dumps(payload, indent=1) + "\n", force=force)
 
     @classmethod
     def from_naoqi_json(cls, path: str | Path) -> JointTrajectory:
@@ -345,16 +346,6 @@ def _read(path: str | Path) -> str:
         raise DataFileError(str(path), "no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise DataFileError(str(path), f"cannot read ({exc})") from None
-
-
-def _write_new(path: str | Path, text: str, force: bool) -> Path:
-    out = Path(path)
-    try:
-        with out.open("w" if force else "x", encoding="utf-8") as handle:
-            handle.write(text)
-    except FileExistsError:
-        raise OutputExists(str(out)) from None
-    return out
 
 
 def _build(path: str | Path, **fields: Any) -> JointTrajectory:

@@ -34,9 +34,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from slipplan._io import write_new_text
 from slipplan._validate import check_scalar
 from slipplan.contact import ContactState, contact_states
-from slipplan.errors import OutputExists, ParameterError
+from slipplan.errors import ParameterError
 from slipplan.kinematics import FLAT, default_nao, trajectory_kinematics
 from slipplan.robot import RobotParams
 from slipplan.robots import NaoModel
@@ -247,14 +248,8 @@ class VerificationReport:
 
     def to_json(self, path: str | Path, *, force: bool = False) -> Path:
         """Write :meth:`to_dict` as JSON; never overwrites without ``force``."""
-        out = Path(path)
         text = json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
-        try:
-            with out.open("w" if force else "x", encoding="utf-8") as handle:
-                handle.write(text)
-        except FileExistsError:
-            raise OutputExists(str(out)) from None
-        return out
+        return write_new_text(path, text, force=force)
 
     def plot(self) -> Figure:
         """Utilisation and angle margin over time (see :mod:`slipplan.plots.verify`)."""

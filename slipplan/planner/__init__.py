@@ -13,8 +13,9 @@ import numpy as np
 
 from slipplan.errors import PlanInfeasible
 from slipplan.plan import Plan
-from slipplan.planner.build import BLOCKS, Nlp, build_nlp
+from slipplan.planner.build import _CACHE, BLOCKS, Nlp, build_nlp
 from slipplan.planner.guess import start_feet
+from slipplan.planner.shift import shifted_state
 from slipplan.planner.solve import solve
 from slipplan.problem import Problem
 
@@ -81,7 +82,10 @@ def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
     Args:
         problem: The problem (e.g. from :func:`slipplan.problem.load_problem`).
         warm_start: An earlier Plan of a problem with the same structure (same step count,
-            knots, model and terrain): its primal-dual solution starts the solver.
+            knots, model and terrain): its primal-dual solution starts the solver. In a
+            receding-horizon loop, an earlier plan whose double-support knot the problem starts
+            from (its start feet on that knot's footholds, the same step count): its solution
+            shifted in time starts the solver (the first swing may be the other side).
 
     Raises:
         PlanInfeasible: Precheck failure, a solver-proven infeasibility, or (with a maximum
@@ -102,9 +106,13 @@ def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
             )
             else None
         )
-        if warm_start is not None and warm is None and len(counts) == 1:
-            warm = warm_start  # let solve() report the mismatch
-        result = solve(nlp, warm_start=warm)
+        shifted = None
+        if warm_start is not None and warm is None:
+            # re-planning further along: the earlier plan shifted in time (see planner.shift)
+            shifted = shifted_state(warm_start, nlp, _CACHE)
+            if shifted is None and len(counts) == 1:
+                warm = warm_start  # let solve() report the mismatch
+        result = solve(nlp, warm_start=shifted if shifted is not None else warm)
         if problem.steps.count is not None:
             return result
         if result.goal_reached:

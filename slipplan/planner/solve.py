@@ -53,6 +53,9 @@ def solver_options(
         # own scaling only costs time (about 12 % of a cold solve, same iterations).
         "mumps_scaling": 0,
         "mumps_permuting_scaling": 0,
+        # AMD ordering: the banded (knot-by-knot) KKT matrix factors about 15 % faster than
+        # with MUMPS's automatic choice (same pivots, same iterations).
+        "mumps_pivot_order": 0,
     }
     if warm:
         ipopt.update(
@@ -108,13 +111,13 @@ def _worst_block(worst: dict[str, tuple[float, str]]) -> tuple[str, str]:
     return name, f"largest violation {value:.3g} at {label}"
 
 
-def solve(nlp: Nlp, warm_start: Plan | None = None) -> Plan:
+def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
     """Solve ``nlp`` and return its re-checked :class:`~slipplan.plan.Plan`.
 
     Args:
         nlp: From :func:`~slipplan.planner.build.build_nlp`.
-        warm_start: An earlier plan of a problem with the same structure; its primal and dual
-            solution start the solver.
+        warm_start: An earlier plan of a problem with the same structure (or its solver
+            state, e.g. shifted in time); its primal and dual solution start the solver.
 
     Raises:
         ParameterError: ``warm_start`` has no solver state or another structure.
@@ -131,7 +134,7 @@ def solve(nlp: Nlp, warm_start: Plan | None = None) -> Plan:
         "p": nlp.p,
     }
     if warm_start is not None:
-        state = warm_start.solver_state
+        state = warm_start if isinstance(warm_start, SolverState) else warm_start.solver_state
         if state is None or state.key != nlp.structure.key:
             raise ParameterError(
                 "warm_start",

@@ -1,0 +1,75 @@
+"""The receding-horizon control loop (examples/control_loop.py): every cycle re-plans from the
+measured (perturbed) state at a touch-down, starts exactly there, obeys the physics, and the
+time-shifted warm start takes fewer iterations than a cold solve of the same problem."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+from slipplan.problem import load_problem
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "control_loop.py"
+
+
+def load_example() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("example_control_loop", EXAMPLE)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def loop():  # type: ignore[no-untyped-def]
+    module = load_example()
+    return module, module.run_loop(load_problem(module.DEFAULT_PROBLEM), 3)
+
+
+def test_every_cycle_starts_at_the_measured_state_and_obeys_the_physics(loop) -> None:
+    _, records = loop
+    assert [r["cycle"] for r in records] == [1, 2, 3]
+    for r in records:
+        problem, p = r["problem"], r["plan"]
+        start = problem.start
+        assert np.allclose(p.com_m[0], start.com_m, atol=1e-8)
+        assert np.allclose(p.com_vel_mps[0], start.com_vel_mps, atol=1e-8)
+        assert np.linalg.norm(start.com_vel_mps) > 0.05  # re-planned while walking
+        assert np.allclose(p.footholds[0].position_m[:2], start.left_m)
+        assert np.allclose(p.footholds[1].position_m[:2], start.right_m)
+        assert p.footholds[2].side == problem.steps.first_side
+        # dynamics and Newton recomputed from the plan's numbers
+        robot = problem.robot
+        dt = np.diff(p.times_s)[:, None]
+        c, v, a = p.com_m, p.com_vel_mps, p.com_acc_mps2
+        assert np.allclose(c[1:], c[:-1] + v[:-1] * dt + 0.5 * a[:-1] * dt**2, atol=1e-6)
+        assert np.allclose(v[1:], v[:-1] + a[:-1] * dt, atol=1e-6)
+        total = p.forces_n["left"] + p.forces_n["right"]
+        assert np.allclose(total / robot.mass_kg - [0, 0, robot.gravity_mps2], a, atol=1e-6)
+        # every loaded contact inside the cone of the true surface (mu from the problem)
+        mu = problem.friction.default_mu
+        for side in ("left", "right"):
+            f = p.forces_n[side]
+            loaded = np.linalg.norm(f, axis=1) > 1e-6
+            assert np.all(np.hypot(f[loaded, 0], f[loaded, 1]) < mu * f[loaded, 2])
+        assert r["max_utilisation"] < 1.0
+        assert p.goal_error_m < problem.goal.tolerance_m  # the same goal, still reached
+
+
+def test_the_shifted_warm_start_takes_fewer_iterations_than_a_cold_solve(loop) -> None:
+    _, records = loop
+    for r in records:
+        assert r["iterations"] < r["cold_iterations"]
+
+
+def test_main_runs_headless_and_prints_each_cycle(capsys: pytest.CaptureFixture[str]) -> None:
+    assert load_example().main(["--cycles", "1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("cycle") and lines[1].split()[0] == "1"
+    assert lines[-1].startswith("time per cycle: median")

@@ -3,6 +3,7 @@ IPOPT and fatrop, against a plain ``casadi.Opti`` + IPOPT formulation (MX symbol
 options) of the same flat problem, measured in the same run.
 
     /work/venv/bin/python benchmarks/bench_planner.py [--repeats 7] [--solvers ipopt fatrop]
+        [--knot-dt 0.04] [--problems flat_carpet flat_wood]
 
 "cold" = a solve from the default initial guess with the solver already built (the build is
 reported separately); "warm" = a re-solve of the problem with its goal moved by 1 cm, started
@@ -50,8 +51,21 @@ def median_plan(fn, repeats: int) -> tuple[float, float, object]:  # type: ignor
     return 1e3 * statistics.median(walls), 1e3 * statistics.median(solver_s), plan
 
 
-def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
+KNOT_DT_S: float | None = None  # --knot-dt: override every problem's knot spacing (s)
+
+
+def load(path: Path):  # type: ignore[no-untyped-def]
+    """The problem of ``path``, with ``--knot-dt`` applied."""
     problem = load_problem(path)
+    if KNOT_DT_S is None:
+        return problem
+    return dataclasses.replace(
+        problem, timing=dataclasses.replace(problem.timing, knot_dt_s=KNOT_DT_S)
+    )
+
+
+def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
+    problem = load(path)
     problem = dataclasses.replace(problem, solver=dataclasses.replace(problem.solver, name=solver))
     _CACHE.clear()
     start = time.perf_counter()
@@ -91,7 +105,7 @@ def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
 
 def plain_opti(path: Path, repeats: int) -> dict[str, object]:
     """The same leg-axis NLP written plainly with casadi.Opti (MX, default IPOPT options)."""
-    problem = load_problem(path)
+    problem = load(path)
     nlp = build_nlp(problem)
     sched, xl, pl = nlp.schedule, nlp.structure.x, nlp.structure.p
     par = {name: pl.get(nlp.p, name) for name in pl.shapes}
@@ -195,9 +209,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--solvers", nargs="+", default=["ipopt", "fatrop"])
+    parser.add_argument("--knot-dt", type=float, default=None, help="knot spacing override (s)")
+    parser.add_argument("--problems", nargs="+", default=None, help="problem stems (default all)")
     args = parser.parse_args()
+    global KNOT_DT_S
+    KNOT_DT_S = args.knot_dt
     paths = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
-    print(f"casadi {casadi.__version__}; medians of {args.repeats} runs\n")
+    if args.problems:
+        paths = [p for p in paths if p.stem in args.problems]
+    dt = "each problem's" if KNOT_DT_S is None else f"{KNOT_DT_S:g} s"
+    print(f"casadi {casadi.__version__}; medians of {args.repeats} runs; knot_dt {dt}\n")
     print(
         "| problem | solver | knots | build ms | cold ms | cold iter | warm ms | warm iter "
         "| cold / warm ms incl. re-check |"

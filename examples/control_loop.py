@@ -10,7 +10,12 @@ in time by the step just walked, starts the solver. It prints per cycle the solv
 iterations, goal distance and the largest friction utilisation, and at the end the median and
 largest time per cycle against a cold solve of the same problems.
 
-    /work/venv/bin/python examples/control_loop.py [--cycles 4] [--problem problems/X.toml]
+    /work/venv/bin/python examples/control_loop.py [--cycles 3] [--problem problems/X.toml]
+
+Known limit: the horizon keeps the problem's step count, so near the goal the re-plans squeeze
+eight steps into the last few centimetres; on ``flat_wood`` the fourth cycle (t = 4.5 s) stops
+at IPOPT's iteration limit (a SolverFailed, never a plan). A loop that shortens its horizon
+there needs one more cached structure per step count.
 """
 
 from __future__ import annotations
@@ -96,7 +101,7 @@ def run_loop(problem: Problem, cycles: int, *, cold: bool = True) -> list[dict[s
 def main(argv: list[str] | None = None) -> int:
     """Run the loop and print one line per cycle and the summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cycles", type=int, default=4, help="re-planning cycles (steps)")
+    parser.add_argument("--cycles", type=int, default=3, help="re-planning cycles (steps)")
     parser.add_argument("--problem", type=Path, default=DEFAULT_PROBLEM, help="TOML problem")
     args = parser.parse_args(argv)
     records = run_loop(load_problem(args.problem), args.cycles)

@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=0.0,
         help="height added to a plan's COM (m, default 0). Plans of the NAO model already "
         "carry the whole-body COM the IK tracks; use it only for plans made with the paper's "
-        "point-leg robot (`model = \"paper\"`), whose point mass sits at the hips",
+        'point-leg robot (`model = "paper"`), whose point mass sits at the hips',
     )
     parser.add_argument(
         "--tolerance-m", type=float, default=1e-3, help="COM/sole tolerance (m, default 0.001)"

@@ -210,8 +210,7 @@ def critical_mu_sweep(
     Returns:
         A :class:`CriticalMuSweep`: a sequence of :class:`CriticalMu`, one per distance.
     """
-    robot = RobotParams.paper() if robot is None else robot
-    robot.require_point_legs("Algorithm 1")
+    robot = _point_leg_robot(robot)
     d_arr = check_range("D_m", D_values_m, 0.0, None, low_inclusive=False, unit="m").ravel()
     res, margin, h_max = _check_grid(robot, float(d_arr.max()), resolution_m, x_margin_m, h_max_m)
     # Every distance's hip grid (as hip_grid builds it), stacked column-wise.
@@ -359,11 +358,9 @@ def region_map(
     Raises:
         ParameterError: A parameter out of range or not finite.
     """
-    robot = RobotParams.paper() if robot is None else robot
-    robot.require_point_legs("Algorithm 1")
-    d = check_scalar("D_m", D_m, 0.0, None, low_inclusive=False, unit="m")
-    mu_f = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
-    res, margin, h_max = _check_grid(robot, d, resolution_m, x_margin_m, h_max_m)
+    robot, d, mu_f, res, margin, h_max = _map_inputs(
+        D_m, mu, robot, resolution_m, x_margin_m, h_max_m
+    )
     x, h, u, between = hip_grid(d, res, margin, h_max)
     t_max = np.maximum(np.abs(d / 2.0 + u), np.abs(d / 2.0 - u))
     t_min = np.minimum(np.abs(d / 2.0 + u), np.abs(d / 2.0 - u))
@@ -389,11 +386,9 @@ def region_map_loop(
 
     Same arguments and result as :func:`region_map`; for tests and the benchmark.
     """
-    robot = RobotParams.paper() if robot is None else robot
-    robot.require_point_legs("Algorithm 1")
-    d = check_scalar("D_m", D_m, 0.0, None, low_inclusive=False, unit="m")
-    mu_f = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
-    res, margin, h_max = _check_grid(robot, d, resolution_m, x_margin_m, h_max_m)
+    robot, d, mu_f, res, margin, h_max = _map_inputs(
+        D_m, mu, robot, resolution_m, x_margin_m, h_max_m
+    )
     x, h, _, _ = hip_grid(d, res, margin, h_max)
     lmin, lmax = robot.leg_min_m, robot.leg_max_m
     labels = np.zeros((h.size, x.size), dtype=np.int8)
@@ -411,6 +406,29 @@ def region_map_loop(
             sticks = all(mu_f * hj > t for t in offsets)
             labels[j, k] = Region.STICK if sticks else Region.SLIP
     return RegionMap(d, mu_f, x, h, labels, robot)
+
+
+def _point_leg_robot(robot: RobotParams | None) -> RobotParams:
+    """The robot of Algorithm 1: the paper's by default; point legs required."""
+    robot = RobotParams.paper() if robot is None else robot
+    robot.require_point_legs("Algorithm 1")
+    return robot
+
+
+def _map_inputs(
+    D_m: Any,
+    mu: Any,
+    robot: RobotParams | None,
+    resolution_m: float,
+    x_margin_m: float,
+    h_max_m: float | None,
+) -> tuple[RobotParams, float, float, float, float, float]:
+    """Validated ``(robot, D, mu, resolution, margin, h_max)`` of one region map."""
+    robot = _point_leg_robot(robot)
+    d = check_scalar("D_m", D_m, 0.0, None, low_inclusive=False, unit="m")
+    mu_f = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
+    res, margin, h_max = _check_grid(robot, d, resolution_m, x_margin_m, h_max_m)
+    return robot, d, mu_f, res, margin, h_max
 
 
 def _check_grid(

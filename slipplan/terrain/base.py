@@ -87,6 +87,12 @@ def broadcast_xy(x_m: Any, y_m: Any) -> tuple[NDArray, NDArray]:
         ) from exc
 
 
+def vertical_normals(x_m: Any, y_m: Any) -> NDArray:
+    """The level-ground normal ``(0, 0, 1)`` at every point, shape ``(..., 3)`` (writable)."""
+    x, _ = broadcast_xy(x_m, y_m)
+    return np.broadcast_to(np.array([0.0, 0.0, 1.0]), (*x.shape, 3)).copy()
+
+
 def unit_normal_from_gradient(dz_dx: NDArray, dz_dy: NDArray) -> NDArray:
     """Upward unit normals ``(..., 3)`` from the slopes of a height field (numpy)."""
     n = np.stack([-dz_dx, -dz_dy, np.ones_like(dz_dx)], axis=-1)

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan._validate import check_scalar
-from slipplan.terrain.base import Box, Terrain, broadcast_xy
+from slipplan.terrain.base import Box, Terrain, broadcast_xy, vertical_normals
 
 
 class Flat(Terrain):
@@ -40,8 +40,7 @@ class Flat(Terrain):
 
     def normal(self, x_m: Any, y_m: Any) -> NDArray:
         """The vertical unit normal ``(0, 0, 1)`` at every point, shape ``(..., 3)``."""
-        x, _ = broadcast_xy(x_m, y_m)
-        return np.broadcast_to(np.array([0.0, 0.0, 1.0]), (*x.shape, 3)).copy()
+        return vertical_normals(x_m, y_m)
 
     def bounds(self) -> tuple[float, float, float, float]:
         """Unbounded: ``(-inf, inf, -inf, inf)``."""

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
-from slipplan.terrain.base import Box, Terrain, broadcast_xy
+from slipplan.terrain.base import Box, Terrain, broadcast_xy, vertical_normals
 
 #: Largest error (m) of the smoothed CasADi height on a tread, at least ``edge_margin_m`` away
 #: from every edge (the contract asks for < 1e-9 m).
@@ -113,8 +113,7 @@ class Steps(Terrain):
 
     def normal(self, x_m: Any, y_m: Any) -> NDArray:
         """``(0, 0, 1)`` everywhere (the treads are level), shape ``(..., 3)``."""
-        x, _ = broadcast_xy(x_m, y_m)
-        return np.broadcast_to(np.array([0.0, 0.0, 1.0]), (*x.shape, 3)).copy()
+        return vertical_normals(x_m, y_m)
 
     def bounds(self) -> tuple[float, float, float, float]:
         """Unbounded: ``(-inf, inf, -inf, inf)``."""

@@ -210,6 +210,10 @@ class SolverOptions:
             reward a large ``s`` (the smallest friction margin).
         foothold_search_m: Half-size of the square around each foothold's initial guess that the
             foothold must stay in (m); its mu is the lowest mu within that square.
+        max_time_s: Wall-clock limit of one NLP solve (s), IPOPT only; ``None``: no limit (the
+            iteration limit alone bounds the solve, and the outcome does not depend on the
+            machine's speed). A solve that hits it raises ``SolverFailed``. For control loops:
+            an ill-posed re-plan can take seconds per IPOPT iteration.
     """
 
     name: str = "ipopt"
@@ -218,6 +222,7 @@ class SolverOptions:
     weights: Weights = field(default_factory=Weights)
     maximise_margin: bool = False
     foothold_search_m: float = 0.05
+    max_time_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.name not in SOLVERS:
@@ -227,6 +232,12 @@ class SolverOptions:
         if not (math.isfinite(self.tol) and 0 < self.tol < 1):
             raise ParameterError("solver.tol", self.tol, "a value in (0, 1)")
         _positive("solver.foothold_search_m", self.foothold_search_m)
+        if self.max_time_s is not None:
+            _positive("solver.max_time_s", self.max_time_s)
+            if self.name != "ipopt":
+                raise ParameterError(
+                    "solver.max_time_s", self.max_time_s, "unset with solver 'fatrop' (ipopt only)"
+                )
 
 
 @dataclass(frozen=True)

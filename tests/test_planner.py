@@ -193,6 +193,19 @@ def test_unreachable_start_is_an_error_naming_a_block_never_a_plan() -> None:
     assert err.value.block in BLOCKS
 
 
+def test_wall_time_limit_fails_the_solve_and_a_loose_one_changes_nothing(plans) -> None:
+    base = load_problem(PROBLEMS / "flat_wood.toml")
+    tight = dataclasses.replace(base, solver=dataclasses.replace(base.solver, max_time_s=1e-4))
+    with pytest.raises(SolverFailed) as err:
+        plan(tight)
+    assert err.value.status == "Maximum_WallTime_Exceeded"
+    loose = dataclasses.replace(base, solver=dataclasses.replace(base.solver, max_time_s=600.0))
+    reference = plans["flat_wood"]
+    result = plan(loose)
+    assert result.iterations == reference.iterations
+    assert np.array_equal(result.com_m, reference.com_m)
+
+
 def test_recheck_refuses_a_solution_that_slips_on_the_true_surface(plans) -> None:
     """A carpet solution re-checked against ice is caught by the classifier."""
     carpet = plans["flat_carpet"]

@@ -111,6 +111,12 @@ def test_distance_goal_is_measured_from_the_start_midpoint(tmp_path: Path) -> No
         (MINIMAL + "[model]\nsafety_factor = 0.5\n", "model.safety_factor", "[1, 10]"),
         (MINIMAL + "[timing]\nsingle_support_s = -1\n", "timing.single_support_s", "(0, inf]"),
         (MINIMAL + "[solver]\nname = 'snopt'\n", "solver.name", "'ipopt' or 'fatrop'"),
+        (MINIMAL + "[solver]\nmax_time_s = 0\n", "solver.max_time_s", "(0, inf]"),
+        (
+            MINIMAL + "[solver]\nname = 'fatrop'\nmax_time_s = 1.0\n",
+            "solver.max_time_s",
+            "ipopt only",
+        ),
         (MINIMAL + "[start]\nleft_m = [0.0]\n", "start.left_m", "2 numbers"),
         (MINIMAL + "[start]\ncom_vel_mps = [0.1, 0.0]\n", "start.com_vel_mps", "3 numbers"),
         (MINIMAL + "[start]\ncom_vel_mps = [0.1, 'x', 0]\n", "start.com_vel_mps", "3 numbers"),

@@ -336,7 +336,15 @@ def _solver(r: Reader, tbl: Any) -> SolverOptions:
     tbl = r.table(
         tbl,
         "solver",
-        {"name", "max_iter", "tol", "maximise_margin", "foothold_search_m", "weights"},
+        {
+            "name",
+            "max_iter",
+            "tol",
+            "maximise_margin",
+            "foothold_search_m",
+            "max_time_s",
+            "weights",
+        },
     )
     wt = r.table(tbl.get("weights", {}), "solver.weights", WEIGHT_KEYS)
     base = Weights()
@@ -360,5 +368,6 @@ def _solver(r: Reader, tbl: Any) -> SolverOptions:
                 low=0.0,
                 low_open=True,
             ),
+            max_time_s=r.number(tbl, "max_time_s", "solver", None, low=0.0, low_open=True),
         ),
     )

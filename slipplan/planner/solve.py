@@ -26,9 +26,15 @@ SUCCESS_STATUSES = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 
 
 def solver_options(
-    name: str, max_iter: int, tol: float, warm: bool, equality: list[bool] | None = None
+    name: str,
+    max_iter: int,
+    tol: float,
+    warm: bool,
+    equality: list[bool] | None = None,
+    max_time_s: float | None = None,
 ) -> dict[str, Any]:
-    """The nlpsol options of a solver (``equality``: fatrop's equality rows)."""
+    """The nlpsol options of a solver (``equality``: fatrop's equality rows; ``max_time_s``:
+    IPOPT's wall-clock limit in s)."""
     if name == "fatrop":
         fatrop: dict[str, Any] = {"print_level": 0, "max_iter": max_iter, "tol": tol}
         if warm:  # fatrop starts from x0, lam_g0 given by the caller; a small barrier
@@ -57,6 +63,8 @@ def solver_options(
         # with MUMPS's automatic choice (same pivots, same iterations).
         "mumps_pivot_order": 0,
     }
+    if max_time_s is not None:
+        ipopt["max_wall_time"] = float(max_time_s)
     if warm:
         ipopt.update(
             {
@@ -73,14 +81,21 @@ def solver_options(
 def get_solver(nlp: Nlp, warm: bool) -> casadi.Function:
     """The cached solver of ``nlp``'s structure for its solver options."""
     opts = nlp.problem.solver
-    key = (opts.name, opts.max_iter, opts.tol, warm)
+    key = (opts.name, opts.max_iter, opts.tol, opts.max_time_s, warm)
     solvers = nlp.structure.solvers
     if key not in solvers:
         solvers[key] = casadi.nlpsol(
             "slipplan_" + opts.name,
             opts.name,
             nlp.structure.nlp,
-            solver_options(opts.name, opts.max_iter, opts.tol, warm, nlp.structure.g.equality()),
+            solver_options(
+                opts.name,
+                opts.max_iter,
+                opts.tol,
+                warm,
+                nlp.structure.g.equality(),
+                opts.max_time_s,
+            ),
         )
     return solvers[key]
 

@@ -4,18 +4,24 @@ Each cycle takes the "measured" state at the previous plan's next touch-down (bo
 ground): the previous plan sampled there, with a small deterministic perturbation standing in
 for sensor noise (the COM velocity, and a common drift of the COM and the feet in contact, as
 a localisation error would shift them). It builds the Problem from it with
-``dataclasses.replace`` (start feet, COM and velocity, the next swing side, the same goal and
-step count) and calls ``plan(problem, warm_start=previous)``: the previous solution, shifted
-in time by the step just walked, starts the solver. It prints per cycle the solve time,
-iterations, goal distance and the largest friction utilisation, and at the end the median and
-largest time per cycle against a cold solve of the same problems.
+``dataclasses.replace`` (start feet, COM and velocity, the next swing side, the same goal) and
+calls ``plan(problem, warm_start=previous)``: the previous solution, shifted in time by the
+step just walked, starts the solver.
 
-    /work/venv/bin/python examples/control_loop.py [--cycles 3] [--problem problems/X.toml]
+The horizon shrinks: each re-plan takes the steps that remain of the walk (the first plan's
+step count minus the steps walked), so the shifted previous solution covers the whole new
+horizon. ``--horizon fixed`` keeps the first plan's step count instead (a receding horizon):
+its last step lies beyond the previous plan and starts from the default guess, and near the
+goal it squeezes all steps into the last centimetres, where IPOPT stalls (on ``flat_wood`` the
+fourth fixed-horizon cycle does).
 
-Known limit: the horizon keeps the problem's step count, so near the goal the re-plans squeeze
-eight steps into the last few centimetres; on ``flat_wood`` the fourth cycle (t = 4.5 s) stops
-at IPOPT's iteration limit (a SolverFailed, never a plan). A loop that shortens its horizon
-there needs one more cached structure per step count.
+A re-plan that is infeasible or fails (an IPOPT wall-time limit of ``MAX_TIME_S`` per solve
+is set) is never used: the loop reports the reason and stops re-planning, and the controller
+keeps following the previous plan, which is still valid. The first visit of each step count
+builds its NLP once (reported as build ms); later visits reuse it.
+
+    /work/venv/bin/python examples/control_loop.py [--cycles N] [--horizon shrinking|fixed]
+        [--problem problems/X.toml]
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from slipplan.errors import PlanInfeasible, SolverFailed
 from slipplan.plan import Plan
 from slipplan.planner import plan
 from slipplan.problem import Problem, load_problem
@@ -36,15 +43,16 @@ DEFAULT_PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "flat_wood.
 #: Amplitudes of the stand-in sensor noise: COM velocity (m/s) and position drift (m).
 VELOCITY_NOISE_MPS = 0.003
 DRIFT_M = 0.001
+#: Wall-clock limit of each solve in the loop (s).
+MAX_TIME_S = 5.0
 
 
-def measured_problem(previous: Plan, cycle: int) -> tuple[Problem, float]:
+def measured_problem(previous: Plan, cycle: int, steps_left: int) -> tuple[Problem, float]:
     """The problem of the next cycle: from ``previous``'s state at its next touch-down,
-    perturbed deterministically, with the same goal and step count; and that time (s)."""
+    perturbed deterministically, with the same goal and ``steps_left`` steps; and that time (s)
+    after ``previous``'s start."""
     problem = previous.problem
-    # The next touch-down; from rest the first step only shuffles sideways (a point mass at
-    # rest above its feet starts moving forward once a foot is behind it): take the second.
-    landed = previous.footholds[3 if cycle == 0 else 2]
+    landed = previous.footholds[walked_steps(cycle) + 1]
     t_s = landed.t_start_s
     state = previous.sample(t_s)
     feet = {
@@ -63,62 +71,107 @@ def measured_problem(previous: Plan, cycle: int) -> tuple[Problem, float]:
         com_vel_mps=tuple(state.com_vel_mps + noise),
     )
     swing = "right" if landed.side == "left" else "left"  # the other foot swings next
-    steps = dataclasses.replace(problem.steps, first_side=swing)
+    steps = dataclasses.replace(problem.steps, count=steps_left, first_side=swing)
     return dataclasses.replace(problem, start=start, steps=steps), t_s
 
 
-def run_loop(problem: Problem, cycles: int, *, cold: bool = True) -> list[dict[str, object]]:
-    """Run ``cycles`` re-planning cycles after a first plan; one record per cycle."""
+def walked_steps(cycle: int) -> int:
+    """Steps of the previous plan walked before re-plan ``cycle`` (0-based). From rest the
+    first step only shuffles sideways (a point mass at rest above its feet starts moving
+    forward once a foot is behind it), so the first re-plan waits for the second touch-down."""
+    return 2 if cycle == 0 else 1
+
+
+def run_loop(
+    problem: Problem,
+    cycles: int | None = None,
+    *,
+    cold: bool = True,
+    horizon: str = "shrinking",
+) -> list[dict[str, object]]:
+    """Run up to ``cycles`` re-planning cycles after a first plan (``None``: until the walk's
+    steps are used up or a re-plan is refused); one record per cycle. A refused re-plan ends
+    the loop with a record whose ``plan`` is ``None`` and whose ``refused`` says why."""
+    solver = dataclasses.replace(problem.solver, max_time_s=MAX_TIME_S)
+    problem = dataclasses.replace(problem, solver=solver)
     previous = plan(problem)
-    records = []
+    steps_left = int(previous.problem.steps.count or len(previous.footholds) - 2)
+    records: list[dict[str, object]] = []
     elapsed = 0.0
-    for cycle in range(cycles):
-        measured, t_s = measured_problem(previous, cycle)
+    cycle = 0
+    while cycles is None or cycle < cycles:
+        walked = walked_steps(cycle)
+        if horizon == "shrinking":
+            steps_left -= walked
+        if steps_left < 1:
+            break
+        measured, t_s = measured_problem(previous, cycle, steps_left)
         elapsed += t_s
+        record: dict[str, object] = {"cycle": cycle + 1, "time_s": elapsed, "problem": measured}
         start = time.perf_counter()
-        current = plan(measured, warm_start=previous)
-        wall = time.perf_counter() - start
-        record: dict[str, object] = {
-            "cycle": cycle + 1,
-            "time_s": elapsed,
-            "problem": measured,
-            "plan": current,
-            "solve_ms": 1e3 * current.timings["solve_s"],
-            "wall_ms": 1e3 * wall,
-            "iterations": current.iterations,
-            "goal_m": current.goal_error_m,
-            "max_utilisation": current.max_utilisation,
-        }
+        try:
+            current = plan(measured, warm_start=previous)
+        except (PlanInfeasible, SolverFailed) as error:
+            record.update({"plan": None, "refused": str(error)})
+            records.append(record)
+            break
+        record.update(
+            {
+                "plan": current,
+                "refused": None,
+                "steps": steps_left,
+                "build_ms": 1e3 * current.timings["build_s"],
+                "solve_ms": 1e3 * current.timings["solve_s"],
+                "wall_ms": 1e3 * (time.perf_counter() - start),
+                "iterations": current.iterations,
+                "goal_m": current.goal_error_m,
+                "max_utilisation": current.max_utilisation,
+            }
+        )
         if cold:
             reference = plan(measured)
             record["cold_ms"] = 1e3 * reference.timings["solve_s"]
             record["cold_iterations"] = reference.iterations
         records.append(record)
         previous = current
+        cycle += 1
     return records
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the loop and print one line per cycle and the summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cycles", type=int, default=3, help="re-planning cycles (steps)")
+    parser.add_argument(
+        "--cycles", type=int, default=None, help="re-planning cycles (default: the whole walk)"
+    )
+    parser.add_argument("--horizon", choices=("shrinking", "fixed"), default="shrinking")
     parser.add_argument("--problem", type=Path, default=DEFAULT_PROBLEM, help="TOML problem")
     args = parser.parse_args(argv)
-    records = run_loop(load_problem(args.problem), args.cycles)
-    print("cycle  t (s)  solve ms  iter  cold ms  cold iter  goal dist (m)  max util")
-    for r in records:
-        print(
-            f"{r['cycle']:5d}  {r['time_s']:5.2f}  {r['solve_ms']:8.1f}  {r['iterations']:4d}  "
-            f"{r['cold_ms']:7.1f}  {r['cold_iterations']:9d}  {r['goal_m']:13.4f}  "
-            f"{r['max_utilisation']:8.3f}"
-        )
-    warm = [float(r["solve_ms"]) for r in records]
-    cold = [float(r["cold_ms"]) for r in records]
+    records = run_loop(load_problem(args.problem), args.cycles, horizon=args.horizon)
     print(
-        f"time per cycle: median {statistics.median(warm):.1f} ms, max {max(warm):.1f} ms "
-        f"(cold solves of the same problems: median {statistics.median(cold):.1f} ms, "
-        f"max {max(cold):.1f} ms)"
+        "cycle  t (s)  steps  build ms  solve ms  iter  cold ms  cold iter  goal dist (m)  max util"
     )
+    solved = [r for r in records if r["plan"] is not None]
+    for r in solved:
+        print(
+            f"{r['cycle']:5d}  {r['time_s']:5.2f}  {r['steps']:5d}  {r['build_ms']:8.1f}  "
+            f"{r['solve_ms']:8.1f}  {r['iterations']:4d}  {r['cold_ms']:7.1f}  "
+            f"{r['cold_iterations']:9d}  {r['goal_m']:13.4f}  {r['max_utilisation']:8.3f}"
+        )
+    for r in records:
+        if r["plan"] is None:
+            print(
+                f"{r['cycle']:5d}  {r['time_s']:5.2f}  re-plan refused, the previous plan is "
+                f"kept: {r['refused']}"
+            )
+    if solved:
+        warm = [float(r["solve_ms"]) for r in solved]
+        cold = [float(r["cold_ms"]) for r in solved]
+        print(
+            f"time per cycle: median {statistics.median(warm):.1f} ms, max {max(warm):.1f} ms "
+            f"(cold solves of the same problems: median {statistics.median(cold):.1f} ms, "
+            f"max {max(cold):.1f} ms)"
+        )
     return 0
 
 

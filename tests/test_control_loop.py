@@ -68,6 +68,27 @@ def test_the_shifted_warm_start_takes_fewer_iterations_than_a_cold_solve(loop) -
         assert r["iterations"] < r["cold_iterations"]
 
 
+def test_the_horizon_shrinks_over_the_whole_walk_and_a_refused_replan_is_never_used() -> None:
+    module = load_example()
+    problem = load_problem(module.DEFAULT_PROBLEM)
+    records = module.run_loop(problem, None, cold=False)
+    solved = [r for r in records if r["plan"] is not None]
+    assert len(solved) >= 4
+    expected = problem.steps.count - module.walked_steps(0)
+    for r in solved:
+        # each re-plan takes the steps that remain, and still reaches the goal with them
+        assert r["steps"] == expected == r["problem"].steps.count
+        assert len(r["plan"].footholds) == 2 + expected
+        assert r["plan"].goal_error_m < problem.goal.tolerance_m
+        assert r["plan"].max_utilisation < 1.0
+        expected -= 1
+    refused = [r for r in records if r["plan"] is None]
+    # a refusal (the solver's reason) can only end the loop; it never yields a plan
+    assert len(refused) <= 1 and (not refused or records[-1] is refused[0])
+    for r in refused:
+        assert "infeasible" in r["refused"] or "solver failed" in r["refused"]
+
+
 def test_main_runs_headless_and_prints_each_cycle(capsys: pytest.CaptureFixture[str]) -> None:
     assert load_example().main(["--cycles", "1"]) == 0
     lines = capsys.readouterr().out.splitlines()

@@ -1,15 +1,18 @@
 """Swing-foot trajectories and the rotation and spline maths the gait targets need.
 
 A swing goes from one sole pose to the next in three quintic phases (zero velocity and
-acceleration at every phase boundary): a vertical lift-off, a straight travel parallel to the
-line between the two footholds (so on a slope the foot follows the slope), and a vertical
-touch-down. The lift keeps the whole sole rectangle a clearance above the terrain along the
-travel, so the foot cannot scuff the ground.
+acceleration at every phase boundary): a vertical lift-off, a travel along the line between
+the two footholds (so on a slope the foot follows the slope), raised by a smooth profile that
+keeps the whole sole rectangle a clearance above the terrain (:func:`swing_raise_m`: the foot
+rises further only where the sole passes over a stair edge or a bump), and a vertical
+touch-down, so the foot cannot scuff the ground. When the phases happen is
+:mod:`slipplan.swing_timing`'s business.
 Units: m, rad; rotations are 3x3 matrices, poses 4x4 homogeneous transforms.
 """
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Sequence
 from typing import Any
@@ -25,9 +28,13 @@ from slipplan.robots.nao.params import (
     SOLE_LENGTH_M,
     SOLE_WIDTH_M,
 )
+from slipplan.swing_timing import SwingTiming, choose_timing
 
 SIDES = ("left", "right")
 _TIME_TOL_S = 1e-9
+#: Travel (m) over which a swing's raise changes (:func:`swing_raise_m`).
+RAMP_M = 0.03
+_PROBE_M = 0.001
 
 #: NAO's left sole outline (x_min, x_max, y_min, y_max) in the ``l_sole`` frame (m): the
 #: 160 x 88 mm sole box of :mod:`slipplan.robots.nao.params`, centred 20 mm ahead of the sole
@@ -84,6 +91,50 @@ def footprint_points(box_m: Any, spacing_m: float = 0.01) -> NDArray:
     return np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
 
 
+def swing_raise_m(
+    start: NDArray,
+    end: NDArray,
+    height: Any,
+    clearance_m: float,
+    footprint: NDArray,
+    ramp_m: float = RAMP_M,
+) -> tuple[NDArray, NDArray]:
+    """How high (m) above the line from ``start`` to ``end`` the sole travels, as a function of
+    the travel share: ``(shares (n,), raise (n,))``, to be interpolated linearly.
+
+    At each share the raise is at least the least one that keeps every point of ``footprint``
+    ((k, 3) in the sole frame), carried by the sole along the line (tilted as it is there),
+    ``clearance_m`` above ``height(x, y)``. The requirement is probed every millimetre of
+    travel, widened by ``ramp_m`` of travel on either side and smoothed by three moving
+    averages (a cubic B-spline), so the raise changes smoothly over ``ramp_m`` and never
+    falls below it: the foot rises only as much, and only where, the sole passes over
+    something higher (a stair edge, a bump), and on a slope it follows the slope. A travel
+    shorter than ``ramp_m`` keeps the largest requirement throughout.
+    """
+    delta = end[:3, 3] - start[:3, 3]
+    rel = log_so3((start[:3, :3].T @ end[:3, :3])[None])[0]
+    travel_m = float(np.linalg.norm(delta[:2]))
+    n = max(33, int(np.ceil(travel_m / _PROBE_M)) + 1)
+    u = np.linspace(0.0, 1.0, n)
+    rot = start[:3, :3] @ exp_so3(u[:, None] * rel)
+    probe = start[:3, 3] + u[:, None] * delta
+    probe = probe[:, None, :] + np.einsum("nij,kj->nki", rot, footprint)
+    need = np.max(height(probe[..., 0], probe[..., 1]) - probe[..., 2], axis=1)
+    need = np.maximum(need, 0.0) + clearance_m
+    box = round(ramp_m / 3.0 / max(travel_m, 1e-12) * (n - 1)) // 2 * 2 + 1
+    if travel_m <= ramp_m or box < 3:
+        return u, np.full(n, float(need.max()))
+    half = (box - 1) // 2
+    reach = 3 * half + 1  # the averages look 3 * half probes away; widen by one more
+    padded = np.pad(need, reach + 3 * half, mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * reach + 1)
+    out = windows.max(axis=1)
+    kernel = np.full(box, 1.0 / box)
+    for _ in range(3):
+        out = np.convolve(out, kernel, mode="valid")
+    return u, out
+
+
 def swing_poses(
     start: NDArray,
     end: NDArray,
@@ -91,46 +142,32 @@ def swing_poses(
     height: Any,
     clearance_m: float,
     footprint: NDArray,
-    vertical_fraction: float,
+    timing: SwingTiming | float,
+    hip_progress: NDArray | None = None,
+    raise_profile: tuple[NDArray, NDArray] | None = None,
 ) -> NDArray:
     """Sole poses (n, 4, 4) of one swing at ``phase`` in [0, 1] between two sole poses.
 
-    Lift vertically from ``start`` over the first ``vertical_fraction`` of the swing, travel
-    along the straight line from ``start`` to ``end`` raised by a constant lift, then come down
-    vertically onto ``end``. The lift is the least that keeps every point of ``footprint``
-    ((k, 3) in the sole frame, e.g. :func:`footprint_points` of the sole rectangle), carried by
-    the sole pose along the path, ``clearance_m`` above ``height(x, y)`` (at least
-    ``clearance_m``). The rotation blends geodesically during the travel.
+    Lift vertically from ``start``, travel along the straight line from ``start`` to ``end``
+    raised as :func:`swing_raise_m` says, then come down vertically onto ``end``, on the
+    phases of ``timing`` (a :class:`SwingTiming`, or a vertical fraction for
+    :meth:`SwingTiming.symmetric`), with ``hip_progress`` (n,) for a timing that follows the
+    hip. ``raise_profile``: :func:`swing_raise_m` of these poses, if already computed. The
+    rotation blends geodesically during the travel.
     """
-    s = np.clip(np.asarray(phase, dtype=float), 0.0, 1.0)
-    v = vertical_fraction
-    lift = _smoothstep(s / v)
-    travel = _smoothstep((s - v) / (1.0 - 2.0 * v))
-    drop = _smoothstep((s - (1.0 - v)) / v)
-    delta = end[:3, 3] - start[:3, 3]
+    if not isinstance(timing, SwingTiming):
+        timing = SwingTiming.symmetric(float(timing))
+    lift, travel, drop = timing.profiles(phase, hip_progress)
+    if raise_profile is None:
+        raise_profile = swing_raise_m(start, end, height, clearance_m, footprint)
+    shares, raises = raise_profile
+    raise_m = np.interp(travel, shares, raises)
     rel = log_so3((start[:3, :3].T @ end[:3, :3])[None])[0]
-    # Terrain probes: the samples themselves and a dense path (<= 5 mm apart); at each, every
-    # footprint point where the sole (on the line between the footholds, tilted as it is
-    # there) would put it, so the travel height clears every sample exactly. On a slope the
-    # foot follows the slope instead of travelling at the height of its highest end.
-    dense = np.linspace(0.0, 1.0, max(33, int(np.ceil(np.linalg.norm(delta[:2]) / 0.005)) + 1))
-    u = np.concatenate([dense, travel])
-    rot = start[:3, :3] @ exp_so3(u[:, None] * rel)
-    probe = start[:3, 3] + u[:, None] * delta
-    probe = probe[:, None, :] + np.einsum("nij,kj->nki", rot, footprint)
-    excess = float(np.max(height(probe[..., 0], probe[..., 1]) - probe[..., 2]))
-    raise_m = max(excess, 0.0) + clearance_m
-    out = np.tile(np.eye(4), (s.size, 1, 1))
-    out[:, :3, 3] = start[:3, 3] + travel[:, None] * delta
+    out = np.tile(np.eye(4), (travel.size, 1, 1))
+    out[:, :3, 3] = start[:3, 3] + travel[:, None] * (end[:3, 3] - start[:3, 3])
     out[:, 2, 3] += raise_m * (lift - drop)
     out[:, :3, :3] = start[:3, :3] @ exp_so3(travel[:, None] * rel)
     return out
-
-
-def _smoothstep(u: NDArray) -> NDArray:
-    """Quintic 0 -> 1 on [0, 1] with zero first and second derivatives at both ends."""
-    u = np.clip(u, 0.0, 1.0)
-    return u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
 
 
 def natural_cubic(x: NDArray, y: NDArray, xq: NDArray) -> NDArray:
@@ -246,10 +283,18 @@ def side_spans(footholds: Sequence[Any], side: str, yaw: float) -> list[tuple]:
 
 
 def sole_track(  # type: ignore[no-untyped-def]
-    spans, side, times, height, clearance, footprint, frac
+    spans, side, times, height, clearance, footprint, frac, reach=None
 ) -> tuple[NDArray, NDArray]:
     """Sole poses (T, 4, 4) and contact flags (T,) of one side at ``times`` from its spans;
-    ``footprint`` (k, 3): the sole's clearance points in its frame (see :func:`swing_poses`)."""
+    ``footprint`` (k, 3): the sole's clearance points in its frame (see :func:`swing_poses`).
+
+    Without ``reach`` every swing has the symmetric timing of the vertical fraction ``frac``;
+    with a :class:`~slipplan.swing_timing.LegReach`, the timing
+    :func:`~slipplan.swing_timing.choose_timing` picks.
+
+    Raises:
+        ParameterError: Footholds that do not cover the first and last times.
+    """
     if not spans or spans[0][0] > times[0] + _TIME_TOL_S or spans[-1][1] < times[-1] - _TIME_TOL_S:
         raise ParameterError(
             "footholds",
@@ -264,8 +309,15 @@ def sole_track(  # type: ignore[no-untyped-def]
         contact[on] = True
     for (_, ta, pa, _), (tb, _, pb, _) in itertools.pairwise(spans):
         inside = (times > ta + _TIME_TOL_S) & (times < tb - _TIME_TOL_S)
-        if np.any(inside):
-            poses[inside] = swing_poses(
-                pa, pb, (times[inside] - ta) / (tb - ta), height, clearance, footprint, frac
-            )
+        if not np.any(inside):
+            continue
+        phase = (times[inside] - ta) / (tb - ta)
+        profile = swing_raise_m(pa, pb, height, clearance, footprint)
+        make = functools.partial(
+            swing_poses, pa, pb, phase, height, clearance, footprint, raise_profile=profile
+        )
+        if reach is None:
+            poses[inside] = make(SwingTiming.symmetric(frac), None)
+        else:
+            poses[inside] = choose_timing(make, reach, np.flatnonzero(inside), pa, pb, frac)
     return poses, contact

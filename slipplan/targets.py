@@ -7,9 +7,12 @@ swing-foot trajectories between the footholds of each foot:
 * lift-off and touch-down are vertical (the sole moves along z only, above its foothold), so
   the sole never slides over the surface it leaves or reaches;
 * between them the sole travels along the straight line from one foothold to the next, raised
-  by a constant lift chosen so that the whole sole rectangle (``footprint_m``, default NAO's
-  160 x 88 mm sole, 100 mm ahead of and 60 mm behind the sole frame), carried along the path
-  with the sole's orientation, stays at least ``clearance_m`` above the terrain;
+  by the least smooth profile that keeps the whole sole rectangle (``footprint_m``, default
+  NAO's 160 x 88 mm sole, 100 mm ahead of and 60 mm behind the sole frame), carried along the
+  path with the sole's orientation, at least ``clearance_m`` above the terrain
+  (:func:`slipplan.swing.swing_raise_m`);
+* with a ``robot``, each swing's timing keeps the swinging ankle within the leg's reach from
+  the hip (:func:`slipplan.swing_timing.choose_timing`);
 * every phase is a quintic blend with zero velocity and acceleration at its ends, so positions,
   velocities and accelerations are continuous;
 * on the ground the sole frame is the foothold: origin at its position, z axis along the
@@ -41,6 +44,7 @@ from slipplan.swing import (
     side_spans,
     sole_track,
 )
+from slipplan.swing_timing import SWING_REACH_SLACK_M, LegReach
 
 _ORTHO_TOL = 1e-6
 
@@ -211,6 +215,7 @@ def targets_from_footholds(
     vertical_fraction: float = 0.25,
     yaw_rad: float = 0.0,
     trunk_rpy_rad: Any = None,
+    robot: Any = None,
 ) -> GaitTargets:
     """Targets sampled at ``rate_hz`` from a COM trajectory and footholds.
 
@@ -231,6 +236,14 @@ def targets_from_footholds(
             (0, 0.5).
         yaw_rad: Heading of the soles (rad), projected onto each surface.
         trunk_rpy_rad: Constant trunk roll, pitch, yaw (3,), rad; default ``(0, 0, yaw_rad)``.
+        robot: A :class:`slipplan.robot.RobotParams` whose point mass is ``com_m`` (hip
+            offsets, ankle height, leg range), e.g. :meth:`~slipplan.robot.RobotParams.nao`:
+            each swing then keeps its ankle within the leg's reach from its hip (the longest
+            leg plus :data:`~slipplan.swing_timing.SWING_REACH_SLACK_M`, and NAO's joint
+            position and velocity limits), taking an earlier lift-off, a later touch-down
+            and a travel that follows the hip where the symmetric timing of
+            ``vertical_fraction`` would not (:func:`slipplan.swing_timing.choose_timing`).
+            ``None``: the symmetric timing.
 
     Raises:
         ParameterError: Bad shapes or values, overlapping footholds, a foot with no foothold at
@@ -260,14 +273,22 @@ def targets_from_footholds(
         return np.asarray(terrain.height(x, y), dtype=float)
 
     times = _sample_times(float(times_in[0]), float(times_in[-1]), rate)
-    poses, contacts = [], []
-    for side in SIDES:
-        spans = side_spans(footholds, side, yaw)
-        pose, contact = sole_track(spans, side, times, height, clearance, points[side], frac)
-        poses.append(pose)
-        contacts.append(contact)
     com = natural_cubic(times_in, com_in, times)
     rpy = np.broadcast_to(trunk, (times.size, 3))
+    hips = None
+    if robot is not None:
+        offsets = np.einsum("ij,sj->si", rpy_to_matrix(trunk), robot.hip_offsets())
+        hips = com[None, :, :] + offsets[:, None, :]
+    poses, contacts = [], []
+    for s, side in enumerate(SIDES):
+        spans = side_spans(footholds, side, yaw)
+        reach = None
+        if hips is not None:
+            longest = robot.leg_max_m + SWING_REACH_SLACK_M
+            reach = LegReach(hips[s], robot.leg_min_m, longest, robot.ankle_height_m, side, times)
+        pose, contact = sole_track(spans, side, times, height, clearance, points[side], frac, reach)
+        poses.append(pose)
+        contacts.append(contact)
     return GaitTargets(times, com, poses[0], poses[1], rpy, np.stack(contacts, axis=1))
 
 
@@ -289,7 +310,9 @@ def targets_from_plan(
     m, is added to the plan's COM for plans whose point mass is not the whole-body COM: e.g. a
     plan made with the paper's model (:meth:`~slipplan.robot.RobotParams.paper`, point mass at
     the hips, legs to the soles), or a plan file written by another tool, tracked by NAO. Other
-    keyword options go to :func:`targets_from_footholds`.
+    keyword options go to :func:`targets_from_footholds`; its ``robot`` (the swing legs' reach)
+    defaults to the plan's problem's robot when that has a real leg geometry (hip offsets or an
+    ankle height, e.g. NAO's) and no ``com_offset_m`` is added, else none.
     """
     rate = check_scalar("rate_hz", rate_hz, 0.0, None, low_inclusive=False, unit="Hz")
     times_in = as_float_array("plan.times_s", plan.times_s)
@@ -298,8 +321,14 @@ def targets_from_plan(
         times = _sample_times(float(times_in[0]), float(times_in[-1]), rate)
         com = plan.sample(times).com_m
     com = np.asarray(com, dtype=float) + as_float_array("com_offset_m", com_offset_m, shape=(3,))
+    problem = getattr(plan, "problem", None)
     if terrain is None:
-        terrain = getattr(getattr(plan, "problem", None), "terrain", None)
+        terrain = getattr(problem, "terrain", None)
+    if "robot" not in options:
+        robot = getattr(problem, "robot", None)
+        offset = np.any(as_float_array("com_offset_m", com_offset_m) != 0.0)
+        legs = robot is not None and not getattr(robot, "point_legs", True)
+        options["robot"] = robot if legs and not offset else None
     return targets_from_footholds(
         times,
         com,

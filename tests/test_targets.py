@@ -302,3 +302,171 @@ def test_whole_sole_rectangle_clears_a_stair_edge_including_the_toe():
     assert gap[~moved].min() >= -1e-12
     # The bound is tight: the toe passes the edge with exactly the clearance (least lift).
     assert gap[moved].min() == pytest.approx(clearance, abs=2e-4)
+
+
+def _sole_gaps(poses, terrain):
+    """Gap (m) of every point of a fine grid over NAO's true sole rectangle above the terrain,
+    (T, k), for sole poses (T, 4, 4)."""
+    from slipplan.swing import NAO_FOOTPRINT_M
+
+    x0, x1, y0, y1 = NAO_FOOTPRINT_M
+    gx, gy = np.meshgrid(np.linspace(x0, x1, 65), np.linspace(y0, y1, 37))
+    pts = np.column_stack([gx.ravel(), gy.ravel(), 0 * gx.ravel(), 1 + 0 * gx.ravel()])
+    world = np.einsum("tij,kj->tki", poses, pts)[..., :3]
+    return world[..., 2] - terrain.height(world[..., 0], world[..., 1])
+
+
+def test_raise_climbs_only_where_the_sole_passes_over_the_edge():
+    """Crossing a 2 cm riser the foot leaves its tread at the clearance, climbs to clear the
+    upper tread only as the toe nears the edge (within the 3 cm ramp), and never lets any point
+    of the true sole rectangle come closer than the clearance once it has left its foothold."""
+    from slipplan.terrain import Steps
+
+    terrain = Steps(edges_x_m=[0.12], heights_m=[0.0, 0.02], edge_margin_m=0.01)
+    clearance = 0.02
+    spans = [
+        ContactSpan("left", (-0.05, 0.05, 0.0), t_start_s=0.0, t_end_s=0.3),
+        ContactSpan("left", (0.2, 0.05, 0.02), t_start_s=1.3, t_end_s=1.6),
+        ContactSpan("right", (0.0, -0.05, 0.0), t_start_s=0.0, t_end_s=1.6),
+    ]
+    times, com = np.array([0.0, 1.6]), np.array([[0.0, 0.0, 0.26], [0.1, 0.0, 0.28]])
+    targets = targets_from_footholds(
+        times, com, spans, terrain=terrain, clearance_m=clearance, rate_hz=500.0
+    )
+    air = ~targets.contacts[:, 0]
+    poses = targets.left_sole[air]
+    x, z = poses[:, 0, 3], poses[:, 2, 3]
+    gap = _sole_gaps(poses, terrain)
+    moved = (np.abs(x + 0.05) > 1e-12) & (np.abs(x - 0.2) > 1e-12)
+    assert gap[moved].min() >= clearance - 1e-9
+    assert gap[~moved].min() >= -1e-12
+    # The toe (100 mm ahead of the sole frame) reaches the edge at x = 0.02 m; 3 cm before
+    # that (and more) the foot has risen only to about the clearance over the lower tread
+    # (plus the line's own rise, 2 mm), not to the 4 cm it needs over the upper one.
+    early = moved & (x < 0.02 - 0.03 - 0.005)
+    assert early.sum() > 10
+    assert z[early].max() < clearance + 0.005
+    # Over the edge the whole sole clears the upper tread (0.02 m) by the clearance.
+    assert z[moved & (x > 0.02)].min() >= 0.02 + clearance - 1e-9
+
+
+def test_leg_angles_put_the_ankle_where_asked_by_forward_kinematics():
+    """The closed-form leg angles of :mod:`slipplan.leg_reach`, applied to the pinocchio model,
+    put the ankle-pitch axis at the requested offset from the hip-pitch axis with the sole
+    parallel to the torso (an independent forward kinematics)."""
+    import pinocchio as pin
+
+    from slipplan.leg_reach import joint_margin_rad, leg_angles_rad
+    from slipplan.robots import load_nao
+
+    nao = load_nao()
+    model, data = nao.model, nao.data
+    rng = np.random.default_rng(3)
+    for side, p in (("left", "L"), ("right", "R")):
+        for _ in range(12):
+            rel = np.array(
+                [rng.uniform(-0.1, 0.1), rng.uniform(-0.05, 0.05), -rng.uniform(0.11, 0.19)]
+            )
+            angles = leg_angles_rad(side, rel)
+            pin.forwardKinematics(
+                model, data, nao.configuration({k: float(v) for k, v in angles.items()})
+            )
+            torso = data.oMi[1].rotation
+            hip = data.oMi[model.getJointId(f"{p}HipPitch")].translation
+            ankle = data.oMi[model.getJointId(f"{p}AnklePitch")]
+            np.testing.assert_allclose(torso.T @ (ankle.translation - hip), rel, atol=1e-9)
+            foot = torso.T @ data.oMi[model.getJointId(f"{p}AnkleRoll")].rotation
+            np.testing.assert_allclose(foot, np.eye(3), atol=1e-9)
+            # The margin is the nearest limit's distance: the angle within its limits iff >= 0.
+            limits = {j: (model.lowerPositionLimit[model.joints[model.getJointId(j)].idx_q],
+                          model.upperPositionLimit[model.joints[model.getJointId(j)].idx_q])
+                      for j in angles}  # fmt: skip
+            inside = all(lo <= float(angles[j]) <= hi for j, (lo, hi) in limits.items())
+            assert inside == bool(joint_margin_rad(side, rel) >= 0.0)
+    # Out of reach (beyond the straight leg) the margin is negative.
+    assert joint_margin_rad("left", (0.0, 0.05, -0.25)) < 0.0
+
+
+def _long_step(step_m):
+    """The left foot steps ``step_m`` ahead while the COM waits over the right foot and comes
+    forward only as the foot lands: the symmetric swing would hover far ahead of the hip."""
+    spans = [
+        ContactSpan("left", (0.0, 0.05, 0.0), t_start_s=0.0, t_end_s=0.6),
+        ContactSpan("left", (step_m, 0.05, 0.0), t_start_s=1.4, t_end_s=2.0),
+        ContactSpan("right", (0.0, -0.05, 0.0), t_start_s=0.0, t_end_s=2.0),
+    ]
+    half = step_m / 2
+    times = np.array([0.0, 0.6, 1.0, 1.4, 2.0])
+    com = np.array(
+        [
+            [0.0, 0.0, 0.245],
+            [0.0, -0.035, 0.245],
+            [0.0, -0.04, 0.24],
+            [half - 0.005, -0.02, 0.235],
+            [half, 0.0, 0.235],
+        ]
+    )
+    return times, com, spans
+
+
+def _swing_lengths(targets, robot):
+    air = ~targets.contacts[:, 0]
+    sole = targets.left_sole[air]
+    ankle = sole[:, :3, 3] + robot.ankle_height_m * sole[:, :3, 2]
+    return np.linalg.norm(ankle - targets.com_m[air] - robot.hip_offsets()[0], axis=1)
+
+
+@pytest.mark.parametrize("step_m", [0.16, 0.18])
+def test_swing_timing_keeps_the_ankle_in_reach_so_nao_can_track_a_long_step(step_m):
+    """On the symmetric timing the swinging ankle of a long step passes the leg's reach
+    (> leg_max + slack from the hip) and NAO's IK cannot hold the trunk; with the robot given,
+    the timing keeps it within reach, the whole sole still clears the ground, the stance samples
+    are unchanged, and NAO's whole-body IK tracks every target within tolerance."""
+    from slipplan.errors import IKFailed
+    from slipplan.ik import to_joints
+    from slipplan.robot import RobotParams
+    from slipplan.swing_timing import SWING_REACH_SLACK_M
+    from slipplan.terrain import Flat
+
+    nao = RobotParams.nao()
+    times, com, spans = _long_step(step_m)
+    plain = targets_from_footholds(times, com, spans)
+    reach = targets_from_footholds(times, com, spans, robot=nao)
+    longest = nao.leg_max_m + SWING_REACH_SLACK_M
+    assert _swing_lengths(plain, nao).max() > longest + 0.005
+    lengths = _swing_lengths(reach, nao)
+    assert nao.leg_min_m <= lengths.min() and lengths.max() <= longest
+    np.testing.assert_array_equal(plain.contacts, reach.contacts)
+    for side in ("left", "right"):
+        on = reach.contacts[:, 0 if side == "left" else 1]
+        np.testing.assert_array_equal(plain.sole(side)[on], reach.sole(side)[on])
+    air = ~reach.contacts[:, 0]
+    gap = _sole_gaps(reach.left_sole[air], Flat())
+    lifted = (
+        np.abs(reach.left_sole[air, 0, 3] - np.round(reach.left_sole[air, 0, 3] / step_m) * step_m)
+        > 1e-12
+    )
+    assert gap[lifted].min() >= 0.02 - 1e-9 and gap.min() >= -1e-12
+    trajectory = to_joints(reach)  # raises IKFailed past any tolerance
+    assert trajectory.tracking_errors["trunk_orientation"].max() < 0.05
+    with pytest.raises(IKFailed):
+        to_joints(plain)
+
+
+def test_joint_speed_ratio_scales_with_the_pace_and_names_the_fastest_joint():
+    """Along the same ankle path, twice as fast is twice the fraction of the velocity limit; the
+    fraction is the largest joint rate over its documented limit (brute force over joints)."""
+    from slipplan.leg_reach import joint_speed_ratio, leg_angles_rad
+    from slipplan.robots.nao.params import JOINTS
+
+    s = np.linspace(0.0, 1.0, 41)[:, None]
+    path = np.array([-0.06, 0.04, -0.17]) + s * np.array([0.14, -0.01, 0.04])
+    slow = joint_speed_ratio("left", path, np.linspace(0.0, 0.8, 41))
+    fast = joint_speed_ratio("left", path, np.linspace(0.0, 0.4, 41))
+    assert fast == pytest.approx(2.0 * slow, rel=1e-12)
+    limits = {j.name: j.velocity_radps for j in JOINTS}
+    rates = [
+        np.abs(np.diff(a)).max() / 0.02 / limits[n] for n, a in leg_angles_rad("left", path).items()
+    ]
+    assert slow == pytest.approx(max(rates), rel=1e-12)
+    assert joint_speed_ratio("left", path[:1], [0.0]) == 0.0

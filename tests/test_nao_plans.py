@@ -90,3 +90,58 @@ def test_stance_legs_by_forward_kinematics_stay_in_the_planners_range(runs, name
     # posture by a few mm, which the IK margin (12 mm off the straight leg) absorbs.
     assert every.min() >= robot.leg_min_m
     assert every.max() <= robot.leg_max_m + 0.006
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_swing_legs_by_forward_kinematics_stay_within_their_reach(runs, name: str) -> None:
+    """The swinging leg (hip-pitch to ankle-pitch axis, by forward kinematics of the joints) is
+    never asked past the swing reach the targets were built for (the planner's longest leg
+    plus :data:`~slipplan.swing_timing.SWING_REACH_SLACK_M`), nor folded below the shortest."""
+    from slipplan.swing_timing import SWING_REACH_SLACK_M
+
+    result = runs[name]
+    robot = result.problem.robot
+    nao = load_nao()
+    model, data = nao.model, nao.data
+    traj = result.trajectory
+    ids = [(model.getJointId(f"{p}HipPitch"), model.getJointId(f"{p}AnklePitch")) for p in "LR"]
+    lengths = []
+    for k in range(0, traj.n_samples, 2):
+        if traj.contacts[k].all():
+            continue
+        angles = dict(zip(traj.joint_names, traj.positions_rad[k], strict=True))
+        pin.forwardKinematics(model, data, nao.configuration(angles))
+        for c, (hip, ankle) in enumerate(ids):
+            if not traj.contacts[k, c]:
+                lengths.append(
+                    np.linalg.norm(data.oMi[hip].translation - data.oMi[ankle].translation)
+                )
+    assert len(lengths) > 100
+    assert min(lengths) >= robot.leg_min_m
+    assert max(lengths) <= robot.leg_max_m + SWING_REACH_SLACK_M
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_every_swing_sole_clears_the_terrain_with_the_true_sole_rectangle(runs, name: str) -> None:
+    """Brute force over NAO's 160 x 88 mm sole: once a swinging sole has left the spot above its
+    foothold, every point of it is the clearance (2 cm) above the terrain; above its footholds
+    (vertical lift-off and touch-down) it never dips into them. The IK tracks these soles
+    within 1 mm (test above)."""
+    from slipplan.swing import NAO_FOOTPRINT_M
+
+    result = runs[name]
+    targets, terrain = result.targets, result.problem.terrain
+    x0, x1, y0, y1 = NAO_FOOTPRINT_M
+    gx, gy = np.meshgrid(np.linspace(x0, x1, 33), np.linspace(y0, y1, 19))
+    for c, side in enumerate(("left", "right")):
+        air = ~targets.contacts[:, c]
+        poses = targets.sole(side)[air]
+        mirror = 1.0 if side == "left" else -1.0
+        pts = np.column_stack([gx.ravel(), mirror * gy.ravel(), 0 * gx.ravel(), 1 + 0 * gx.ravel()])
+        world = np.einsum("tij,kj->tki", poses, pts)[..., :3]
+        gap = world[..., 2] - terrain.height(world[..., 0], world[..., 1])
+        spots = np.array([f.position_m[:2] for f in result.plan.footholds if f.side == side])
+        above = np.min(np.linalg.norm(poses[:, None, :2, 3] - spots[None], axis=2), axis=1) < 1e-9
+        assert (~above).sum() > 50
+        assert gap[~above].min() >= 0.02 - 1e-9
+        assert gap[above].min() >= -1e-9

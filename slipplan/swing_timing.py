@@ -193,7 +193,7 @@ def choose_timing(
     length = float(np.linalg.norm(step))
     along = step / length if length > 1e-9 else np.zeros(2)
     progress = reach.hips_m[rows, :2] @ along
-    best, best_score = None, -np.inf
+    best, best_score = np.empty((0, 4, 4)), -np.inf
     for k, timing in enumerate(timing_candidates(vertical_fraction)):
         trial = make(timing, progress)
         margin = reach.margin_m(trial, rows)
@@ -204,5 +204,4 @@ def choose_timing(
         score = min(margin, 0.01 * (1.0 - speed))
         if score > best_score:
             best, best_score = trial, score
-    assert best is not None
     return best

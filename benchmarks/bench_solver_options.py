@@ -1,0 +1,99 @@
+"""Planner solver variants on one problem, measured in the same run: IPOPT option sets, the
+other linear solvers, fatrop options, and the problem without its ``leg_roll`` rows.
+
+Each variant is a cold solve of the same NLP from the default initial guess (the solver built
+beforehand), median over ``--repeats`` runs, with its iteration count and the share of the
+wall time spent outside the NLP function evaluations (IPOPT's and fatrop's own work: linear
+algebra, line search, barrier updates).
+
+    /work/venv/bin/python benchmarks/bench_solver_options.py [--problem flat_carpet]
+        [--knot-dt 0.04] [--repeats 5] [--variants default probing ...]
+
+The ``timing`` variant (not in the default list) prints IPOPT's own timing statistics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import casadi
+
+from slipplan.planner import build_nlp
+from slipplan.planner.solve import solver_options
+from slipplan.problem import load_problem
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+#: name -> (solver, extra solver options, drop the leg_roll rows)
+VARIANTS: dict[str, tuple[str, dict[str, Any], bool]] = {
+    "default": ("ipopt", {}, False),
+    "timing": ("ipopt", {"print_level": 3, "print_timing_statistics": "yes"}, False),  # split
+    "probing": ("ipopt", {"mu_oracle": "probing"}, False),
+    "loqo": ("ipopt", {"mu_oracle": "loqo"}, False),
+    "monotone-1e-2": ("ipopt", {"mu_strategy": "monotone", "mu_init": 1e-2}, False),
+    "monotone-1e-3": ("ipopt", {"mu_strategy": "monotone", "mu_init": 1e-3}, False),
+    "spral": ("ipopt", {"linear_solver": "spral"}, False),
+    "no-leg-roll": ("ipopt", {}, True),
+    "fatrop": ("fatrop", {}, False),
+    "fatrop-mu-1e-2": ("fatrop", {"mu_init": 1e-2}, False),
+}
+
+
+def run_variant(name: str, problem_name: str, knot_dt_s: float, repeats: int) -> str:
+    solver_name, extra, no_roll = VARIANTS[name]
+    problem = load_problem(PROBLEMS / f"{problem_name}.toml")
+    problem = dataclasses.replace(
+        problem,
+        timing=dataclasses.replace(problem.timing, knot_dt_s=knot_dt_s),
+        solver=dataclasses.replace(problem.solver, name=solver_name),
+    )
+    if no_roll:
+        problem = dataclasses.replace(
+            problem, robot=dataclasses.replace(problem.robot, leg_roll_max_rad=None)
+        )
+    nlp = build_nlp(problem)
+    opts = solver_options(
+        solver_name, problem.solver.max_iter, problem.solver.tol, False, nlp.structure.g.equality()
+    )
+    opts[solver_name].update(extra)
+    solver = casadi.nlpsol("variant", solver_name, nlp.structure.nlp, opts)
+    args = {k: getattr(nlp, k) for k in ("x0", "lbx", "ubx", "lbg", "ubg", "p")}
+    walls, outside = [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        solver(**args)
+        wall = time.perf_counter() - start
+        stats = solver.stats()
+        evals = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
+        walls.append(wall)
+        outside.append(1.0 - evals / wall)
+    stats = solver.stats()
+    status = stats.get("return_status", stats.get("success"))
+    return (
+        f"| {name} | {nlp.x0.size} | {nlp.lbg.size} | {1e3 * statistics.median(walls):.1f} | "
+        f"{stats['iter_count']} | {100 * statistics.median(outside):.0f} % | {status} |"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--problem", default="flat_carpet")
+    parser.add_argument("--knot-dt", type=float, default=0.04, help="knot spacing (s)")
+    parser.add_argument("--repeats", type=int, default=5)
+    default = [name for name in VARIANTS if name != "timing"]
+    parser.add_argument("--variants", nargs="+", default=default, choices=list(VARIANTS))
+    args = parser.parse_args()
+    print(f"{args.problem}, knot_dt {args.knot_dt} s, medians of {args.repeats} cold solves")
+    print("| variant | variables | constraints | cold ms | iter | outside f/g/H evals | status |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | --- |")
+    for name in args.variants:
+        print(run_variant(name, args.problem, args.knot_dt, args.repeats), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -17,9 +17,9 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from _walk import benchmark_walk
 
 from slipplan.ik import IKSample, build_ik, solve_ik, to_joints
-from slipplan.targets import walk_targets
 from slipplan.verify import verify
 
 
@@ -36,15 +36,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
-    # A hand-made walk of 14 steps of 4 cm: 0.2 + 14 * (0.5 + 0.2) = 10.0 s, 1001 samples.
-    targets = walk_targets(
-        14,
-        step_length_m=0.04,
-        single_support_s=0.5,
-        double_support_s=0.2,
-        com_height_m=0.25,
-        rate_hz=100.0,
-    )
+    targets = benchmark_walk()
     n = len(targets)
     duration = float(targets.times_s[-1] - targets.times_s[0])
 

@@ -25,6 +25,8 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from _walk import benchmark_walk
+
 from slipplan.ik import build_ik, solve_ik, to_joints
 from slipplan.kinematics import (
     relative_kinematics,
@@ -32,7 +34,6 @@ from slipplan.kinematics import (
     trajectory_kinematics,
 )
 from slipplan.robots import load_nao
-from slipplan.targets import walk_targets
 from slipplan.trajectory import JointTrajectory
 from slipplan.verify import verify
 
@@ -70,14 +71,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=9)
     args = parser.parse_args(argv)
-    targets = walk_targets(
-        14,
-        step_length_m=0.04,
-        single_support_s=0.5,
-        double_support_s=0.2,
-        com_height_m=0.25,
-        rate_hz=100.0,
-    )
+    targets = benchmark_walk()
     trajectory = to_joints(targets)
     bare = JointTrajectory(trajectory.times_s, trajectory.joint_names, trajectory.positions_rad)
     n = trajectory.n_samples

@@ -141,6 +141,23 @@ class OutputExists(SlipplanError):
         super().__init__(f"{self.path} exists: refusing to overwrite it (use --force)")
 
 
+class OutputLocked(SlipplanError):
+    """Another live process (a batch) is writing to the output folder.
+
+    Attributes:
+        path: The folder.
+        pid: Process id of the batch holding its lock.
+    """
+
+    def __init__(self, path: str, pid: int) -> None:
+        self.path = str(path)
+        self.pid = int(pid)
+        super().__init__(
+            f"{self.path} is being written by another batch (process {self.pid}): wait for it "
+            f"to finish or stop it (its lock file is {self.path}/.batch.lock)"
+        )
+
+
 def _short(value: Any) -> str:
     """Short representation of a value for an error message."""
     text = repr(value)

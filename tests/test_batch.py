@@ -28,7 +28,13 @@ from types import SimpleNamespace
 import pytest
 
 from slipplan.batch import Job, Outcome, apply_overrides, expand_sweep, run_batch
-from slipplan.errors import OutputExists, ParameterError, PlanInfeasible, ProblemFileError
+from slipplan.errors import (
+    OutputExists,
+    OutputLocked,
+    ParameterError,
+    PlanInfeasible,
+    ProblemFileError,
+)
 
 G_MPS2 = 9.81
 REPO = Path(__file__).resolve().parents[1]
@@ -316,6 +322,34 @@ def test_bad_batches_are_refused(tmp_path: Path) -> None:
         run_batch([Job.from_file(problem)], tmp_path / "o", workers=0, job_fn=standing_job)
     with pytest.raises(ParameterError, match="job_fn"):
         run_batch([Job.from_file(problem)], tmp_path / "o", job_fn=lambda *a, **k: None)
+
+
+def test_a_folder_another_live_batch_writes_is_refused_and_a_dead_ones_lock_taken_over(
+    tmp_path: Path,
+) -> None:
+    from slipplan.batch.engine import LOCK_FILE
+
+    problem = write_problem(tmp_path, "wood", mu=0.5, slope_deg=10.0)
+    out = tmp_path / "out"
+    out.mkdir()
+    lock = out / LOCK_FILE
+    lock.write_text(f"{os.getpid()}\n")  # a live process holds it (this one)
+    for force in (False, True):  # force re-runs jobs; it never writes over a running batch
+        with pytest.raises(OutputLocked) as err:
+            run_batch([Job.from_file(problem)], out, job_fn=standing_job, force=force)
+        assert err.value.pid == os.getpid() and str(out) in str(err.value)
+    assert sorted(p.name for p in out.iterdir()) == [LOCK_FILE]  # nothing written
+    assert lock.read_text() == f"{os.getpid()}\n"
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    lock.write_text(dead.stdout)  # a batch that died without removing its lock
+    summary = run_batch([Job.from_file(problem)], out, job_fn=standing_job, progress=False)
+    assert summary.all_verified
+    assert not lock.exists()  # released when the batch ends
 
 
 # --- the command ----------------------------------------------------------------------------------

@@ -10,7 +10,7 @@ import pickle
 import signal
 import time
 import traceback
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from functools import partial
@@ -27,10 +27,18 @@ from slipplan.batch.report import (
     write_atomic,
     write_summary,
 )
-from slipplan.errors import OutputExists, ParameterError, PlanInfeasible, SlipplanError
+from slipplan.errors import (
+    OutputExists,
+    OutputLocked,
+    ParameterError,
+    PlanInfeasible,
+    SlipplanError,
+)
 
 _MANIFEST = "batch.json"
 _DONE = "done.json"
+#: Lock file of a running batch in its folder, holding the batch's process id.
+LOCK_FILE = ".batch.lock"
 
 
 def default_workers() -> int:
@@ -69,6 +77,9 @@ def run_batch(
 
     Raises:
         OutputExists: ``out_dir`` holds files of something else than a batch, without ``force``.
+        OutputLocked: Another live batch is writing to ``out_dir`` (its lock file
+            ``.batch.lock`` holds its process id; a lock left by a process that died is taken
+            over). ``force`` does not override it.
         ParameterError: Duplicate job names, ``workers`` < 1, or an unpicklable ``job_fn``.
         KeyboardInterrupt: After writing the summary of the jobs that finished.
     """
@@ -85,7 +96,19 @@ def run_batch(
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
         raise ParameterError("job_fn", job_fn, "a picklable, module-level function") from exc
     out = Path(out_dir)
-    _prepare_out_dir(out, jobs, force)
+    with _folder_lock(out, force):
+        return _run_locked(jobs, out, job_fn, force, workers, progress)
+
+
+def _run_locked(
+    jobs: list[Job],
+    out: Path,
+    job_fn: Any,
+    force: bool,
+    workers: int,
+    progress: bool | TextIO,
+) -> BatchSummary:
+    _write_manifest(out, jobs)
     records: dict[str, JobRecord] = {}
     todo: list[Job] = []
     for job in jobs:
@@ -115,13 +138,60 @@ def run_batch(
     return write_summary(out, jobs, records)
 
 
-def _prepare_out_dir(out: Path, jobs: Sequence[Job], force: bool) -> None:
-    manifest = out / _MANIFEST
+@contextlib.contextmanager
+def _folder_lock(out: Path, force: bool) -> Iterator[None]:
+    """Check ``out`` (empty, absent or an earlier batch's folder, unless ``force``), create
+    it and hold its lock file for the batch's duration."""
     if out.exists() and not out.is_dir():
         raise OutputExists(str(out))
-    if out.is_dir() and any(out.iterdir()) and not manifest.is_file() and not force:
+    lock = out / LOCK_FILE
+    foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
+    if foreign and not (out / _MANIFEST).is_file() and not force:
         raise OutputExists(str(out))
     out.mkdir(parents=True, exist_ok=True)
+    for _ in range(2):  # a second try after removing a dead process's lock
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            holder = _lock_holder(lock)
+            if holder is not None and _alive(holder):
+                raise OutputLocked(str(out), holder) from None
+            lock.unlink(missing_ok=True)
+            continue
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(f"{os.getpid()}\n")
+        break
+    else:
+        raise OutputLocked(str(out), _lock_holder(lock) or -1)
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _lock_holder(lock: Path) -> int | None:
+    """Process id in a lock file (None: unreadable, e.g. half-written)."""
+    try:
+        return int(lock.read_text(encoding="utf-8").strip())
+    except (OSError, ValueError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (signal 0 probes without signalling)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # it exists, owned by someone else
+        return True
+    return True
+
+
+def _write_manifest(out: Path, jobs: Sequence[Job]) -> None:
+    manifest = out / _MANIFEST
     text = json.dumps(
         {
             "jobs": [

@@ -11,6 +11,7 @@ it must be a module-level function of this (importable) module.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import importlib.util
 import io
 import json
@@ -184,6 +185,26 @@ def test_bad_sweep_files_name_the_file_and_key(tmp_path: Path, text: str, key: s
         expand_sweep(sweep)
     assert info.value.path == str(sweep)
     assert info.value.key == key
+
+
+def test_the_fingerprint_follows_the_problem_its_height_map_and_the_overrides(
+    tmp_path: Path,
+) -> None:
+    grid = tmp_path / "ground.csv"
+    grid.write_text("0,0\n0,0\n")
+    path = tmp_path / "rough.toml"
+    path.write_text('[terrain]\nkind = "heightmap"\nfile = "ground.csv"\nresolution_m = 0.1\n')
+    job = Job.from_file(path)
+    first = job.fingerprint()
+    assert Job.from_file(path).fingerprint() == first  # deterministic
+    grid.write_text("0,0\n0,0.01\n")  # the same problem file, an edited height map
+    edited = job.fingerprint()
+    assert edited != first
+    grid.unlink()
+    assert job.fingerprint() not in (first, edited)  # a missing map is not a cached result
+    grid.write_text("0,0\n0,0\n")
+    assert job.fingerprint() == first
+    assert dataclasses.replace(job, overrides={"mu": 0.3}).fingerprint() != first
 
 
 def test_job_names_must_be_filesystem_safe() -> None:

@@ -8,6 +8,7 @@ import json
 import math
 import os
 import re
+import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -69,14 +70,34 @@ class Job:
         return apply_overrides(load_problem(self.problem_path), dict(self.overrides))
 
     def fingerprint(self) -> str:
-        """SHA-256 of the problem file's bytes and the overrides (identifies the job's input)."""
+        """SHA-256 of the problem file's bytes, the bytes of the data files it refers to (a
+        height map's grid) and the overrides (identifies the job's input)."""
         digest = hashlib.sha256()
         try:
-            digest.update(self.problem_path.read_bytes())
+            raw = self.problem_path.read_bytes()
         except OSError as exc:
             digest.update(f"unreadable: {exc.strerror}".encode())
+            raw = b""
+        digest.update(raw)
+        for data_file in _data_files(raw, self.problem_path.parent):
+            digest.update(f"\0{data_file.name}\0".encode())
+            try:
+                digest.update(data_file.read_bytes())
+            except OSError as exc:
+                digest.update(f"unreadable: {exc.strerror}".encode())
         digest.update(json.dumps(self.overrides).encode())
         return digest.hexdigest()
+
+
+def _data_files(raw: bytes, folder: Path) -> list[Path]:
+    """Data files a problem file's text refers to (``terrain.file``), relative to ``folder``;
+    none when the text does not parse (loading the problem reports that)."""
+    try:
+        terrain = tomllib.loads(raw.decode("utf-8")).get("terrain", {})
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return []
+    name = terrain.get("file") if isinstance(terrain, dict) else None
+    return [folder / name] if isinstance(name, str) and name else []
 
 
 #: Keys a sweep file may list values for, in the order they vary (outermost first).

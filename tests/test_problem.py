@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from slipplan.errors import ParameterError, ProblemFileError
-from slipplan.problem import Goal, Problem, Stance, Steps, Timing, load_problem
+from slipplan.problem import Goal, Problem, Stance, StepLimits, Steps, Timing, load_problem
 from slipplan.terrain import Flat, HeightMap, Plane
 from slipplan.terrain import Steps as StepsTerrain
 
@@ -121,6 +121,16 @@ def test_distance_goal_is_measured_from_the_start_midpoint(tmp_path: Path) -> No
         (MINIMAL + "[start]\ncom_vel_mps = [0.1, 0.0]\n", "start.com_vel_mps", "3 numbers"),
         (MINIMAL + "[start]\ncom_vel_mps = [0.1, 'x', 0]\n", "start.com_vel_mps", "3 numbers"),
         (MINIMAL + "[robot]\nleg_min_m = 0.3\n", "robot.leg_min_m", "leg_max_m"),
+        # NAO's heel reaches 60 mm behind the sole point: at most that much can overhang
+        (MINIMAL + "[limits]\nheel_overhang_m = 0.07\n", "limits.heel_overhang_m", "[0, 0.06]"),
+        (MINIMAL + "[limits]\nheel_overhang_m = -0.01\n", "limits.heel_overhang_m", "[0, 0.06]"),
+        (MINIMAL + "[limits]\nheel_overhang_m = 'x'\n", "limits.heel_overhang_m", "a number"),
+        # the paper's point feet have no heel
+        (
+            MINIMAL + "[robot]\nmodel = 'paper'\n[limits]\nheel_overhang_m = 0.01\n",
+            "limits.heel_overhang_m",
+            "[0, 0]",
+        ),
         (
             MINIMAL + "[[friction.patches]]\nmu = -1\nbox_m = [0, 1, 0, 1]\n",
             "friction.patches[0].mu",
@@ -174,3 +184,13 @@ def test_start_velocity_is_read_and_defaults_to_rest(tmp_path: Path) -> None:
         Stance(com_vel_mps=(0.1, float("nan"), 0.0))
     with pytest.raises(ParameterError, match=r"start\.com_m"):
         Stance(com_m=(0.0, 0.25))
+
+
+def test_heel_overhang_is_read_and_defaults_to_the_whole_foot_on_the_tread(tmp_path: Path) -> None:
+    assert load_problem(write(tmp_path, MINIMAL)).limits.heel_overhang_m == 0.0
+    text = MINIMAL + "[limits]\nheel_overhang_m = 0.045\n"
+    assert load_problem(write(tmp_path, text)).limits.heel_overhang_m == 0.045
+    with pytest.raises(ParameterError, match="heel_overhang_m"):
+        StepLimits(heel_overhang_m=-0.01)
+    with pytest.raises(ParameterError, match="heel_overhang_m"):
+        StepLimits(heel_overhang_m=float("nan"))

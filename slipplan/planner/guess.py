@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from slipplan.errors import PlanInfeasible
+from slipplan.errors import ParameterError, PlanInfeasible
 from slipplan.problem import Problem
 
 if TYPE_CHECKING:
@@ -83,9 +83,21 @@ def _region_box(problem: Problem, x: float, y: float) -> tuple[float, ...]:
         raise PlanInfeasible("precheck", "foothold_regions", "the terrain has no foothold region")
     _, gx, gy, box = best
     # The whole foot stays on a bounded region (a stair tread): its heel behind, its toe ahead
-    # of the sole point; a hair inside, so the re-check's closed boxes contain the bound.
+    # of the sole point; a hair inside, so the re-check's closed boxes contain the bound. Up to
+    # limits.heel_overhang_m of the heel may hang over the back edge where the terrain behind
+    # the region is nowhere higher than the tread (stairs up; down stairs' risers are solid).
     heel, toe = problem.robot.foot_extent_m
-    box_lo = box.x_min_m + heel + _INSIDE_M if math.isfinite(box.x_min_m) else box.x_min_m
+    overhang = problem.limits.heel_overhang_m
+    if overhang > heel:
+        raise ParameterError("limits.heel_overhang_m", overhang, f"[0, {heel:g}] m (the heel)")
+    if overhang > 0.0 and math.isfinite(box.x_min_m):
+        # sampled every 0.5 mm or closer, ends included (treads are >= 2 edge margins deep)
+        behind = np.linspace(box.x_min_m - overhang, box.x_min_m, math.ceil(overhang / 5e-4) + 1)
+        if box.z_m is None or np.max(problem.terrain.height(behind, gy)) > box.z_m:
+            overhang = 0.0
+    box_lo = (
+        box.x_min_m + heel - overhang + _INSIDE_M if math.isfinite(box.x_min_m) else box.x_min_m
+    )
     box_hi = box.x_max_m - toe - _INSIDE_M if math.isfinite(box.x_max_m) else box.x_max_m
     if box_lo > box_hi:
         raise PlanInfeasible(

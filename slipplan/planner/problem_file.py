@@ -64,7 +64,14 @@ ROBOT_KEYS = {
     "ankle_height_m",
     "com_height_m",
 }
-LIMIT_KEYS = {"length_max_m", "length_back_m", "width_min_m", "width_max_m", "height_max_m"}
+LIMIT_KEYS = {
+    "length_max_m",
+    "length_back_m",
+    "width_min_m",
+    "width_max_m",
+    "height_max_m",
+    "heel_overhang_m",
+}
 TIMING_KEYS = {
     "single_support_s",
     "double_support_s",
@@ -95,10 +102,15 @@ def load_problem_file(path: Path) -> Problem:
     robot, com_height = _robot(r, r.table(data.get("robot", {}), "robot", ROBOT_KEYS))
     lim = r.table(data.get("limits", {}), "limits", LIMIT_KEYS)
     base_limits = StepLimits.for_robot(robot.name)
+    # The heel may overhang a tread edge by at most the robot's heel (behind the sole point).
+    high = {"heel_overhang_m": robot.foot_extent_m[0]}
     limits = r.wrap(
         "limits",
         lambda: StepLimits(
-            **{k: r.num(lim, k, "limits", getattr(base_limits, k), low=0.0) for k in LIMIT_KEYS}
+            **{
+                k: r.num(lim, k, "limits", getattr(base_limits, k), low=0.0, high=high.get(k))
+                for k in LIMIT_KEYS
+            }
         ),
     )
     terrain, spec = _terrain(r, data.get("terrain", {"kind": "flat"}))

@@ -104,7 +104,7 @@ def _region_box(problem: Problem, x: float, y: float) -> tuple[float, ...]:
             "precheck",
             "foothold_regions",
             f"the foothold region x in [{box.x_min_m:g}, {box.x_max_m:g}] m is shorter than "
-            f"the foot ({heel + toe:g} m)",
+            f"the foot on it ({heel - overhang + toe:g} m)",
         )
     gx = min(max(gx, box_lo), box_hi)
     y_lo_box = box.y_min_m + _INSIDE_M if math.isfinite(box.y_min_m) else box.y_min_m

@@ -472,3 +472,72 @@ def test_acceleration_is_the_in_contact_forces_over_the_mass_at_every_time(plans
         spans = sorted((f.t_start_s, f.t_end_s) for f in p.footholds if f.side == side)
         for (_, lift), (land, _) in itertools.pairwise(spans):
             assert land - lift == pytest.approx(timing.single_support_s)
+
+
+def _back_bound_gaps(p: Plan) -> np.ndarray:
+    """For each planned step on a tread with a back edge: how far its sole point is ahead of the
+    back of that tread's foothold region (the edge plus the edge margin), m."""
+    regions = p.problem.terrain.foothold_regions()
+    gaps = []
+    for f in p.footholds[2:]:
+        box = next(b for b in regions if b.contains(f.position_m[0], f.position_m[1]))
+        if math.isfinite(box.x_min_m):
+            gaps.append(f.position_m[0] - box.x_min_m)
+    return np.asarray(gaps)
+
+
+def test_heel_overhang_lets_footholds_closer_to_a_back_edge_by_at_most_that_much(plans) -> None:
+    """stairs_2cm lets the heel reach ``heel_overhang_m`` behind a tread's foothold region:
+    its crossings land that much closer to the back edge than the whole foot would allow, and
+    never closer; the same problem with no overhang keeps the whole heel on the tread. The
+    toe never overhangs the front edge (the riser up)."""
+    p = plans["stairs_2cm"]
+    heel, toe = p.problem.robot.foot_extent_m
+    overhang = p.problem.limits.heel_overhang_m
+    assert 0.0 < overhang <= heel
+    gaps = _back_bound_gaps(p)
+    assert gaps.size >= 4
+    assert gaps.min() >= heel - overhang - 1e-9
+    assert gaps.min() < heel - 0.5 * overhang  # the crossings use the overhang
+    edges = np.asarray(p.problem.terrain.edges_x_m)
+    margin = p.problem.terrain.edge_margin_m
+    for f in p.footholds:
+        ahead = edges[edges > f.position_m[0]]
+        if ahead.size:
+            assert f.position_m[0] + toe <= ahead[0] - margin + 1e-9
+    # with the whole foot on the tread a crossing is longer: allow 20 cm steps
+    limits = dataclasses.replace(p.problem.limits, heel_overhang_m=0.0, length_max_m=0.2)
+    whole_gaps = _back_bound_gaps(plan(dataclasses.replace(p.problem, limits=limits)))
+    assert whole_gaps.min() >= heel - 1e-9
+    # both crossings press against their bound: the overhang moved it by exactly its length
+    assert whole_gaps.min() == pytest.approx(heel, abs=1e-5)
+    assert gaps.min() == pytest.approx(heel - overhang, abs=1e-5)
+
+
+def test_heel_overhang_never_reaches_into_a_riser_going_down() -> None:
+    """Down the same stairs the terrain behind each tread is higher: the overhang is refused
+    there and every tread's bound keeps the whole heel on it, from the terrain's own edges."""
+    from slipplan.planner.guess import initial_guess
+    from slipplan.problem import StepLimits, Steps, Timing
+    from slipplan.terrain import Steps as StepsTerrain
+
+    edges, margin = (0.12, 0.36), 0.01
+    bounds = {}
+    for name, heights in (("up", (0.0, 0.02, 0.04)), ("down", (0.04, 0.02, 0.0))):
+        problem = dataclasses.replace(
+            load_problem(PROBLEMS / "flat_wood.toml"),
+            terrain=StepsTerrain(list(edges), list(heights), margin),
+            limits=StepLimits(length_max_m=0.2, heel_overhang_m=0.05),
+            steps=Steps(count=6),
+            timing=Timing(),
+        )
+        nlp = build_nlp(problem)
+        bounds[name] = initial_guess(problem, nlp.structure).bounds["region_x_lo"]
+    heel = load_problem(PROBLEMS / "flat_wood.toml").robot.foot_extent_m[0]
+    backs = np.asarray(edges) + margin
+    for name, shift in (("up", 0.05), ("down", 0.0)):
+        lows = bounds[name][np.isfinite(bounds[name])]
+        assert lows.size >= 2
+        # each bound is a tread's back edge + margin + the heel (less the overhang going up)
+        allowed = backs + heel - shift
+        assert np.abs(lows[:, None] - allowed[None, :]).min(axis=1).max() < 1e-5

@@ -533,6 +533,10 @@ def test_heel_overhang_never_reaches_into_a_riser_going_down() -> None:
         )
         nlp = build_nlp(problem)
         bounds[name] = initial_guess(problem, nlp.structure).bounds["region_x_lo"]
+    # a Python-built problem with more overhang than NAO's 60 mm heel is refused by name
+    longer = dataclasses.replace(problem.limits, heel_overhang_m=0.07)
+    with pytest.raises(ParameterError, match=r"limits\.heel_overhang_m.*\[0, 0\.06\]"):
+        build_nlp(dataclasses.replace(problem, limits=longer))
     heel = load_problem(PROBLEMS / "flat_wood.toml").robot.foot_extent_m[0]
     backs = np.asarray(edges) + margin
     for name, shift in (("up", 0.05), ("down", 0.0)):

@@ -105,11 +105,12 @@ def swing_raise_m(
     At each share the raise is at least the least one that keeps every point of ``footprint``
     ((k, 3) in the sole frame), carried by the sole along the line (tilted as it is there),
     ``clearance_m`` above ``height(x, y)``. The requirement is probed every millimetre of
-    travel, widened by ``ramp_m`` of travel on either side and smoothed by three moving
-    averages (a cubic B-spline), so the raise changes smoothly over ``ramp_m`` and never
-    falls below it: the foot rises only as much, and only where, the sole passes over
-    something higher (a stair edge, a bump), and on a slope it follows the slope. A travel
-    shorter than ``ramp_m`` keeps the largest requirement throughout.
+    travel (plus the most the sole rises or turns between two probes, so that an edge crossed
+    between probes is cleared as well), widened by ``ramp_m`` of travel on either side and
+    smoothed by three moving averages (a cubic B-spline), so the raise changes smoothly over
+    ``ramp_m`` and never falls below it: the foot rises only as much, and only where, the sole
+    passes over something higher (a stair edge, a bump), and on a slope it follows the slope.
+    A travel shorter than ``ramp_m`` keeps the largest requirement throughout.
     """
     delta = end[:3, 3] - start[:3, 3]
     rel = log_so3((start[:3, :3].T @ end[:3, :3])[None])[0]
@@ -120,7 +121,10 @@ def swing_raise_m(
     probe = start[:3, 3] + u[:, None] * delta
     probe = probe[:, None, :] + np.einsum("nij,kj->nki", rot, footprint)
     need = np.max(height(probe[..., 0], probe[..., 1]) - probe[..., 2], axis=1)
-    need = np.maximum(need, 0.0) + clearance_m
+    # Between two probes the sole moves up or down by at most this (its line's rise and its
+    # turn): an edge crossed between probes needs at most this more than the next probe says.
+    between = (abs(delta[2]) + float(np.linalg.norm(rel)) * _radius(footprint)) / (n - 1)
+    need = np.maximum(need, 0.0) + clearance_m + between
     box = round(ramp_m / 3.0 / max(travel_m, 1e-12) * (n - 1)) // 2 * 2 + 1
     if travel_m <= ramp_m or box < 3:
         return u, np.full(n, float(need.max()))
@@ -133,6 +137,11 @@ def swing_raise_m(
     for _ in range(3):
         out = np.convolve(out, kernel, mode="valid")
     return u, out
+
+
+def _radius(footprint: NDArray) -> float:
+    """Largest distance of a footprint point from the sole frame's origin (m)."""
+    return float(np.max(np.linalg.norm(np.asarray(footprint, dtype=float), axis=1)))
 
 
 def swing_poses(

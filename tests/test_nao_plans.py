@@ -22,23 +22,6 @@ PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 CASES = ("flat_wood", "slope_up_10deg", "slope_down_10deg", "stairs_2cm")
 
 
-def _known_stairs_failure(reason: str) -> tuple:
-    """CASES with stairs_2cm marked as a known failure of the swing targets (strict: the test
-    reports it as soon as the swing code is fixed)."""
-    stairs = pytest.param("stairs_2cm", marks=pytest.mark.xfail(strict=True, reason=reason))
-    return (*(c for c in CASES if c != "stairs_2cm"), stairs)
-
-
-#: The first crossing's swing (0 -> 0.14 m) comes down ahead of the hip: swing_timing finds no
-#: timing within reach and the swinging leg is asked for 200.9 mm (reach 196.9 mm; NAO's leg
-#: reaches 202.9 mm, the IK tracks it).
-REACH_CASES = _known_stairs_failure("stairs_2cm swing leg asked for 200.9 mm > 196.9 mm reach")
-#: swing.swing_raise_m probes the requirement every mm of travel but not between probes: on a
-#: rising line (a swing up a step) the requirement just past an edge exceeds the next probe's by
-#: the line's slope times the spacing, and the toe passes 57 um below the 2 cm clearance.
-CLEARANCE_CASES = _known_stairs_failure("stairs_2cm toe 57 um below the 2 cm clearance")
-
-
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """Each case through the whole pipeline, once."""
@@ -109,7 +92,7 @@ def test_stance_legs_by_forward_kinematics_stay_in_the_planners_range(runs, name
     assert every.max() <= robot.leg_max_m + 0.006
 
 
-@pytest.mark.parametrize("name", REACH_CASES)
+@pytest.mark.parametrize("name", CASES)
 def test_swing_legs_by_forward_kinematics_stay_within_their_reach(runs, name: str) -> None:
     """The swinging leg (hip-pitch to ankle-pitch axis, by forward kinematics of the joints) is
     never asked past the swing reach the targets were built for (the planner's longest leg
@@ -138,7 +121,7 @@ def test_swing_legs_by_forward_kinematics_stay_within_their_reach(runs, name: st
     assert max(lengths) <= robot.leg_max_m + SWING_REACH_SLACK_M
 
 
-@pytest.mark.parametrize("name", CLEARANCE_CASES)
+@pytest.mark.parametrize("name", CASES)
 def test_every_swing_sole_clears_the_terrain_with_the_true_sole_rectangle(runs, name: str) -> None:
     """Brute force over NAO's 160 x 88 mm sole: once a swinging sole has left the spot above its
     foothold, every point of it is the clearance (2 cm) above the terrain; above its footholds

@@ -470,3 +470,31 @@ def test_joint_speed_ratio_scales_with_the_pace_and_names_the_fastest_joint():
     ]
     assert slow == pytest.approx(max(rates), rel=1e-12)
     assert joint_speed_ratio("left", path[:1], [0.0]) == 0.0
+
+
+@pytest.mark.parametrize("start_x", [0.2134, 0.2372, 0.2659])
+def test_an_edge_crossed_between_the_raise_probes_is_cleared_too(start_x):
+    """A swing up a riser (the stairs' second crossing, onto x = 0.38 m): sampled far finer
+    than the raise's 1 mm probes, the whole sole keeps the clearance once off its foothold.
+    The sole's line rises between two probes, so an edge crossed between them needs up to
+    that rise more than the next probe says (up to 0.1 mm short without it)."""
+    from slipplan.terrain import Steps
+
+    terrain = Steps(edges_x_m=[0.12, 0.36], heights_m=[0.0, 0.02, 0.04], edge_margin_m=0.01)
+    clearance = 0.02
+    spans = [
+        ContactSpan("left", (start_x, 0.05, 0.02), t_start_s=0.0, t_end_s=0.3),
+        ContactSpan("left", (0.38, 0.05, 0.04), t_start_s=1.2, t_end_s=1.5),
+        ContactSpan("right", (0.30, -0.05, 0.02), t_start_s=0.0, t_end_s=1.5),
+    ]
+    times = np.array([0.0, 1.5])
+    com = np.array([[0.25, 0.0, 0.28], [0.34, 0.0, 0.29]])
+    targets = targets_from_footholds(
+        times, com, spans, terrain=terrain, clearance_m=clearance, rate_hz=20000.0
+    )
+    poses = targets.left_sole[~targets.contacts[:, 0]]
+    x = poses[:, 0, 3]
+    moved = (np.abs(x - start_x) > 1e-12) & (np.abs(x - 0.38) > 1e-12)
+    gap = _sole_gaps(poses[moved], terrain)
+    assert moved.sum() > 1000
+    assert gap.min() >= clearance - 1e-9

@@ -3,7 +3,8 @@ they time the same trajectory by construction)."""
 
 from __future__ import annotations
 
-from slipplan.targets import GaitTargets, walk_targets
+from slipplan.targets import GaitTargets
+from slipplan.walks import walk_targets
 
 
 def benchmark_walk() -> GaitTargets:

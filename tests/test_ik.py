@@ -12,9 +12,10 @@ from slipplan.errors import IKFailed
 from slipplan.ik import TASKS, to_joints
 from slipplan.robots import nao_urdf_path
 from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
-from slipplan.targets import GaitTargets, standing_targets, targets_from_footholds, walk_targets
+from slipplan.targets import GaitTargets, targets_from_footholds
 from slipplan.terrain import Plane
 from slipplan.trajectory import JointTrajectory
+from slipplan.walks import standing_targets, walk_targets
 
 TOL_M, TOL_RAD, TRUNK_TOL_RAD = 1e-3, 1e-2, 0.1
 
@@ -221,7 +222,7 @@ def test_to_joints_reuses_one_ik_per_process_with_identical_results() -> None:
     # The shared problem is reset at every call: reusing it changes nothing, bit for bit,
     # compared with a freshly built one.
     from slipplan.ik import _shared_ik, build_ik, to_joints
-    from slipplan.targets import walk_targets
+    from slipplan.walks import walk_targets
 
     targets = walk_targets()
     first = to_joints(targets)

@@ -11,8 +11,9 @@ import pytest
 from slipplan.cli import main
 from slipplan.ik import to_joints
 from slipplan.robots import nao_urdf_path
-from slipplan.targets import GaitTargets, standing_targets, walk_targets
+from slipplan.targets import GaitTargets
 from slipplan.trajectory import JointTrajectory
+from slipplan.walks import standing_targets, walk_targets
 
 
 @pytest.fixture(scope="module")

@@ -9,14 +9,8 @@ from hypothesis import strategies as st
 
 from slipplan.errors import DataFileError, OutputExists, ParameterError
 from slipplan.swing import exp_so3, log_so3, natural_cubic, rpy_to_matrix, surface_rotation
-from slipplan.targets import (
-    ContactSpan,
-    GaitTargets,
-    standing_targets,
-    targets_from_footholds,
-    targets_from_plan,
-    walk_targets,
-)
+from slipplan.targets import ContactSpan, GaitTargets, targets_from_footholds, targets_from_plan
+from slipplan.walks import standing_targets, walk_targets
 
 
 class Bumps:

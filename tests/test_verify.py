@@ -436,7 +436,7 @@ def test_world_placement_of_an_ik_walk_returns_its_targets() -> None:
     """Odometry from the joint angles of a placo IK walk lands on the walk's own targets."""
     pytest.importorskip("placo")
     from slipplan.ik import to_joints
-    from slipplan.targets import walk_targets
+    from slipplan.walks import walk_targets
 
     targets = walk_targets(4, step_length_m=0.04, rate_hz=100.0)
     trajectory = to_joints(targets)

@@ -7,7 +7,7 @@ wall time spent outside the NLP function evaluations (IPOPT's and fatrop's own w
 algebra, line search, barrier updates).
 
     /work/venv/bin/python benchmarks/bench_solver_options.py [--problem flat_carpet]
-        [--knot-dt 0.04] [--repeats 5] [--variants default probing ...]
+        [--knot-dt 0.04] [--repeats 5] [--variants default probing ...] [--warm]
 
 The ``timing`` variant (not in the default list) prints IPOPT's own timing statistics.
 """
@@ -44,7 +44,9 @@ VARIANTS: dict[str, tuple[str, dict[str, Any], bool]] = {
 }
 
 
-def run_variant(name: str, problem_name: str, knot_dt_s: float, repeats: int) -> str:
+def run_variant(
+    name: str, problem_name: str, knot_dt_s: float, repeats: int, warm: bool = False
+) -> str:
     solver_name, extra, no_roll = VARIANTS[name]
     problem = load_problem(PROBLEMS / f"{problem_name}.toml")
     problem = dataclasses.replace(
@@ -74,10 +76,30 @@ def run_variant(name: str, problem_name: str, knot_dt_s: float, repeats: int) ->
         outside.append(1.0 - evals / wall)
     stats = solver.stats()
     status = stats.get("return_status", stats.get("success"))
-    return (
+    row = (
         f"| {name} | {nlp.x0.size} | {nlp.lbg.size} | {1e3 * statistics.median(walls):.1f} | "
         f"{stats['iter_count']} | {100 * statistics.median(outside):.0f} % | {status} |"
     )
+    if not warm:
+        return row
+    # warm: the goal moved by 1 cm, started from the cold solution's primal and dual values
+    result = solver(**args)
+    wopts = solver_options(
+        solver_name, problem.solver.max_iter, problem.solver.tol, True, nlp.structure.g.equality()
+    )
+    wopts[solver_name].update(extra)
+    warm_solver = casadi.nlpsol("variant_warm", solver_name, nlp.structure.nlp, wopts)
+    moved = nlp.p.copy()
+    moved[nlp.structure.p.indices("goal")[0]] += 0.01
+    warm_args = dict(args, p=moved, x0=result["x"], lam_x0=result["lam_x"])
+    warm_args["lam_g0"] = result["lam_g"]
+    warm_walls = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        warm_solver(**warm_args)
+        warm_walls.append(time.perf_counter() - start)
+    iterations = warm_solver.stats()["iter_count"]
+    return row + f" {1e3 * statistics.median(warm_walls):.1f} | {iterations} |"
 
 
 def main() -> None:
@@ -85,14 +107,21 @@ def main() -> None:
     parser.add_argument("--problem", default="flat_carpet")
     parser.add_argument("--knot-dt", type=float, default=0.04, help="knot spacing (s)")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument(
+        "--warm", action="store_true", help="also a warm re-solve with the goal moved by 1 cm"
+    )
     default = [name for name in VARIANTS if name != "timing"]
     parser.add_argument("--variants", nargs="+", default=default, choices=list(VARIANTS))
     args = parser.parse_args()
     print(f"{args.problem}, knot_dt {args.knot_dt} s, medians of {args.repeats} cold solves")
-    print("| variant | variables | constraints | cold ms | iter | outside f/g/H evals | status |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | --- |")
+    head = "| variant | variables | constraints | cold ms | iter | outside f/g/H evals | status |"
+    rule = "| --- | ---: | ---: | ---: | ---: | ---: | --- |"
+    if args.warm:
+        head, rule = head + " warm ms | warm iter |", rule + " ---: | ---: |"
+    print(head)
+    print(rule)
     for name in args.variants:
-        print(run_variant(name, args.problem, args.knot_dt, args.repeats), flush=True)
+        print(run_variant(name, args.problem, args.knot_dt, args.repeats, args.warm), flush=True)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,8 @@ algebra, line search, barrier updates).
     /work/venv/bin/python benchmarks/bench_solver_options.py [--problem flat_carpet]
         [--knot-dt 0.04] [--repeats 5] [--variants default probing ...] [--warm]
 
-The ``timing`` variant (not in the default list) prints IPOPT's own timing statistics.
+The ``timing`` variant (not in the default list) prints IPOPT's own timing statistics; ``lbfgs``
+(IPOPT's limited-memory Hessian, not in the default list either) runs into the iteration limit.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ VARIANTS: dict[str, tuple[str, dict[str, Any], bool]] = {
     "monotone-1e-2": ("ipopt", {"mu_strategy": "monotone", "mu_init": 1e-2}, False),
     "monotone-1e-3": ("ipopt", {"mu_strategy": "monotone", "mu_init": 1e-3}, False),
     "spral": ("ipopt", {"linear_solver": "spral"}, False),
+    "lbfgs": ("ipopt", {"hessian_approximation": "limited-memory"}, False),  # slow: not default
     "no-leg-roll": ("ipopt", {}, True),
     "fatrop": ("fatrop", {}, False),
     "fatrop-mu-1e-2": ("fatrop", {"mu_init": 1e-2}, False),
@@ -110,7 +112,7 @@ def main() -> None:
     parser.add_argument(
         "--warm", action="store_true", help="also a warm re-solve with the goal moved by 1 cm"
     )
-    default = [name for name in VARIANTS if name != "timing"]
+    default = [name for name in VARIANTS if name not in ("timing", "lbfgs")]
     parser.add_argument("--variants", nargs="+", default=default, choices=list(VARIANTS))
     args = parser.parse_args()
     print(f"{args.problem}, knot_dt {args.knot_dt} s, medians of {args.repeats} cold solves")

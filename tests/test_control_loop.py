@@ -11,6 +11,7 @@ from types import ModuleType
 
 import numpy as np
 import pytest
+from plan_checks import assert_dynamics_and_newton
 
 from slipplan.problem import load_problem
 
@@ -44,14 +45,7 @@ def test_every_cycle_starts_at_the_measured_state_and_obeys_the_physics(loop) ->
         assert np.allclose(p.footholds[0].position_m[:2], start.left_m)
         assert np.allclose(p.footholds[1].position_m[:2], start.right_m)
         assert p.footholds[2].side == problem.steps.first_side
-        # dynamics and Newton recomputed from the plan's numbers
-        robot = problem.robot
-        dt = np.diff(p.times_s)[:, None]
-        c, v, a = p.com_m, p.com_vel_mps, p.com_acc_mps2
-        assert np.allclose(c[1:], c[:-1] + v[:-1] * dt + 0.5 * a[:-1] * dt**2, atol=1e-6)
-        assert np.allclose(v[1:], v[:-1] + a[:-1] * dt, atol=1e-6)
-        total = p.forces_n["left"] + p.forces_n["right"]
-        assert np.allclose(total / robot.mass_kg - [0, 0, robot.gravity_mps2], a, atol=1e-6)
+        assert_dynamics_and_newton(p)  # recomputed from the plan's numbers
         # every loaded contact inside the cone of the true surface (mu from the problem)
         mu = problem.friction.default_mu
         for side in ("left", "right"):

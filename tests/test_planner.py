@@ -11,6 +11,7 @@ from pathlib import Path
 import casadi
 import numpy as np
 import pytest
+from plan_checks import assert_dynamics_and_newton, contacts
 
 from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
 from slipplan.plan import Plan
@@ -27,18 +28,6 @@ FEASIBLE = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_st
 def plans() -> dict[str, Plan]:
     """Every feasible shipped problem, solved once."""
     return {p.stem: plan(load_problem(p)) for p in FEASIBLE}
-
-
-def contacts(p: Plan):  # type: ignore[no-untyped-def]
-    """(side, knot indices, foothold per knot) for both feet, from the footholds' intervals."""
-    for side in SIDES:
-        for f in p.footholds:
-            if f.side != side:
-                continue
-            knots = np.flatnonzero(
-                (p.times_s >= f.t_start_s - 1e-9) & (p.times_s <= f.t_end_s + 1e-9)
-            )
-            yield side, knots, f
 
 
 @pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
@@ -98,14 +87,8 @@ def test_forces_stick_in_the_cone_of_the_surface_under_each_foot(path: Path, pla
 @pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
 def test_dynamics_and_newton_recomputed_from_the_plan(path: Path, plans) -> None:
     p = plans[path.stem]
-    robot = p.problem.robot
-    dt = np.diff(p.times_s)[:, None]
-    c, v, a = p.com_m, p.com_vel_mps, p.com_acc_mps2
-    assert np.allclose(c[1:], c[:-1] + v[:-1] * dt + 0.5 * a[:-1] * dt**2, atol=1e-6)
-    assert np.allclose(v[1:], v[:-1] + a[:-1] * dt, atol=1e-6)
-    total = p.forces_n["left"] + p.forces_n["right"]
-    gravity = np.array([0.0, 0.0, -robot.gravity_mps2])
-    assert np.allclose(total / robot.mass_kg + gravity, a, atol=1e-6)
+    assert_dynamics_and_newton(p)
+    v, a = p.com_vel_mps, p.com_acc_mps2
     # starts and ends at rest; the start COM is the problem's
     assert np.allclose(v[0], 0.0, atol=1e-7) and np.allclose(v[-1], 0.0, atol=1e-7)
     assert np.allclose(a[-1], 0.0, atol=1e-6)
@@ -386,13 +369,7 @@ def test_free_timing_keeps_each_phase_within_its_bounds(plans) -> None:
 def assert_plan_physics(p: Plan) -> None:
     """Dynamics integrated exactly, Newton's law, and every contact force inside the cone of
     the true surface under its foot, along foot -> COM (recomputed from the plan's numbers)."""
-    robot = p.problem.robot
-    dt = np.diff(p.times_s)[:, None]
-    c, v, a = p.com_m, p.com_vel_mps, p.com_acc_mps2
-    assert np.allclose(c[1:], c[:-1] + v[:-1] * dt + 0.5 * a[:-1] * dt**2, atol=1e-6)
-    assert np.allclose(v[1:], v[:-1] + a[:-1] * dt, atol=1e-6)
-    total = p.forces_n["left"] + p.forces_n["right"]
-    assert np.allclose(total / robot.mass_kg - [0.0, 0.0, robot.gravity_mps2], a, atol=1e-6)
+    assert_dynamics_and_newton(p)
     for side, knots, f in contacts(p):
         knots = knots[knots < len(p.times_s) - 1]  # the force of interval [t_k, t_k+1]
         mu = float(p.problem.friction.mu(f.position_m[0], f.position_m[1]))

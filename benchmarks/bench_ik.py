@@ -12,24 +12,13 @@ Every figure is the median over the repeats (wall clock, ``time.perf_counter``).
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
-from _walk import benchmark_walk
+from _common import benchmark_walk, median_time
 
 from slipplan.ik import IKSample, build_ik, solve_ik, to_joints
 from slipplan.verify import verify
-
-
-def _median_time(fn: Callable[[], object], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -61,13 +50,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             robot.update_kinematics()
             solver.solve(True)
 
-    t_bare = _median_time(bare_placo, args.repeats) / (n - 1)
+    t_bare = median_time(bare_placo, args.repeats) / (n - 1)
     solve_ik(ik, targets)
-    t_step = _median_time(steps_only, args.repeats) / (n - 1)
-    t_solve = _median_time(lambda: solve_ik(ik, targets), args.repeats)
+    t_step = median_time(steps_only, args.repeats) / (n - 1)
+    t_solve = median_time(lambda: solve_ik(ik, targets), args.repeats)
     trajectory = to_joints(targets)
-    t_joints = _median_time(lambda: to_joints(targets), args.repeats)
-    t_verify = _median_time(lambda: verify(trajectory, 0.5), args.repeats)
+    t_joints = median_time(lambda: to_joints(targets), args.repeats)
+    t_verify = median_time(lambda: verify(trajectory, 0.5), args.repeats)
 
     print(f"trajectory: {n} samples, {duration:.1f} s at 100 Hz; median of {args.repeats} runs\n")
     print("| measurement | per sample | whole trajectory |")

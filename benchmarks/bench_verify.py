@@ -22,10 +22,10 @@ import os
 import resource
 import statistics
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
-from _walk import benchmark_walk
+from _common import benchmark_walk, median_time
 
 from slipplan.ik import build_ik, solve_ik, to_joints
 from slipplan.kinematics import (
@@ -36,16 +36,6 @@ from slipplan.kinematics import (
 from slipplan.robots import load_nao
 from slipplan.trajectory import JointTrajectory
 from slipplan.verify import verify
-
-
-def _median_time(fn: Callable[[], object], repeats: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def _rss_mb() -> float:
@@ -77,30 +67,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     n = trajectory.n_samples
     nao = load_nao()
     rows = [
-        ("to_joints (IK baseline)", _median_time(lambda: to_joints(targets), args.repeats)),
+        (
+            "to_joints (IK baseline)",
+            median_time(lambda: to_joints(targets), args.repeats, warmup=True),
+        ),
         (
             "verify, IK contacts",
-            _median_time(lambda: verify(trajectory, 0.5, nao=nao), args.repeats),
+            median_time(lambda: verify(trajectory, 0.5, nao=nao), args.repeats, warmup=True),
         ),
         (
             "verify, IK contacts, default model (nao=None)",
-            _median_time(lambda: verify(trajectory, 0.5), args.repeats),
+            median_time(lambda: verify(trajectory, 0.5), args.repeats, warmup=True),
         ),
         (
             "verify, inferred contacts",
-            _median_time(lambda: verify(bare, 0.5, nao=nao), args.repeats),
+            median_time(lambda: verify(bare, 0.5, nao=nao), args.repeats, warmup=True),
         ),
         (
             "relative FK, batched numpy",
-            _median_time(lambda: relative_kinematics(trajectory, nao), args.repeats),
+            median_time(lambda: relative_kinematics(trajectory, nao), args.repeats, warmup=True),
         ),
         (
             "relative FK, one pinocchio call per sample",
-            _median_time(lambda: relative_kinematics_pinocchio(trajectory, nao), args.repeats),
+            median_time(
+                lambda: relative_kinematics_pinocchio(trajectory, nao), args.repeats, warmup=True
+            ),
         ),
         (
             "world kinematics (FK + placement + differences)",
-            _median_time(lambda: trajectory_kinematics(trajectory, nao=nao), args.repeats),
+            median_time(
+                lambda: trajectory_kinematics(trajectory, nao=nao), args.repeats, warmup=True
+            ),
         ),
     ]
     report = verify(trajectory, 0.5, nao=nao)

@@ -95,16 +95,16 @@ def run_loop(
     solver = dataclasses.replace(problem.solver, max_time_s=MAX_TIME_S)
     problem = dataclasses.replace(problem, solver=solver)
     previous = plan(problem)
-    steps_left = int(previous.problem.steps.count or len(previous.footholds) - 2)
+    walk_steps = int(previous.problem.steps.count or len(previous.footholds) - 2)
+    walk_left = walk_steps  # steps of the first plan's walk not walked yet (either horizon)
     records: list[dict[str, object]] = []
     elapsed = 0.0
     cycle = 0
     while cycles is None or cycle < cycles:
-        walked = walked_steps(cycle)
-        if horizon == "shrinking":
-            steps_left -= walked
-        if steps_left < 1:
+        walk_left -= walked_steps(cycle)
+        if walk_left < 1:
             break
+        steps_left = walk_left if horizon == "shrinking" else walk_steps
         measured, t_s = measured_problem(previous, cycle, steps_left)
         elapsed += t_s
         record: dict[str, object] = {"cycle": cycle + 1, "time_s": elapsed, "problem": measured}

@@ -98,7 +98,8 @@ class RunResult:
             + (f" ({self.problem.source})" if self.problem.source else ""),
             f"plan: {plan.status}, {plan.iterations} iterations, {len(steps)} steps "
             f"(longest {longest * 1e3:.1f} mm), {plan.duration_s:.2f} s, "
-            f"planned max utilisation {plan.max_utilisation:.3f}; goal "
+            f"planned max utilisation {plan.max_utilisation:.3f}, required mu "
+            f"{plan.required_mu:.3f} ({plan.model} model); goal "
             + ("reached" if plan.goal_reached else "NOT reached")
             + f" (final COM {plan.goal_error_m * 1e3:.1f} mm from it, tolerance "
             f"{plan.goal_tolerance_m * 1e3:.1f} mm)",

@@ -7,7 +7,11 @@ in closed form. A foothold's contact interval ``[t_start_s, t_end_s]`` runs from
 knot to the end of the last interval over which it carries force: wherever
 :meth:`Plan.sample` reports a foot out of contact its force is zero, and the acceleration is
 the sum of the in-contact forces over the mass, less gravity. At ``t_end_s`` itself (lift-off)
-the foot is still down and unloaded. ``plan.json`` keeps every field but the problem itself
+the foot is still down and unloaded. Each loaded foot's force acts at its centre of pressure
+(``cop_m``; the sole point itself under the leg-axis and cone models) with a moment
+``yaw_moment_nm`` about the sole normal there (zero but under the wrench model), so the
+moments about the COM, ``sum (cop - com) x f + yaw n``, vanish at every knot (the planner's
+zero angular momentum). ``plan.json`` keeps every field but the problem itself
 (it records the problem file's path) and the solver's raw solution.
 """
 
@@ -103,6 +107,14 @@ class Plan:
             step count the plan may stop short of the goal; :attr:`goal_reached` says whether it
             is within the goal's tolerance.
         goal_tolerance_m: The goal's tolerance (m).
+        cop_m: Centre of pressure per side, (N, 3), world frame (m), where the foot carries
+            force; NaN rows elsewhere.
+        yaw_moment_nm: Moment of each side's contact about its sole normal at the CoP, (N,),
+            N m (zero out of contact).
+        required_mu: The friction the plan needs: the largest ``|f_t| / f_n`` over every loaded
+            contact (dimensionless).
+        model: The contact model it was planned with (``"leg_axis"``, ``"cone"``,
+            ``"wrench"``).
         problem: The problem (``None`` for a plan read from JSON whose file is gone).
         solver_state: Raw solution for warm starts (``None`` after JSON).
     """
@@ -121,6 +133,10 @@ class Plan:
     objective: float = math.nan
     goal_error_m: float = math.nan
     goal_tolerance_m: float = math.nan
+    cop_m: dict[str, np.ndarray] = field(default_factory=dict)
+    yaw_moment_nm: dict[str, np.ndarray] = field(default_factory=dict)
+    required_mu: float = math.nan
+    model: str = "leg_axis"
     problem: Problem | None = field(default=None, compare=False, repr=False)
     solver_state: SolverState | None = field(default=None, compare=False, repr=False)
 
@@ -177,6 +193,7 @@ class Plan:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dictionary (lists of floats, SI units)."""
         source = self.problem.source if self.problem is not None else None
+        robot = self.problem.robot if self.problem is not None else None
         return {
             "format": PLAN_FORMAT,
             "problem_file": str(source) if source is not None else None,
@@ -196,7 +213,20 @@ class Plan:
                 }
                 for f in self.footholds
             ],
+            "model": self.model,
+            "robot": (
+                {"name": robot.name, "mass_kg": robot.mass_kg, "gravity_mps2": robot.gravity_mps2}
+                if robot is not None
+                else None
+            ),
+            "cop_margin": self.problem.model.cop_margin_m if self.problem is not None else None,
             "forces": {side: self.forces_n[side].tolist() for side in SIDES},
+            "cop": {
+                side: [None if np.isnan(row).any() else row.tolist() for row in self.cop_m[side]]
+                for side in self.cop_m
+            },
+            "yaw_moment": {side: self.yaw_moment_nm[side].tolist() for side in self.yaw_moment_nm},
+            "required_mu": self.required_mu,
             "utilisation": {
                 side: [None if not math.isfinite(u) else u for u in self.utilisation[side]]
                 for side in SIDES
@@ -285,5 +315,15 @@ class Plan:
             objective=float(data.get("objective", math.nan)),
             goal_error_m=float(data.get("goal_error", math.nan)),
             goal_tolerance_m=float(data.get("goal_tolerance", math.nan)),
+            cop_m={
+                side: rows([[math.nan] * 3 if r is None else r for r in data["cop"][side]])
+                for side in data.get("cop", {})
+            },
+            yaw_moment_nm={
+                side: np.asarray(data["yaw_moment"][side], dtype=float).reshape(n)
+                for side in data.get("yaw_moment", {})
+            },
+            required_mu=float(data.get("required_mu", math.nan)),
+            model=str(data.get("model", "leg_axis")),
             problem=problem,
         )

@@ -9,6 +9,7 @@ range (:class:`~slipplan.errors.ProblemFileError`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +21,15 @@ from slipplan.robot import RobotParams
 from slipplan.terrain import FrictionMap, Terrain
 
 SIDES = ("left", "right")
-FRICTION_MODELS = ("leg_axis", "cone")
+FRICTION_MODELS = ("leg_axis", "cone", "wrench")
+#: The default contact model of a robot without (False) and with (True) soles of an area.
+DEFAULT_FRICTION_MODEL = {False: "leg_axis", True: "leg_axis"}
+#: The default weight of the required mu in the objective, per contact model.
+DEFAULT_FRICTION_WEIGHT = {"leg_axis": 0.0, "cone": 0.0, "wrench": 1.0}
+#: Default ``[model] cop_margin_m`` (m): how far inside the sole's edges the wrench model keeps
+#: each centre of pressure. 20 mm of NAO's 160 x 88 mm sole (a quarter of its half-width
+#: inwards) leaves the joint servos and the IK's tracking error room before a foot tips.
+COP_MARGIN_M = 0.02
 SOLVERS = ("ipopt", "fatrop")
 #: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
 #: height when the problem gives none.
@@ -163,35 +172,81 @@ class FrictionModel:
     """How contact forces are modelled.
 
     Attributes:
-        kind: ``"leg_axis"`` (eq. 15, the paper's model: each foot pushes along foot -> COM) or
+        kind: ``"leg_axis"`` (eq. 15, the paper's model: each foot pushes along foot -> COM),
             ``"cone"`` (eq. 4: a free 3D force per foot with ``|f_t| <= mu f_n`` and zero total
-            moment about the COM).
+            moment about the COM) or ``"wrench"`` (flat soles: each foot's force inside its
+            cone acts at a centre of pressure anywhere on the sole rectangle less
+            ``cop_margin_m``, with a bounded yaw moment; the moments about the COM balance;
+            see :mod:`slipplan.planner.contact_model`). ``None`` (the default) is the robot's
+            own: ``"wrench"`` for feet with an area (NAO), ``"leg_axis"`` for point feet (the
+            paper's robot); :class:`Problem` resolves it.
         safety_factor: The NLP uses ``mu / safety_factor`` (>= 1); above 1 keeps every contact
             strictly inside the cone, as the paper's strict stick condition asks.
+        cop_margin_m: Wrench model: the centre of pressure stays this far inside every edge
+            of the sole (m, >= 0, less than half the sole's smaller side); it is also the
+            radius of the yaw-moment bound (see the contact model).
     """
 
-    kind: str = "leg_axis"
+    kind: str | None = None
     safety_factor: float = 1.05
+    cop_margin_m: float = COP_MARGIN_M
 
     def __post_init__(self) -> None:
-        if self.kind not in FRICTION_MODELS:
-            raise ParameterError("model.friction", self.kind, "'leg_axis' or 'cone'")
+        if self.kind is not None and self.kind not in FRICTION_MODELS:
+            raise ParameterError("model.friction", self.kind, "'leg_axis', 'cone' or 'wrench'")
         if not (math.isfinite(self.safety_factor) and 1.0 <= self.safety_factor <= 10.0):
             raise ParameterError("model.safety_factor", self.safety_factor, "a value in [1, 10]")
+        margin = float(self.cop_margin_m)
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise ParameterError("model.cop_margin_m", self.cop_margin_m, "a finite value >= 0 (m)")
+
+    def for_robot(self, robot: RobotParams) -> FrictionModel:
+        """This model with ``kind`` resolved for ``robot``, checked against its soles.
+
+        Raises:
+            ParameterError: ``"wrench"`` for point feet, or a CoP margin that leaves no sole.
+        """
+        kind = self.kind or DEFAULT_FRICTION_MODEL[robot.has_soles]
+        if kind == "wrench":
+            if not robot.has_soles:
+                raise ParameterError(
+                    "model.friction",
+                    kind,
+                    f"'leg_axis' or 'cone' for robot {robot.name!r}, whose feet are points "
+                    "(the wrench model needs a sole rectangle)",
+                )
+            x_min, x_max, y_min, y_max = robot.sole_box_m("left")
+            half = min(x_max - x_min, y_max - y_min) / 2.0
+            if self.cop_margin_m >= half:
+                raise ParameterError(
+                    "model.cop_margin_m",
+                    self.cop_margin_m,
+                    f"[0, {half:g}) m (half the sole's smaller side)",
+                )
+        return self if kind == self.kind else dataclasses.replace(self, kind=kind)
 
 
 @dataclass(frozen=True)
 class Weights:
-    """Objective weights (dimensionless; every term is normalised, see the planner docs)."""
+    """Objective weights (dimensionless; every term is normalised, see the planner docs).
+
+    ``friction`` weighs the required mu (the largest ``|f_t| / f_n`` of the plan, minimised
+    among the plans that reach the goal); ``None`` is the model's default, resolved by
+    :class:`Problem`: 1 for the wrench model, 0 (off) for the paper's leg-axis and cone models,
+    whose plans keep the paper's objective (their required mu is reported all the same).
+    """
 
     goal: float = 100.0
     effort: float = 0.01
     smoothness: float = 0.001
     com_height: float = 1.0
     margin: float = 10.0
+    friction: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("goal", "effort", "smoothness", "com_height", "margin"):
+        for name in ("goal", "effort", "smoothness", "com_height", "margin", "friction"):
+            if name == "friction" and self.friction is None:
+                continue
             value = float(getattr(self, name))
             if not (math.isfinite(value) and value >= 0):
                 raise ParameterError(f"solver.weights.{name}", value, "a finite value >= 0")
@@ -346,6 +401,15 @@ class Problem:
     name: str = "problem"
     terrain_spec: TerrainSpec = field(default_factory=TerrainSpec)
     source: Path | None = None
+
+    def __post_init__(self) -> None:
+        model = self.model.for_robot(self.robot)
+        object.__setattr__(self, "model", model)
+        weights = self.solver.weights
+        if weights.friction is None:
+            friction = DEFAULT_FRICTION_WEIGHT[str(model.kind)]
+            weights = dataclasses.replace(weights, friction=friction)
+            object.__setattr__(self, "solver", dataclasses.replace(self.solver, weights=weights))
 
     @property
     def nominal_com_height_m(self) -> float:

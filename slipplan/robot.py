@@ -8,8 +8,9 @@ the point mass is the whole-body COM, each leg runs from its hip-pitch axis (``c
 hip_offset``) to its ankle-pitch axis (``ankle_height_m`` above the sole along the sole normal),
 and its length range is the knee's (less a margin for the IK).
 
-In both, the friction model's force acts along sole -> COM (the paper's leg axis); the hip and
-ankle only enter the leg-length (reach) constraint.
+The hip and ankle only enter the leg-length (reach) constraint. The sole rectangle
+(:attr:`RobotParams.foot_extent_m`, :attr:`RobotParams.foot_lateral_m`; zero for the paper's
+point feet) is where the ``wrench`` contact model may put each foot's centre of pressure.
 """
 
 from __future__ import annotations
@@ -44,6 +45,10 @@ class RobotParams:
             (the paper's telescopic legs) sets no limit.
         foot_extent_m: How far the foot reaches behind and ahead of the sole point (m): the
             planner keeps the whole foot on a stair tread (0 for the paper's point feet).
+        foot_lateral_m: How far the *left* sole reaches inwards (towards -y) and outwards
+            (towards +y) of its sole point (m); the right sole is its mirror image. With
+            :attr:`foot_extent_m` it is the sole rectangle the ``wrench`` contact model keeps
+            the centre of pressure in (0, 0 for the paper's point feet).
         com_speed_max_mps: Largest COM speed along (x, y, z) (m/s), from the joint velocity
             limits; ``None`` (the paper's point mass) sets no limit.
         gravity_mps2: Magnitude of gravity (m/s^2), acting along -z.
@@ -58,6 +63,7 @@ class RobotParams:
     leg_roll_max_rad: float | None = None
     com_speed_max_mps: tuple[float, float, float] | None = None
     foot_extent_m: tuple[float, float] = (0.0, 0.0)
+    foot_lateral_m: tuple[float, float] = (0.0, 0.0)
     gravity_mps2: float = STANDARD_GRAVITY_MPS2
     name: str = field(default="paper", compare=False)
 
@@ -74,6 +80,10 @@ class RobotParams:
         if extent.ndim != 1 or not np.all(extent >= 0):
             raise ParameterError("foot_extent_m", self.foot_extent_m, "two lengths >= 0 (m)")
         object.__setattr__(self, "foot_extent_m", tuple(float(v) for v in extent))
+        lateral = as_float_array("foot_lateral_m", self.foot_lateral_m, shape=(2,))
+        if lateral.ndim != 1 or not np.all(lateral >= 0):
+            raise ParameterError("foot_lateral_m", self.foot_lateral_m, "two lengths >= 0 (m)")
+        object.__setattr__(self, "foot_lateral_m", tuple(float(v) for v in lateral))
         if self.com_speed_max_mps is not None:
             speed = as_float_array("com_speed_max_mps", self.com_speed_max_mps, shape=(3,))
             if speed.ndim != 1 or not np.all(speed > 0):
@@ -108,6 +118,23 @@ class RobotParams:
         """True when the legs run from the COM to the sole point (the paper's model): zero hip
         offsets and zero ankle height. The paper's closed forms (regions, safe steps) need it."""
         return not any(self.hip_offset_m) and self.ankle_height_m == 0.0
+
+    @property
+    def has_soles(self) -> bool:
+        """True when the feet have an area (both sole extents non-zero): the ``wrench`` contact
+        model applies, and is this robot's default."""
+        return sum(self.foot_extent_m) > 0.0 and sum(self.foot_lateral_m) > 0.0
+
+    def sole_box_m(self, side: str) -> tuple[float, float, float, float]:
+        """The sole rectangle ``(x_min, x_max, y_min, y_max)`` of ``side`` (``"left"`` or
+        ``"right"``) in its sole frame (x forward, y left, origin at the sole point), m."""
+        heel, toe = self.foot_extent_m
+        inward, outward = self.foot_lateral_m
+        if side == "left":
+            return (-heel, toe, -inward, outward)
+        if side == "right":
+            return (-heel, toe, -outward, inward)
+        raise ParameterError("side", side, "'left' or 'right'")
 
     def require_point_legs(self, what: str) -> None:
         """Raise :class:`ParameterError` unless :attr:`point_legs` (``what`` names the caller)."""
@@ -156,7 +183,8 @@ class RobotParams:
         45.19 mm above the sole; legs tilted sideways by at most 0.30 rad
         (:data:`~slipplan.robots.nao.legs.LEG_ROLL_MAX_RAD`); the COM no faster than
         (0.5, 0.5, 0.1) m/s (:data:`~slipplan.robots.nao.legs.COM_SPEED_MAX_MPS`); the foot
-        60 mm behind and 100 mm ahead of the sole point (the 160 mm sole box). See
+        60 mm behind and 100 mm ahead of the sole point, 40.6 mm inwards and 47.4 mm outwards
+        of it (the 160 x 88 mm sole box, centred 3.4 mm outwards). See
         :mod:`slipplan.robots.nao.legs` for the procedure.
         """
         from slipplan.robots.nao.legs import (
@@ -167,7 +195,13 @@ class RobotParams:
             leg_length_range_m,
             total_mass_kg,
         )
-        from slipplan.robots.nao.params import SOLE_CENTRE_X_M, SOLE_LENGTH_M, link_m
+        from slipplan.robots.nao.params import (
+            SOLE_CENTRE_X_M,
+            SOLE_CENTRE_Y_OUT_M,
+            SOLE_LENGTH_M,
+            SOLE_WIDTH_M,
+            link_m,
+        )
 
         leg_min_m, leg_max_m = leg_length_range_m()
         return cls(
@@ -181,6 +215,10 @@ class RobotParams:
             foot_extent_m=(
                 SOLE_LENGTH_M / 2 - SOLE_CENTRE_X_M,
                 SOLE_LENGTH_M / 2 + SOLE_CENTRE_X_M,
+            ),
+            foot_lateral_m=(
+                SOLE_WIDTH_M / 2 - SOLE_CENTRE_Y_OUT_M,
+                SOLE_WIDTH_M / 2 + SOLE_CENTRE_Y_OUT_M,
             ),
             name="nao",
         )

@@ -15,13 +15,29 @@ from plan_checks import assert_dynamics_and_newton, contacts
 
 from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
 from slipplan.plan import Plan
-from slipplan.planner import BLOCKS, build_nlp, physics, plan, precheck, solve
+from slipplan.planner import build_nlp, physics, plan, precheck, solve
 from slipplan.planner.recheck import assemble_plan
 from slipplan.problem import SIDES, Stance, load_problem
 from slipplan.terrain import FrictionMap
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 FEASIBLE = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+
+
+#: Every constraint block the planner may add (the README's list).
+BLOCKS = (
+    "dynamics",
+    "boundary",
+    "leg_roll",
+    "leg_length",
+    "unilateral",
+    "friction_cone",
+    "required_mu",
+    "moment",
+    "step_limits",
+    "terrain_contact",
+    "foothold_regions",
+)
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +51,7 @@ def test_every_feasible_problem_solves_with_small_residuals(path: Path, plans) -
     p = plans[path.stem]
     assert p.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert set(p.residuals) <= {*BLOCKS, "bounds"}
+    assert list(p.residuals)[:2] == ["dynamics", "boundary"]  # in the order they were added
     assert {"dynamics", "friction_cone", "leg_length", "boundary"} <= set(p.residuals)
     assert max(p.residuals.values()) < 1e-6
     assert p.timings["build_s"] > 0 and p.timings["solve_s"] > 0

@@ -222,6 +222,7 @@ def _read_done(job_dir: Path, job: Job) -> JobRecord | None:
             {str(k): float(v) for k, v in data["timings_s"].items()},
             outputs,
             resumed=True,
+            required_mu=None if data.get("required_mu") is None else float(data["required_mu"]),
         )
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
@@ -288,6 +289,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     error_type, reason = "", ""
     timings: dict[str, float] = {}
     outputs: dict[str, str] = {}
+    required_mu: float | None = None
     try:
         if job_fn is None:
             from slipplan.pipeline import run as pipeline_run
@@ -299,6 +301,8 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         result = job_fn(problem, job_dir, force=force, progress=partial(_stage_time, timings))
         timings = {str(k): float(v) for k, v in dict(result.timings_s).items()}
         outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
+        planned = getattr(getattr(result, "plan", None), "required_mu", None)
+        required_mu = float(planned) if planned is not None else None
         if result.verified:
             outcome = Outcome.VERIFIED
         elif result.status == "slipped":
@@ -311,7 +315,16 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     except SlipplanError as exc:
         outcome, error_type, reason = Outcome.FAILED, type(exc).__name__, str(exc)
     wall_s = time.perf_counter() - start
-    record = JobRecord(job.name, outcome, one_line(reason), error_type, wall_s, timings, outputs)
+    record = JobRecord(
+        job.name,
+        outcome,
+        one_line(reason),
+        error_type,
+        wall_s,
+        timings,
+        outputs,
+        required_mu=required_mu,
+    )
     job_dir.mkdir(parents=True, exist_ok=True)
     (job_dir / "error.txt").unlink(missing_ok=True)
     marker = {
@@ -325,6 +338,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         "wall_s": wall_s,
         "timings_s": timings,
         "outputs": outputs,
+        "required_mu": required_mu,
     }
     write_atomic(job_dir / _DONE, json.dumps(marker, indent=2) + "\n")
     return record

@@ -36,6 +36,8 @@ class JobRecord:
         timings_s: Stage name -> time (s) as reported by the job function.
         outputs: Output name -> path relative to the job folder.
         resumed: True when the record was read from an earlier run's ``done.json``.
+        required_mu: The plan's required mu (largest ``|f_t| / f_n`` over its loaded
+            contacts), ``None`` without a plan.
     """
 
     name: str
@@ -46,6 +48,7 @@ class JobRecord:
     timings_s: Mapping[str, float] = dataclasses.field(default_factory=dict)
     outputs: Mapping[str, str] = dataclasses.field(default_factory=dict)
     resumed: bool = False
+    required_mu: float | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,7 +88,7 @@ def write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-_COLUMNS = ("job", "outcome", "reason", "error_type", "wall_s")
+_COLUMNS = ("job", "outcome", "reason", "error_type", "required_mu", "wall_s")
 
 
 def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord]) -> BatchSummary:
@@ -100,6 +103,7 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
             r.outcome.value,
             r.reason,
             r.error_type,
+            f"{r.required_mu:.4f}" if r.required_mu is not None else "",
             f"{r.wall_s:.3f}",
             *(f"{r.timings_s[s]:.3f}" if s in r.timings_s else "" for s in stages),
             "yes" if r.resumed else "no",
@@ -118,7 +122,8 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
     lines = [
         f"# Batch summary: {len(rows)} jobs ({counts or 'none'})",
         "",
-        "Times in seconds; `resumed`: finished in an earlier run and skipped.",
+        "Times in seconds; `required_mu`: the plan's largest |f_t| / f_n; `resumed`: finished "
+        "in an earlier run and skipped.",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),

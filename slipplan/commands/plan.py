@@ -15,7 +15,8 @@ OUTPUT_FILES = ("plan.json", "side.png", "top.png", "utilisation.png")
 _EPILOG = """\
 PROBLEM is a TOML problem file (format in the README, section "Planning: problem files";
 angles in degrees there, everything else SI). OUT is a folder; it receives plan.json (times s,
-com m, footholds with side/position/mu/normal/t_start/t_end, forces N per foot) and three PNG
+com m, footholds with side/position/mu/normal/t_start/t_end, forces N, centres of pressure m
+and yaw moments N m per foot, required_mu = the largest |f_t| / f_n) and three PNG
 figures: side.png (terrain, footholds, COM height), top.png (footholds coloured by mu) and
 utilisation.png (friction utilisation per contact over time). Existing files there are never
 overwritten without --force.
@@ -74,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         f"({result.com_m[-1, 0]:.3f}, {result.com_m[-1, 1]:.3f}, {result.com_m[-1, 2]:.3f}) m; "
         f"goal {'reached' if result.goal_reached else 'NOT reached'} (error "
         f"{result.goal_error_m * 1e3:.1f} mm, tolerance {result.goal_tolerance_m * 1e3:.1f} mm); "
-        f"max friction utilisation {result.max_utilisation:.3f}; wrote {out}/"
+        f"max friction utilisation {result.max_utilisation:.3f}; required mu "
+        f"{result.required_mu:.3f} ({result.model} model); wrote {out}/"
     )
     return 0

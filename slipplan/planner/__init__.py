@@ -13,13 +13,13 @@ import numpy as np
 
 from slipplan.errors import PlanInfeasible
 from slipplan.plan import Plan
-from slipplan.planner.build import _CACHE, BLOCKS, Nlp, build_nlp
+from slipplan.planner.build import _CACHE, Nlp, build_nlp
 from slipplan.planner.guess import start_feet
 from slipplan.planner.shift import shifted_state
 from slipplan.planner.solve import solve
 from slipplan.problem import Problem
 
-__all__ = ["BLOCKS", "Nlp", "build_nlp", "plan", "precheck", "solve"]
+__all__ = ["Nlp", "build_nlp", "plan", "precheck", "solve"]
 
 
 def precheck(problem: Problem) -> None:

@@ -24,6 +24,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slipplan.errors import ParameterError, PlanInfeasible
+from slipplan.planner.contact_model import UNBOUNDED, contact_model
+from slipplan.planner.layout import Limit
+from slipplan.planner.symbols import WEIGHT_NAMES
 from slipplan.problem import Problem
 
 if TYPE_CHECKING:
@@ -31,10 +34,6 @@ if TYPE_CHECKING:
 
 #: How far inside a bounded foothold region the NLP keeps a foothold (m).
 _INSIDE_M = 1e-6
-
-#: Stand-in for an unbounded variable bound, as IPOPT reads it (its nlp_upper_bound_inf).
-UNBOUNDED = math.inf
-
 
 #: Least normal force of a free (cone-model) contact force, as a fraction of the weight. With
 #: it, the squared cone at tolerance ``tol`` bounds the utilisation by
@@ -50,7 +49,7 @@ class Numbers:
     lbx: np.ndarray
     ubx: np.ndarray
     p: np.ndarray
-    bounds: dict[str, np.ndarray]
+    bounds: dict[Limit, np.ndarray]
     foothold_mu: np.ndarray
 
 
@@ -202,9 +201,6 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     vel = np.zeros((3, n + 1))
     vel[:, 1:-1] = (com[:, 2:] - com[:, :-2]) / (times[2:] - times[:-2])
     vel[:, 0] = problem.start.com_vel_mps
-    in_contact = (sched.knot_foothold >= 0).T  # (2, n+1)
-    count = in_contact.sum(axis=0)
-
     x0, lbx, ubx = xl.zeros(), xl.zeros() - UNBOUNDED, xl.zeros() + UNBOUNDED
     xl.set(x0, "com", com)
     xl.set(x0, "vel", vel)
@@ -212,27 +208,11 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
         speed = np.asarray(robot.com_speed_max_mps)[:, None]
         xl.set(lbx, "vel", np.broadcast_to(-speed, (3, n + 1)))
         xl.set(ubx, "vel", np.broadcast_to(speed, (3, n + 1)))
-    axis = in_contact * (g0 / (h_nom * count))[None, :]  # w (1/s^2) along the legs
-    if problem.model.kind == "cone":
-        # double support: free forces u = f / (m g); single support: w along the leg (row 3s)
-        double = count == 2
-        free = np.repeat(in_contact & double, 3, axis=0)
-        force = np.zeros((6, n + 1))
-        force[2] = np.where(double, 0.5, 0.0)
-        force[5] = np.where(double, 0.5, 0.0)
-        for s in (0, 1):
-            single = in_contact[s] & ~double
-            force[3 * s] = np.where(single, axis[s], force[3 * s])
-            free[3 * s] |= single
-        lo = np.where(np.repeat(in_contact & double, 3, axis=0), -UNBOUNDED, 0.0)
-        hi = np.where(free, UNBOUNDED, 0.0)
-        xl.set(lbx, "force", lo[:, :-1])
-    else:
-        force = axis
-        hi = np.where(in_contact, UNBOUNDED, 0.0)
-        xl.set(lbx, "force", 0.0)
-    xl.set(x0, "force", force[:, :-1])
-    xl.set(ubx, "force", hi[:, :-1])
+    model = contact_model(str(problem.model.kind))
+    for name, (value, lo, hi) in model.guess(problem, sched).items():
+        xl.set(x0, name, value)
+        xl.set(lbx, name, lo)
+        xl.set(ubx, name, hi)
     if n_steps:
         xl.set(x0, "footholds", feet[2:].T)
     if xl.has("durations"):
@@ -250,6 +230,11 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
         xl.set(x0, "margin", 0.0)
         xl.set(lbx, "margin", 0.0)
         xl.set(ubx, "margin", 0.99)
+    if xl.has("required_mu"):  # the friction the plan needs, at most what the cones allow
+        xl.set(x0, "required_mu", float(mu.max()) / problem.model.safety_factor)
+        xl.set(lbx, "required_mu", 0.0)
+        if not problem.friction.patches and not xl.has("margin"):  # Symbols.rho_only
+            xl.set(ubx, "required_mu", float(mu.max()) / problem.model.safety_factor)
 
     # -------------------------------------------------------------- parameters
     p = pl.zeros()
@@ -260,7 +245,7 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     pl.set(p, "com0", com0)
     pl.set(p, "vel0", np.asarray(problem.start.com_vel_mps, dtype=float))
     pl.set(p, "goal", goal)
-    pl.set(p, "weights", [w.goal, w.effort, w.smoothness, w.com_height, w.margin])
+    pl.set(p, "weights", [getattr(w, name) for name in WEIGHT_NAMES])
     pl.set(p, "gravity", g0)
     pl.set(p, "hip_offset", np.asarray(robot.hip_offset_m))
     pl.set(p, "ankle_height", robot.ankle_height_m)
@@ -270,22 +255,23 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     pl.set(p, "com_height", h_nom)
     pl.set(p, "safety_factor", problem.model.safety_factor)
     pl.set(p, "durations", durations)
+    pl.set(p, "torsion_radius", problem.model.cop_margin_m)
 
     lim = problem.limits
     bounds = {
-        "leg_min_sq": np.array([(robot.leg_min_m / robot.leg_max_m) ** 2]),
-        "leg_max_sq": np.array([1.0]),
-        "min_normal_force": np.array([MIN_NORMAL_FORCE]),
-        "step_x_lo": np.array([-lim.length_back_m]),
-        "step_x_hi": np.array([lim.length_max_m]),
-        "step_y_lo": np.array([lim.width_min_m]),
-        "step_y_hi": np.array([lim.width_max_m]),
-        "step_z_lo": np.array([-lim.height_max_m]),
-        "step_z_hi": np.array([lim.height_max_m]),
-        "region_x_lo": boxes[:, 0],
-        "region_x_hi": boxes[:, 1],
-        "region_y_lo": boxes[:, 2],
-        "region_y_hi": boxes[:, 3],
+        Limit.LEG_MIN_SQ: np.array([(robot.leg_min_m / robot.leg_max_m) ** 2]),
+        Limit.LEG_MAX_SQ: np.array([1.0]),
+        Limit.MIN_NORMAL_FORCE: np.array([MIN_NORMAL_FORCE]),
+        Limit.STEP_X_LO: np.array([-lim.length_back_m]),
+        Limit.STEP_X_HI: np.array([lim.length_max_m]),
+        Limit.STEP_Y_LO: np.array([lim.width_min_m]),
+        Limit.STEP_Y_HI: np.array([lim.width_max_m]),
+        Limit.STEP_Z_LO: np.array([-lim.height_max_m]),
+        Limit.STEP_Z_HI: np.array([lim.height_max_m]),
+        Limit.REGION_X_LO: boxes[:, 0],
+        Limit.REGION_X_HI: boxes[:, 1],
+        Limit.REGION_Y_LO: boxes[:, 2],
+        Limit.REGION_Y_HI: boxes[:, 3],
     }
     return Numbers(x0, lbx, ubx, p, bounds, mu)
 

@@ -4,7 +4,8 @@ constraint blocks of ``g`` (internal)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from enum import StrEnum
+from typing import Any, NamedTuple
 
 import casadi
 import numpy as np
@@ -80,8 +81,35 @@ class Layout:
         return name in self.shapes
 
 
-#: A bound: a constant, or ``(name, index)`` looked up in the problem's numeric bound table.
-Bound = float | tuple[str, int]
+class Limit(StrEnum):
+    """The problem-dependent constraint bounds: the keys of the numeric table that
+    :func:`~slipplan.planner.guess.initial_guess` fills and :meth:`Constraints.bounds` reads
+    (one cached NLP serves every problem of its structure)."""
+
+    LEG_MIN_SQ = "leg_min_sq"
+    LEG_MAX_SQ = "leg_max_sq"
+    MIN_NORMAL_FORCE = "min_normal_force"
+    STEP_X_LO = "step_x_lo"
+    STEP_X_HI = "step_x_hi"
+    STEP_Y_LO = "step_y_lo"
+    STEP_Y_HI = "step_y_hi"
+    STEP_Z_LO = "step_z_lo"
+    STEP_Z_HI = "step_z_hi"
+    REGION_X_LO = "region_x_lo"
+    REGION_X_HI = "region_x_hi"
+    REGION_Y_LO = "region_y_lo"
+    REGION_Y_HI = "region_y_hi"
+
+
+class Ref(NamedTuple):
+    """A bound taken from the problem's table: entry ``index`` of ``limit``."""
+
+    limit: Limit
+    index: int = 0
+
+
+#: A bound: a constant, or a :class:`Ref` into the problem's numeric bound table.
+Bound = float | Ref
 
 
 @dataclass
@@ -117,17 +145,28 @@ class Constraints:
             for lo, hi in zip(self.lower, self.upper, strict=True)
         ]
 
-    def bounds(self, table: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Numeric ``(lbg, ubg)`` with named bounds taken from ``table``."""
+    def bounds(self, table: dict[Limit, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Numeric ``(lbg, ubg)`` with the :class:`Ref` bounds taken from ``table``.
+
+        Raises:
+            KeyError: ``table`` lacks a limit that a row refers to.
+        """
 
         def resolve(spec: list[Bound]) -> np.ndarray:
-            return np.array([b if isinstance(b, float) else float(table[b[0]][b[1]]) for b in spec])
+            return np.array(
+                [b if isinstance(b, float) else float(table[b.limit][b.index]) for b in spec]
+            )
 
         return resolve(self.lower), resolve(self.upper)
 
     def vector(self) -> casadi.SX:
         """All rows, stacked."""
         return casadi.vertcat(*self.rows) if self.rows else casadi.SX(0, 1)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The block names, in the order their first rows were added."""
+        return tuple(self.blocks)
 
     def block_indices(self) -> dict[str, np.ndarray]:
         """Row indices of each block."""

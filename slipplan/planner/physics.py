@@ -11,6 +11,16 @@
 * ``cone_force``: the Coulomb cone of eq. 4 on a free force ``f``:
   ``mu^2 (f.n)^2 - |f - (f.n) n|^2 >= 0`` with ``f.n >= 0``.
 * ``moment``: the moment of a force ``f`` applied at ``foot`` about the COM, ``(foot - com) x f``.
+* ``sole_point``: a point of a sole given in the sole's frame, ``foot + a t_x + b t_y``, where
+  ``t_x`` is the world x axis projected on the surface (the heading of the soles, as
+  :func:`slipplan.swing.surface_rotation` with yaw 0) and ``t_y = n x t_x``.
+* ``wrench_moment``: the moment about the COM of a contact wrench, a force ``f`` at the centre
+  of pressure ``p`` and a moment ``tau`` about the sole normal there:
+  ``(p - com) x f + tau n``.
+* ``torsion_cone``: friction with a yaw moment (the wrench model's bound, see
+  :mod:`slipplan.planner.contact_model`): ``|f_t| + |t| <= mu f_n`` written as the smooth
+  rows ``mu f_n - t >= 0``, ``mu f_n + t >= 0``, ``(mu f_n - t)^2 - |f_t|^2 >= 0`` and
+  ``(mu f_n + t)^2 - |f_t|^2 >= 0``; with ``t = 0`` it is ``cone_force``.
 
 The squared forms keep the gradients finite where the tangential force is zero (the plain norm
 ``|f_t|`` has a NaN gradient there).
@@ -93,4 +103,57 @@ def moment() -> casadi.Function:
         [casadi.cross(foot - com, f)],
         ["com_m", "foot_m", "force"],
         ["moment"],
+    )
+
+
+@cache
+def sole_point() -> casadi.Function:
+    """``(foot, n, a, b) -> foot + a t_x + b t_y`` (m): the point ``(a, b)`` of the sole frame
+    (x along the world x axis projected on the surface of unit normal ``n``, y = n x x)."""
+    foot, n = casadi.SX.sym("foot", 3), casadi.SX.sym("n", 3)
+    a, b = casadi.SX.sym("a"), casadi.SX.sym("b")
+    ex = casadi.DM([1.0, 0.0, 0.0])
+    tx = ex - n * casadi.dot(ex, n)
+    tx = tx / casadi.norm_2(tx)
+    ty = casadi.cross(n, tx)
+    return casadi.Function(
+        "sole_point",
+        [foot, n, a, b],
+        [foot + a * tx + b * ty],
+        ["foot_m", "normal", "x_m", "y_m"],
+        ["point_m"],
+    )
+
+
+@cache
+def wrench_moment() -> casadi.Function:
+    """``(com, cop, n, f, tau) -> (cop - com) x f + tau n``: the moment about the COM of a
+    force ``f`` at the centre of pressure ``cop`` with the moment ``tau`` about the normal."""
+    com, cop, n, f = (casadi.SX.sym(k, 3) for k in ("com", "cop", "n", "f"))
+    tau = casadi.SX.sym("tau")
+    return casadi.Function(
+        "wrench_moment",
+        [com, cop, n, f, tau],
+        [casadi.cross(cop - com, f) + tau * n],
+        ["com_m", "cop_m", "normal", "force", "yaw_moment"],
+        ["moment"],
+    )
+
+
+@cache
+def torsion_cone() -> casadi.Function:
+    """``(f, n, mu, t) -> (f.n, linear rows (2), squared rows (2))``, all >= 0 exactly when
+    ``|f_t| + |t| <= mu f_n`` (``t``: the yaw moment over the bound's radius, in the units of
+    ``f``)."""
+    f, n = casadi.SX.sym("f", 3), casadi.SX.sym("n", 3)
+    mu, t = casadi.SX.sym("mu"), casadi.SX.sym("t")
+    along = casadi.dot(f, n)
+    tangential_sq = casadi.dot(f, f) - along**2
+    reach = casadi.vertcat(mu * along - t, mu * along + t)
+    return casadi.Function(
+        "torsion_cone",
+        [f, n, mu, t],
+        [along, reach, reach**2 - tangential_sq],
+        ["force", "normal", "mu", "torsion"],
+        ["normal_part", "linear", "cone"],
     )

@@ -17,6 +17,7 @@ from typing import Any
 from slipplan.errors import DataFileError
 from slipplan.planner.toml_reader import Reader
 from slipplan.problem import (
+    COP_MARGIN_M,
     FRICTION_MODELS,
     SIDES,
     SOLVERS,
@@ -82,7 +83,7 @@ TIMING_KEYS = {
     "double_support_min_s",
     "double_support_max_s",
 }
-WEIGHT_KEYS = {"goal", "effort", "smoothness", "com_height", "margin"}
+WEIGHT_KEYS = {"goal", "effort", "smoothness", "com_height", "margin", "friction"}
 
 
 def load_problem_file(path: Path) -> Problem:
@@ -129,13 +130,15 @@ def load_problem_file(path: Path) -> Problem:
             free=r.flag(tim, "free", "timing", False),
         ),
     )
-    mod = r.table(data.get("model", {}), "model", {"friction", "safety_factor"})
+    mod = r.table(data.get("model", {}), "model", {"friction", "safety_factor", "cop_margin_m"})
+    kind = r.choice(mod, "friction", "model", None, FRICTION_MODELS) if "friction" in mod else None
     model = r.wrap(
-        "",
+        "model",
         lambda: FrictionModel(
-            r.choice(mod, "friction", "model", "leg_axis", FRICTION_MODELS),
+            kind,
             r.num(mod, "safety_factor", "model", 1.05, low=1.0, high=10.0),
-        ),
+            r.num(mod, "cop_margin_m", "model", COP_MARGIN_M, low=0.0),
+        ).for_robot(robot),
     )
     solver = _solver(r, data.get("solver", {}))
     return Problem(
@@ -176,6 +179,7 @@ def _robot(r: Reader, tbl: dict) -> tuple[RobotParams, float | None]:
             leg_roll_max_rad=base.leg_roll_max_rad,
             com_speed_max_mps=base.com_speed_max_mps,
             foot_extent_m=base.foot_extent_m,
+            foot_lateral_m=base.foot_lateral_m,
             name=kind,
         ),
     )

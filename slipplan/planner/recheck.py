@@ -3,8 +3,9 @@
 The re-check does not trust the NLP's constraints: it recomputes, from the plan's numbers and
 the problem, the dynamics (exact integration), the footholds' heights and regions, the leg
 lengths and sideways tilts (hip = COM + hip offset, ankle = foothold + ankle height along the
-normal), and every
-contact with the foundation's classifier
+normal), the contact wrenches
+(:mod:`slipplan.planner.recheck_wrench`: moments about the COM, CoPs on the soles, friction
+with the yaw moment), and every contact with the foundation's classifier
 (:func:`slipplan.stance.check_stance` for the leg-axis model,
 :func:`slipplan.contact.classify_contact` for the forces of both models), using the **true**
 mu and normal of the terrain under each foot. Any failure raises
@@ -22,6 +23,7 @@ from slipplan.contact import ContactState, classify_contact
 from slipplan.errors import SolverFailed
 from slipplan.plan import Foothold, Plan, SolverState
 from slipplan.planner.guess import start_com
+from slipplan.planner.recheck_wrench import check_wrenches
 from slipplan.problem import SIDES
 from slipplan.stance import check_stance
 
@@ -42,14 +44,16 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
     start = time.perf_counter()
     problem = nlp.problem
     sched = nlp.schedule
-    out = nlp.structure.outputs(state.x, nlp.p)
-    com, vel, acc = (np.asarray(out[i]).T for i in range(3))
-    per_kg = [np.asarray(out[3]).T, np.asarray(out[4]).T]
-    feet = np.asarray(out[5]).T
-    durations = np.asarray(out[7]).ravel()
-    times = sched.knot_times(durations)
+    out = {k: np.asarray(v) for k, v in nlp.structure.outputs(x=state.x, p=nlp.p).items()}
+    com, vel, acc = (out[name].T for name in ("com", "vel", "acc"))
+    feet = out["feet"].T
+    times = sched.knot_times(out["durations"].ravel())
     mass = problem.robot.mass_kg
-    forces = {side: mass * per_kg[s] for s, side in enumerate(SIDES)}
+    forces = {side: mass * out[f"{side}_force_per_kg"].T for side in SIDES}
+    yaws = {side: mass * out[f"{side}_yaw_per_kg"].ravel() for side in SIDES}
+    cops = {side: out[f"{side}_cop"].T.copy() for side in SIDES}
+    for s, side in enumerate(SIDES):
+        cops[side][sched.knot_foothold[:, s] < 0] = np.nan
 
     bad = {b: r for b, r in fields["residuals"].items() if r > BLOCK_TOL}
     if bad:
@@ -130,6 +134,7 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
 
     if problem.model.kind == "leg_axis":
         _check_leg_axis(problem, sched, com, acc, feet, mu, normals, forces, utilisation, times)
+    required_mu = check_wrenches(problem, sched, times, com, feet, normals, mu, forces, cops, yaws)
 
     footholds = tuple(
         Foothold(
@@ -154,6 +159,10 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
         footholds=footholds,
         forces_n=forces,
         utilisation=utilisation,
+        cop_m=cops,
+        yaw_moment_nm=yaws,
+        required_mu=required_mu,
+        model=str(problem.model.kind),
         timings=timings,
         problem=problem,
         solver_state=state,

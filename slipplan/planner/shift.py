@@ -108,6 +108,8 @@ def shifted_state(previous: Plan, nlp: Any, cache: dict[tuple, Any]) -> SolverSt
                 if old_fh >= 2 and new_fh >= 2:
                     n_val[:, new_fh - 2] = o_val[:, old_fh - 2]
                     n_lam[:, new_fh - 2] = o_lam[:, old_fh - 2]
+        elif cols == 1 and name in ("margin", "required_mu"):  # global scalars carry over
+            n_val[:], n_lam[:] = o_val, o_lam
         elif cols > 1 and name != "durations":
             for k in range(cols):
                 j = shift + k

@@ -16,7 +16,7 @@ import numpy as np
 
 from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
 from slipplan.plan import Plan, SolverState
-from slipplan.planner.build import BLOCKS, Nlp
+from slipplan.planner.build import Nlp
 from slipplan.planner.recheck import assemble_plan
 
 #: IPOPT statuses that mean "no feasible point exists" rather than "the solver gave up".
@@ -116,7 +116,7 @@ def block_residuals(
         worst[name] = (float(viol[i]), nlp.structure.g.labels[i])
     bound_viol = np.maximum(np.maximum(nlp.lbx - x, x - nlp.ubx), 0.0)
     residuals["bounds"] = float(bound_viol.max()) if bound_viol.size else 0.0
-    ordered = {b: residuals[b] for b in (*BLOCKS, "bounds") if b in residuals}
+    ordered = {b: residuals[b] for b in (*nlp.structure.g.names, "bounds") if b in residuals}
     return ordered, worst
 
 

@@ -14,6 +14,13 @@ The COM position is given relative to the rear foot (x forward, z up). Slopes ar
 lengths are printed in mm; --json prints SI units (m, rad). Without --mu a table of named
 surfaces is printed: ice 0.25, wood 0.5, carpet 0.9, or your own with --surface NAME=MU ...
 
+--robot paper (the default) answers with the paper's closed forms for its point-leg robot
+standing on two point feet (--leg-min-mm, --leg-max-mm, --policy apply). --robot nao asks the
+planner with NAO's flat soles (the wrench contact model): the largest forward step (horizontal,
+mm) of a walk from rest of three equal steps and one that closes, found by bisection to 1 mm
+between 0 and NAO's step limit (80 mm, NAOqi's MaxStepX), and which limit binds just above it
+(friction, leg reach, CoP, step limit). It runs the planner about ten times (seconds).
+
 Exit status: 0 ok; 2 bad input or no safe step (slope at or beyond the friction angle).
 """
 
@@ -49,6 +56,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--leg-max-mm", type=float, default=200.0, metavar="MM", help="longest leg, mm [200]"
     )
+    parser.add_argument(
+        "--robot",
+        choices=("paper", "nao"),
+        default="paper",
+        help="paper: closed forms for the paper's point-leg robot; nao: the planner with "
+        "NAO's soles [paper]",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON (SI units)")
 
 
@@ -67,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("--leg-min-mm", lmin, f"a value below --leg-max-mm={lmax:g} mm")
     robot = RobotParams(leg_min_m=lmin * 1e-3, leg_max_m=lmax * 1e-3)
     slope = check_scalar("--slope-deg", args.slope_deg, 0.0, 90.0, high_inclusive=False, unit="deg")
+    if args.robot == "nao":
+        return _run_nao(args, slope)
     common = {"policy": args.policy, "direction": args.direction, "robot": robot}
     if args.mu is not None:
         mu = check_scalar("--mu", args.mu, 0.0, None, low_inclusive=False)
@@ -87,6 +103,54 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(rows, indent=2))
     else:
         print(_table(rows, slope, args.policy, args.direction))
+    return 0
+
+
+def _run_nao(args: argparse.Namespace, slope_deg: float) -> int:
+    import json
+    import math
+
+    from slipplan._validate import check_scalar
+    from slipplan.errors import NoSafeStep
+    from slipplan.planner.max_step import max_walk_step
+    from slipplan.safestep import SURFACES
+
+    if args.mu is not None:
+        surfaces = {"surface": check_scalar("--mu", args.mu, 0.0, None, low_inclusive=False)}
+    else:
+        surfaces = _parse_surfaces(args.surface) if args.surface else dict(SURFACES)
+    rows = []
+    for name, mu in surfaces.items():
+        check_scalar("--surface", mu, 0.0, None, low_inclusive=False)
+        if math.degrees(math.atan(mu)) <= slope_deg:
+            raise NoSafeStep(mu, math.radians(slope_deg), "the slope is at or beyond atan(mu)")
+        result = max_walk_step(mu, slope_deg, args.direction)
+        rows.append(
+            {
+                "surface": name,
+                "mu": mu,
+                "slope_rad": result.slope_rad,
+                "direction": result.direction,
+                "robot": "nao",
+                "step_m": result.step_m,
+                "failed_m": result.failed_m,
+                "binding": result.binding,
+                "required_mu": result.plan.required_mu if result.plan is not None else None,
+            }
+        )
+    if args.json:
+        print(json.dumps(rows[0] if args.mu is not None else rows, indent=2))
+        return 0
+    for r in rows:
+        above = (
+            f"{1e3 * r['failed_m']:.1f} mm does not plan"
+            if r["failed_m"] is not None
+            else "NAO's step limit"
+        )
+        print(
+            f"NAO, mu {r['mu']:g} on a {slope_deg:g} deg slope ({r['direction']}): max walking "
+            f"step {1e3 * r['step_m']:.1f} mm forward ({above}); binding: {r['binding']}"
+        )
     return 0
 
 

@@ -1,0 +1,239 @@
+"""The largest step NAO can walk on a surface, by the planner itself: :func:`max_walk_step`.
+
+The paper's closed forms (:mod:`slipplan.safestep`) answer for its point-leg robot standing
+on two point feet. For a robot with soles the question is dynamic: the step length ``L``
+(forward, horizontal, between the feet when the new foot lands) is walkable when the
+planner, with its contact model, finds a plan for the walk of :func:`step_walk`: from rest
+with the feet side by side, three steps of exactly ``L`` (left ``L`` ahead, right ``2 L``,
+left ``3 L``) and a fourth that closes the stance, ending at rest with the COM between the
+feet. The footholds' x are fixed (their y stays free within the step width limits, z on the
+terrain). The answer is found by bisection on ``L`` between 0 and the robot's step limit
+(``limits.length_max_m``, NAOqi's MaxStepX = 80 mm for NAO), to ``resolution_m``; the plan
+at the answer is returned, and the limit that binds just above it is found by relaxing one
+limit at a time and re-planning there: ``friction`` (mu x 100), ``leg reach`` (leg length
+range and sideways tilt), ``CoP`` (the CoP margin 0 and a sole twice as large) or ``step
+limit`` (the answer is the step limit itself).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from slipplan.errors import ParameterError, SlipplanError
+from slipplan.plan import Plan
+from slipplan.problem import FrictionModel, Goal, Problem, Stance, Steps, Timing
+from slipplan.robot import RobotParams
+from slipplan.terrain import Flat, FrictionMap, Plane
+
+#: Steps of the walk: three of the length tested and one that closes the stance.
+WALK_STEPS = 4
+#: Default bisection resolution (m).
+RESOLUTION_M = 0.001
+BINDINGS = ("friction", "leg reach", "CoP", "step limit", "combined")
+
+
+@dataclass(frozen=True)
+class WalkStep:
+    """Result of :func:`max_walk_step`.
+
+    Attributes:
+        mu: Friction coefficient.
+        slope_rad: Slope (rad), walked ``direction`` (``"up"`` or ``"down"``).
+        direction: ``"up"`` or ``"down"``.
+        step_m: Largest walkable forward step (horizontal, m), to ``resolution_m``; 0 when even
+            the shortest tested step fails.
+        failed_m: The shortest step found not walkable (m); ``None`` when the step limit binds.
+        binding: Which limit binds just above ``step_m`` (one of :data:`BINDINGS`).
+        plan: The plan of the walk at ``step_m`` (``None`` when ``step_m`` is 0).
+        solves: Number of planner runs.
+    """
+
+    mu: float
+    slope_rad: float
+    direction: str
+    step_m: float
+    failed_m: float | None
+    binding: str
+    plan: Plan | None
+    solves: int
+
+
+def step_walk(
+    step_m: float,
+    mu: float,
+    slope_deg: float = 0.0,
+    direction: str = "up",
+    robot: RobotParams | None = None,
+    model: FrictionModel | None = None,
+) -> tuple[Problem, np.ndarray]:
+    """The walk that tests ``step_m`` (module docstring) and its footholds' fixed x (m); the
+    contact ``model`` defaults to the robot's.
+
+    Raises:
+        ParameterError: Bad mu, slope or direction.
+    """
+    if not (math.isfinite(mu) and mu > 0):
+        raise ParameterError("mu", mu, "a finite value > 0")
+    if not (math.isfinite(slope_deg) and 0.0 <= slope_deg < 60.0):
+        raise ParameterError("slope_deg", slope_deg, "[0, 60) deg")
+    if direction not in ("up", "down"):
+        raise ParameterError("direction", direction, "'up' or 'down'")
+    robot = robot or RobotParams.nao()
+    slope = math.radians(slope_deg)
+    terrain = Flat() if slope == 0 else Plane(slope, 0.0 if direction == "up" else math.pi)
+    xs = step_m * np.array([1.0, 2.0, 3.0, 3.0])
+    problem = Problem(
+        terrain=terrain,
+        friction=FrictionMap(float(mu)),
+        start=Stance(),
+        goal=Goal((float(xs[-1]), 0.0)),
+        steps=Steps(count=WALK_STEPS),
+        timing=Timing(),
+        robot=robot,
+        model=model or FrictionModel(),
+        name=f"walk of {1e3 * step_m:.1f} mm steps",
+    )
+    return problem, xs
+
+
+def plan_walk(problem: Problem, xs: np.ndarray) -> Plan:
+    """Plan ``problem`` with each step's foothold x fixed at ``xs`` (m); the plan passed the
+    planner's re-check.
+
+    Raises:
+        PlanInfeasible, SolverFailed: As :func:`slipplan.planner.solve`.
+    """
+    from slipplan.planner import build_nlp, precheck, solve
+
+    precheck(problem)
+    nlp = build_nlp(problem)
+    layout = nlp.structure.x
+    lbx, ubx, x0 = nlp.lbx.copy(), nlp.ubx.copy(), nlp.x0.copy()
+    rows = layout.where["footholds"][0]  # the x row of every step
+    lbx[rows], ubx[rows], x0[rows] = xs, xs, xs
+    return solve(dataclasses.replace(nlp, lbx=lbx, ubx=ubx, x0=x0))
+
+
+def _walkable(problem: Problem, xs: np.ndarray) -> Plan | None:
+    try:
+        return plan_walk(problem, xs)
+    except SlipplanError:
+        return None
+
+
+def _relaxed(problem: Problem) -> dict[str, Problem]:
+    robot, model = problem.robot, problem.model
+    reach = dataclasses.replace(
+        robot,
+        leg_min_m=0.5 * robot.leg_min_m,
+        leg_max_m=1.5 * robot.leg_max_m,
+        leg_roll_max_rad=None if robot.leg_roll_max_rad is None else 1.4,
+    )
+    sole = dataclasses.replace(
+        robot,
+        foot_extent_m=tuple(2 * v for v in robot.foot_extent_m),  # type: ignore[arg-type]
+        foot_lateral_m=tuple(2 * v for v in robot.foot_lateral_m),  # type: ignore[arg-type]
+    )
+    return {
+        "friction": dataclasses.replace(
+            problem, friction=FrictionMap(100 * problem.friction.default_mu)
+        ),
+        "leg reach": dataclasses.replace(problem, robot=reach),
+        "CoP": dataclasses.replace(
+            problem, robot=sole, model=dataclasses.replace(model, cop_margin_m=0.0)
+        ),
+    }
+
+
+def max_walk_step(
+    mu: float,
+    slope_deg: float = 0.0,
+    direction: str = "up",
+    *,
+    robot: RobotParams | None = None,
+    model: FrictionModel | None = None,
+    resolution_m: float = RESOLUTION_M,
+) -> WalkStep:
+    """The largest step walkable by the planner on ``mu`` and the slope (module docstring).
+
+    Args:
+        mu: Friction coefficient (> 0).
+        slope_deg: Slope (deg, in [0, 60)), walked ``direction``.
+        direction: ``"up"`` or ``"down"``.
+        robot: The robot (default NAO); its step limit is NAO's ``limits.length_max_m``.
+        model: The contact model (default: the robot's, the wrench model for NAO).
+        resolution_m: Bisection resolution (m, > 0).
+
+    Raises:
+        ParameterError: Bad input.
+    """
+    if not (math.isfinite(resolution_m) and resolution_m > 0):
+        raise ParameterError("resolution_m", resolution_m, "a finite value > 0 (m)")
+    probe, _ = step_walk(resolution_m, mu, slope_deg, direction, robot, model)
+    high = probe.limits.length_max_m
+    solves = 0
+
+    def attempt(step: float) -> tuple[Plan | None, Problem, np.ndarray]:
+        nonlocal solves
+        solves += 1
+        problem, xs = step_walk(step, mu, slope_deg, direction, robot, model)
+        return _walkable(problem, xs), problem, xs
+
+    best, _, _ = attempt(high)
+    slope = math.radians(slope_deg)
+    if best is not None:
+        return WalkStep(mu, slope, direction, high, None, "step limit", best, solves)
+    low, failed, best = 0.0, high, None
+    while failed - low > resolution_m:
+        mid = 0.5 * (low + failed)
+        plan, _, _ = attempt(mid)
+        if plan is None:
+            failed = mid
+        else:
+            low, best = mid, plan
+    problem, xs = step_walk(failed, mu, slope_deg, direction, robot, model)  # to relax
+    binding = "combined"
+    for name, relaxed in _relaxed(problem).items():
+        solves += 1
+        if _walkable(relaxed, xs) is not None:
+            binding = name
+            break
+    return WalkStep(mu, slope, direction, low, failed, binding, best, solves)
+
+
+def min_walk_mu(
+    step_m: float,
+    slope_deg: float = 0.0,
+    direction: str = "up",
+    *,
+    robot: RobotParams | None = None,
+    model: FrictionModel | None = None,
+    mu_range: tuple[float, float] = (0.01, 1.0),
+    resolution: float = 0.002,
+) -> tuple[float, Plan]:
+    """The smallest mu (to ``resolution``) on which the walk of :func:`step_walk` with steps
+    of ``step_m`` plans, by bisection over ``mu_range``; and its plan.
+
+    Raises:
+        ParameterError: Bad input, or the walk does not plan even at the top of the range.
+    """
+    lo, hi = (float(v) for v in mu_range)
+    if not (0 < lo < hi and math.isfinite(hi)):
+        raise ParameterError("mu_range", mu_range, "0 < low < high, finite")
+    problem, xs = step_walk(step_m, hi, slope_deg, direction, robot, model)
+    best = _walkable(problem, xs)
+    if best is None:
+        raise ParameterError("step_m", step_m, f"a step that plans on mu {hi:g}")
+    while hi - lo > resolution:
+        mid = 0.5 * (lo + hi)
+        problem, xs = step_walk(step_m, mid, slope_deg, direction, robot, model)
+        plan = _walkable(problem, xs)
+        if plan is None:
+            lo = mid
+        else:
+            hi, best = mid, plan
+    return hi, best

@@ -7,8 +7,8 @@ import statistics
 import time
 from collections.abc import Callable
 
-from slipplan.targets import GaitTargets
-from slipplan.walks import walk_targets
+from slipplan.motion.targets import GaitTargets
+from slipplan.motion.walks import walk_targets
 
 
 def benchmark_walk() -> GaitTargets:

@@ -17,8 +17,8 @@ from collections.abc import Sequence
 import numpy as np
 from _common import benchmark_walk, median_time
 
-from slipplan.ik import IKSample, build_ik, solve_ik, to_joints
-from slipplan.verify import verify
+from slipplan.motion.ik import IKSample, build_ik, solve_ik, to_joints
+from slipplan.verification.verify import verify
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -3,13 +3,13 @@
 The space of the paper (section 5): D = 5..140 mm at 1 mm (136 distances), mu = 0.25..0.90 at
 0.01 (66 values), hip grid at 1 mm (x in [0, D], h in [0, 200] mm). In one run it times
 
-* the vectorised critical-mu sweep (:func:`slipplan.regions.critical_mu_sweep`): one pass
+* the vectorised critical-mu sweep (:func:`slipplan.model.regions.critical_mu_sweep`): one pass
   over every cell of every D, after which each (D, mu, cell) label is one comparison;
 * its exact run-length form for all 66 mu (first sticking row per column and mu);
 * materialising the full int8 label cube from it (for reference);
 * the baseline: writing an int8 cube of that size to memory (freshly allocated, and again
   into the same already-touched buffer);
-* the literal loop of Algorithm 1 (:func:`slipplan.regions.region_map_loop`) on a subset of
+* the literal loop of Algorithm 1 (:func:`slipplan.model.regions.region_map_loop`) on a subset of
   (D, mu) pairs, scaled per label to the whole space.
 
 Targets (issue 2, item 9): whole space in no more time than writing its label cube, and at
@@ -27,7 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from slipplan.regions import critical_mu_sweep, region_map, region_map_loop
+from slipplan.model.regions import critical_mu_sweep, region_map, region_map_loop
 
 D_M = np.arange(5, 141) * 1e-3
 MU = np.round(np.arange(25, 91) * 0.01, 2)

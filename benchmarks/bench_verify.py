@@ -1,7 +1,7 @@
 """Benchmark: verification time of a 10 s NAO walk at 100 Hz, against the IK in the same run.
 
 The trajectory is the one of ``bench_ik.py`` (a hand-made walk of 14 steps of 4 cm, 10.0 s at
-100 Hz = 1001 samples) turned into joints by :func:`slipplan.ik.to_joints`. Measured, as
+100 Hz = 1001 samples) turned into joints by :func:`slipplan.motion.ik.to_joints`. Measured, as
 medians over the repeats (wall clock, ``time.perf_counter``):
 
 * ``to_joints`` - the IK baseline (target: verification at least 10 times faster; the ratio
@@ -27,15 +27,15 @@ from pathlib import Path
 
 from _common import benchmark_walk, median_time
 
-from slipplan.ik import build_ik, solve_ik, to_joints
-from slipplan.kinematics import (
+from slipplan.motion.ik import build_ik, solve_ik, to_joints
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.robots import load_nao
+from slipplan.verification.kinematics import (
     relative_kinematics,
     relative_kinematics_pinocchio,
     trajectory_kinematics,
 )
-from slipplan.robots import load_nao
-from slipplan.trajectory import JointTrajectory
-from slipplan.verify import verify
+from slipplan.verification.verify import verify
 
 
 def _rss_mb() -> float:

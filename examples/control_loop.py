@@ -35,8 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from slipplan.errors import PlanInfeasible, SolverFailed
-from slipplan.plan import Plan
 from slipplan.planner import plan
+from slipplan.planner.result import Plan
 from slipplan.problem import Problem, load_problem
 
 DEFAULT_PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "flat_wood.toml"

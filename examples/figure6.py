@@ -15,8 +15,8 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
+from slipplan.model.regions import Region, region_map
 from slipplan.plots.regions import figure6, shared_margins_m
-from slipplan.regions import Region, region_map
 
 
 def main(argv: Sequence[str] | None = None) -> int:

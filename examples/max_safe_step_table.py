@@ -2,7 +2,7 @@
 
 For each surface (mu) and slope, the largest distance between NAO's feet at which a posture
 with both feet sticking exists inside the leg-length range, with the COM placed freely or kept
-centred above the feet, walking up or down the slope (closed forms of slipplan.safestep). A
+centred above the feet, walking up or down the slope (closed forms of slipplan.model.safestep). A
 slope steeper than the friction angle has no safe step at all.
 
 Run headless::
@@ -16,8 +16,8 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from slipplan.robot import RobotParams
-from slipplan.safestep import SURFACES, surface_table
+from slipplan.model.robot import RobotParams
+from slipplan.model.safestep import SURFACES, surface_table
 
 #: Common floors and their friction coefficients against NAO's rubber soles (approximate).
 COMMON_SURFACES = {**SURFACES, "polished floor": 0.3, "wet tiles": 0.15, "rubber mat": 1.0}

@@ -27,11 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-from slipplan.contact import ContactState
 from slipplan.errors import SlipplanError
-from slipplan.ik import to_joints
-from slipplan.ik_walk import WalkSpec, placo_walk_targets
-from slipplan.verify import verify
+from slipplan.model.contact import ContactState
+from slipplan.motion.ik import to_joints
+from slipplan.motion.ik_walk import WalkSpec, placo_walk_targets
+from slipplan.verification.verify import verify
 
 #: The walks of the comparison (name -> step length m, single / double support s).
 WALKS = {
@@ -130,9 +130,9 @@ class PlanRow:
 
 def plan_rows(mus: Sequence[float], problem_path: Path = PLAN_PROBLEM) -> list[PlanRow]:
     """slipplan's plan for each mu, turned into joints and verified like placo's walks."""
+    from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan
     from slipplan.problem import load_problem
-    from slipplan.targets import targets_from_plan
 
     base = load_problem(problem_path)
     out = []

@@ -15,7 +15,6 @@ placo is imported only when :func:`to_joints` runs; pinocchio only when a NAO mo
 """
 
 from slipplan.batch import BatchSummary, Job, expand_sweep, run_batch
-from slipplan.contact import ContactClassification, ContactState, classify_contact
 from slipplan.errors import (
     DataFileError,
     IKFailed,
@@ -28,20 +27,21 @@ from slipplan.errors import (
     SlipplanError,
     SolverFailed,
 )
-from slipplan.ik import to_joints
-from slipplan.oscillator import OscillatorResult, simulate_oscillator
+from slipplan.model.contact import ContactClassification, ContactState, classify_contact
+from slipplan.model.oscillator import OscillatorResult, simulate_oscillator
+from slipplan.model.regions import CriticalMu, Region, RegionMap, critical_mu, region_map
+from slipplan.model.robot import RobotParams
+from slipplan.model.safestep import SURFACES, SafeStep, max_safe_step, surface_table
+from slipplan.model.stance import StanceCheck, check_stance
+from slipplan.motion.ik import to_joints
+from slipplan.motion.targets import GaitTargets, targets_from_plan
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.pipeline import RunResult, run
-from slipplan.plan import Foothold, Plan
 from slipplan.planner import plan
+from slipplan.planner.result import Foothold, Plan
 from slipplan.problem import Problem, load_problem
-from slipplan.regions import CriticalMu, Region, RegionMap, critical_mu, region_map
-from slipplan.robot import RobotParams
 from slipplan.robots import load_nao, nao_urdf_path
-from slipplan.safestep import SURFACES, SafeStep, max_safe_step, surface_table
-from slipplan.stance import StanceCheck, check_stance
-from slipplan.targets import GaitTargets, targets_from_plan
-from slipplan.trajectory import JointTrajectory
-from slipplan.verify import VerificationReport, verify
+from slipplan.verification.verify import VerificationReport, verify
 
 __version__ = "0.1.0"
 

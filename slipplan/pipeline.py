@@ -1,9 +1,9 @@
 """The whole job: problem -> plan -> NAO joint trajectory -> verified outputs.
 
-:func:`run` chains the planner (:func:`slipplan.planner.plan`), the gait targets
-(:func:`slipplan.targets.targets_from_plan`), the whole-body inverse kinematics
-(:func:`slipplan.ik.to_joints`) and the verification from the joint angles alone
-(:func:`slipplan.verify.verify`), and writes every output into one folder:
+:func:`run` chains the planner (:func:`slipplan.planner.result`), the gait targets
+(:func:`slipplan.motion.targets.targets_from_plan`), the whole-body inverse kinematics
+(:func:`slipplan.motion.ik.to_joints`) and the verification from the joint angles alone
+(:func:`slipplan.verification.verify.verify`), and writes every output into one folder:
 
 =====================  ==========================================================
 ``plan.json``          the plan (COM, footholds, forces, margins, solver record)
@@ -30,11 +30,11 @@ from pathlib import Path
 from typing import Any
 
 from slipplan.errors import OutputExists, ParameterError
-from slipplan.plan import Plan
+from slipplan.motion.targets import GaitTargets
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.planner.result import Plan
 from slipplan.problem import Problem, load_problem
-from slipplan.targets import GaitTargets
-from slipplan.trajectory import JointTrajectory
-from slipplan.verify import VerificationReport
+from slipplan.verification.verify import VerificationReport
 
 __all__ = ["OUTPUT_FILES", "RunResult", "default_problem", "default_problem_path", "run"]
 
@@ -151,10 +151,10 @@ def run(
         PlanInfeasible, SolverFailed: No plan (nothing but the folder is written).
         IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
     """
-    from slipplan.ik import to_joints
+    from slipplan.motion.ik import to_joints
+    from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan as make_plan
-    from slipplan.targets import targets_from_plan
-    from slipplan.verify import verify
+    from slipplan.verification.verify import verify
 
     out = _prepare_folder(Path(out_dir), force)
     if problem is None:
@@ -232,7 +232,7 @@ def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
 
 
 def _first_anchor(planned: Plan) -> Any:
-    """World position of the sole :func:`slipplan.verify.verify` anchors first.
+    """World position of the sole :func:`slipplan.verification.verify.verify` anchors first.
 
     The verifier anchors the left sole when it is in contact at the first sample, else the
     right one; the plan starts in double support, so it is the left start foothold.

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from slipplan.plan import Foothold, Plan
+from slipplan.planner.result import Foothold, Plan
 from slipplan.problem import SIDES
 
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from slipplan.cli import main
-from slipplan.regions import Region, region_map
-from slipplan.safestep import max_safe_step
+from slipplan.model.regions import Region, region_map
+from slipplan.model.safestep import max_safe_step
 
 
 def test_chart_writes_png_and_label_data(tmp_path: Path) -> None:

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from slipplan.contact import ContactState, classify_contact
 from slipplan.errors import ParameterError
+from slipplan.model.contact import ContactState, classify_contact
 
 S, K, P = ContactState.SEPARATION, ContactState.STICK, ContactState.SLIP
 

@@ -45,8 +45,8 @@ def test_robot_params_defaults_are_table_1() -> None:
 def test_paper_closed_forms_refuse_robots_with_hip_offsets_or_ankles() -> None:
     # Algorithm 1 and the safe-step closed forms assume legs from the COM to the sole point;
     # NAO's real geometry (hips below the COM, ankles above the soles) is the planner's job.
-    from slipplan.regions import region_map
-    from slipplan.safestep import max_safe_step
+    from slipplan.model.regions import region_map
+    from slipplan.model.safestep import max_safe_step
 
     nao = RobotParams.nao()
     assert not nao.point_legs and RobotParams.paper().point_legs

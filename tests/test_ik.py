@@ -9,13 +9,13 @@ import pinocchio as pin
 import pytest
 
 from slipplan.errors import IKFailed
-from slipplan.ik import TASKS, to_joints
+from slipplan.motion.ik import TASKS, to_joints
+from slipplan.motion.targets import GaitTargets, targets_from_footholds
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.motion.walks import standing_targets, walk_targets
 from slipplan.robots import nao_urdf_path
 from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
-from slipplan.targets import GaitTargets, targets_from_footholds
 from slipplan.terrain import Plane
-from slipplan.trajectory import JointTrajectory
-from slipplan.walks import standing_targets, walk_targets
 
 TOL_M, TOL_RAD, TRUNK_TOL_RAD = 1e-3, 1e-2, 0.1
 
@@ -221,8 +221,8 @@ def test_both_feet_yawed_the_same_way_cannot_keep_the_trunk_straight():
 def test_to_joints_reuses_one_ik_per_process_with_identical_results() -> None:
     # The shared problem is reset at every call: reusing it changes nothing, bit for bit,
     # compared with a freshly built one.
-    from slipplan.ik import _shared_ik, build_ik, to_joints
-    from slipplan.walks import walk_targets
+    from slipplan.motion.ik import _shared_ik, build_ik, to_joints
+    from slipplan.motion.walks import walk_targets
 
     targets = walk_targets()
     first = to_joints(targets)

@@ -9,11 +9,11 @@ import pinocchio as pin
 import pytest
 
 from slipplan.cli import main
-from slipplan.ik import to_joints
+from slipplan.motion.ik import to_joints
+from slipplan.motion.targets import GaitTargets
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.motion.walks import standing_targets, walk_targets
 from slipplan.robots import nao_urdf_path
-from slipplan.targets import GaitTargets
-from slipplan.trajectory import JointTrajectory
-from slipplan.walks import standing_targets, walk_targets
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from slipplan.robot import RobotParams
+from slipplan.model.robot import RobotParams
 from slipplan.robots import load_nao, nao_urdf_path
 from slipplan.robots.nao import params
 from slipplan.robots.nao.generate import generate_urdf

@@ -96,8 +96,9 @@ def test_stance_legs_by_forward_kinematics_stay_in_the_planners_range(runs, name
 def test_swing_legs_by_forward_kinematics_stay_within_their_reach(runs, name: str) -> None:
     """The swinging leg (hip-pitch to ankle-pitch axis, by forward kinematics of the joints) is
     never asked past the swing reach the targets were built for (the planner's longest leg
-    plus :data:`~slipplan.swing_timing.SWING_REACH_SLACK_M`), nor folded below the shortest."""
-    from slipplan.swing_timing import SWING_REACH_SLACK_M
+    plus :data:`~slipplan.motion.swing_timing.SWING_REACH_SLACK_M`), nor folded below the
+    shortest."""
+    from slipplan.motion.swing_timing import SWING_REACH_SLACK_M
 
     result = runs[name]
     robot = result.problem.robot
@@ -127,7 +128,7 @@ def test_every_swing_sole_clears_the_terrain_with_the_true_sole_rectangle(runs, 
     foothold, every point of it is the clearance (2 cm) above the terrain; above its footholds
     (vertical lift-off and touch-down) it never dips into them. The IK tracks these soles
     within 1 mm (test above)."""
-    from slipplan.swing import NAO_FOOTPRINT_M
+    from slipplan.motion.swing import NAO_FOOTPRINT_M
 
     result = runs[name]
     targets, terrain = result.targets, result.problem.terrain

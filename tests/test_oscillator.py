@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from slipplan.contact import ContactState, classify_contact
 from slipplan.errors import ParameterError
-from slipplan.oscillator import simulate_oscillator
+from slipplan.model.contact import ContactState, classify_contact
+from slipplan.model.oscillator import simulate_oscillator
 
 S, K, P = ContactState.SEPARATION, ContactState.STICK, ContactState.SLIP
 M, G = 2.0, 9.81

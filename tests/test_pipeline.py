@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from slipplan.cli import main
-from slipplan.contact import ContactState
+from slipplan.model.contact import ContactState
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.pipeline import OUTPUT_FILES, RunResult, run
-from slipplan.trajectory import JointTrajectory
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 

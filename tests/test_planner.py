@@ -14,9 +14,9 @@ import pytest
 from plan_checks import assert_dynamics_and_newton, contacts
 
 from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
-from slipplan.plan import Plan
 from slipplan.planner import BLOCKS, build_nlp, physics, plan, precheck, solve
 from slipplan.planner.recheck import assemble_plan
+from slipplan.planner.result import Plan
 from slipplan.problem import SIDES, Stance, load_problem
 from slipplan.terrain import FrictionMap
 

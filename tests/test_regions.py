@@ -8,15 +8,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipplan.errors import ParameterError
-from slipplan.regions import (
+from slipplan.model.regions import (
     Region,
     critical_mu,
     critical_mu_sweep,
     region_map,
     region_map_loop,
 )
-from slipplan.robot import RobotParams
-from slipplan.stance import check_stance
+from slipplan.model.robot import RobotParams
+from slipplan.model.stance import check_stance
 
 U, K, P = Region.UNREACHABLE, Region.STICK, Region.SLIP
 

@@ -8,10 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipplan.errors import NoSafeStep, ParameterError
-from slipplan.regions import Region, critical_mu_sweep
-from slipplan.robot import RobotParams
-from slipplan.safestep import SURFACES, max_safe_step, surface_table
-from slipplan.stance import check_stance
+from slipplan.model.regions import Region, critical_mu_sweep
+from slipplan.model.robot import RobotParams
+from slipplan.model.safestep import SURFACES, max_safe_step, surface_table
+from slipplan.model.stance import check_stance
 
 L_MAX = 0.2
 

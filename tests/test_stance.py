@@ -8,8 +8,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from slipplan.errors import ParameterError
-from slipplan.robot import STANDARD_GRAVITY_MPS2, RobotParams
-from slipplan.stance import check_stance
+from slipplan.model.robot import STANDARD_GRAVITY_MPS2, RobotParams
+from slipplan.model.stance import check_stance
 
 G_N = 5.12 * STANDARD_GRAVITY_MPS2
 

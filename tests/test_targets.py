@@ -8,9 +8,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipplan.errors import DataFileError, OutputExists, ParameterError
-from slipplan.swing import exp_so3, log_so3, natural_cubic, rpy_to_matrix, surface_rotation
-from slipplan.targets import ContactSpan, GaitTargets, targets_from_footholds, targets_from_plan
-from slipplan.walks import standing_targets, walk_targets
+from slipplan.motion.swing import exp_so3, log_so3, natural_cubic, rpy_to_matrix, surface_rotation
+from slipplan.motion.targets import (
+    ContactSpan,
+    GaitTargets,
+    targets_from_footholds,
+    targets_from_plan,
+)
+from slipplan.motion.walks import standing_targets, walk_targets
 
 
 class Bumps:
@@ -269,7 +274,7 @@ def test_whole_sole_rectangle_clears_a_stair_edge_including_the_toe():
     ``clearance`` above the treads once the foot has left its foothold, and never dips below
     them on the vertical lift-off and touch-down. A 9 cm disc would leave the toe's last
     centimetre unchecked and 1 mm short of the clearance here."""
-    from slipplan.swing import NAO_FOOTPRINT_M
+    from slipplan.motion.swing import NAO_FOOTPRINT_M
     from slipplan.terrain import Steps
 
     terrain = Steps(edges_x_m=[0.105], heights_m=[0.0, 0.02], edge_margin_m=0.005)
@@ -301,7 +306,7 @@ def test_whole_sole_rectangle_clears_a_stair_edge_including_the_toe():
 def _sole_gaps(poses, terrain):
     """Gap (m) of every point of a fine grid over NAO's true sole rectangle above the terrain,
     (T, k), for sole poses (T, 4, 4)."""
-    from slipplan.swing import NAO_FOOTPRINT_M
+    from slipplan.motion.swing import NAO_FOOTPRINT_M
 
     x0, x1, y0, y1 = NAO_FOOTPRINT_M
     gx, gy = np.meshgrid(np.linspace(x0, x1, 65), np.linspace(y0, y1, 37))
@@ -345,12 +350,12 @@ def test_raise_climbs_only_where_the_sole_passes_over_the_edge():
 
 
 def test_leg_angles_put_the_ankle_where_asked_by_forward_kinematics():
-    """The closed-form leg angles of :mod:`slipplan.leg_reach`, applied to the pinocchio model,
-    put the ankle-pitch axis at the requested offset from the hip-pitch axis with the sole
+    """The closed-form leg angles of :mod:`slipplan.motion.leg_reach`, applied to the pinocchio
+    model, put the ankle-pitch axis at the requested offset from the hip-pitch axis with the sole
     parallel to the torso (an independent forward kinematics)."""
     import pinocchio as pin
 
-    from slipplan.leg_reach import joint_margin_rad, leg_angles_rad
+    from slipplan.motion.leg_reach import joint_margin_rad, leg_angles_rad
     from slipplan.robots import load_nao
 
     nao = load_nao()
@@ -417,9 +422,9 @@ def test_swing_timing_keeps_the_ankle_in_reach_so_nao_can_track_a_long_step(step
     the timing keeps it within reach, the whole sole still clears the ground, the stance samples
     are unchanged, and NAO's whole-body IK tracks every target within tolerance."""
     from slipplan.errors import IKFailed
-    from slipplan.ik import to_joints
-    from slipplan.robot import RobotParams
-    from slipplan.swing_timing import SWING_REACH_SLACK_M
+    from slipplan.model.robot import RobotParams
+    from slipplan.motion.ik import to_joints
+    from slipplan.motion.swing_timing import SWING_REACH_SLACK_M
     from slipplan.terrain import Flat
 
     nao = RobotParams.nao()
@@ -450,7 +455,7 @@ def test_swing_timing_keeps_the_ankle_in_reach_so_nao_can_track_a_long_step(step
 def test_joint_speed_ratio_scales_with_the_pace_and_names_the_fastest_joint():
     """Along the same ankle path, twice as fast is twice the fraction of the velocity limit; the
     fraction is the largest joint rate over its documented limit (brute force over joints)."""
-    from slipplan.leg_reach import joint_speed_ratio, leg_angles_rad
+    from slipplan.motion.leg_reach import joint_speed_ratio, leg_angles_rad
     from slipplan.robots.nao.params import JOINTS
 
     s = np.linspace(0.0, 1.0, 41)[:, None]

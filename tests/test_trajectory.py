@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipplan.errors import DataFileError, OutputExists, ParameterError
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
-from slipplan.trajectory import JointTrajectory
 
 finite = st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False, width=64)
 

@@ -15,23 +15,23 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
 
-from slipplan.contact import ContactState
 from slipplan.errors import IKFailed, OutputExists, ParameterError
-from slipplan.kinematics import (
+from slipplan.model.contact import ContactState
+from slipplan.model.regions import critical_mu
+from slipplan.model.robot import RobotParams
+from slipplan.model.stance import check_stance
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.robots import load_nao
+from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG
+from slipplan.robots.nao.posture import stance_posture
+from slipplan.verification.kinematics import (
     derivative,
     relative_kinematics,
     relative_kinematics_pinocchio,
     surface_frame,
     trajectory_kinematics,
 )
-from slipplan.regions import critical_mu
-from slipplan.robot import RobotParams
-from slipplan.robots import load_nao
-from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG
-from slipplan.robots.nao.posture import stance_posture
-from slipplan.stance import check_stance
-from slipplan.trajectory import JointTrajectory
-from slipplan.verify import verify
+from slipplan.verification.verify import verify
 
 HIP_Y_M = 0.05
 
@@ -435,8 +435,8 @@ def test_touch_down_sample_is_at_rest_not_sliding() -> None:
 def test_world_placement_of_an_ik_walk_returns_its_targets() -> None:
     """Odometry from the joint angles of a placo IK walk lands on the walk's own targets."""
     pytest.importorskip("placo")
-    from slipplan.ik import to_joints
-    from slipplan.walks import walk_targets
+    from slipplan.motion.ik import to_joints
+    from slipplan.motion.walks import walk_targets
 
     targets = walk_targets(4, step_length_m=0.04, rate_hz=100.0)
     trajectory = to_joints(targets)
@@ -499,7 +499,7 @@ def _reference_report(trajectory, surface_mu, terrain, *, gap_tol_m=1e-3, veloci
     """verify() spelt out with the public pieces, batch by batch: world kinematics, then
     check_stance on each double-support sample (both feet) and on each single-support sample
     (its stance foot), then classify_contact on every foot with the forces found."""
-    from slipplan.contact import classify_contact
+    from slipplan.model.contact import classify_contact
 
     nao = _nao()
     robot = dataclasses.replace(RobotParams.nao(), mass_kg=nao.mass_kg)

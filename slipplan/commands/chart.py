@@ -63,8 +63,8 @@ def run(args: argparse.Namespace) -> int:
 
     from slipplan._validate import check_range, check_scalar
     from slipplan.errors import OutputExists, ParameterError
+    from slipplan.model.regions import region_map
     from slipplan.plots.regions import figure6, shared_margins_m
-    from slipplan.regions import region_map
 
     d_m = check_range("--d-mm", args.d_mm, 0.0, None, low_inclusive=False, unit="mm") * 1e-3
     mus = check_range("--mu", args.mu, 0.0, None, low_inclusive=False)

@@ -14,7 +14,7 @@ HELP = "turn a plan.json or a targets .npz into NAO joint angles with whole-body
 _EPILOG = """\
 TARGETS is either a plan.json written by `slipplan plan` (its times, com and footholds are
 used; a file with just those keys works too) or a gait-targets .npz written by
-slipplan.targets.GaitTargets.to_npz. The output is a CSV (time_s, then one column per NAOqi
+slipplan.motion.targets.GaitTargets.to_npz. The output is a CSV (time_s, then one column per NAOqi
 joint in rad, then contacts and tracking errors) or, for a .json name, the arguments of
 NAOqi's ALMotion.angleInterpolation.
 
@@ -55,7 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan ik``."""
     from slipplan.errors import OutputExists, ParameterError
-    from slipplan.ik import to_joints
+    from slipplan.motion.ik import to_joints
 
     out = Path(args.out)
     if out.suffix.lower() not in (".csv", ".json"):
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
 def _load_targets(path: Path, rate_hz: float, clearance_m: float, com_dz_m: float):  # type: ignore[no-untyped-def]
     """GaitTargets from a targets .npz or a plan JSON."""
     from slipplan.errors import DataFileError, ParameterError
-    from slipplan.targets import GaitTargets, targets_from_plan
+    from slipplan.motion.targets import GaitTargets, targets_from_plan
 
     if not path.is_file():
         raise ParameterError("TARGETS", str(path), "an existing plan.json or targets .npz file")
@@ -95,7 +95,7 @@ def _load_targets(path: Path, rate_hz: float, clearance_m: float, com_dz_m: floa
         raise DataFileError(str(path), f"cannot read JSON: {exc}") from exc
     plan: Any
     if isinstance(data, dict) and "format" in data:
-        from slipplan.plan import Plan
+        from slipplan.planner.result import Plan
 
         plan = Plan.from_json(path)
     else:
@@ -121,7 +121,7 @@ def _minimal_plan(path: Path, data: object) -> _MinimalPlan:
     import numpy as np
 
     from slipplan.errors import DataFileError
-    from slipplan.targets import ContactSpan
+    from slipplan.motion.targets import ContactSpan
 
     try:
         fields = data if isinstance(data, dict) else {}

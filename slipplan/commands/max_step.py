@@ -58,8 +58,8 @@ def run(args: argparse.Namespace) -> int:
 
     from slipplan._validate import check_scalar
     from slipplan.errors import ParameterError
-    from slipplan.robot import RobotParams
-    from slipplan.safestep import max_safe_step, surface_table
+    from slipplan.model.robot import RobotParams
+    from slipplan.model.safestep import max_safe_step, surface_table
 
     lmin = check_scalar("--leg-min-mm", args.leg_min_mm, 0.0, None, low_inclusive=False)
     lmax = check_scalar("--leg-max-mm", args.leg_max_mm, 0.0, None, low_inclusive=False)

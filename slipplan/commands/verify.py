@@ -52,8 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan verify``."""
     from slipplan.errors import OutputExists, ParameterError
-    from slipplan.trajectory import JointTrajectory
-    from slipplan.verify import verify
+    from slipplan.motion.trajectory import JointTrajectory
+    from slipplan.verification.verify import verify
 
     outputs = [(flag, Path(p)) for flag, p in (("--out", args.out), ("--plot", args.plot)) if p]
     for flag, path in outputs:

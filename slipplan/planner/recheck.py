@@ -1,12 +1,12 @@
-"""Turn a solver solution into a :class:`~slipplan.plan.Plan` and re-check it independently.
+"""Turn a solver solution into a :class:`~slipplan.planner.result.Plan`; re-check it independently.
 
 The re-check does not trust the NLP's constraints: it recomputes, from the plan's numbers and
 the problem, the dynamics (exact integration), the footholds' heights and regions, the leg
 lengths and sideways tilts (hip = COM + hip offset, ankle = foothold + ankle height along the
 normal), and every
 contact with the foundation's classifier
-(:func:`slipplan.stance.check_stance` for the leg-axis model,
-:func:`slipplan.contact.classify_contact` for the forces of both models), using the **true**
+(:func:`slipplan.model.stance.check_stance` for the leg-axis model,
+:func:`slipplan.model.contact.classify_contact` for the forces of both models), using the **true**
 mu and normal of the terrain under each foot. Any failure raises
 :class:`~slipplan.errors.SolverFailed` naming the block; a Plan that slips is never returned.
 """
@@ -18,12 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from slipplan.contact import ContactState, classify_contact
 from slipplan.errors import SolverFailed
-from slipplan.plan import Foothold, Plan, SolverState
+from slipplan.model.contact import ContactState, classify_contact
+from slipplan.model.stance import check_stance
 from slipplan.planner.guess import start_com
+from slipplan.planner.result import Foothold, Plan, SolverState
 from slipplan.problem import SIDES
-from slipplan.stance import check_stance
 
 #: Absolute tolerances of the re-check (m, m/s, and relative force balance).
 POSITION_TOL_M = 1e-5

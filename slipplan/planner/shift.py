@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from slipplan.plan import Plan, SolverState
+from slipplan.planner.result import Plan, SolverState
 
 #: How far (m) a new start foot may be from the previous plan's foothold it stands on.
 FOOT_MATCH_M = 0.02

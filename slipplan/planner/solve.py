@@ -15,9 +15,9 @@ import casadi
 import numpy as np
 
 from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
-from slipplan.plan import Plan, SolverState
 from slipplan.planner.build import BLOCKS, Nlp
 from slipplan.planner.recheck import assemble_plan
+from slipplan.planner.result import Plan, SolverState
 
 #: IPOPT statuses that mean "no feasible point exists" rather than "the solver gave up".
 INFEASIBLE_STATUSES = frozenset({"Infeasible_Problem_Detected", "Local_Infeasibility"})
@@ -127,7 +127,7 @@ def _worst_block(worst: dict[str, tuple[float, str]]) -> tuple[str, str]:
 
 
 def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
-    """Solve ``nlp`` and return its re-checked :class:`~slipplan.plan.Plan`.
+    """Solve ``nlp`` and return its re-checked :class:`~slipplan.planner.result.Plan`.
 
     Args:
         nlp: From :func:`~slipplan.planner.build.build_nlp`.

@@ -1,4 +1,4 @@
-"""Figures of a :class:`~slipplan.plan.Plan`: side view, top view, friction utilisation.
+"""Figures of a :class:`~slipplan.planner.result.Plan`: side view, top view, friction utilisation.
 
 Every function returns a :class:`matplotlib.figure.Figure` built without pyplot (no global
 state, no backend switch); save it with ``fig.savefig(path)``.
@@ -13,7 +13,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
 if TYPE_CHECKING:
-    from slipplan.plan import Plan
+    from slipplan.planner.result import Plan
 
 SIDE_COLOURS = {"left": "tab:blue", "right": "tab:red"}
 

@@ -14,7 +14,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from slipplan.regions import Region, RegionMap
+from slipplan.model.regions import Region, RegionMap
 
 #: Colours of UNREACHABLE, STICK and SLIP (the paper's light grey, dark grey, black).
 REGION_COLOURS = ("#d4d4d4", "#5a5a5a", "#000000")
@@ -29,7 +29,7 @@ def figure6(maps: Sequence[Sequence[RegionMap]], *, panel_size_in: float = 2.6) 
     """Draw region maps as a grid of panels: ``maps[row][col]``, e.g. rows = mu, cols = D.
 
     Args:
-        maps: Rows of :class:`~slipplan.regions.RegionMap`, all rows of equal length.
+        maps: Rows of :class:`~slipplan.model.regions.RegionMap`, all rows of equal length.
         panel_size_in: Width of one panel (inches).
 
     Returns:

@@ -1,4 +1,4 @@
-"""Figures of a :class:`~slipplan.verify.VerificationReport` (no pyplot state)."""
+"""Figures of a :class:`~slipplan.verification.verify.VerificationReport` (no pyplot state)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 if TYPE_CHECKING:
-    from slipplan.verify import VerificationReport
+    from slipplan.verification.verify import VerificationReport
 
 __all__ = ["utilisation_figure"]
 
@@ -22,7 +22,7 @@ def utilisation_figure(report: VerificationReport) -> Figure:
     samples marked with crosses. Bottom: the angle margin ``arctan(mu) - angle(leg, normal)``
     in degrees (negative slips). Gaps in a curve are samples out of contact.
     """
-    from slipplan.contact import ContactState
+    from slipplan.model.contact import ContactState
 
     fig = Figure(figsize=(8.0, 5.0), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True)

@@ -1,6 +1,6 @@
 """Forward kinematics of many configurations at once (numpy), from a pinocchio model.
 
-Used by :mod:`slipplan.kinematics` to place whole joint trajectories: one pass of array
+Used by :mod:`slipplan.verification.kinematics` to place whole joint trajectories: one pass of array
 operations per joint for all samples instead of one pinocchio call per sample.
 """
 

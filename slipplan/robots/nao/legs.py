@@ -12,9 +12,9 @@ and ankle joints move the two axes together and do not change the distance. The 
 uses 55-200 mm hip to foot; the real NAO's range is 99.9-202.9 mm between the axes (add
 FootHeight = 45.19 mm for the ankle axis to the sole).
 
-**The planner's NAO geometry** (:meth:`slipplan.robot.RobotParams.nao`). The planner's point mass
-is NAO's whole-body COM; each leg runs from its hip-pitch axis point, ``com + hip offset``, to its
-ankle-pitch axis point, FootHeight above the sole along the sole normal. The hip offset is
+**The planner's NAO geometry** (:meth:`slipplan.model.robot.RobotParams.nao`). The planner's point
+mass is NAO's whole-body COM; each leg runs from its hip-pitch axis point, ``com + hip offset``, to
+its ankle-pitch axis point, FootHeight above the sole along the sole normal. The hip offset is
 measured in a **nominal standing posture** (:func:`nominal_hip_offset_m`): soles flat at
 ``(0, +-NOMINAL_FEET_Y_M, 0)``, the COM above their midpoint, arms hanging
 (:data:`slipplan.robots.nao.posture.ARMS_DOWN_RAD`), torso upright, the COM height chosen so that

@@ -4,7 +4,7 @@
 world poses and the whole-body COM at a given point, with the torso upright as a secondary
 goal, ``LHipYawPitch == RHipYawPitch`` (one motor on the robot) and the joint limits. Arms and
 head stay at fixed angles (default: arms hanging, see :data:`ARMS_DOWN_RAD`). It serves tests
-and benchmarks that need real NAO postures independently of :mod:`slipplan.ik` (placo).
+and benchmarks that need real NAO postures independently of :mod:`slipplan.motion.ik` (placo).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Whole-body gait targets: COM, sole poses and trunk orientation sampled in time.
 
-:class:`GaitTargets` is what the inverse kinematics (:mod:`slipplan.ik`) tracks. It is built
+:class:`GaitTargets` is what the inverse kinematics (:mod:`slipplan.motion.ik`) tracks. It is built
 from a COM trajectory and a sequence of footholds by :func:`targets_from_footholds`, which adds
 swing-foot trajectories between the footholds of each foot:
 
@@ -10,9 +10,9 @@ swing-foot trajectories between the footholds of each foot:
   by the least smooth profile that keeps the whole sole rectangle (``footprint_m``, default
   NAO's 160 x 88 mm sole, 100 mm ahead of and 60 mm behind the sole frame), carried along the
   path with the sole's orientation, at least ``clearance_m`` above the terrain
-  (:func:`slipplan.swing.swing_raise_m`);
+  (:func:`slipplan.motion.swing.swing_raise_m`);
 * with a ``robot``, each swing's timing keeps the swinging ankle within the leg's reach from
-  the hip (:func:`slipplan.swing_timing.choose_timing`);
+  the hip (:func:`slipplan.motion.swing_timing.choose_timing`);
 * every phase is a quintic blend with zero velocity and acceleration at its ends, so positions,
   velocities and accelerations are continuous;
 * on the ground the sole frame is the foothold: origin at its position, z axis along the
@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import DataFileError, OutputExists, ParameterError
-from slipplan.swing import (
+from slipplan.motion.swing import (
     NAO_FOOTPRINT_M,
     SIDES,
     exp_so3,
@@ -44,7 +44,7 @@ from slipplan.swing import (
     side_spans,
     sole_track,
 )
-from slipplan.swing_timing import SWING_REACH_SLACK_M, LegReach
+from slipplan.motion.swing_timing import SWING_REACH_SLACK_M, LegReach
 
 _ORTHO_TOL = 1e-6
 
@@ -231,18 +231,19 @@ def targets_from_footholds(
         clearance_m: Minimum height of the swinging footprint above the terrain (m).
         footprint_m: The left sole's outline ``(x_min, x_max, y_min, y_max)`` in its sole
             frame (m), checked for clearance along each swing; the right sole's is its mirror
-            image (y negated). Default: NAO's sole box, :data:`slipplan.swing.NAO_FOOTPRINT_M`.
+            image (y negated). Default: NAO's sole box,
+            :data:`slipplan.motion.swing.NAO_FOOTPRINT_M`.
         vertical_fraction: Share of each swing spent lifting off, and again touching down, in
             (0, 0.5).
         yaw_rad: Heading of the soles (rad), projected onto each surface.
         trunk_rpy_rad: Constant trunk roll, pitch, yaw (3,), rad; default ``(0, 0, yaw_rad)``.
-        robot: A :class:`slipplan.robot.RobotParams` whose point mass is ``com_m`` (hip
-            offsets, ankle height, leg range), e.g. :meth:`~slipplan.robot.RobotParams.nao`:
+        robot: A :class:`slipplan.model.robot.RobotParams` whose point mass is ``com_m`` (hip
+            offsets, ankle height, leg range), e.g. :meth:`~slipplan.model.robot.RobotParams.nao`:
             each swing then keeps its ankle within the leg's reach from its hip (the longest
-            leg plus :data:`~slipplan.swing_timing.SWING_REACH_SLACK_M`, and NAO's joint
+            leg plus :data:`~slipplan.motion.swing_timing.SWING_REACH_SLACK_M`, and NAO's joint
             position and velocity limits), taking an earlier lift-off, a later touch-down
             and a travel that follows the hip where the symmetric timing of
-            ``vertical_fraction`` would not (:func:`slipplan.swing_timing.choose_timing`).
+            ``vertical_fraction`` would not (:func:`slipplan.motion.swing_timing.choose_timing`).
             ``None``: the symmetric timing.
 
     Raises:
@@ -301,14 +302,14 @@ def targets_from_plan(
     com_offset_m: Any = (0.0, 0.0, 0.0),
     **options: Any,
 ) -> GaitTargets:
-    """Targets from a :class:`slipplan.plan.Plan` (or any object with ``times_s``, ``com_m``
-    and ``footholds``; a ``sample(t_s)`` method, if present, gives the exact COM).
+    """Targets from a :class:`slipplan.planner.result.Plan` (or any object with ``times_s``,
+    ``com_m`` and ``footholds``; a ``sample(t_s)`` method, if present, gives the exact COM).
 
     The terrain defaults to the plan's problem's terrain when it is known, else flat ground.
-    Plans made with NAO's geometry (:meth:`slipplan.robot.RobotParams.nao`) plan the
+    Plans made with NAO's geometry (:meth:`slipplan.model.robot.RobotParams.nao`) plan the
     whole-body COM the IK tracks, so they need no offset (the default). ``com_offset_m`` (3,),
     m, is added to the plan's COM for plans whose point mass is not the whole-body COM: e.g. a
-    plan made with the paper's model (:meth:`~slipplan.robot.RobotParams.paper`, point mass at
+    plan made with the paper's model (:meth:`~slipplan.model.robot.RobotParams.paper`, point mass at
     the hips, legs to the soles), or a plan file written by another tool, tracked by NAO. Other
     keyword options go to :func:`targets_from_footholds`; its ``robot`` (the swing legs' reach)
     defaults to the plan's problem's robot when that has a real leg geometry (hip offsets or an

@@ -41,8 +41,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_scalar
-from slipplan.contact import ContactState
 from slipplan.errors import ParameterError
+from slipplan.model.contact import ContactState
 
 __all__ = ["OscillatorResult", "simulate_oscillator"]
 
@@ -60,7 +60,7 @@ class OscillatorResult:
         velocity_mps: Velocity ``u'``, (T, 3), m/s.
         reaction_n: Reaction of the plane during the step ending at each sample, (T, 3), N
             (zero at t = 0).
-        state: :class:`~slipplan.contact.ContactState` over that step, (T,) int8.
+        state: :class:`~slipplan.model.contact.ContactState` over that step, (T,) int8.
         limiting: Limiting state: closed with zero reaction, or a stick trial on the cone's
             edge, (T,).
         friction_power_w: ``R_t . u'_t``, (T,), W (never positive).

@@ -4,7 +4,7 @@ Two point feet stand on a plane of slope ``theta`` (rad), the rear foot at the o
 front foot a distance ``D`` (m) further along the slope, uphill (``direction="up"``) or
 downhill (``"down"``). The hip (= the COM) is at height ``q`` above the plane along its normal
 and ``s`` along it from the rear foot. A posture is *safe* (the model of
-:mod:`slipplan.stance` and :mod:`slipplan.regions`, on the slope) when
+:mod:`slipplan.model.stance` and :mod:`slipplan.model.regions`, on the slope) when
 
 1. both feet stick: each leg is inside the friction cone about the plane's normal,
    ``|s| < mu q`` and ``|D - s| < mu q`` (strict, eq. 15);
@@ -59,7 +59,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import check_range
 from slipplan.errors import NoSafeStep, ParameterError
-from slipplan.robot import RobotParams
+from slipplan.model.robot import RobotParams
 
 __all__ = ["POLICIES", "SURFACES", "SafeStep", "SurfaceTable", "max_safe_step", "surface_table"]
 

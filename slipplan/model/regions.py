@@ -8,11 +8,11 @@ grid is labelled (steps 1-8 of Algorithm 1):
 * :attr:`Region.STICK` when both feet stick: ``mu * h > |x - x_foot|`` for both feet, which
   is eq. 14 (``cos(alpha) < mu sin(alpha)``) multiplied by the leg length, i.e. eq. 15;
 * :attr:`Region.SLIP` otherwise (at least one foot slips; a leg exactly on the cone's edge,
-  ``mu * h == |x - x_foot|``, is limiting and counted as slip, as in :mod:`slipplan.stance`).
+  ``mu * h == |x - x_foot|``, is limiting and counted as slip, as in :mod:`slipplan.model.stance`).
 
 The verdict does not depend on the weight shares of step 4 (eq. 15 holds for any load along
 the leg), so it is evaluated in that product form; it is the same float64 expression as
-:func:`slipplan.stance.check_stance`, and both agree cell for cell.
+:func:`slipplan.model.stance.check_stance`, and both agree cell for cell.
 
 Grid. The x axis is centred on the middle of the feet, ``x_k = D/2 + (k - N/2) * resolution``,
 so it is exactly mirror-symmetric; it spans ``[0, D]`` plus whole cells up to ``x_margin_m``
@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan._validate import check_range, check_scalar
-from slipplan.robot import RobotParams
+from slipplan.model.robot import RobotParams
 
 __all__ = [
     "CriticalMu",

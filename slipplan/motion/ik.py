@@ -1,9 +1,9 @@
 """Whole-body inverse kinematics of NAO with placo: gait targets -> joint trajectory.
 
-The only module (with its placo-baseline sibling :mod:`slipplan.ik_walk`) that imports placo,
+The only module (with its placo-baseline sibling :mod:`slipplan.motion.ik_walk`) that imports placo,
 always inside functions. :func:`build_ik` builds the problem once; :meth:`WholeBodyIK.step`
 moves the robot one sample towards a set of targets; :func:`solve_ik` runs a whole
-:class:`~slipplan.targets.GaitTargets`; :func:`to_joints` does both.
+:class:`~slipplan.motion.targets.GaitTargets`; :func:`to_joints` does both.
 
 The QP solved at every sample (placo's ``KinematicsSolver``, one linearised step):
 
@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import check_scalar
 from slipplan.errors import IKFailed, ParameterError
-from slipplan.targets import GaitTargets
+from slipplan.motion.targets import GaitTargets
 
 #: NAO rest posture (rad; hands: open fraction), close to NAOqi's "StandInit".
 REST_POSTURE_RAD: dict[str, float] = {
@@ -293,14 +293,14 @@ def to_joints(
             that is never returned). Not thread-safe: give each thread its own ``build_ik()``.
 
     Returns:
-        A :class:`slipplan.trajectory.JointTrajectory`: times (s), NAOqi joint names, angles
+        A :class:`slipplan.motion.trajectory.JointTrajectory`: times (s), NAOqi joint names, angles
         (rad), the targets' contacts, and per-sample ``tracking_errors`` of every task in
         :data:`TASKS` (m or rad).
 
     Raises:
         IKFailed: A target cannot be tracked within tolerance (sample, time, task, error).
     """
-    from slipplan.trajectory import JointTrajectory
+    from slipplan.motion.trajectory import JointTrajectory
 
     if rate_hz is not None:
         targets = targets.resample(rate_hz)

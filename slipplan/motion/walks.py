@@ -1,6 +1,6 @@
 """Hand-made gait targets (kinematic, not planned): standing still or swaying, and a straight
 walk. For tests, benchmarks, the IK command's demos and the placo comparison; plans become
-targets with :func:`slipplan.targets.targets_from_plan`.
+targets with :func:`slipplan.motion.targets.targets_from_plan`.
 
 World frame: x forward, y left, z up (m).
 """
@@ -13,8 +13,8 @@ import numpy as np
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
-from slipplan.swing import SIDES
-from slipplan.targets import ContactSpan, GaitTargets, sample_times, targets_from_footholds
+from slipplan.motion.swing import SIDES
+from slipplan.motion.targets import ContactSpan, GaitTargets, sample_times, targets_from_footholds
 
 __all__ = ["standing_targets", "walk_targets"]
 

@@ -13,7 +13,7 @@ part of ``R`` in the plane, the paper defines
 closed (``u_n <= gap_tol_m``) and pushed (``R_n > 0``) is STICK when it does not move
 (``|u_dot| <= velocity_tol_mps``) and its reaction is strictly inside the cone, otherwise SLIP
 (moving, or at rest with a reaction on or outside the cone's edge: the strict ``<`` of eq. 4
-makes the edge a limiting state, counted as SLIP, as in :mod:`slipplan.stance`). Anything else
+makes the edge a limiting state, counted as SLIP, as in :mod:`slipplan.model.stance`). Anything else
 is SEPARATION. ``limiting`` flags the two limiting states the paper names: a closed contact
 with zero normal reaction, and a contact at rest with its reaction on the cone's edge (within
 ``cone_rtol``). ``admissible`` says whether the data obey the law of the state found (eq. 1:
@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_range, check_scalar
 from slipplan.errors import ParameterError
-from slipplan.stance import unit_normals
+from slipplan.model.stance import unit_normals
 
 __all__ = ["ContactClassification", "ContactState", "classify_contact", "contact_states"]
 

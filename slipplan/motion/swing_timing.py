@@ -1,6 +1,6 @@
 """When a swing happens: its phases, and a timing the swing leg can follow.
 
-A swing (:func:`slipplan.swing.swing_poses`) lifts the sole vertically, carries it along the
+A swing (:func:`slipplan.motion.swing.swing_poses`) lifts the sole vertically, carries it along the
 line between its footholds and lowers it vertically; :class:`SwingTiming` says when. The
 symmetric timing (lift-off and touch-down each over a fixed share of the swing, the travel a
 quintic in time) ignores the body: on a long step it can put the swinging ankle ahead of
@@ -101,7 +101,7 @@ class LegReach:
     """Where a swinging ankle may be: between ``leg_min_m`` and ``leg_max_m`` from its hip
     and, with ``side``, where NAO's leg puts it with the sole flat and the trunk upright
     within every leg joint's position limits, and moves it no faster than their velocity
-    limits (:mod:`slipplan.leg_reach`).
+    limits (:mod:`slipplan.motion.leg_reach`).
 
     Attributes:
         hips_m: The swing side's hip (hip-pitch axis point) at every sample time (T, 3), m.
@@ -132,7 +132,7 @@ class LegReach:
         length = np.linalg.norm(rel, axis=1)
         out = np.minimum(self.leg_max_m - length, length - self.leg_min_m)
         if self.side is not None:
-            from slipplan.leg_reach import joint_margin_rad
+            from slipplan.motion.leg_reach import joint_margin_rad
 
             out = np.minimum(out, joint_margin_rad(self.side, rel) * link_m("ThighLength"))
         return out
@@ -146,7 +146,7 @@ class LegReach:
         ``side`` or ``times_s``)."""
         if self.side is None or self.times_s is None:
             return 0.0
-        from slipplan.leg_reach import joint_speed_ratio
+        from slipplan.motion.leg_reach import joint_speed_ratio
 
         return joint_speed_ratio(self.side, self._offsets(poses, rows), self.times_s[rows])
 

@@ -36,7 +36,7 @@ direction (eq. 15 does not depend on the load); ``ratio`` is then the ratio it w
 any load. A COM on a foot (zero leg) is degenerate: that foot carries nothing, is out of its
 leg range and does not stick.
 
-Hip offsets in :class:`~slipplan.robot.RobotParams` are not used here: the leg runs from the
+Hip offsets in :class:`~slipplan.model.robot.RobotParams` are not used here: the leg runs from the
 foot to the COM, as in the paper.
 """
 
@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_range
 from slipplan.errors import ParameterError
-from slipplan.robot import RobotParams
+from slipplan.model.robot import RobotParams
 
 __all__ = ["LegAxis", "StanceCheck", "check_stance", "leg_axis", "unit_normals"]
 

@@ -1,18 +1,18 @@
 """Verification of a NAO joint trajectory by the paper's stick/slip classifier.
 
-From the joint angles alone (:mod:`slipplan.kinematics`): pinocchio forward kinematics gives
-the whole-body COM, the sole positions and velocities, and the COM acceleration (second finite
+From the joint angles alone (:mod:`slipplan.verification.kinematics`): pinocchio forward kinematics
+gives the whole-body COM, the sole positions and velocities, and the COM acceleration (second finite
 differences). Per sample, the feet in contact (given, or inferred from gap and speed) carry the
-robot as in the paper's leg-axis model (:func:`slipplan.stance.check_stance`): each pushes
+robot as in the paper's leg-axis model (:func:`slipplan.model.stance.check_stance`): each pushes
 along sole -> COM, magnitudes by non-negative least squares of
 ``sum_i lambda_i u_i = m (g + a)`` (two feet: least squares, the residual is reported). The
-contact classifier (:func:`slipplan.contact.classify_contact`) then labels each foot
+contact classifier (:func:`slipplan.model.contact.classify_contact`) then labels each foot
 SEPARATION / STICK / SLIP from its gap, its velocity and that reaction, with the surface's mu
 and normal under it. The trajectory is **verified** when no foot slips at any sample.
 
 Both feet of all samples are evaluated in one pass of array operations, one array per
-coordinate (:func:`slipplan.stance.leg_axis`, the arithmetic of ``check_stance``, with the feet
-in contact as its support; :func:`slipplan.contact.contact_states`, the decision of
+coordinate (:func:`slipplan.model.stance.leg_axis`, the arithmetic of ``check_stance``, with the
+feet in contact as its support; :func:`slipplan.model.contact.contact_states`, the decision of
 ``classify_contact``): the same numbers as calling those two per sample, without their
 validation and broadcasting on every batch (``tests/test_verify.py`` compares them).
 
@@ -36,13 +36,13 @@ from numpy.typing import NDArray
 
 from slipplan._io import write_new_text
 from slipplan._validate import check_scalar
-from slipplan.contact import ContactState, contact_states
 from slipplan.errors import ParameterError
-from slipplan.kinematics import FLAT, default_nao, trajectory_kinematics
-from slipplan.robot import RobotParams
+from slipplan.model.contact import ContactState, contact_states
+from slipplan.model.robot import RobotParams
+from slipplan.model.stance import leg_axis
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel
-from slipplan.stance import leg_axis
-from slipplan.trajectory import JointTrajectory
+from slipplan.verification.kinematics import FLAT, default_nao, trajectory_kinematics
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -86,7 +86,7 @@ class VerificationReport:
         times_s: Sample times (T,), s.
         contacts: Feet in contact (T, 2), given or inferred.
         contacts_inferred: Whether the contacts were inferred from the kinematics.
-        state: :class:`~slipplan.contact.ContactState` per foot (T, 2), int8.
+        state: :class:`~slipplan.model.contact.ContactState` per foot (T, 2), int8.
         utilisation: ``|f_t| / (mu f_n)`` of each foot's leg-axis reaction (T, 2); NaN out
             of contact; below 1 sticks.
         angle_margin_rad: ``arctan(mu) - angle(leg, normal)`` (T, 2), rad; NaN out of contact.
@@ -343,8 +343,8 @@ def verify(
             inferred (gap and speed within the tolerances) when both are ``None``.
         robot: Mass and gravity for the forces; default :meth:`RobotParams.nao` with the mass
             of the loaded model.
-        nao: Loaded model (default :func:`~slipplan.kinematics.default_nao`, the packaged
-            model loaded once per process).
+        nao: Loaded model (default :func:`~slipplan.verification.kinematics.default_nao`, the
+            packaged model loaded once per process).
         anchor_xy_m: World (x, y) of the first stance sole (m); matters on uneven terrain
             and friction maps.
         anchor_yaw_rad: Heading of the first stance sole (rad).

@@ -6,7 +6,7 @@ the two footholds (so on a slope the foot follows the slope), raised by a smooth
 keeps the whole sole rectangle a clearance above the terrain (:func:`swing_raise_m`: the foot
 rises further only where the sole passes over a stair edge or a bump), and a vertical
 touch-down, so the foot cannot scuff the ground. When the phases happen is
-:mod:`slipplan.swing_timing`'s business.
+:mod:`slipplan.motion.swing_timing`'s business.
 Units: m, rad; rotations are 3x3 matrices, poses 4x4 homogeneous transforms.
 """
 
@@ -22,13 +22,13 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
+from slipplan.motion.swing_timing import SwingTiming, choose_timing
 from slipplan.robots.nao.params import (
     SOLE_CENTRE_X_M,
     SOLE_CENTRE_Y_OUT_M,
     SOLE_LENGTH_M,
     SOLE_WIDTH_M,
 )
-from slipplan.swing_timing import SwingTiming, choose_timing
 
 SIDES = ("left", "right")
 _TIME_TOL_S = 1e-9
@@ -298,8 +298,8 @@ def sole_track(  # type: ignore[no-untyped-def]
     ``footprint`` (k, 3): the sole's clearance points in its frame (see :func:`swing_poses`).
 
     Without ``reach`` every swing has the symmetric timing of the vertical fraction ``frac``;
-    with a :class:`~slipplan.swing_timing.LegReach`, the timing
-    :func:`~slipplan.swing_timing.choose_timing` picks.
+    with a :class:`~slipplan.motion.swing_timing.LegReach`, the timing
+    :func:`~slipplan.motion.swing_timing.choose_timing` picks.
 
     Raises:
         ParameterError: Footholds that do not cover the first and last times.

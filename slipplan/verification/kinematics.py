@@ -1,6 +1,6 @@
 """Forward kinematics of a NAO joint trajectory, placed in the world from its joint angles alone.
 
-A :class:`~slipplan.trajectory.JointTrajectory` holds joint angles only: no torso pose. The
+A :class:`~slipplan.motion.trajectory.JointTrajectory` holds joint angles only: no torso pose. The
 world placement is reconstructed the way a robot's odometry does it, under one assumption -
 **a sole in contact does not move and lies flat on the terrain** (its z axis along the surface
 normal):
@@ -42,9 +42,9 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel, load_nao
 from slipplan.robots.batched import BatchedForwardKinematics
-from slipplan.trajectory import JointTrajectory
 
 __all__ = [
     "TrajectoryKinematics",

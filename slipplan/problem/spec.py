@@ -16,7 +16,7 @@ from typing import Any
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
-from slipplan.robot import RobotParams
+from slipplan.model.robot import RobotParams
 from slipplan.terrain import FrictionMap, Terrain
 
 SIDES = ("left", "right")
@@ -367,6 +367,6 @@ def load_problem(path: str | Path) -> Problem:
         ProblemFileError: Unreadable file, bad TOML, unknown key, or a value out of range; the
             message names the file, the key, the value and the valid range.
     """
-    from slipplan.planner.problem_file import load_problem_file
+    from slipplan.problem.load import load_problem_file
 
     return load_problem_file(Path(path))

@@ -3,7 +3,7 @@
 placo's walk generator (LIPM/ZMP preview on flat ground, constant COM height) knows nothing
 about friction; :mod:`examples.placo_walk_comparison` feeds its walks through slipplan's IK and
 verification to show what that costs on slippery floors. placo is imported inside the function
-only (this module and :mod:`slipplan.ik` are the only ones that use it).
+only (this module and :mod:`slipplan.motion.ik` are the only ones that use it).
 
 Step semantics (as placo's repetitive footstep planner and NAOqi's ``MaxStepX``): each
 footstep lands ``step_length_m`` ahead of the previous one (of the other foot); the last one
@@ -22,8 +22,8 @@ import numpy as np
 
 from slipplan._validate import check_scalar
 from slipplan.errors import ParameterError
-from slipplan.swing import matrix_to_rpy
-from slipplan.targets import GaitTargets
+from slipplan.motion.swing import matrix_to_rpy
+from slipplan.motion.targets import GaitTargets
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from slipplan.errors import DataFileError
-from slipplan.planner.toml_reader import Reader
-from slipplan.problem import (
+from slipplan.model.robot import RobotParams
+from slipplan.problem.spec import (
     FRICTION_MODELS,
     SIDES,
     SOLVERS,
@@ -31,7 +31,7 @@ from slipplan.problem import (
     Timing,
     Weights,
 )
-from slipplan.robot import RobotParams
+from slipplan.problem.toml_reader import Reader
 from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane
 from slipplan.terrain import Steps as StepsTerrain
 
@@ -157,7 +157,7 @@ def load_problem_file(path: Path) -> Problem:
 
 
 def _robot(r: Reader, tbl: dict) -> tuple[RobotParams, float | None]:
-    from slipplan.problem import default_robot
+    from slipplan.problem.spec import default_robot
 
     kind = r.choice(tbl, "model", "robot", "nao", ("nao", "paper"))
     base = default_robot() if kind == "nao" else RobotParams.paper()

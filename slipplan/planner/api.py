@@ -1,0 +1,129 @@
+"""The planner's verbs: :func:`plan` and :func:`precheck` (Problem -> Plan).
+
+:func:`plan` is the user verb: it runs a precheck for obvious infeasibility, chooses the step
+count (the exact count, or the fewest steps up to the maximum that reach the goal), builds and
+solves the NLP, and returns a Plan re-checked by the foundation's classifier.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from slipplan.errors import PlanInfeasible
+from slipplan.planner.build import _CACHE, build_nlp
+from slipplan.planner.guess import start_feet
+from slipplan.planner.result import Plan
+from slipplan.planner.shift import shifted_state
+from slipplan.planner.solve import solve
+from slipplan.problem import Problem
+
+__all__ = ["plan", "precheck"]
+
+
+def precheck(problem: Problem) -> None:
+    """Reject problems that are infeasible on their face, before any solve.
+
+    A robot at rest on two feet needs the vertical (its weight) inside the friction cones at its
+    feet, so where the terrain is steeper than the friction angle ``arctan(mu / safety)`` no
+    static stance sticks. The plan ends at rest at the goal, so this is checked at the goal;
+    the start stance is checked too, and the start COM velocity against the COM speed limits.
+
+    Raises:
+        PlanInfeasible: With status ``"precheck"``, the block and the reason.
+    """
+    speed = problem.robot.com_speed_max_mps
+    vel0 = np.asarray(problem.start.com_vel_mps, dtype=float)
+    if speed is not None and np.any(np.abs(vel0) > np.asarray(speed)):
+        raise PlanInfeasible(
+            "precheck",
+            "boundary",
+            f"the start COM velocity {vel0.tolist()} m/s exceeds the COM speed limits "
+            f"{list(speed)} m/s along x, y, z",
+        )
+    goal = np.asarray(problem.goal.position_m, dtype=float)
+    feet = start_feet(problem)
+    places = [("the goal", goal)] + [
+        (f"the start {s} foot", feet[i, :2]) for i, s in enumerate(("left", "right"))
+    ]
+    for where, xy in places:
+        normal = problem.terrain.normal(xy[0], xy[1])
+        slope = math.degrees(math.acos(min(1.0, float(normal[2]))))
+        radius = problem.solver.foothold_search_m * math.sqrt(2.0)
+        mu = float(problem.friction.min_mu_within(xy[0], xy[1], radius))
+        angle = math.degrees(math.atan(mu / problem.model.safety_factor))
+        if slope >= angle:
+            raise PlanInfeasible(
+                "precheck",
+                "friction_cone",
+                f"the terrain at {where} ({xy[0]:.3g}, {xy[1]:.3g}) m slopes {slope:.1f} deg, "
+                f"steeper than the friction angle atan(mu {mu:g} / safety "
+                f"{problem.model.safety_factor:g}) = {angle:.1f} deg: no stance at rest sticks",
+            )
+
+
+def _step_counts(problem: Problem) -> list[int]:
+    if problem.steps.count is not None:
+        return [problem.steps.count]
+    mid = start_feet(problem)[:, :2].mean(axis=0)
+    distance = float(np.linalg.norm(np.asarray(problem.goal.position_m) - mid))
+    low = max(1, math.ceil(distance / problem.limits.length_max_m))
+    return list(range(min(low, problem.steps.max_count or low), (problem.steps.max_count or 1) + 1))
+
+
+def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
+    """Plan COM and footsteps for ``problem``; the returned Plan has passed the re-check.
+
+    With ``steps.count`` the plan takes exactly that many steps and may stop short of the goal:
+    ``Plan.goal_error_m`` / ``Plan.goal_reached`` say so. With ``steps.max`` a plan that misses
+    the goal is never returned.
+
+    Args:
+        problem: The problem (e.g. from :func:`slipplan.problem.load_problem`).
+        warm_start: An earlier Plan of a problem with the same structure (same step count,
+            knots, model and terrain): its primal-dual solution starts the solver. In a
+            receding-horizon loop, an earlier plan whose double-support knot the problem starts
+            from (its start feet on that knot's footholds, the same step count): its solution
+            shifted in time starts the solver (the first swing may be the other side).
+
+    Raises:
+        PlanInfeasible: Precheck failure, a solver-proven infeasibility, or (with a maximum
+            step count) no count reaches the goal.
+        SolverFailed: The solver stopped without a solution, or it failed the re-check.
+    """
+    precheck(problem)
+    counts = _step_counts(problem)
+    best: Plan | None = None
+    for n_steps in counts:
+        nlp = build_nlp(problem, n_steps)
+        warm = (
+            warm_start
+            if (
+                warm_start is not None
+                and warm_start.solver_state is not None
+                and warm_start.solver_state.key == nlp.structure.key
+            )
+            else None
+        )
+        shifted = None
+        if warm_start is not None and warm is None:
+            # re-planning further along: the earlier plan shifted in time (see planner.shift)
+            shifted = shifted_state(warm_start, nlp, _CACHE)
+            if shifted is None and len(counts) == 1:
+                warm = warm_start  # let solve() report the mismatch
+        result = solve(nlp, warm_start=shifted if shifted is not None else warm)
+        if problem.steps.count is not None:
+            return result
+        if result.goal_reached:
+            return result
+        best = result
+    if best is None:  # pragma: no cover - counts is never empty
+        raise PlanInfeasible("none", "boundary", "no step count to try")
+    miss = best.goal_error_m
+    raise PlanInfeasible(
+        best.status,
+        "boundary",
+        f"the goal is not reached within steps.max = {problem.steps.max_count} steps "
+        f"(closest: {miss:.3g} m, tolerance {problem.goal.tolerance_m:g} m)",
+    )

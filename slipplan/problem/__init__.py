@@ -1,0 +1,43 @@
+"""A planning problem: the frozen dataclasses (:mod:`.spec`) and the TOML reader (:mod:`.load`).
+
+:func:`load_problem` reads a TOML problem file into a validated :class:`Problem`; the README's
+section "Planning: problem files" lists its keys.
+"""
+
+from slipplan.problem.spec import (
+    FRICTION_MODELS,
+    NOMINAL_LEG_FRACTION,
+    SIDES,
+    SOLVERS,
+    FrictionModel,
+    Goal,
+    Problem,
+    SolverOptions,
+    Stance,
+    StepLimits,
+    Steps,
+    TerrainSpec,
+    Timing,
+    Weights,
+    default_robot,
+    load_problem,
+)
+
+__all__ = [
+    "FRICTION_MODELS",
+    "NOMINAL_LEG_FRACTION",
+    "SIDES",
+    "SOLVERS",
+    "FrictionModel",
+    "Goal",
+    "Problem",
+    "SolverOptions",
+    "Stance",
+    "StepLimits",
+    "Steps",
+    "TerrainSpec",
+    "Timing",
+    "Weights",
+    "default_robot",
+    "load_problem",
+]

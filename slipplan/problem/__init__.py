@@ -4,6 +4,7 @@
 section "Planning: problem files" lists its keys.
 """
 
+from slipplan.problem.load import load_problem
 from slipplan.problem.spec import (
     FRICTION_MODELS,
     NOMINAL_LEG_FRACTION,
@@ -20,7 +21,6 @@ from slipplan.problem.spec import (
     Timing,
     Weights,
     default_robot,
-    load_problem,
 )
 
 __all__ = [

@@ -85,6 +85,18 @@ TIMING_KEYS = {
 WEIGHT_KEYS = {"goal", "effort", "smoothness", "com_height", "margin"}
 
 
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a TOML problem file (see README, "Planning: problem files").
+
+    Relative data paths inside (height maps) are resolved against the file's folder.
+
+    Raises:
+        ProblemFileError: Unreadable file, bad TOML, unknown key, or a value out of range; the
+            message names the file, the key, the value and the valid range.
+    """
+    return load_problem_file(Path(path))
+
+
 def load_problem_file(path: Path) -> Problem:
     """Read and validate ``path`` (see :func:`slipplan.problem.load_problem`)."""
     r = Reader(path)

@@ -1,4 +1,4 @@
-"""A validated planning problem: frozen dataclasses and the TOML loader.
+"""A validated planning problem: frozen dataclasses (the TOML reader is :mod:`.load`).
 
 A :class:`Problem` holds everything the planner needs: the robot, the terrain and its friction
 map, the start stance, the goal, the step count, the phase durations, the friction model and the
@@ -356,17 +356,3 @@ class Problem:
         return (
             -robot.hip_offset_m[2] + robot.ankle_height_m + NOMINAL_LEG_FRACTION * robot.leg_max_m
         )
-
-
-def load_problem(path: str | Path) -> Problem:
-    """Read and validate a TOML problem file (see README, "Planning: problem files").
-
-    Relative data paths inside (height maps) are resolved against the file's folder.
-
-    Raises:
-        ProblemFileError: Unreadable file, bad TOML, unknown key, or a value out of range; the
-            message names the file, the key, the value and the valid range.
-    """
-    from slipplan.problem.load import load_problem_file
-
-    return load_problem_file(Path(path))

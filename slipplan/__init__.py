@@ -14,6 +14,7 @@ forward, y left, z up, gravity along -z):
 placo is imported only when :func:`to_joints` runs; pinocchio only when a NAO model is loaded.
 """
 
+from slipplan._version import __version__
 from slipplan.batch import BatchSummary, Job, expand_sweep, run_batch
 from slipplan.errors import (
     DataFileError,
@@ -42,8 +43,6 @@ from slipplan.planner.result import Foothold, Plan
 from slipplan.problem import Problem, load_problem
 from slipplan.robots import load_nao, nao_urdf_path
 from slipplan.verification.verify import VerificationReport, verify
-
-__version__ = "0.1.0"
 
 __all__ = [
     "SURFACES",

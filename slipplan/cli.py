@@ -18,7 +18,7 @@ import pkgutil
 import sys
 from collections.abc import Sequence
 
-from slipplan import __version__
+from slipplan._version import __version__
 
 EXIT_OK = 0
 EXIT_SLIP = 1

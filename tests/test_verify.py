@@ -21,6 +21,7 @@ from slipplan.model.regions import critical_mu
 from slipplan.model.robot import RobotParams
 from slipplan.model.stance import check_stance
 from slipplan.motion.trajectory import JointTrajectory
+from slipplan.plots.verify import utilisation_figure
 from slipplan.robots import load_nao
 from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG
 from slipplan.robots.nao.posture import stance_posture
@@ -316,7 +317,7 @@ def test_report_json_summary_and_plot(tmp_path: Path) -> None:
         report.to_json(out)
     report.to_json(out, force=True)
     assert "slip found" in report.summary() and "worst angle margin" in report.summary()
-    figure = report.plot()
+    figure = utilisation_figure(report)
     assert isinstance(figure, Figure) and len(figure.axes) == 2
 
 

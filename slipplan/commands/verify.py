@@ -98,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         report.to_json(args.out, force=args.force)
     if args.plot:
-        report.plot().savefig(args.plot, dpi=120)
+        from slipplan.plots.verify import utilisation_figure
+
+        utilisation_figure(report).savefig(args.plot, dpi=120)
     print(report.summary())
     return 0 if report.verified else 1

@@ -29,7 +29,7 @@ import math
 import numbers
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,9 +43,6 @@ from slipplan.model.stance import leg_axis
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel
 from slipplan.verification.kinematics import FLAT, default_nao, trajectory_kinematics
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
 
 __all__ = ["VerificationReport", "WorstContact", "verify"]
 
@@ -250,12 +247,6 @@ class VerificationReport:
         """Write :meth:`to_dict` as JSON; never overwrites without ``force``."""
         text = json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
         return write_new_text(path, text, force=force)
-
-    def plot(self) -> Figure:
-        """Utilisation and angle margin over time (see :mod:`slipplan.plots.verify`)."""
-        from slipplan.plots.verify import utilisation_figure
-
-        return utilisation_figure(self)
 
 
 def _clean(value: Any) -> Any:

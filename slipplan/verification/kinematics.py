@@ -45,6 +45,7 @@ from slipplan.errors import ParameterError
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel, load_nao
 from slipplan.robots.batched import BatchedForwardKinematics
+from slipplan.terrain import Flat
 
 __all__ = [
     "TrajectoryKinematics",
@@ -69,24 +70,8 @@ class TerrainLike(Protocol):
     def normal(self, x_m: Any, y_m: Any) -> Any: ...
 
 
-class FlatGround:
-    """Level ground at height ``z_m`` (m): the default terrain."""
-
-    def __init__(self, z_m: float = 0.0) -> None:
-        self.z_m = check_scalar("z_m", z_m, unit="m")
-
-    def height(self, x_m: Any, y_m: Any) -> NDArray:
-        """Height ``z_m`` everywhere (m)."""
-        return np.full(np.broadcast_shapes(np.shape(x_m), np.shape(y_m)), self.z_m)
-
-    def normal(self, x_m: Any, y_m: Any) -> NDArray:
-        """Normal (0, 0, 1) everywhere."""
-        shape = np.broadcast_shapes(np.shape(x_m), np.shape(y_m))
-        return np.broadcast_to(np.array([0.0, 0.0, 1.0]), (*shape, 3)).copy()
-
-
 #: The default terrain: level ground at z = 0.
-FLAT = FlatGround()
+FLAT = Flat()
 
 
 def scalar(name: str, value: Any, low: float | None, unit: str) -> float:
@@ -272,7 +257,7 @@ def _derivative_rows(rows: NDArray, weights: tuple[NDArray, NDArray, NDArray]) -
 
 def _gaps(terrain: TerrainLike, points: NDArray) -> tuple[NDArray, NDArray]:
     """Gap along the normal (...,) and normal (..., 3) of points (..., 3) above a terrain."""
-    if type(terrain) is FlatGround:  # normal exactly (0, 0, 1): the same numbers, no calls
+    if isinstance(terrain, Flat):  # normal exactly (0, 0, 1): the same numbers, no calls
         normal = np.zeros(points.shape)
         normal[..., 2] = 1.0
         return points[..., 2] - terrain.z_m, normal

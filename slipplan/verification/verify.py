@@ -42,6 +42,7 @@ from slipplan.model.robot import RobotParams
 from slipplan.model.stance import leg_axis
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel
+from slipplan.terrain import FrictionMap
 from slipplan.verification.kinematics import FLAT, default_nao, trajectory_kinematics
 
 __all__ = ["VerificationReport", "WorstContact", "verify"]
@@ -257,13 +258,9 @@ def _clean(value: Any) -> Any:
     return [_clean(v) for v in arr]
 
 
-class _ConstantMu:
-    def __init__(self, mu: float) -> None:
-        ok = type(mu) is float and math.isfinite(mu) and mu > 0.0
-        self.value = mu if ok else check_scalar("mu", mu, 0.0, None, low_inclusive=False)
-
-    def mu(self, x_m: Any, y_m: Any) -> NDArray:
-        return np.full(np.broadcast_shapes(np.shape(x_m), np.shape(y_m)), self.value)
+def _constant_mu(mu: float) -> FrictionMap:
+    """A friction map of one coefficient (validated under the name ``mu``)."""
+    return FrictionMap(check_scalar("mu", mu, 0.0, None, low_inclusive=False))
 
 
 def _unit_xyz(normal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -291,7 +288,7 @@ def _surface(surface: Any) -> tuple[Any, Any, str]:
     """(terrain, friction, description) from a mu, a FrictionMap or (Terrain, friction)."""
     valid = "a friction coefficient > 0, a FrictionMap, or a (Terrain, FrictionMap or mu) pair"
     if isinstance(surface, numbers.Real) and not isinstance(surface, bool):
-        return FLAT, _ConstantMu(float(surface)), f"flat, mu={float(surface):g}"
+        return FLAT, _constant_mu(float(surface)), f"flat, mu={float(surface):g}"
     if isinstance(surface, tuple | list) and len(surface) == 2:
         terrain, friction = surface
         if not _is_terrain(terrain):
@@ -299,7 +296,7 @@ def _surface(surface: Any) -> tuple[Any, Any, str]:
         if isinstance(friction, numbers.Real) and not isinstance(friction, bool):
             return (
                 terrain,
-                _ConstantMu(float(friction)),
+                _constant_mu(float(friction)),
                 f"{type(terrain).__name__}, mu={friction:g}",
             )
         if not callable(getattr(friction, "mu", None)):

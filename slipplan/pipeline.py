@@ -154,6 +154,7 @@ def run(
     from slipplan.motion.ik import to_joints
     from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan as make_plan
+    from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
     out = _prepare_folder(Path(out_dir), force)
@@ -190,7 +191,7 @@ def run(
     anchor = _first_anchor(planned)
     report = verify(
         trajectory,
-        (problem.terrain, problem.friction),
+        Surface(problem.terrain, problem.friction),
         anchor_xy_m=anchor[:2],
     )
     stage("verify", t)

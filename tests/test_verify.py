@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 from functools import cache
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from slipplan.plots.verify import utilisation_figure
 from slipplan.robots import load_nao
 from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG
 from slipplan.robots.nao.posture import stance_posture
+from slipplan.terrain import FrictionMap
 from slipplan.verification.kinematics import (
     derivative,
     relative_kinematics,
@@ -32,6 +34,7 @@ from slipplan.verification.kinematics import (
     surface_frame,
     trajectory_kinematics,
 )
+from slipplan.verification.surface import Surface
 from slipplan.verification.verify import verify
 
 HIP_Y_M = 0.05
@@ -297,6 +300,9 @@ def test_on_a_slope_the_verdict_uses_the_surface_normal() -> None:
         stance = check_stance(np.stack([left, right]), com, mu, normals, robot=RobotParams.nao())
         np.testing.assert_array_equal(report.state[0] == ContactState.STICK, stance.stick)
         np.testing.assert_allclose(report.angle_margin_rad[0], stance.angle_margin_rad, atol=1e-9)
+        typed = verify(trajectory, Surface(plane, FrictionMap(mu)), anchor_xy_m=left[:2])
+        np.testing.assert_array_equal(typed.state, report.state)
+        np.testing.assert_array_equal(typed.angle_margin_rad, report.angle_margin_rad)
 
 
 # --- report -----------------------------------------------------------------------------------
@@ -336,6 +342,32 @@ def test_bad_input_is_a_parameter_error() -> None:
 
     with pytest.raises(ParameterError, match="surface mu"):
         verify(trajectory, Frictionless())
+
+
+def test_surface_of_turns_the_old_forms_into_one_typed_value() -> None:
+    from slipplan.terrain import Flat, Plane
+
+    plane, wood = Plane(0.1), FrictionMap(0.5)
+    level = Surface.of(0.7)
+    assert isinstance(level.terrain, Flat) and level.terrain.z_m == 0.0
+    np.testing.assert_array_equal(level.friction.mu([0.0, 3.0], [1.0, -2.0]), [0.7, 0.7])
+    assert level.description == "flat, mu=0.7"
+    pair = Surface.of((plane, wood))
+    assert pair == Surface(plane, wood) and pair.description == "Plane, FrictionMap"
+    assert Surface.of(pair) is pair
+    assert Surface.of((plane, 0.3)).friction.mu(0.0, 0.0) == 0.3
+    assert isinstance(Surface.of(wood).terrain, Flat) and Surface.of(wood).friction is wood
+    for bad, name in (
+        ("ice", "surface"),
+        ((wood, wood), "surface[0]"),
+        ((plane, "x"), "surface[1]"),
+    ):
+        with pytest.raises(ParameterError, match=re.escape(name)):
+            Surface.of(bad)
+    with pytest.raises(ParameterError, match=r"surface\.friction"):
+        Surface(plane, 0.5)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="mu"):
+        Surface.of((plane, 0.0))
 
 
 def test_missing_joints_are_reported() -> None:

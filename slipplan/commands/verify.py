@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``slipplan verify``."""
     from slipplan.errors import OutputExists, ParameterError
     from slipplan.motion.trajectory import JointTrajectory
+    from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
     outputs = [(flag, Path(p)) for flag, p in (("--out", args.out), ("--plot", args.plot)) if p]
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         from slipplan.problem import load_problem
 
         problem = load_problem(args.problem)
-        surface = (problem.terrain, problem.friction)
+        surface = Surface(problem.terrain, problem.friction)
         starts_right = trajectory.contacts is not None and not trajectory.contacts[0, 0]
         anchor = problem.start.right_m if starts_right else problem.start.left_m
     else:

@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cache
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +46,7 @@ from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel, load_nao
 from slipplan.robots.batched import BatchedForwardKinematics
 from slipplan.terrain import Flat
+from slipplan.verification.surface import FLAT, TerrainLike
 
 __all__ = [
     "TrajectoryKinematics",
@@ -61,17 +62,6 @@ SOLE_FRAMES = ("l_sole", "r_sole")
 _SINK_M = 1e-6
 #: Samples placed per look-ahead step of the anchor hand-over search.
 _CHUNK = 64
-
-
-class TerrainLike(Protocol):
-    """Anything with vectorised ``height(x_m, y_m)`` (m) and ``normal(x_m, y_m)`` (..., 3)."""
-
-    def height(self, x_m: Any, y_m: Any) -> Any: ...
-    def normal(self, x_m: Any, y_m: Any) -> Any: ...
-
-
-#: The default terrain: level ground at z = 0.
-FLAT = Flat()
 
 
 def scalar(name: str, value: Any, low: float | None, unit: str) -> float:

@@ -26,7 +26,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import numbers
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,15 +34,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan._io import write_new_text
-from slipplan._validate import check_scalar
 from slipplan.errors import ParameterError
 from slipplan.model.contact import ContactState, contact_states
 from slipplan.model.robot import RobotParams
 from slipplan.model.stance import leg_axis
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel
-from slipplan.terrain import FrictionMap
-from slipplan.verification.kinematics import FLAT, default_nao, trajectory_kinematics
+from slipplan.verification.kinematics import default_nao, trajectory_kinematics
+from slipplan.verification.surface import FrictionLike, Surface, TerrainLike
 
 __all__ = ["VerificationReport", "WorstContact", "verify"]
 
@@ -258,11 +256,6 @@ def _clean(value: Any) -> Any:
     return [_clean(v) for v in arr]
 
 
-def _constant_mu(mu: float) -> FrictionMap:
-    """A friction map of one coefficient (validated under the name ``mu``)."""
-    return FrictionMap(check_scalar("mu", mu, 0.0, None, low_inclusive=False))
-
-
 def _unit_xyz(normal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     """x, y, z of ``normal / |normal|`` (..., 3), the normalisation of the classifier."""
     x, y, z = normal[..., 0], normal[..., 1], normal[..., 2]
@@ -280,37 +273,9 @@ def _default_robot(nao: NaoModel) -> RobotParams:
     return _LAST_ROBOT[0][1]
 
 
-def _is_terrain(obj: Any) -> bool:
-    return callable(getattr(obj, "height", None)) and callable(getattr(obj, "normal", None))
-
-
-def _surface(surface: Any) -> tuple[Any, Any, str]:
-    """(terrain, friction, description) from a mu, a FrictionMap or (Terrain, friction)."""
-    valid = "a friction coefficient > 0, a FrictionMap, or a (Terrain, FrictionMap or mu) pair"
-    if isinstance(surface, numbers.Real) and not isinstance(surface, bool):
-        return FLAT, _constant_mu(float(surface)), f"flat, mu={float(surface):g}"
-    if isinstance(surface, tuple | list) and len(surface) == 2:
-        terrain, friction = surface
-        if not _is_terrain(terrain):
-            raise ParameterError("surface[0]", terrain, "a terrain with height() and normal()")
-        if isinstance(friction, numbers.Real) and not isinstance(friction, bool):
-            return (
-                terrain,
-                _constant_mu(float(friction)),
-                f"{type(terrain).__name__}, mu={friction:g}",
-            )
-        if not callable(getattr(friction, "mu", None)):
-            raise ParameterError("surface[1]", friction, "a mu > 0 or a FrictionMap with mu()")
-        return terrain, friction, f"{type(terrain).__name__}, {type(friction).__name__}"
-    if callable(getattr(surface, "mu", None)):
-        terrain = surface if _is_terrain(surface) else FLAT
-        return terrain, surface, f"{type(terrain).__name__}, {type(surface).__name__}"
-    raise ParameterError("surface", surface, valid)
-
-
 def verify(
     trajectory: JointTrajectory,
-    surface: Any,
+    surface: Surface | float | FrictionLike | tuple[TerrainLike, FrictionLike | float],
     contacts: Any = None,
     *,
     robot: RobotParams | None = None,
@@ -324,9 +289,10 @@ def verify(
 
     Args:
         trajectory: NAO joint angles over time.
-        surface: A friction coefficient (level ground at z = 0), a FrictionMap (level
-            ground), or a ``(terrain, friction)`` pair: any terrain with vectorised
-            ``height(x, y)`` / ``normal(x, y)`` and a mu or anything with ``mu(x, y)``.
+        surface: A :class:`~slipplan.verification.surface.Surface`, or what
+            :meth:`Surface.of <slipplan.verification.surface.Surface.of>` turns into one: a
+            friction coefficient (level ground at z = 0), a FrictionMap (level ground), or a
+            ``(terrain, friction or mu)`` pair.
         contacts: Feet in contact (T, 2) ``[left, right]``; default ``trajectory.contacts``;
             inferred (gap and speed within the tolerances) when both are ``None``.
         robot: Mass and gravity for the forces; default :meth:`RobotParams.nao` with the mass
@@ -345,7 +311,8 @@ def verify(
     Raises:
         ParameterError: A bad surface, contacts of the wrong shape, or a bad tolerance.
     """
-    terrain, friction, description = _surface(surface)
+    ground = Surface.of(surface)
+    terrain, friction = ground.terrain, ground.friction
     nao = default_nao() if nao is None else nao
     robot = _default_robot(nao) if robot is None else robot
     kin = trajectory_kinematics(
@@ -411,5 +378,5 @@ def verify(
         unbalanced=~flying & (legs.residual_n > UNBALANCED_FRACTION * weight),
         mass_kg=robot.mass_kg,
         missing_joints=tuple(j for j in nao.joint_names if j not in trajectory.joint_names),
-        surface=description,
+        surface=ground.description,
     )

@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipplan.errors import DataFileError, OutputExists, ParameterError
-from slipplan.motion.swing import exp_so3, log_so3, natural_cubic, rpy_to_matrix, surface_rotation
+from slipplan.geometry import surface_frame
+from slipplan.motion.swing import exp_so3, log_so3, natural_cubic, rpy_to_matrix
 from slipplan.motion.targets import (
     ContactSpan,
     GaitTargets,
@@ -166,7 +167,7 @@ def test_so3_helpers_round_trip_and_rpy_convention():
     ry = exp_so3(np.array([[0, pitch, 0]]))[0]
     rz = exp_so3(np.array([[0, 0, yaw]]))[0]
     np.testing.assert_allclose(rpy_to_matrix([roll, pitch, yaw]), rz @ ry @ rx, atol=1e-12)
-    r = surface_rotation([0.0, -np.sin(0.2), np.cos(0.2)], yaw_rad=0.0)
+    r = surface_frame([0.0, -np.sin(0.2), np.cos(0.2)], yaw_rad=0.0)
     np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-12)
     np.testing.assert_allclose(r[:, 2], [0.0, -np.sin(0.2), np.cos(0.2)], atol=1e-12)
 

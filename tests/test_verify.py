@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from matplotlib.figure import Figure
 
 from slipplan.errors import IKFailed, OutputExists, ParameterError
+from slipplan.geometry import surface_frame
 from slipplan.model.contact import ContactState
 from slipplan.model.regions import critical_mu
 from slipplan.model.robot import RobotParams
@@ -31,7 +32,6 @@ from slipplan.verification.kinematics import (
     derivative,
     relative_kinematics,
     relative_kinematics_pinocchio,
-    surface_frame,
     trajectory_kinematics,
 )
 from slipplan.verification.surface import Surface

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
+from slipplan.geometry import SIDES, surface_frame
 from slipplan.motion.swing_timing import SwingTiming, choose_timing
 from slipplan.robots.nao.params import (
     SOLE_CENTRE_X_M,
@@ -30,7 +31,6 @@ from slipplan.robots.nao.params import (
     SOLE_WIDTH_M,
 )
 
-SIDES = ("left", "right")
 _TIME_TOL_S = 1e-9
 #: Travel (m) over which a swing's raise changes (:func:`swing_raise_m`).
 RAMP_M = 0.03
@@ -58,21 +58,6 @@ def rpy_to_matrix(rpy_rad: Any) -> NDArray:
         [-sp, cp * sr, cp * cr],
     ]
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
-
-
-def surface_rotation(normal: Any, yaw_rad: float = 0.0) -> NDArray:
-    """Sole rotation (3, 3): z along the unit ``normal``, x along the heading projected on it."""
-    z = as_float_array("normal", normal, shape=(3,)).reshape(3)
-    norm = float(np.linalg.norm(z))
-    if norm < 1e-9:
-        raise ParameterError("normal", tuple(z), "a non-zero vector")
-    z = z / norm
-    heading = np.array([np.cos(yaw_rad), np.sin(yaw_rad), 0.0])
-    x = heading - z * float(heading @ z)
-    if np.linalg.norm(x) < 1e-6:
-        raise ParameterError("normal", tuple(z), "a surface normal not horizontal")
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
 
 
 def footprint_points(box_m: Any, spacing_m: float = 0.01) -> NDArray:
@@ -271,7 +256,7 @@ def side_spans(footholds: Sequence[Any], side: str, yaw: float) -> list[tuple]:
         if not t1 >= t0:
             raise ParameterError(f"footholds[{i}].t_end_s", t1, f"a time >= t_start_s={t0:g} s")
         pose = np.eye(4)
-        pose[:3, :3] = surface_rotation(normal, yaw)
+        pose[:3, :3] = surface_frame(normal, yaw)
         pose[:3, 3] = as_float_array(f"footholds[{i}].position_m", pos, shape=(3,)).reshape(3)
         spans.append((t0, t1, pose, i))
     spans.sort(key=lambda s: s[0])

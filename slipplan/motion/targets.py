@@ -33,9 +33,9 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import DataFileError, OutputExists, ParameterError
+from slipplan.geometry import SIDES
 from slipplan.motion.swing import (
     NAO_FOOTPRINT_M,
-    SIDES,
     exp_so3,
     footprint_points,
     log_so3,

@@ -13,7 +13,7 @@ import numpy as np
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
-from slipplan.motion.swing import SIDES
+from slipplan.geometry import SIDES
 from slipplan.motion.targets import ContactSpan, GaitTargets, sample_times, targets_from_footholds
 
 __all__ = ["standing_targets", "walk_targets"]

@@ -16,10 +16,10 @@ from typing import Any
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
+from slipplan.geometry import SIDES
 from slipplan.model.robot import RobotParams
 from slipplan.terrain import FrictionMap, Terrain
 
-SIDES = ("left", "right")
 FRICTION_MODELS = ("leg_axis", "cone")
 SOLVERS = ("ipopt", "fatrop")
 #: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM

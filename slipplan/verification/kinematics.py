@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
+from slipplan.geometry import surface_frame
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel, load_nao
 from slipplan.robots.batched import BatchedForwardKinematics
@@ -53,7 +54,6 @@ __all__ = [
     "derivative",
     "relative_kinematics",
     "relative_kinematics_pinocchio",
-    "surface_frame",
     "trajectory_kinematics",
 ]
 
@@ -181,22 +181,6 @@ def _batched(nao: NaoModel) -> BatchedForwardKinematics:
     if not _LAST_BATCHED or _LAST_BATCHED[0][0] is not nao:
         _LAST_BATCHED[:] = [(nao, BatchedForwardKinematics(nao))]
     return _LAST_BATCHED[0][1]
-
-
-def surface_frame(normal: Any, yaw_rad: float) -> NDArray:
-    """Rotation (3, 3) with z along ``normal`` and x along the heading ``yaw_rad`` projected
-    onto the surface."""
-    n = np.asarray(normal, dtype=float)
-    n = n / np.linalg.norm(n)
-    heading = np.array([math.cos(yaw_rad), math.sin(yaw_rad), 0.0])
-    x = heading - (heading @ n) * n
-    if np.linalg.norm(x) < 1e-9:
-        raise ParameterError("normal", tuple(n), "a surface normal not horizontal")
-    x /= np.linalg.norm(x)
-    frame = np.empty((3, 3))
-    frame[:, 0], frame[:, 2] = x, n
-    frame[:, 1] = n[[1, 2, 0]] * x[[2, 0, 1]] - n[[2, 0, 1]] * x[[1, 2, 0]]  # n x x
-    return frame
 
 
 def derivative(values: Any, times_s: Any, order: int = 1) -> NDArray:

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from slipplan._io import write_new_text
 from slipplan.errors import ParameterError
+from slipplan.geometry import SIDES
 from slipplan.model.contact import ContactState, contact_states
 from slipplan.model.robot import RobotParams
 from slipplan.model.stance import leg_axis
@@ -45,7 +46,6 @@ from slipplan.verification.surface import FrictionLike, Surface, TerrainLike
 
 __all__ = ["VerificationReport", "WorstContact", "verify"]
 
-FEET = ("left", "right")
 #: A force-balance residual above this fraction of m|g + a| counts as unbalanced. The COM
 #: acceleration is a second difference of the forward-kinematics COM: at 100 Hz a 10 um
 #: wiggle of an IK that tracks the COM within 1 mm already reads as 0.1 m/s^2, 1 % of g, so
@@ -167,7 +167,7 @@ class VerificationReport:
         return WorstContact(
             sample=int(k),
             time_s=float(self.times_s[k]),
-            foot=FEET[i],
+            foot=SIDES[i],
             margin_rad=float(self.angle_margin_rad[k, i]),
             utilisation=float(self.utilisation[k, i]),
             state=ContactState(int(self.state[k, i])),
@@ -188,7 +188,7 @@ class VerificationReport:
                 f"(utilisation {worst.utilisation:.3f}) at sample {worst.sample}, "
                 f"t={worst.time_s:.3f} s, {worst.foot} foot ({worst.state.name.lower()})"
             )
-        for i, foot in enumerate(FEET):
+        for i, foot in enumerate(SIDES):
             share = self.slip_share[i]
             text = "no stance" if math.isnan(share) else f"{100 * share:.1f}% slip"
             lines.append(f"{foot} foot: {int(self.stance_samples[i])} stance samples, {text}")
@@ -214,7 +214,9 @@ class VerificationReport:
             "contacts_inferred": self.contacts_inferred,
             "missing_joints": list(self.missing_joints),
             "max_utilisation": _clean(self.max_utilisation),
-            "slip_share": {f: _clean(float(s)) for f, s in zip(FEET, self.slip_share, strict=True)},
+            "slip_share": {
+                f: _clean(float(s)) for f, s in zip(SIDES, self.slip_share, strict=True)
+            },
             "worst": None
             if worst is None
             else {

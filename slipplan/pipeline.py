@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from slipplan.errors import OutputExists, ParameterError
+from slipplan.geometry import SIDES
 from slipplan.motion.targets import GaitTargets
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.planner.result import Plan
@@ -154,6 +155,7 @@ def run(
     from slipplan.motion.ik import to_joints
     from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan as make_plan
+    from slipplan.verification.kinematics import first_anchor
     from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
@@ -188,7 +190,7 @@ def run(
     outputs["joints_naoqi.json"] = trajectory.to_naoqi_json(out / "joints_naoqi.json", force=True)
 
     t = time.perf_counter()
-    anchor = _first_anchor(planned)
+    anchor = _first_anchor(planned, SIDES[first_anchor(trajectory.contacts)])
     report = verify(
         trajectory,
         Surface(problem.terrain, problem.friction),
@@ -234,15 +236,11 @@ def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
     return written
 
 
-def _first_anchor(planned: Plan) -> Any:
-    """World position of the sole :func:`slipplan.verification.verify.verify` anchors first.
-
-    The verifier anchors the left sole when it is in contact at the first sample, else the
-    right one; the plan starts in double support, so it is the left start foothold.
-    """
+def _first_anchor(planned: Plan, side: str) -> Any:
+    """World position of the ``side`` foothold at the plan's start: where the verifier's first
+    anchor sole (:func:`~slipplan.verification.kinematics.first_anchor`) stands."""
     first = planned.times_s[0]
-    for side in ("left", "right"):
-        for foothold in planned.footholds:
-            if foothold.side == side and foothold.t_start_s <= first <= foothold.t_end_s:
-                return foothold.position_m
+    for foothold in planned.footholds:
+        if foothold.side == side and foothold.t_start_s <= first <= foothold.t_end_s:
+            return foothold.position_m
     raise ParameterError("plan.footholds", "no foothold at the start", "a stance at t = 0")

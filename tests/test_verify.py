@@ -30,6 +30,7 @@ from slipplan.robots.nao.posture import stance_posture
 from slipplan.terrain import FrictionMap
 from slipplan.verification.kinematics import (
     derivative,
+    first_anchor,
     relative_kinematics,
     relative_kinematics_pinocchio,
     trajectory_kinematics,
@@ -104,6 +105,20 @@ def test_placement_reproduces_the_posture_in_the_world() -> None:
     turned = trajectory_kinematics(trajectory, nao=_nao(), anchor_xy_m=left[:2], anchor_yaw_rad=yaw)
     rot = surface_frame((0.0, 0.0, 1.0), yaw)
     np.testing.assert_allclose(turned.com_m[0], left + rot @ (com - left), atol=1e-9)
+
+
+def test_first_anchor_is_the_left_sole_unless_only_the_right_one_stands() -> None:
+    assert first_anchor(None) == 0
+    for row, expected in (((1, 1), 0), ((1, 0), 0), ((0, 1), 1), ((0, 0), 0)):
+        assert first_anchor(np.array([row, (1, 1)], dtype=bool)) == expected
+    # Standing on the right foot only: the right sole is put at anchor_xy_m.
+    left, right = np.array([0.2, 0.3, 0.0]), np.array([0.28, 0.2, 0.0])
+    flags = np.tile([False, True], (4, 1))
+    trajectory = _standing(left, right, right + np.array([0.0, 0.0, 0.25]), contacts=flags)
+    kin = trajectory_kinematics(trajectory, nao=_nao(), anchor_xy_m=right[:2])
+    assert kin.anchor[0] == first_anchor(flags) == 1
+    np.testing.assert_allclose(kin.sole_position_m[:, 1], np.tile(right, (4, 1)), atol=1e-9)
+    np.testing.assert_allclose(kin.sole_position_m[:, 0], np.tile(left, (4, 1)), atol=1e-9)
 
 
 def test_com_acceleration_and_sole_velocity_match_pinocchio() -> None:

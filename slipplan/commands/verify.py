@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``slipplan verify``."""
     from slipplan.errors import OutputExists, ParameterError
     from slipplan.motion.trajectory import JointTrajectory
+    from slipplan.verification.kinematics import first_anchor
     from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
@@ -77,8 +78,8 @@ def run(args: argparse.Namespace) -> int:
 
         problem = load_problem(args.problem)
         surface = Surface(problem.terrain, problem.friction)
-        starts_right = trajectory.contacts is not None and not trajectory.contacts[0, 0]
-        anchor = problem.start.right_m if starts_right else problem.start.left_m
+        used = None if args.infer_contacts else trajectory.contacts
+        anchor = (problem.start.left_m, problem.start.right_m)[first_anchor(used)]
     else:
         surface = args.mu
     if args.anchor_xy is not None:

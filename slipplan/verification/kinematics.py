@@ -52,6 +52,7 @@ from slipplan.verification.surface import FLAT, TerrainLike
 __all__ = [
     "TrajectoryKinematics",
     "derivative",
+    "first_anchor",
     "relative_kinematics",
     "relative_kinematics_pinocchio",
     "trajectory_kinematics",
@@ -62,6 +63,19 @@ SOLE_FRAMES = ("l_sole", "r_sole")
 _SINK_M = 1e-6
 #: Samples placed per look-ahead step of the anchor hand-over search.
 _CHUNK = 64
+
+
+def first_anchor(contacts: Any) -> int:
+    """The sole the world placement anchors first: 0 (left) unless only the right sole is in
+    contact at the first sample (1). ``contacts`` is (T, 2) ``[left, right]`` or None (left).
+
+    The one statement of the anchor rule: the pipeline and ``slipplan verify`` put the
+    first anchor where this sole starts (``anchor_xy_m``).
+    """
+    if contacts is None:
+        return 0
+    first = np.asarray(contacts)[0]
+    return 1 if not first[0] and first[1] else 0
 
 
 def scalar(name: str, value: Any, low: float | None, unit: str) -> float:
@@ -295,7 +309,7 @@ def trajectory_kinematics(
 
     com_rel, sole_rel = relative_kinematics(trajectory, nao)
     times = trajectory.times_s
-    first = 1 if given is not None and not given[0, 0] and given[0, 1] else 0
+    first = first_anchor(given)
     start = np.array([xy[0], xy[1], 0.0])
     start[2] = float(np.asarray(terrain.height(xy[0], xy[1])))
     world_anchor = np.eye(4)

@@ -617,3 +617,25 @@ def test_fused_verification_equals_the_sample_by_sample_composition(seed: int, k
         (report.sole_velocity_mps, kin.sole_velocity_mps),
     ):
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_verify_the_placement_and_the_cli_share_their_keyword_defaults() -> None:
+    """verify passes its placement keywords to trajectory_kinematics: the same defaults, and
+    the same again in 'slipplan verify' (they had drifted: 5e-3 against 1e-2 m/s)."""
+    import argparse
+    import inspect
+
+    from slipplan.commands.verify import add_arguments
+
+    mine = inspect.signature(verify).parameters
+    theirs = inspect.signature(trajectory_kinematics).parameters
+    shared = set(mine) & set(theirs) - {"trajectory"}
+    assert shared == {"contacts", "nao", "anchor_xy_m", "anchor_yaw_rad", "gap_tol_m",
+                      "velocity_tol_mps"}  # fmt: skip
+    for name in shared:
+        assert mine[name].default == theirs[name].default, name
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(["joints.csv", "--mu", "0.5"])
+    assert args.gap_tol_m == mine["gap_tol_m"].default
+    assert args.velocity_tol_mps == mine["velocity_tol_mps"].default == 5e-3

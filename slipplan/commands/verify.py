@@ -40,12 +40,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--anchor-xy", type=float, nargs=2, metavar=("X", "Y"), default=None,
         help="world x y of the first stance sole (m); default the problem's start or 0 0",
     )  # fmt: skip
+    from slipplan.verification.kinematics import GAP_TOL_M, VELOCITY_TOL_MPS
+
     parser.add_argument(
-        "--gap-tol-m", type=float, default=1e-3, help="largest gap of a sole in contact (m)"
-    )
+        "--gap-tol-m", type=float, default=GAP_TOL_M,
+        help="largest gap of a sole in contact (m; default %(default)g)",
+    )  # fmt: skip
     parser.add_argument(
-        "--velocity-tol-mps", type=float, default=5e-3,
-        help="largest speed of a sole at rest (m/s)",
+        "--velocity-tol-mps", type=float, default=VELOCITY_TOL_MPS,
+        help="largest speed of a sole at rest (m/s; default %(default)g)",
     )  # fmt: skip
 
 

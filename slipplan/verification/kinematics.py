@@ -61,6 +61,11 @@ __all__ = [
 SOLE_FRAMES = ("l_sole", "r_sole")
 #: The other sole is below the terrain by more than this (m) when the anchor has lifted.
 _SINK_M = 1e-6
+#: Defaults of the contact tolerances, shared by :func:`trajectory_kinematics`,
+#: :func:`~slipplan.verification.verify.verify` and ``slipplan verify``: a sole in contact is
+#: within GAP_TOL_M (m) of the terrain and, at rest, slower than VELOCITY_TOL_MPS (m/s).
+GAP_TOL_M = 1e-3
+VELOCITY_TOL_MPS = 5e-3
 #: Samples placed per look-ahead step of the anchor hand-over search.
 _CHUNK = 64
 
@@ -273,8 +278,8 @@ def trajectory_kinematics(
     nao: NaoModel | None = None,
     anchor_xy_m: Any = (0.0, 0.0),
     anchor_yaw_rad: float = 0.0,
-    gap_tol_m: float = 1e-3,
-    velocity_tol_mps: float = 1e-2,
+    gap_tol_m: float = GAP_TOL_M,
+    velocity_tol_mps: float = VELOCITY_TOL_MPS,
 ) -> TrajectoryKinematics:
     """World kinematics of ``trajectory`` (see the module docstring for the placement).
 

@@ -41,7 +41,12 @@ from slipplan.model.robot import RobotParams
 from slipplan.model.stance import leg_axis
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel
-from slipplan.verification.kinematics import default_nao, trajectory_kinematics
+from slipplan.verification.kinematics import (
+    GAP_TOL_M,
+    VELOCITY_TOL_MPS,
+    default_nao,
+    trajectory_kinematics,
+)
 from slipplan.verification.surface import FrictionLike, Surface, TerrainLike
 
 __all__ = ["VerificationReport", "WorstContact", "verify"]
@@ -284,8 +289,8 @@ def verify(
     nao: NaoModel | None = None,
     anchor_xy_m: Any = (0.0, 0.0),
     anchor_yaw_rad: float = 0.0,
-    gap_tol_m: float = 1e-3,
-    velocity_tol_mps: float = 5e-3,
+    gap_tol_m: float = GAP_TOL_M,
+    velocity_tol_mps: float = VELOCITY_TOL_MPS,
 ) -> VerificationReport:
     """Verify a joint trajectory against slipping, from its joint angles alone.
 

@@ -111,7 +111,7 @@ def test_distance_goal_is_measured_from_the_start_midpoint(tmp_path: Path) -> No
         (MINIMAL + "[model]\nsafety_factor = 0.5\n", "model.safety_factor", "[1, 10]"),
         (MINIMAL + "[timing]\nsingle_support_s = -1\n", "timing.single_support_s", "(0, inf]"),
         (MINIMAL + "[solver]\nname = 'snopt'\n", "solver.name", "'ipopt' or 'fatrop'"),
-        (MINIMAL + "[solver]\nmax_time_s = 0\n", "solver.max_time_s", "(0, inf]"),
+        (MINIMAL + "[solver]\nmax_time_s = 0\n", "solver.max_time_s", "a finite value > 0"),
         (
             MINIMAL + "[solver]\nname = 'fatrop'\nmax_time_s = 1.0\n",
             "solver.max_time_s",
@@ -122,6 +122,12 @@ def test_distance_goal_is_measured_from_the_start_midpoint(tmp_path: Path) -> No
         (MINIMAL + "[start]\ncom_vel_mps = [0.1, 'x', 0]\n", "start.com_vel_mps", "3 numbers"),
         (MINIMAL + "[robot]\nleg_min_m = 0.3\n", "robot.leg_min_m", "leg_max_m"),
         # NAO's heel reaches 60 mm behind the sole point: at most that much can overhang
+        # ranges the dataclasses check, reported with the file and the key
+        (MINIMAL + "[solver]\ntol = 0.5\n", "solver.tol", "(0, 0.1]"),
+        (MINIMAL + "[solver]\ntol = 'x'\n", "solver.tol", "a number"),
+        (MINIMAL + "[solver]\nfoothold_search_m = 0\n", "solver.foothold_search_m", "> 0"),
+        (MINIMAL + "[solver.weights]\ngoal = -1\n", "solver.weights.goal", ">= 0"),
+        (MINIMAL + "[model]\nsafety_factor = 0.5\n", "model.safety_factor", "[1, 10]"),
         (MINIMAL + "[limits]\nheel_overhang_m = 0.07\n", "limits.heel_overhang_m", "[0, 0.06]"),
         (MINIMAL + "[limits]\nheel_overhang_m = -0.01\n", "limits.heel_overhang_m", "[0, 0.06]"),
         (MINIMAL + "[limits]\nheel_overhang_m = 'x'\n", "limits.heel_overhang_m", "a number"),

@@ -9,6 +9,7 @@ file (``slope_deg``, ``direction_deg``), like the paper; everything else is SI.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -35,20 +36,14 @@ from slipplan.problem.toml_reader import Reader
 from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane
 from slipplan.terrain import Steps as StepsTerrain
 
-TOP_KEYS = {
-    "name",
-    "description",
-    "robot",
-    "limits",
-    "terrain",
-    "friction",
-    "start",
-    "goal",
-    "steps",
-    "timing",
-    "model",
-    "solver",
-}
+
+def _fields(cls: type) -> set[str]:
+    """The keys of a TOML table that holds the fields of dataclass ``cls`` one to one."""
+    return {f.name for f in dataclasses.fields(cls)}
+
+
+#: Top-level tables and keys: the Problem's fields a file can set, and its description.
+TOP_KEYS = (_fields(Problem) - {"com_height_m", "terrain_spec", "source"}) | {"description"}
 TERRAIN_KEYS = {
     "flat": {"kind", "z_m"},
     "plane": {"kind", "slope_deg", "direction_deg", "z0_m"},
@@ -64,25 +59,10 @@ ROBOT_KEYS = {
     "ankle_height_m",
     "com_height_m",
 }
-LIMIT_KEYS = {
-    "length_max_m",
-    "length_back_m",
-    "width_min_m",
-    "width_max_m",
-    "height_max_m",
-    "heel_overhang_m",
-}
-TIMING_KEYS = {
-    "single_support_s",
-    "double_support_s",
-    "knot_dt_s",
-    "free",
-    "single_support_min_s",
-    "single_support_max_s",
-    "double_support_min_s",
-    "double_support_max_s",
-}
-WEIGHT_KEYS = {"goal", "effort", "smoothness", "com_height", "margin"}
+LIMIT_KEYS = _fields(StepLimits)
+TIMING_KEYS = _fields(Timing)
+WEIGHT_KEYS = _fields(Weights)
+SOLVER_KEYS = _fields(SolverOptions)
 
 
 def load_problem(path: str | Path) -> Problem:
@@ -146,7 +126,7 @@ def load_problem_file(path: Path) -> Problem:
         "",
         lambda: FrictionModel(
             r.choice(mod, "friction", "model", "leg_axis", FRICTION_MODELS),
-            r.num(mod, "safety_factor", "model", 1.05, low=1.0, high=10.0),
+            r.num(mod, "safety_factor", "model", FrictionModel().safety_factor),
         ),
     )
     solver = _solver(r, data.get("solver", {}))
@@ -357,23 +337,11 @@ def _steps(r: Reader, tbl: Any) -> Steps:
 
 
 def _solver(r: Reader, tbl: Any) -> SolverOptions:
-    tbl = r.table(
-        tbl,
-        "solver",
-        {
-            "name",
-            "max_iter",
-            "tol",
-            "maximise_margin",
-            "foothold_search_m",
-            "max_time_s",
-            "weights",
-        },
-    )
+    tbl = r.table(tbl, "solver", SOLVER_KEYS)
     wt = r.table(tbl.get("weights", {}), "solver.weights", WEIGHT_KEYS)
     base = Weights()
-    weights = Weights(
-        **{k: r.num(wt, k, "solver.weights", getattr(base, k), low=0.0) for k in WEIGHT_KEYS}
+    weights = r.wrap(
+        "", lambda: Weights(**{k: r.num(wt, k, "solver.weights", getattr(base, k)) for k in wt})
     )
     default = SolverOptions()
     return r.wrap(
@@ -381,17 +349,10 @@ def _solver(r: Reader, tbl: Any) -> SolverOptions:
         lambda: SolverOptions(
             name=r.choice(tbl, "name", "solver", "ipopt", SOLVERS),
             max_iter=r.integer(tbl, "max_iter", "solver", 1, 100000) or default.max_iter,
-            tol=r.num(tbl, "tol", "solver", default.tol, low=0.0, high=0.1, low_open=True),
+            tol=r.num(tbl, "tol", "solver", default.tol),
             weights=weights,
             maximise_margin=r.flag(tbl, "maximise_margin", "solver", False),
-            foothold_search_m=r.num(
-                tbl,
-                "foothold_search_m",
-                "solver",
-                default.foothold_search_m,
-                low=0.0,
-                low_open=True,
-            ),
-            max_time_s=r.number(tbl, "max_time_s", "solver", None, low=0.0, low_open=True),
+            foothold_search_m=r.num(tbl, "foothold_search_m", "solver", default.foothold_search_m),
+            max_time_s=r.number(tbl, "max_time_s", "solver", None),
         ),
     )

@@ -204,7 +204,7 @@ class SolverOptions:
     Attributes:
         name: ``"ipopt"`` (MUMPS) or ``"fatrop"``.
         max_iter: Iteration limit.
-        tol: Convergence and constraint-violation tolerance.
+        tol: Convergence and constraint-violation tolerance, in (0, 0.1].
         weights: Objective weights.
         maximise_margin: Add a slack ``s`` with ``utilisation <= 1 - s`` at every contact and
             reward a large ``s`` (the smallest friction margin).
@@ -229,8 +229,8 @@ class SolverOptions:
             raise ParameterError("solver.name", self.name, "'ipopt' or 'fatrop'")
         if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
             raise ParameterError("solver.max_iter", self.max_iter, "an integer in [1, 100000]")
-        if not (math.isfinite(self.tol) and 0 < self.tol < 1):
-            raise ParameterError("solver.tol", self.tol, "a value in (0, 1)")
+        if not (math.isfinite(self.tol) and 0 < self.tol <= 0.1):
+            raise ParameterError("solver.tol", self.tol, "a value in (0, 0.1]")
         _positive("solver.foothold_search_m", self.foothold_search_m)
         if self.max_time_s is not None:
             _positive("solver.max_time_s", self.max_time_s)

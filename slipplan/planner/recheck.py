@@ -42,11 +42,12 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
     start = time.perf_counter()
     problem = nlp.problem
     sched = nlp.schedule
-    out = nlp.structure.outputs(state.x, nlp.p)
-    com, vel, acc = (np.asarray(out[i]).T for i in range(3))
-    per_kg = [np.asarray(out[3]).T, np.asarray(out[4]).T]
-    feet = np.asarray(out[5]).T
-    durations = np.asarray(out[7]).ravel()
+    # The outputs by their names in build.py's plan_outputs function, not their positions.
+    out = nlp.structure.outputs(x=state.x, p=nlp.p)
+    com, vel, acc = (np.asarray(out[name]).T for name in ("com", "vel", "acc"))
+    per_kg = [np.asarray(out[f"{side}_force_per_kg"]).T for side in SIDES]
+    feet = np.asarray(out["feet"]).T
+    durations = np.asarray(out["durations"]).ravel()
     times = sched.knot_times(durations)
     mass = problem.robot.mass_kg
     forces = {side: mass * per_kg[s] for s, side in enumerate(SIDES)}

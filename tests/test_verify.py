@@ -28,8 +28,8 @@ from slipplan.robots import load_nao
 from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG
 from slipplan.robots.nao.posture import stance_posture
 from slipplan.terrain import FrictionMap
+from slipplan.verification.differences import derivative
 from slipplan.verification.kinematics import (
-    derivative,
     first_anchor,
     relative_kinematics,
     relative_kinematics_pinocchio,

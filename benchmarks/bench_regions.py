@@ -3,7 +3,7 @@
 The space of the paper (section 5): D = 5..140 mm at 1 mm (136 distances), mu = 0.25..0.90 at
 0.01 (66 values), hip grid at 1 mm (x in [0, D], h in [0, 200] mm). In one run it times
 
-* the vectorised critical-mu sweep (:func:`slipplan.model.regions.critical_mu_sweep`): one pass
+* the vectorised critical-mu sweep (:func:`slipplan.model.critical_mu.critical_mu_sweep`): one pass
   over every cell of every D, after which each (D, mu, cell) label is one comparison;
 * its exact run-length form for all 66 mu (first sticking row per column and mu);
 * materialising the full int8 label cube from it (for reference);
@@ -27,7 +27,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from slipplan.model.regions import critical_mu_sweep, region_map, region_map_loop
+from slipplan.model.critical_mu import critical_mu_sweep
+from slipplan.model.regions import region_map, region_map_loop
 
 D_M = np.arange(5, 141) * 1e-3
 MU = np.round(np.arange(25, 91) * 0.01, 2)

@@ -29,8 +29,9 @@ from slipplan.errors import (
     SolverFailed,
 )
 from slipplan.model.contact import ContactClassification, ContactState, classify_contact
+from slipplan.model.critical_mu import CriticalMu, critical_mu
 from slipplan.model.oscillator import OscillatorResult, simulate_oscillator
-from slipplan.model.regions import CriticalMu, Region, RegionMap, critical_mu, region_map
+from slipplan.model.regions import Region, RegionMap, region_map
 from slipplan.model.robot import RobotParams
 from slipplan.model.safestep import SURFACES, SafeStep, max_safe_step, surface_table
 from slipplan.model.stance import StanceCheck, check_stance

@@ -8,13 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipplan.errors import ParameterError
-from slipplan.model.regions import (
-    Region,
-    critical_mu,
-    critical_mu_sweep,
-    region_map,
-    region_map_loop,
-)
+from slipplan.model.critical_mu import critical_mu, critical_mu_sweep
+from slipplan.model.regions import Region, region_map, region_map_loop
 from slipplan.model.robot import RobotParams
 from slipplan.model.stance import check_stance
 

@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipplan.errors import NoSafeStep, ParameterError
-from slipplan.model.regions import Region, critical_mu_sweep
+from slipplan.model.critical_mu import critical_mu_sweep
+from slipplan.model.regions import Region
 from slipplan.model.robot import RobotParams
 from slipplan.model.safestep import SURFACES, max_safe_step, surface_table
 from slipplan.model.stance import check_stance

@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from slipplan.errors import IKFailed, OutputExists, ParameterError
 from slipplan.geometry import surface_frame
 from slipplan.model.contact import ContactState
-from slipplan.model.regions import critical_mu
+from slipplan.model.critical_mu import critical_mu
 from slipplan.model.robot import RobotParams
 from slipplan.model.stance import check_stance
 from slipplan.motion.trajectory import JointTrajectory

@@ -11,9 +11,12 @@ import re
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from slipplan.errors import ParameterError, ProblemFileError
+
+if TYPE_CHECKING:
+    from slipplan.problem import Problem
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]{0,99}$")
 #: Names of the files a batch writes beside the job folders.
@@ -58,7 +61,7 @@ class Job:
         stem = re.sub(r"[^A-Za-z0-9._+-]", "_", Path(path).stem).lstrip("._+-") or "problem"
         return cls(stem[:100], Path(path))
 
-    def load(self) -> Any:
+    def load(self) -> Problem:
         """The problem of this job: the loaded file with the overrides applied.
 
         Raises:
@@ -205,7 +208,7 @@ def _sweep_name(overrides: Mapping[str, float | int]) -> str:
     return "_".join(parts)
 
 
-def apply_overrides(problem: Any, overrides: Mapping[str, float | int]) -> Any:
+def apply_overrides(problem: Problem, overrides: Mapping[str, float | int]) -> Problem:
     """A copy of a :class:`~slipplan.problem.Problem` with sweep overrides applied.
 
     Built with :func:`dataclasses.replace`; the base problem is unchanged.
@@ -231,9 +234,10 @@ def apply_overrides(problem: Any, overrides: Mapping[str, float | int]) -> Any:
     if "mu" in overrides:
         changes["friction"] = dataclasses.replace(problem.friction, default_mu=overrides["mu"])
     if "steps" in overrides:
-        changes["steps"] = dataclasses.replace(
-            problem.steps, count=overrides["steps"], max_count=None
-        )
+        count = overrides["steps"]
+        if isinstance(count, bool) or not isinstance(count, int):
+            raise ParameterError("overrides.steps", count, "an integer step count >= 1")
+        changes["steps"] = dataclasses.replace(problem.steps, count=count, max_count=None)
     if "slope_deg" in overrides:
         slope_deg = float(overrides["slope_deg"])
         if not -90.0 < slope_deg < 90.0:

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from slipplan._validate import check_scalar
 from slipplan.errors import IKFailed, ParameterError
 from slipplan.motion.targets import GaitTargets
+from slipplan.motion.trajectory import JointTrajectory
 
 #: NAO rest posture (rad; hands: open fraction), close to NAOqi's "StandInit".
 REST_POSTURE_RAD: dict[str, float] = {
@@ -275,7 +276,7 @@ def to_joints(
     urdf_path: str | Path | None = None,
     iterations: int = 1,
     ik: WholeBodyIK | None = None,
-) -> Any:
+) -> JointTrajectory:
     """NAO joint trajectory tracking ``targets`` (see :func:`build_ik` and :func:`solve_ik`).
 
     Args:
@@ -300,7 +301,6 @@ def to_joints(
     Raises:
         IKFailed: A target cannot be tracked within tolerance (sample, time, task, error).
     """
-    from slipplan.motion.trajectory import JointTrajectory
 
     if rate_hz is not None:
         targets = targets.resample(rate_hz)

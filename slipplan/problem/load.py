@@ -33,7 +33,7 @@ from slipplan.problem.spec import (
     Weights,
 )
 from slipplan.problem.toml_reader import Reader
-from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane
+from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Terrain
 from slipplan.terrain import Steps as StepsTerrain
 
 
@@ -175,7 +175,7 @@ def _robot(r: Reader, tbl: dict) -> tuple[RobotParams, float | None]:
     return robot, height
 
 
-def _terrain(r: Reader, tbl: Any) -> tuple[Any, TerrainSpec]:
+def _terrain(r: Reader, tbl: Any) -> tuple[Terrain, TerrainSpec]:
     if not isinstance(tbl, dict):
         raise r.error("terrain", f"value {tbl!r} is invalid: expected a table")
     kind = r.choice(tbl, "kind", "terrain", "flat", tuple(TERRAIN_KEYS))
@@ -183,7 +183,7 @@ def _terrain(r: Reader, tbl: Any) -> tuple[Any, TerrainSpec]:
     t = "terrain"
     if kind == "flat":
         params: dict[str, Any] = {"z_m": r.number(tbl, "z_m", t, 0.0)}
-        terrain = r.wrap(t, lambda: Flat(params["z_m"]))
+        terrain: Terrain = r.wrap(t, lambda: Flat(params["z_m"]))
     elif kind == "plane":
         params = {
             "slope_deg": r.number(tbl, "slope_deg", t, None, low=0.0, high=60.0),

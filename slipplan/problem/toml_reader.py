@@ -9,9 +9,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from slipplan.errors import ParameterError, ProblemFileError
+
+T = TypeVar("T")
 
 
 class Reader:
@@ -110,7 +112,7 @@ class Reader:
             raise self.error(f"{prefix}.{key}", f"value {value!r} is invalid: expected {want}")
         return tuple(float(v) for v in value)
 
-    def wrap(self, prefix: str, build: Callable[..., Any], *args: Any) -> Any:
+    def wrap(self, prefix: str, build: Callable[..., T], *args: Any) -> T:
         """Run ``build(*args)``, turning its ParameterError into a ProblemFileError."""
         try:
             return build(*args)

@@ -13,11 +13,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipplan.errors import ParameterError, ProblemFileError
+from slipplan.geometry import surface_frame
+from slipplan.model.robot import RobotParams
 from slipplan.planner import physics
 from slipplan.planner.recheck_wrench import sole_axes
 from slipplan.problem import FrictionModel, Problem, load_problem
-from slipplan.robot import RobotParams
-from slipplan.swing import surface_rotation
 from slipplan.terrain import Flat, FrictionMap
 
 RNG = np.random.default_rng(7)
@@ -115,7 +115,7 @@ def test_sole_point_is_the_sole_frame_of_the_targets(slope, direction, a, b) -> 
     )
     foot = np.array([0.3, -0.05, 0.02])
     got = np.asarray(physics.sole_point()(foot, n, a, b)).ravel()
-    rot = surface_rotation(n)
+    rot = surface_frame(n)
     assert np.allclose(got, foot + rot @ np.array([a, b, 0.0]), atol=1e-12)
     tx, ty = sole_axes(n)
     assert np.allclose(np.column_stack([tx, ty]), rot[:, :2], atol=1e-12)

@@ -40,20 +40,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--anchor-xy", type=float, nargs=2, metavar=("X", "Y"), default=None,
         help="world x y of the first stance sole (m); default the problem's start or 0 0",
     )  # fmt: skip
+    from slipplan.verification.kinematics import GAP_TOL_M, VELOCITY_TOL_MPS
+
     parser.add_argument(
-        "--gap-tol-m", type=float, default=1e-3, help="largest gap of a sole in contact (m)"
-    )
+        "--gap-tol-m", type=float, default=GAP_TOL_M,
+        help="largest gap of a sole in contact (m; default %(default)g)",
+    )  # fmt: skip
     parser.add_argument(
-        "--velocity-tol-mps", type=float, default=5e-3,
-        help="largest speed of a sole at rest (m/s)",
+        "--velocity-tol-mps", type=float, default=VELOCITY_TOL_MPS,
+        help="largest speed of a sole at rest (m/s; default %(default)g)",
     )  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan verify``."""
     from slipplan.errors import OutputExists, ParameterError
-    from slipplan.trajectory import JointTrajectory
-    from slipplan.verify import verify
+    from slipplan.motion.trajectory import JointTrajectory
+    from slipplan.verification.kinematics import first_anchor
+    from slipplan.verification.surface import Surface
+    from slipplan.verification.verify import verify
 
     outputs = [(flag, Path(p)) for flag, p in (("--out", args.out), ("--plot", args.plot)) if p]
     for flag, path in outputs:
@@ -75,9 +80,9 @@ def run(args: argparse.Namespace) -> int:
         from slipplan.problem import load_problem
 
         problem = load_problem(args.problem)
-        surface = (problem.terrain, problem.friction)
-        starts_right = trajectory.contacts is not None and not trajectory.contacts[0, 0]
-        anchor = problem.start.right_m if starts_right else problem.start.left_m
+        surface = Surface(problem.terrain, problem.friction)
+        used = None if args.infer_contacts else trajectory.contacts
+        anchor = (problem.start.left_m, problem.start.right_m)[first_anchor(used)]
     else:
         surface = args.mu
     if args.anchor_xy is not None:
@@ -98,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         report.to_json(args.out, force=args.force)
     if args.plot:
-        report.plot().savefig(args.plot, dpi=120)
+        from slipplan.plots.verify import utilisation_figure
+
+        utilisation_figure(report).savefig(args.plot, dpi=120)
     print(report.summary())
     return 0 if report.verified else 1

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from slipplan.errors import ParameterError, SlipplanError
-from slipplan.plan import Plan
+from slipplan.model.robot import RobotParams
+from slipplan.planner.result import Plan
 from slipplan.problem import FrictionModel, Goal, Problem, Stance, Steps, Timing
-from slipplan.robot import RobotParams
 from slipplan.terrain import Flat, FrictionMap, Plane
 
 #: Steps of the walk: three of the length tested and one that closes the stance.

@@ -13,7 +13,7 @@
 * ``moment``: the moment of a force ``f`` applied at ``foot`` about the COM, ``(foot - com) x f``.
 * ``sole_point``: a point of a sole given in the sole's frame, ``foot + a t_x + b t_y``, where
   ``t_x`` is the world x axis projected on the surface (the heading of the soles, as
-  :func:`slipplan.swing.surface_rotation` with yaw 0) and ``t_y = n x t_x``.
+  :func:`slipplan.geometry.surface_frame` with yaw 0) and ``t_y = n x t_x``.
 * ``wrench_moment``: the moment about the COM of a contact wrench, a force ``f`` at the centre
   of pressure ``p`` and a moment ``tau`` about the sole normal there:
   ``(p - com) x f + tau n``.

@@ -1,4 +1,4 @@
-"""Turn a solver solution into a :class:`~slipplan.plan.Plan` and re-check it independently.
+"""Turn a solver solution into a :class:`~slipplan.planner.result.Plan`; re-check it independently.
 
 The re-check does not trust the NLP's constraints: it recomputes, from the plan's numbers and
 the problem, the dynamics (exact integration), the footholds' heights and regions, the leg
@@ -6,8 +6,9 @@ lengths and sideways tilts (hip = COM + hip offset, ankle = foothold + ankle hei
 normal), the contact wrenches
 (:mod:`slipplan.planner.recheck_wrench`: moments about the COM, CoPs on the soles, friction
 with the yaw moment), and every contact with the foundation's classifier
-(:func:`slipplan.stance.check_stance` for the leg-axis model,
-:func:`slipplan.contact.classify_contact` for the forces of both models), using the **true**
+(:func:`slipplan.model.stance.check_stance` for the leg-axis model,
+:func:`slipplan.model.contact.classify_contact` for the forces of every model), using the
+**true**
 mu and normal of the terrain under each foot. Any failure raises
 :class:`~slipplan.errors.SolverFailed` naming the block; a Plan that slips is never returned.
 """
@@ -19,13 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from slipplan.contact import ContactState, classify_contact
 from slipplan.errors import SolverFailed
-from slipplan.plan import Foothold, Plan, SolverState
+from slipplan.model.contact import ContactState, classify_contact
+from slipplan.model.stance import check_stance
 from slipplan.planner.guess import start_com
 from slipplan.planner.recheck_wrench import check_wrenches
+from slipplan.planner.result import Foothold, Plan, SolverState
 from slipplan.problem import SIDES
-from slipplan.stance import check_stance
 
 #: Absolute tolerances of the re-check (m, m/s, and relative force balance).
 POSITION_TOL_M = 1e-5
@@ -44,6 +45,7 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
     start = time.perf_counter()
     problem = nlp.problem
     sched = nlp.schedule
+    # The outputs by their names in sections.outputs' plan_outputs function.
     out = {k: np.asarray(v) for k, v in nlp.structure.outputs(x=state.x, p=nlp.p).items()}
     com, vel, acc = (out[name].T for name in ("com", "vel", "acc"))
     feet = out["feet"].T

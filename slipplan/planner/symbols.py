@@ -22,7 +22,7 @@ from slipplan.planner.schedule import Schedule
 from slipplan.problem import SIDES, Problem
 
 #: Height of a swinging ankle above its foothold's ankle point in the ``leg_roll`` constraint
-#: (m): the swing clearance of :func:`slipplan.targets.targets_from_plan` (2 cm by default)
+#: (m): the swing clearance of :func:`slipplan.motion.targets.targets_from_plan` (2 cm by default)
 #: plus 1 cm, since a raised foot tilts the leg further for the same sideways offset.
 SWING_LIFT_M = 0.03
 

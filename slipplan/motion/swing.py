@@ -6,7 +6,7 @@ the two footholds (so on a slope the foot follows the slope), raised by a smooth
 keeps the whole sole rectangle a clearance above the terrain (:func:`swing_raise_m`: the foot
 rises further only where the sole passes over a stair edge or a bump), and a vertical
 touch-down, so the foot cannot scuff the ground. When the phases happen is
-:mod:`slipplan.swing_timing`'s business.
+:mod:`slipplan.motion.swing_timing`'s business.
 Units: m, rad; rotations are 3x3 matrices, poses 4x4 homogeneous transforms.
 """
 
@@ -22,15 +22,15 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
+from slipplan.geometry import SIDES, surface_frame
+from slipplan.motion.swing_timing import SwingTiming, choose_timing
 from slipplan.robots.nao.params import (
     SOLE_CENTRE_X_M,
     SOLE_CENTRE_Y_OUT_M,
     SOLE_LENGTH_M,
     SOLE_WIDTH_M,
 )
-from slipplan.swing_timing import SwingTiming, choose_timing
 
-SIDES = ("left", "right")
 _TIME_TOL_S = 1e-9
 #: Travel (m) over which a swing's raise changes (:func:`swing_raise_m`).
 RAMP_M = 0.03
@@ -58,21 +58,6 @@ def rpy_to_matrix(rpy_rad: Any) -> NDArray:
         [-sp, cp * sr, cp * cr],
     ]
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
-
-
-def surface_rotation(normal: Any, yaw_rad: float = 0.0) -> NDArray:
-    """Sole rotation (3, 3): z along the unit ``normal``, x along the heading projected on it."""
-    z = as_float_array("normal", normal, shape=(3,)).reshape(3)
-    norm = float(np.linalg.norm(z))
-    if norm < 1e-9:
-        raise ParameterError("normal", tuple(z), "a non-zero vector")
-    z = z / norm
-    heading = np.array([np.cos(yaw_rad), np.sin(yaw_rad), 0.0])
-    x = heading - z * float(heading @ z)
-    if np.linalg.norm(x) < 1e-6:
-        raise ParameterError("normal", tuple(z), "a surface normal not horizontal")
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
 
 
 def footprint_points(box_m: Any, spacing_m: float = 0.01) -> NDArray:
@@ -271,7 +256,7 @@ def side_spans(footholds: Sequence[Any], side: str, yaw: float) -> list[tuple]:
         if not t1 >= t0:
             raise ParameterError(f"footholds[{i}].t_end_s", t1, f"a time >= t_start_s={t0:g} s")
         pose = np.eye(4)
-        pose[:3, :3] = surface_rotation(normal, yaw)
+        pose[:3, :3] = surface_frame(normal, yaw)
         pose[:3, 3] = as_float_array(f"footholds[{i}].position_m", pos, shape=(3,)).reshape(3)
         spans.append((t0, t1, pose, i))
     spans.sort(key=lambda s: s[0])
@@ -298,8 +283,8 @@ def sole_track(  # type: ignore[no-untyped-def]
     ``footprint`` (k, 3): the sole's clearance points in its frame (see :func:`swing_poses`).
 
     Without ``reach`` every swing has the symmetric timing of the vertical fraction ``frac``;
-    with a :class:`~slipplan.swing_timing.LegReach`, the timing
-    :func:`~slipplan.swing_timing.choose_timing` picks.
+    with a :class:`~slipplan.motion.swing_timing.LegReach`, the timing
+    :func:`~slipplan.motion.swing_timing.choose_timing` picks.
 
     Raises:
         ParameterError: Footholds that do not cover the first and last times.

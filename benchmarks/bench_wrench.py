@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.skip_walks:
         return
     start = time.perf_counter()
-    mu, walk = min_walk_mu(0.04, mu_range=(0.02, 0.3), resolution=0.002)
+    mu, walk = min_walk_mu(0.04)
     print(
         f"\nsmallest mu for 4 cm steps (wrench): {mu:.3f} (required mu {walk.required_mu:.4f}, "
         f"{time.perf_counter() - start:.0f} s)"

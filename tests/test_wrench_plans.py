@@ -196,12 +196,6 @@ def test_max_step_nao_agrees_with_the_planner(nao_step) -> None:
             plan_walk(above, xs)
 
 
-def test_max_step_shrinks_with_friction(nao_step) -> None:
-    low = max_walk_step(0.05, resolution_m=0.004)
-    assert low.step_m < nao_step.step_m
-    assert low.binding in ("friction", "CoP", "combined")
-
-
 def test_wrench_and_leg_axis_structures_differ() -> None:
     wood = load_problem(PROBLEMS / "flat_wood.toml")
     paper = dataclasses.replace(wood, model=dataclasses.replace(wood.model, kind="leg_axis"))

@@ -109,17 +109,18 @@ def run(args: argparse.Namespace) -> int:
 def _run_nao(args: argparse.Namespace, slope_deg: float) -> int:
     import json
     import math
+    from typing import Any
 
     from slipplan._validate import check_scalar
     from slipplan.errors import NoSafeStep
-    from slipplan.planner.max_step import max_walk_step
     from slipplan.model.safestep import SURFACES
+    from slipplan.planner.max_step import max_walk_step
 
     if args.mu is not None:
         surfaces = {"surface": check_scalar("--mu", args.mu, 0.0, None, low_inclusive=False)}
     else:
         surfaces = _parse_surfaces(args.surface) if args.surface else dict(SURFACES)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name, mu in surfaces.items():
         check_scalar("--surface", mu, 0.0, None, low_inclusive=False)
         if math.degrees(math.atan(mu)) <= slope_deg:

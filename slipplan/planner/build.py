@@ -53,7 +53,7 @@ def structure_key(problem: Problem, n_steps: int) -> tuple:
         t.free,
         problem.model.kind,
         problem.solver.maximise_margin,
-        problem.solver.weights.friction > 0,  # the required-mu variable and its cones
+        (problem.solver.weights.friction or 0.0) > 0,  # the required-mu variable and its cones
         bool(problem.friction.patches),  # whether the cones for mu and rho are the same
         problem.solver.name == "fatrop",  # staged layout
         problem.robot.leg_roll_max_rad is not None,

@@ -102,10 +102,10 @@ class Limit(StrEnum):
 
 
 class Ref(NamedTuple):
-    """A bound taken from the problem's table: entry ``index`` of ``limit``."""
+    """A bound taken from the problem's table: item ``entry`` of ``limit``."""
 
     limit: Limit
-    index: int = 0
+    entry: int = 0
 
 
 #: A bound: a constant, or a :class:`Ref` into the problem's numeric bound table.
@@ -154,7 +154,7 @@ class Constraints:
 
         def resolve(spec: list[Bound]) -> np.ndarray:
             return np.array(
-                [b if isinstance(b, float) else float(table[b.limit][b.index]) for b in spec]
+                [b if isinstance(b, float) else float(table[b.limit][b.entry]) for b in spec]
             )
 
         return resolve(self.lower), resolve(self.upper)

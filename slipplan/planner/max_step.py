@@ -1,13 +1,14 @@
 """The largest step NAO can walk on a surface, by the planner itself: :func:`max_walk_step`.
 
-The paper's closed forms (:mod:`slipplan.safestep`) answer for its point-leg robot standing
+The paper's closed forms (:mod:`slipplan.model.safestep`) answer for its point-leg robot standing
 on two point feet. For a robot with soles the question is dynamic: the step length ``L``
 (forward, horizontal, between the feet when the new foot lands) is walkable when the
 planner, with its contact model, finds a plan for the walk of :func:`step_walk`: from rest
 with the feet side by side, three steps of exactly ``L`` (left ``L`` ahead, right ``2 L``,
 left ``3 L``) and a fourth that closes the stance, ending at rest with the COM between the
 feet. The footholds' x are fixed (their y stays free within the step width limits, z on the
-terrain). The answer is found by bisection on ``L`` between 0 and the robot's step limit
+terrain), and each solve stops after :data:`WALK_MAX_ITER` iterations (not walkable). The
+answer is found by bisection on ``L`` between 0 and the robot's step limit
 (``limits.length_max_m``, NAOqi's MaxStepX = 80 mm for NAO), to ``resolution_m``; the plan
 at the answer is returned, and the limit that binds just above it is found by relaxing one
 limit at a time and re-planning there: ``friction`` (mu x 100), ``leg reach`` (leg length
@@ -26,11 +27,15 @@ import numpy as np
 from slipplan.errors import ParameterError, SlipplanError
 from slipplan.model.robot import RobotParams
 from slipplan.planner.result import Plan
-from slipplan.problem import FrictionModel, Goal, Problem, Stance, Steps, Timing
+from slipplan.problem import FrictionModel, Goal, Problem, SolverOptions, Stance, Steps, Timing
 from slipplan.terrain import Flat, FrictionMap, Plane
 
 #: Steps of the walk: three of the length tested and one that closes the stance.
 WALK_STEPS = 4
+#: Iteration limit of each walk's solve: feasible walks converge in 25-45 IPOPT iterations;
+#: one that has not converged by then counts as not walkable (an infeasible walk otherwise
+#: runs to the default 300 iterations before IPOPT gives up).
+WALK_MAX_ITER = 100
 #: Default bisection resolution (m).
 RESOLUTION_M = 0.001
 BINDINGS = ("friction", "leg reach", "CoP", "step limit", "combined")
@@ -95,6 +100,7 @@ def step_walk(
         timing=Timing(),
         robot=robot,
         model=model or FrictionModel(),
+        solver=SolverOptions(max_iter=WALK_MAX_ITER),
         name=f"walk of {1e3 * step_m:.1f} mm steps",
     )
     return problem, xs
@@ -212,28 +218,26 @@ def min_walk_mu(
     *,
     robot: RobotParams | None = None,
     model: FrictionModel | None = None,
-    mu_range: tuple[float, float] = (0.01, 1.0),
-    resolution: float = 0.002,
+    high_mu: float = 1.0,
 ) -> tuple[float, Plan]:
-    """The smallest mu (to ``resolution``) on which the walk of :func:`step_walk` with steps
-    of ``step_m`` plans, by bisection over ``mu_range``; and its plan.
+    """The smallest mu on which the walk of :func:`step_walk` with steps of ``step_m`` plans,
+    and its plan.
+
+    The planner minimises the required mu (the wrench model's objective), so a plan on
+    ``high_mu`` needs ``rho`` = its required mu, and the cones admit it on every mu of at least
+    ``rho * safety_factor``: that is the answer, confirmed by planning the walk on it (0.1 %
+    above, for the solver's tolerance). Two solves, both feasible (an infeasible solve costs
+    its whole iteration limit).
 
     Raises:
-        ParameterError: Bad input, or the walk does not plan even at the top of the range.
+        ParameterError: Bad input, or the walk does not plan even on ``high_mu``.
+        PlanInfeasible, SolverFailed: The confirmation failed (a local optimum of the required
+            mu that the lower friction no longer reaches).
     """
-    lo, hi = (float(v) for v in mu_range)
-    if not (0 < lo < hi and math.isfinite(hi)):
-        raise ParameterError("mu_range", mu_range, "0 < low < high, finite")
-    problem, xs = step_walk(step_m, hi, slope_deg, direction, robot, model)
-    best = _walkable(problem, xs)
-    if best is None:
-        raise ParameterError("step_m", step_m, f"a step that plans on mu {hi:g}")
-    while hi - lo > resolution:
-        mid = 0.5 * (lo + hi)
-        problem, xs = step_walk(step_m, mid, slope_deg, direction, robot, model)
-        plan = _walkable(problem, xs)
-        if plan is None:
-            lo = mid
-        else:
-            hi, best = mid, plan
-    return hi, best
+    problem, xs = step_walk(step_m, high_mu, slope_deg, direction, robot, model)
+    first = _walkable(problem, xs)
+    if first is None:
+        raise ParameterError("step_m", step_m, f"a step that plans on mu {high_mu:g}")
+    mu = first.required_mu * problem.model.safety_factor * 1.001
+    problem, xs = step_walk(step_m, mu, slope_deg, direction, robot, model)
+    return mu, plan_walk(problem, xs)

@@ -198,7 +198,7 @@ def make_symbols(problem: Problem, sched: Schedule, force_shapes: dict[str, int]
     scalars = []
     if problem.solver.maximise_margin:
         scalars.append("margin")
-    if problem.solver.weights.friction > 0:
+    if (problem.solver.weights.friction or 0.0) > 0:
         scalars.append("required_mu")
     for name in ("margin", "required_mu"):
         v[name] = x.add(name, 1, n + 1 if staged else 1) if name in scalars else None

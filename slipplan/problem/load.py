@@ -122,7 +122,11 @@ def load_problem_file(path: Path) -> Problem:
         ),
     )
     mod = r.table(data.get("model", {}), "model", {"friction", "safety_factor", "cop_margin_m"})
-    kind = r.choice(mod, "friction", "model", None, FRICTION_MODELS) if "friction" in mod else None
+    kind = (
+        r.choice(mod, "friction", "model", FRICTION_MODELS[0], FRICTION_MODELS)
+        if "friction" in mod
+        else None
+    )
     model = r.wrap(
         "model",
         lambda: FrictionModel(

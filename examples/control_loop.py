@@ -44,7 +44,7 @@ DEFAULT_PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "flat_wood.
 VELOCITY_NOISE_MPS = 0.003
 DRIFT_M = 0.001
 #: Wall-clock limit of each solve in the loop (s).
-MAX_TIME_S = 5.0
+MAX_TIME_S = 10.0
 
 
 def measured_problem(previous: Plan, cycle: int, steps_left: int) -> tuple[Problem, float]:

@@ -22,6 +22,20 @@ from slipplan.terrain import FrictionMap
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 FEASIBLE = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+#: The files these tests plan with the paper's leg-axis model (NAO's default is the wrench
+#: model, tested in test_wrench_plans.py): flat_wet (mu 0.1) is infeasible under it.
+LEG_AXIS_FEASIBLE = [p for p in FEASIBLE if p.stem != "flat_wet"]
+
+
+def load_leg_axis(path):  # type: ignore[no-untyped-def]
+    """A shipped problem under the paper's leg-axis model (its default objective)."""
+    problem = load_problem(path)
+    weights = dataclasses.replace(problem.solver.weights, friction=None)
+    return dataclasses.replace(
+        problem,
+        model=dataclasses.replace(problem.model, kind="leg_axis"),
+        solver=dataclasses.replace(problem.solver, weights=weights),
+    )
 
 
 #: Every constraint block the planner may add (the README's list).
@@ -43,10 +57,10 @@ BLOCKS = (
 @pytest.fixture(scope="module")
 def plans() -> dict[str, Plan]:
     """Every feasible shipped problem, solved once."""
-    return {p.stem: plan(load_problem(p)) for p in FEASIBLE}
+    return {p.stem: plan(load_leg_axis(p)) for p in LEG_AXIS_FEASIBLE}
 
 
-@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", LEG_AXIS_FEASIBLE, ids=lambda p: p.stem)
 def test_every_feasible_problem_solves_with_small_residuals(path: Path, plans) -> None:
     p = plans[path.stem]
     assert p.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -57,7 +71,7 @@ def test_every_feasible_problem_solves_with_small_residuals(path: Path, plans) -
     assert p.timings["build_s"] > 0 and p.timings["solve_s"] > 0
 
 
-@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", LEG_AXIS_FEASIBLE, ids=lambda p: p.stem)
 def test_footholds_lie_on_the_terrain_in_its_regions(path: Path, plans) -> None:
     p = plans[path.stem]
     terrain = p.problem.terrain
@@ -76,7 +90,7 @@ def test_footholds_lie_on_the_terrain_in_its_regions(path: Path, plans) -> None:
     assert starts == sorted(starts)
 
 
-@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", LEG_AXIS_FEASIBLE, ids=lambda p: p.stem)
 def test_forces_stick_in_the_cone_of_the_surface_under_each_foot(path: Path, plans) -> None:
     p = plans[path.stem]
     friction, terrain = p.problem.friction, p.problem.terrain
@@ -101,7 +115,7 @@ def test_forces_stick_in_the_cone_of_the_surface_under_each_foot(path: Path, pla
         assert np.all(p.forces_n[side][~in_contact[side]] == 0.0)
 
 
-@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", LEG_AXIS_FEASIBLE, ids=lambda p: p.stem)
 def test_dynamics_and_newton_recomputed_from_the_plan(path: Path, plans) -> None:
     p = plans[path.stem]
     assert_dynamics_and_newton(p)
@@ -111,7 +125,7 @@ def test_dynamics_and_newton_recomputed_from_the_plan(path: Path, plans) -> None
     assert np.allclose(a[-1], 0.0, atol=1e-6)
 
 
-@pytest.mark.parametrize("path", FEASIBLE, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", LEG_AXIS_FEASIBLE, ids=lambda p: p.stem)
 def test_leg_lengths_stay_in_range(path: Path, plans) -> None:
     p = plans[path.stem]
     robot = p.problem.robot
@@ -172,7 +186,7 @@ def test_ice_patch_shortens_the_steps_on_the_ice(plans) -> None:
 
 
 def test_infeasible_problem_is_reported_with_its_reason() -> None:
-    problem = load_problem(PROBLEMS / "infeasible_steep_ice.toml")
+    problem = load_leg_axis(PROBLEMS / "infeasible_steep_ice.toml")
     with pytest.raises(PlanInfeasible) as err:
         plan(problem)
     assert err.value.status == "precheck" and err.value.block == "friction_cone"
@@ -182,7 +196,7 @@ def test_infeasible_problem_is_reported_with_its_reason() -> None:
 
 
 def test_unreachable_start_is_an_error_naming_a_block_never_a_plan() -> None:
-    base = load_problem(PROBLEMS / "flat_wood.toml")
+    base = load_leg_axis(PROBLEMS / "flat_wood.toml")
     problem = dataclasses.replace(
         base,
         start=dataclasses.replace(base.start, com_m=(0.0, 0.0, 0.5)),  # above the longest leg
@@ -194,7 +208,7 @@ def test_unreachable_start_is_an_error_naming_a_block_never_a_plan() -> None:
 
 
 def test_wall_time_limit_fails_the_solve_and_a_loose_one_changes_nothing(plans) -> None:
-    base = load_problem(PROBLEMS / "flat_wood.toml")
+    base = load_leg_axis(PROBLEMS / "flat_wood.toml")
     tight = dataclasses.replace(base, solver=dataclasses.replace(base.solver, max_time_s=1e-4))
     with pytest.raises(SolverFailed) as err:
         plan(tight)
@@ -240,7 +254,7 @@ def test_warm_start_converges_in_fewer_iterations(plans) -> None:
 
 
 def test_cone_model_forces_stick_with_zero_moment_about_the_com() -> None:
-    base = load_problem(PROBLEMS / "flat_wood.toml")
+    base = load_leg_axis(PROBLEMS / "flat_wood.toml")
     problem = dataclasses.replace(base, model=dataclasses.replace(base.model, kind="cone"))
     p = plan(problem)
     moment = np.zeros((len(p.times_s), 3))
@@ -261,7 +275,7 @@ def test_maximise_margin_lowers_the_worst_utilisation(plans) -> None:
 
 
 def test_max_step_count_uses_the_fewest_steps_that_reach_the_goal() -> None:
-    base = load_problem(PROBLEMS / "flat_wood.toml")
+    base = load_leg_axis(PROBLEMS / "flat_wood.toml")
     problem = dataclasses.replace(
         base,
         goal=dataclasses.replace(base.goal, position_m=(0.3, 0.0)),
@@ -304,7 +318,7 @@ def test_json_round_trip(plans, tmp_path: Path) -> None:
 
 
 def test_structure_is_cached_and_blocks_partition_the_constraints() -> None:
-    problem = load_problem(PROBLEMS / "flat_wood.toml")
+    problem = load_leg_axis(PROBLEMS / "flat_wood.toml")
     first = build_nlp(problem, 5)
     again = build_nlp(dataclasses.replace(problem, friction=FrictionMap(0.3)), 5)
     assert again.cached and again.structure is first.structure
@@ -519,7 +533,7 @@ def test_heel_overhang_never_reaches_into_a_riser_going_down() -> None:
     bounds = {}
     for name, heights in (("up", (0.0, 0.02, 0.04)), ("down", (0.04, 0.02, 0.0))):
         problem = dataclasses.replace(
-            load_problem(PROBLEMS / "flat_wood.toml"),
+            load_leg_axis(PROBLEMS / "flat_wood.toml"),
             terrain=StepsTerrain(list(edges), list(heights), margin),
             limits=StepLimits(length_max_m=0.2, heel_overhang_m=0.05),
             steps=Steps(count=6),
@@ -531,7 +545,7 @@ def test_heel_overhang_never_reaches_into_a_riser_going_down() -> None:
     longer = dataclasses.replace(problem.limits, heel_overhang_m=0.07)
     with pytest.raises(ParameterError, match=r"limits\.heel_overhang_m.*\[0, 0\.06\]"):
         build_nlp(dataclasses.replace(problem, limits=longer))
-    heel = load_problem(PROBLEMS / "flat_wood.toml").robot.foot_extent_m[0]
+    heel = load_leg_axis(PROBLEMS / "flat_wood.toml").robot.foot_extent_m[0]
     backs = np.asarray(edges) + margin
     for name, shift in (("up", 0.05), ("down", 0.0)):
         lows = bounds[name][np.isfinite(bounds[name])]

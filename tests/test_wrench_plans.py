@@ -205,3 +205,33 @@ def test_wrench_and_leg_axis_structures_differ() -> None:
     a, b = build_nlp(wood), build_nlp(paper)
     assert a.structure.x.has("cop") and not b.structure.x.has("cop")
     assert "moment" in a.structure.g.names and "moment" not in b.structure.g.names
+
+
+SHIPPED = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_every_shipped_problem_plans_under_the_wrench_model(path: Path) -> None:
+    """NAO's default model plans every feasible shipped file to its goal, its forces in the
+    cones of the true surface and its contact moments balanced about the COM."""
+    p = plan(load_problem(path))
+    assert p.model == "wrench" and p.goal_reached
+    assert max(p.residuals.values()) < 1e-6
+    assert 0.0 < p.required_mu <= max(f.mu for f in p.footholds) / 1.05 + 1e-6
+    robot = p.problem.robot
+    total = p.forces_n["left"] + p.forces_n["right"]
+    gravity = np.array([0.0, 0.0, robot.gravity_mps2])
+    assert np.allclose(total / robot.mass_kg, p.com_acc_mps2 + gravity, atol=1e-6)
+    for f in p.footholds:
+        on = (p.times_s >= f.t_start_s - 1e-9) & (p.times_s <= f.t_end_s + 1e-9)
+        force = p.forces_n[f.side][on]
+        n = np.asarray(f.normal)
+        f_n = force @ n
+        f_t = np.linalg.norm(force - f_n[:, None] * n, axis=1)
+        loaded = f_n > 1e-6
+        assert np.all(f_t[loaded] < f.mu * f_n[loaded])
+
+
+def test_infeasible_steep_ice_is_still_refused() -> None:
+    with pytest.raises(PlanInfeasible, match="friction_cone"):
+        plan(load_problem(PROBLEMS / "infeasible_steep_ice.toml"))

@@ -165,3 +165,17 @@ def _short(value: Any) -> str:
         shape = getattr(value, "shape", None)
         text = f"<array shape {shape}>" if shape is not None else text[:77] + "..."
     return text
+
+
+class MissingExtra(SlipplanError, ImportError):
+    """An optional dependency (an extra of the package) is not installed.
+
+    Attributes:
+        module: The module that could not be imported.
+        install: The command that installs it.
+    """
+
+    def __init__(self, module: str, install: str) -> None:
+        self.module = module
+        self.install = install
+        super().__init__(f"{module} is not installed: {install}")

@@ -129,6 +129,7 @@ def run(
     clearance_m: float = 0.02,
     progress: Progress | None = None,
     warm_start: Plan | None = None,
+    figures: bool = True,
 ) -> RunResult:
     """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
 
@@ -141,6 +142,7 @@ def run(
         clearance_m: Swing-foot clearance over the terrain (m).
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
+        figures: Write the PNG figures (False: the data files only, as the atlas does).
 
     Returns:
         A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
@@ -172,7 +174,7 @@ def run(
     t = time.perf_counter()
     planned = make_plan(problem, warm_start=warm_start)
     stage("plan", t)
-    outputs.update(_write_plan(planned, out))
+    outputs.update(_write_plan(planned, out, figures))
 
     t = time.perf_counter()
     targets = targets_from_plan(
@@ -197,9 +199,9 @@ def run(
 
     t = time.perf_counter()
     outputs["verification.json"] = report.to_json(out / "verification.json", force=True)
-    figure = report.plot()
-    figure.savefig(out / "verification.png", dpi=120)
-    outputs["verification.png"] = out / "verification.png"
+    if figures:
+        report.plot().savefig(out / "verification.png", dpi=120)
+        outputs["verification.png"] = out / "verification.png"
     stage("write", t)
 
     result = RunResult(problem, planned, targets, trajectory, report, outputs, timings)
@@ -220,10 +222,12 @@ def _prepare_folder(out: Path, force: bool) -> Path:
     return out
 
 
-def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
+def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, Path]:
     from slipplan.plots.plan import all_figures
 
     written = {"plan.json": planned.to_json(out / "plan.json")}
+    if not figures:
+        return written
     for stem, figure in all_figures(planned).items():
         path = out / f"{stem}.png"
         figure.savefig(path, dpi=120)

@@ -1,0 +1,194 @@
+"""Where atlas jobs run: local worker processes, or a Dask distributed cluster.
+
+Both engines have one interface: ``with engine: futures = engine.submit_all(calls)``, then
+``for future, result in engine.as_completed(futures)`` yields each job's
+:class:`~slipplan.atlas.job.JobResult` (or the exception that stopped it) as soon as it
+finishes, and ``engine.cancel(futures)`` drops whatever has not finished.
+
+* :class:`LocalEngine`: a :class:`~concurrent.futures.ProcessPoolExecutor` of ``spawn``ed
+  processes that live for the whole run (casadi, IPOPT and placo hold native state a forked
+  child must not inherit). Workers exit at once on Ctrl-C (they write nothing: the driver is
+  the only writer); a worker that dies breaks the pool and every unfinished job is reported
+  interrupted, as in ``slipplan batch``.
+* :class:`DaskEngine`: a ``distributed.Client`` connected to a running scheduler. Dask's
+  workers are long-lived processes that run many tasks each; the scheduler re-runs the task of
+  a worker that is lost mid-job on another worker (up to its ``allowed-failures``, 3 by
+  default, after which the job is reported interrupted); :meth:`DaskEngine.cancel` removes the
+  run's tasks from the cluster. A task already executing cannot be stopped inside its thread:
+  it finishes on its worker and its result is discarded, so nothing reaches the atlas folder.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+import signal
+import uuid
+from collections.abc import Iterable, Iterator, Sequence
+from typing import Any
+
+from slipplan.errors import MissingExtra, ParameterError
+
+#: The engines ``--engine`` accepts.
+ENGINES = ("local", "dask")
+#: pip command that installs the atlas's optional dependencies.
+INSTALL_HINT = "pip install 'slipplan[atlas]'"
+
+#: A call: (job name, function, positional arguments).
+Call = tuple[str, Any, tuple[Any, ...]]
+
+
+def _worker_init() -> None:
+    """Local worker start-up: leave at once on Ctrl-C (the driver writes, workers do not)."""
+    signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
+
+
+class LocalEngine:
+    """Jobs in local ``spawn``ed worker processes that live for the whole run.
+
+    Args:
+        workers: Number of worker processes (>= 1).
+    """
+
+    name = "local"
+
+    def __init__(self, workers: int) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ParameterError("workers", workers, "an integer >= 1")
+        self.workers = workers
+        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+
+    def __enter__(self) -> LocalEngine:
+        context = multiprocessing.get_context("spawn")
+        self._pool = concurrent.futures.ProcessPoolExecutor(
+            self.workers, mp_context=context, initializer=_worker_init
+        )
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def submit_all(self, calls: Sequence[Call]) -> dict[Any, str]:
+        """Submit every call; returns future -> job name."""
+        assert self._pool is not None, "use the engine as a context manager"
+        return {self._pool.submit(fn, *args): name for name, fn, args in calls}
+
+    def as_completed(self, futures: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
+        """``(future, result or exception)`` as each finishes."""
+        for future in concurrent.futures.as_completed(list(futures)):
+            try:
+                yield future, future.result()
+            except Exception as exc:  # BrokenProcessPool, a pickling error: the job is lost
+                yield future, exc
+
+    def cancel(self, futures: Iterable[Any]) -> None:
+        """Cancel the futures that have not started (running ones end with their worker)."""
+        for future in futures:
+            future.cancel()
+
+
+class DaskEngine:
+    """Jobs on a Dask distributed cluster.
+
+    Args:
+        scheduler: The scheduler's address (``tcp://host:8786``), or a ``distributed.Client``
+            or cluster object (tests pass a ``LocalCluster``).
+
+    Raises:
+        MissingExtra: ``distributed`` is not installed.
+    """
+
+    name = "dask"
+
+    def __init__(self, scheduler: Any) -> None:
+        if isinstance(scheduler, str) and not scheduler.strip():
+            raise ParameterError("scheduler", scheduler, "a scheduler address, tcp://HOST:PORT")
+        self._distributed = import_extra("distributed")
+        self.scheduler = scheduler
+        self._client: Any = None
+        self._own_client = False
+        self._run = uuid.uuid4().hex[:8]
+
+    @property
+    def workers(self) -> int:
+        """Number of workers connected to the scheduler now."""
+        info = self._client.scheduler_info(n_workers=-1) if self._client is not None else {}
+        return max(1, len(info.get("workers", {})))
+
+    def __enter__(self) -> DaskEngine:
+        distributed = self._distributed
+        if isinstance(self.scheduler, distributed.Client):
+            self._client = self.scheduler
+        else:
+            try:
+                self._client = distributed.Client(self.scheduler, timeout="10s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ParameterError(
+                    "--scheduler", str(self.scheduler), "the address of a running Dask scheduler"
+                ) from exc
+            self._own_client = True
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._own_client and self._client is not None:
+            self._client.close()
+        self._client = None
+
+    def submit_all(self, calls: Sequence[Call]) -> dict[Any, str]:
+        """Submit every call as one task with a unique key; returns future -> job name."""
+        client = self._client
+        out = {}
+        for name, fn, args in calls:
+            key = f"slipplan-atlas-{self._run}-{name}"
+            out[client.submit(fn, *args, key=key, pure=False, retries=0)] = name
+        return out
+
+    def as_completed(self, futures: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
+        """``(future, result or exception)`` as each finishes on the cluster."""
+        for future in self._distributed.as_completed(list(futures)):
+            try:
+                yield future, future.result()
+            except Exception as exc:  # KilledWorker, CancelledError: the job is lost
+                yield future, exc
+
+    def cancel(self, futures: Iterable[Any]) -> None:
+        """Remove the run's tasks from the cluster (pending ones never start)."""
+        futures = list(futures)
+        if self._client is not None and futures:
+            self._client.cancel(futures, force=True)
+
+
+def make_engine(name: str, *, workers: int | None = None, scheduler: Any = None) -> Any:
+    """The engine ``name`` (:data:`ENGINES`), checked before any work starts.
+
+    Raises:
+        ParameterError: An unknown engine, ``--scheduler`` missing for dask (or given for
+            local), or bad ``workers``.
+        MissingExtra: The engine's package is not installed.
+    """
+    if name == "local":
+        if scheduler is not None:
+            raise ParameterError("--scheduler", scheduler, "no scheduler with --engine local")
+        from slipplan.batch import default_workers
+
+        return LocalEngine(default_workers() if workers is None else workers)
+    if name == "dask":
+        if scheduler is None:
+            raise ParameterError("--scheduler", None, "a scheduler address with --engine dask")
+        if workers is not None:
+            raise ParameterError("--workers", workers, "no --workers with --engine dask")
+        return DaskEngine(scheduler)
+    raise ParameterError("--engine", name, f"one of {', '.join(ENGINES)}")
+
+
+def import_extra(module: str) -> Any:
+    """Import an optional dependency of the atlas, or raise :class:`MissingExtra`."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise MissingExtra(module, INSTALL_HINT) from exc

@@ -1,0 +1,235 @@
+"""The atlas driver: resume, submit to an engine, write each result as it streams back.
+
+The driver is the only process that writes into the atlas folder ``OUT``::
+
+    OUT/atlas.json            the manifest: spec, criterion, jobs
+    OUT/jobs/<job>/           one job's outputs (plan.json, joints.csv, ...) and done.json
+    OUT/atlas.parquet/.csv    one row per surface cell: its best verified gait
+    OUT/jobs.parquet/.csv     one row per job
+    OUT/atlas.png             maps of the best step length and its required mu
+
+A job's folder is written next to its final place and renamed into it with ``done.json``
+inside, so a folder is either complete or absent. Resume works as in ``slipplan batch``: a job
+whose ``done.json`` matches its input's fingerprint (base problem bytes, data files, values)
+and whose listed outputs exist is never recomputed; an edited spec computes only the jobs
+whose values or base changed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+from slipplan.atlas.job import JobResult, run_atlas_job
+from slipplan.atlas.spec import AtlasJob, AtlasSpec, load_atlas_spec
+from slipplan.atlas.table import AtlasResult, JobRow, write_tables
+from slipplan.batch import Outcome
+from slipplan.batch.engine import LOCK_FILE
+from slipplan.errors import OutputExists, OutputLocked, ParameterError
+
+MANIFEST = "atlas.json"
+DONE = "done.json"
+JOBS_DIR = "jobs"
+
+
+def run_atlas(
+    spec: AtlasSpec | str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    *,
+    engine: Any = None,
+    force: bool = False,
+    progress: bool | TextIO = True,
+    job_fn: Callable[..., Any] | None = None,
+) -> AtlasResult:
+    """Compute an atlas (every job not done yet) and write its tables and figure.
+
+    Args:
+        spec: An :class:`~slipplan.atlas.spec.AtlasSpec` or the path of a spec file.
+        out_dir: The atlas folder: new, empty or an earlier atlas's (holding ``atlas.json``),
+            unless ``force``.
+        engine: A :class:`~slipplan.atlas.engines.LocalEngine` or
+            :class:`~slipplan.atlas.engines.DaskEngine` (default: local, ``min(2, CPUs)``
+            workers).
+        force: Recompute every job, and write into a folder that is not an atlas's.
+        progress: True: one line per finished job on stderr; False: silent; or a text stream.
+        job_fn: The job function (default :func:`slipplan.pipeline.run`), see
+            :func:`~slipplan.atlas.job.run_atlas_job`.
+
+    Raises:
+        ProblemFileError, ParameterError: A bad spec or a value its base cannot take (before
+            any job runs).
+        OutputExists: ``out_dir`` holds something else than an atlas, without ``force``.
+        OutputLocked: Another live run writes to ``out_dir``.
+        MissingExtra: pyarrow (or the engine's package) is not installed.
+        KeyboardInterrupt: After cancelling the engine's work and writing the tables of the
+            jobs that finished.
+    """
+    from slipplan.atlas.engines import import_extra, make_engine
+
+    import_extra("pyarrow")
+    if not isinstance(spec, AtlasSpec):
+        spec = load_atlas_spec(spec)
+    jobs = spec.jobs()
+    names = [job.name for job in jobs]
+    if len(set(names)) != len(names):
+        raise ParameterError("jobs", sorted({n for n in names if names.count(n) > 1}), "unique")
+    problems = {job.name: job.load() for job in jobs}  # bad values fail here, before any work
+    engine = make_engine("local") if engine is None else engine
+    out = Path(out_dir)
+    stream = (sys.stderr if progress is True else progress) or None
+    with _folder_lock(out, force):
+        _write_manifest(out, spec, jobs)
+        rows: dict[str, JobRow] = {}
+        todo = []
+        for job in jobs:
+            earlier = None if force else _read_done(out, job)
+            if earlier is None:
+                todo.append(job)
+            else:
+                rows[job.name] = earlier
+        _note(stream, f"atlas: {len(jobs)} jobs, {len(jobs) - len(todo)} done earlier")
+        try:
+            if todo:
+                _run(engine, todo, problems, job_fn, out, rows, stream, len(jobs))
+        except KeyboardInterrupt:
+            _fill_interrupted(jobs, rows, "interrupted (Ctrl-C)")
+            left = sum(r.outcome is Outcome.INTERRUPTED for r in rows.values())
+            _note(stream, f"atlas interrupted: {left} job(s) unfinished; run again to resume")
+            write_tables(out, spec, jobs, rows)
+            raise
+        _fill_interrupted(jobs, rows, "not finished")
+        return write_tables(out, spec, jobs, rows)
+
+
+def _run(
+    engine: Any,
+    todo: Sequence[AtlasJob],
+    problems: dict[str, Any],
+    job_fn: Any,
+    out: Path,
+    rows: dict[str, JobRow],
+    stream: TextIO | None,
+    total: int,
+) -> None:
+    by_name = {job.name: job for job in todo}
+    fingerprints = {job.name: job.fingerprint() for job in todo}  # the input when submitted
+    with engine:
+        calls = [(job.name, run_atlas_job, (job.name, problems[job.name], job_fn)) for job in todo]
+        futures = engine.submit_all(calls)
+        pending = dict(futures)
+        try:
+            for future, result in engine.as_completed(list(futures)):
+                name = pending.pop(future)
+                job = by_name[name]
+                if isinstance(result, JobResult):
+                    row = _write_job(out, job, fingerprints[name], result)
+                else:
+                    why = f"lost: {type(result).__name__}: {' '.join(str(result).split())}"
+                    row = JobRow.interrupted(job, why[:300])
+                rows[name] = row
+                _note(stream, f"atlas [{len(rows)}/{total}] {row.line()}")
+        except BaseException:
+            engine.cancel(list(pending))
+            raise
+
+
+def _write_job(out: Path, job: AtlasJob, fingerprint: str, result: JobResult) -> JobRow:
+    """Write one result's files into ``out/jobs/<job>/`` (renamed into place whole) with its
+    done marker last, unless the outcome is not deterministic."""
+    final = out / JOBS_DIR / job.name
+    tmp = final.with_name(f".{job.name}.{os.getpid()}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for rel, data in result.files.items():
+        target = tmp / rel
+        if tmp.resolve() not in target.resolve().parents:
+            continue  # a file name from a worker never leaves the job folder
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(data)
+    row = JobRow.from_result(job, result)
+    if result.deterministic:
+        marker = {"fingerprint": fingerprint, **row.to_json()}
+        (tmp / DONE).write_text(json.dumps(marker, indent=2) + "\n", encoding="utf-8")
+    shutil.rmtree(final, ignore_errors=True)
+    os.replace(tmp, final)
+    return row
+
+
+def _read_done(out: Path, job: AtlasJob) -> JobRow | None:
+    """The row of an earlier, complete run of ``job``, or None when it must run again."""
+    folder = out / JOBS_DIR / job.name
+    try:
+        data = json.loads((folder / DONE).read_text(encoding="utf-8"))
+        if data["fingerprint"] != job.fingerprint():
+            return None
+        row = JobRow.from_json(job, data)
+        if not all((folder / p).exists() for p in row.outputs.values()):
+            return None
+        return row
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def _write_manifest(out: Path, spec: AtlasSpec, jobs: Sequence[AtlasJob]) -> None:
+    manifest = {
+        "spec": str(spec.path),
+        "base": str(spec.base),
+        "criterion": spec.criterion,
+        "surface": {k: list(v) for k, v in spec.surface},
+        "gait": {k: list(v) for k, v in spec.gait},
+        "jobs": [{"name": j.name, "values": dict(j.overrides)} for j in jobs],
+    }
+    tmp = out / f".{MANIFEST}.tmp"
+    tmp.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, out / MANIFEST)
+
+
+def _fill_interrupted(jobs: Sequence[AtlasJob], rows: dict[str, JobRow], reason: str) -> None:
+    for job in jobs:
+        if job.name not in rows:
+            rows[job.name] = JobRow.interrupted(job, reason)
+
+
+def _note(stream: TextIO | None, text: str) -> None:
+    if stream is not None:
+        stream.write(text + "\n")
+        stream.flush()
+
+
+@contextlib.contextmanager
+def _folder_lock(out: Path, force: bool) -> Any:
+    """Check ``out`` (absent, empty or an atlas folder, unless ``force``), create it and hold
+    its lock file (``.batch.lock``, the batch's) while the atlas runs."""
+    from slipplan.batch.engine import _alive, _lock_holder
+
+    if out.exists() and not out.is_dir():
+        raise OutputExists(str(out))
+    foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
+    if foreign and not (out / MANIFEST).is_file() and not force:
+        raise OutputExists(str(out))
+    out.mkdir(parents=True, exist_ok=True)
+    lock = out / LOCK_FILE
+    for _ in range(2):  # a second try after removing a dead process's lock
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            holder = _lock_holder(lock)
+            if holder is not None and _alive(holder):
+                raise OutputLocked(str(out), holder) from None
+            lock.unlink(missing_ok=True)
+            continue
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(f"{os.getpid()}\n")
+        break
+    else:
+        raise OutputLocked(str(out), _lock_holder(lock) or -1)
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)

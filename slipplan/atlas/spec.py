@@ -1,0 +1,306 @@
+"""Atlas spec files: a grid of surface cells x gait candidates over one base problem.
+
+An atlas spec (TOML) is written like a sweep file (:func:`slipplan.batch.expand_sweep`): a
+``base`` problem and value lists, plus the ``criterion`` that picks each cell's best gait::
+
+    base = "../flat_wood.toml"
+    criterion = "longest_step"       # or "fastest", "largest_margin"
+    mu = [0.3, 0.5, 0.9]             # surface
+    slope_deg = [-10.0, 0.0, 10.0]   # surface (or stair_height_m, not both)
+    steps = [4]                      # gait
+    step_length_m = [0.06, 0.08]     # gait
+    single_support_s = [0.7]         # gait
+
+Surface keys (:data:`SURFACE_KEYS`) make the cells, gait keys (:data:`GAIT_KEYS`) the
+candidates tried in every cell; the jobs are their cartesian product, in key order (outermost
+first) and file order within a list, named from the values, e.g.
+``mu0.50_slope+10_steps4_len0.080``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from slipplan.batch import SWEEP_KEYS, Job, apply_overrides
+from slipplan.errors import ParameterError, ProblemFileError
+
+#: How the best gait of a cell is chosen among its verified candidates (see ``table``).
+CRITERIA = ("longest_step", "fastest", "largest_margin")
+#: Keys that make the surface cells, outermost first.
+SURFACE_KEYS = ("mu", "slope_deg", "stair_height_m")
+#: Keys that make the gait candidates of each cell, outermost first.
+GAIT_KEYS = ("steps", "step_length_m", "single_support_s", "double_support_s")
+#: (short name in job names, decimals) per key.
+_NAMES = {
+    "mu": ("mu", 2),
+    "slope_deg": ("slope", 0),
+    "stair_height_m": ("stair", 3),
+    "steps": ("steps", 0),
+    "step_length_m": ("len", 3),
+    "single_support_s": ("ss", 2),
+    "double_support_s": ("ds", 2),
+}
+#: Valid ranges per numeric key: (low, high, text); the low bound is exclusive.
+_RANGES = {
+    "mu": (0.0, math.inf, "a finite mu > 0"),
+    "slope_deg": (-90.0, 90.0, "degrees in (-90, 90)"),
+    "stair_height_m": (-0.1, 0.1, "a riser height in m, |h| < 0.1 (negative: down)"),
+    "step_length_m": (0.0, 0.3, "a step length in m, 0 < length <= 0.3"),
+    "single_support_s": (0.0, 5.0, "seconds, 0 < duration <= 5"),
+    "double_support_s": (0.0, 5.0, "seconds, 0 < duration <= 5"),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class AtlasJob(Job):
+    """One atlas job: a batch :class:`~slipplan.batch.Job` whose overrides hold a surface cell
+    and a gait candidate.
+
+    Attributes:
+        cell: The surface values ``(key, value)`` of this job's cell (a part of ``overrides``).
+    """
+
+    cell: tuple[tuple[str, float], ...] = ()
+
+    def load(self) -> Any:
+        """The problem: the base file with the surface and gait values applied.
+
+        Raises:
+            ProblemFileError: The base file is bad.
+            ParameterError: A value does not fit the base problem (a slope on stairs...).
+        """
+        from slipplan.problem import load_problem
+
+        return apply_atlas_overrides(load_problem(self.problem_path), dict(self.overrides))
+
+
+@dataclasses.dataclass(frozen=True)
+class AtlasSpec:
+    """A parsed atlas spec file.
+
+    Attributes:
+        path: The spec file.
+        base: The base problem file (resolved against the spec file's folder).
+        criterion: One of :data:`CRITERIA`.
+        surface: ``(key, values)`` per surface key given, in :data:`SURFACE_KEYS` order.
+        gait: ``(key, values)`` per gait key given, in :data:`GAIT_KEYS` order.
+    """
+
+    path: Path
+    base: Path
+    criterion: str
+    surface: tuple[tuple[str, tuple[float, ...]], ...]
+    gait: tuple[tuple[str, tuple[float | int, ...]], ...]
+
+    def cells(self) -> list[dict[str, float]]:
+        """The surface cells, in product order."""
+        return _product(self.surface)
+
+    def jobs(self) -> list[AtlasJob]:
+        """Every (cell, gait candidate) job, cells outermost."""
+        out = []
+        for cell in self.cells():
+            for gait in _product(self.gait):
+                values = {**cell, **gait}
+                out.append(
+                    AtlasJob(
+                        job_name(values), self.base, tuple(values.items()), tuple(cell.items())
+                    )
+                )
+        return out
+
+
+def _product(lists: tuple[tuple[str, tuple[Any, ...]], ...]) -> list[dict[str, Any]]:
+    keys = [key for key, _ in lists]
+    return [
+        dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(v for _, v in lists))
+    ]
+
+
+def job_name(values: Mapping[str, float | int]) -> str:
+    """Name of a job from its values, keys in :data:`SURFACE_KEYS` + :data:`GAIT_KEYS` order."""
+    parts = []
+    for key in (*SURFACE_KEYS, *GAIT_KEYS):
+        if key not in values:
+            continue
+        short, decimals = _NAMES[key]
+        value = values[key]
+        if key == "steps":
+            parts.append(f"{short}{int(value)}")
+        elif key in ("slope_deg", "stair_height_m"):
+            sign = "-" if value < 0 else "+"
+            parts.append(f"{short}{sign}{_fmt(abs(float(value)), decimals)}")
+        else:
+            parts.append(f"{short}{_fmt(float(value), decimals)}")
+    return "_".join(parts)
+
+
+def _fmt(value: float, decimals: int) -> str:
+    """Shortest text with at least ``decimals`` decimals that reads back as ``value``."""
+    for digits in range(decimals, 10):
+        text = f"{value:.{digits}f}"
+        if float(text) == value:
+            return text
+    return repr(value)
+
+
+def load_atlas_spec(path: str | os.PathLike[str]) -> AtlasSpec:
+    """Read and check an atlas spec file (see the module docstring).
+
+    Raises:
+        ProblemFileError: Unreadable file, bad TOML, an unknown key, a missing base, a bad
+            criterion, a bad or repeated value, ``slope_deg`` together with
+            ``stair_height_m``, or no ``mu`` list (naming the file and the key).
+    """
+    spec_path = Path(path)
+    where = str(spec_path)
+    try:
+        with spec_path.open("rb") as handle:
+            data = tomllib.load(handle)
+    except OSError as exc:
+        raise ProblemFileError(where, "", f"cannot read the atlas spec: {exc.strerror}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemFileError(where, "", f"invalid TOML: {exc}") from exc
+    known = ("base", "criterion", *SURFACE_KEYS, *GAIT_KEYS)
+    for key in data:
+        if key not in known:
+            raise ProblemFileError(where, key, f"unknown key (valid keys: {', '.join(known)})")
+    base = data.get("base")
+    if not isinstance(base, str) or not base:
+        raise ProblemFileError(where, "base", "required: the base problem file (text)")
+    base_path = spec_path.parent / base
+    if not base_path.is_file():
+        raise ProblemFileError(where, "base", f"no such problem file: {base_path}")
+    criterion = data.get("criterion", "longest_step")
+    if criterion not in CRITERIA:
+        raise ProblemFileError(where, "criterion", f"{criterion!r}: expected one of {CRITERIA}")
+    if "mu" not in data:
+        raise ProblemFileError(where, "mu", "required: a list of friction coefficients")
+    if "slope_deg" in data and "stair_height_m" in data:
+        detail = "slope_deg or stair_height_m, not both (a slope needs a flat base, stairs steps)"
+        raise ProblemFileError(where, "stair_height_m", detail)
+    surface = tuple(
+        (key, tuple(_values(where, key, data[key]))) for key in SURFACE_KEYS if key in data
+    )
+    gait = tuple((key, tuple(_values(where, key, data[key]))) for key in GAIT_KEYS if key in data)
+    spec = AtlasSpec(spec_path, base_path, str(criterion), surface, gait)  # type: ignore[arg-type]
+    return spec
+
+
+def _values(where: str, key: str, values: Any) -> list[Any]:
+    if not isinstance(values, list) or not values:
+        raise ProblemFileError(where, key, f"expected a non-empty list, got {values!r}")
+    out: list[Any] = []
+    for i, value in enumerate(values):
+        at = f"{key}[{i}]"
+        if key == "steps":
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ProblemFileError(where, at, f"{value!r}: expected an integer >= 1")
+            out.append(value)
+            continue
+        low, high, text = _RANGES[key]
+        if isinstance(value, bool) or not isinstance(value, int | float) or value != value:
+            raise ProblemFileError(where, at, f"{value!r}: expected a number")
+        value = float(value) + 0.0  # -0.0 -> 0.0: one name per value
+        if not (low < value < high or (key in _INCLUSIVE_HIGH and value == high)):
+            raise ProblemFileError(where, at, f"{value!r}: expected {text}")
+        out.append(value)
+    names = [job_name({key: v}) for v in out]
+    for v, name in zip(out, names, strict=True):
+        if names.count(name) > 1:
+            raise ProblemFileError(where, key, f"value {v!r} is listed twice")
+    return out
+
+
+_INCLUSIVE_HIGH = frozenset({"step_length_m", "single_support_s", "double_support_s"})
+
+
+def apply_atlas_overrides(problem: Any, overrides: Mapping[str, float | int]) -> Any:
+    """A copy of a problem with atlas values applied (the base problem is unchanged).
+
+    * ``mu``, ``slope_deg``, ``steps``: as in :func:`slipplan.batch.apply_overrides`.
+    * ``stair_height_m``: every riser of a ``steps`` base terrain becomes this height (m),
+      keeping its direction; the treads and edges stay.
+    * ``step_length_m``: the longest forward step allowed (``limits.length_max_m``, m), and the
+      goal moves to ``steps x step_length_m`` from the start midpoint along the base's walking
+      direction, beyond what the steps can reach, so the planner walks as far as that step
+      length allows (the longest step, the distance and the speed are measured on the plan).
+    * ``single_support_s``, ``double_support_s``: the phase durations (s); a free timing's
+      bounds are widened to hold them.
+
+    Raises:
+        ParameterError: An unknown key, a bad value, or a value the base problem cannot take.
+    """
+    unknown = sorted(set(overrides) - set(SURFACE_KEYS) - set(GAIT_KEYS))
+    if unknown:
+        raise ParameterError("overrides", unknown, f"keys among {SURFACE_KEYS + GAIT_KEYS}")
+    problem = apply_overrides(problem, {k: v for k, v in overrides.items() if k in SWEEP_KEYS})
+    changes: dict[str, Any] = {}
+    if "stair_height_m" in overrides:
+        changes.update(_stairs(problem, float(overrides["stair_height_m"])))
+    if "step_length_m" in overrides:
+        length = float(overrides["step_length_m"])
+        count = problem.steps.count if problem.steps.count is not None else problem.steps.max_count
+        start = problem.start
+        mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
+        mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
+        goal_x, goal_y = problem.goal.position_m
+        heading = (
+            math.atan2(goal_y - mid_y, goal_x - mid_x)
+            if (goal_x, goal_y) != (mid_x, mid_y)
+            else 0.0
+        )
+        reach = int(count) * length
+        goal = (mid_x + reach * math.cos(heading), mid_y + reach * math.sin(heading))
+        changes["goal"] = dataclasses.replace(problem.goal, position_m=goal)
+        changes["limits"] = dataclasses.replace(problem.limits, length_max_m=length)
+    timing = {
+        k: float(overrides[k]) for k in ("single_support_s", "double_support_s") if k in overrides
+    }
+    if timing:
+        old = problem.timing
+        bounds = {}
+        for key, value in timing.items():
+            kind = key[: -len("_s")]
+            bounds[f"{kind}_min_s"] = min(getattr(old, f"{kind}_min_s"), value)
+            bounds[f"{kind}_max_s"] = max(getattr(old, f"{kind}_max_s"), value)
+        changes["timing"] = dataclasses.replace(old, **timing, **bounds)
+    if overrides and changes:
+        text = ", ".join(f"{k}={v:g}" for k, v in sorted(overrides.items()))
+        base_name = problem.name.split(" (")[0]
+        changes["name"] = f"{base_name} ({text})"
+    return dataclasses.replace(problem, **changes)
+
+
+def _stairs(problem: Any, height_m: float) -> dict[str, Any]:
+    from slipplan.problem import TerrainSpec
+    from slipplan.terrain import Steps
+
+    terrain = problem.terrain
+    if not isinstance(terrain, Steps):
+        raise ParameterError(
+            "stair_height_m",
+            height_m,
+            "a base problem on steps terrain",
+            hint=f"the base terrain is {type(terrain).__name__}",
+        )
+    heights = terrain.heights_m
+    signs = [1.0 if b >= a else -1.0 for a, b in itertools.pairwise(heights.tolist())]
+    new = [float(heights[0])]
+    for sign in signs:
+        new.append(new[-1] + sign * height_m)
+    margin = terrain.edge_margin_m
+    steps = Steps(terrain.edges_x_m, new, margin)
+    params = (
+        ("edges_x_m", terrain.edges_x_m.tolist()),
+        ("heights_m", new),
+        ("edge_margin_m", margin),
+    )
+    return {"terrain": steps, "terrain_spec": TerrainSpec("steps", params)}

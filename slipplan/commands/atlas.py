@@ -1,0 +1,82 @@
+"""``slipplan atlas``: the best verified gait per surface, on local processes or a cluster."""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "atlas"
+HELP = "a safe-gait atlas: the best verified gait per surface (mu x slope), local or on Dask"
+
+_EPILOG = """\
+The spec (TOML, like a sweep file) names a base problem, the criterion and value lists:
+  base = "../flat_wood.toml"
+  criterion = "longest_step"     # or "fastest", "largest_margin"
+  mu = [0.3, 0.5, 0.9]           # surface cells ...
+  slope_deg = [-10.0, 0.0, 10.0] # ... (degrees, + uphill; or stair_height_m, in m)
+  steps = [4]                    # gait candidates tried in every cell ...
+  step_length_m = [0.06, 0.08]   # ... (longest step allowed, m; the goal is set beyond reach)
+  single_support_s = [0.7]       # ... and double_support_s (s)
+
+Every job (cell x candidate) runs the full pipeline (plan, NAO joints, verification, no
+figures) into OUT/jobs/<job>/. OUT/atlas.parquet and OUT/atlas.csv hold one row per cell:
+its best verified gait by the criterion (longest forward step, average speed, or friction
+margin left by the verification), its required mu, margins, timings and output folder;
+OUT/jobs.parquet/.csv one row per job; OUT/atlas.png maps the best step and its required mu.
+Running the same command again computes only the jobs not done yet or whose input changed.
+
+Engines: local (worker processes on this machine, --workers N) or dask (a running Dask
+scheduler: --scheduler tcp://HOST:8786; start workers with `dask worker ADDRESS --nthreads 1`
+in an environment where slipplan is installed). Needs the atlas extra: pip install
+'slipplan[atlas]'.
+
+Exit status: 0 every cell has a verified gait; 1 some cell has none or a job was lost; 2 bad
+input (spec, folder, missing extra, unreachable scheduler); 130 Ctrl-C (the cluster's pending
+jobs are cancelled; run again to resume).
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``slipplan atlas``."""
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = _EPILOG
+    parser.add_argument("spec", metavar="SPEC.toml", help="atlas spec file")
+    parser.add_argument("-o", "--out", required=True, metavar="OUT", help="atlas output folder")
+    parser.add_argument(
+        "--engine", choices=("local", "dask"), default="local", help="where jobs run [local]"
+    )
+    parser.add_argument(
+        "--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --engine dask)"
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: min(2, CPUs))",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="recompute every job and write into an existing non-atlas folder",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check the spec, the engine and the extras, then compute the atlas."""
+    from slipplan.atlas.engines import import_extra, make_engine
+    from slipplan.atlas.runner import run_atlas
+    from slipplan.atlas.spec import load_atlas_spec
+
+    import_extra("pyarrow")
+    spec = load_atlas_spec(args.spec)
+    for job in spec.jobs():  # bad values fail here, before any worker starts (exit 2)
+        job.load()
+    engine = make_engine(args.engine, workers=args.workers, scheduler=args.scheduler)
+    result = run_atlas(spec, args.out, engine=engine, force=args.force)
+    counts = ", ".join(f"{n} {o}" for o, n in result.counts.items() if n)
+    covered = sum(bool(c["best_job"]) for c in result.cells)
+    print(
+        f"{len(result.rows)} jobs: {counts}; {covered}/{len(result.cells)} cells with a "
+        f"verified gait; table: {result.paths['atlas.parquet']}"
+    )
+    return 0 if result.complete and covered == len(result.cells) else 1

@@ -44,8 +44,7 @@ def atlas_figure(spec: AtlasSpec, cells: Sequence[dict[str, Any]]) -> Any:
     y_scale = 1e3 if y_key == "stair_height_m" else 1.0
     for ax, values, title, cmap, fmt in panels:
         masked = np.ma.masked_invalid(values)
-        colours = plt.get_cmap(cmap).copy()
-        colours.set_bad("0.85")
+        colours = plt.get_cmap(cmap).with_extremes(bad="0.85")
         image = ax.imshow(masked, origin="lower", aspect="auto", cmap=colours)
         figure.colorbar(image, ax=ax, shrink=0.85)
         for (i, j), value in np.ndenumerate(values):

@@ -50,6 +50,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--leg-max-mm", type=float, default=200.0, metavar="MM", help="longest leg, mm [200]"
     )
     parser.add_argument("--json", action="store_true", help="print JSON (SI units)")
+    parser.add_argument(
+        "--atlas",
+        metavar="OUT",
+        help="answer from a `slipplan atlas` folder (NAO's verified gaits; needs --mu)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -61,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     from slipplan.robot import RobotParams
     from slipplan.safestep import max_safe_step, surface_table
 
+    if args.atlas is not None:
+        return _from_atlas(args)
     lmin = check_scalar("--leg-min-mm", args.leg_min_mm, 0.0, None, low_inclusive=False)
     lmax = check_scalar("--leg-max-mm", args.leg_max_mm, 0.0, None, low_inclusive=False)
     if not lmin < lmax:
@@ -87,6 +94,30 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(rows, indent=2))
     else:
         print(_table(rows, slope, args.policy, args.direction))
+    return 0
+
+
+def _from_atlas(args: argparse.Namespace) -> int:
+    """The best verified gait of an atlas for --mu and the signed slope (down: negative)."""
+    import json
+
+    from slipplan.atlas import lookup
+    from slipplan.errors import ParameterError
+
+    if args.mu is None:
+        raise ParameterError("--mu", None, "a friction coefficient with --atlas")
+    slope = args.slope_deg if args.direction == "up" else -args.slope_deg
+    row = lookup(args.atlas, args.mu, slope_deg=slope)
+    if args.json:
+        print(json.dumps(row, indent=2))
+        return 0
+    print(
+        f"mu {args.mu:g} on a {slope:+g} deg slope: the atlas's best verified gait is "
+        f"{row['best_job']} (cell mu {row['mu']:g}, {row['criterion']}): longest step "
+        f"{1e3 * row['longest_step_m']:.1f} mm, {row['speed_mps']:.3f} m/s, required mu "
+        f"{row['required_mu']:.3f}, friction margin {row['friction_margin']:.3f}; outputs in "
+        f"{args.atlas}/jobs/{row['best_job']}"
+    )
     return 0
 
 

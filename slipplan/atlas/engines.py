@@ -112,12 +112,6 @@ class DaskEngine:
         self._own_client = False
         self._run = uuid.uuid4().hex[:8]
 
-    @property
-    def workers(self) -> int:
-        """Number of workers connected to the scheduler now."""
-        info = self._client.scheduler_info(n_workers=-1) if self._client is not None else {}
-        return max(1, len(info.get("workers", {})))
-
     def __enter__(self) -> DaskEngine:
         distributed = self._distributed
         if isinstance(self.scheduler, distributed.Client):

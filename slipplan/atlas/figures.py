@@ -50,7 +50,9 @@ def atlas_figure(spec: AtlasSpec, cells: Sequence[dict[str, Any]]) -> Any:
         for (i, j), value in np.ndenumerate(values):
             empty = math.isnan(value)
             text = "-" if empty else fmt.format(value)
-            colour = "0.3" if empty else "white"
+            red, green, blue, _ = (0.85, 0.85, 0.85, 1.0) if empty else image.to_rgba(value)
+            light = 0.299 * red + 0.587 * green + 0.114 * blue > 0.5  # perceived brightness
+            colour = "black" if light else "white"
             ax.text(j, i, text, ha="center", va="center", fontsize=8, color=colour)
         ax.set_xticks(range(len(mus)), [f"{m:g}" for m in mus])
         ax.set_yticks(range(len(ys)), [f"{y * y_scale:g}" for y in ys])

@@ -116,7 +116,9 @@ def _execute(
     start: float,
 ) -> JobResult:
     if job_fn is None:
-        from slipplan.pipeline import run as job_fn
+        from slipplan.pipeline import run as default_run
+
+        job_fn = default_run
     metrics = dict.fromkeys(METRIC_COLUMNS, math.nan)
     outputs: dict[str, str] = {}
     error_type, reason = "", ""

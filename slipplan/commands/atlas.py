@@ -30,8 +30,8 @@ in an environment where slipplan is installed). Needs the atlas extra: pip insta
 'slipplan[atlas]'.
 
 Exit status: 0 every cell has a verified gait; 1 some cell has none or a job was lost; 2 bad
-input (spec, folder, missing extra, unreachable scheduler); 130 Ctrl-C (the cluster's pending
-jobs are cancelled; run again to resume).
+input (spec, folder, missing extra, unreachable scheduler); 130 Ctrl-C or SIGTERM (the
+cluster's pending jobs are cancelled; run again to resume).
 """
 
 
@@ -63,6 +63,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Check the spec, the engine and the extras, then compute the atlas."""
+    import signal
+
     from slipplan.atlas.engines import import_extra, make_engine
     from slipplan.atlas.runner import run_atlas
     from slipplan.atlas.spec import load_atlas_spec
@@ -72,7 +74,11 @@ def run(args: argparse.Namespace) -> int:
     for job in spec.jobs():  # bad values fail here, before any worker starts (exit 2)
         job.load()
     engine = make_engine(args.engine, workers=args.workers, scheduler=args.scheduler)
-    result = run_atlas(spec, args.out, engine=engine, force=args.force)
+    previous = signal.signal(signal.SIGTERM, _terminate)  # SIGTERM: the same clean stop
+    try:
+        result = run_atlas(spec, args.out, engine=engine, force=args.force)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     counts = ", ".join(f"{n} {o}" for o, n in result.counts.items() if n)
     covered = sum(bool(c["best_job"]) for c in result.cells)
     print(
@@ -80,3 +86,7 @@ def run(args: argparse.Namespace) -> int:
         f"verified gait; table: {result.paths['atlas.parquet']}"
     )
     return 0 if result.complete and covered == len(result.cells) else 1
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt

@@ -9,13 +9,15 @@ Two measurements, each on both engines with two single-threaded worker processes
    warm workers (the processes and their planner cache kept from the first run, as a
    long-lived cluster keeps them).
 2. **Per-job overhead**: the same driver with a no-op job function (it writes one small
-   file), many jobs: wall time per job = what the engine and the driver (problem loading,
-   submission, result transfer, writing the job folder and its done.json) cost on top of a
-   job's own work.
+   file), at two job counts (16 and 196 by default). The difference of the wall times over the
+   difference of the counts is what each job costs the engine and the driver (problem
+   loading, fingerprint, submission, result transfer, writing the job folder and its
+   done.json) on top of its own work; the rest is the run's fixed cost (worker start-up for
+   the local engine, the final tables and figure).
 
 Usage::
 
-    python benchmarks/bench_atlas.py [--noop-jobs 200]
+    python benchmarks/bench_atlas.py [--noop-side 14]
 """
 
 from __future__ import annotations
@@ -61,18 +63,21 @@ def timed(spec: Path, out: Path, engine, job_fn=None) -> tuple[float, int]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--noop-jobs", type=int, default=200, help="no-op jobs [200]")
+    parser.add_argument(
+        "--noop-side", type=int, default=14, help="no-op grid side: side^2 jobs, and 16 [14]"
+    )
     args = parser.parse_args()
-    side = max(1, round(args.noop_jobs**0.5))
-    mus = ", ".join(f"{0.1 + 0.001 * i:.3f}" for i in range(side))
-    lengths = ", ".join(f"{0.01 + 0.001 * i:.3f}" for i in range(args.noop_jobs // side))
-    noop = f"mu = [{mus}]\nsteps = [4]\nstep_length_m = [{lengths}]\n"
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         real_spec = write_spec(folder, REAL)
-        (folder / "noop").mkdir()
-        noop_spec = write_spec(folder / "noop", noop)
+        noop_specs = []
+        for side in (4, args.noop_side):
+            mus = ", ".join(f"{0.1 + 0.001 * i:.3f}" for i in range(side))
+            lengths = ", ".join(f"{0.01 + 0.001 * i:.3f}" for i in range(side))
+            (folder / f"noop{side}").mkdir()
+            text = f"mu = [{mus}]\nsteps = [4]\nstep_length_m = [{lengths}]\n"
+            noop_specs.append(write_spec(folder / f"noop{side}", text))
 
         wall, n = timed(real_spec, folder / "local", LocalEngine(2))
         rows.append(("real jobs, local engine (cold workers)", n, wall))
@@ -88,10 +93,12 @@ def main() -> None:
             rows.append(("real jobs, dask (cold workers)", n, wall))
             wall, n = timed(real_spec, folder / "dask", DaskEngine(client))
             rows.append(("real jobs, dask (warm workers)", n, wall))
-            wall, n = timed(noop_spec, folder / "dask-noop", DaskEngine(client), noop_job)
-            rows.append(("no-op jobs, dask", n, wall))
-        wall, n = timed(noop_spec, folder / "local-noop", LocalEngine(2), noop_job)
-        rows.append(("no-op jobs, local engine", n, wall))
+            for i, spec in enumerate(noop_specs):
+                wall, n = timed(spec, folder / f"dask-noop{i}", DaskEngine(client), noop_job)
+                rows.append(("no-op jobs, dask", n, wall))
+        for i, spec in enumerate(noop_specs):
+            wall, n = timed(spec, folder / f"local-noop{i}", LocalEngine(2), noop_job)
+            rows.append(("no-op jobs, local engine", n, wall))
 
     print(f"Dask LocalCluster start-up (2 workers): {cluster_s:.2f} s")
     print("| run | jobs | wall s | jobs/s | s/job |")
@@ -100,6 +107,10 @@ def main() -> None:
         print(f"| {name} | {n} | {wall:.2f} | {n / wall:.2f} | {wall / n:.3f} |")
     local, dask = rows[0][2], rows[1][2]
     print(f"dask / local wall time, real jobs, both cold: {dask / local:.2f}")
+    for engine, (small, large) in (("dask", rows[3:5]), ("local", rows[5:7])):
+        per_job = (large[2] - small[2]) / (large[1] - small[1])
+        fixed = small[2] - small[1] * per_job
+        print(f"{engine}: per-job overhead {1e3 * per_job:.1f} ms, fixed cost {fixed:.2f} s")
 
 
 if __name__ == "__main__":

@@ -142,11 +142,15 @@ class DaskEngine:
 
     def as_completed(self, futures: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
         """``(future, result or exception)`` as each finishes on the cluster."""
-        for future in self._distributed.as_completed(list(futures)):
-            try:
-                yield future, future.result()
-            except Exception as exc:  # KilledWorker, CancelledError: the job is lost
-                yield future, exc
+        # results are gathered in batches as they complete, not one round trip per job
+        completed = self._distributed.as_completed(
+            list(futures), with_results=True, raise_errors=False
+        )
+        for future, result in completed:
+            if future.status == "finished":
+                yield future, result
+            else:  # KilledWorker, CancelledError: the job is lost
+                yield future, result if isinstance(result, BaseException) else future.exception()
 
     def cancel(self, futures: Iterable[Any]) -> None:
         """Remove the run's tasks from the cluster (pending ones never start)."""

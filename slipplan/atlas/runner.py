@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from slipplan.atlas.job import JobResult, run_atlas_job
-from slipplan.atlas.spec import AtlasJob, AtlasSpec, load_atlas_spec
+from slipplan.atlas.spec import AtlasJob, AtlasSpec, apply_atlas_overrides, load_atlas_spec
 from slipplan.atlas.table import AtlasResult, JobRow, write_tables
 from slipplan.batch import Outcome
 from slipplan.batch.engine import LOCK_FILE
@@ -79,7 +79,7 @@ def run_atlas(
     names = [job.name for job in jobs]
     if len(set(names)) != len(names):
         raise ParameterError("jobs", sorted({n for n in names if names.count(n) > 1}), "unique")
-    problems = {job.name: job.load() for job in jobs}  # bad values fail here, before any work
+    problems = _load_all(jobs)  # bad values fail here, before any work
     engine = make_engine("local") if engine is None else engine
     out = Path(out_dir)
     stream = (sys.stderr if progress is True else progress) or None
@@ -105,6 +105,19 @@ def run_atlas(
             raise
         _fill_interrupted(jobs, rows, "not finished")
         return write_tables(out, spec, jobs, rows)
+
+
+def _load_all(jobs: Sequence[AtlasJob]) -> dict[str, Any]:
+    """Every job's problem; each base file is read once (a job's values make a copy)."""
+    from slipplan.problem import load_problem
+
+    bases: dict[Path, Any] = {}
+    problems = {}
+    for job in jobs:
+        if job.problem_path not in bases:
+            bases[job.problem_path] = load_problem(job.problem_path)
+        problems[job.name] = apply_atlas_overrides(bases[job.problem_path], dict(job.overrides))
+    return problems
 
 
 def _run(

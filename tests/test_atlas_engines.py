@@ -198,3 +198,19 @@ def test_a_killed_workers_job_is_completed_by_the_other_worker(client, tmp_path)
     survivor = next(pid for address, pid in pids.items() if address != victim)
     assert row.worker == f"{socket.gethostname()}:{survivor}"
     assert math.isfinite(row.metrics["required_mu"]) and row.metrics["required_mu"] <= 0.6
+
+
+def test_cli_on_a_finished_atlas_recomputes_nothing_and_reports_the_cells(local_result, capsys):
+    from slipplan.cli import main
+
+    out = local_result.out_dir
+    spec = out.parent / "spec.toml"
+    markers = {p: p.stat().st_mtime_ns for p in out.glob("jobs/*/done.json")}
+    assert len(markers) == 4
+    assert main(["atlas", str(spec), "-o", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "4 jobs: 4 solved-verified; 2/2 cells with a verified gait" in captured.out
+    assert "4 done earlier" in captured.err
+    assert {p: p.stat().st_mtime_ns for p in out.glob("jobs/*/done.json")} == markers
+    csv_lines = (out / "atlas.csv").read_text(encoding="utf-8").splitlines()
+    assert len(csv_lines) == 3 and csv_lines[0].startswith('"mu","slope_deg","criterion"')

@@ -83,7 +83,7 @@ def run_atlas(
     engine = make_engine("local") if engine is None else engine
     out = Path(out_dir)
     stream = (sys.stderr if progress is True else progress) or None
-    with _folder_lock(out, force):
+    with engine, _folder_lock(out, force):  # a scheduler that cannot be reached: no folder
         _write_manifest(out, spec, jobs)
         rows: dict[str, JobRow] = {}
         todo = []
@@ -132,24 +132,23 @@ def _run(
 ) -> None:
     by_name = {job.name: job for job in todo}
     fingerprints = {job.name: job.fingerprint() for job in todo}  # the input when submitted
-    with engine:
-        calls = [(job.name, run_atlas_job, (job.name, problems[job.name], job_fn)) for job in todo]
-        futures = engine.submit_all(calls)
-        pending = dict(futures)
-        try:
-            for future, result in engine.as_completed(list(futures)):
-                name = pending.pop(future)
-                job = by_name[name]
-                if isinstance(result, JobResult):
-                    row = _write_job(out, job, fingerprints[name], result)
-                else:
-                    why = f"lost: {type(result).__name__}: {' '.join(str(result).split())}"
-                    row = JobRow.interrupted(job, why[:300])
-                rows[name] = row
-                _note(stream, f"atlas [{len(rows)}/{total}] {row.line()}")
-        except BaseException:
-            engine.cancel(list(pending))
-            raise
+    calls = [(job.name, run_atlas_job, (job.name, problems[job.name], job_fn)) for job in todo]
+    futures = engine.submit_all(calls)
+    pending = dict(futures)
+    try:
+        for future, result in engine.as_completed(list(futures)):
+            name = pending.pop(future)
+            job = by_name[name]
+            if isinstance(result, JobResult):
+                row = _write_job(out, job, fingerprints[name], result)
+            else:
+                why = f"lost: {type(result).__name__}: {' '.join(str(result).split())}"
+                row = JobRow.interrupted(job, why[:300])
+            rows[name] = row
+            _note(stream, f"atlas [{len(rows)}/{total}] {row.line()}")
+    except BaseException:
+        engine.cancel(list(pending))
+        raise
 
 
 def _write_job(out: Path, job: AtlasJob, fingerprint: str, result: JobResult) -> JobRow:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 from functools import cache
 from pathlib import Path
 
@@ -15,23 +16,27 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
 
-from slipplan.contact import ContactState
 from slipplan.errors import IKFailed, OutputExists, ParameterError
-from slipplan.kinematics import (
-    derivative,
-    relative_kinematics,
-    relative_kinematics_pinocchio,
-    surface_frame,
-    trajectory_kinematics,
-)
-from slipplan.regions import critical_mu
-from slipplan.robot import RobotParams
+from slipplan.geometry import surface_frame
+from slipplan.model.contact import ContactState
+from slipplan.model.critical_mu import critical_mu
+from slipplan.model.robot import RobotParams
+from slipplan.model.stance import check_stance
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.plots.verify import utilisation_figure
 from slipplan.robots import load_nao
 from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG
 from slipplan.robots.nao.posture import stance_posture
-from slipplan.stance import check_stance
-from slipplan.trajectory import JointTrajectory
-from slipplan.verify import verify
+from slipplan.terrain import FrictionMap
+from slipplan.verification.differences import derivative
+from slipplan.verification.kinematics import (
+    first_anchor,
+    relative_kinematics,
+    relative_kinematics_pinocchio,
+    trajectory_kinematics,
+)
+from slipplan.verification.surface import Surface
+from slipplan.verification.verify import verify
 
 HIP_Y_M = 0.05
 
@@ -100,6 +105,20 @@ def test_placement_reproduces_the_posture_in_the_world() -> None:
     turned = trajectory_kinematics(trajectory, nao=_nao(), anchor_xy_m=left[:2], anchor_yaw_rad=yaw)
     rot = surface_frame((0.0, 0.0, 1.0), yaw)
     np.testing.assert_allclose(turned.com_m[0], left + rot @ (com - left), atol=1e-9)
+
+
+def test_first_anchor_is_the_left_sole_unless_only_the_right_one_stands() -> None:
+    assert first_anchor(None) == 0
+    for row, expected in (((1, 1), 0), ((1, 0), 0), ((0, 1), 1), ((0, 0), 0)):
+        assert first_anchor(np.array([row, (1, 1)], dtype=bool)) == expected
+    # Standing on the right foot only: the right sole is put at anchor_xy_m.
+    left, right = np.array([0.2, 0.3, 0.0]), np.array([0.28, 0.2, 0.0])
+    flags = np.tile([False, True], (4, 1))
+    trajectory = _standing(left, right, right + np.array([0.0, 0.0, 0.25]), contacts=flags)
+    kin = trajectory_kinematics(trajectory, nao=_nao(), anchor_xy_m=right[:2])
+    assert kin.anchor[0] == first_anchor(flags) == 1
+    np.testing.assert_allclose(kin.sole_position_m[:, 1], np.tile(right, (4, 1)), atol=1e-9)
+    np.testing.assert_allclose(kin.sole_position_m[:, 0], np.tile(left, (4, 1)), atol=1e-9)
 
 
 def test_com_acceleration_and_sole_velocity_match_pinocchio() -> None:
@@ -296,6 +315,9 @@ def test_on_a_slope_the_verdict_uses_the_surface_normal() -> None:
         stance = check_stance(np.stack([left, right]), com, mu, normals, robot=RobotParams.nao())
         np.testing.assert_array_equal(report.state[0] == ContactState.STICK, stance.stick)
         np.testing.assert_allclose(report.angle_margin_rad[0], stance.angle_margin_rad, atol=1e-9)
+        typed = verify(trajectory, Surface(plane, FrictionMap(mu)), anchor_xy_m=left[:2])
+        np.testing.assert_array_equal(typed.state, report.state)
+        np.testing.assert_array_equal(typed.angle_margin_rad, report.angle_margin_rad)
 
 
 # --- report -----------------------------------------------------------------------------------
@@ -316,7 +338,7 @@ def test_report_json_summary_and_plot(tmp_path: Path) -> None:
         report.to_json(out)
     report.to_json(out, force=True)
     assert "slip found" in report.summary() and "worst angle margin" in report.summary()
-    figure = report.plot()
+    figure = utilisation_figure(report)
     assert isinstance(figure, Figure) and len(figure.axes) == 2
 
 
@@ -335,6 +357,32 @@ def test_bad_input_is_a_parameter_error() -> None:
 
     with pytest.raises(ParameterError, match="surface mu"):
         verify(trajectory, Frictionless())
+
+
+def test_surface_of_turns_the_old_forms_into_one_typed_value() -> None:
+    from slipplan.terrain import Flat, Plane
+
+    plane, wood = Plane(0.1), FrictionMap(0.5)
+    level = Surface.of(0.7)
+    assert isinstance(level.terrain, Flat) and level.terrain.z_m == 0.0
+    np.testing.assert_array_equal(level.friction.mu([0.0, 3.0], [1.0, -2.0]), [0.7, 0.7])
+    assert level.description == "flat, mu=0.7"
+    pair = Surface.of((plane, wood))
+    assert pair == Surface(plane, wood) and pair.description == "Plane, FrictionMap"
+    assert Surface.of(pair) is pair
+    assert Surface.of((plane, 0.3)).friction.mu(0.0, 0.0) == 0.3
+    assert isinstance(Surface.of(wood).terrain, Flat) and Surface.of(wood).friction is wood
+    for bad, name in (
+        ("ice", "surface"),
+        ((wood, wood), "surface[0]"),
+        ((plane, "x"), "surface[1]"),
+    ):
+        with pytest.raises(ParameterError, match=re.escape(name)):
+            Surface.of(bad)
+    with pytest.raises(ParameterError, match=r"surface\.friction"):
+        Surface(plane, 0.5)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="mu"):
+        Surface.of((plane, 0.0))
 
 
 def test_missing_joints_are_reported() -> None:
@@ -435,8 +483,8 @@ def test_touch_down_sample_is_at_rest_not_sliding() -> None:
 def test_world_placement_of_an_ik_walk_returns_its_targets() -> None:
     """Odometry from the joint angles of a placo IK walk lands on the walk's own targets."""
     pytest.importorskip("placo")
-    from slipplan.ik import to_joints
-    from slipplan.walks import walk_targets
+    from slipplan.motion.ik import to_joints
+    from slipplan.motion.walks import walk_targets
 
     targets = walk_targets(4, step_length_m=0.04, rate_hz=100.0)
     trajectory = to_joints(targets)
@@ -499,7 +547,7 @@ def _reference_report(trajectory, surface_mu, terrain, *, gap_tol_m=1e-3, veloci
     """verify() spelt out with the public pieces, batch by batch: world kinematics, then
     check_stance on each double-support sample (both feet) and on each single-support sample
     (its stance foot), then classify_contact on every foot with the forces found."""
-    from slipplan.contact import classify_contact
+    from slipplan.model.contact import classify_contact
 
     nao = _nao()
     robot = dataclasses.replace(RobotParams.nao(), mass_kg=nao.mass_kg)
@@ -569,3 +617,25 @@ def test_fused_verification_equals_the_sample_by_sample_composition(seed: int, k
         (report.sole_velocity_mps, kin.sole_velocity_mps),
     ):
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_verify_the_placement_and_the_cli_share_their_keyword_defaults() -> None:
+    """verify passes its placement keywords to trajectory_kinematics: the same defaults, and
+    the same again in 'slipplan verify' (they had drifted: 5e-3 against 1e-2 m/s)."""
+    import argparse
+    import inspect
+
+    from slipplan.commands.verify import add_arguments
+
+    mine = inspect.signature(verify).parameters
+    theirs = inspect.signature(trajectory_kinematics).parameters
+    shared = set(mine) & set(theirs) - {"trajectory"}
+    assert shared == {"contacts", "nao", "anchor_xy_m", "anchor_yaw_rad", "gap_tol_m",
+                      "velocity_tol_mps"}  # fmt: skip
+    for name in shared:
+        assert mine[name].default == theirs[name].default, name
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(["joints.csv", "--mu", "0.5"])
+    assert args.gap_tol_m == mine["gap_tol_m"].default
+    assert args.velocity_tol_mps == mine["velocity_tol_mps"].default == 5e-3

@@ -38,7 +38,7 @@ def required_mu(plan: Any) -> float:
     force are not loaded and are skipped.
 
     Args:
-        plan: A :class:`~slipplan.plan.Plan` (``times_s``, ``footholds``, ``forces_n``).
+        plan: A :class:`~slipplan.planner.result.Plan` (``times_s``, ``footholds``, ``forces_n``).
 
     Returns:
         The ratio (dimensionless); NaN when no contact is loaded.

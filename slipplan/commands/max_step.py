@@ -63,8 +63,8 @@ def run(args: argparse.Namespace) -> int:
 
     from slipplan._validate import check_scalar
     from slipplan.errors import ParameterError
-    from slipplan.robot import RobotParams
-    from slipplan.safestep import max_safe_step, surface_table
+    from slipplan.model.robot import RobotParams
+    from slipplan.model.safestep import max_safe_step, surface_table
 
     if args.atlas is not None:
         return _from_atlas(args)

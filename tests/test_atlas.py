@@ -240,3 +240,29 @@ def test_max_step_reads_an_atlas_table(tmp_path, capsys):
     assert code == 0
     assert "mu0.6_s0.0" in out and "80.0 mm" in out
     assert main(["max-step", "--atlas", str(tmp_path), "--mu", "0.4", "--slope-deg", "10"]) == 2
+
+
+def test_a_stairs_spec_names_its_jobs_and_maps_risers_in_mm(tmp_path):
+    from slipplan.atlas.figures import atlas_figure
+
+    spec = load_atlas_spec(
+        write_spec(tmp_path, "mu = [0.6, 0.9]\nstair_height_m = [0.01, -0.02]\n", "stairs_2cm.toml")
+    )
+    assert [j.name for j in spec.jobs()] == [
+        "mu0.60_stair+0.010",
+        "mu0.60_stair-0.020",
+        "mu0.90_stair+0.010",
+        "mu0.90_stair-0.020",
+    ]
+    down = spec.jobs()[1].load()
+    assert down.terrain.heights_m.tolist() == pytest.approx([0.0, -0.02, -0.04])
+    cells = [
+        {**cell, "longest_step_m": 0.1 if cell["mu"] > 0.7 else math.nan, "required_mu": 0.5}
+        for cell in spec.cells()
+    ]
+    figure = atlas_figure(spec, cells)
+    left, right = (ax for ax in figure.axes if ax.get_label() != "<colorbar>")
+    assert [t.get_text() for t in left.get_yticklabels()] == ["10", "-20"]
+    texts = sorted(t.get_text() for t in left.texts)
+    assert texts == ["-", "-", "100", "100"]  # no verified gait at mu 0.6: "-"
+    assert "riser" in right.get_ylabel()

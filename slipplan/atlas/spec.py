@@ -56,6 +56,8 @@ _RANGES = {
     "single_support_s": (0.0, 5.0, "seconds, 0 < duration <= 5"),
     "double_support_s": (0.0, 5.0, "seconds, 0 < duration <= 5"),
 }
+#: Keys whose high bound is inclusive.
+_INCLUSIVE_HIGH = frozenset({"step_length_m", "single_support_s", "double_support_s"})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -217,9 +219,6 @@ def _values(where: str, key: str, values: Any) -> list[Any]:
         if names.count(name) > 1:
             raise ProblemFileError(where, key, f"value {v!r} is listed twice")
     return out
-
-
-_INCLUSIVE_HIGH = frozenset({"step_length_m", "single_support_s", "double_support_s"})
 
 
 def apply_atlas_overrides(problem: Any, overrides: Mapping[str, float | int]) -> Any:

@@ -214,3 +214,36 @@ def test_cli_on_a_finished_atlas_recomputes_nothing_and_reports_the_cells(local_
     assert {p: p.stat().st_mtime_ns for p in out.glob("jobs/*/done.json")} == markers
     csv_lines = (out / "atlas.csv").read_text(encoding="utf-8").splitlines()
     assert len(csv_lines) == 3 and csv_lines[0].startswith('"mu","slope_deg","criterion"')
+
+
+def test_the_local_engine_reruns_the_job_of_a_killed_worker_in_a_new_pool(tmp_path, monkeypatch):
+    import psutil
+
+    scratch = tmp_path / "scratch"  # the worker's temporary folders: a job has started
+    scratch.mkdir()
+    monkeypatch.setenv("TMPDIR", str(scratch))
+    spec = write_spec(tmp_path, "mu = [0.6]\nsteps = [3]\nstep_length_m = [0.06]\n")
+    engine = LocalEngine(1)
+    outcome: dict = {}
+    runner = threading.Thread(
+        target=lambda: outcome.update(
+            result=run_atlas(spec, tmp_path / "out", engine=engine, progress=False)
+        )
+    )
+    runner.start()
+    deadline = time.monotonic() + 120
+    while not any(scratch.glob("slipplan-atlas-*")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    workers = [
+        p
+        for p in psutil.Process().children()
+        if "spawn_main" in " ".join(p.cmdline()) and p.environ().get("TMPDIR") == str(scratch)
+    ]
+    assert len(workers) == 1, "the job never started"
+    os.kill(workers[0].pid, signal.SIGKILL)
+    runner.join(timeout=300)
+    assert not runner.is_alive()
+    (row,) = outcome["result"].rows
+    assert row.outcome is Outcome.VERIFIED
+    assert row.worker != f"{socket.gethostname()}:{workers[0].pid}"
+    assert engine.restarts == 1

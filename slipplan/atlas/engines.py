@@ -8,8 +8,8 @@ finishes, and ``engine.cancel(futures)`` drops whatever has not finished.
 * :class:`LocalEngine`: a :class:`~concurrent.futures.ProcessPoolExecutor` of ``spawn``ed
   processes that live for the whole run (casadi, IPOPT and placo hold native state a forked
   child must not inherit). Workers exit at once on Ctrl-C (they write nothing: the driver is
-  the only writer); a worker that dies breaks the pool and every unfinished job is reported
-  interrupted, as in ``slipplan batch``.
+  the only writer); a worker that dies breaks the pool: a new pool runs the unfinished jobs
+  again (at most :data:`POOL_RESTARTS` times per run).
 * :class:`DaskEngine`: a ``distributed.Client`` connected to a running scheduler. Dask's
   workers are long-lived processes that run many tasks each; the scheduler re-runs the task of
   a worker that is lost mid-job on another worker (up to its ``allowed-failures``, 3 by
@@ -26,6 +26,7 @@ import os
 import signal
 import uuid
 from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from slipplan.errors import MissingExtra, ParameterError
@@ -35,6 +36,8 @@ ENGINES = ("local", "dask")
 #: pip command that installs the atlas's optional dependencies.
 INSTALL_HINT = "pip install 'slipplan[atlas]'"
 
+#: New local process pools a run may start after a worker died.
+POOL_RESTARTS = 3
 #: A call: (job name, function, positional arguments).
 Call = tuple[str, Any, tuple[Any, ...]]
 
@@ -47,6 +50,11 @@ def _worker_init() -> None:
 class LocalEngine:
     """Jobs in local ``spawn``ed worker processes that live for the whole run.
 
+    A worker process that dies (killed, out of memory, a crash in native code) breaks a
+    process pool and every job it had not finished; the engine then starts a new pool and
+    submits those jobs again, at most :data:`POOL_RESTARTS` times per run (after that they are
+    reported lost, and a rerun resumes them).
+
     Args:
         workers: Number of worker processes (>= 1).
     """
@@ -58,12 +66,19 @@ class LocalEngine:
             raise ParameterError("workers", workers, "an integer >= 1")
         self.workers = workers
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+        self._calls: dict[Any, Call] = {}  # the caller's future -> its call
+        self._current: dict[Any, Any] = {}  # the caller's future -> the one running it now
+        self.restarts = 0
 
-    def __enter__(self) -> LocalEngine:
+    def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
         context = multiprocessing.get_context("spawn")
-        self._pool = concurrent.futures.ProcessPoolExecutor(
+        return concurrent.futures.ProcessPoolExecutor(
             self.workers, mp_context=context, initializer=_worker_init
         )
+
+    def __enter__(self) -> LocalEngine:
+        self._pool = self._new_pool()
+        self.restarts = 0
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -73,21 +88,47 @@ class LocalEngine:
 
     def submit_all(self, calls: Sequence[Call]) -> dict[Any, str]:
         """Submit every call; returns future -> job name."""
-        assert self._pool is not None, "use the engine as a context manager"
-        return {self._pool.submit(fn, *args): name for name, fn, args in calls}
+        if self._pool is None:
+            raise RuntimeError("use the engine as a context manager")
+        out = {}
+        for call in calls:
+            name, fn, args = call
+            future = self._pool.submit(fn, *args)
+            self._calls[future], self._current[future] = call, future
+            out[future] = name
+        return out
 
     def as_completed(self, futures: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
-        """``(future, result or exception)`` as each finishes."""
-        for future in concurrent.futures.as_completed(list(futures)):
-            try:
-                yield future, future.result()
-            except Exception as exc:  # BrokenProcessPool, a pickling error: the job is lost
-                yield future, exc
+        """``(future, result or exception)`` as each finishes (the futures of
+        :meth:`submit_all`, also for a job that ran again in a new pool)."""
+        waiting = {self._current[f]: f for f in futures}
+        while waiting:
+            lost = []
+            for running in concurrent.futures.as_completed(list(waiting)):
+                original = waiting.pop(running)
+                try:
+                    yield original, running.result()
+                except BrokenProcessPool:
+                    lost.append(original)
+                except Exception as exc:  # a pickling error: the job is lost
+                    yield original, exc
+            if lost and self.restarts >= POOL_RESTARTS:
+                for original in lost:
+                    yield original, BrokenProcessPool(f"{POOL_RESTARTS} worker pools broke")
+            elif lost:
+                self.restarts += 1
+                if self._pool is not None:
+                    self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._new_pool()
+                for original in lost:
+                    _, fn, args = self._calls[original]
+                    running = self._pool.submit(fn, *args)
+                    self._current[original], waiting[running] = running, original
 
     def cancel(self, futures: Iterable[Any]) -> None:
         """Cancel the futures that have not started (running ones end with their worker)."""
         for future in futures:
-            future.cancel()
+            self._current.get(future, future).cancel()
 
 
 class DaskEngine:

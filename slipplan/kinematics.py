@@ -302,6 +302,7 @@ def trajectory_kinematics(
     anchor_yaw_rad: float = 0.0,
     gap_tol_m: float = 1e-3,
     velocity_tol_mps: float = 1e-2,
+    relative: tuple[NDArray, NDArray] | None = None,
 ) -> TrajectoryKinematics:
     """World kinematics of ``trajectory`` (see the module docstring for the placement).
 
@@ -315,6 +316,7 @@ def trajectory_kinematics(
         anchor_yaw_rad: Heading of the first anchor sole (rad).
         gap_tol_m: Inference: largest gap (m) of a sole in contact.
         velocity_tol_mps: Inference: largest speed (m/s) of a sole in contact.
+        relative: :func:`relative_kinematics` of ``trajectory`` when already computed.
     """
     nao = default_nao() if nao is None else nao
     terrain = FLAT if terrain is None else terrain
@@ -334,7 +336,7 @@ def trajectory_kinematics(
             )
         given = given.astype(bool)
 
-    com_rel, sole_rel = relative_kinematics(trajectory, nao)
+    com_rel, sole_rel = relative_kinematics(trajectory, nao) if relative is None else relative
     times = trajectory.times_s
     first = 1 if given is not None and not given[0, 0] and given[0, 1] else 0
     start = np.array([xy[0], xy[1], 0.0])

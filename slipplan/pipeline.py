@@ -3,7 +3,8 @@
 :func:`run` chains the planner (:func:`slipplan.planner.plan`), the gait targets
 (:func:`slipplan.targets.targets_from_plan`), the whole-body inverse kinematics
 (:func:`slipplan.ik.to_joints`) and the verification from the joint angles alone
-(:func:`slipplan.verify.verify`), and writes every output into one folder:
+(:func:`slipplan.verify.verify`, with the contact model that matches the plan's:
+:func:`verification_model`), and writes every output into one folder:
 
 =====================  ==========================================================
 ``plan.json``          the plan (COM, footholds, forces, margins, solver record)
@@ -36,7 +37,14 @@ from slipplan.targets import GaitTargets
 from slipplan.trajectory import JointTrajectory
 from slipplan.verify import VerificationReport
 
-__all__ = ["OUTPUT_FILES", "RunResult", "default_problem", "default_problem_path", "run"]
+__all__ = [
+    "OUTPUT_FILES",
+    "RunResult",
+    "default_problem",
+    "default_problem_path",
+    "run",
+    "verification_model",
+]
 
 #: The files :func:`run` writes (the plan's figures are listed by :func:`_plan_figures`).
 OUTPUT_FILES = (
@@ -192,6 +200,7 @@ def run(
         trajectory,
         (problem.terrain, problem.friction),
         anchor_xy_m=anchor[:2],
+        model=verification_model(problem),
     )
     stage("verify", t)
 
@@ -207,6 +216,13 @@ def run(
     summary.write_text(result.summary(), encoding="utf-8")
     outputs["summary.txt"] = summary
     return result
+
+
+def verification_model(problem: Problem) -> str:
+    """The verification model that matches the plan's contact model: the paper's leg axis for
+    ``leg_axis`` plans, NAO's sole wrench cones for ``wrench`` and ``cone`` plans (a free force
+    per foot needs the soles' moments to balance the robot)."""
+    return "leg_axis" if problem.model.kind == "leg_axis" else "wrench"
 
 
 def _prepare_folder(out: Path, force: bool) -> Path:

@@ -1,4 +1,15 @@
-"""Verification of a NAO joint trajectory by the paper's stick/slip classifier.
+"""Verification of a NAO joint trajectory against slipping and tipping, from its joint angles.
+
+Two models (``model``):
+
+* ``"wrench"`` (the default: NAO's feet are 160 x 88 mm soles): the whole-body centroidal
+  momentum gives the total ground wrench at each sample
+  (:mod:`slipplan.verification.centroidal`: ``F = m (c'' - g)``, ``M_G = dL_G/dt``); it is
+  distributed over the stance soles by the smallest worst utilisation with each sole's CoP on
+  its rectangle and its force in its cone (:mod:`slipplan.verification.wrench`), and each
+  foot is labelled stick, slip or tip (:mod:`slipplan.verification.labels`). The trajectory
+  is verified when no foot slips or tips at any sample.
+* ``"leg_axis"`` (the paper's model), as follows.
 
 From the joint angles alone (:mod:`slipplan.kinematics`): pinocchio forward kinematics gives
 the whole-body COM, the sole positions and velocities, and the COM acceleration (second finite
@@ -38,11 +49,14 @@ from slipplan._io import write_new_text
 from slipplan._validate import check_scalar
 from slipplan.contact import ContactState, contact_states
 from slipplan.errors import ParameterError
-from slipplan.kinematics import FLAT, default_nao, trajectory_kinematics
+from slipplan.kinematics import FLAT, _batched, default_nao, trajectory_kinematics
 from slipplan.robot import RobotParams
 from slipplan.robots import NaoModel
 from slipplan.stance import leg_axis
 from slipplan.trajectory import JointTrajectory
+from slipplan.verification.centroidal import placed_wrench
+from slipplan.verification.labels import wrench_labels
+from slipplan.verification.wrench import FootLabel, sole_margin_m
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -50,6 +64,7 @@ if TYPE_CHECKING:
 __all__ = ["VerificationReport", "WorstContact", "verify"]
 
 FEET = ("left", "right")
+MODELS = ("wrench", "leg_axis")
 #: A force-balance residual above this fraction of m|g + a| counts as unbalanced. The COM
 #: acceleration is a second difference of the forward-kinematics COM: at 100 Hz a 10 um
 #: wiggle of an IK that tracks the COM within 1 mm already reads as 0.1 m/s^2, 1 % of g, so
@@ -67,7 +82,8 @@ class WorstContact:
         foot: ``"left"`` or ``"right"``.
         margin_rad: ``arctan(mu) - angle(leg, normal)`` there (rad; negative slips).
         utilisation: ``|f_t| / (mu f_n)`` there.
-        state: Contact state there.
+        state: Label there (:class:`~slipplan.verification.wrench.FootLabel`).
+        cop_margin_m: CoP distance to the nearest sole edge there (m).
     """
 
     sample: int
@@ -75,7 +91,8 @@ class WorstContact:
     foot: str
     margin_rad: float
     utilisation: float
-    state: ContactState
+    state: FootLabel
+    cop_margin_m: float = math.nan
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,10 +103,12 @@ class VerificationReport:
         times_s: Sample times (T,), s.
         contacts: Feet in contact (T, 2), given or inferred.
         contacts_inferred: Whether the contacts were inferred from the kinematics.
-        state: :class:`~slipplan.contact.ContactState` per foot (T, 2), int8.
-        utilisation: ``|f_t| / (mu f_n)`` of each foot's leg-axis reaction (T, 2); NaN out
-            of contact; below 1 sticks.
-        angle_margin_rad: ``arctan(mu) - angle(leg, normal)`` (T, 2), rad; NaN out of contact.
+        state: :class:`~slipplan.verification.wrench.FootLabel` per foot (T, 2), int8: the
+            :class:`~slipplan.contact.ContactState` values, and TIP (wrench model only).
+        utilisation: ``|f_t| / (mu f_n)`` of each foot's reaction (T, 2); NaN out of
+            contact; below 1 sticks.
+        angle_margin_rad: ``arctan(mu) - angle(force, normal)`` (T, 2), rad (leg-axis: the
+            force is along the leg); NaN out of contact.
         force_n: Ground reaction on the robot at each foot (T, 2, 3), N (zero out of contact).
         mu: Friction coefficient under each foot (T, 2).
         normal: Terrain normal under each foot (T, 2, 3).
@@ -104,6 +123,16 @@ class VerificationReport:
         mass_kg: Robot mass used (kg).
         missing_joints: Model joints absent from the trajectory (held at 0 rad).
         surface: Description of the surface.
+        model: ``"wrench"`` or ``"leg_axis"``.
+        cop_m: Centre of pressure of each foot (T, 2, 3), m (leg-axis: the sole point).
+        cop_margin_m: CoP distance to the nearest sole edge (T, 2), m, negative outside;
+            NaN out of contact.
+        yaw_moment_nm: Wrench: yaw moment of each sole about its normal at the CoP (T, 2).
+        yaw_utilisation: Wrench: that moment over the sole's torsional capacity (T, 2).
+        moment_nm: Wrench: total ground moment about the COM, ``dL_G/dt`` (T, 3), N m.
+        moment_residual_nm: Wrench: moment the distribution leaves unbalanced (T,), N m.
+        exact: Wrench: the distribution is the program's optimum (T,) (see
+            :mod:`slipplan.verification.wrench`).
     """
 
     times_s: NDArray
@@ -126,6 +155,14 @@ class VerificationReport:
     mass_kg: float
     missing_joints: tuple[str, ...]
     surface: str
+    model: str = "leg_axis"
+    cop_m: NDArray | None = None
+    cop_margin_m: NDArray | None = None
+    yaw_moment_nm: NDArray | None = None
+    yaw_utilisation: NDArray | None = None
+    moment_nm: NDArray | None = None
+    moment_residual_nm: NDArray | None = None
+    exact: NDArray | None = None
 
     @property
     def slip(self) -> NDArray:
@@ -133,14 +170,21 @@ class VerificationReport:
         return self.state == ContactState.SLIP
 
     @property
+    def tip(self) -> NDArray:
+        """Samples and feet that tip (T, 2) bool (wrench model)."""
+        return self.state == FootLabel.TIP
+
+    @property
     def verified(self) -> bool:
-        """No foot slips at any sample."""
-        return not bool(np.any(self.slip))
+        """No foot slips or tips at any sample."""
+        return not bool(np.any(self.slip) or np.any(self.tip))
 
     @property
     def verdict(self) -> str:
-        """``"verified"`` or ``"slip found"``."""
-        return "verified" if self.verified else "slip found"
+        """``"verified"``, ``"slip found"`` or (no slip) ``"tip found"``."""
+        if self.verified:
+            return "verified"
+        return "slip found" if np.any(self.slip) else "tip found"
 
     @property
     def stance_samples(self) -> NDArray:
@@ -174,7 +218,8 @@ class VerificationReport:
             foot=FEET[i],
             margin_rad=float(self.angle_margin_rad[k, i]),
             utilisation=float(self.utilisation[k, i]),
-            state=ContactState(int(self.state[k, i])),
+            state=FootLabel(int(self.state[k, i])),
+            cop_margin_m=math.nan if self.cop_margin_m is None else float(self.cop_margin_m[k, i]),
         )
 
     def summary(self) -> str:
@@ -195,11 +240,20 @@ class VerificationReport:
         for i, foot in enumerate(FEET):
             share = self.slip_share[i]
             text = "no stance" if math.isnan(share) else f"{100 * share:.1f}% slip"
+            if np.any(self.tip[:, i]):
+                text += f", {int(np.sum(self.tip[:, i]))} samples tip"
             lines.append(f"{foot} foot: {int(self.stance_samples[i])} stance samples, {text}")
+        loaded = self.state != ContactState.SEPARATION
+        if self.cop_margin_m is not None and np.any(loaded):
+            smallest = 1e3 * float(np.min(self.cop_margin_m[loaded]))
+            lines.append(f"smallest CoP margin to the sole edge {smallest:+.1f} mm")
         if np.any(self.unbalanced):
+            moment = self.moment_residual_nm
             lines.append(
-                f"{int(np.sum(self.unbalanced))} samples the leg-axis model cannot balance "
-                f"(max residual {float(np.max(self.residual_n)):.3g} N)"
+                f"{int(np.sum(self.unbalanced))} samples the {self.model} model cannot balance "
+                f"(max residual {float(np.max(self.residual_n)):.3g} N"
+                + ("" if moment is None else f", {float(np.max(moment)):.3g} N m")
+                + ")"
             )
         if self.contacts_inferred:
             lines.append("contacts inferred from sole gap and speed")
@@ -213,6 +267,7 @@ class VerificationReport:
         return {
             "verdict": self.verdict,
             "verified": self.verified,
+            "model": self.model,
             "surface": self.surface,
             "mass_kg": self.mass_kg,
             "contacts_inferred": self.contacts_inferred,
@@ -228,11 +283,12 @@ class VerificationReport:
                 "margin_rad": worst.margin_rad,
                 "utilisation": _clean(worst.utilisation),
                 "state": worst.state.name.lower(),
+                "cop_margin_m": _clean(worst.cop_margin_m),
             },
             "samples": {
                 "times_s": _clean(self.times_s),
                 "contacts": self.contacts.tolist(),
-                "state": [[ContactState(int(s)).name.lower() for s in row] for row in self.state],
+                "state": [[FootLabel(int(s)).name.lower() for s in row] for row in self.state],
                 "utilisation": _clean(self.utilisation),
                 "angle_margin_rad": _clean(self.angle_margin_rad),
                 "force_n": _clean(self.force_n),
@@ -243,6 +299,7 @@ class VerificationReport:
                 "com_m": _clean(self.com_m),
                 "com_acc_mps2": _clean(self.com_acc_mps2),
                 "residual_n": _clean(self.residual_n),
+                **{k: _clean(getattr(self, k)) for k in _OPTIONAL if getattr(self, k) is not None},
             },
         }
 
@@ -256,6 +313,10 @@ class VerificationReport:
         from slipplan.plots.verify import utilisation_figure
 
         return utilisation_figure(self)
+
+
+_OPTIONAL = ("cop_m", "cop_margin_m", "yaw_moment_nm", "yaw_utilisation", "moment_nm",
+             "moment_residual_nm", "exact")  # fmt: skip
 
 
 def _clean(value: Any) -> Any:
@@ -331,6 +392,7 @@ def verify(
     anchor_yaw_rad: float = 0.0,
     gap_tol_m: float = 1e-3,
     velocity_tol_mps: float = 5e-3,
+    model: str = "wrench",
 ) -> VerificationReport:
     """Verify a joint trajectory against slipping, from its joint angles alone.
 
@@ -350,26 +412,31 @@ def verify(
         anchor_yaw_rad: Heading of the first stance sole (rad).
         gap_tol_m: Largest gap of a sole in contact (m).
         velocity_tol_mps: Largest speed of a sole at rest (m/s).
+        model: ``"wrench"`` (soles with area, the default) or ``"leg_axis"`` (the paper's).
 
     Returns:
         A :class:`VerificationReport`.
 
     Raises:
-        ParameterError: A bad surface, contacts of the wrong shape, or a bad tolerance.
+        ParameterError: A bad surface, contacts of the wrong shape, a bad tolerance or model.
     """
+    if model not in MODELS:
+        raise ParameterError("model", model, "'wrench' or 'leg_axis'")
     terrain, friction, description = _surface(surface)
     nao = default_nao() if nao is None else nao
     robot = _default_robot(nao) if robot is None else robot
-    kin = trajectory_kinematics(
-        trajectory,
+    placement = dict(
         contacts=contacts,
         terrain=terrain,
-        nao=nao,
         anchor_xy_m=anchor_xy_m,
         anchor_yaw_rad=anchor_yaw_rad,
         gap_tol_m=gap_tol_m,
         velocity_tol_mps=velocity_tol_mps,
     )
+    if model == "wrench":
+        kin, wrench = placed_wrench(trajectory, nao, gravity_mps2=robot.gravity_mps2, **placement)
+    else:
+        kin = trajectory_kinematics(trajectory, nao=nao, **placement)
     n = trajectory.n_samples
     soles = kin.sole_position_m
     mu = np.asarray(friction.mu(soles[..., 0], soles[..., 1]), dtype=float).reshape(n, 2)
@@ -387,6 +454,8 @@ def verify(
         if not np.all(np.isfinite(value)):
             found = float(value[~np.isfinite(value)][0])
             raise ParameterError(name, found, "finite values (no NaN or infinity)")
+    if model == "wrench":
+        return _wrench_report(trajectory, kin, wrench, mu, robot, nao, description, placement)
     legs = leg_axis(
         tuple(com[:, i, None] - soles[..., i] for i in range(3)), nrm, mu, load, support=on
     )
@@ -424,4 +493,75 @@ def verify(
         mass_kg=robot.mass_kg,
         missing_joints=tuple(j for j in nao.joint_names if j not in trajectory.joint_names),
         surface=description,
+        cop_m=soles,
+        cop_margin_m=np.where(on, _origin_margin(kin.sole_pose), np.nan),
+    )
+
+
+def _origin_margin(sole_pose: NDArray) -> NDArray:
+    """The sole points' distance to their sole edges (T, 2), m (the leg-axis CoP)."""
+    zero = np.zeros((sole_pose.shape[0], 2))
+    return np.stack([sole_margin_m(zero, side) for side in (0, 1)], axis=1)
+
+
+def _wrench_report(
+    trajectory: JointTrajectory,
+    kin: Any,
+    wrench: Any,
+    mu: NDArray,
+    robot: RobotParams,
+    nao: NaoModel,
+    description: str,
+    placement: dict[str, Any],
+) -> VerificationReport:
+    """The report of the wrench model (see :mod:`slipplan.verification.labels`)."""
+    scale = robot.mass_kg / float(np.sum(_batched(nao).body_mass))  # a robot of another mass
+    force, moment = scale * wrench.force_n, scale * wrench.moment_nm
+    wrench = dataclasses.replace(wrench, force_n=force, moment_nm=moment)
+    labels = wrench_labels(
+        kin,
+        wrench,
+        mu,
+        gap_tol_m=placement["gap_tol_m"],
+        velocity_tol_mps=placement["velocity_tol_mps"],
+    )
+    dist = labels.distribution
+    on = kin.contacts
+    flying = ~(on[:, 0] | on[:, 1])
+    weight = np.linalg.norm(force, axis=1)
+    height = np.maximum(dist.tip_tolerance_m / UNBALANCED_FRACTION, 0.0)
+    unbalanced = ~flying & (
+        (dist.residual_n > UNBALANCED_FRACTION * weight)
+        | (dist.moment_residual_nm > UNBALANCED_FRACTION * weight * height)
+    )
+    leg = np.linalg.norm(kin.com_m[:, None] - kin.sole_position_m, axis=-1)
+    return VerificationReport(
+        times_s=kin.times_s,
+        contacts=on,
+        contacts_inferred=kin.contacts_inferred,
+        state=labels.state,
+        utilisation=np.where(on, dist.utilisation, np.nan),
+        angle_margin_rad=labels.angle_margin_rad,
+        force_n=dist.force_n,
+        mu=mu,
+        normal=kin.normal,
+        gap_m=kin.gap_m,
+        sole_position_m=kin.sole_position_m,
+        sole_velocity_mps=kin.sole_velocity_mps,
+        com_m=kin.com_m,
+        com_acc_mps2=kin.com_acc_mps2,
+        leg_length_m=np.where(on, leg, np.nan),
+        residual_n=dist.residual_n,
+        unbalanced=unbalanced,
+        mass_kg=robot.mass_kg,
+        missing_joints=tuple(j for j in nao.joint_names if j not in trajectory.joint_names),
+        surface=description,
+        model="wrench",
+        cop_m=dist.cop_m,
+        cop_margin_m=dist.cop_margin_m,
+        yaw_moment_nm=dist.yaw_moment_nm,
+        yaw_utilisation=dist.yaw_utilisation,
+        moment_nm=moment,
+        moment_residual_nm=dist.moment_residual_nm,
+        exact=dist.exact,
     )

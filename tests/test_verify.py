@@ -1,4 +1,5 @@
-"""Kinematics of joint trajectories and their verification against the foundation's classifier."""
+"""Kinematics of joint trajectories and their leg-axis verification against the foundation's
+classifier (the wrench model: test_wrench_verify.py)."""
 
 from __future__ import annotations
 
@@ -31,9 +32,14 @@ from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG
 from slipplan.robots.nao.posture import stance_posture
 from slipplan.stance import check_stance
 from slipplan.trajectory import JointTrajectory
-from slipplan.verify import verify
+from slipplan.verify import verify as verify_any_model
 
 HIP_Y_M = 0.05
+
+
+def verify(*args, **kwargs):
+    """The paper's leg-axis verification, which this file tests."""
+    return verify_any_model(*args, model="leg_axis", **kwargs)
 
 
 @cache
@@ -360,22 +366,57 @@ def test_cli_exit_codes_and_report(tmp_path: Path, capsys: pytest.CaptureFixture
     from slipplan.cli import main
 
     joints = _step_stance().to_csv(tmp_path / "joints.csv")
-    assert main(["verify", str(joints), "--mu", "0.5"]) == 0
+    assert main(["verify", "--model", "leg_axis", str(joints), "--mu", "0.5"]) == 0
     assert "verdict: verified" in capsys.readouterr().out
     report = tmp_path / "report.json"
     plot = tmp_path / "utilisation.png"
-    assert main(["verify", str(joints), "--mu", "0.2", "-o", str(report), "--plot", str(plot)]) == 1
+    assert (
+        main(
+            [
+                "verify",
+                "--model",
+                "leg_axis",
+                str(joints),
+                "--mu",
+                "0.2",
+                "-o",
+                str(report),
+                "--plot",
+                str(plot),
+            ]
+        )
+        == 1
+    )
     assert json.loads(report.read_text())["verdict"] == "slip found"
     assert plot.stat().st_size > 0
     before = report.read_text()
-    assert main(["verify", str(joints), "--mu", "0.5", "-o", str(report)]) == 2
+    assert (
+        main(["verify", "--model", "leg_axis", str(joints), "--mu", "0.5", "-o", str(report)]) == 2
+    )
     assert "exists" in capsys.readouterr().err and report.read_text() == before
-    assert main(["verify", str(joints), "--mu", "0.5", "-o", str(report), "--force"]) == 0
+    assert (
+        main(
+            [
+                "verify",
+                "--model",
+                "leg_axis",
+                str(joints),
+                "--mu",
+                "0.5",
+                "-o",
+                str(report),
+                "--force",
+            ]
+        )
+        == 0
+    )
     assert json.loads(report.read_text())["verdict"] == "verified"
     # NAOqi JSON input, and contacts inferred instead of read: same verdicts.
     naoqi = _step_stance().to_naoqi_json(tmp_path / "joints.json")
-    assert main(["verify", str(naoqi), "--mu", "0.2", "--infer-contacts"]) == 1
-    assert main(["verify", str(naoqi), "--mu", "0.5"]) == 0
+    assert (
+        main(["verify", "--model", "leg_axis", str(naoqi), "--mu", "0.2", "--infer-contacts"]) == 1
+    )
+    assert main(["verify", "--model", "leg_axis", str(naoqi), "--mu", "0.5"]) == 0
 
 
 def test_cli_bad_input_is_one_line_and_exit_2(
@@ -407,8 +448,12 @@ def test_cli_problem_file_gives_terrain_and_friction(tmp_path: Path) -> None:
     if not (wood.is_file() and ice.is_file()):
         pytest.skip("problems/flat_wood.toml or flat_ice.toml not present")
     joints = _step_stance().to_csv(tmp_path / "joints.csv")
-    assert main(["verify", str(joints), "--problem", str(wood)]) == 0  # mu 0.5
-    assert main(["verify", str(joints), "--problem", str(ice)]) == 1  # mu 0.25
+    assert (
+        main(["verify", "--model", "leg_axis", str(joints), "--problem", str(wood)]) == 0
+    )  # mu 0.5
+    assert (
+        main(["verify", "--model", "leg_axis", str(joints), "--problem", str(ice)]) == 1
+    )  # mu 0.25
 
 
 def test_touch_down_sample_is_at_rest_not_sliding() -> None:

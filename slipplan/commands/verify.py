@@ -13,12 +13,17 @@ JOINTS is a CSV (time_s, then one column per NAOqi joint in rad, optionally cont
 contact_right and tracking errors) or a NAOqi angleInterpolation JSON, as written by
 `slipplan ik`. The surface is either --mu (level ground, one friction coefficient) or
 --problem (the terrain and friction patches of a TOML problem file; the first stance sole is
-placed at the problem's start position). Forward kinematics gives the COM and the soles; each
-foot in contact pushes along sole -> COM (the paper's leg model) and is classified as stick,
-slip or separation per sample. Contacts come from the file, or are inferred from the sole
-gap and speed when the file has none (or with --infer-contacts).
+placed at the problem's start position). Forward kinematics gives the COM and the soles.
+--model wrench (the default; NAO's soles are 160 x 88 mm): the whole-body centroidal momentum
+gives the total ground wrench, distributed over the stance soles with each centre of pressure
+on its sole and each force in its friction cone (the smallest worst utilisation); each foot
+is stick, slip, tip (no distribution keeps the CoPs on the soles) or separation per sample.
+--model leg_axis: the paper's model, each foot in contact pushes along sole -> COM. Contacts
+come from the file, or are inferred from the sole gap and speed when the file has none (or
+with --infer-contacts).
 
-Exit status: 0 verified (no foot slips at any sample); 1 a slip was found; 2 bad input.
+Exit status: 0 verified (no foot slips or tips at any sample); 1 a slip or tip was found;
+2 bad input.
 """
 
 
@@ -30,6 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     surface = parser.add_mutually_exclusive_group(required=True)
     surface.add_argument("--mu", type=float, help="friction coefficient of level ground (> 0)")
     surface.add_argument("--problem", metavar="TOML", help="problem file: terrain and friction")
+    parser.add_argument(
+        "--model", choices=("wrench", "leg_axis"), default="wrench",
+        help="contact model: sole wrench cones (default) or the paper's leg axis",
+    )  # fmt: skip
     parser.add_argument("-o", "--out", metavar="REPORT", help="write the report as JSON")
     parser.add_argument("--plot", metavar="PNG", help="write the utilisation figure")
     parser.add_argument("--force", action="store_true", help="overwrite REPORT / PNG")
@@ -94,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
         anchor_xy_m=anchor,
         gap_tol_m=args.gap_tol_m,
         velocity_tol_mps=args.velocity_tol_mps,
+        model=args.model,
     )
     if args.out:
         report.to_json(args.out, force=args.force)

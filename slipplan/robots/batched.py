@@ -6,13 +6,32 @@ operations per joint for all samples instead of one pinocchio call per sample.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
 from slipplan.errors import ParameterError
 from slipplan.robots import NaoModel
 
-__all__ = ["BatchedForwardKinematics"]
+__all__ = ["BatchedForwardKinematics", "BodyKinematics"]
+
+
+@dataclass(frozen=True)
+class BodyKinematics:
+    """Poses of the massive bodies and the joint axes, in the root frame, component arrays.
+
+    Attributes:
+        centre_m: Body COMs (3, K, T), m (component, body, sample).
+        rotation: Body rotations (3, 3, K, T) (row, column, body, sample).
+        axes: Joint axes (J, 3, T), unit vectors in the root frame (joint order of
+            ``BatchedForwardKinematics.joints``).
+    """
+
+    centre_m: NDArray
+    rotation: NDArray
+    axes: NDArray
+
 
 _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
 
@@ -59,6 +78,27 @@ class BatchedForwardKinematics:
                 )
             )
         self.total_mass = self.root_mass + sum(item[-1] for item in self.joints)
+        #: Joints carrying mass (pinocchio joint ids, the root first), their masses (K,) and
+        #: rotational inertias about their COM in the joint frame (K, 3, 3), kg and kg m^2.
+        self.bodies = [1] + [j for j, item in enumerate(self.joints, 2) if item[-1] > 0.0]
+        self.body_mass = np.array([float(model.inertias[j].mass) for j in self.bodies])
+        self.body_inertia = np.array([np.array(model.inertias[j].inertia) for j in self.bodies])
+        #: chain[k, i]: joint i (order of :attr:`joints`) moves body k (K, J); the q columns
+        #: of the joints (J,).
+        self.chain = np.zeros((len(self.bodies), len(self.joints)))
+        for k, body in enumerate(self.bodies):
+            j = body
+            while j > 1:
+                self.chain[k, j - 2] = 1.0
+                j = int(model.parents[j])
+        self.q_columns = np.array([item[0] for item in self.joints], dtype=np.intp)
+        self._axes = [
+            np.array(model.joints[j].extract().axis, dtype=float)
+            / np.linalg.norm(model.joints[j].extract().axis)
+            if item[2] < 0
+            else None
+            for j, item in enumerate(self.joints, 2)
+        ]
         self.frames = []
         for name in frames:
             frame = model.frames[nao.frame_id(name)]
@@ -66,11 +106,33 @@ class BatchedForwardKinematics:
 
     def __call__(self, q: NDArray) -> tuple[NDArray, NDArray]:
         """COM (T, 3) and frame poses (T, F, 4, 4) in the root frame for configurations q."""
+        com, soles, _, _ = self._tree(q)
+        return com, soles
+
+    def with_bodies(self, q: NDArray) -> tuple[NDArray, NDArray, BodyKinematics]:
+        """:meth:`__call__` and the :class:`BodyKinematics` of the same pass."""
+        com, soles, cols, centres = self._tree(q)
+        n = q.shape[0]
+        centre = np.empty((3, len(self.bodies), n))
+        rotation = np.empty((3, 3, len(self.bodies), n))
+        for k, joint in enumerate(self.bodies):
+            for m in range(3):
+                rotation[:, m, k] = cols[joint][m]
+            centre[:, k] = centres[joint]
+        axes = np.empty((len(self.joints), 3, n))
+        for j, (item, axis) in enumerate(zip(self.joints, self._axes, strict=True)):
+            axes[j] = cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis)
+        return com, soles, BodyKinematics(centre, rotation, axes)
+
+    def _tree(self, q: NDArray) -> tuple[NDArray, NDArray, dict, dict]:
+        """COM, frame poses, every joint's rotation columns and each massive body's COM, as
+        (3, T) arrays."""
         n = q.shape[0]
         eye = [np.repeat(e[:, None], n, axis=1) for e in np.eye(3)]  # columns, (3, T) each
         cols: dict[int, list[NDArray]] = {1: eye}
         pos: dict[int, NDArray] = {1: np.zeros((3, n))}
         com = np.repeat((self.root_mass * self.root_lever)[:, None], n, axis=1)
+        centres = {1: np.repeat(self.root_lever[:, None], n, axis=1)}
         angles = np.ascontiguousarray(q[:, [item[0] for item in self.joints]].T)
         cosines, sines = np.cos(angles), np.sin(angles)
         for j, (_, parent, axis_id, k1, offset, lever, mass) in enumerate(self.joints, 2):
@@ -95,7 +157,8 @@ class BatchedForwardKinematics:
             cols[j] = new
             pos[j] = p_par + _combine(c_par, offset)
             if mass > 0.0:
-                com += mass * (pos[j] + _combine(new, lever))
+                centres[j] = pos[j] + _combine(new, lever)
+                com += mass * centres[j]
         soles = np.zeros((n, len(self.frames), 4, 4))
         for f, (joint, placement) in enumerate(self.frames):
             c = cols[joint]
@@ -103,7 +166,7 @@ class BatchedForwardKinematics:
                 soles[:, f, :3, m] = _combine(c, placement[:3, m]).T
             soles[:, f, :3, 3] = (pos[joint] + _combine(c, placement[:3, 3])).T
             soles[:, f, 3, 3] = 1.0
-        return (com / self.total_mass).T, soles
+        return (com / self.total_mass).T, soles, cols, centres
 
 
 def _cross_matrix(v: NDArray) -> NDArray:

@@ -1,0 +1,199 @@
+"""The total ground wrench a whole-body motion needs, from its centroidal momentum.
+
+Newton-Euler for the whole robot (world frame, gravity ``g = (0, 0, -g)``): the sum of the
+ground forces on the robot and the sum of their moments about the whole-body COM ``c`` are
+
+    F = m (c'' - g)                       (linear momentum p = m c')
+    M_G = dL_G/dt                         (angular momentum about the COM, L_G)
+
+with the centroidal angular momentum of the rigid bodies k (mass m_k, COM c_k, rotation R_k,
+rotational inertia I_k about c_k in the body frame, world angular velocity w_k)
+
+    L_G = sum_k m_k (c_k - c) x c_k' + R_k I_k R_k^T w_k
+
+(pinocchio's ``computeCentroidalMomentum``: ``data.hg.angular``). The orbital part
+``sum_k m_k c_k x c_k' - c x m c'`` uses the finite-difference velocities of the bodies'
+world COMs (``sum_k m_k c_k' = m c'`` holds to rounding by linearity). The angular
+velocities come from the joint rates along the tree, expressed in the torso frame,
+
+    w_k = R_t (w_t + sum_{j moves k} a_j q_j'),          hat(w_t) = R_t^T R_t'
+
+(a_j: joint j's axis in the torso frame, q_j': finite-difference joint rates, R_t: torso
+rotation), so the spin part ``R_t sum_k R'_k I_k R'_k^T (w_t + ...)`` needs no derivative of
+the bodies' rotations (R'_k: body rotation in the torso frame). ``M_G`` is the first
+difference of ``L_G``; ``c''`` the second difference of ``c``.
+
+All derivatives are the three-point finite differences of
+:func:`slipplan.kinematics.derivative` (exact for quadratics; the noise floor of the COM
+acceleration applies to F, see :data:`slipplan.verify.UNBALANCED_FRACTION`). The bodies'
+poses come from the batched forward kinematics (:mod:`slipplan.robots.batched`, component
+arrays over all samples) placed in the world by the torso poses of the odometry-like
+anchoring (:mod:`slipplan.kinematics`); the tests compare the result with pinocchio's
+centroidal momentum (``computeCentroidalMomentum``) and its time variation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan.errors import ParameterError
+from slipplan.kinematics import (
+    TrajectoryKinematics,
+    _batched,
+    _derivative_rows,
+    _weights,
+    configurations,
+    trajectory_kinematics,
+)
+from slipplan.robot import STANDARD_GRAVITY_MPS2
+from slipplan.robots import NaoModel
+from slipplan.robots.batched import BatchedForwardKinematics, BodyKinematics
+from slipplan.trajectory import JointTrajectory
+
+__all__ = [
+    "CentroidalWrench",
+    "centroidal_wrench",
+    "centroidal_wrench_from_bodies",
+    "placed_wrench",
+]
+
+
+@dataclass(frozen=True)
+class CentroidalWrench:
+    """Whole-body momentum and the total ground wrench it needs, per sample (world frame).
+
+    Attributes:
+        times_s: Sample times (T,), s.
+        com_m: Whole-body COM (T, 3), m.
+        com_acc_mps2: COM acceleration (T, 3), m/s^2.
+        angular_momentum: Centroidal angular momentum L_G (T, 3), kg m^2/s.
+        force_n: Total ground force on the robot ``m (c'' - g)`` (T, 3), N.
+        moment_nm: Total ground moment about the COM ``dL_G/dt`` (T, 3), N m.
+    """
+
+    times_s: NDArray
+    com_m: NDArray
+    com_acc_mps2: NDArray
+    angular_momentum: NDArray
+    force_n: NDArray
+    moment_nm: NDArray
+
+
+def centroidal_wrench(
+    times_s: Any,
+    torso_pose: Any,
+    q: Any,
+    nao: NaoModel,
+    *,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+) -> CentroidalWrench:
+    """The total ground wrench of a motion given by torso poses and configurations.
+
+    Args:
+        times_s: Sample times (T,), s, increasing.
+        torso_pose: Torso (free-flyer) poses in the world (T, 4, 4).
+        q: pinocchio configurations (T, nq); the free-flyer part is ignored (the torso pose
+            places the robot).
+        nao: Loaded model.
+        gravity_mps2: Magnitude of gravity (m/s^2), along -z.
+    """
+    t = np.asarray(times_s, dtype=float)
+    pose = np.asarray(torso_pose, dtype=float)
+    q = np.asarray(q, dtype=float)
+    if pose.shape != (t.size, 4, 4) or q.ndim != 2 or q.shape[0] != t.size or t.size < 3:
+        raise ParameterError(
+            "torso_pose / q", f"<shapes {pose.shape}, {q.shape}>", "(T, 4, 4) and (T, nq), T >= 3"
+        )
+    batched = _batched(nao)
+    _, _, bodies = batched.with_bodies(q)
+    return centroidal_wrench_from_bodies(t, pose, q, bodies, batched, gravity_mps2)
+
+
+def centroidal_wrench_from_bodies(
+    times_s: NDArray,
+    torso_pose: NDArray,
+    q: NDArray,
+    bodies: BodyKinematics,
+    batched: BatchedForwardKinematics,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+) -> CentroidalWrench:
+    """:func:`centroidal_wrench` from the bodies of ``batched.with_bodies(q)`` (T >= 3)."""
+    n = times_s.size
+    slope, curvature = _weights(times_s)
+    mass = batched.body_mass
+    total = float(np.sum(mass))
+    rt = np.moveaxis(torso_pose[:, :3, :3], 0, -1)  # (3, 3, T)
+    pt = torso_pose[:, :3, 3].T
+    y = bodies.centre_m
+    world = np.empty_like(y)  # body COMs in the world (3, K, T)
+    for i in range(3):
+        world[i] = rt[i, 0] * y[0] + rt[i, 1] * y[1] + rt[i, 2] * y[2] + pt[i]
+    k = y.shape[1]
+    vel = _derivative_rows(world.reshape(3 * k, n), slope).reshape(3, k, n)
+    com = (mass @ world) / total  # (3, T)
+    com_vel = (mass @ vel) / total
+    orbit = np.empty((3, n))
+    for i in range(3):
+        a, b = (i + 1) % 3, (i + 2) % 3
+        orbit[i] = mass @ (world[a] * vel[b] - world[b] * vel[a])
+    orbit -= total * np.cross(com, com_vel, axis=0)
+    # torso angular velocity (torso frame): hat(w_t) = R_t^T R_t', its antisymmetric part
+    rt_dot = _derivative_rows(rt.reshape(9, n), slope).reshape(3, 3, n)
+    w_torso = np.empty((3, n))
+    for i in range(3):
+        a, b = (i + 1) % 3, (i + 2) % 3  # w_i = (hat[b, a] - hat[a, b]) / 2, hat = R^T R'
+        w_torso[i] = 0.5 * np.sum(rt[:, b] * rt_dot[:, a] - rt[:, a] * rt_dot[:, b], axis=0)
+    # each body's angular velocity (torso frame): the joint rates along the tree
+    rates = _derivative_rows(np.ascontiguousarray(q[:, batched.q_columns].T), slope)
+    joint_w = {1: w_torso}
+    for j, item in enumerate(batched.joints):
+        joint_w[j + 2] = joint_w[item[1]] + bodies.axes[j] * rates[j]
+    w = np.stack([joint_w[body] for body in batched.bodies], axis=1)  # (3, K, T)
+    r, inertia = bodies.rotation, batched.body_inertia
+    u = [r[0, m] * w[0] + r[1, m] * w[1] + r[2, m] * w[2] for m in range(3)]  # R'^T w
+    v = [sum(inertia[:, a, b, None] * u[b] for b in range(3)) for a in range(3)]  # I R'^T w
+    spin_t = np.stack([np.sum(r[i, 0] * v[0] + r[i, 1] * v[1] + r[i, 2] * v[2], axis=0)
+                       for i in range(3)])  # fmt: skip
+    spin = np.einsum("ijt,jt->it", rt, spin_t)
+    momentum = orbit + spin
+    moment = _derivative_rows(momentum, slope)
+    com_acc = _derivative_rows(com, curvature)
+    force = total * com_acc
+    force[2] += total * gravity_mps2
+    return CentroidalWrench(
+        times_s=times_s,
+        com_m=np.ascontiguousarray(com.T),
+        com_acc_mps2=np.ascontiguousarray(com_acc.T),
+        angular_momentum=np.ascontiguousarray(momentum.T),
+        force_n=np.ascontiguousarray(force.T),
+        moment_nm=np.ascontiguousarray(moment.T),
+    )
+
+
+def placed_wrench(
+    trajectory: JointTrajectory,
+    nao: NaoModel,
+    *,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+    **placement: Any,
+) -> tuple[TrajectoryKinematics, CentroidalWrench]:
+    """World kinematics (:func:`~slipplan.kinematics.trajectory_kinematics`, keywords
+    ``placement``) and the centroidal wrench of a joint trajectory, from one pass of forward
+    kinematics. With fewer than three samples the robot is taken at rest (F = -m g, M = 0)."""
+    q = configurations(trajectory, nao)
+    batched = _batched(nao)
+    com_rel, sole_rel, bodies = batched.with_bodies(q)
+    kin = trajectory_kinematics(trajectory, nao=nao, relative=(com_rel, sole_rel), **placement)
+    if trajectory.n_samples >= 3:
+        return kin, centroidal_wrench_from_bodies(
+            kin.times_s, kin.torso_pose, q, bodies, batched, gravity_mps2
+        )
+    n = trajectory.n_samples
+    force = np.zeros((n, 3))
+    force[:, 2] = batched.total_mass * gravity_mps2
+    zeros = np.zeros((n, 3))
+    return kin, CentroidalWrench(kin.times_s, kin.com_m, zeros, zeros, force, zeros.copy())

@@ -1,0 +1,414 @@
+"""Distribution of a total ground wrench over NAO's stance soles, and the foot labels.
+
+Each stance sole ``s`` exerts on the robot a force ``f_s`` at a centre of pressure (CoP)
+``q_s`` on its 160 x 88 mm rectangle and a yaw moment ``tau_s`` about the surface normal at the
+CoP (the sole rectangle: :data:`SOLE_BOX_M`, from :mod:`slipplan.robots.nao.params`; 100 mm
+ahead of and 60 mm behind the sole point). Given the total wrench the motion needs
+(:mod:`slipplan.verification.centroidal`: force ``F`` and moment ``M`` about the COM ``c``),
+the program is
+
+    minimise    max_s |f_s,t| / (mu_s f_s,n)                     (the worst utilisation)
+    subject to  sum_s f_s = F,   sum_s (q_s - c) x f_s + tau_s n = M
+                q_s on sole s,   |tau_s| <= mu_s f_s,n kappa_s
+
+with ``kappa_s`` the torsional friction radius of the sole at its CoP: the mean distance from
+its centre of a uniform pressure over the largest rectangle centred at the CoP inside the
+sole, :func:`torsion_radius_m` (zero at the edge).
+
+It is solved in closed form, all samples at once. With ``n`` the mean normal of the stance
+soles and the normal split ``lambda`` (share of ``F_n = F.n`` on the first sole):
+
+* The in-plane moments fix the combined CoP (the ZMP) ``z(lambda) = c + n x M_par / F_n +
+  h(lambda) F_t / F_n`` (``h`` the soles' mean height below the COM along n, weighted by the
+  split; linear in lambda). Both CoPs are put at the same offset ``delta(lambda)`` from their
+  sole's centre, ``delta`` linear in lambda; each sole's four edge margins are linear in
+  lambda, and lambda maximises the smallest of them (a one-dimensional max-min of linear
+  functions, exact over its breakpoints). **tip** when even that margin is negative by more
+  than the noise floor: :data:`UNBALANCED_FRACTION` of the COM height (the 2 % rule applied
+  to the moment: 2 % of the load acting at the COM height); the CoPs are then clamped to the
+  soles and the moment residual reported.
+* The forces are parallel: ``f_s = lambda_s F`` (tangential parts weighted by ``mu_s
+  lambda_s`` when the soles' mu differ, with lambda moved towards the higher mu). For equal
+  cones this is the unique optimum: the utilisation of the sum bounds that of the parts.
+* The moment about n that remains at the ZMP goes to the yaw moments, shared in proportion to
+  each sole's capacity. Beyond the capacity, in double support, the soles add an internal
+  tangential couple (the smallest worst utilisation over its free component, by a golden
+  section search); that sample is then ``exact = False`` (an upper bound of the optimum). In
+  single support the distribution is unique: a yaw need beyond capacity slips.
+
+Labels per stance foot: **stick** (a distribution exists inside the cones with the CoPs on the
+soles), **slip** (none inside the cones: utilisation or yaw utilisation at or above 1; or the
+joints make the sole slide), **tip** (none with the CoPs on the soles). The construction is
+exact (the global optimum) where the soles' normals agree, their headings agree (the common
+CoP offset), and the yaw need fits; elsewhere it is a feasible distribution, checked by its
+residuals. ``tests/test_wrench_verify.py`` compares it with a brute-force search.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan.robots.nao.params import (
+    SOLE_CENTRE_X_M,
+    SOLE_CENTRE_Y_OUT_M,
+    SOLE_LENGTH_M,
+    SOLE_WIDTH_M,
+)
+
+__all__ = [
+    "SOLE_BOX_M",
+    "UNBALANCED_FRACTION",
+    "Distribution",
+    "FootLabel",
+    "distribute",
+    "sole_margin_m",
+    "torsion_radius_m",
+]
+
+#: Sole rectangles in their sole frames, ``(x_min, x_max, y_min, y_max)`` (m), left then
+#: right (mirrored): 100 mm ahead of the sole point, 60 mm behind it.
+SOLE_BOX_M = (
+    (
+        SOLE_CENTRE_X_M - SOLE_LENGTH_M / 2,
+        SOLE_CENTRE_X_M + SOLE_LENGTH_M / 2,
+        SOLE_CENTRE_Y_OUT_M - SOLE_WIDTH_M / 2,
+        SOLE_CENTRE_Y_OUT_M + SOLE_WIDTH_M / 2,
+    ),
+    (
+        SOLE_CENTRE_X_M - SOLE_LENGTH_M / 2,
+        SOLE_CENTRE_X_M + SOLE_LENGTH_M / 2,
+        -SOLE_CENTRE_Y_OUT_M - SOLE_WIDTH_M / 2,
+        -SOLE_CENTRE_Y_OUT_M + SOLE_WIDTH_M / 2,
+    ),
+)
+_HALF = np.array([SOLE_LENGTH_M / 2, SOLE_WIDTH_M / 2])
+_CENTRE = np.array(
+    [[SOLE_CENTRE_X_M, SOLE_CENTRE_Y_OUT_M], [SOLE_CENTRE_X_M, -SOLE_CENTRE_Y_OUT_M]]
+)
+#: The noise floor of the balance (the rule of :data:`slipplan.verify.UNBALANCED_FRACTION`).
+UNBALANCED_FRACTION = 0.02
+_GOLDEN_STEPS = 48
+
+
+class FootLabel(enum.IntEnum):
+    """Label of a foot at a sample (the first three values are those of ContactState)."""
+
+    SEPARATION = 0
+    STICK = 1
+    SLIP = 2
+    TIP = 3
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A distribution of the total wrench over the stance soles (index 0 left, 1 right).
+
+    Attributes:
+        force_n: Force on the robot at each sole (T, 2, 3), N; zero off the ground.
+        cop_m: Centre of pressure (T, 2, 3), m, world; the sole centre off the ground.
+        yaw_moment_nm: Yaw moment about the normal at the CoP (T, 2), N m.
+        utilisation: ``|f_t| / (mu f_n)`` per sole, its own normal (T, 2); NaN unloaded.
+        yaw_utilisation: ``|tau| / (mu f_n kappa)`` (T, 2); NaN unloaded.
+        cop_margin_m: Distance of the CoP to the nearest sole edge (T, 2), m, negative
+            outside (before clamping); NaN off the ground.
+        tip: No distribution with the CoPs on the soles (beyond the noise floor) (T,).
+        exact: The distribution is the program's optimum (see the module docstring) (T,).
+        residual_n: ``|F - sum f_s|`` (T,), N (non-zero where F points out of the ground).
+        moment_residual_nm: ``|M - sum moments|`` about the COM (T,), N m.
+        tip_tolerance_m: The noise floor of the CoP margin at each sample (T,), m.
+    """
+
+    force_n: NDArray
+    cop_m: NDArray
+    yaw_moment_nm: NDArray
+    utilisation: NDArray
+    yaw_utilisation: NDArray
+    cop_margin_m: NDArray
+    tip: NDArray
+    exact: NDArray
+    residual_n: NDArray
+    moment_residual_nm: NDArray
+    tip_tolerance_m: NDArray
+
+
+def torsion_radius_m(half_x_m: Any, half_y_m: Any) -> NDArray:
+    """Mean distance from its centre of a rectangle ``2 a x 2 b`` (m), vectorised. ``mu f_n``
+    times it is the largest yaw moment a uniform pressure over the rectangle resists:
+
+        kappa = d / 3 + a^2 / (6 b) ln((b + d) / a) + b^2 / (6 a) ln((a + d) / b),
+        d = sqrt(a^2 + b^2);
+
+    continuous down to a line contact (``kappa(0, b) = b / 2``) and zero at a point.
+    Negative sides count as zero.
+    """
+    a = np.maximum(np.asarray(half_x_m, dtype=float), 0.0)
+    b = np.maximum(np.asarray(half_y_m, dtype=float), 0.0)
+    both = (a > 0.0) & (b > 0.0)
+    a_, b_ = np.where(both, a, 1.0), np.where(both, b, 1.0)
+    d = np.sqrt(a_ * a_ + b_ * b_)
+    # ln((a + d) / b) = log1p((a + a^2 / (d + b)) / b): no cancellation for a << b
+    kappa = (
+        d / 3.0
+        + a_ * a_ / (6.0 * b_) * np.log1p((b_ + b_ * b_ / (d + a_)) / a_)
+        + b_ * b_ / (6.0 * a_) * np.log1p((a_ + a_ * a_ / (d + b_)) / b_)
+    )
+    return np.where(both, kappa, 0.5 * (a + b))
+
+
+def sole_margin_m(local_xy_m: Any, side: int) -> NDArray:
+    """Distance of points (..., 2) in a sole frame to the nearest edge of the sole rectangle
+    (m; negative outside). ``side``: 0 left, 1 right."""
+    offset = np.abs(np.asarray(local_xy_m, dtype=float) - _CENTRE[side])
+    return np.min(_HALF - offset, axis=-1)
+
+
+def _unit(v: NDArray) -> NDArray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _dot(a: NDArray, b: NDArray) -> NDArray:
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _cross(a: NDArray, b: NDArray) -> NDArray:
+    a, b = np.broadcast_arrays(a, b)
+    out = np.empty(a.shape)
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def distribute(
+    force_n: NDArray,
+    moment_nm: NDArray,
+    com_m: NDArray,
+    sole_pose: NDArray,
+    normal: NDArray,
+    mu: NDArray,
+    on: NDArray,
+) -> Distribution:
+    """Distribute the total ground wrench over the soles in contact (see the module docstring).
+
+    Args:
+        force_n: Total ground force on the robot (T, 3), N.
+        moment_nm: Total ground moment about the COM (T, 3), N m.
+        com_m: COM (T, 3), m.
+        sole_pose: Sole poses in the world (T, 2, 4, 4).
+        normal: Terrain normal under each sole (T, 2, 3), unit.
+        mu: Friction coefficient under each sole (T, 2).
+        on: Soles in contact (T, 2) bool.
+
+    Returns:
+        A :class:`Distribution`.
+    """
+    n_samples = force_n.shape[0]
+    on = np.asarray(on, dtype=bool)
+    out_force = np.zeros((n_samples, 2, 3))
+    rot = sole_pose[..., :3, :3]
+    centre_w = sole_pose[..., :3, 3] + np.einsum("tsij,sj->tsi", rot[..., :2], _CENTRE)
+    out_cop = centre_w.copy()
+    out_yaw = np.zeros((n_samples, 2))
+    nan2 = np.full((n_samples, 2), np.nan)
+    out_u, out_yu, out_margin = nan2.copy(), nan2.copy(), nan2.copy()
+    tip = np.zeros(n_samples, dtype=bool)
+    exact = np.ones(n_samples, dtype=bool)
+    residual = np.where(on.any(axis=1), 0.0, np.linalg.norm(force_n, axis=1))
+    moment_res = np.zeros(n_samples)
+    tol = np.zeros(n_samples)
+
+    stance = np.flatnonzero(on.any(axis=1))
+    if stance.size == 0:
+        return Distribution(out_force, out_cop, out_yaw, out_u, out_yu, out_margin, tip, exact,
+                            residual, moment_res, tol)  # fmt: skip
+    # slots: A = left if on, else right; B = right if on, else left (single support: A = B)
+    on_s = on[stance]
+    double = on_s[:, 0] & on_s[:, 1]
+    side_a = np.where(on_s[:, 0], 0, 1)
+    side_b = np.where(on_s[:, 1], 1, 0)
+    sides = np.stack([side_a, side_b], axis=1)  # (S, 2)
+    idx = stance[:, None]
+    rot_s = rot[idx, sides]  # (S, 2, 3, 3)
+    nrm_s = normal[idx, sides]
+    mu_s = mu[idx, sides]
+    ctr = centre_w[idx, sides]  # (S, 2, 3)
+    f_tot, m_tot, c = force_n[stance], moment_nm[stance], com_m[stance]
+    nbar = _unit(nrm_s[:, 0] + nrm_s[:, 1])
+    axis_x = _unit(rot_s[..., 0] - _dot(rot_s[..., 0], nbar[:, None])[..., None] * nbar[:, None])
+    axis_y = _cross(nbar[:, None], axis_x)
+    f_n = _dot(f_tot, nbar)
+    pushed = f_n > 0.0
+    fn_safe = np.where(pushed, f_n, 1.0)
+    f_t = f_tot - f_n[:, None] * nbar
+    lever = ctr - c[:, None]  # (S, 2, 3), sole centres from the COM
+    height = _dot(lever, nbar[:, None])  # (S, 2), negative below the COM
+    lever_par = lever - height[..., None] * nbar[:, None]
+    m_par = m_tot - _dot(m_tot, nbar)[:, None] * nbar
+    # ZMP offset from the COM: z(lam) = z0 + lam z1 (lam: share of slot A)
+    z0 = (_cross(nbar, m_par) + height[:, 1, None] * f_t) / fn_safe[:, None]
+    z1 = (height[:, 0] - height[:, 1])[:, None] * f_t / fn_safe[:, None]
+    d0 = z0 - lever_par[:, 1]
+    d1 = z1 - lever_par[:, 0] + lever_par[:, 1]
+    # edge margins, linear in lam: alpha + beta lam, 8 lines (slot, axis, sign)
+    axes = np.stack([axis_x, axis_y], axis=2)  # (S, 2 slots, 2 axes, 3)
+    p0 = _dot(axes, d0[:, None, None])  # (S, 2, 2)
+    p1 = _dot(axes, d1[:, None, None])
+    alpha = np.concatenate([(_HALF - p0).reshape(-1, 4), (_HALF + p0).reshape(-1, 4)], axis=1)
+    beta = np.concatenate([(-p1).reshape(-1, 4), p1.reshape(-1, 4)], axis=1)
+    lo = np.where(double, 0.0, 1.0)
+    hi = np.ones_like(lo)
+    lam = np.ones(stance.size)  # single support: the whole load on its sole
+    best = np.min(alpha + beta, axis=1)
+    lam[double], best[double] = _max_min(alpha[double], beta[double])
+    h_com = -(lam * height[:, 0] + (1.0 - lam) * height[:, 1])
+    tol_s = UNBALANCED_FRACTION * np.maximum(h_com, 0.0)
+    tip_s = pushed & (best < -tol_s)
+    # unequal mu (double support): the share towards the higher mu, at no worse margin
+    uneven = double & (np.abs(mu_s[:, 0] - mu_s[:, 1]) > 1e-12)
+    if np.any(uneven):
+        level = np.minimum(best, 0.0)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bound = (level - alpha) / beta
+        lo_u = np.maximum(lo, np.max(np.where(beta > 0, bound, -np.inf), axis=1))
+        hi_u = np.minimum(hi, np.min(np.where(beta < 0, bound, np.inf), axis=1))
+        pick = np.where(mu_s[:, 0] > mu_s[:, 1], np.maximum(hi_u, lam), np.minimum(lo_u, lam))
+        lam = np.where(uneven, np.clip(pick, lo, hi), lam)
+    # exact (see the module docstring): one normal, one heading, one mu or one height
+    apart = double & (
+        (_dot(nrm_s[:, 0], nrm_s[:, 1]) < 1.0 - 1e-9)
+        | (np.abs(_dot(axis_x[:, 0], axis_y[:, 1])) > 1e-6)
+        | (uneven & (np.abs(height[:, 0] - height[:, 1]) > 1e-9))
+    )
+    exact[stance[apart]] = False
+    shares = np.stack([lam, 1.0 - lam], axis=1)  # normal shares (S, 2)
+    cap_w = mu_s * shares
+    weights = cap_w / np.sum(cap_w, axis=1, keepdims=True)  # tangential shares
+    weights = np.where(uneven[:, None], weights, shares)
+    delta = d0 + lam[:, None] * d1
+    local = _dot(axes, delta[:, None, None])  # (S, 2, 2) CoP offsets in each sole's axes
+    margin = np.min(_HALF - np.abs(local), axis=2)
+    local_c = np.clip(local, -_HALF, _HALF)
+    cop = ctr + local_c[..., 0, None] * axis_x + local_c[..., 1, None] * axis_y
+    forces = (
+        shares[..., None] * (f_n[:, None, None] * nbar[:, None]) + weights[..., None] * f_t[:, None]
+    )
+    # yaw moment left at the CoPs, and the soles' torsional capacities
+    arm = cop - c[:, None]
+    tau_req = _dot(m_tot, nbar) - np.sum(_dot(_cross(arm, forces), nbar[:, None]), axis=1)
+    kappa = torsion_radius_m(_HALF[0] - np.abs(local_c[..., 0]), _HALF[1] - np.abs(local_c[..., 1]))
+    cap = mu_s * shares * f_n[:, None] * kappa  # (S, 2)
+    cap_tot = np.sum(cap, axis=1)
+    fits = np.abs(tau_req) <= cap_tot
+    with np.errstate(divide="ignore", invalid="ignore"):
+        yaw = np.where(
+            fits[:, None],
+            tau_req[:, None] * cap / cap_tot[:, None],
+            np.sign(tau_req)[:, None] * cap,
+        )
+        yaw = np.where(np.isfinite(yaw), yaw, 0.0)
+        yaw_u = np.where(
+            fits, np.abs(tau_req) / cap_tot, np.where(double, 1.0, np.abs(tau_req) / cap_tot)
+        )
+    couple = ~fits & double & pushed & (lam > 0.0) & (lam < 1.0)
+    if np.any(couple):
+        forces[couple] = _couple(
+            forces[couple],
+            cop[couple],
+            nbar[couple],
+            mu_s[couple] * shares[couple] * f_n[couple, None],
+            tau_req[couple] - np.sum(yaw[couple], axis=1),
+        )
+        exact[stance[couple]] = False
+    yaw_u = np.broadcast_to(yaw_u[:, None], (stance.size, 2))
+    # utilisation of each sole with its own normal
+    fn_own = _dot(forces, nrm_s)
+    ft_own = np.linalg.norm(forces - fn_own[..., None] * nrm_s, axis=-1)
+    loaded = fn_own > 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        util = np.where(loaded, ft_own / (mu_s * np.where(loaded, fn_own, 1.0)), np.nan)
+    yaw_u = np.where(loaded, yaw_u, np.nan)
+    # pulled away (F_n <= 0): no force, the whole F is the residual
+    forces[~pushed] = 0.0
+    yaw[~pushed] = 0.0
+    total = np.sum(forces, axis=1)
+    moments = _cross(cop - c[:, None], forces) + yaw[..., None] * nbar[:, None]
+    res_f = np.linalg.norm(f_tot - total, axis=1)
+    res_m = np.linalg.norm(np.where(pushed[:, None], m_tot - np.sum(moments, axis=1), 0.0), axis=1)
+    # scatter: slot A to its side; slot B to the other side in double support
+    for slot, use in ((0, np.ones(stance.size, dtype=bool)), (1, double)):
+        rows, cols = stance[use], sides[use, slot]
+        out_force[rows, cols] = forces[use, slot]
+        out_cop[rows, cols] = cop[use, slot]
+        out_yaw[rows, cols] = yaw[use, slot]
+        out_u[rows, cols] = util[use, slot]
+        out_yu[rows, cols] = yaw_u[use, slot]
+        out_margin[rows, cols] = margin[use, slot]
+    tip[stance] = tip_s
+    residual[stance] = res_f
+    moment_res[stance] = res_m
+    tol[stance] = tol_s
+    return Distribution(out_force, out_cop, out_yaw, out_u, out_yu, out_margin, tip, exact,
+                        residual, moment_res, tol)  # fmt: skip
+
+
+def _max_min(alpha: NDArray, beta: NDArray) -> tuple[NDArray, NDArray]:
+    """``argmax`` and ``max`` over ``lam`` in [0, 1] of ``min_j alpha_j + beta_j lam`` (rows
+    of (S, L)): the optimum of a concave piecewise-linear function is at an end or at the
+    crossing of two of its lines."""
+    j, k = np.triu_indices(alpha.shape[1], 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = (alpha[:, k] - alpha[:, j]) / (beta[:, j] - beta[:, k])
+    cross = np.where(np.isfinite(cross), cross, 0.0)
+    ends = np.zeros((alpha.shape[0], 2))
+    ends[:, 1] = 1.0
+    cand = np.clip(np.concatenate([ends, cross], axis=1), 0.0, 1.0)
+    values = np.min(alpha[:, None, :] + beta[:, None, :] * cand[..., None], axis=2)
+    pick = np.argmax(values, axis=1)
+    rows = np.arange(alpha.shape[0])
+    return cand[rows, pick], values[rows, pick]
+
+
+def _couple(forces: NDArray, cop: NDArray, nbar: NDArray, limit: NDArray, need: NDArray) -> NDArray:
+    """Add the internal tangential couple ``+-g`` that supplies the yaw moment ``need`` about
+    the normal: ``g = need / |d| p + s d_hat`` (``d`` the CoP separation, ``p = n x d_hat``),
+    ``s`` minimising the worse of the two utilisations ``|f_t,s +- g| / limit_s`` (convex in
+    ``s``; golden section search)."""
+    d = cop[:, 0] - cop[:, 1]
+    d = d - _dot(d, nbar)[:, None] * nbar
+    dist = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+    d_hat = d / dist[:, None]
+    perp = _cross(nbar, d_hat)
+    tang = forces - _dot(forces, nbar[:, None])[..., None] * nbar[:, None]
+    base = (need / dist)[:, None] * perp
+
+    def worst(s: NDArray) -> NDArray:
+        g = base + s[:, None] * d_hat
+        ua = np.linalg.norm(tang[:, 0] + g, axis=1) / limit[:, 0]
+        ub = np.linalg.norm(tang[:, 1] - g, axis=1) / limit[:, 1]
+        return np.maximum(ua, ub)
+
+    span = np.linalg.norm(tang[:, 0], axis=1) + np.linalg.norm(tang[:, 1], axis=1)
+    a, b = -span - 1e-9, span + 1e-9
+    ratio = (np.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = b - ratio * (b - a), a + ratio * (b - a)
+    f1, f2 = worst(x1), worst(x2)
+    for _ in range(_GOLDEN_STEPS):
+        left = f1 < f2
+        b = np.where(left, x2, b)
+        a = np.where(left, a, x1)
+        x2n = np.where(left, x1, a + ratio * (b - a))
+        x1n = np.where(left, b - ratio * (b - a), x2)
+        x1, x2 = x1n, x2n
+        new = worst(np.where(left, x1, x2))
+        f1, f2 = np.where(left, new, f2), np.where(left, f1, new)
+    s = 0.5 * (a + b)
+    g = base + s[:, None] * d_hat
+    out = forces.copy()
+    out[:, 0] += g
+    out[:, 1] -= g
+    return out

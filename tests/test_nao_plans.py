@@ -145,3 +145,36 @@ def test_every_swing_sole_clears_the_terrain_with_the_true_sole_rectangle(runs, 
         assert (~above).sum() > 50
         assert gap[~above].min() >= 0.02 - 1e-9
         assert gap[above].min() >= -1e-9
+
+
+TIPS_UNDER_WRENCH = pytest.mark.xfail(
+    strict=True,
+    reason="stairs_2cm: at two lift-offs the IK swings a hip at its 6.4 rad/s limit; the roll "
+    "angular momentum rises and falls by 0.11 kg m^2/s in 60 ms (pinocchio agrees), a 4.7 N m "
+    "moment that needs the stance CoP 49 mm beyond its sole edge for 20-40 ms",
+)
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(c, marks=TIPS_UNDER_WRENCH) if c == "stairs_2cm" else c for c in CASES]
+)
+def test_joints_also_verify_under_the_wrench_model(runs, name: str) -> None:
+    """The same joints judged with NAO's sole wrench cones (the centroidal wrench from the
+    joints, distributed over the soles): no foot slips or tips, the CoPs stay on the soles
+    within the noise floor, and the total wrench is balanced."""
+    from slipplan.verify import verify
+
+    result = runs[name]
+    planned = result.report
+    report = verify(
+        result.trajectory,
+        (result.problem.terrain, result.problem.friction),
+        anchor_xy_m=planned.sole_position_m[0, 0, :2],
+        model="wrench",
+    )
+    assert report.verified, report.summary()
+    assert not report.unbalanced.any()
+    stance = report.state != 0
+    # the point feet's reaction needs more friction than the soles' (their special case)
+    assert np.nanmax(report.utilisation[stance]) <= np.nanmax(planned.utilisation) + 1e-9
+    assert report.cop_margin_m[stance].min() > -5e-3

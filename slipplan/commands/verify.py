@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     surface.add_argument("--mu", type=float, help="friction coefficient of level ground (> 0)")
     surface.add_argument("--problem", metavar="TOML", help="problem file: terrain and friction")
     parser.add_argument(
-        "--model", choices=("wrench", "leg_axis"), default="wrench",
+        "--model", default="wrench", metavar="{wrench,leg_axis}",
         help="contact model: sole wrench cones (default) or the paper's leg axis",
     )  # fmt: skip
     parser.add_argument("-o", "--out", metavar="REPORT", help="write the report as JSON")

@@ -361,7 +361,7 @@ def _max_min(alpha: NDArray, beta: NDArray) -> tuple[NDArray, NDArray]:
     of (S, L)): the optimum of a concave piecewise-linear function is at an end or at the
     crossing of two of its lines."""
     j, k = np.triu_indices(alpha.shape[1], 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         cross = (alpha[:, k] - alpha[:, j]) / (beta[:, j] - beta[:, k])
     cross = np.where(np.isfinite(cross), cross, 0.0)
     ends = np.zeros((alpha.shape[0], 2))

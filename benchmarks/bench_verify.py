@@ -4,13 +4,16 @@ The trajectory is the one of ``bench_ik.py`` (a hand-made walk of 14 steps of 4 
 100 Hz = 1001 samples) turned into joints by :func:`slipplan.ik.to_joints`. Measured, as
 medians over the repeats (wall clock, ``time.perf_counter``):
 
-* ``to_joints`` - the IK baseline (target: verification at least 10 times faster; the ratio
-  is the median over interleaved IK / verification pairs, so that both see the same load);
-* ``verify(trajectory, 0.5)`` with the IK's contacts, and with contacts inferred;
+* ``to_joints`` - the IK baseline. Targets: the wrench verification (the default model) at
+  least 5 times faster, the leg-axis verification at least 10 times; each ratio is the median
+  over interleaved IK / verification pairs, so that both see the same load;
+* ``verify(trajectory, 0.5)`` with each model, with the IK's contacts and with contacts
+  inferred;
 * the same right after each ``to_joints`` run (the pipeline's order), with the minor page
   faults it takes, and with the default model (``nao=None``, loaded once per process);
 * its parts: relative forward kinematics (batched numpy) against the same quantities from one
-  pinocchio call per sample (the baseline the batching replaces), and the world placement.
+  pinocchio call per sample (the baseline the batching replaces), the world placement, and the
+  centroidal wrench (batched) against pinocchio's ``computeCentroidalMomentum`` per sample.
 
 Run: ``python benchmarks/bench_verify.py --repeats 15``.
 """
@@ -29,13 +32,33 @@ from _common import benchmark_walk, median_time
 
 from slipplan.ik import build_ik, solve_ik, to_joints
 from slipplan.kinematics import (
+    _batched,
+    configurations,
     relative_kinematics,
     relative_kinematics_pinocchio,
     trajectory_kinematics,
 )
 from slipplan.robots import load_nao
 from slipplan.trajectory import JointTrajectory
+from slipplan.verification.centroidal import centroidal_wrench_from_bodies
 from slipplan.verify import verify
+
+
+def _pinocchio_momentum(trajectory: JointTrajectory, kin, nao) -> None:
+    """Centroidal momentum per sample by pinocchio (velocities: central Lie-group
+    differences of the placed configurations), the baseline of the batched wrench."""
+    import numpy as np
+    import pinocchio as pin
+
+    q = configurations(trajectory, nao)
+    for k in range(q.shape[0]):
+        pose = kin.torso_pose[k]
+        q[k, :7] = pin.SE3ToXYZQUAT(pin.SE3(pose[:3, :3], pose[:3, 3]))
+    t = trajectory.times_s
+    hg = np.empty((q.shape[0], 6))
+    for k in range(1, q.shape[0] - 1):
+        v = pin.difference(nao.model, q[k - 1], q[k + 1]) / (t[k + 1] - t[k - 1])
+        hg[k] = pin.computeCentroidalMomentum(nao.model, nao.data, q[k], v).vector
 
 
 def _rss_mb() -> float:
@@ -66,41 +89,50 @@ def main(argv: Sequence[str] | None = None) -> int:
     bare = JointTrajectory(trajectory.times_s, trajectory.joint_names, trajectory.positions_rad)
     n = trajectory.n_samples
     nao = load_nao()
+    batched = _batched(nao)
+    q = configurations(trajectory, nao)
+    com_rel, sole_rel, bodies = batched.with_bodies(q)
+    kin = trajectory_kinematics(trajectory, nao=nao, relative=(com_rel, sole_rel))
+
+    def timed(fn) -> float:
+        return median_time(fn, args.repeats, warmup=True)
+
     rows = [
+        ("to_joints (IK baseline)", timed(lambda: to_joints(targets))),
+        ("verify wrench, IK contacts", timed(lambda: verify(trajectory, 0.5, nao=nao))),
+        ("verify wrench, default model (nao=None)", timed(lambda: verify(trajectory, 0.5))),
+        ("verify wrench, inferred contacts", timed(lambda: verify(bare, 0.5, nao=nao))),
         (
-            "to_joints (IK baseline)",
-            median_time(lambda: to_joints(targets), args.repeats, warmup=True),
+            "verify leg_axis, IK contacts",
+            timed(lambda: verify(trajectory, 0.5, nao=nao, model="leg_axis")),
         ),
         (
-            "verify, IK contacts",
-            median_time(lambda: verify(trajectory, 0.5, nao=nao), args.repeats, warmup=True),
+            "verify leg_axis, inferred contacts",
+            timed(lambda: verify(bare, 0.5, nao=nao, model="leg_axis")),
         ),
-        (
-            "verify, IK contacts, default model (nao=None)",
-            median_time(lambda: verify(trajectory, 0.5), args.repeats, warmup=True),
-        ),
-        (
-            "verify, inferred contacts",
-            median_time(lambda: verify(bare, 0.5, nao=nao), args.repeats, warmup=True),
-        ),
-        (
-            "relative FK, batched numpy",
-            median_time(lambda: relative_kinematics(trajectory, nao), args.repeats, warmup=True),
-        ),
+        ("relative FK, batched numpy", timed(lambda: relative_kinematics(trajectory, nao))),
         (
             "relative FK, one pinocchio call per sample",
-            median_time(
-                lambda: relative_kinematics_pinocchio(trajectory, nao), args.repeats, warmup=True
+            timed(lambda: relative_kinematics_pinocchio(trajectory, nao)),
+        ),
+        ("relative FK + body poses, batched", timed(lambda: batched.with_bodies(q))),
+        (
+            "world kinematics (FK + placement + differences)",
+            timed(lambda: trajectory_kinematics(trajectory, nao=nao)),
+        ),
+        (
+            "centroidal wrench, batched (from the body poses)",
+            timed(
+                lambda: centroidal_wrench_from_bodies(
+                    kin.times_s, kin.torso_pose, q, bodies, batched
+                )
             ),
         ),
         (
-            "world kinematics (FK + placement + differences)",
-            median_time(
-                lambda: trajectory_kinematics(trajectory, nao=nao), args.repeats, warmup=True
-            ),
+            "centroidal momentum, one pinocchio call per sample",
+            timed(lambda: _pinocchio_momentum(trajectory, kin, nao)),
         ),
     ]
-    report = verify(trajectory, 0.5, nao=nao)
     print(f"{n} samples, {trajectory.duration_s:.1f} s; median of {args.repeats} runs")
     print("| measurement | per sample | whole trajectory |")
     print("| --- | ---: | ---: |")
@@ -109,21 +141,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     timings = dict(rows)
     batched = timings["relative FK, batched numpy"]
     looped = timings["relative FK, one pinocchio call per sample"]
-    # The ratio from interleaved pairs (IK, then verification), so both see the same load;
+    # The ratios from interleaved pairs (IK, then verification), so both see the same load;
     # minor page faults counted around each verification (fresh heap pages after placo).
-    ratios, after_ik, faults = [], [], []
+    ratios: dict[str, list[float]] = {"wrench": [], "leg_axis": []}
+    after_ik, faults = [], []
     for _ in range(args.repeats):
-        start = time.perf_counter()
-        to_joints(targets)
-        ik = time.perf_counter() - start
-        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-        start = time.perf_counter()
-        verify(trajectory, 0.5, nao=nao)
-        ver = time.perf_counter() - start
-        faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
-        after_ik.append(ver)
-        ratios.append(ik / ver)
-    ratio = statistics.median(ratios)
+        for model in ratios:
+            start = time.perf_counter()
+            to_joints(targets)
+            ik = time.perf_counter() - start
+            before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+            start = time.perf_counter()
+            verify(trajectory, 0.5, nao=nao, model=model)
+            ver = time.perf_counter() - start
+            if model == "wrench":
+                faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+                after_ik.append(ver)
+            ratios[model].append(ik / ver)
     block_faults = []
     for _ in range(args.repeats):
         before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
@@ -143,16 +177,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     for _ in range(10):
         to_joints(targets)
     print(f"resident memory growth per to_joints run: {(_rss_mb() - rss) / 10:.2f} MB")
-    print(f"verify right after solve_ik on a reused robot: {statistics.median(reused) * 1e3:.2f} "
-          f"ms, {statistics.median(reused_faults):.0f} minor page faults")  # fmt: skip
-    print(f"verify right after to_joints: {statistics.median(after_ik) * 1e3:.2f} ms "
+    print(f"verify (wrench) right after solve_ik on a reused robot: "
+          f"{statistics.median(reused) * 1e3:.2f} ms, "
+          f"{statistics.median(reused_faults):.0f} minor page faults")  # fmt: skip
+    print(f"verify (wrench) right after to_joints: {statistics.median(after_ik) * 1e3:.2f} ms "
           f"(median), {statistics.median(faults):.0f} minor page faults per call; "
           f"in a block: {statistics.median(block_faults):.0f}")  # fmt: skip
-    print(f"verification speed-up over to_joints (median of {args.repeats} interleaved pairs): "
-          f"{ratio:.1f}x, range {min(ratios):.1f}-{max(ratios):.1f}x (target >= 10x): "
-          f"{'met' if ratio >= 10 else 'MISSED'}")  # fmt: skip
+    for model, target in (("wrench", 5.0), ("leg_axis", 10.0)):
+        ratio = statistics.median(ratios[model])
+        print(f"verification ({model}) speed-up over to_joints (median of {args.repeats} "
+              f"interleaved pairs): {ratio:.1f}x, range {min(ratios[model]):.1f}-"
+              f"{max(ratios[model]):.1f}x (target >= {target:g}x): "
+              f"{'met' if ratio >= target else 'MISSED'}")  # fmt: skip
+    momentum = timings["centroidal momentum, one pinocchio call per sample"]
+    wrench = timings["centroidal wrench, batched (from the body poses)"]
+    print(f"batched centroidal wrench speed-up over per-sample pinocchio: {momentum / wrench:.1f}x")
     print(f"batched FK speed-up over per-sample pinocchio: {looped / batched:.1f}x")
-    print(f"verdict on mu=0.5: {report.verdict}; max utilisation {report.max_utilisation:.3f}")
+    for model in ("wrench", "leg_axis"):
+        report = verify(trajectory, 0.5, nao=nao, model=model)
+        print(f"{model} verdict on mu=0.5: {report.verdict}; "
+              f"max utilisation {report.max_utilisation:.3f}")  # fmt: skip
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; {_thread_pools()}")
     return 0
 

@@ -19,18 +19,19 @@ __all__ = ["BatchedForwardKinematics", "BodyKinematics"]
 
 @dataclass(frozen=True)
 class BodyKinematics:
-    """Poses of the massive bodies and the joint axes, in the root frame, component arrays.
+    """Poses of the massive bodies and the joint axes in the root frame, as the forward
+    kinematics' own (3, T) arrays (no copies; bodies in the order of
+    ``BatchedForwardKinematics.bodies``, joints in that of ``.joints``).
 
     Attributes:
-        centre_m: Body COMs (3, K, T), m (component, body, sample).
-        rotation: Body rotations (3, 3, K, T) (row, column, body, sample).
-        axes: Joint axes (J, 3, T), unit vectors in the root frame (joint order of
-            ``BatchedForwardKinematics.joints``).
+        centre_m: Each body's COM, (3, T) arrays, m.
+        rotation: Each body's rotation as its three columns, (3, T) arrays each.
+        axes: Each joint's axis, (3, T) arrays of unit vectors.
     """
 
-    centre_m: NDArray
-    rotation: NDArray
-    axes: NDArray
+    centre_m: tuple[NDArray, ...]
+    rotation: tuple[tuple[NDArray, NDArray, NDArray], ...]
+    axes: tuple[NDArray, ...]
 
 
 _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
@@ -112,16 +113,12 @@ class BatchedForwardKinematics:
     def with_bodies(self, q: NDArray) -> tuple[NDArray, NDArray, BodyKinematics]:
         """:meth:`__call__` and the :class:`BodyKinematics` of the same pass."""
         com, soles, cols, centres = self._tree(q)
-        n = q.shape[0]
-        centre = np.empty((3, len(self.bodies), n))
-        rotation = np.empty((3, 3, len(self.bodies), n))
-        for k, joint in enumerate(self.bodies):
-            for m in range(3):
-                rotation[:, m, k] = cols[joint][m]
-            centre[:, k] = centres[joint]
-        axes = np.empty((len(self.joints), 3, n))
-        for j, (item, axis) in enumerate(zip(self.joints, self._axes, strict=True)):
-            axes[j] = cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis)
+        centre = tuple(centres[joint] for joint in self.bodies)
+        rotation = tuple(tuple(cols[joint]) for joint in self.bodies)
+        axes = tuple(
+            cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis)
+            for j, (item, axis) in enumerate(zip(self.joints, self._axes, strict=True))
+        )
         return com, soles, BodyKinematics(centre, rotation, axes)
 
     def _tree(self, q: NDArray) -> tuple[NDArray, NDArray, dict, dict]:

@@ -121,47 +121,35 @@ def centroidal_wrench_from_bodies(
     batched: BatchedForwardKinematics,
     gravity_mps2: float = STANDARD_GRAVITY_MPS2,
 ) -> CentroidalWrench:
-    """:func:`centroidal_wrench` from the bodies of ``batched.with_bodies(q)`` (T >= 3)."""
+    """:func:`centroidal_wrench` from the bodies of ``batched.with_bodies(q)`` (T >= 3).
+
+    The momentum is computed in blocks of :data:`_BLOCK` samples (with one sample of overlap
+    for the differences, the same stencils as over the whole trajectory), so that every
+    temporary array stays small: cache-resident and reused by the allocator.
+    """
     n = times_s.size
     slope, curvature = _weights(times_s)
-    mass = batched.body_mass
-    total = float(np.sum(mass))
-    rt = np.moveaxis(torso_pose[:, :3, :3], 0, -1)  # (3, 3, T)
-    pt = torso_pose[:, :3, 3].T
-    y = bodies.centre_m
-    world = np.empty_like(y)  # body COMs in the world (3, K, T)
+    rt_all = np.moveaxis(torso_pose[:, :3, :3], 0, -1)  # (3, 3, T)
+    rt_dot = _derivative_rows(rt_all.reshape(9, n), slope).reshape(3, 3, n)
+    w_torso = np.empty((3, n))  # torso angular velocity (torso frame): hat(w) = R_t^T R_t'
     for i in range(3):
-        world[i] = rt[i, 0] * y[0] + rt[i, 1] * y[1] + rt[i, 2] * y[2] + pt[i]
-    k = y.shape[1]
-    vel = _derivative_rows(world.reshape(3 * k, n), slope).reshape(3, k, n)
-    com = (mass @ world) / total  # (3, T)
-    com_vel = (mass @ vel) / total
-    orbit = np.empty((3, n))
-    for i in range(3):
-        a, b = (i + 1) % 3, (i + 2) % 3
-        orbit[i] = mass @ (world[a] * vel[b] - world[b] * vel[a])
-    orbit -= total * np.cross(com, com_vel, axis=0)
-    # torso angular velocity (torso frame): hat(w_t) = R_t^T R_t', its antisymmetric part
-    rt_dot = _derivative_rows(rt.reshape(9, n), slope).reshape(3, 3, n)
-    w_torso = np.empty((3, n))
-    for i in range(3):
-        a, b = (i + 1) % 3, (i + 2) % 3  # w_i = (hat[b, a] - hat[a, b]) / 2, hat = R^T R'
-        w_torso[i] = 0.5 * np.sum(rt[:, b] * rt_dot[:, a] - rt[:, a] * rt_dot[:, b], axis=0)
-    # each body's angular velocity (torso frame): the joint rates along the tree
+        a, b = (i + 1) % 3, (i + 2) % 3  # w_i = (hat[b, a] - hat[a, b]) / 2
+        w_torso[i] = 0.5 * np.sum(rt_all[:, b] * rt_dot[:, a] - rt_all[:, a] * rt_dot[:, b], 0)
     rates = _derivative_rows(np.ascontiguousarray(q[:, batched.q_columns].T), slope)
-    joint_w = {1: w_torso}
-    for j, item in enumerate(batched.joints):
-        joint_w[j + 2] = joint_w[item[1]] + bodies.axes[j] * rates[j]
-    w = np.stack([joint_w[body] for body in batched.bodies], axis=1)  # (3, K, T)
-    r, inertia = bodies.rotation, batched.body_inertia
-    u = [r[0, m] * w[0] + r[1, m] * w[1] + r[2, m] * w[2] for m in range(3)]  # R'^T w
-    v = [sum(inertia[:, a, b, None] * u[b] for b in range(3)) for a in range(3)]  # I R'^T w
-    spin_t = np.stack([np.sum(r[i, 0] * v[0] + r[i, 1] * v[1] + r[i, 2] * v[2], axis=0)
-                       for i in range(3)])  # fmt: skip
-    spin = np.einsum("ijt,jt->it", rt, spin_t)
-    momentum = orbit + spin
+    com = np.empty((3, n))
+    com_vel = np.empty((3, n))
+    momentum = np.empty((3, n))
+    for lo in range(0, n, _BLOCK):
+        hi = min(n, lo + _BLOCK)
+        if n - hi < 2:  # no block shorter than two samples at the end
+            hi = n
+        _block_momentum(lo, hi, times_s, torso_pose, rt_all, w_torso, rates, bodies,
+                        batched, slope, com, com_vel, momentum)  # fmt: skip
+        if hi == n:
+            break
     moment = _derivative_rows(momentum, slope)
     com_acc = _derivative_rows(com, curvature)
+    total = float(np.sum(batched.body_mass))
     force = total * com_acc
     force[2] += total * gravity_mps2
     return CentroidalWrench(
@@ -172,6 +160,95 @@ def centroidal_wrench_from_bodies(
         force_n=np.ascontiguousarray(force.T),
         moment_nm=np.ascontiguousarray(moment.T),
     )
+
+
+#: Samples per block of :func:`centroidal_wrench_from_bodies` (arrays of 3 x 25 bodies x 258
+#: samples: 155 kB).
+_BLOCK = 256
+
+
+def _block_momentum(
+    lo: int,
+    hi: int,
+    times_s: NDArray,
+    torso_pose: NDArray,
+    rt_all: NDArray,
+    w_torso: NDArray,
+    rates: NDArray,
+    bodies: BodyKinematics,
+    batched: BatchedForwardKinematics,
+    slope: tuple[NDArray, NDArray, NDArray],
+    com_out: NDArray,
+    com_vel_out: NDArray,
+    momentum_out: NDArray,
+) -> None:
+    """COM, COM velocity and L_G of samples [lo, hi) into the output arrays (3, T); the
+    bodies' arrays are (K, 3, samples)."""
+    n = times_s.size
+    a, b = max(lo - 1, 0), min(hi + 1, n)  # the block with its neighbours
+    if hi == n:
+        a = min(a, n - 3)  # the last sample's stencil reaches two back
+    if lo == 0:
+        b = max(b, 3)
+    mass = batched.body_mass
+    total = float(np.sum(mass))
+    rt, pt = rt_all[..., a:b], torso_pose[a:b, :3, 3].T
+    y = np.array([c[:, a:b] for c in bodies.centre_m])  # (K, 3, m), torso frame
+    world = np.empty_like(y)
+    for i in range(3):
+        world[:, i] = rt[i, 0] * y[:, 0] + rt[i, 1] * y[:, 1] + rt[i, 2] * y[:, 2] + pt[i]
+    vel = _block_rates(world, lo, hi, a, slope, n)  # (K, 3, hi - lo)
+    inner = world[..., lo - a : hi - a]
+    k_bodies, width = y.shape[0], hi - lo
+    com = (mass @ inner.reshape(k_bodies, 3 * width)).reshape(3, width) / total
+    com_vel = (mass @ vel.reshape(k_bodies, 3 * width)).reshape(3, width) / total
+    orbit = np.empty((3, width))
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        orbit[i] = mass @ (inner[:, j] * vel[:, k] - inner[:, k] * vel[:, j])
+        orbit[i] -= total * (com[j] * com_vel[k] - com[k] * com_vel[j])
+    # each body's angular velocity (torso frame): the joint rates along the tree
+    joint_w = {1: w_torso[:, lo:hi]}
+    for j, item in enumerate(batched.joints):
+        joint_w[j + 2] = joint_w[item[1]] + bodies.axes[j][:, lo:hi] * rates[j, lo:hi]
+    w = np.array([joint_w[body] for body in batched.bodies])  # (K, 3, m)
+    r = np.array([col[:, lo:hi] for cols in bodies.rotation for col in cols])
+    r = r.reshape(k_bodies, 3, 3, width)  # r[k, m, i]: component i of column m
+    inertia = batched.body_inertia
+    u = [r[:, m, 0] * w[:, 0] + r[:, m, 1] * w[:, 1] + r[:, m, 2] * w[:, 2] for m in range(3)]
+    v = [sum(inertia[:, c, d, None] * u[d] for d in range(3)) for c in range(3)]  # I R'^T w
+    spin_t = np.stack(  # sum_k R' I R'^T w, torso frame
+        [
+            np.sum(r[:, 0, i] * v[0] + r[:, 1, i] * v[1] + r[:, 2, i] * v[2], axis=0)
+            for i in range(3)
+        ]
+    )
+    spin = np.einsum("ijt,jt->it", rt_all[..., lo:hi], spin_t)
+    com_out[:, lo:hi] = com
+    com_vel_out[:, lo:hi] = com_vel
+    momentum_out[:, lo:hi] = orbit + spin
+
+
+def _block_rates(
+    x: NDArray, lo: int, hi: int, a: int, slope: tuple[NDArray, NDArray, NDArray], n: int
+) -> NDArray:
+    """First differences of samples [lo, hi) of ``x`` (..., m), whose column 0 is sample
+    ``a``, with the whole trajectory's stencils (central inside, one-sided at its ends)."""
+    wa, wb, wc = slope
+    out = np.empty((*x.shape[:-1], hi - lo))
+    first, last = max(lo, 1), min(hi, n - 1)
+    k = slice(first - a, last - a)
+    out[..., first - lo : last - lo] = (
+        wa[first:last] * x[..., first - a - 1 : last - a - 1]
+        + wb[first:last] * x[..., k]
+        + wc[first:last] * x[..., first - a + 1 : last - a + 1]
+    )
+    if lo == 0:
+        out[..., 0] = wa[0] * x[..., -a] + wb[0] * x[..., 1 - a] + wc[0] * x[..., 2 - a]
+    if hi == n:
+        end = n - 1 - a
+        out[..., -1] = wa[-1] * x[..., end - 2] + wb[-1] * x[..., end - 1] + wc[-1] * x[..., end]
+    return out
 
 
 def placed_wrench(

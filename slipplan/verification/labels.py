@@ -58,7 +58,7 @@ def wrench_labels(
         gap_tol_m: Largest gap of a sole in contact (m).
         velocity_tol_mps: Largest speed of a sole at rest (m/s).
     """
-    normal = kin.normal / np.linalg.norm(kin.normal, axis=-1, keepdims=True)
+    normal = kin.normal  # unit (slipplan.kinematics normalises the terrain's normals)
     on = kin.contacts
     dist = distribute(wrench.force_n, wrench.moment_nm, wrench.com_m, kin.sole_pose, normal, mu, on)
     f_n = np.einsum("tsi,tsi->ts", dist.force_n, normal)

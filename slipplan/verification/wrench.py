@@ -168,7 +168,7 @@ def sole_margin_m(local_xy_m: Any, side: int) -> NDArray:
 
 
 def _unit(v: NDArray) -> NDArray:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.sqrt(_dot(v, v))[..., None]
 
 
 def _dot(a: NDArray, b: NDArray) -> NDArray:
@@ -210,15 +210,15 @@ def distribute(
     n_samples = force_n.shape[0]
     on = np.asarray(on, dtype=bool)
     out_force = np.zeros((n_samples, 2, 3))
-    rot = sole_pose[..., :3, :3]
-    centre_w = sole_pose[..., :3, 3] + np.einsum("tsij,sj->tsi", rot[..., :2], _CENTRE)
+    x_col, y_col = sole_pose[..., :3, 0], sole_pose[..., :3, 1]
+    centre_w = sole_pose[..., :3, 3] + _CENTRE[:, :1] * x_col + _CENTRE[:, 1:] * y_col
     out_cop = centre_w.copy()
     out_yaw = np.zeros((n_samples, 2))
     nan2 = np.full((n_samples, 2), np.nan)
     out_u, out_yu, out_margin = nan2.copy(), nan2.copy(), nan2.copy()
     tip = np.zeros(n_samples, dtype=bool)
     exact = np.ones(n_samples, dtype=bool)
-    residual = np.where(on.any(axis=1), 0.0, np.linalg.norm(force_n, axis=1))
+    residual = np.where(on.any(axis=1), 0.0, np.sqrt(_dot(force_n, force_n)))
     moment_res = np.zeros(n_samples)
     tol = np.zeros(n_samples)
 
@@ -233,13 +233,13 @@ def distribute(
     side_b = np.where(on_s[:, 1], 1, 0)
     sides = np.stack([side_a, side_b], axis=1)  # (S, 2)
     idx = stance[:, None]
-    rot_s = rot[idx, sides]  # (S, 2, 3, 3)
+    x_s = x_col[idx, sides]  # (S, 2, 3): the soles' x axes
     nrm_s = normal[idx, sides]
     mu_s = mu[idx, sides]
     ctr = centre_w[idx, sides]  # (S, 2, 3)
     f_tot, m_tot, c = force_n[stance], moment_nm[stance], com_m[stance]
     nbar = _unit(nrm_s[:, 0] + nrm_s[:, 1])
-    axis_x = _unit(rot_s[..., 0] - _dot(rot_s[..., 0], nbar[:, None])[..., None] * nbar[:, None])
+    axis_x = _unit(x_s - _dot(x_s, nbar[:, None])[..., None] * nbar[:, None])
     axis_y = _cross(nbar[:, None], axis_x)
     f_n = _dot(f_tot, nbar)
     pushed = f_n > 0.0
@@ -327,7 +327,8 @@ def distribute(
     yaw_u = np.broadcast_to(yaw_u[:, None], (stance.size, 2))
     # utilisation of each sole with its own normal
     fn_own = _dot(forces, nrm_s)
-    ft_own = np.linalg.norm(forces - fn_own[..., None] * nrm_s, axis=-1)
+    tangent = forces - fn_own[..., None] * nrm_s
+    ft_own = np.sqrt(_dot(tangent, tangent))
     loaded = fn_own > 0.0
     with np.errstate(divide="ignore", invalid="ignore"):
         util = np.where(loaded, ft_own / (mu_s * np.where(loaded, fn_own, 1.0)), np.nan)
@@ -337,8 +338,9 @@ def distribute(
     yaw[~pushed] = 0.0
     total = np.sum(forces, axis=1)
     moments = _cross(cop - c[:, None], forces) + yaw[..., None] * nbar[:, None]
-    res_f = np.linalg.norm(f_tot - total, axis=1)
-    res_m = np.linalg.norm(np.where(pushed[:, None], m_tot - np.sum(moments, axis=1), 0.0), axis=1)
+    gap_f = f_tot - total
+    gap_m = np.where(pushed[:, None], m_tot - np.sum(moments, axis=1), 0.0)
+    res_f, res_m = np.sqrt(_dot(gap_f, gap_f)), np.sqrt(_dot(gap_m, gap_m))
     # scatter: slot A to its side; slot B to the other side in double support
     for slot, use in ((0, np.ones(stance.size, dtype=bool)), (1, double)):
         rows, cols = stance[use], sides[use, slot]
@@ -367,7 +369,9 @@ def _max_min(alpha: NDArray, beta: NDArray) -> tuple[NDArray, NDArray]:
     ends = np.zeros((alpha.shape[0], 2))
     ends[:, 1] = 1.0
     cand = np.clip(np.concatenate([ends, cross], axis=1), 0.0, 1.0)
-    values = np.min(alpha[:, None, :] + beta[:, None, :] * cand[..., None], axis=2)
+    values = alpha[:, :1] + beta[:, :1] * cand
+    for line in range(1, alpha.shape[1]):
+        np.minimum(values, alpha[:, line, None] + beta[:, line, None] * cand, out=values)
     pick = np.argmax(values, axis=1)
     rows = np.arange(alpha.shape[0])
     return cand[rows, pick], values[rows, pick]

@@ -192,11 +192,10 @@ def _block_momentum(
         b = max(b, 3)
     mass = batched.body_mass
     total = float(np.sum(mass))
-    rt, pt = rt_all[..., a:b], torso_pose[a:b, :3, 3].T
+    rt, pt = np.ascontiguousarray(rt_all[..., a:b]), torso_pose[a:b, :3, 3].T
     y = np.array([c[:, a:b] for c in bodies.centre_m])  # (K, 3, m), torso frame
-    world = np.empty_like(y)
-    for i in range(3):
-        world[:, i] = rt[i, 0] * y[:, 0] + rt[i, 1] * y[:, 1] + rt[i, 2] * y[:, 2] + pt[i]
+    world = np.einsum("ijt,kjt->kit", rt, y)
+    world += pt
     vel = _block_rates(world, lo, hi, a, slope, n)  # (K, 3, hi - lo)
     inner = world[..., lo - a : hi - a]
     k_bodies, width = y.shape[0], hi - lo
@@ -208,25 +207,35 @@ def _block_momentum(
         orbit[i] = mass @ (inner[:, j] * vel[:, k] - inner[:, k] * vel[:, j])
         orbit[i] -= total * (com[j] * com_vel[k] - com[k] * com_vel[j])
     # each body's angular velocity (torso frame): the joint rates along the tree
-    joint_w = {1: w_torso[:, lo:hi]}
-    for j, item in enumerate(batched.joints):
-        joint_w[j + 2] = joint_w[item[1]] + bodies.axes[j][:, lo:hi] * rates[j, lo:hi]
-    w = np.array([joint_w[body] for body in batched.bodies])  # (K, 3, m)
+    spin_axes = np.array([axis[:, lo:hi] for axis in bodies.axes])  # (J, 3, m)
+    spin_axes *= rates[:, None, lo:hi]
+    joint_w = np.empty((len(batched.joints) + 2, 3, width))  # by pinocchio joint id
+    joint_w[1] = w_torso[:, lo:hi]
+    for child, parent in _levels(batched):
+        joint_w[child] = joint_w[parent] + spin_axes[child - 2]
+    w = joint_w[batched.bodies]  # (K, 3, m)
     r = np.array([col[:, lo:hi] for cols in bodies.rotation for col in cols])
     r = r.reshape(k_bodies, 3, 3, width)  # r[k, m, i]: component i of column m
-    inertia = batched.body_inertia
-    u = [r[:, m, 0] * w[:, 0] + r[:, m, 1] * w[:, 1] + r[:, m, 2] * w[:, 2] for m in range(3)]
-    v = [sum(inertia[:, c, d, None] * u[d] for d in range(3)) for c in range(3)]  # I R'^T w
-    spin_t = np.stack(  # sum_k R' I R'^T w, torso frame
-        [
-            np.sum(r[:, 0, i] * v[0] + r[:, 1, i] * v[1] + r[:, 2, i] * v[2], axis=0)
-            for i in range(3)
-        ]
-    )
-    spin = np.einsum("ijt,jt->it", rt_all[..., lo:hi], spin_t)
+    u = np.einsum("kmit,kit->kmt", r, w)  # R'^T w, body frames
+    v = np.einsum("kcd,kdt->kct", batched.body_inertia, u)  # I R'^T w
+    spin_t = np.einsum("kmit,kmt->it", r, v)  # sum_k R' I R'^T w, torso frame
+    spin = np.einsum("ijt,jt->it", rt[..., lo - a : hi - a], spin_t)
     com_out[:, lo:hi] = com
     com_vel_out[:, lo:hi] = com_vel
     momentum_out[:, lo:hi] = orbit + spin
+
+
+def _levels(batched: BatchedForwardKinematics) -> list[tuple[NDArray, NDArray]]:
+    """The joints (pinocchio ids) by depth below the root, with their parents' ids."""
+    depth = {1: 0}
+    for j, item in enumerate(batched.joints, 2):
+        depth[j] = depth[item[1]] + 1
+    levels = []
+    for d in range(1, max(depth.values()) + 1):
+        ids = [j for j in depth if depth[j] == d]
+        parents = [batched.joints[j - 2][1] for j in ids]
+        levels.append((np.array(ids, dtype=np.intp), np.array(parents, dtype=np.intp)))
+    return levels
 
 
 def _block_rates(

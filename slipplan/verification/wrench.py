@@ -209,153 +209,160 @@ def distribute(
     """
     n_samples = force_n.shape[0]
     on = np.asarray(on, dtype=bool)
-    out_force = np.zeros((n_samples, 2, 3))
     x_col, y_col = sole_pose[..., :3, 0], sole_pose[..., :3, 1]
     centre_w = sole_pose[..., :3, 3] + _CENTRE[:, :1] * x_col + _CENTRE[:, 1:] * y_col
-    out_cop = centre_w.copy()
-    out_yaw = np.zeros((n_samples, 2))
     nan2 = np.full((n_samples, 2), np.nan)
-    out_u, out_yu, out_margin = nan2.copy(), nan2.copy(), nan2.copy()
-    tip = np.zeros(n_samples, dtype=bool)
-    exact = np.ones(n_samples, dtype=bool)
-    residual = np.where(on.any(axis=1), 0.0, np.sqrt(_dot(force_n, force_n)))
-    moment_res = np.zeros(n_samples)
-    tol = np.zeros(n_samples)
+    out = Distribution(
+        force_n=np.zeros((n_samples, 2, 3)),
+        cop_m=centre_w,
+        yaw_moment_nm=np.zeros((n_samples, 2)),
+        utilisation=nan2,
+        yaw_utilisation=nan2.copy(),
+        cop_margin_m=nan2.copy(),
+        tip=np.zeros(n_samples, dtype=bool),
+        exact=np.ones(n_samples, dtype=bool),
+        residual_n=np.where(on[:, 0] | on[:, 1], 0.0, np.sqrt(_dot(force_n, force_n))),
+        moment_residual_nm=np.zeros(n_samples),
+        tip_tolerance_m=np.zeros(n_samples),
+    )
+    double = on[:, 0] & on[:, 1]
+    single = np.flatnonzero(on[:, 0] ^ on[:, 1])
+    for rows, sides in (
+        (np.flatnonzero(double), np.array([[0, 1]])),
+        (single, np.where(on[single, 0], 0, 1)[:, None]),  # the one sole on the ground
+    ):
+        if rows.size:
+            index = (rows[:, None], sides)
+            geometry = (x_col[index], normal[index], centre_w[index])
+            _solve(out, index, force_n[rows], moment_nm[rows], com_m[rows], geometry, mu[index])
+    return out
 
-    stance = np.flatnonzero(on.any(axis=1))
-    if stance.size == 0:
-        return Distribution(out_force, out_cop, out_yaw, out_u, out_yu, out_margin, tip, exact,
-                            residual, moment_res, tol)  # fmt: skip
-    # slots: A = left if on, else right; B = right if on, else left (single support: A = B)
-    on_s = on[stance]
-    double = on_s[:, 0] & on_s[:, 1]
-    side_a = np.where(on_s[:, 0], 0, 1)
-    side_b = np.where(on_s[:, 1], 1, 0)
-    sides = np.stack([side_a, side_b], axis=1)  # (S, 2)
-    idx = stance[:, None]
-    x_s = x_col[idx, sides]  # (S, 2, 3): the soles' x axes
-    nrm_s = normal[idx, sides]
-    mu_s = mu[idx, sides]
-    ctr = centre_w[idx, sides]  # (S, 2, 3)
-    f_tot, m_tot, c = force_n[stance], moment_nm[stance], com_m[stance]
-    nbar = _unit(nrm_s[:, 0] + nrm_s[:, 1])
+
+def _solve(
+    out: Distribution,
+    index: tuple[NDArray, NDArray],
+    f_tot: NDArray,
+    m_tot: NDArray,
+    c: NDArray,
+    geometry: tuple[NDArray, NDArray, NDArray],
+    mu_s: NDArray,
+) -> None:
+    """The distribution on the samples ``index[0]`` (R, 1) with the soles ``index[1]`` (R or 1,
+    slots) in contact, one or two, written into ``out``. Arrays are (R, slots, ...); with two
+    slots, ``lam`` is the first's share."""
+    x_s, nrm_s, ctr = geometry
+    rows = index[0][:, 0]
+    two = index[1].shape[1] == 2
+    nbar = _unit(nrm_s[:, 0] + nrm_s[:, 1]) if two else nrm_s[:, 0]
     axis_x = _unit(x_s - _dot(x_s, nbar[:, None])[..., None] * nbar[:, None])
     axis_y = _cross(nbar[:, None], axis_x)
     f_n = _dot(f_tot, nbar)
     pushed = f_n > 0.0
-    fn_safe = np.where(pushed, f_n, 1.0)
+    fn_safe = np.where(pushed, f_n, 1.0)[:, None]
     f_t = f_tot - f_n[:, None] * nbar
-    lever = ctr - c[:, None]  # (S, 2, 3), sole centres from the COM
-    height = _dot(lever, nbar[:, None])  # (S, 2), negative below the COM
+    lever = ctr - c[:, None]  # (R, slots, 3), sole centres from the COM
+    height = _dot(lever, nbar[:, None])  # (R, slots), negative below the COM
     lever_par = lever - height[..., None] * nbar[:, None]
     m_par = m_tot - _dot(m_tot, nbar)[:, None] * nbar
-    # ZMP offset from the COM: z(lam) = z0 + lam z1 (lam: share of slot A)
-    z0 = (_cross(nbar, m_par) + height[:, 1, None] * f_t) / fn_safe[:, None]
-    z1 = (height[:, 0] - height[:, 1])[:, None] * f_t / fn_safe[:, None]
-    d0 = z0 - lever_par[:, 1]
-    d1 = z1 - lever_par[:, 0] + lever_par[:, 1]
-    # edge margins, linear in lam: alpha + beta lam, 8 lines (slot, axis, sign)
-    axes = np.stack([axis_x, axis_y], axis=2)  # (S, 2 slots, 2 axes, 3)
-    p0 = _dot(axes, d0[:, None, None])  # (S, 2, 2)
-    p1 = _dot(axes, d1[:, None, None])
-    alpha = np.concatenate([(_HALF - p0).reshape(-1, 4), (_HALF + p0).reshape(-1, 4)], axis=1)
-    beta = np.concatenate([(-p1).reshape(-1, 4), p1.reshape(-1, 4)], axis=1)
-    lo = np.where(double, 0.0, 1.0)
-    hi = np.ones_like(lo)
-    lam = np.ones(stance.size)  # single support: the whole load on its sole
-    best = np.min(alpha + beta, axis=1)
-    lam[double], best[double] = _max_min(alpha[double], beta[double])
-    h_com = -(lam * height[:, 0] + (1.0 - lam) * height[:, 1])
-    tol_s = UNBALANCED_FRACTION * np.maximum(h_com, 0.0)
-    tip_s = pushed & (best < -tol_s)
-    # unequal mu (double support): the share towards the higher mu, at no worse margin
-    uneven = double & (np.abs(mu_s[:, 0] - mu_s[:, 1]) > 1e-12)
-    if np.any(uneven):
-        level = np.minimum(best, 0.0)[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            bound = (level - alpha) / beta
-        lo_u = np.maximum(lo, np.max(np.where(beta > 0, bound, -np.inf), axis=1))
-        hi_u = np.minimum(hi, np.min(np.where(beta < 0, bound, np.inf), axis=1))
-        pick = np.where(mu_s[:, 0] > mu_s[:, 1], np.maximum(hi_u, lam), np.minimum(lo_u, lam))
-        lam = np.where(uneven, np.clip(pick, lo, hi), lam)
-    # exact (see the module docstring): one normal, one heading, one mu or one height
-    apart = double & (
-        (_dot(nrm_s[:, 0], nrm_s[:, 1]) < 1.0 - 1e-9)
-        | (np.abs(_dot(axis_x[:, 0], axis_y[:, 1])) > 1e-6)
-        | (uneven & (np.abs(height[:, 0] - height[:, 1]) > 1e-9))
+    # the ZMP from the COM, z(lam) = z0 + lam z1, and the common CoP offset d0 + lam d1
+    z0 = (_cross(nbar, m_par) + height[:, -1, None] * f_t) / fn_safe
+    d0 = z0 - lever_par[:, -1]
+    d1 = (
+        ((height[:, 0] - height[:, -1])[:, None] * f_t) / fn_safe
+        - lever_par[:, 0]
+        + lever_par[:, -1]
     )
-    exact[stance[apart]] = False
-    shares = np.stack([lam, 1.0 - lam], axis=1)  # normal shares (S, 2)
-    cap_w = mu_s * shares
-    weights = cap_w / np.sum(cap_w, axis=1, keepdims=True)  # tangential shares
-    weights = np.where(uneven[:, None], weights, shares)
+    # edge margins, linear in lam: alpha + beta lam (slot, axis, sign)
+    axes = np.stack([axis_x, axis_y], axis=2)  # (R, slots, 2 axes, 3)
+    p0 = _dot(axes, d0[:, None, None]).reshape(rows.size, -1)
+    p1 = _dot(axes, d1[:, None, None]).reshape(rows.size, -1)
+    half = np.tile(_HALF, 2 if two else 1)
+    alpha = np.concatenate([half - p0, half + p0], axis=1)
+    beta = np.concatenate([-p1, p1], axis=1)
+    if two:
+        lam, best = _max_min(alpha, beta)
+    else:  # one sole: the whole load on it
+        lam, best = np.ones(rows.size), np.min(alpha + beta, axis=1)
+    h_com = -(lam * height[:, 0] + (1.0 - lam) * height[:, -1])
+    tol = UNBALANCED_FRACTION * np.maximum(h_com, 0.0)
+    shares = np.stack([lam, 1.0 - lam], axis=1) if two else np.ones((rows.size, 1))
+    weights = shares
+    uneven = np.zeros(rows.size, dtype=bool)
+    if two:
+        uneven = np.abs(mu_s[:, 0] - mu_s[:, 1]) > 1e-12
+        if np.any(uneven):  # the share towards the higher mu, at no worse margin
+            lam = np.where(uneven, _towards(alpha, beta, best, mu_s), lam)
+            shares = np.stack([lam, 1.0 - lam], axis=1)
+            cap_w = mu_s * shares
+            weights = np.where(
+                uneven[:, None], cap_w / np.sum(cap_w, axis=1, keepdims=True), shares
+            )
+        # exact (module docstring): one normal, one heading, and one height or one mu
+        apart = (
+            (_dot(nrm_s[:, 0], nrm_s[:, 1]) < 1.0 - 1e-9)
+            | (np.abs(_dot(axis_x[:, 0], axis_y[:, 1])) > 1e-6)
+            | (uneven & (np.abs(height[:, 0] - height[:, 1]) > 1e-9))
+        )
+        out.exact[rows[apart]] = False
     delta = d0 + lam[:, None] * d1
-    local = _dot(axes, delta[:, None, None])  # (S, 2, 2) CoP offsets in each sole's axes
+    local = _dot(axes, delta[:, None, None])  # (R, slots, 2) CoP offsets in each sole's axes
     margin = np.min(_HALF - np.abs(local), axis=2)
     local_c = np.clip(local, -_HALF, _HALF)
-    cop = ctr + local_c[..., 0, None] * axis_x + local_c[..., 1, None] * axis_y
-    forces = (
-        shares[..., None] * (f_n[:, None, None] * nbar[:, None]) + weights[..., None] * f_t[:, None]
-    )
-    # yaw moment left at the CoPs, and the soles' torsional capacities
+    cop = ctr + local_c[..., :1] * axis_x + local_c[..., 1:] * axis_y
+    forces = shares[..., None] * (f_n[:, None] * nbar)[:, None] + weights[..., None] * f_t[:, None]
+    # the yaw moment left at the CoPs, and the soles' torsional capacities
     arm = cop - c[:, None]
     tau_req = _dot(m_tot, nbar) - np.sum(_dot(_cross(arm, forces), nbar[:, None]), axis=1)
     kappa = torsion_radius_m(_HALF[0] - np.abs(local_c[..., 0]), _HALF[1] - np.abs(local_c[..., 1]))
-    cap = mu_s * shares * f_n[:, None] * kappa  # (S, 2)
+    cap = mu_s * shares * f_n[:, None] * kappa  # (R, slots)
     cap_tot = np.sum(cap, axis=1)
     fits = np.abs(tau_req) <= cap_tot
     with np.errstate(divide="ignore", invalid="ignore"):
-        yaw = np.where(
-            fits[:, None],
-            tau_req[:, None] * cap / cap_tot[:, None],
-            np.sign(tau_req)[:, None] * cap,
-        )
+        yaw = np.where(fits[:, None], tau_req[:, None] * cap / cap_tot[:, None],
+                       np.sign(tau_req)[:, None] * cap)  # fmt: skip
         yaw = np.where(np.isfinite(yaw), yaw, 0.0)
-        yaw_u = np.where(
-            fits, np.abs(tau_req) / cap_tot, np.where(double, 1.0, np.abs(tau_req) / cap_tot)
-        )
-    couple = ~fits & double & pushed & (lam > 0.0) & (lam < 1.0)
-    if np.any(couple):
-        forces[couple] = _couple(
-            forces[couple],
-            cop[couple],
-            nbar[couple],
-            mu_s[couple] * shares[couple] * f_n[couple, None],
-            tau_req[couple] - np.sum(yaw[couple], axis=1),
-        )
-        exact[stance[couple]] = False
-    yaw_u = np.broadcast_to(yaw_u[:, None], (stance.size, 2))
-    # utilisation of each sole with its own normal
+        yaw_u = np.abs(tau_req) / cap_tot
+    if two:
+        yaw_u = np.where(fits, yaw_u, 1.0)  # beyond the capacity the feet add a couple
+        couple = ~fits & pushed & (lam > 0.0) & (lam < 1.0)
+        if np.any(couple):
+            limit = mu_s[couple] * shares[couple] * f_n[couple, None]
+            need = tau_req[couple] - np.sum(yaw[couple], axis=1)
+            forces[couple] = _couple(forces[couple], cop[couple], nbar[couple], limit, need)
+            out.exact[rows[couple]] = False
+    # each sole's utilisation with its own normal
     fn_own = _dot(forces, nrm_s)
     tangent = forces - fn_own[..., None] * nrm_s
-    ft_own = np.sqrt(_dot(tangent, tangent))
     loaded = fn_own > 0.0
     with np.errstate(divide="ignore", invalid="ignore"):
-        util = np.where(loaded, ft_own / (mu_s * np.where(loaded, fn_own, 1.0)), np.nan)
-    yaw_u = np.where(loaded, yaw_u, np.nan)
-    # pulled away (F_n <= 0): no force, the whole F is the residual
-    forces[~pushed] = 0.0
+        util = np.where(loaded, np.sqrt(_dot(tangent, tangent)) / (mu_s * fn_own), np.nan)
+    yaw_u = np.where(loaded, yaw_u[:, None], np.nan)
+    forces[~pushed] = 0.0  # pulled away (F_n <= 0): no force, all of F is the residual
     yaw[~pushed] = 0.0
-    total = np.sum(forces, axis=1)
-    moments = _cross(cop - c[:, None], forces) + yaw[..., None] * nbar[:, None]
-    gap_f = f_tot - total
+    gap_f = f_tot - np.sum(forces, axis=1)
+    moments = _cross(arm, forces) + yaw[..., None] * nbar[:, None]
     gap_m = np.where(pushed[:, None], m_tot - np.sum(moments, axis=1), 0.0)
-    res_f, res_m = np.sqrt(_dot(gap_f, gap_f)), np.sqrt(_dot(gap_m, gap_m))
-    # scatter: slot A to its side; slot B to the other side in double support
-    for slot, use in ((0, np.ones(stance.size, dtype=bool)), (1, double)):
-        rows, cols = stance[use], sides[use, slot]
-        out_force[rows, cols] = forces[use, slot]
-        out_cop[rows, cols] = cop[use, slot]
-        out_yaw[rows, cols] = yaw[use, slot]
-        out_u[rows, cols] = util[use, slot]
-        out_yu[rows, cols] = yaw_u[use, slot]
-        out_margin[rows, cols] = margin[use, slot]
-    tip[stance] = tip_s
-    residual[stance] = res_f
-    moment_res[stance] = res_m
-    tol[stance] = tol_s
-    return Distribution(out_force, out_cop, out_yaw, out_u, out_yu, out_margin, tip, exact,
-                        residual, moment_res, tol)  # fmt: skip
+    out.force_n[index] = forces
+    out.cop_m[index] = cop
+    out.yaw_moment_nm[index] = yaw
+    out.utilisation[index] = util
+    out.yaw_utilisation[index] = yaw_u
+    out.cop_margin_m[index] = margin
+    out.tip[rows] = pushed & (best < -tol)
+    out.residual_n[rows] = np.sqrt(_dot(gap_f, gap_f))
+    out.moment_residual_nm[rows] = np.sqrt(_dot(gap_m, gap_m))
+    out.tip_tolerance_m[rows] = tol
+
+
+def _towards(alpha: NDArray, beta: NDArray, best: NDArray, mu_s: NDArray) -> NDArray:
+    """The share of the first sole at the end of the interval where the smallest margin is
+    no worse than ``min(best, 0)``, towards the sole of the higher mu."""
+    level = np.minimum(best, 0.0)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = (level - alpha) / beta
+    lo = np.clip(np.max(np.where(beta > 0, bound, -np.inf), axis=1), 0.0, 1.0)
+    hi = np.clip(np.min(np.where(beta < 0, bound, np.inf), axis=1), 0.0, 1.0)
+    return np.where(mu_s[:, 0] > mu_s[:, 1], hi, lo)
 
 
 def _max_min(alpha: NDArray, beta: NDArray) -> tuple[NDArray, NDArray]:

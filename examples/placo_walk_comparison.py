@@ -9,11 +9,14 @@ a Markdown table: per walk and mu, the share of stance samples that slip, the sh
 force lies outside the friction cone, and the worst friction utilisation (|f_t| / (mu f_n)).
 With ``--plans`` it adds slipplan's own plans for the same floors (``problems/flat_wood.toml``
 with each mu), through the same IK and verification, or the planner's reason for refusing.
+``--model`` picks the verification model: ``leg_axis`` (the paper's, the default here: the
+README's tables) or ``wrench`` (NAO's sole wrench cones; then "slip" counts tipping too).
 
 Run headless::
 
     python examples/placo_walk_comparison.py --plans    # the README tables
     python examples/placo_walk_comparison.py --walks 4cm --mu 0.5 0.1 --steps 3
+    python examples/placo_walk_comparison.py --model wrench --mu 0.5 0.25 0.1
 """
 
 from __future__ import annotations
@@ -66,15 +69,16 @@ def compare(
     *,
     n_steps: int = 4,
     rate_hz: float = 100.0,
+    model: str = "leg_axis",
 ) -> list[Row]:
-    """Generate, track and verify every walk on every mu."""
+    """Generate, track and verify (``model``) every walk on every mu."""
     rows = []
     for name in walks:
         step, single, double = WALKS[name]
         spec = WalkSpec(name, step, n_steps, single, double)
         trajectory = to_joints(placo_walk_targets(spec, rate_hz=rate_hz))
         for mu in mus:
-            report = verify(trajectory, float(mu))
+            report = verify(trajectory, float(mu), model=model)
             loaded = report.state != ContactState.SEPARATION
             stance = int(loaded.sum())
             rows.append(
@@ -85,7 +89,7 @@ def compare(
                     double_support_s=double,
                     mu=float(mu),
                     stance_samples=stance,
-                    slip_share=float(report.slip[loaded].sum() / max(stance, 1)),
+                    slip_share=float((report.slip | report.tip)[loaded].sum() / max(stance, 1)),
                     over_cone_share=float(
                         (report.utilisation[loaded] >= 1.0).sum() / max(stance, 1)
                     ),
@@ -128,8 +132,11 @@ class PlanRow:
         return self.outcome == "verified"
 
 
-def plan_rows(mus: Sequence[float], problem_path: Path = PLAN_PROBLEM) -> list[PlanRow]:
-    """slipplan's plan for each mu, turned into joints and verified like placo's walks."""
+def plan_rows(
+    mus: Sequence[float], problem_path: Path = PLAN_PROBLEM, *, model: str = "leg_axis"
+) -> list[PlanRow]:
+    """slipplan's plan for each mu, turned into joints and verified (``model``) like placo's
+    walks."""
     from slipplan.planner import plan
     from slipplan.problem import load_problem
     from slipplan.targets import targets_from_plan
@@ -147,7 +154,10 @@ def plan_rows(mus: Sequence[float], problem_path: Path = PLAN_PROBLEM) -> list[P
             # start foothold), as slipplan.pipeline does.
             left = next(f for f in result.footholds if f.side == "left")
             report = verify(
-                trajectory, (problem.terrain, problem.friction), anchor_xy_m=left.position_m[:2]
+                trajectory,
+                (problem.terrain, problem.friction),
+                anchor_xy_m=left.position_m[:2],
+                model=model,
             )
         except SlipplanError as exc:
             out.append(PlanRow(float(mu), type(exc).__name__, str(exc)))
@@ -163,7 +173,7 @@ def plan_rows(mus: Sequence[float], problem_path: Path = PLAN_PROBLEM) -> list[P
                 single_support_s=float(timing.single_support_s),
                 double_support_s=float(timing.double_support_s),
                 stance_samples=stance,
-                slip_share=float(report.slip[loaded].sum() / max(stance, 1)),
+                slip_share=float((report.slip | report.tip)[loaded].sum() / max(stance, 1)),
                 over_cone_share=float((report.utilisation[loaded] >= 1.0).sum() / max(stance, 1)),
                 worst_utilisation=report.max_utilisation,
                 planned_utilisation=float(result.max_utilisation),
@@ -222,12 +232,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--plans", action="store_true", help=f"also run slipplan's plans of {PLAN_PROBLEM.name}"
     )
+    parser.add_argument(
+        "--model", choices=("leg_axis", "wrench"), default="leg_axis",
+        help="verification model [leg_axis]",
+    )  # fmt: skip
     args = parser.parse_args(argv)
-    rows = compare(args.walks, args.mu, n_steps=args.steps, rate_hz=args.rate_hz)
+    rows = compare(args.walks, args.mu, n_steps=args.steps, rate_hz=args.rate_hz, model=args.model)
     print(markdown_table(rows))
     if args.plans:
         print()
-        print(plan_table(plan_rows(args.mu)))
+        print(plan_table(plan_rows(args.mu, model=args.model)))
     worst = max(rows, key=lambda r: r.slip_share)
     print(
         f"\nworst: {worst.walk} on mu={worst.mu:g}: {worst.slip_share * 100:.0f} % of the "

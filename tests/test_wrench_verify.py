@@ -137,7 +137,7 @@ def test_double_support_distribution_against_the_support_polygon(
     com = np.array([dx / 2, -dy / 2, 0.25])
     force = np.array([ft[0], ft[1], fz])
     p = np.array([zmp[0], zmp[1], 0.0])
-    capacity = mu * fz * torsion_radius_m(0.08, 0.044)
+    capacity = mu * fz * torsion_radius_m(0.0, 0.0)  # at the sole centre
     moment_ground = np.cross(p, force) + np.array([0.0, 0.0, yaw_share * capacity])
     moment = moment_ground - np.cross(com, force)  # about the COM
     dist = distribute(
@@ -153,7 +153,9 @@ def test_double_support_distribution_against_the_support_polygon(
     if violation < -1e-4:
         assert not dist.tip[0]
         assert np.all(dist.cop_margin_m[0] >= -1e-9)
-        assert dist.residual_n[0] < 1e-9 and dist.moment_residual_nm[0] < 1e-7
+        assert dist.residual_n[0] < 1e-9
+        if np.nanmax(dist.yaw_utilisation[0]) <= 1.0:  # else that sole's yaw slips
+            assert dist.moment_residual_nm[0] < 1e-7
         np.testing.assert_allclose(dist.force_n[0].sum(axis=0), force, atol=1e-9)
         # the combined CoP is the ZMP
         fn = dist.force_n[0, :, 2]
@@ -173,7 +175,7 @@ def test_yaw_need_beyond_the_soles_torsion_is_carried_by_a_couple_or_slips() -> 
     poses = np.stack([_pose(0.0, 0.05, 0.0), _pose(0.0, -0.05, 0.0)])
     com = np.array([0.02, 0.0, 0.25])
     normal = np.array([[[0, 0, 1.0]] * 2])
-    kappa = float(torsion_radius_m(0.08, 0.044))
+    kappa = float(torsion_radius_m(0.0, 0.0))  # the CoPs stay at the sole centres
     capacity = mu * fz * kappa
     for need in (0.5 * capacity, 2.0 * capacity):
         args = (np.array([[0, 0, fz]]), np.array([[0, 0, need]]), com[None], poses[None], normal)
@@ -200,14 +202,42 @@ def test_yaw_need_beyond_the_soles_torsion_is_carried_by_a_couple_or_slips() -> 
         assert single.yaw_utilisation[0, 0] == pytest.approx(need / capacity, rel=1e-9)
 
 
-def test_torsion_radius_is_the_mean_distance_of_the_rectangle() -> None:
-    gx, gy = ((np.arange(k) + 0.5) / k * 2 - 1 for k in (2000, 1000))  # midpoint grids
-    for a, b in ((0.08, 0.044), (0.01, 0.05), (0.03, 0.03)):
-        x, y = np.meshgrid(a * gx, b * gy)
-        assert float(torsion_radius_m(a, b)) == pytest.approx(np.hypot(x, y).mean(), rel=1e-4)
-    assert float(torsion_radius_m(0.0, 0.05)) == pytest.approx(0.025)  # a line contact
-    assert float(torsion_radius_m(1e-9, 0.05)) == pytest.approx(0.025, rel=1e-6)
-    assert float(torsion_radius_m(0.0, -0.01)) == 0.0
+@settings(max_examples=200)
+@given(
+    points=st.lists(
+        st.tuples(st.floats(-0.08, 0.08), st.floats(-0.044, 0.044), st.floats(0.01, 1.0)),
+        min_size=1,
+        max_size=6,
+    )
+)
+def test_torsion_radius_bounds_every_pressure_with_that_cop(points) -> None:
+    """Any pressure on the sole (point loads anywhere on it) has a mean distance from its own
+    CoP no larger than the radius there; the corners reach it (brute force over the one free
+    corner weight)."""
+    xy = np.array([p[:2] for p in points])
+    w = np.array([p[2] for p in points])
+    w /= w.sum()
+    cop = w @ xy
+    mean = float(w @ np.hypot(*(xy - cop).T))
+    kappa = float(torsion_radius_m(cop[0], cop[1]))
+    assert mean <= kappa + 1e-12
+    corners = np.array([[0.08, 0.044], [-0.08, -0.044], [0.08, -0.044], [-0.08, 0.044]])
+    dist = np.hypot(*(corners - cop).T)
+    u, v = cop[0] / 0.08, cop[1] / 0.044
+    t = np.linspace(-0.25, 0.25, 100001)[:, None]
+    base = np.array([(1 + u) * (1 + v), (1 - u) * (1 - v), (1 + u) * (1 - v), (1 - u) * (1 + v)])
+    weights = base / 4 + t * np.array([1, 1, -1, -1])
+    ok = np.all(weights >= 0, axis=1)
+    np.testing.assert_allclose((weights[ok] @ corners), np.tile(cop, (ok.sum(), 1)), atol=1e-12)
+    assert kappa == pytest.approx(float(np.max(weights[ok] @ dist)), abs=1e-6)
+
+
+def test_torsion_radius_known_values() -> None:
+    assert float(torsion_radius_m(0.0, 0.0)) == pytest.approx(math.hypot(0.08, 0.044))
+    assert float(torsion_radius_m(0.08, 0.0)) == pytest.approx(0.044)  # middle of the toe
+    assert float(torsion_radius_m(0.0, -0.044)) == pytest.approx(0.08)  # middle of a side
+    assert float(torsion_radius_m(0.08, 0.044)) == pytest.approx(0.0)  # a corner
+    assert float(torsion_radius_m(0.09, 0.0)) == 0.0  # outside
 
 
 def test_unequal_friction_moves_the_load_to_the_grippier_sole() -> None:

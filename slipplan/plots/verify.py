@@ -16,29 +16,43 @@ _COLOURS = {"left": "tab:blue", "right": "tab:orange"}
 
 
 def utilisation_figure(report: VerificationReport) -> Figure:
-    """Friction utilisation and angle margin of each foot over time.
+    """Friction utilisation and angle margin of each foot over time (and, for the wrench
+    model, the CoP margin to the sole edge).
 
     Top: ``|f_t| / (mu f_n)`` per foot while it is on the ground, the cone's edge at 1, slip
-    samples marked with crosses. Bottom: the angle margin ``arctan(mu) - angle(leg, normal)``
-    in degrees (negative slips). Gaps in a curve are samples out of contact.
+    samples marked with crosses. Middle: the angle margin ``arctan(mu) - angle(force,
+    normal)`` in degrees (negative slips). Bottom (wrench model): the distance of each foot's
+    centre of pressure to its sole edge in mm, tip samples marked with circles. Gaps in a
+    curve are samples out of contact.
     """
     from slipplan.contact import ContactState
 
-    fig = Figure(figsize=(8.0, 5.0), layout="constrained")
-    top, bottom = fig.subplots(2, 1, sharex=True)
+    wrench = report.cop_margin_m is not None and report.model == "wrench"
+    fig = Figure(figsize=(8.0, 7.0 if wrench else 5.0), layout="constrained")
+    axes = fig.subplots(3 if wrench else 2, 1, sharex=True)
+    top, middle = axes[0], axes[1]
     t = report.times_s
     for i, foot in enumerate(("left", "right")):
         colour = _COLOURS[foot]
         top.plot(t, report.utilisation[:, i], color=colour, label=f"{foot} foot")
-        bottom.plot(t, np.degrees(report.angle_margin_rad[:, i]), color=colour, label=foot)
+        middle.plot(t, np.degrees(report.angle_margin_rad[:, i]), color=colour, label=foot)
         slip = report.state[:, i] == ContactState.SLIP
         if np.any(slip):
             top.plot(t[slip], report.utilisation[slip, i], "x", color=colour, ms=4)
+        if wrench:
+            margin_mm = 1e3 * report.cop_margin_m[:, i]
+            axes[2].plot(t, margin_mm, color=colour, label=foot)
+            tip = report.tip[:, i]
+            if np.any(tip):
+                axes[2].plot(t[tip], margin_mm[tip], "o", color=colour, ms=3, mfc="none")
     top.axhline(1.0, color="k", ls="--", lw=1.0, label="cone edge (slip above)")
     top.set_ylabel("utilisation |f_t| / (mu f_n)")
-    top.set_title(f"{report.verdict}: {report.surface}")
+    top.set_title(f"{report.verdict} ({report.model} model): {report.surface}")
     top.legend(loc="upper right", fontsize="small")
-    bottom.axhline(0.0, color="k", ls="--", lw=1.0)
-    bottom.set_ylabel("angle margin (deg)")
-    bottom.set_xlabel("time (s)")
+    middle.axhline(0.0, color="k", ls="--", lw=1.0)
+    middle.set_ylabel("angle margin (deg)")
+    if wrench:
+        axes[2].axhline(0.0, color="k", ls="--", lw=1.0)
+        axes[2].set_ylabel("CoP margin to sole edge (mm)")
+    axes[-1].set_xlabel("time (s)")
     return fig

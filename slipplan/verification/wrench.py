@@ -11,9 +11,11 @@ the program is
     subject to  sum_s f_s = F,   sum_s (q_s - c) x f_s + tau_s n = M
                 q_s on sole s,   |tau_s| <= mu_s f_s,n kappa_s
 
-with ``kappa_s`` the torsional friction radius of the sole at its CoP: the mean distance from
-its centre of a uniform pressure over the largest rectangle centred at the CoP inside the
-sole, :func:`torsion_radius_m` (zero at the edge).
+with ``kappa_s`` the torsional friction radius of the sole at its CoP: the largest mean
+distance from the CoP of a pressure on the sole with that CoP (the pressure at the corners),
+:func:`torsion_radius_m` (zero at a corner). Friction is checked on the resultant and the yaw
+moment against its own bound, as two conditions (the contact wrench cone of Caron, Pham and
+Nakamura, ICRA 2015, couples them through corner forces).
 
 It is solved in closed form, all samples at once. With ``n`` the mean normal of the stance
 soles and the normal split ``lambda`` (share of ``F_n = F.n`` on the first sole):
@@ -136,28 +138,36 @@ class Distribution:
     tip_tolerance_m: NDArray
 
 
-def torsion_radius_m(half_x_m: Any, half_y_m: Any) -> NDArray:
-    """Mean distance from its centre of a rectangle ``2 a x 2 b`` (m), vectorised. ``mu f_n``
-    times it is the largest yaw moment a uniform pressure over the rectangle resists:
+def torsion_radius_m(
+    offset_x_m: Any,
+    offset_y_m: Any,
+    half_x_m: float = SOLE_LENGTH_M / 2,
+    half_y_m: float = SOLE_WIDTH_M / 2,
+) -> NDArray:
+    """The largest mean distance from the CoP of a pressure on a ``2 a x 2 b`` sole with its
+    centre of pressure at ``(x, y)`` from the sole centre (m), vectorised: ``mu f_n`` times it
+    is the largest yaw moment about the CoP that friction on the sole resists.
 
-        kappa = d / 3 + a^2 / (6 b) ln((b + d) / a) + b^2 / (6 a) ln((a + d) / b),
-        d = sqrt(a^2 + b^2);
-
-    continuous down to a line contact (``kappa(0, b) = b / 2``) and zero at a point.
-    Negative sides count as zero.
+    The mean distance is linear in the pressure, so its maximum over the distributions with
+    that CoP is at one on the four corners (as a rigid sole on a rigid floor may press, and as
+    the simulation's box contact does). With ``u = x / a``, ``v = y / b`` the corner weights are
+    ``(1 +- u)(1 +- v) / 4 +- t`` and the mean distance is linear in ``t``: the maximum is at
+    an end of the interval of ``t`` that keeps every weight non-negative. ``sqrt(a^2 + b^2)``
+    at the centre, ``b`` at the middle of an end edge, zero at a corner and outside the sole.
     """
-    a = np.maximum(np.asarray(half_x_m, dtype=float), 0.0)
-    b = np.maximum(np.asarray(half_y_m, dtype=float), 0.0)
-    both = (a > 0.0) & (b > 0.0)
-    a_, b_ = np.where(both, a, 1.0), np.where(both, b, 1.0)
-    d = np.sqrt(a_ * a_ + b_ * b_)
-    # ln((a + d) / b) = log1p((a + a^2 / (d + b)) / b): no cancellation for a << b
-    kappa = (
-        d / 3.0
-        + a_ * a_ / (6.0 * b_) * np.log1p((b_ + b_ * b_ / (d + a_)) / a_)
-        + b_ * b_ / (6.0 * a_) * np.log1p((a_ + a_ * a_ / (d + b_)) / b_)
-    )
-    return np.where(both, kappa, 0.5 * (a + b))
+    x = np.asarray(offset_x_m, dtype=float)
+    y = np.asarray(offset_y_m, dtype=float)
+    u, v = np.clip(x / half_x_m, -1.0, 1.0), np.clip(y / half_y_m, -1.0, 1.0)
+    base = ((1 + u) * (1 + v), (1 - u) * (1 - v), (1 + u) * (1 - v), (1 - u) * (1 + v))
+    corners = ((1, 1), (-1, -1), (1, -1), (-1, 1))
+    dist = [np.hypot(cx * half_x_m - x, cy * half_y_m - y) for cx, cy in corners]
+    mean = sum(w / 4 * d for w, d in zip(base, dist, strict=True))
+    slope = dist[0] + dist[1] - dist[2] - dist[3]  # d mean / d t
+    t_lo = np.maximum(-base[0], -base[1]) / 4
+    t_hi = np.minimum(base[2], base[3]) / 4
+    kappa = mean + np.maximum(slope * t_lo, slope * t_hi)
+    inside = (np.abs(x) <= half_x_m) & (np.abs(y) <= half_y_m)
+    return np.where(inside, np.maximum(kappa, 0.0), 0.0)
 
 
 def sole_margin_m(local_xy_m: Any, side: int) -> NDArray:
@@ -313,7 +323,7 @@ def _solve(
     # the yaw moment left at the CoPs, and the soles' torsional capacities
     arm = cop - c[:, None]
     tau_req = _dot(m_tot, nbar) - np.sum(_dot(_cross(arm, forces), nbar[:, None]), axis=1)
-    kappa = torsion_radius_m(_HALF[0] - np.abs(local_c[..., 0]), _HALF[1] - np.abs(local_c[..., 1]))
+    kappa = torsion_radius_m(local_c[..., 0], local_c[..., 1])
     cap = mu_s * shares * f_n[:, None] * kappa  # (R, slots)
     cap_tot = np.sum(cap, axis=1)
     fits = np.abs(tau_req) <= cap_tot
@@ -323,8 +333,11 @@ def _solve(
         yaw = np.where(np.isfinite(yaw), yaw, 0.0)
         yaw_u = np.abs(tau_req) / cap_tot
     if two:
-        yaw_u = np.where(fits, yaw_u, 1.0)  # beyond the capacity the feet add a couple
+        # beyond the capacity the feet add a couple; with all the load on one sole (at the
+        # share the margins chose) that sole alone twists: slip (an upper bound, not exact)
         couple = ~fits & pushed & (lam > 0.0) & (lam < 1.0)
+        yaw_u = np.where(couple, 1.0, yaw_u)
+        out.exact[rows[~fits & ~couple]] = False
         if np.any(couple):
             limit = mu_s[couple] * shares[couple] * f_n[couple, None]
             need = tau_req[couple] - np.sum(yaw[couple], axis=1)

@@ -56,7 +56,7 @@ from slipplan.stance import leg_axis
 from slipplan.trajectory import JointTrajectory
 from slipplan.verification.centroidal import placed_wrench
 from slipplan.verification.labels import wrench_labels
-from slipplan.verification.wrench import FootLabel, sole_margin_m
+from slipplan.verification.sole import FootLabel, sole_margin_m
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -82,7 +82,7 @@ class WorstContact:
         foot: ``"left"`` or ``"right"``.
         margin_rad: ``arctan(mu) - angle(leg, normal)`` there (rad; negative slips).
         utilisation: ``|f_t| / (mu f_n)`` there.
-        state: Label there (:class:`~slipplan.verification.wrench.FootLabel`).
+        state: Label there (:class:`~slipplan.verification.sole.FootLabel`).
         cop_margin_m: CoP distance to the nearest sole edge there (m).
     """
 
@@ -103,7 +103,7 @@ class VerificationReport:
         times_s: Sample times (T,), s.
         contacts: Feet in contact (T, 2), given or inferred.
         contacts_inferred: Whether the contacts were inferred from the kinematics.
-        state: :class:`~slipplan.verification.wrench.FootLabel` per foot (T, 2), int8: the
+        state: :class:`~slipplan.verification.sole.FootLabel` per foot (T, 2), int8: the
             :class:`~slipplan.contact.ContactState` values, and TIP (wrench model only).
         utilisation: ``|f_t| / (mu f_n)`` of each foot's reaction (T, 2); NaN out of
             contact; below 1 sticks.

@@ -19,13 +19,8 @@ from slipplan.robots import load_nao
 from slipplan.robots.nao.posture import stance_posture
 from slipplan.trajectory import JointTrajectory
 from slipplan.verification.centroidal import centroidal_wrench
-from slipplan.verification.wrench import (
-    SOLE_BOX_M,
-    UNBALANCED_FRACTION,
-    FootLabel,
-    distribute,
-    torsion_radius_m,
-)
+from slipplan.verification.sole import SOLE_BOX_M, FootLabel, torsion_radius_m
+from slipplan.verification.wrench import UNBALANCED_FRACTION, distribute
 from slipplan.verify import verify
 
 G = 9.80665

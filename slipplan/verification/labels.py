@@ -20,7 +20,8 @@ from numpy.typing import NDArray
 from slipplan.contact import contact_states
 from slipplan.kinematics import TrajectoryKinematics
 from slipplan.verification.centroidal import CentroidalWrench
-from slipplan.verification.wrench import Distribution, FootLabel, distribute
+from slipplan.verification.sole import FootLabel
+from slipplan.verification.wrench import Distribution, distribute
 
 __all__ = ["WrenchLabels", "wrench_labels"]
 
@@ -30,7 +31,7 @@ class WrenchLabels:
     """Labels and the distribution behind them (index 0 left, 1 right).
 
     Attributes:
-        state: :class:`~slipplan.verification.wrench.FootLabel` per foot (T, 2), int8.
+        state: :class:`~slipplan.verification.sole.FootLabel` per foot (T, 2), int8.
         distribution: The :class:`~slipplan.verification.wrench.Distribution`.
         angle_margin_rad: ``arctan(mu) - angle(f, normal)`` per loaded foot (T, 2), rad; NaN
             unloaded.

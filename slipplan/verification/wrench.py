@@ -2,8 +2,8 @@
 
 Each stance sole ``s`` exerts on the robot a force ``f_s`` at a centre of pressure (CoP)
 ``q_s`` on its 160 x 88 mm rectangle and a yaw moment ``tau_s`` about the surface normal at the
-CoP (the sole rectangle: :data:`SOLE_BOX_M`, from :mod:`slipplan.robots.nao.params`; 100 mm
-ahead of and 60 mm behind the sole point). Given the total wrench the motion needs
+CoP (the sole rectangle: :data:`slipplan.verification.sole.SOLE_BOX_M`; 100 mm ahead of
+and 60 mm behind the sole point). Given the total wrench the motion needs
 (:mod:`slipplan.verification.centroidal`: force ``F`` and moment ``M`` about the COM ``c``),
 the program is
 
@@ -12,10 +12,10 @@ the program is
                 q_s on sole s,   |tau_s| <= mu_s f_s,n kappa_s
 
 with ``kappa_s`` the torsional friction radius of the sole at its CoP: the largest mean
-distance from the CoP of a pressure on the sole with that CoP (the pressure at the corners),
-:func:`torsion_radius_m` (zero at a corner). Friction is checked on the resultant and the yaw
-moment against its own bound, as two conditions (the contact wrench cone of Caron, Pham and
-Nakamura, ICRA 2015, couples them through corner forces).
+distance from the CoP of a pressure on the sole with that CoP (the pressure at the corners,
+:func:`slipplan.verification.sole.torsion_radius_m`; zero at a corner). Friction is checked on
+the resultant and the yaw moment against its own bound, as two conditions (the contact wrench
+cone of Caron, Pham and Nakamura, ICRA 2015, couples them through corner forces).
 
 It is solved in closed form, all samples at once. With ``n`` the mean normal of the stance
 soles and the normal split ``lambda`` (share of ``F_n = F.n`` on the first sole):
@@ -48,62 +48,18 @@ residuals. ``tests/test_wrench_verify.py`` compares it with a brute-force search
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from slipplan.robots.nao.params import (
-    SOLE_CENTRE_X_M,
-    SOLE_CENTRE_Y_OUT_M,
-    SOLE_LENGTH_M,
-    SOLE_WIDTH_M,
-)
+from slipplan.verification.sole import SOLE_CENTRE_M, SOLE_HALF_M, torsion_radius_m
 
-__all__ = [
-    "SOLE_BOX_M",
-    "UNBALANCED_FRACTION",
-    "Distribution",
-    "FootLabel",
-    "distribute",
-    "sole_margin_m",
-    "torsion_radius_m",
-]
+__all__ = ["UNBALANCED_FRACTION", "Distribution", "distribute"]
 
-#: Sole rectangles in their sole frames, ``(x_min, x_max, y_min, y_max)`` (m), left then
-#: right (mirrored): 100 mm ahead of the sole point, 60 mm behind it.
-SOLE_BOX_M = (
-    (
-        SOLE_CENTRE_X_M - SOLE_LENGTH_M / 2,
-        SOLE_CENTRE_X_M + SOLE_LENGTH_M / 2,
-        SOLE_CENTRE_Y_OUT_M - SOLE_WIDTH_M / 2,
-        SOLE_CENTRE_Y_OUT_M + SOLE_WIDTH_M / 2,
-    ),
-    (
-        SOLE_CENTRE_X_M - SOLE_LENGTH_M / 2,
-        SOLE_CENTRE_X_M + SOLE_LENGTH_M / 2,
-        -SOLE_CENTRE_Y_OUT_M - SOLE_WIDTH_M / 2,
-        -SOLE_CENTRE_Y_OUT_M + SOLE_WIDTH_M / 2,
-    ),
-)
-_HALF = np.array([SOLE_LENGTH_M / 2, SOLE_WIDTH_M / 2])
-_CENTRE = np.array(
-    [[SOLE_CENTRE_X_M, SOLE_CENTRE_Y_OUT_M], [SOLE_CENTRE_X_M, -SOLE_CENTRE_Y_OUT_M]]
-)
 #: The noise floor of the balance (the rule of :data:`slipplan.verify.UNBALANCED_FRACTION`).
 UNBALANCED_FRACTION = 0.02
 _GOLDEN_STEPS = 48
-
-
-class FootLabel(enum.IntEnum):
-    """Label of a foot at a sample (the first three values are those of ContactState)."""
-
-    SEPARATION = 0
-    STICK = 1
-    SLIP = 2
-    TIP = 3
 
 
 @dataclass(frozen=True)
@@ -136,45 +92,6 @@ class Distribution:
     residual_n: NDArray
     moment_residual_nm: NDArray
     tip_tolerance_m: NDArray
-
-
-def torsion_radius_m(
-    offset_x_m: Any,
-    offset_y_m: Any,
-    half_x_m: float = SOLE_LENGTH_M / 2,
-    half_y_m: float = SOLE_WIDTH_M / 2,
-) -> NDArray:
-    """The largest mean distance from the CoP of a pressure on a ``2 a x 2 b`` sole with its
-    centre of pressure at ``(x, y)`` from the sole centre (m), vectorised: ``mu f_n`` times it
-    is the largest yaw moment about the CoP that friction on the sole resists.
-
-    The mean distance is linear in the pressure, so its maximum over the distributions with
-    that CoP is at one on the four corners (as a rigid sole on a rigid floor may press, and as
-    the simulation's box contact does). With ``u = x / a``, ``v = y / b`` the corner weights are
-    ``(1 +- u)(1 +- v) / 4 +- t`` and the mean distance is linear in ``t``: the maximum is at
-    an end of the interval of ``t`` that keeps every weight non-negative. ``sqrt(a^2 + b^2)``
-    at the centre, ``b`` at the middle of an end edge, zero at a corner and outside the sole.
-    """
-    x = np.asarray(offset_x_m, dtype=float)
-    y = np.asarray(offset_y_m, dtype=float)
-    u, v = np.clip(x / half_x_m, -1.0, 1.0), np.clip(y / half_y_m, -1.0, 1.0)
-    base = ((1 + u) * (1 + v), (1 - u) * (1 - v), (1 + u) * (1 - v), (1 - u) * (1 + v))
-    corners = ((1, 1), (-1, -1), (1, -1), (-1, 1))
-    dist = [np.hypot(cx * half_x_m - x, cy * half_y_m - y) for cx, cy in corners]
-    mean = sum(w / 4 * d for w, d in zip(base, dist, strict=True))
-    slope = dist[0] + dist[1] - dist[2] - dist[3]  # d mean / d t
-    t_lo = np.maximum(-base[0], -base[1]) / 4
-    t_hi = np.minimum(base[2], base[3]) / 4
-    kappa = mean + np.maximum(slope * t_lo, slope * t_hi)
-    inside = (np.abs(x) <= half_x_m) & (np.abs(y) <= half_y_m)
-    return np.where(inside, np.maximum(kappa, 0.0), 0.0)
-
-
-def sole_margin_m(local_xy_m: Any, side: int) -> NDArray:
-    """Distance of points (..., 2) in a sole frame to the nearest edge of the sole rectangle
-    (m; negative outside). ``side``: 0 left, 1 right."""
-    offset = np.abs(np.asarray(local_xy_m, dtype=float) - _CENTRE[side])
-    return np.min(_HALF - offset, axis=-1)
 
 
 def _unit(v: NDArray) -> NDArray:
@@ -220,7 +137,7 @@ def distribute(
     n_samples = force_n.shape[0]
     on = np.asarray(on, dtype=bool)
     x_col, y_col = sole_pose[..., :3, 0], sole_pose[..., :3, 1]
-    centre_w = sole_pose[..., :3, 3] + _CENTRE[:, :1] * x_col + _CENTRE[:, 1:] * y_col
+    centre_w = sole_pose[..., :3, 3] + SOLE_CENTRE_M[:, :1] * x_col + SOLE_CENTRE_M[:, 1:] * y_col
     nan2 = np.full((n_samples, 2), np.nan)
     out = Distribution(
         force_n=np.zeros((n_samples, 2, 3)),
@@ -286,7 +203,7 @@ def _solve(
     axes = np.stack([axis_x, axis_y], axis=2)  # (R, slots, 2 axes, 3)
     p0 = _dot(axes, d0[:, None, None]).reshape(rows.size, -1)
     p1 = _dot(axes, d1[:, None, None]).reshape(rows.size, -1)
-    half = np.tile(_HALF, 2 if two else 1)
+    half = np.tile(SOLE_HALF_M, 2 if two else 1)
     alpha = np.concatenate([half - p0, half + p0], axis=1)
     beta = np.concatenate([-p1, p1], axis=1)
     if two:
@@ -316,8 +233,8 @@ def _solve(
         out.exact[rows[apart]] = False
     delta = d0 + lam[:, None] * d1
     local = _dot(axes, delta[:, None, None])  # (R, slots, 2) CoP offsets in each sole's axes
-    margin = np.min(_HALF - np.abs(local), axis=2)
-    local_c = np.clip(local, -_HALF, _HALF)
+    margin = np.min(SOLE_HALF_M - np.abs(local), axis=2)
+    local_c = np.clip(local, -SOLE_HALF_M, SOLE_HALF_M)
     cop = ctr + local_c[..., :1] * axis_x + local_c[..., 1:] * axis_y
     forces = shares[..., None] * (f_n[:, None] * nbar)[:, None] + weights[..., None] * f_t[:, None]
     # the yaw moment left at the CoPs, and the soles' torsional capacities

@@ -143,17 +143,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     looped = timings["relative FK, one pinocchio call per sample"]
     # The ratios from interleaved pairs (IK, then verification), so both see the same load;
     # minor page faults counted around each verification (fresh heap pages after placo).
+    # The same ratios in CPU time of this process (time.process_time), which a loaded machine
+    # disturbs less than the wall clock.
     ratios: dict[str, list[float]] = {"wrench": [], "leg_axis": []}
+    cpu_ratios: dict[str, list[float]] = {"wrench": [], "leg_axis": []}
     after_ik, faults = [], []
     for _ in range(args.repeats):
         for model in ratios:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             to_joints(targets)
-            ik = time.perf_counter() - start
+            ik, ik_cpu = time.perf_counter() - start, time.process_time() - cpu
             before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             verify(trajectory, 0.5, nao=nao, model=model)
-            ver = time.perf_counter() - start
+            ver, ver_cpu = time.perf_counter() - start, time.process_time() - cpu
+            cpu_ratios[model].append(ik_cpu / max(ver_cpu, 1e-9))
             if model == "wrench":
                 faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
                 after_ik.append(ver)
@@ -189,6 +193,9 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"interleaved pairs): {ratio:.1f}x, range {min(ratios[model]):.1f}-"
               f"{max(ratios[model]):.1f}x (target >= {target:g}x): "
               f"{'met' if ratio >= target else 'MISSED'}")  # fmt: skip
+        cpu = statistics.median(cpu_ratios[model])
+        print(f"  in CPU time: {cpu:.1f}x, range {min(cpu_ratios[model]):.1f}-"
+              f"{max(cpu_ratios[model]):.1f}x: {'met' if cpu >= target else 'MISSED'}")  # fmt: skip
     momentum = timings["centroidal momentum, one pinocchio call per sample"]
     wrench = timings["centroidal wrench, batched (from the body poses)"]
     print(f"batched centroidal wrench speed-up over per-sample pinocchio: {momentum / wrench:.1f}x")

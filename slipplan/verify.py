@@ -255,6 +255,15 @@ class VerificationReport:
                 + ("" if moment is None else f", {float(np.max(moment)):.3g} N m")
                 + ")"
             )
+        for name, mask in (("slip", self.slip), ("tip", self.tip)):
+            runs = _runs(np.any(mask, axis=1))
+            if runs:
+                longest = max(runs, key=lambda r: r[1] - r[0])
+                span = (longest[1] - longest[0]) * float(np.median(np.diff(self.times_s)))
+                lines.append(
+                    f"{name}: {len(runs)} events, the longest {longest[1] - longest[0]} samples "
+                    f"({1e3 * span:.0f} ms) from t={self.times_s[longest[0]]:.3f} s"
+                )
         if self.contacts_inferred:
             lines.append("contacts inferred from sole gap and speed")
         if self.missing_joints:
@@ -313,6 +322,14 @@ class VerificationReport:
         from slipplan.plots.verify import utilisation_figure
 
         return utilisation_figure(self)
+
+
+def _runs(flags: NDArray) -> list[tuple[int, int]]:
+    """Runs ``[start, end)`` of consecutive true samples."""
+    edges = np.diff(np.concatenate(([0], flags.astype(np.int8), [0])))
+    return list(
+        zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True)
+    )
 
 
 _OPTIONAL = ("cop_m", "cop_margin_m", "yaw_moment_nm", "yaw_utilisation", "moment_nm",

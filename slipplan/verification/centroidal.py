@@ -225,8 +225,15 @@ def _block_momentum(
     momentum_out[:, lo:hi] = orbit + spin
 
 
+_LEVELS: dict[int, tuple[BatchedForwardKinematics, list[tuple[NDArray, NDArray]]]] = {}
+
+
 def _levels(batched: BatchedForwardKinematics) -> list[tuple[NDArray, NDArray]]:
-    """The joints (pinocchio ids) by depth below the root, with their parents' ids."""
+    """The joints (pinocchio ids) by depth below the root, with their parents' ids (kept for
+    the last model)."""
+    cached = _LEVELS.get(id(batched))
+    if cached is not None and cached[0] is batched:
+        return cached[1]
     depth = {1: 0}
     for j, item in enumerate(batched.joints, 2):
         depth[j] = depth[item[1]] + 1
@@ -235,6 +242,8 @@ def _levels(batched: BatchedForwardKinematics) -> list[tuple[NDArray, NDArray]]:
         ids = [j for j in depth if depth[j] == d]
         parents = [batched.joints[j - 2][1] for j in ids]
         levels.append((np.array(ids, dtype=np.intp), np.array(parents, dtype=np.intp)))
+    _LEVELS.clear()
+    _LEVELS[id(batched)] = (batched, levels)
     return levels
 
 

@@ -1,7 +1,7 @@
 """Benchmark: verification time of a 10 s NAO walk at 100 Hz, against the IK in the same run.
 
 The trajectory is the one of ``bench_ik.py`` (a hand-made walk of 14 steps of 4 cm, 10.0 s at
-100 Hz = 1001 samples) turned into joints by :func:`slipplan.ik.to_joints`. Measured, as
+100 Hz = 1001 samples) turned into joints by :func:`slipplan.motion.ik.to_joints`. Measured, as
 medians over the repeats (wall clock, ``time.perf_counter``):
 
 * ``to_joints`` - the IK baseline. Targets: the wrench verification (the default model) at
@@ -30,18 +30,18 @@ from pathlib import Path
 
 from _common import benchmark_walk, median_time
 
-from slipplan.ik import build_ik, solve_ik, to_joints
-from slipplan.kinematics import (
-    _batched,
+from slipplan.motion.ik import build_ik, solve_ik, to_joints
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.robots import load_nao
+from slipplan.verification.centroidal import centroidal_wrench_from_bodies
+from slipplan.verification.kinematics import (
+    batched_kinematics,
     configurations,
     relative_kinematics,
     relative_kinematics_pinocchio,
     trajectory_kinematics,
 )
-from slipplan.robots import load_nao
-from slipplan.trajectory import JointTrajectory
-from slipplan.verification.centroidal import centroidal_wrench_from_bodies
-from slipplan.verify import verify
+from slipplan.verification.verify import verify
 
 
 def _pinocchio_momentum(trajectory: JointTrajectory, kin, nao) -> None:
@@ -89,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     bare = JointTrajectory(trajectory.times_s, trajectory.joint_names, trajectory.positions_rad)
     n = trajectory.n_samples
     nao = load_nao()
-    batched = _batched(nao)
+    batched = batched_kinematics(nao)
     q = configurations(trajectory, nao)
     com_rel, sole_rel, bodies = batched.with_bodies(q)
     kin = trajectory_kinematics(trajectory, nao=nao, relative=(com_rel, sole_rel))

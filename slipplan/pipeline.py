@@ -1,10 +1,10 @@
 """The whole job: problem -> plan -> NAO joint trajectory -> verified outputs.
 
-:func:`run` chains the planner (:func:`slipplan.planner.plan`), the gait targets
-(:func:`slipplan.targets.targets_from_plan`), the whole-body inverse kinematics
-(:func:`slipplan.ik.to_joints`) and the verification from the joint angles alone
-(:func:`slipplan.verify.verify`, with the contact model that matches the plan's:
-:func:`verification_model`), and writes every output into one folder:
+:func:`run` chains the planner (:func:`slipplan.planner.result`), the gait targets
+(:func:`slipplan.motion.targets.targets_from_plan`), the whole-body inverse kinematics
+(:func:`slipplan.motion.ik.to_joints`) and the verification from the joint angles alone
+(:func:`slipplan.verification.verify.verify`, with the contact model that matches the
+plan's: :func:`verification_model`), and writes every output into one folder:
 
 =====================  ==========================================================
 ``plan.json``          the plan (COM, footholds, forces, margins, solver record)
@@ -31,11 +31,12 @@ from pathlib import Path
 from typing import Any
 
 from slipplan.errors import OutputExists, ParameterError
-from slipplan.plan import Plan
+from slipplan.geometry import SIDES
+from slipplan.motion.targets import GaitTargets
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.planner.result import Plan
 from slipplan.problem import Problem, load_problem
-from slipplan.targets import GaitTargets
-from slipplan.trajectory import JointTrajectory
-from slipplan.verify import VerificationReport
+from slipplan.verification.verify import VerificationReport
 
 __all__ = [
     "OUTPUT_FILES",
@@ -159,10 +160,12 @@ def run(
         PlanInfeasible, SolverFailed: No plan (nothing but the folder is written).
         IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
     """
-    from slipplan.ik import to_joints
+    from slipplan.motion.ik import to_joints
+    from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan as make_plan
-    from slipplan.targets import targets_from_plan
-    from slipplan.verify import verify
+    from slipplan.verification.kinematics import first_anchor
+    from slipplan.verification.surface import Surface
+    from slipplan.verification.verify import verify
 
     out = _prepare_folder(Path(out_dir), force)
     if problem is None:
@@ -195,10 +198,10 @@ def run(
     outputs["joints_naoqi.json"] = trajectory.to_naoqi_json(out / "joints_naoqi.json", force=True)
 
     t = time.perf_counter()
-    anchor = _first_anchor(planned)
+    anchor = _first_anchor(planned, SIDES[first_anchor(trajectory.contacts)])
     report = verify(
         trajectory,
-        (problem.terrain, problem.friction),
+        Surface(problem.terrain, problem.friction),
         anchor_xy_m=anchor[:2],
         model=verification_model(problem),
     )
@@ -206,7 +209,9 @@ def run(
 
     t = time.perf_counter()
     outputs["verification.json"] = report.to_json(out / "verification.json", force=True)
-    figure = report.plot()
+    from slipplan.plots.verify import utilisation_figure
+
+    figure = utilisation_figure(report)
     figure.savefig(out / "verification.png", dpi=120)
     outputs["verification.png"] = out / "verification.png"
     stage("write", t)
@@ -247,15 +252,11 @@ def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
     return written
 
 
-def _first_anchor(planned: Plan) -> Any:
-    """World position of the sole :func:`slipplan.verify.verify` anchors first.
-
-    The verifier anchors the left sole when it is in contact at the first sample, else the
-    right one; the plan starts in double support, so it is the left start foothold.
-    """
+def _first_anchor(planned: Plan, side: str) -> Any:
+    """World position of the ``side`` foothold at the plan's start: where the verifier's first
+    anchor sole (:func:`~slipplan.verification.kinematics.first_anchor`) stands."""
     first = planned.times_s[0]
-    for side in ("left", "right"):
-        for foothold in planned.footholds:
-            if foothold.side == side and foothold.t_start_s <= first <= foothold.t_end_s:
-                return foothold.position_m
+    for foothold in planned.footholds:
+        if foothold.side == side and foothold.t_start_s <= first <= foothold.t_end_s:
+            return foothold.position_m
     raise ParameterError("plan.footholds", "no foothold at the start", "a stance at t = 0")

@@ -15,13 +15,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.plots.verify import utilisation_figure
 from slipplan.robots import load_nao
 from slipplan.robots.nao.posture import stance_posture
-from slipplan.trajectory import JointTrajectory
 from slipplan.verification.centroidal import centroidal_wrench
 from slipplan.verification.sole import SOLE_BOX_M, FootLabel, torsion_radius_m
+from slipplan.verification.verify import verify
 from slipplan.verification.wrench import UNBALANCED_FRACTION, distribute
-from slipplan.verify import verify
 
 G = 9.80665
 
@@ -322,7 +323,7 @@ def test_report_json_summary_and_plot_carry_the_wrench_fields(tmp_path: Path) ->
     assert len(data["samples"]["cop_m"]) == 5 and "moment_residual_nm" in data["samples"]
     assert "tip" in report.summary() and "CoP margin" in report.summary()
     assert report.worst is not None and report.worst.cop_margin_m == pytest.approx(-0.02, abs=1e-6)
-    report.plot().savefig(tmp_path / "r.png")
+    utilisation_figure(report).savefig(tmp_path / "r.png")
     assert (tmp_path / "r.png").stat().st_size > 0
     with pytest.raises(Exception, match="model"):
         verify(trajectory, 0.5, model="point")

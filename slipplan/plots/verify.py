@@ -1,4 +1,4 @@
-"""Figures of a :class:`~slipplan.verify.VerificationReport` (no pyplot state)."""
+"""Figures of a :class:`~slipplan.verification.verify.VerificationReport` (no pyplot state)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 if TYPE_CHECKING:
-    from slipplan.verify import VerificationReport
+    from slipplan.verification.verify import VerificationReport
 
 __all__ = ["utilisation_figure"]
 
@@ -25,7 +25,7 @@ def utilisation_figure(report: VerificationReport) -> Figure:
     centre of pressure to its sole edge in mm, tip samples marked with circles. Gaps in a
     curve are samples out of contact.
     """
-    from slipplan.contact import ContactState
+    from slipplan.model.contact import ContactState
 
     wrench = report.cop_margin_m is not None and report.model == "wrench"
     fig = Figure(figsize=(8.0, 7.0 if wrench else 5.0), layout="constrained")

@@ -24,11 +24,12 @@ the bodies' rotations (R'_k: body rotation in the torso frame). ``M_G`` is the f
 difference of ``L_G``; ``c''`` the second difference of ``c``.
 
 All derivatives are the three-point finite differences of
-:func:`slipplan.kinematics.derivative` (exact for quadratics; the noise floor of the COM
-acceleration applies to F, see :data:`slipplan.verify.UNBALANCED_FRACTION`). The bodies'
-poses come from the batched forward kinematics (:mod:`slipplan.robots.batched`, component
-arrays over all samples) placed in the world by the torso poses of the odometry-like
-anchoring (:mod:`slipplan.kinematics`); the tests compare the result with pinocchio's
+:func:`slipplan.verification.differences.derivative` (exact for quadratics; the noise floor of
+the COM acceleration applies to F, see
+:data:`slipplan.verification.wrench.UNBALANCED_FRACTION`). The bodies' poses come from the
+batched forward kinematics (:mod:`slipplan.robots.batched`, component arrays over all samples)
+placed in the world by the torso poses of the odometry-like anchoring
+(:mod:`slipplan.verification.kinematics`); the tests compare the result with pinocchio's
 centroidal momentum (``computeCentroidalMomentum``) and its time variation.
 """
 
@@ -41,18 +42,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan.errors import ParameterError
-from slipplan.kinematics import (
+from slipplan.model.robot import STANDARD_GRAVITY_MPS2
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.robots import NaoModel
+from slipplan.robots.batched import BatchedForwardKinematics, BodyKinematics
+from slipplan.verification.differences import apply_stencil, stencil_weights
+from slipplan.verification.kinematics import (
     TrajectoryKinematics,
-    _batched,
-    _derivative_rows,
-    _weights,
+    batched_kinematics,
     configurations,
     trajectory_kinematics,
 )
-from slipplan.robot import STANDARD_GRAVITY_MPS2
-from slipplan.robots import NaoModel
-from slipplan.robots.batched import BatchedForwardKinematics, BodyKinematics
-from slipplan.trajectory import JointTrajectory
 
 __all__ = [
     "CentroidalWrench",
@@ -108,7 +108,7 @@ def centroidal_wrench(
         raise ParameterError(
             "torso_pose / q", f"<shapes {pose.shape}, {q.shape}>", "(T, 4, 4) and (T, nq), T >= 3"
         )
-    batched = _batched(nao)
+    batched = batched_kinematics(nao)
     _, _, bodies = batched.with_bodies(q)
     return centroidal_wrench_from_bodies(t, pose, q, bodies, batched, gravity_mps2)
 
@@ -128,14 +128,14 @@ def centroidal_wrench_from_bodies(
     temporary array stays small: cache-resident and reused by the allocator.
     """
     n = times_s.size
-    slope, curvature = _weights(times_s)
+    slope, curvature = stencil_weights(times_s)
     rt_all = np.moveaxis(torso_pose[:, :3, :3], 0, -1)  # (3, 3, T)
-    rt_dot = _derivative_rows(rt_all.reshape(9, n), slope).reshape(3, 3, n)
+    rt_dot = apply_stencil(rt_all.reshape(9, n), slope).reshape(3, 3, n)
     w_torso = np.empty((3, n))  # torso angular velocity (torso frame): hat(w) = R_t^T R_t'
     for i in range(3):
         a, b = (i + 1) % 3, (i + 2) % 3  # w_i = (hat[b, a] - hat[a, b]) / 2
         w_torso[i] = 0.5 * np.sum(rt_all[:, b] * rt_dot[:, a] - rt_all[:, a] * rt_dot[:, b], 0)
-    rates = _derivative_rows(np.ascontiguousarray(q[:, batched.q_columns].T), slope)
+    rates = apply_stencil(np.ascontiguousarray(q[:, batched.q_columns].T), slope)
     com = np.empty((3, n))
     com_vel = np.empty((3, n))
     momentum = np.empty((3, n))
@@ -147,8 +147,8 @@ def centroidal_wrench_from_bodies(
                         batched, slope, com, com_vel, momentum)  # fmt: skip
         if hi == n:
             break
-    moment = _derivative_rows(momentum, slope)
-    com_acc = _derivative_rows(com, curvature)
+    moment = apply_stencil(momentum, slope)
+    com_acc = apply_stencil(com, curvature)
     total = float(np.sum(batched.body_mass))
     force = total * com_acc
     force[2] += total * gravity_mps2
@@ -276,11 +276,11 @@ def placed_wrench(
     gravity_mps2: float = STANDARD_GRAVITY_MPS2,
     **placement: Any,
 ) -> tuple[TrajectoryKinematics, CentroidalWrench]:
-    """World kinematics (:func:`~slipplan.kinematics.trajectory_kinematics`, keywords
+    """World kinematics (:func:`~slipplan.verification.kinematics.trajectory_kinematics`, keywords
     ``placement``) and the centroidal wrench of a joint trajectory, from one pass of forward
     kinematics. With fewer than three samples the robot is taken at rest (F = -m g, M = 0)."""
     q = configurations(trajectory, nao)
-    batched = _batched(nao)
+    batched = batched_kinematics(nao)
     com_rel, sole_rel, bodies = batched.with_bodies(q)
     kin = trajectory_kinematics(trajectory, nao=nao, relative=(com_rel, sole_rel), **placement)
     if trajectory.n_samples >= 3:

@@ -7,7 +7,7 @@ joints make it slide (speed above ``velocity_tol_mps``, whatever its force), or 
 leaves the friction cone (utilisation at or above 1) or its yaw moment the sole's torsional
 capacity; **tip** when no distribution keeps the centres of pressure on the soles; otherwise
 **stick**. The decision for the first three is that of the paper's classifier
-(:func:`slipplan.contact.contact_states`).
+(:func:`slipplan.model.contact.contact_states`).
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from slipplan.contact import contact_states
-from slipplan.kinematics import TrajectoryKinematics
+from slipplan.model.contact import contact_states
 from slipplan.verification.centroidal import CentroidalWrench
+from slipplan.verification.kinematics import TrajectoryKinematics
 from slipplan.verification.sole import FootLabel
 from slipplan.verification.wrench import Distribution, distribute
 
@@ -59,7 +59,7 @@ def wrench_labels(
         gap_tol_m: Largest gap of a sole in contact (m).
         velocity_tol_mps: Largest speed of a sole at rest (m/s).
     """
-    normal = kin.normal  # unit (slipplan.kinematics normalises the terrain's normals)
+    normal = kin.normal  # unit (slipplan.verification.kinematics normalises the terrain's normals)
     on = kin.contacts
     dist = distribute(wrench.force_n, wrench.moment_nm, wrench.com_m, kin.sole_pose, normal, mu, on)
     f_n = np.einsum("tsi,tsi->ts", dist.force_n, normal)

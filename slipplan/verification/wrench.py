@@ -57,7 +57,11 @@ from slipplan.verification.sole import SOLE_CENTRE_M, SOLE_HALF_M, torsion_radiu
 
 __all__ = ["UNBALANCED_FRACTION", "Distribution", "distribute"]
 
-#: The noise floor of the balance (the rule of :data:`slipplan.verify.UNBALANCED_FRACTION`).
+#: A force-balance residual above this fraction of m|g + a| counts as unbalanced (and, with
+#: the COM height as lever, a moment residual or a CoP beyond a sole edge: tip). The COM
+#: acceleration is a second difference of the forward-kinematics COM: at 100 Hz a 10 um
+#: wiggle of an IK that tracks the COM within 1 mm already reads as 0.1 m/s^2, 1 % of g, so
+#: the threshold sits above that noise floor (planned, tracked walks stay below 1 %).
 UNBALANCED_FRACTION = 0.02
 _GOLDEN_STEPS = 48
 

@@ -1,6 +1,6 @@
 """Forward kinematics of a NAO joint trajectory, placed in the world from its joint angles alone.
 
-A :class:`~slipplan.trajectory.JointTrajectory` holds joint angles only: no torso pose. The
+A :class:`~slipplan.motion.trajectory.JointTrajectory` holds joint angles only: no torso pose. The
 world placement is reconstructed the way a robot's odometry does it, under one assumption -
 **a sole in contact does not move and lies flat on the terrain** (its z axis along the surface
 normal):
@@ -22,12 +22,13 @@ contact when its gap to the terrain is within ``gap_tol_m`` and it moves slower 
 ``_SINK_M`` below the terrain (which is what the kinematics shows when the anchor lifts).
 
 Velocities and accelerations are three-point finite differences over the (possibly
-non-uniform) sample times (:func:`derivative`): central inside, one-sided at both ends, exact
-for quadratics. A sole's velocity while in contact is differenced within its contact run
-(one-sided at touch-down and lift-off), so that the swing's motion does not leak into the
-first and last samples on the ground. Velocities are second-order accurate everywhere;
-accelerations second-order inside and first-order at the first and last samples. With
-fewer than three samples, accelerations are zero and velocities the two-point slope.
+non-uniform) sample times (:mod:`~slipplan.verification.differences`): central inside,
+one-sided at both ends, exact for quadratics. A sole's velocity while in contact is
+differenced within its contact run (one-sided at touch-down and lift-off), so that the
+swing's motion does not leak into the first and last samples on the ground. Velocities are
+second-order accurate everywhere; accelerations second-order inside and first-order at the
+first and last samples. With fewer than three samples, accelerations are zero and
+velocities the two-point slope.
 """
 
 from __future__ import annotations
@@ -35,58 +36,58 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cache
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
+from slipplan.geometry import surface_frame
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel, load_nao
 from slipplan.robots.batched import BatchedForwardKinematics
-from slipplan.trajectory import JointTrajectory
+from slipplan.terrain import Flat
+from slipplan.verification.differences import (
+    apply_stencil,
+    contact_velocities,
+    derivative,
+    stencil_weights,
+)
+from slipplan.verification.surface import FLAT, TerrainLike
 
 __all__ = [
     "TrajectoryKinematics",
-    "derivative",
+    "batched_kinematics",
+    "first_anchor",
     "relative_kinematics",
     "relative_kinematics_pinocchio",
-    "surface_frame",
     "trajectory_kinematics",
 ]
 
 SOLE_FRAMES = ("l_sole", "r_sole")
 #: The other sole is below the terrain by more than this (m) when the anchor has lifted.
 _SINK_M = 1e-6
+#: Defaults of the contact tolerances, shared by :func:`trajectory_kinematics`,
+#: :func:`~slipplan.verification.verify.verify` and ``slipplan verify``: a sole in contact is
+#: within GAP_TOL_M (m) of the terrain and, at rest, slower than VELOCITY_TOL_MPS (m/s).
+GAP_TOL_M = 1e-3
+VELOCITY_TOL_MPS = 5e-3
 #: Samples placed per look-ahead step of the anchor hand-over search.
 _CHUNK = 64
 
 
-class TerrainLike(Protocol):
-    """Anything with vectorised ``height(x_m, y_m)`` (m) and ``normal(x_m, y_m)`` (..., 3)."""
+def first_anchor(contacts: Any) -> int:
+    """The sole the world placement anchors first: 0 (left) unless only the right sole is in
+    contact at the first sample (1). ``contacts`` is (T, 2) ``[left, right]`` or None (left).
 
-    def height(self, x_m: Any, y_m: Any) -> Any: ...
-    def normal(self, x_m: Any, y_m: Any) -> Any: ...
-
-
-class FlatGround:
-    """Level ground at height ``z_m`` (m): the default terrain."""
-
-    def __init__(self, z_m: float = 0.0) -> None:
-        self.z_m = check_scalar("z_m", z_m, unit="m")
-
-    def height(self, x_m: Any, y_m: Any) -> NDArray:
-        """Height ``z_m`` everywhere (m)."""
-        return np.full(np.broadcast_shapes(np.shape(x_m), np.shape(y_m)), self.z_m)
-
-    def normal(self, x_m: Any, y_m: Any) -> NDArray:
-        """Normal (0, 0, 1) everywhere."""
-        shape = np.broadcast_shapes(np.shape(x_m), np.shape(y_m))
-        return np.broadcast_to(np.array([0.0, 0.0, 1.0]), (*shape, 3)).copy()
-
-
-#: The default terrain: level ground at z = 0.
-FLAT = FlatGround()
+    The one statement of the anchor rule: the pipeline and ``slipplan verify`` put the
+    first anchor where this sole starts (``anchor_xy_m``).
+    """
+    if contacts is None:
+        return 0
+    first = np.asarray(contacts)[0]
+    return 1 if not first[0] and first[1] else 0
 
 
 def scalar(name: str, value: Any, low: float | None, unit: str) -> float:
@@ -201,6 +202,11 @@ def relative_kinematics(
 _LAST_BATCHED: list[tuple[NaoModel, BatchedForwardKinematics]] = []
 
 
+def batched_kinematics(nao: NaoModel) -> BatchedForwardKinematics:
+    """The batched forward kinematics of ``nao`` (built once for the last model passed)."""
+    return _batched(nao)
+
+
 def _batched(nao: NaoModel) -> BatchedForwardKinematics:
     """The batched kinematics of ``nao``, rebuilt only when another model is passed."""
     if not _LAST_BATCHED or _LAST_BATCHED[0][0] is not nao:
@@ -208,71 +214,9 @@ def _batched(nao: NaoModel) -> BatchedForwardKinematics:
     return _LAST_BATCHED[0][1]
 
 
-def surface_frame(normal: Any, yaw_rad: float) -> NDArray:
-    """Rotation (3, 3) with z along ``normal`` and x along the heading ``yaw_rad`` projected
-    onto the surface."""
-    n = np.asarray(normal, dtype=float)
-    n = n / np.linalg.norm(n)
-    heading = np.array([math.cos(yaw_rad), math.sin(yaw_rad), 0.0])
-    x = heading - (heading @ n) * n
-    if np.linalg.norm(x) < 1e-9:
-        raise ParameterError("normal", tuple(n), "a surface normal not horizontal")
-    x /= np.linalg.norm(x)
-    frame = np.empty((3, 3))
-    frame[:, 0], frame[:, 2] = x, n
-    frame[:, 1] = n[[1, 2, 0]] * x[[2, 0, 1]] - n[[2, 0, 1]] * x[[1, 2, 0]]  # n x x
-    return frame
-
-
-def derivative(values: Any, times_s: Any, order: int = 1) -> NDArray:
-    """First or second time derivative of samples (T, ...) by finite differences.
-
-    Three-point Lagrange formulas on non-uniform grids: central inside, one-sided at the ends,
-    exact for quadratics (error O(dt^2), except O(dt) for order 2 at the two end samples).
-    Fewer than three samples: the two-point slope (order 1) or zeros (order 2); a single
-    sample: zeros.
-    """
-    y = np.asarray(values, dtype=float)
-    t = np.asarray(times_s, dtype=float)
-    if order not in (1, 2):
-        raise ParameterError("order", order, "1 or 2")
-    n = t.size
-    if n < 2 or (n < 3 and order == 2):
-        return np.zeros_like(y)
-    if n == 2:
-        return np.broadcast_to((y[1] - y[0]) / (t[1] - t[0]), y.shape).copy()
-    if y.ndim == 0 or y.shape[0] != n:
-        raise ParameterError("values", f"<array shape {y.shape}>", f"{n} samples along axis 0")
-    rows = np.ascontiguousarray(y.reshape(n, -1).T)  # one row per component: (m, T)
-    return _derivative_rows(rows, _weights(t)[order - 1]).T.reshape(y.shape)
-
-
-def _weights(t: NDArray) -> tuple[tuple[NDArray, NDArray, NDArray], ...]:
-    """Lagrange weights (T,) of the stencil (t_a, t_b, t_c) of each sample (T >= 3), for the
-    first and the second derivative."""
-    n = t.size
-    a = np.clip(np.arange(n) - 1, 0, n - 3)
-    ta, tb, tc = t[a], t[a + 1], t[a + 2]
-    da, db, dc = (ta - tb) * (ta - tc), (tb - ta) * (tb - tc), (tc - ta) * (tc - tb)
-    x = t
-    first = (((x - tb) + (x - tc)) / da, ((x - ta) + (x - tc)) / db, ((x - ta) + (x - tb)) / dc)
-    return first, (2.0 / da, 2.0 / db, 2.0 / dc)
-
-
-def _derivative_rows(rows: NDArray, weights: tuple[NDArray, NDArray, NDArray]) -> NDArray:
-    """Apply the stencil weights to samples laid out as rows (m, T): central inside, the
-    stencils of the first and last samples shifted inwards."""
-    wa, wb, wc = weights
-    out = np.empty_like(rows)
-    out[:, 1:-1] = wa[1:-1] * rows[:, :-2] + wb[1:-1] * rows[:, 1:-1] + wc[1:-1] * rows[:, 2:]
-    out[:, 0] = wa[0] * rows[:, 0] + wb[0] * rows[:, 1] + wc[0] * rows[:, 2]
-    out[:, -1] = wa[-1] * rows[:, -3] + wb[-1] * rows[:, -2] + wc[-1] * rows[:, -1]
-    return out
-
-
 def _gaps(terrain: TerrainLike, points: NDArray) -> tuple[NDArray, NDArray]:
     """Gap along the normal (...,) and normal (..., 3) of points (..., 3) above a terrain."""
-    if type(terrain) is FlatGround:  # normal exactly (0, 0, 1): the same numbers, no calls
+    if isinstance(terrain, Flat):  # normal exactly (0, 0, 1): the same numbers, no calls
         normal = np.zeros(points.shape)
         normal[..., 2] = 1.0
         return points[..., 2] - terrain.z_m, normal
@@ -300,8 +244,8 @@ def trajectory_kinematics(
     nao: NaoModel | None = None,
     anchor_xy_m: Any = (0.0, 0.0),
     anchor_yaw_rad: float = 0.0,
-    gap_tol_m: float = 1e-3,
-    velocity_tol_mps: float = 1e-2,
+    gap_tol_m: float = GAP_TOL_M,
+    velocity_tol_mps: float = VELOCITY_TOL_MPS,
     relative: tuple[NDArray, NDArray] | None = None,
 ) -> TrajectoryKinematics:
     """World kinematics of ``trajectory`` (see the module docstring for the placement).
@@ -338,7 +282,7 @@ def trajectory_kinematics(
 
     com_rel, sole_rel = relative_kinematics(trajectory, nao) if relative is None else relative
     times = trajectory.times_s
-    first = 1 if given is not None and not given[0, 0] and given[0, 1] else 0
+    first = first_anchor(given)
     start = np.array([xy[0], xy[1], 0.0])
     start[2] = float(np.asarray(terrain.height(xy[0], xy[1])))
     world_anchor = np.eye(4)
@@ -357,9 +301,9 @@ def trajectory_kinematics(
     rows[:3] = com.T
     rows[3:] = sole_world[..., :3, 3].reshape(n, 6).T
     if n >= 3:
-        slope, curvature = _weights(times)
-        rates = _derivative_rows(rows, slope).T
-        com_acc = np.ascontiguousarray(_derivative_rows(rows[:3], curvature).T)
+        slope, curvature = stencil_weights(times)
+        rates = apply_stencil(rows, slope).T
+        com_acc = np.ascontiguousarray(apply_stencil(rows[:3], curvature).T)
     else:
         rates, com_acc = derivative(rows.T, times), derivative(com, times, order=2)
     com_vel = np.ascontiguousarray(rates[:, :3])
@@ -372,7 +316,7 @@ def trajectory_kinematics(
         used = inferred
     else:
         used = given
-    sole_vel = _contact_velocities(sole_world[..., :3, 3], times, used, sole_vel)
+    sole_vel = contact_velocities(sole_world[..., :3, 3], times, used, sole_vel)
     return TrajectoryKinematics(
         times_s=times,
         com_m=com,
@@ -451,47 +395,3 @@ def _place_inferred(
         world_anchor = torso[switch - 1] @ sole_rel[switch - 1, other]
         current, k = other, switch
     return anchor, torso
-
-
-def _contact_velocities(
-    positions: NDArray, times: NDArray, contacts: NDArray, velocities: NDArray
-) -> NDArray:
-    """Sole velocities with the differences of each contact run taken inside the run.
-
-    A central difference at a touch-down or lift-off sample would mix the swing's motion
-    into the first or last sample on the ground; at the first and last samples of a run of
-    two or more samples in contact the differences are one-sided into the run instead
-    (three points when the run has them, else two). Only those samples are recomputed.
-    """
-    out = velocities.copy()
-    n = times.size
-    if n < 3:
-        return out
-    on = np.asarray(contacts, dtype=bool)
-    pair = on[1:] & on[:-1]  # samples k and k + 1 both in contact, (T-1, 2)
-    prev = np.zeros_like(on)
-    prev[1:] = pair
-    nxt = np.zeros_like(on)
-    nxt[:-1] = pair
-    t, y = times, positions
-    for mask, later, step in ((on & ~prev & nxt, nxt, 1), (on & prev & ~nxt, prev, -1)):
-        k, foot = np.nonzero(mask)  # run starts (step 1) or ends (step -1)
-        three = later[k + step, foot]  # the run has a third sample that way
-        k2, f2 = k[~three], foot[~three]
-        lo, hi = (k2, k2 + 1) if step > 0 else (k2 - 1, k2)
-        out[k2, f2] = (y[hi, f2] - y[lo, f2]) / (t[hi] - t[lo])[:, None]
-        k, foot = k[three], foot[three]
-        k1, k2 = k + step, k + 2 * step
-        out[k, foot] = _lagrange_end(y[k, foot], y[k1, foot], y[k2, foot], t[k], t[k1], t[k2])
-    return out
-
-
-def _lagrange_end(
-    ya: NDArray, yb: NDArray, yc: NDArray, ta: NDArray, tb: NDArray, tc: NDArray
-) -> NDArray:
-    """Derivative at ``ta`` of the parabola through (ta, ya), (tb, yb), (tc, yc) (vectorised)."""
-    shape = (-1,) + (1,) * (ya.ndim - 1)
-    wa = (((ta - tb) + (ta - tc)) / ((ta - tb) * (ta - tc))).reshape(shape)
-    wb = ((ta - tc) / ((tb - ta) * (tb - tc))).reshape(shape)
-    wc = ((ta - tb) / ((tc - ta) * (tc - tb))).reshape(shape)
-    return wa * ya + wb * yb + wc * yc

@@ -27,7 +27,8 @@ def utilisation_figure(report: VerificationReport) -> Figure:
     """
     from slipplan.model.contact import ContactState
 
-    wrench = report.cop_margin_m is not None and report.model == "wrench"
+    cop_margin = report.cop_margin_m if report.model == "wrench" else None
+    wrench = cop_margin is not None
     fig = Figure(figsize=(8.0, 7.0 if wrench else 5.0), layout="constrained")
     axes = fig.subplots(3 if wrench else 2, 1, sharex=True)
     top, middle = axes[0], axes[1]
@@ -39,8 +40,8 @@ def utilisation_figure(report: VerificationReport) -> Figure:
         slip = report.state[:, i] == ContactState.SLIP
         if np.any(slip):
             top.plot(t[slip], report.utilisation[slip, i], "x", color=colour, ms=4)
-        if wrench:
-            margin_mm = 1e3 * report.cop_margin_m[:, i]
+        if cop_margin is not None:
+            margin_mm = 1e3 * cop_margin[:, i]
             axes[2].plot(t, margin_mm, color=colour, label=foot)
             tip = report.tip[:, i]
             if np.any(tip):

@@ -1,0 +1,359 @@
+"""Distribution of a total ground wrench over NAO's stance soles, and the foot labels.
+
+Each stance sole ``s`` exerts on the robot a force ``f_s`` at a centre of pressure (CoP)
+``q_s`` on its 160 x 88 mm rectangle and a yaw moment ``tau_s`` about the surface normal at the
+CoP (the sole rectangle: :data:`slipplan.verification.sole.SOLE_BOX_M`; 100 mm ahead of
+and 60 mm behind the sole point). Given the total wrench the motion needs
+(:mod:`slipplan.verification.centroidal`: force ``F`` and moment ``M`` about the COM ``c``),
+the program is
+
+    minimise    max_s |f_s,t| / (mu_s f_s,n)                     (the worst utilisation)
+    subject to  sum_s f_s = F,   sum_s (q_s - c) x f_s + tau_s n = M
+                q_s on sole s,   |tau_s| <= mu_s f_s,n kappa_s
+
+with ``kappa_s`` the torsional friction radius of the sole at its CoP: the largest mean
+distance from the CoP of a pressure on the sole with that CoP (the pressure at the corners,
+:func:`slipplan.verification.sole.torsion_radius_m`; zero at a corner). Friction is checked on
+the resultant and the yaw moment against its own bound, as two conditions (the contact wrench
+cone of Caron, Pham and Nakamura, ICRA 2015, couples them through corner forces).
+
+It is solved in closed form, all samples at once. With ``n`` the mean normal of the stance
+soles and the normal split ``lambda`` (share of ``F_n = F.n`` on the first sole):
+
+* The in-plane moments fix the combined CoP (the ZMP) ``z(lambda) = c + n x M_par / F_n +
+  h(lambda) F_t / F_n`` (``h`` the soles' mean height below the COM along n, weighted by the
+  split; linear in lambda). Both CoPs are put at the same offset ``delta(lambda)`` from their
+  sole's centre, ``delta`` linear in lambda; each sole's four edge margins are linear in
+  lambda, and lambda maximises the smallest of them (a one-dimensional max-min of linear
+  functions, exact over its breakpoints). **tip** when even that margin is negative by more
+  than the noise floor: :data:`UNBALANCED_FRACTION` of the COM height (the 2 % rule applied
+  to the moment: 2 % of the load acting at the COM height); the CoPs are then clamped to the
+  soles and the moment residual reported.
+* The forces are parallel: ``f_s = lambda_s F`` (tangential parts weighted by ``mu_s
+  lambda_s`` when the soles' mu differ, with lambda moved towards the higher mu). For equal
+  cones this is the unique optimum: the utilisation of the sum bounds that of the parts.
+* The moment about n that remains at the ZMP goes to the yaw moments, shared in proportion to
+  each sole's capacity. Beyond the capacity, in double support, the soles add an internal
+  tangential couple (the smallest worst utilisation over its free component, by a golden
+  section search); that sample is then ``exact = False`` (an upper bound of the optimum). In
+  single support the distribution is unique: a yaw need beyond capacity slips.
+
+Labels per stance foot: **stick** (a distribution exists inside the cones with the CoPs on the
+soles), **slip** (none inside the cones: utilisation or yaw utilisation at or above 1; or the
+joints make the sole slide), **tip** (none with the CoPs on the soles). The construction is
+exact (the global optimum) where the soles' normals agree, their headings agree (the common
+CoP offset), and the yaw need fits; elsewhere it is a feasible distribution, checked by its
+residuals. ``tests/test_wrench_verify.py`` compares it with a brute-force search.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan.verification.sole import SOLE_CENTRE_M, SOLE_HALF_M, torsion_radius_m
+
+__all__ = ["UNBALANCED_FRACTION", "Distribution", "distribute"]
+
+#: A force-balance residual above this fraction of m|g + a| counts as unbalanced (and, with
+#: the COM height as lever, a moment residual or a CoP beyond a sole edge: tip). The COM
+#: acceleration is a second difference of the forward-kinematics COM: at 100 Hz a 10 um
+#: wiggle of an IK that tracks the COM within 1 mm already reads as 0.1 m/s^2, 1 % of g, so
+#: the threshold sits above that noise floor (planned, tracked walks stay below 1 %).
+UNBALANCED_FRACTION = 0.02
+_GOLDEN_STEPS = 48
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A distribution of the total wrench over the stance soles (index 0 left, 1 right).
+
+    Attributes:
+        force_n: Force on the robot at each sole (T, 2, 3), N; zero off the ground.
+        cop_m: Centre of pressure (T, 2, 3), m, world; the sole centre off the ground.
+        yaw_moment_nm: Yaw moment about the normal at the CoP (T, 2), N m.
+        utilisation: ``|f_t| / (mu f_n)`` per sole, its own normal (T, 2); NaN unloaded.
+        yaw_utilisation: ``|tau| / (mu f_n kappa)`` (T, 2); NaN unloaded.
+        cop_margin_m: Distance of the CoP to the nearest sole edge (T, 2), m, negative
+            outside (before clamping); NaN off the ground.
+        tip: No distribution with the CoPs on the soles (beyond the noise floor) (T,).
+        exact: The distribution is the program's optimum (see the module docstring) (T,).
+        residual_n: ``|F - sum f_s|`` (T,), N (non-zero where F points out of the ground).
+        moment_residual_nm: ``|M - sum moments|`` about the COM (T,), N m.
+        tip_tolerance_m: The noise floor of the CoP margin at each sample (T,), m.
+    """
+
+    force_n: NDArray
+    cop_m: NDArray
+    yaw_moment_nm: NDArray
+    utilisation: NDArray
+    yaw_utilisation: NDArray
+    cop_margin_m: NDArray
+    tip: NDArray
+    exact: NDArray
+    residual_n: NDArray
+    moment_residual_nm: NDArray
+    tip_tolerance_m: NDArray
+
+
+def _unit(v: NDArray) -> NDArray:
+    return v / np.sqrt(_dot(v, v))[..., None]
+
+
+def _dot(a: NDArray, b: NDArray) -> NDArray:
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _cross(a: NDArray, b: NDArray) -> NDArray:
+    a, b = np.broadcast_arrays(a, b)
+    out = np.empty(a.shape)
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def distribute(
+    force_n: NDArray,
+    moment_nm: NDArray,
+    com_m: NDArray,
+    sole_pose: NDArray,
+    normal: NDArray,
+    mu: NDArray,
+    on: NDArray,
+) -> Distribution:
+    """Distribute the total ground wrench over the soles in contact (see the module docstring).
+
+    Args:
+        force_n: Total ground force on the robot (T, 3), N.
+        moment_nm: Total ground moment about the COM (T, 3), N m.
+        com_m: COM (T, 3), m.
+        sole_pose: Sole poses in the world (T, 2, 4, 4).
+        normal: Terrain normal under each sole (T, 2, 3), unit.
+        mu: Friction coefficient under each sole (T, 2).
+        on: Soles in contact (T, 2) bool.
+
+    Returns:
+        A :class:`Distribution`.
+    """
+    n_samples = force_n.shape[0]
+    on = np.asarray(on, dtype=bool)
+    x_col, y_col = sole_pose[..., :3, 0], sole_pose[..., :3, 1]
+    centre_w = sole_pose[..., :3, 3] + SOLE_CENTRE_M[:, :1] * x_col + SOLE_CENTRE_M[:, 1:] * y_col
+    nan2 = np.full((n_samples, 2), np.nan)
+    out = Distribution(
+        force_n=np.zeros((n_samples, 2, 3)),
+        cop_m=centre_w,
+        yaw_moment_nm=np.zeros((n_samples, 2)),
+        utilisation=nan2,
+        yaw_utilisation=nan2.copy(),
+        cop_margin_m=nan2.copy(),
+        tip=np.zeros(n_samples, dtype=bool),
+        exact=np.ones(n_samples, dtype=bool),
+        residual_n=np.where(on[:, 0] | on[:, 1], 0.0, np.sqrt(_dot(force_n, force_n))),
+        moment_residual_nm=np.zeros(n_samples),
+        tip_tolerance_m=np.zeros(n_samples),
+    )
+    double = on[:, 0] & on[:, 1]
+    single = np.flatnonzero(on[:, 0] ^ on[:, 1])
+    for rows, sides in (
+        (np.flatnonzero(double), np.array([[0, 1]])),
+        (single, np.where(on[single, 0], 0, 1)[:, None]),  # the one sole on the ground
+    ):
+        if rows.size:
+            index = (rows[:, None], sides)
+            geometry = (x_col[index], normal[index], centre_w[index])
+            _solve(out, index, force_n[rows], moment_nm[rows], com_m[rows], geometry, mu[index])
+    return out
+
+
+def _solve(
+    out: Distribution,
+    index: tuple[NDArray, NDArray],
+    f_tot: NDArray,
+    m_tot: NDArray,
+    c: NDArray,
+    geometry: tuple[NDArray, NDArray, NDArray],
+    mu_s: NDArray,
+) -> None:
+    """The distribution on the samples ``index[0]`` (R, 1) with the soles ``index[1]`` (R or 1,
+    slots) in contact, one or two, written into ``out``. Arrays are (R, slots, ...); with two
+    slots, ``lam`` is the first's share."""
+    x_s, nrm_s, ctr = geometry
+    rows = index[0][:, 0]
+    two = index[1].shape[1] == 2
+    nbar = _unit(nrm_s[:, 0] + nrm_s[:, 1]) if two else nrm_s[:, 0]
+    axis_x = _unit(x_s - _dot(x_s, nbar[:, None])[..., None] * nbar[:, None])
+    axis_y = _cross(nbar[:, None], axis_x)
+    f_n = _dot(f_tot, nbar)
+    pushed = f_n > 0.0
+    fn_safe = np.where(pushed, f_n, 1.0)[:, None]
+    f_t = f_tot - f_n[:, None] * nbar
+    lever = ctr - c[:, None]  # (R, slots, 3), sole centres from the COM
+    height = _dot(lever, nbar[:, None])  # (R, slots), negative below the COM
+    lever_par = lever - height[..., None] * nbar[:, None]
+    m_par = m_tot - _dot(m_tot, nbar)[:, None] * nbar
+    # the ZMP from the COM, z(lam) = z0 + lam z1, and the common CoP offset d0 + lam d1
+    z0 = (_cross(nbar, m_par) + height[:, -1, None] * f_t) / fn_safe
+    d0 = z0 - lever_par[:, -1]
+    d1 = (
+        ((height[:, 0] - height[:, -1])[:, None] * f_t) / fn_safe
+        - lever_par[:, 0]
+        + lever_par[:, -1]
+    )
+    # edge margins, linear in lam: alpha + beta lam (slot, axis, sign)
+    axes = np.stack([axis_x, axis_y], axis=2)  # (R, slots, 2 axes, 3)
+    p0 = _dot(axes, d0[:, None, None]).reshape(rows.size, -1)
+    p1 = _dot(axes, d1[:, None, None]).reshape(rows.size, -1)
+    half = np.tile(SOLE_HALF_M, 2 if two else 1)
+    alpha = np.concatenate([half - p0, half + p0], axis=1)
+    beta = np.concatenate([-p1, p1], axis=1)
+    if two:
+        lam, best = _max_min(alpha, beta)
+    else:  # one sole: the whole load on it
+        lam, best = np.ones(rows.size), np.min(alpha + beta, axis=1)
+    h_com = -(lam * height[:, 0] + (1.0 - lam) * height[:, -1])
+    tol = UNBALANCED_FRACTION * np.maximum(h_com, 0.0)
+    shares = np.stack([lam, 1.0 - lam], axis=1) if two else np.ones((rows.size, 1))
+    weights = shares
+    uneven = np.zeros(rows.size, dtype=bool)
+    if two:
+        uneven = np.abs(mu_s[:, 0] - mu_s[:, 1]) > 1e-12
+        if np.any(uneven):  # the share towards the higher mu, at no worse margin
+            lam = np.where(uneven, _towards(alpha, beta, best, mu_s), lam)
+            shares = np.stack([lam, 1.0 - lam], axis=1)
+            cap_w = mu_s * shares
+            weights = np.where(
+                uneven[:, None], cap_w / np.sum(cap_w, axis=1, keepdims=True), shares
+            )
+        # exact (module docstring): one normal, one heading, and one height or one mu
+        apart = (
+            (_dot(nrm_s[:, 0], nrm_s[:, 1]) < 1.0 - 1e-9)
+            | (np.abs(_dot(axis_x[:, 0], axis_y[:, 1])) > 1e-6)
+            | (uneven & (np.abs(height[:, 0] - height[:, 1]) > 1e-9))
+        )
+        out.exact[rows[apart]] = False
+    delta = d0 + lam[:, None] * d1
+    local = _dot(axes, delta[:, None, None])  # (R, slots, 2) CoP offsets in each sole's axes
+    margin = np.min(SOLE_HALF_M - np.abs(local), axis=2)
+    local_c = np.clip(local, -SOLE_HALF_M, SOLE_HALF_M)
+    cop = ctr + local_c[..., :1] * axis_x + local_c[..., 1:] * axis_y
+    forces = shares[..., None] * (f_n[:, None] * nbar)[:, None] + weights[..., None] * f_t[:, None]
+    # the yaw moment left at the CoPs, and the soles' torsional capacities
+    arm = cop - c[:, None]
+    tau_req = _dot(m_tot, nbar) - np.sum(_dot(_cross(arm, forces), nbar[:, None]), axis=1)
+    kappa = torsion_radius_m(local_c[..., 0], local_c[..., 1])
+    cap = mu_s * shares * f_n[:, None] * kappa  # (R, slots)
+    cap_tot = np.sum(cap, axis=1)
+    fits = np.abs(tau_req) <= cap_tot
+    with np.errstate(divide="ignore", invalid="ignore"):
+        yaw = np.where(fits[:, None], tau_req[:, None] * cap / cap_tot[:, None],
+                       np.sign(tau_req)[:, None] * cap)  # fmt: skip
+        yaw = np.where(np.isfinite(yaw), yaw, 0.0)
+        yaw_u = np.abs(tau_req) / cap_tot
+    if two:
+        # beyond the capacity the feet add a couple; with all the load on one sole (at the
+        # share the margins chose) that sole alone twists: slip (an upper bound, not exact)
+        couple = ~fits & pushed & (lam > 0.0) & (lam < 1.0)
+        yaw_u = np.where(couple, 1.0, yaw_u)
+        out.exact[rows[~fits & ~couple]] = False
+        if np.any(couple):
+            limit = mu_s[couple] * shares[couple] * f_n[couple, None]
+            need = tau_req[couple] - np.sum(yaw[couple], axis=1)
+            forces[couple] = _couple(forces[couple], cop[couple], nbar[couple], limit, need)
+            out.exact[rows[couple]] = False
+    # each sole's utilisation with its own normal
+    fn_own = _dot(forces, nrm_s)
+    tangent = forces - fn_own[..., None] * nrm_s
+    loaded = fn_own > 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        util = np.where(loaded, np.sqrt(_dot(tangent, tangent)) / (mu_s * fn_own), np.nan)
+    yaw_u = np.where(loaded, yaw_u[:, None], np.nan)
+    forces[~pushed] = 0.0  # pulled away (F_n <= 0): no force, all of F is the residual
+    yaw[~pushed] = 0.0
+    gap_f = f_tot - np.sum(forces, axis=1)
+    moments = _cross(arm, forces) + yaw[..., None] * nbar[:, None]
+    gap_m = np.where(pushed[:, None], m_tot - np.sum(moments, axis=1), 0.0)
+    out.force_n[index] = forces
+    out.cop_m[index] = cop
+    out.yaw_moment_nm[index] = yaw
+    out.utilisation[index] = util
+    out.yaw_utilisation[index] = yaw_u
+    out.cop_margin_m[index] = margin
+    out.tip[rows] = pushed & (best < -tol)
+    out.residual_n[rows] = np.sqrt(_dot(gap_f, gap_f))
+    out.moment_residual_nm[rows] = np.sqrt(_dot(gap_m, gap_m))
+    out.tip_tolerance_m[rows] = tol
+
+
+def _towards(alpha: NDArray, beta: NDArray, best: NDArray, mu_s: NDArray) -> NDArray:
+    """The share of the first sole at the end of the interval where the smallest margin is
+    no worse than ``min(best, 0)``, towards the sole of the higher mu."""
+    level = np.minimum(best, 0.0)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = (level - alpha) / beta
+    lo = np.clip(np.max(np.where(beta > 0, bound, -np.inf), axis=1), 0.0, 1.0)
+    hi = np.clip(np.min(np.where(beta < 0, bound, np.inf), axis=1), 0.0, 1.0)
+    return np.where(mu_s[:, 0] > mu_s[:, 1], hi, lo)
+
+
+def _max_min(alpha: NDArray, beta: NDArray) -> tuple[NDArray, NDArray]:
+    """``argmax`` and ``max`` over ``lam`` in [0, 1] of ``min_j alpha_j + beta_j lam`` (rows
+    of (S, L)): the optimum of a concave piecewise-linear function is at an end or at the
+    crossing of two of its lines."""
+    j, k = np.triu_indices(alpha.shape[1], 1)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        cross = (alpha[:, k] - alpha[:, j]) / (beta[:, j] - beta[:, k])
+    cross = np.where(np.isfinite(cross), cross, 0.0)
+    ends = np.zeros((alpha.shape[0], 2))
+    ends[:, 1] = 1.0
+    cand = np.clip(np.concatenate([ends, cross], axis=1), 0.0, 1.0)
+    values = alpha[:, :1] + beta[:, :1] * cand
+    for line in range(1, alpha.shape[1]):
+        np.minimum(values, alpha[:, line, None] + beta[:, line, None] * cand, out=values)
+    pick = np.argmax(values, axis=1)
+    rows = np.arange(alpha.shape[0])
+    return cand[rows, pick], values[rows, pick]
+
+
+def _couple(forces: NDArray, cop: NDArray, nbar: NDArray, limit: NDArray, need: NDArray) -> NDArray:
+    """Add the internal tangential couple ``+-g`` that supplies the yaw moment ``need`` about
+    the normal: ``g = need / |d| p + s d_hat`` (``d`` the CoP separation, ``p = n x d_hat``),
+    ``s`` minimising the worse of the two utilisations ``|f_t,s +- g| / limit_s`` (convex in
+    ``s``; golden section search)."""
+    d = cop[:, 0] - cop[:, 1]
+    d = d - _dot(d, nbar)[:, None] * nbar
+    dist = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
+    d_hat = d / dist[:, None]
+    perp = _cross(nbar, d_hat)
+    tang = forces - _dot(forces, nbar[:, None])[..., None] * nbar[:, None]
+    base = (need / dist)[:, None] * perp
+
+    def worst(s: NDArray) -> NDArray:
+        g = base + s[:, None] * d_hat
+        ua = np.linalg.norm(tang[:, 0] + g, axis=1) / limit[:, 0]
+        ub = np.linalg.norm(tang[:, 1] - g, axis=1) / limit[:, 1]
+        return np.maximum(ua, ub)
+
+    span = np.linalg.norm(tang[:, 0], axis=1) + np.linalg.norm(tang[:, 1], axis=1)
+    a, b = -span - 1e-9, span + 1e-9
+    ratio = (np.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = b - ratio * (b - a), a + ratio * (b - a)
+    f1, f2 = worst(x1), worst(x2)
+    for _ in range(_GOLDEN_STEPS):
+        left = f1 < f2
+        b = np.where(left, x2, b)
+        a = np.where(left, a, x1)
+        x2n = np.where(left, x1, a + ratio * (b - a))
+        x1n = np.where(left, b - ratio * (b - a), x2)
+        x1, x2 = x1n, x2n
+        new = worst(np.where(left, x1, x2))
+        f1, f2 = np.where(left, new, f2), np.where(left, f1, new)
+    s = 0.5 * (a + b)
+    g = base + s[:, None] * d_hat
+    out = forces.copy()
+    out[:, 0] += g
+    out[:, 1] -= g
+    return out

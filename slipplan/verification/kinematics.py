@@ -58,6 +58,7 @@ from slipplan.verification.surface import FLAT, TerrainLike
 
 __all__ = [
     "TrajectoryKinematics",
+    "batched_kinematics",
     "first_anchor",
     "relative_kinematics",
     "relative_kinematics_pinocchio",
@@ -201,6 +202,11 @@ def relative_kinematics(
 _LAST_BATCHED: list[tuple[NaoModel, BatchedForwardKinematics]] = []
 
 
+def batched_kinematics(nao: NaoModel) -> BatchedForwardKinematics:
+    """The batched forward kinematics of ``nao`` (built once for the last model passed)."""
+    return _batched(nao)
+
+
 def _batched(nao: NaoModel) -> BatchedForwardKinematics:
     """The batched kinematics of ``nao``, rebuilt only when another model is passed."""
     if not _LAST_BATCHED or _LAST_BATCHED[0][0] is not nao:
@@ -240,6 +246,7 @@ def trajectory_kinematics(
     anchor_yaw_rad: float = 0.0,
     gap_tol_m: float = GAP_TOL_M,
     velocity_tol_mps: float = VELOCITY_TOL_MPS,
+    relative: tuple[NDArray, NDArray] | None = None,
 ) -> TrajectoryKinematics:
     """World kinematics of ``trajectory`` (see the module docstring for the placement).
 
@@ -253,6 +260,7 @@ def trajectory_kinematics(
         anchor_yaw_rad: Heading of the first anchor sole (rad).
         gap_tol_m: Inference: largest gap (m) of a sole in contact.
         velocity_tol_mps: Inference: largest speed (m/s) of a sole in contact.
+        relative: :func:`relative_kinematics` of ``trajectory`` when already computed.
     """
     nao = default_nao() if nao is None else nao
     terrain = FLAT if terrain is None else terrain
@@ -272,7 +280,7 @@ def trajectory_kinematics(
             )
         given = given.astype(bool)
 
-    com_rel, sole_rel = relative_kinematics(trajectory, nao)
+    com_rel, sole_rel = relative_kinematics(trajectory, nao) if relative is None else relative
     times = trajectory.times_s
     first = first_anchor(given)
     start = np.array([xy[0], xy[1], 0.0])

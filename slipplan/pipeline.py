@@ -3,7 +3,8 @@
 :func:`run` chains the planner (:func:`slipplan.planner.result`), the gait targets
 (:func:`slipplan.motion.targets.targets_from_plan`), the whole-body inverse kinematics
 (:func:`slipplan.motion.ik.to_joints`) and the verification from the joint angles alone
-(:func:`slipplan.verification.verify.verify`), and writes every output into one folder:
+(:func:`slipplan.verification.verify.verify`, with the contact model that matches the
+plan's: :func:`verification_model`), and writes every output into one folder:
 
 =====================  ==========================================================
 ``plan.json``          the plan (COM, footholds, forces, margins, solver record)
@@ -37,7 +38,14 @@ from slipplan.planner.result import Plan
 from slipplan.problem import Problem, load_problem
 from slipplan.verification.verify import VerificationReport
 
-__all__ = ["OUTPUT_FILES", "RunResult", "default_problem", "default_problem_path", "run"]
+__all__ = [
+    "OUTPUT_FILES",
+    "RunResult",
+    "default_problem",
+    "default_problem_path",
+    "run",
+    "verification_model",
+]
 
 #: The files :func:`run` writes (the plan's figures are listed by :func:`_plan_figures`).
 OUTPUT_FILES = (
@@ -131,6 +139,7 @@ def run(
     clearance_m: float = 0.02,
     progress: Progress | None = None,
     warm_start: Plan | None = None,
+    figures: bool = True,
 ) -> RunResult:
     """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
 
@@ -143,6 +152,7 @@ def run(
         clearance_m: Swing-foot clearance over the terrain (m).
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
+        figures: Write the PNG figures (False: the data files only, as the atlas does).
 
     Returns:
         A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
@@ -176,7 +186,7 @@ def run(
     t = time.perf_counter()
     planned = make_plan(problem, warm_start=warm_start)
     stage("plan", t)
-    outputs.update(_write_plan(planned, out))
+    outputs.update(_write_plan(planned, out, figures))
 
     t = time.perf_counter()
     targets = targets_from_plan(
@@ -196,16 +206,17 @@ def run(
         trajectory,
         Surface(problem.terrain, problem.friction),
         anchor_xy_m=anchor[:2],
+        model=verification_model(problem),
     )
     stage("verify", t)
 
     t = time.perf_counter()
     outputs["verification.json"] = report.to_json(out / "verification.json", force=True)
-    from slipplan.plots.verify import utilisation_figure
+    if figures:
+        from slipplan.plots.verify import utilisation_figure
 
-    figure = utilisation_figure(report)
-    figure.savefig(out / "verification.png", dpi=120)
-    outputs["verification.png"] = out / "verification.png"
+        utilisation_figure(report).savefig(out / "verification.png", dpi=120)
+        outputs["verification.png"] = out / "verification.png"
     stage("write", t)
 
     result = RunResult(problem, planned, targets, trajectory, report, outputs, timings)
@@ -213,6 +224,13 @@ def run(
     summary.write_text(result.summary(), encoding="utf-8")
     outputs["summary.txt"] = summary
     return result
+
+
+def verification_model(problem: Problem) -> str:
+    """The verification model that matches the plan's contact model: the paper's leg axis for
+    ``leg_axis`` plans, NAO's sole wrench cones for ``wrench`` and ``cone`` plans (a free force
+    per foot needs the soles' moments to balance the robot)."""
+    return "leg_axis" if problem.model.kind == "leg_axis" else "wrench"
 
 
 def _prepare_folder(out: Path, force: bool) -> Path:
@@ -226,10 +244,12 @@ def _prepare_folder(out: Path, force: bool) -> Path:
     return out
 
 
-def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
+def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, Path]:
     from slipplan.plots.plan import all_figures
 
     written = {"plan.json": planned.to_json(out / "plan.json")}
+    if not figures:
+        return written
     for stem, figure in all_figures(planned).items():
         path = out / f"{stem}.png"
         figure.savefig(path, dpi=120)

@@ -1,0 +1,294 @@
+"""The total ground wrench a whole-body motion needs, from its centroidal momentum.
+
+Newton-Euler for the whole robot (world frame, gravity ``g = (0, 0, -g)``): the sum of the
+ground forces on the robot and the sum of their moments about the whole-body COM ``c`` are
+
+    F = m (c'' - g)                       (linear momentum p = m c')
+    M_G = dL_G/dt                         (angular momentum about the COM, L_G)
+
+with the centroidal angular momentum of the rigid bodies k (mass m_k, COM c_k, rotation R_k,
+rotational inertia I_k about c_k in the body frame, world angular velocity w_k)
+
+    L_G = sum_k m_k (c_k - c) x c_k' + R_k I_k R_k^T w_k
+
+(pinocchio's ``computeCentroidalMomentum``: ``data.hg.angular``). The orbital part
+``sum_k m_k c_k x c_k' - c x m c'`` uses the finite-difference velocities of the bodies'
+world COMs (``sum_k m_k c_k' = m c'`` holds to rounding by linearity). The angular
+velocities come from the joint rates along the tree, expressed in the torso frame,
+
+    w_k = R_t (w_t + sum_{j moves k} a_j q_j'),          hat(w_t) = R_t^T R_t'
+
+(a_j: joint j's axis in the torso frame, q_j': finite-difference joint rates, R_t: torso
+rotation), so the spin part ``R_t sum_k R'_k I_k R'_k^T (w_t + ...)`` needs no derivative of
+the bodies' rotations (R'_k: body rotation in the torso frame). ``M_G`` is the first
+difference of ``L_G``; ``c''`` the second difference of ``c``.
+
+All derivatives are the three-point finite differences of
+:func:`slipplan.verification.differences.derivative` (exact for quadratics; the noise floor of
+the COM acceleration applies to F, see
+:data:`slipplan.verification.wrench.UNBALANCED_FRACTION`). The bodies' poses come from the
+batched forward kinematics (:mod:`slipplan.robots.batched`, component arrays over all samples)
+placed in the world by the torso poses of the odometry-like anchoring
+(:mod:`slipplan.verification.kinematics`); the tests compare the result with pinocchio's
+centroidal momentum (``computeCentroidalMomentum``) and its time variation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan.errors import ParameterError
+from slipplan.model.robot import STANDARD_GRAVITY_MPS2
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.robots import NaoModel
+from slipplan.robots.batched import BatchedForwardKinematics, BodyKinematics
+from slipplan.verification.differences import apply_stencil, stencil_weights
+from slipplan.verification.kinematics import (
+    TrajectoryKinematics,
+    batched_kinematics,
+    configurations,
+    trajectory_kinematics,
+)
+
+__all__ = [
+    "CentroidalWrench",
+    "centroidal_wrench",
+    "centroidal_wrench_from_bodies",
+    "placed_wrench",
+]
+
+
+@dataclass(frozen=True)
+class CentroidalWrench:
+    """Whole-body momentum and the total ground wrench it needs, per sample (world frame).
+
+    Attributes:
+        times_s: Sample times (T,), s.
+        com_m: Whole-body COM (T, 3), m.
+        com_acc_mps2: COM acceleration (T, 3), m/s^2.
+        angular_momentum: Centroidal angular momentum L_G (T, 3), kg m^2/s.
+        force_n: Total ground force on the robot ``m (c'' - g)`` (T, 3), N.
+        moment_nm: Total ground moment about the COM ``dL_G/dt`` (T, 3), N m.
+    """
+
+    times_s: NDArray
+    com_m: NDArray
+    com_acc_mps2: NDArray
+    angular_momentum: NDArray
+    force_n: NDArray
+    moment_nm: NDArray
+
+
+def centroidal_wrench(
+    times_s: Any,
+    torso_pose: Any,
+    q: Any,
+    nao: NaoModel,
+    *,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+) -> CentroidalWrench:
+    """The total ground wrench of a motion given by torso poses and configurations.
+
+    Args:
+        times_s: Sample times (T,), s, increasing.
+        torso_pose: Torso (free-flyer) poses in the world (T, 4, 4).
+        q: pinocchio configurations (T, nq); the free-flyer part is ignored (the torso pose
+            places the robot).
+        nao: Loaded model.
+        gravity_mps2: Magnitude of gravity (m/s^2), along -z.
+    """
+    t = np.asarray(times_s, dtype=float)
+    pose = np.asarray(torso_pose, dtype=float)
+    q = np.asarray(q, dtype=float)
+    if pose.shape != (t.size, 4, 4) or q.ndim != 2 or q.shape[0] != t.size or t.size < 3:
+        raise ParameterError(
+            "torso_pose / q", f"<shapes {pose.shape}, {q.shape}>", "(T, 4, 4) and (T, nq), T >= 3"
+        )
+    batched = batched_kinematics(nao)
+    _, _, bodies = batched.with_bodies(q)
+    return centroidal_wrench_from_bodies(t, pose, q, bodies, batched, gravity_mps2)
+
+
+def centroidal_wrench_from_bodies(
+    times_s: NDArray,
+    torso_pose: NDArray,
+    q: NDArray,
+    bodies: BodyKinematics,
+    batched: BatchedForwardKinematics,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+) -> CentroidalWrench:
+    """:func:`centroidal_wrench` from the bodies of ``batched.with_bodies(q)`` (T >= 3).
+
+    The momentum is computed in blocks of :data:`_BLOCK` samples (with one sample of overlap
+    for the differences, the same stencils as over the whole trajectory), so that every
+    temporary array stays small: cache-resident and reused by the allocator.
+    """
+    n = times_s.size
+    slope, curvature = stencil_weights(times_s)
+    rt_all = np.moveaxis(torso_pose[:, :3, :3], 0, -1)  # (3, 3, T)
+    rt_dot = apply_stencil(rt_all.reshape(9, n), slope).reshape(3, 3, n)
+    w_torso = np.empty((3, n))  # torso angular velocity (torso frame): hat(w) = R_t^T R_t'
+    for i in range(3):
+        a, b = (i + 1) % 3, (i + 2) % 3  # w_i = (hat[b, a] - hat[a, b]) / 2
+        w_torso[i] = 0.5 * np.sum(rt_all[:, b] * rt_dot[:, a] - rt_all[:, a] * rt_dot[:, b], 0)
+    rates = apply_stencil(np.ascontiguousarray(q[:, batched.q_columns].T), slope)
+    com = np.empty((3, n))
+    com_vel = np.empty((3, n))
+    momentum = np.empty((3, n))
+    for lo in range(0, n, _BLOCK):
+        hi = min(n, lo + _BLOCK)
+        if n - hi < 2:  # no block shorter than two samples at the end
+            hi = n
+        _block_momentum(lo, hi, times_s, torso_pose, rt_all, w_torso, rates, bodies,
+                        batched, slope, com, com_vel, momentum)  # fmt: skip
+        if hi == n:
+            break
+    moment = apply_stencil(momentum, slope)
+    com_acc = apply_stencil(com, curvature)
+    total = float(np.sum(batched.body_mass))
+    force = total * com_acc
+    force[2] += total * gravity_mps2
+    return CentroidalWrench(
+        times_s=times_s,
+        com_m=np.ascontiguousarray(com.T),
+        com_acc_mps2=np.ascontiguousarray(com_acc.T),
+        angular_momentum=np.ascontiguousarray(momentum.T),
+        force_n=np.ascontiguousarray(force.T),
+        moment_nm=np.ascontiguousarray(moment.T),
+    )
+
+
+#: Samples per block of :func:`centroidal_wrench_from_bodies` (arrays of 3 x 25 bodies x 258
+#: samples: 155 kB).
+_BLOCK = 256
+
+
+def _block_momentum(
+    lo: int,
+    hi: int,
+    times_s: NDArray,
+    torso_pose: NDArray,
+    rt_all: NDArray,
+    w_torso: NDArray,
+    rates: NDArray,
+    bodies: BodyKinematics,
+    batched: BatchedForwardKinematics,
+    slope: tuple[NDArray, NDArray, NDArray],
+    com_out: NDArray,
+    com_vel_out: NDArray,
+    momentum_out: NDArray,
+) -> None:
+    """COM, COM velocity and L_G of samples [lo, hi) into the output arrays (3, T); the
+    bodies' arrays are (K, 3, samples)."""
+    n = times_s.size
+    a, b = max(lo - 1, 0), min(hi + 1, n)  # the block with its neighbours
+    if hi == n:
+        a = min(a, n - 3)  # the last sample's stencil reaches two back
+    if lo == 0:
+        b = max(b, 3)
+    mass = batched.body_mass
+    total = float(np.sum(mass))
+    rt, pt = np.ascontiguousarray(rt_all[..., a:b]), torso_pose[a:b, :3, 3].T
+    y = np.array([c[:, a:b] for c in bodies.centre_m])  # (K, 3, m), torso frame
+    world = np.einsum("ijt,kjt->kit", rt, y)
+    world += pt
+    vel = _block_rates(world, lo, hi, a, slope, n)  # (K, 3, hi - lo)
+    inner = world[..., lo - a : hi - a]
+    k_bodies, width = y.shape[0], hi - lo
+    com = (mass @ inner.reshape(k_bodies, 3 * width)).reshape(3, width) / total
+    com_vel = (mass @ vel.reshape(k_bodies, 3 * width)).reshape(3, width) / total
+    orbit = np.empty((3, width))
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        orbit[i] = mass @ (inner[:, j] * vel[:, k] - inner[:, k] * vel[:, j])
+        orbit[i] -= total * (com[j] * com_vel[k] - com[k] * com_vel[j])
+    # each body's angular velocity (torso frame): the joint rates along the tree
+    spin_axes = np.array([axis[:, lo:hi] for axis in bodies.axes])  # (J, 3, m)
+    spin_axes *= rates[:, None, lo:hi]
+    joint_w = np.empty((len(batched.joints) + 2, 3, width))  # by pinocchio joint id
+    joint_w[1] = w_torso[:, lo:hi]
+    for child, parent in _levels(batched):
+        joint_w[child] = joint_w[parent] + spin_axes[child - 2]
+    w = joint_w[batched.bodies]  # (K, 3, m)
+    r = np.array([col[:, lo:hi] for cols in bodies.rotation for col in cols])
+    r = r.reshape(k_bodies, 3, 3, width)  # r[k, m, i]: component i of column m
+    u = np.einsum("kmit,kit->kmt", r, w)  # R'^T w, body frames
+    v = np.einsum("kcd,kdt->kct", batched.body_inertia, u)  # I R'^T w
+    spin_t = np.einsum("kmit,kmt->it", r, v)  # sum_k R' I R'^T w, torso frame
+    spin = np.einsum("ijt,jt->it", rt[..., lo - a : hi - a], spin_t)
+    com_out[:, lo:hi] = com
+    com_vel_out[:, lo:hi] = com_vel
+    momentum_out[:, lo:hi] = orbit + spin
+
+
+_LEVELS: dict[int, tuple[BatchedForwardKinematics, list[tuple[NDArray, NDArray]]]] = {}
+
+
+def _levels(batched: BatchedForwardKinematics) -> list[tuple[NDArray, NDArray]]:
+    """The joints (pinocchio ids) by depth below the root, with their parents' ids (kept for
+    the last model)."""
+    cached = _LEVELS.get(id(batched))
+    if cached is not None and cached[0] is batched:
+        return cached[1]
+    depth = {1: 0}
+    for j, item in enumerate(batched.joints, 2):
+        depth[j] = depth[item[1]] + 1
+    levels = []
+    for d in range(1, max(depth.values()) + 1):
+        ids = [j for j in depth if depth[j] == d]
+        parents = [batched.joints[j - 2][1] for j in ids]
+        levels.append((np.array(ids, dtype=np.intp), np.array(parents, dtype=np.intp)))
+    _LEVELS.clear()
+    _LEVELS[id(batched)] = (batched, levels)
+    return levels
+
+
+def _block_rates(
+    x: NDArray, lo: int, hi: int, a: int, slope: tuple[NDArray, NDArray, NDArray], n: int
+) -> NDArray:
+    """First differences of samples [lo, hi) of ``x`` (..., m), whose column 0 is sample
+    ``a``, with the whole trajectory's stencils (central inside, one-sided at its ends)."""
+    wa, wb, wc = slope
+    out = np.empty((*x.shape[:-1], hi - lo))
+    first, last = max(lo, 1), min(hi, n - 1)
+    k = slice(first - a, last - a)
+    out[..., first - lo : last - lo] = (
+        wa[first:last] * x[..., first - a - 1 : last - a - 1]
+        + wb[first:last] * x[..., k]
+        + wc[first:last] * x[..., first - a + 1 : last - a + 1]
+    )
+    if lo == 0:
+        out[..., 0] = wa[0] * x[..., -a] + wb[0] * x[..., 1 - a] + wc[0] * x[..., 2 - a]
+    if hi == n:
+        end = n - 1 - a
+        out[..., -1] = wa[-1] * x[..., end - 2] + wb[-1] * x[..., end - 1] + wc[-1] * x[..., end]
+    return out
+
+
+def placed_wrench(
+    trajectory: JointTrajectory,
+    nao: NaoModel,
+    *,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+    **placement: Any,
+) -> tuple[TrajectoryKinematics, CentroidalWrench]:
+    """World kinematics (:func:`~slipplan.verification.kinematics.trajectory_kinematics`, keywords
+    ``placement``) and the centroidal wrench of a joint trajectory, from one pass of forward
+    kinematics. With fewer than three samples the robot is taken at rest (F = -m g, M = 0)."""
+    q = configurations(trajectory, nao)
+    batched = batched_kinematics(nao)
+    com_rel, sole_rel, bodies = batched.with_bodies(q)
+    kin = trajectory_kinematics(trajectory, nao=nao, relative=(com_rel, sole_rel), **placement)
+    if trajectory.n_samples >= 3:
+        return kin, centroidal_wrench_from_bodies(
+            kin.times_s, kin.torso_pose, q, bodies, batched, gravity_mps2
+        )
+    n = trajectory.n_samples
+    force = np.zeros((n, 3))
+    force[:, 2] = batched.total_mass * gravity_mps2
+    zeros = np.zeros((n, 3))
+    return kin, CentroidalWrench(kin.times_s, kin.com_m, zeros, zeros, force, zeros.copy())

@@ -102,7 +102,7 @@ def test_cops_inside_the_sole_less_the_margin(wet_json) -> None:
     sole frame (flat floor: x forward, y left), from plan.json and NAO's sole dimensions."""
     d = wet_json
     margin = d["cop_margin"]
-    assert margin == pytest.approx(0.02)
+    assert margin == pytest.approx(0.03)
     t = np.asarray(d["times"])
     x_lo = SOLE_CENTRE_X_M - SOLE_LENGTH_M / 2 + margin
     x_hi = SOLE_CENTRE_X_M + SOLE_LENGTH_M / 2 - margin

@@ -27,9 +27,11 @@ DEFAULT_FRICTION_MODEL = {False: "leg_axis", True: "wrench"}
 #: The default weight of the required mu in the objective, per contact model.
 DEFAULT_FRICTION_WEIGHT = {"leg_axis": 0.0, "cone": 0.0, "wrench": 1.0}
 #: Default ``[model] cop_margin_m`` (m): how far inside the sole's edges the wrench model keeps
-#: each centre of pressure. 20 mm of NAO's 160 x 88 mm sole (a quarter of its half-width
-#: inwards) leaves the joint servos and the IK's tracking error room before a foot tips.
-COP_MARGIN_M = 0.02
+#: each centre of pressure. 30 mm of NAO's 160 x 88 mm sole: the point mass leaves out the
+#: swing leg's angular momentum, and the joints' own centroidal wrench (verification) needed
+#: the CoP up to 30 mm beyond the planned one at a lift-off (a 10 ms tip on flat_wood with
+#: 20 mm; with 30 mm the smallest margin left is 13 mm).
+COP_MARGIN_M = 0.03
 SOLVERS = ("ipopt", "fatrop")
 #: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
 #: height when the problem gives none.

@@ -13,6 +13,7 @@
 ``verification.json``  per-sample, per-contact verification figures and the verdict
 ``verification.png``   friction utilisation and angle margin over time, from the joints
 ``summary.txt``        a short text summary of every stage
+``walk.gif``           with ``animate=True``: the robot walking (:func:`animate_walk`)
 =====================  ==========================================================
 
 An output folder that already holds any of these files is refused unless ``force`` is set, so
@@ -29,6 +30,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from slipplan.errors import OutputExists, ParameterError
 from slipplan.plan import Plan
 from slipplan.problem import Problem, load_problem
@@ -36,7 +39,14 @@ from slipplan.targets import GaitTargets
 from slipplan.trajectory import JointTrajectory
 from slipplan.verify import VerificationReport
 
-__all__ = ["OUTPUT_FILES", "RunResult", "default_problem", "default_problem_path", "run"]
+__all__ = [
+    "OUTPUT_FILES",
+    "RunResult",
+    "animate_walk",
+    "default_problem",
+    "default_problem_path",
+    "run",
+]
 
 #: The files :func:`run` writes (the plan's figures are listed by :func:`_plan_figures`).
 OUTPUT_FILES = (
@@ -50,6 +60,11 @@ OUTPUT_FILES = (
     "verification.png",
     "summary.txt",
 )
+#: The animation :func:`run` writes with ``animate=True``.
+ANIMATION_FILE = "walk.gif"
+#: Animation defaults: frames per second of walk time, and at most this many frames.
+ANIMATION_FPS = 12.5
+ANIMATION_MAX_FRAMES = 150
 
 #: ``progress(stage, seconds)`` is called after each stage with its wall time (s).
 Progress = Callable[[str, float], None]
@@ -129,6 +144,7 @@ def run(
     clearance_m: float = 0.02,
     progress: Progress | None = None,
     warm_start: Plan | None = None,
+    animate: bool = False,
 ) -> RunResult:
     """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
 
@@ -141,6 +157,7 @@ def run(
         clearance_m: Swing-foot clearance over the terrain (m).
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
+        animate: Also write :data:`ANIMATION_FILE`, the robot walking (:func:`animate_walk`).
 
     Returns:
         A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
@@ -156,7 +173,7 @@ def run(
     from slipplan.targets import targets_from_plan
     from slipplan.verify import verify
 
-    out = _prepare_folder(Path(out_dir), force)
+    out = _prepare_folder(Path(out_dir), force, (ANIMATION_FILE,) if animate else ())
     if problem is None:
         problem = default_problem()
     elif not isinstance(problem, Problem):
@@ -187,7 +204,7 @@ def run(
     outputs["joints_naoqi.json"] = trajectory.to_naoqi_json(out / "joints_naoqi.json", force=True)
 
     t = time.perf_counter()
-    anchor = _first_anchor(planned)
+    anchor = first_anchor(planned)
     report = verify(
         trajectory,
         (problem.terrain, problem.friction),
@@ -201,6 +218,12 @@ def run(
     figure.savefig(out / "verification.png", dpi=120)
     outputs["verification.png"] = out / "verification.png"
     stage("write", t)
+    if animate:
+        t = time.perf_counter()
+        outputs[ANIMATION_FILE] = animate_walk(
+            trajectory, report, planned, out / ANIMATION_FILE, anchor_xy_m=anchor[:2]
+        )
+        stage("animate", t)
 
     result = RunResult(problem, planned, targets, trajectory, report, outputs, timings)
     summary = out / "summary.txt"
@@ -209,11 +232,71 @@ def run(
     return result
 
 
-def _prepare_folder(out: Path, force: bool) -> Path:
+def animate_walk(
+    trajectory: JointTrajectory,
+    report: VerificationReport,
+    planned: Plan,
+    path: str | Path,
+    *,
+    anchor_xy_m: Any = None,
+    fps: float = ANIMATION_FPS,
+    max_frames: int = ANIMATION_MAX_FRAMES,
+    dpi: float = 72.0,
+) -> Path:
+    """Write an animation of the robot walking (``.gif``; ``.mp4`` where ffmpeg is installed).
+
+    The robot is placed as the verification placed it (:func:`slipplan.kinematics.
+    trajectory_kinematics` on the plan's terrain, first stance sole at ``anchor_xy_m``);
+    forces, cones and utilisation come from ``report``.
+
+    Args:
+        trajectory: The joint angles that were verified.
+        report: Their verification (same samples).
+        planned: The plan: footholds, its problem's terrain, name and mu for the title.
+        path: Output file (``.gif`` or ``.mp4``).
+        anchor_xy_m: World (x, y) of the first stance sole (m); default the plan's.
+        fps: Frames per second of walk time; the animation plays in real time (when
+            ``max_frames`` caps the frames, at a lower frame rate).
+        max_frames: Largest number of frames (>= 2).
+        dpi: Resolution of the frames (dots per inch; the figure is 9 x 5.6 in).
+
+    Returns:
+        ``path``.
+
+    Raises:
+        ParameterError: Bad ``fps``, ``max_frames`` or file suffix, or ``report`` not of
+            ``trajectory``.
+    """
+    from slipplan.kinematics import trajectory_kinematics
+    from slipplan.plots.animation import WalkAnimation
+    from slipplan.plots.style import problem_title
+    from slipplan.skeleton import frame_samples, skeleton
+
+    if report.times_s.shape != trajectory.times_s.shape:
+        raise ParameterError("report", "<other samples>", "the verification of `trajectory`")
+    terrain = planned.problem.terrain if planned.problem is not None else None
+    anchor = first_anchor(planned)[:2] if anchor_xy_m is None else anchor_xy_m
+    kin = trajectory_kinematics(trajectory, terrain=terrain, anchor_xy_m=anchor)
+    samples = frame_samples(trajectory.times_s, fps, max_frames)
+    name = planned.problem.name if planned.problem is not None else None
+    title = f"{problem_title(name, [f.mu for f in planned.footholds])}: {report.verdict}"
+    figure = WalkAnimation(
+        skeleton(trajectory, kin, samples),
+        report,
+        terrain=terrain,
+        footholds=[(f.side, f.position_m) for f in planned.footholds],
+        title=title,
+        dpi=dpi,
+    )
+    step_s = float(np.mean(np.diff(trajectory.times_s[samples]))) if samples.size > 1 else 1.0
+    return figure.save(path, fps=1.0 / step_s)
+
+
+def _prepare_folder(out: Path, force: bool, extra: tuple[str, ...] = ()) -> Path:
     if out.exists() and not out.is_dir():
         raise ParameterError("out_dir", str(out), "a folder (it exists as a file)")
     if not force:
-        for name in OUTPUT_FILES:
+        for name in (*OUTPUT_FILES, *extra):
             if (out / name).exists():
                 raise OutputExists(str(out / name))
     out.mkdir(parents=True, exist_ok=True)
@@ -231,7 +314,7 @@ def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
     return written
 
 
-def _first_anchor(planned: Plan) -> Any:
+def first_anchor(planned: Plan) -> Any:
     """World position of the sole :func:`slipplan.verify.verify` anchors first.
 
     The verifier anchors the left sole when it is in contact at the first sample, else the

@@ -14,7 +14,8 @@ built-in default runs: a few steps on level wood (mu 0.5). The outputs go into O
 and the plan's figures, joints.csv (time s, then one column per NAOqi joint, rad),
 joints_naoqi.json (ALMotion.angleInterpolation names / angleLists / timeLists),
 verification.json and verification.png (the verdict and margins, checked from the joint angles
-alone) and summary.txt. An OUT that already holds any of them is refused unless --force.
+alone), summary.txt and, with --animate, walk.gif (see `slipplan animate`). An OUT that
+already holds any of them is refused unless --force.
 Progress goes to stderr, one line per stage with its time.
 
 Exit status: 0 planned and verified; 1 the joints slip somewhere (outputs kept for inspection);
@@ -39,6 +40,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--clearance-mm", type=float, default=20.0,
         help="swing-foot clearance over the terrain (mm, default 20)",
     )  # fmt: skip
+    parser.add_argument(
+        "--animate", action="store_true",
+        help="also write walk.gif: the robot walking (see `slipplan animate --help`)",
+    )  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -57,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         rate_hz=args.rate_hz,
         clearance_m=args.clearance_mm * 1e-3,
         progress=progress,
+        animate=args.animate,
     )
     print(result.summary(), end="")
     print(f"outputs: {args.out}/")

@@ -214,7 +214,9 @@ def run(
 
     t = time.perf_counter()
     outputs["verification.json"] = report.to_json(out / "verification.json", force=True)
-    figure = report.plot()
+    from slipplan.plots.verify import utilisation_figure
+
+    figure = utilisation_figure(report, name=problem.name)
     figure.savefig(out / "verification.png", dpi=120)
     outputs["verification.png"] = out / "verification.png"
     stage("write", t)

@@ -309,15 +309,30 @@ def _surface(surface: Any) -> tuple[Any, Any, str]:
             return (
                 terrain,
                 _ConstantMu(float(friction)),
-                f"{type(terrain).__name__}, mu={friction:g}",
+                _describe(terrain, friction),
             )
         if not callable(getattr(friction, "mu", None)):
             raise ParameterError("surface[1]", friction, "a mu > 0 or a FrictionMap with mu()")
-        return terrain, friction, f"{type(terrain).__name__}, {type(friction).__name__}"
+        return terrain, friction, _describe(terrain, friction)
     if callable(getattr(surface, "mu", None)):
         terrain = surface if _is_terrain(surface) else FLAT
-        return terrain, surface, f"{type(terrain).__name__}, {type(surface).__name__}"
+        return terrain, surface, _describe(terrain, surface)
     raise ParameterError("surface", surface, valid)
+
+
+def _describe(terrain: Any, friction: Any) -> str:
+    """``"flat, mu 0.5"``, ``"plane, mu 0.25 (1 patch: ice mu 0.1)"``: readable, not class names."""
+    kind = "flat" if type(terrain).__name__ in ("Flat", "FlatGround") else type(terrain).__name__
+    kind = kind.lower()
+    if isinstance(friction, numbers.Real):
+        return f"{kind}, mu {float(friction):g}"
+    default = getattr(friction, "default_mu", None)
+    text = f"{kind}, " + (f"mu {default:g}" if default is not None else type(friction).__name__)
+    patches = getattr(friction, "patches", ())
+    if patches:
+        named = ", ".join(f"{p.name} mu {p.mu:g}" for p in patches)
+        text += f" ({len(patches)} patch{'es' if len(patches) > 1 else ''}: {named})"
+    return text
 
 
 def verify(

@@ -7,20 +7,24 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
+from slipplan.plots.style import FOOT_COLOURS, problem_title
+
 if TYPE_CHECKING:
     from slipplan.verify import VerificationReport
 
 __all__ = ["utilisation_figure"]
 
-_COLOURS = {"left": "tab:blue", "right": "tab:orange"}
 
-
-def utilisation_figure(report: VerificationReport) -> Figure:
+def utilisation_figure(report: VerificationReport, *, name: str | None = None) -> Figure:
     """Friction utilisation and angle margin of each foot over time.
 
     Top: ``|f_t| / (mu f_n)`` per foot while it is on the ground, the cone's edge at 1, slip
     samples marked with crosses. Bottom: the angle margin ``arctan(mu) - angle(leg, normal)``
     in degrees (negative slips). Gaps in a curve are samples out of contact.
+
+    Args:
+        report: The verification.
+        name: Problem name for the title (default: the report's surface).
     """
     from slipplan.contact import ContactState
 
@@ -28,7 +32,7 @@ def utilisation_figure(report: VerificationReport) -> Figure:
     top, bottom = fig.subplots(2, 1, sharex=True)
     t = report.times_s
     for i, foot in enumerate(("left", "right")):
-        colour = _COLOURS[foot]
+        colour = FOOT_COLOURS[foot]
         top.plot(t, report.utilisation[:, i], color=colour, label=f"{foot} foot")
         bottom.plot(t, np.degrees(report.angle_margin_rad[:, i]), color=colour, label=foot)
         slip = report.state[:, i] == ContactState.SLIP
@@ -36,9 +40,11 @@ def utilisation_figure(report: VerificationReport) -> Figure:
             top.plot(t[slip], report.utilisation[slip, i], "x", color=colour, ms=4)
     top.axhline(1.0, color="k", ls="--", lw=1.0, label="cone edge (slip above)")
     top.set_ylabel("utilisation |f_t| / (mu f_n)")
-    top.set_title(f"{report.verdict}: {report.surface}")
-    top.legend(loc="upper right", fontsize="small")
+    head = problem_title(name, report.mu) if name else report.surface
+    top.set_title(f"{head}: {report.verdict} from the joint angles", fontsize=10)
+    top.set_ylim(0.0, max(1.1, float(np.nanmax(report.utilisation, initial=0.0)) + 0.05))
     bottom.axhline(0.0, color="k", ls="--", lw=1.0)
     bottom.set_ylabel("angle margin (deg)")
     bottom.set_xlabel("time (s)")
+    fig.legend(*top.get_legend_handles_labels(), loc="outside right upper", fontsize="small")
     return fig

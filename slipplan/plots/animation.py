@@ -228,11 +228,11 @@ class WalkAnimation:
         ax.legend(handles=handles, loc="upper center", fontsize=7, frameon=False)
         from matplotlib.cm import ScalarMappable
 
+        cax = ax.inset_axes((0.08, 0.22, 0.84, 0.07))
         bar = self.figure.colorbar(
-            ScalarMappable(self.norm, self.cmap), ax=ax, orientation="horizontal",
-            location="bottom", fraction=0.18, shrink=0.95,
-        )  # fmt: skip
-        bar.set_label("cone: utilisation |f_t| / (mu f_n)", fontsize=7)
+            ScalarMappable(self.norm, self.cmap), cax=cax, orientation="horizontal"
+        )
+        bar.set_label("cone colour: utilisation\n|f_t| / (mu f_n), 1 = slip", fontsize=7)
         bar.ax.tick_params(labelsize=6)
 
     # -- per frame ----------------------------------------------------------------------------
@@ -311,10 +311,15 @@ class WalkAnimation:
         suffix = path.suffix.lower()
         mp4 = animation.writers.is_available("ffmpeg")
         if suffix == ".gif":
-            first = Image.fromarray(self.frame_rgba(0)[..., :3]).quantize(colors=64, dither=0)
-            frames = [first] + [
-                Image.fromarray(self.frame_rgba(k)[..., :3]).quantize(palette=first, dither=0)
-                for k in range(1, self.n_frames)
+            pictures = [self.frame_rgba(k)[..., :3] for k in range(self.n_frames)]
+            # One palette for all frames, from a few of them stacked (the cones' shades
+            # appear only in some frames).
+            pick = np.linspace(0, self.n_frames - 1, min(self.n_frames, 8)).astype(int)
+            mosaic = Image.fromarray(np.vstack([pictures[k] for k in pick]))
+            palette = mosaic.quantize(colors=128, dither=Image.Dither.NONE)
+            frames = [
+                Image.fromarray(p).quantize(palette=palette, dither=Image.Dither.NONE)
+                for p in pictures
             ]
             frames[0].save(
                 path, save_all=True, append_images=frames[1:], loop=0,

@@ -2,7 +2,7 @@
 IPOPT and fatrop, against a plain ``casadi.Opti`` + IPOPT formulation (MX symbols, default
 options) of the same flat problem, measured in the same run.
 
-    /work/venv/bin/python benchmarks/bench_planner.py [--repeats 7] [--solvers ipopt fatrop]
+    .venv/bin/python benchmarks/bench_planner.py [--repeats 7] [--solvers ipopt fatrop]
         [--knot-dt 0.04] [--problems flat_carpet flat_wood]
 
 "cold" = a solve from the default initial guess with the solver already built (the build is

@@ -15,7 +15,7 @@ The space of the paper (section 5): D = 5..140 mm at 1 mm (136 distances), mu = 
 Targets (issue 2, item 9): whole space in no more time than writing its label cube, and at
 least 1000 times faster than the loop. Run:
 
-    /work/venv/bin/python benchmarks/bench_regions.py
+    .venv/bin/python benchmarks/bench_regions.py
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ beforehand), median over ``--repeats`` runs, with its iteration count and the sh
 wall time spent outside the NLP function evaluations (IPOPT's and fatrop's own work: linear
 algebra, line search, barrier updates).
 
-    /work/venv/bin/python benchmarks/bench_solver_options.py [--problem flat_carpet]
+    .venv/bin/python benchmarks/bench_solver_options.py [--problem flat_carpet]
         [--knot-dt 0.04] [--repeats 5] [--variants default probing ...] [--warm]
 
 The ``timing`` variant (not in the default list) prints IPOPT's own timing statistics; ``lbfgs``

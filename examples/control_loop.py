@@ -20,7 +20,7 @@ is set) is never used: the loop reports the reason and stops re-planning, and th
 keeps following the previous plan, which is still valid. The first visit of each step count
 builds its NLP once (reported as build ms); later visits reuse it.
 
-    /work/venv/bin/python examples/control_loop.py [--cycles N] [--horizon shrinking|fixed]
+    .venv/bin/python examples/control_loop.py [--cycles N] [--horizon shrinking|fixed]
         [--problem problems/X.toml]
 """
 

@@ -31,6 +31,7 @@ naming the first failing sample, its time, the task and the error.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -55,6 +56,16 @@ TASKS = (
     "com", "left_sole_position", "left_sole_orientation", "right_sole_position",
     "right_sole_orientation", "trunk_orientation", "hip_coupling", "joint_limits",
 )  # fmt: skip
+#: Longest sample period the IK tracks directly (s). Sparser targets are tracked at
+#: ``m`` times their rate (``m = ceil(period / this)``; the targets interpolated in between,
+#: soles along the geodesic) and every ``m``-th sample is returned: one linearised QP step over
+#: 20 ms misses a swinging sole by up to 1 mm and loses the trunk on the stairs (0.2 rad),
+#: two over 10 ms each track like 100 Hz.
+MAX_QP_STEP_S = 0.01
+#: Lowest joint-trajectory rate (Hz): the planner's knots are 20 ms apart by default, and
+#: verification differentiates the COM twice over the samples, so fewer samples than knots
+#: would skip the plan's own resolution.
+MIN_RATE_HZ = 50.0
 _LEG_PREFIXES = ("LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle")
 _FRAMES = {"left": "l_sole", "right": "r_sole", "trunk": "torso"}
 
@@ -280,12 +291,15 @@ def to_joints(
 
     Args:
         targets: COM, sole poses, trunk orientation and contacts over time.
-        rate_hz: Resample the targets at this rate first (Hz); ``None`` keeps their samples.
+        rate_hz: Resample the targets at this rate first (Hz, at least :data:`MIN_RATE_HZ`);
+            ``None`` keeps their samples.
         tolerance_m: Largest accepted COM / sole position error (m).
         tolerance_rad: Largest accepted sole orientation / hip coupling error (rad).
         trunk_tolerance_rad: Largest accepted trunk orientation error (rad).
         urdf_path: NAO URDF; default the packaged model.
-        iterations: QP steps per sample.
+        iterations: QP steps per tracked sample. Targets sampled more sparsely than
+            :data:`MAX_QP_STEP_S` (e.g. 50 Hz) are tracked at a multiple of their rate and
+            returned at theirs.
         ik: A problem from :func:`build_ik` to reuse; ``urdf_path`` is then ignored. By
             default one problem per URDF is built once per process and reused: solving resets
             it at the first sample, so the result is the same bit for bit, and placo's robot
@@ -298,21 +312,34 @@ def to_joints(
         :data:`TASKS` (m or rad).
 
     Raises:
+        ParameterError: ``rate_hz`` below :data:`MIN_RATE_HZ`, or targets sampled more
+            sparsely than that.
         IKFailed: A target cannot be tracked within tolerance (sample, time, task, error).
     """
     from slipplan.trajectory import JointTrajectory
 
     if rate_hz is not None:
+        check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, None, unit="Hz")
         targets = targets.resample(rate_hz)
+    if len(targets) > 1:
+        period = float(np.max(np.diff(targets.times_s)))
+        if period > 1.0 / MIN_RATE_HZ + 1e-9:
+            raise ParameterError(
+                "targets sample period", f"{period:g} s", f"at most 1/{MIN_RATE_HZ:g} Hz"
+            )
     ik = _shared_ik(str(urdf_path) if urdf_path is not None else None) if ik is None else ik
+    tracked, every = _tracked_targets(targets)
     q, errors = solve_ik(
         ik,
-        targets,
+        tracked,
         tolerance_m=tolerance_m,
         tolerance_rad=tolerance_rad,
         trunk_tolerance_rad=trunk_tolerance_rad,
         iterations=iterations,
     )
+    if every > 1:
+        q = q[::every][: len(targets)]
+        errors = tracking_errors(q, targets, ik.urdf_path)
     names, columns = _naoqi_columns(ik.urdf_path)
     return JointTrajectory(
         times_s=np.array(targets.times_s),
@@ -321,6 +348,26 @@ def to_joints(
         contacts=np.array(targets.contacts),
         tracking_errors=errors,
     )
+
+
+def _tracked_targets(targets: GaitTargets) -> tuple[GaitTargets, int]:
+    """The targets the IK tracks and which of their samples are ``targets``' (every m-th).
+
+    Uniformly sampled targets sparser than :data:`MAX_QP_STEP_S` are interpolated at ``m``
+    times their rate; other targets are tracked as they are.
+    """
+    if len(targets) < 2:
+        return targets, 1
+    period = np.diff(targets.times_s)
+    every = math.ceil(float(period.max()) / MAX_QP_STEP_S - 1e-9)
+    if every <= 1 or not np.allclose(period, period[0], rtol=1e-9, atol=1e-12):
+        return targets, 1
+    fine = targets.resample(every / float(period[0]))
+    if len(fine) < every * (len(targets) - 1) + 1 or not np.allclose(
+        fine.times_s[::every][: len(targets)], targets.times_s, rtol=0, atol=1e-9
+    ):
+        return targets, 1
+    return fine, every
 
 
 @functools.lru_cache(maxsize=4)

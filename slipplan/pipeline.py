@@ -107,7 +107,11 @@ class RunResult:
         plan = self.plan
         steps = plan.step_lengths_m()
         longest = float(steps.max()) if steps.size else 0.0
-        ik_error = max(float(err.max()) for err in self.trajectory.tracking_errors.values())
+        err = {task: float(e.max()) for task, e in self.trajectory.tracking_errors.items()}
+        sole_m = max(err.get("left_sole_position", 0.0), err.get("right_sole_position", 0.0))
+        sole_rad = max(
+            err.get("left_sole_orientation", 0.0), err.get("right_sole_orientation", 0.0)
+        )
         lines = [
             f"problem: {self.problem.name}"
             + (f" ({self.problem.source})" if self.problem.source else ""),
@@ -118,7 +122,9 @@ class RunResult:
             + f" (final COM {plan.goal_error_m * 1e3:.1f} mm from it, tolerance "
             f"{plan.goal_tolerance_m * 1e3:.1f} mm)",
             f"joints: {self.trajectory.n_samples} samples of {len(self.trajectory.joint_names)} "
-            f"NAOqi joints, largest IK tracking error {ik_error:.2e} (m or rad)",
+            f"NAOqi joints; largest IK tracking errors: COM {err.get('com', 0.0) * 1e3:.3f} mm, "
+            f"soles {sole_m * 1e3:.3f} mm and {sole_rad * 1e3:.2f} mrad, trunk "
+            f"{err.get('trunk_orientation', 0.0) * 1e3:.1f} mrad",
             self.report.summary(),
             "timings: " + ", ".join(f"{k} {v:.3f} s" for k, v in self.timings_s.items()),
         ]
@@ -153,7 +159,8 @@ def run(
             the built-in default (:func:`default_problem_path`).
         out_dir: Output folder (created if needed).
         force: Overwrite outputs that already exist in ``out_dir``.
-        rate_hz: Sampling rate of the joint trajectory (Hz).
+        rate_hz: Sampling rate of the joint trajectory (Hz, at least
+            :data:`slipplan.ik.MIN_RATE_HZ`, 50).
         clearance_m: Swing-foot clearance over the terrain (m).
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
@@ -168,11 +175,13 @@ def run(
         PlanInfeasible, SolverFailed: No plan (nothing but the folder is written).
         IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
     """
-    from slipplan.ik import to_joints
+    from slipplan._validate import check_scalar
+    from slipplan.ik import MIN_RATE_HZ, to_joints
     from slipplan.planner import plan as make_plan
     from slipplan.targets import targets_from_plan
     from slipplan.verify import verify
 
+    check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, None, unit="Hz")  # before the plan's solve
     out = _prepare_folder(Path(out_dir), force, (ANIMATION_FILE,) if animate else ())
     if problem is None:
         problem = default_problem()

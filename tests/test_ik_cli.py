@@ -106,3 +106,29 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, content, name, out):
     assert main(["ik", str(src), "-o", str(tmp_path / out)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("slipplan ik: error:") and len(err.strip().splitlines()) == 1
+
+
+def test_a_shipped_plan_tracks_at_the_documented_minimum_rate(tmp_path, capsys):
+    # 50 Hz (slipplan.ik.MIN_RATE_HZ) is tracked like 100 Hz: the IK runs at 100 Hz on the
+    # interpolated targets and returns every second sample; below 50 Hz is refused.
+    from slipplan.ik import MIN_RATE_HZ
+    from slipplan.pipeline import default_problem
+    from slipplan.planner import plan
+
+    assert MIN_RATE_HZ == 50.0
+    src = plan(default_problem()).to_json(tmp_path / "plan.json")
+    runs = {}
+    for rate in (50, 100):
+        out = tmp_path / f"joints{rate}.csv"
+        assert main(["ik", str(src), "-o", str(out), "--rate-hz", str(rate)]) == 0
+        runs[rate] = JointTrajectory.from_csv(out)
+    slow, fast = runs[50], runs[100]
+    np.testing.assert_allclose(slow.times_s, fast.times_s[::2], atol=1e-9)
+    for task in ("com", "left_sole_position", "right_sole_position"):
+        assert slow.tracking_errors[task].max() < 0.5e-3, task
+    # The same walk: the joints at the common instants agree within 0.01 rad.
+    assert np.abs(slow.positions_rad - fast.positions_rad[::2]).max() < 0.01
+    capsys.readouterr()
+    assert main(["ik", str(src), "-o", str(tmp_path / "j40.csv"), "--rate-hz", "40"]) == 2
+    err = capsys.readouterr().err
+    assert "rate_hz" in err and ">= 50 Hz" in err and "Traceback" not in err

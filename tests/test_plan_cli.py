@@ -88,5 +88,16 @@ def test_solver_option_selects_fatrop(tmp_path: Path, capsys: pytest.CaptureFixt
     assert (
         main(["plan", str(PROBLEMS / "flat_wood.toml"), "-o", str(out), "--solver", "fatrop"]) == 0
     )
-    assert "flat_wood" in capsys.readouterr().out
-    assert (out / "plan.json").is_file()
+    printed = capsys.readouterr().out
+    # fatrop's return code 0 is printed and recorded by name, like IPOPT's statuses.
+    assert "flat_wood: Solve_Succeeded in" in printed
+    assert json.loads((out / "plan.json").read_text())["status"] == "Solve_Succeeded"
+
+
+def test_solver_statuses_are_names() -> None:
+    from slipplan.planner.solve import status_name
+
+    assert status_name(0) == "Solve_Succeeded"
+    assert status_name(1) == "Maximum_Iterations_Exceeded"
+    assert status_name(7) == "Fatrop_Error_7"
+    assert status_name("Infeasible_Problem_Detected") == "Infeasible_Problem_Detected"

@@ -30,7 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("targets", metavar="TARGETS", help="plan.json or targets .npz")
     parser.add_argument("-o", "--out", required=True, metavar="JOINTS", help="joints .csv/.json")
     parser.add_argument(
-        "--rate-hz", type=float, default=100.0, help="sampling rate of the joints (Hz, default 100)"
+        "--rate-hz",
+        type=float,
+        default=100.0,
+        help="sampling rate of the joints (Hz, at least 50; default 100)",
     )
     parser.add_argument(
         "--clearance-m",
@@ -71,10 +74,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         trajectory.to_naoqi_json(out, force=args.force)
     worst = {task: float(err.max()) for task, err in trajectory.tracking_errors.items()}
+    sole_rad = max(worst["left_sole_orientation"], worst["right_sole_orientation"])
     print(
         f"{out}: {len(trajectory.times_s)} samples over {trajectory.times_s[-1]:.3f} s at "
         f"{args.rate_hz:g} Hz; worst COM error {worst['com'] * 1e3:.3f} mm, sole "
-        f"{max(worst['left_sole_position'], worst['right_sole_position']) * 1e3:.3f} mm",
+        f"{max(worst['left_sole_position'], worst['right_sole_position']) * 1e3:.3f} mm and "
+        f"{sole_rad * 1e3:.2f} mrad, trunk {worst['trunk_orientation'] * 1e3:.1f} mrad",
         file=sys.stdout,
     )
     return 0

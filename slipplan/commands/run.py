@@ -34,11 +34,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--force", action="store_true", help="overwrite outputs in OUT")
     parser.add_argument(
-        "--rate-hz", type=float, default=100.0, help="joint trajectory rate (Hz, default 100)"
+        "--rate-hz",
+        type=float,
+        default=100.0,
+        help="joint trajectory rate (Hz, at least 50; default 100)",
     )
     parser.add_argument(
-        "--clearance-mm", type=float, default=20.0,
-        help="swing-foot clearance over the terrain (mm, default 20)",
+        "--clearance-m", type=float, default=0.02,
+        help="swing-foot clearance over the terrain (m, default 0.02; the same option as ik's)",
     )  # fmt: skip
     parser.add_argument(
         "--animate", action="store_true",
@@ -60,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         force=args.force,
         rate_hz=args.rate_hz,
-        clearance_m=args.clearance_mm * 1e-3,
+        clearance_m=args.clearance_m,
         progress=progress,
         animate=args.animate,
     )

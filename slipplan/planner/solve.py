@@ -25,6 +25,19 @@ INFEASIBLE_STATUSES = frozenset({"Infeasible_Problem_Detected", "Local_Infeasibi
 SUCCESS_STATUSES = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 
 
+#: fatrop's integer return codes (through CasADi) as IPOPT's status names, so that both
+#: solvers print and record the same words (0: converged; 1: the iteration limit, seen with
+#: ``max_iter`` 3 on flat_wood).
+FATROP_STATUSES = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
+
+
+def status_name(raw: Any) -> str:
+    """A readable solver status: IPOPT's names as they are, fatrop's codes by name."""
+    if isinstance(raw, bool) or not isinstance(raw, int | np.integer):
+        return str(raw)
+    return FATROP_STATUSES.get(int(raw), f"Fatrop_Error_{int(raw)}")
+
+
 def solver_options(
     name: str,
     max_iter: int,
@@ -162,7 +175,7 @@ def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
     result = solver(**args)
     solve_s = time.perf_counter() - start
     stats = solver.stats()
-    status = str(stats.get("return_status", stats.get("success")))
+    status = status_name(stats.get("return_status", stats.get("success")))
     iterations = int(stats.get("iter_count", -1))
     x = np.asarray(result["x"]).ravel()
     residuals, worst = block_residuals(nlp, x)

@@ -214,7 +214,7 @@ def main() -> None:
     args = parser.parse_args()
     global KNOT_DT_S
     KNOT_DT_S = args.knot_dt
-    paths = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+    paths = sorted(PROBLEMS.glob("*.toml"))  # the feasible ones; problems/infeasible/ apart
     if args.problems:
         paths = [p for p in paths if p.stem in args.problems]
     dt = "each problem's" if KNOT_DT_S is None else f"{KNOT_DT_S:g} s"

@@ -101,6 +101,7 @@ def planner_job(problem: object, out_dir: Path, *, force: bool = False, progress
         status="verified",
         timings_s={"plan": time.perf_counter() - start},
         outputs={"plan": path},
+        plan=result,
     )
 
 
@@ -451,6 +452,26 @@ def test_a_sweep_runs_the_planner_with_its_overrides(tmp_path: Path) -> None:
         x, _, z = foothold["position"]
         assert z == pytest.approx(grade * x, abs=1e-6)  # on the swept plane
         assert foothold["mu"] == pytest.approx(0.9)
+
+
+def test_the_summary_says_whether_each_plan_reached_its_goal(tmp_path: Path) -> None:
+    # flat_wood's goal is 0.4 m ahead: two steps of at most 8 cm cannot reach it, eight can.
+    base = REPO / "problems" / "flat_wood.toml"
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{base}"\nsteps = [2, 8]\n')
+    out = tmp_path / "out"
+    run_batch(expand_sweep(sweep), out, workers=2, job_fn=planner_job, progress=False)
+    for attempt in range(2):
+        summary = read_summary(out)
+        assert summary["steps2"]["resumed"] == ("yes" if attempt else "no")
+        short, full = summary["steps2"], summary["steps8"]
+        assert short["outcome"] == full["outcome"] == "solved-verified"
+        assert short["goal_reached"] == "no" and float(short["goal_error_mm"]) > 200.0
+        assert "goal NOT reached" in short["reason"]
+        assert full["goal_reached"] == "yes" and float(full["goal_error_mm"]) < 10.0
+        # resumed from done.json, the goal columns come back the same
+        run_batch(expand_sweep(sweep), out, workers=1, job_fn=planner_job, progress=False)
+    assert "| goal_error_mm | goal_reached |" in (out / "summary.md").read_text()
 
 
 @pytest.mark.skipif(

@@ -51,6 +51,13 @@ def test_plan_on_slope_example(capsys: pytest.CaptureFixture[str]) -> None:
     assert len(rows) == 2
     utilisation = [float(r.split("|")[4]) for r in rows]
     assert all(0.0 < u < 1.0 for u in utilisation)
+    # What its docstring says it prints: about the same steps on both surfaces (the step
+    # limits and the goal set them), more of the friction used on the lower mu, up to the
+    # planned limit 1 / 1.05.
+    longest = [float(r.split("|")[2]) for r in rows]
+    assert abs(longest[0] - longest[1]) < 2.0
+    assert utilisation[1] > utilisation[0] + 0.2
+    assert utilisation[1] <= 1.0 / 1.05 + 1e-3
 
 
 def test_full_pipeline_example_writes_naoqi_json(tmp_path: Path) -> None:

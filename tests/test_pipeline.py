@@ -71,7 +71,7 @@ def test_cli_run_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     captured = capsys.readouterr()
     assert "verdict: verified" in captured.out
     assert "slipplan run: plan" in captured.err  # progress per stage on stderr
-    code = main(["run", str(PROBLEMS / "infeasible_steep_ice.toml"), "-o", str(tmp_path / "i")])
+    code = main(["run", str(PROBLEMS / "infeasible" / "steep_ice.toml"), "-o", str(tmp_path / "i")])
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "infeasible" in err[0] and "Traceback" not in err[0]

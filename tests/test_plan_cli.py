@@ -58,7 +58,7 @@ def test_infeasible_problem_exits_2_with_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "steep"
-    code = main(["plan", str(PROBLEMS / "infeasible_steep_ice.toml"), "-o", str(out)])
+    code = main(["plan", str(PROBLEMS / "infeasible" / "steep_ice.toml"), "-o", str(out)])
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "infeasible" in err[0] and "friction angle" in err[0]

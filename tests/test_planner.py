@@ -21,7 +21,7 @@ from slipplan.problem import SIDES, Stance, load_problem
 from slipplan.terrain import FrictionMap
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
-FEASIBLE = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+FEASIBLE = sorted(PROBLEMS.glob("*.toml"))  # the infeasible one is in problems/infeasible/
 
 
 @pytest.fixture(scope="module")
@@ -155,7 +155,7 @@ def test_ice_patch_shortens_the_steps_on_the_ice(plans) -> None:
 
 
 def test_infeasible_problem_is_reported_with_its_reason() -> None:
-    problem = load_problem(PROBLEMS / "infeasible_steep_ice.toml")
+    problem = load_problem(PROBLEMS / "infeasible" / "steep_ice.toml")
     with pytest.raises(PlanInfeasible) as err:
         plan(problem)
     assert err.value.status == "precheck" and err.value.block == "friction_cone"

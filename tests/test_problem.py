@@ -14,7 +14,7 @@ from slipplan.terrain import Flat, HeightMap, Plane
 from slipplan.terrain import Steps as StepsTerrain
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
-SHIPPED = sorted(PROBLEMS.glob("*.toml"))
+SHIPPED = sorted([*PROBLEMS.glob("*.toml"), *PROBLEMS.glob("infeasible/*.toml")])
 
 MINIMAL = """
 [terrain]
@@ -45,7 +45,7 @@ def test_all_nine_problems_are_shipped() -> None:
         "stairs_2cm",
         "rough",
         "mixed_ice_patch",
-        "infeasible_steep_ice",
+        "steep_ice",
     } <= names
 
 

@@ -23,6 +23,28 @@ def test_python_api_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     monkeypatch.chdir(tmp_path)
     exec(compile(block, "README.md", "exec"), {})
     assert (tmp_path / "out" / "wood" / "joints_naoqi.json").is_file()
+    # The verification snippet reads a joints.csv from the working folder: that run's.
+    (verify_block,) = [
+        b
+        for b in re.findall(r"```python\n(.*?)```", README, flags=re.S)
+        if "from slipplan.verify import verify" in b
+    ]
+    (tmp_path / "joints.csv").write_bytes((tmp_path / "out" / "wood" / "joints.csv").read_bytes())
+    names: dict[str, object] = {}
+    exec(compile(verify_block, "README.md", "exec"), names)
+    assert names["report"].verified  # type: ignore[attr-defined]
+
+
+def test_planning_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The "Planning: problem files" snippet defines every name it uses and runs as written;
+    # the shifted warm start of the receding-horizon re-plan needs few iterations.
+    (block,) = re.findall(r"```python\n(.*?)```", _section("Planning: problem files"), flags=re.S)
+    (tmp_path / "problems").symlink_to(ROOT / "problems")
+    monkeypatch.chdir(tmp_path)
+    names: dict[str, object] = {}
+    exec(compile(block, "README.md", "exec"), names)
+    assert (tmp_path / "plan.json").is_file()
+    assert names["nxt"].iterations < names["result"].iterations  # type: ignore[attr-defined]
 
 
 def test_readme_starts_with_exactly_two_setup_commands() -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import multiprocessing
 import os
 import pickle
@@ -222,6 +223,8 @@ def _read_done(job_dir: Path, job: Job) -> JobRecord | None:
             {str(k): float(v) for k, v in data["timings_s"].items()},
             outputs,
             resumed=True,
+            goal_error_m=None if data.get("goal_error_m") is None else float(data["goal_error_m"]),
+            goal_reached=None if data.get("goal_reached") is None else bool(data["goal_reached"]),
         )
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
@@ -288,6 +291,8 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     error_type, reason = "", ""
     timings: dict[str, float] = {}
     outputs: dict[str, str] = {}
+    goal_error: float | None = None
+    goal_reached: bool | None = None
     try:
         if job_fn is None:
             from slipplan.pipeline import run as pipeline_run
@@ -299,8 +304,13 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         result = job_fn(problem, job_dir, force=force, progress=partial(_stage_time, timings))
         timings = {str(k): float(v) for k, v in dict(result.timings_s).items()}
         outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
+        plan = getattr(result, "plan", None)
+        if plan is not None and math.isfinite(float(getattr(plan, "goal_error_m", math.nan))):
+            goal_error, goal_reached = float(plan.goal_error_m), bool(plan.goal_reached)
         if result.verified:
             outcome = Outcome.VERIFIED
+            if goal_reached is False:
+                reason = f"goal NOT reached: final COM {goal_error * 1e3:.1f} mm from it"
         elif result.status == "slipped":
             outcome = Outcome.SLIPPED
             reason = _slip_reason(result)
@@ -311,7 +321,17 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     except SlipplanError as exc:
         outcome, error_type, reason = Outcome.FAILED, type(exc).__name__, str(exc)
     wall_s = time.perf_counter() - start
-    record = JobRecord(job.name, outcome, one_line(reason), error_type, wall_s, timings, outputs)
+    record = JobRecord(
+        job.name,
+        outcome,
+        one_line(reason),
+        error_type,
+        wall_s,
+        timings,
+        outputs,
+        goal_error_m=goal_error,
+        goal_reached=goal_reached,
+    )
     job_dir.mkdir(parents=True, exist_ok=True)
     (job_dir / "error.txt").unlink(missing_ok=True)
     marker = {
@@ -325,6 +345,8 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         "wall_s": wall_s,
         "timings_s": timings,
         "outputs": outputs,
+        "goal_error_m": goal_error,
+        "goal_reached": goal_reached,
     }
     write_atomic(job_dir / _DONE, json.dumps(marker, indent=2) + "\n")
     return record

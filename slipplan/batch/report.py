@@ -36,6 +36,8 @@ class JobRecord:
         timings_s: Stage name -> time (s) as reported by the job function.
         outputs: Output name -> path relative to the job folder.
         resumed: True when the record was read from an earlier run's ``done.json``.
+        goal_error_m: Distance of the plan's final COM from its goal (m); None without a plan.
+        goal_reached: Whether that is within the goal's tolerance; None without a plan.
     """
 
     name: str
@@ -46,6 +48,8 @@ class JobRecord:
     timings_s: Mapping[str, float] = dataclasses.field(default_factory=dict)
     outputs: Mapping[str, str] = dataclasses.field(default_factory=dict)
     resumed: bool = False
+    goal_error_m: float | None = None
+    goal_reached: bool | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,7 +89,13 @@ def write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-_COLUMNS = ("job", "outcome", "reason", "error_type", "wall_s")
+_COLUMNS = ("job", "outcome", "goal_error_mm", "goal_reached", "reason", "error_type", "wall_s")
+
+
+def _goal_cells(r: JobRecord) -> list[str]:
+    error = "" if r.goal_error_m is None else f"{r.goal_error_m * 1e3:.1f}"
+    reached = "" if r.goal_reached is None else ("yes" if r.goal_reached else "no")
+    return [error, reached]
 
 
 def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord]) -> BatchSummary:
@@ -98,6 +108,7 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
         [
             r.name,
             r.outcome.value,
+            *_goal_cells(r),
             r.reason,
             r.error_type,
             f"{r.wall_s:.3f}",
@@ -118,7 +129,9 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
     lines = [
         f"# Batch summary: {len(rows)} jobs ({counts or 'none'})",
         "",
-        "Times in seconds; `resumed`: finished in an earlier run and skipped.",
+        "Times in seconds; `goal_error_mm`: distance of the plan's final COM from its goal "
+        "(`goal_reached`: within its tolerance); `resumed`: finished in an earlier run and "
+        "skipped.",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),

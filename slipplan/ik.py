@@ -386,7 +386,7 @@ def tracking_errors(q: NDArray, targets: GaitTargets, urdf_path: str | Path) -> 
 
     Returns:
         Task name -> (T,) errors: distances (m) for the COM and sole positions, geodesic
-        angles (rad) for orientations, |LHipYawPitch - RHipYawPitch| (rad) and the largest
+        angles (rad) for orientations, ``|LHipYawPitch - RHipYawPitch|`` (rad) and the largest
         joint-limit violation (rad, 0 inside the limits).
     """
     import pinocchio as pin

@@ -2,7 +2,7 @@
 
 The robot is a point mass at the hip (the COM, as in the paper) standing on one or two point
 feet. Each leg is telescopic, so each foot can only push along its leg axis, foot -> COM. The
-axial leg forces ``lambda_i >= 0`` (N) solve the force balance
+axial leg forces ``lambda_i >= 0`` (N) solve the force balance::
 
     sum_i lambda_i * u_i = m * (g_vec + a),      u_i = (com - foot_i) / |com - foot_i|,
 

@@ -6,7 +6,7 @@ __all__ = ["FOOT_COLOURS", "UTILISATION_CMAP", "problem_title"]
 
 #: One colour per foot in every figure (colour-blind safe Tableau pair).
 FOOT_COLOURS = {"left": "tab:blue", "right": "tab:orange"}
-#: Colour map of friction utilisation |f_t| / (mu f_n): green sticks easily, red at the edge.
+#: Colour map of friction utilisation ``|f_t| / (mu f_n)``: green sticks easily, red at the edge.
 UTILISATION_CMAP = "RdYlGn_r"
 
 

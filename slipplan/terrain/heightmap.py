@@ -36,7 +36,7 @@ MIN_NODES = 4
 #: Most nodes per axis (4096 x 4096 is the largest grid accepted; fitting it took 33-49 s
 #: and 2 GB peak memory on a 2-core machine, 1024 x 1024 about 1.5 s).
 MAX_NODES = 4096
-#: Largest accepted |height| of a node (m).
+#: Largest accepted ``|height|`` of a node (m).
 MAX_ABS_HEIGHT_M = 100.0
 #: Largest accepted grid spacing (m).
 MAX_RESOLUTION_M = 10.0

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import statistics
 import time
 from pathlib import Path
@@ -128,10 +129,15 @@ def run_loop(
                 "max_utilisation": current.max_utilisation,
             }
         )
-        if cold:
-            reference = plan(measured)
-            record["cold_ms"] = 1e3 * reference.timings["solve_s"]
-            record["cold_iterations"] = reference.iterations
+        if cold:  # the comparison only: a cold solve that fails is noted, not fatal
+            try:
+                reference = plan(measured)
+                record["cold_ms"] = 1e3 * reference.timings["solve_s"]
+                record["cold_iterations"] = reference.iterations
+            except (PlanInfeasible, SolverFailed) as error:
+                record.update(
+                    {"cold_ms": math.nan, "cold_iterations": -1, "cold_error": str(error)}
+                )
         records.append(record)
         previous = current
         cycle += 1
@@ -158,6 +164,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['solve_ms']:8.1f}  {r['iterations']:4d}  {r['cold_ms']:7.1f}  "
             f"{r['cold_iterations']:9d}  {r['goal_m']:13.4f}  {r['max_utilisation']:8.3f}"
         )
+    for r in solved:
+        if "cold_error" in r:
+            print(f"{r['cycle']:5d}  the cold solve failed (not used): {r['cold_error']}")
     for r in records:
         if r["plan"] is None:
             print(
@@ -166,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     if solved:
         warm = [float(r["solve_ms"]) for r in solved]
-        cold = [float(r["cold_ms"]) for r in solved]
+        cold = [float(r["cold_ms"]) for r in solved if "cold_error" not in r] or [math.nan]
         print(
             f"time per cycle: median {statistics.median(warm):.1f} ms, max {max(warm):.1f} ms "
             f"(cold solves of the same problems: median {statistics.median(cold):.1f} ms, "

@@ -115,8 +115,9 @@ class IKFailed(SlipplanError):
         sample: Index of the sample that failed.
         time_s: Time of that sample (s).
         task: Name of the task that was not tracked (e.g. ``"left_sole"``, ``"com"``).
-        error: Tracking error (m or rad).
-        tolerance: The tolerance it exceeded (same unit).
+        error: Tracking error: m for the COM and sole positions, rad for orientations, the hip
+            coupling and joint limits (the message prints mm or mrad).
+        tolerance: The tolerance it exceeded (same unit; 0 when the QP had no solution).
     """
 
     def __init__(
@@ -127,9 +128,16 @@ class IKFailed(SlipplanError):
         self.task = task
         self.error = error
         self.tolerance = tolerance
+        angular = any(word in task for word in ("orientation", "coupling", "joint_limits"))
+        unit, scale = ("mrad" if angular else "mm"), 1e3  # errors are in rad or m
+        bound = (
+            f"exceeds tolerance {tolerance * scale:.3g} {unit}"
+            if tolerance > 0.0
+            else "(no solution within the hard limits)"
+        )
         super().__init__(
             f"IK failed at sample {sample} (t={time_s:.3f} s): task '{task}' error "
-            f"{error:.3g} exceeds tolerance {tolerance:.3g}"
+            f"{error * scale:.3g} {unit} {bound}"
         )
 
 

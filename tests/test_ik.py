@@ -157,6 +157,8 @@ def test_com_one_metre_high_raises_ikfailed_at_that_sample():
     assert info.value.task == "com"
     assert info.value.error > 0.5
     assert "sample 20" in str(info.value)
+    # one unit per number: the COM error and its 1 mm tolerance in millimetres
+    assert f"error {info.value.error * 1e3:.3g} mm exceeds tolerance 1 mm" in str(info.value)
     start_high = GaitTargets(
         targets.times_s,
         np.tile([0, 0, 1.0], (len(targets), 1)),

@@ -71,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("JOINTS", str(joints), "a .csv or NAOqi .json joint trajectory")
 
     anchor = (0.0, 0.0)
+    problem = None
     if args.problem is not None:
         from slipplan.problem import load_problem
 
@@ -98,6 +99,9 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         report.to_json(args.out, force=args.force)
     if args.plot:
-        report.plot().savefig(args.plot, dpi=120)
+        from slipplan.plots.verify import utilisation_figure
+
+        name = problem.name if args.problem is not None else None
+        utilisation_figure(report, name=name).savefig(args.plot, dpi=120)
     print(report.summary())
     return 0 if report.verified else 1

@@ -38,6 +38,15 @@ def drawn(default_run):
     return kin, sk, WalkAnimation(sk, result.report, terrain=terrain, footholds=footholds)
 
 
+def test_the_command_help_states_the_pipelines_defaults() -> None:
+    import slipplan.commands.animate as command
+    import slipplan.pipeline as pipeline
+
+    assert command.DEFAULT_FPS == pipeline.ANIMATION_FPS
+    assert command.DEFAULT_MAX_FRAMES == pipeline.ANIMATION_MAX_FRAMES
+    assert pipeline.ANIMATION_FILE == "walk.gif"
+
+
 def test_frame_samples_are_bounded_and_span_the_walk() -> None:
     t = np.arange(381) * 0.01
     s = frame_samples(t, 12.5, 150)

@@ -6,6 +6,10 @@ import argparse
 from pathlib import Path
 
 NAME = "animate"
+#: The help's defaults; tests keep them equal to slipplan.pipeline's ANIMATION_* constants
+#: (not imported here: ``slipplan --help`` imports every command module).
+DEFAULT_FPS = 12.5
+DEFAULT_MAX_FRAMES = 150
 HELP = "animate a run: NAO's joints as a stick-and-box figure with forces and friction cones"
 
 _EPILOG = """\
@@ -24,23 +28,21 @@ unless --force. Exit status: 0 written; 2 bad input.
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``slipplan animate``."""
-    from slipplan.pipeline import ANIMATION_FILE, ANIMATION_FPS, ANIMATION_MAX_FRAMES
-
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = _EPILOG
     parser.add_argument("run", metavar="RUN", help="output folder of `slipplan run`")
     parser.add_argument(
         "-o", "--out", metavar="FILE", default=None,
-        help=f"animation file (.gif or .mp4; default RUN/{ANIMATION_FILE})",
+        help="animation file (.gif or .mp4; default RUN/walk.gif)",
     )  # fmt: skip
     parser.add_argument("--problem", metavar="TOML", help="problem file, if plan.json's is gone")
     parser.add_argument(
-        "--fps", type=float, default=ANIMATION_FPS,
-        help=f"frames per second of walk time (default {ANIMATION_FPS:g})",
+        "--fps", type=float, default=None,
+        help=f"frames per second of walk time (default {DEFAULT_FPS:g}, as run --animate)",
     )  # fmt: skip
     parser.add_argument(
-        "--max-frames", type=int, default=ANIMATION_MAX_FRAMES,
-        help=f"largest number of frames (default {ANIMATION_MAX_FRAMES})",
+        "--max-frames", type=int, default=None,
+        help=f"largest number of frames (default {DEFAULT_MAX_FRAMES}, as run --animate)",
     )  # fmt: skip
     parser.add_argument(
         "--dpi", type=float, default=72.0, help="frame resolution (dots per inch, default 72)"
@@ -53,7 +55,13 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from slipplan.errors import OutputExists, ParameterError
-    from slipplan.pipeline import ANIMATION_FILE, animate_walk, first_anchor
+    from slipplan.pipeline import (
+        ANIMATION_FILE,
+        ANIMATION_FPS,
+        ANIMATION_MAX_FRAMES,
+        animate_walk,
+        first_anchor,
+    )
     from slipplan.plan import Plan
     from slipplan.trajectory import JointTrajectory
     from slipplan.verify import verify
@@ -84,8 +92,10 @@ def run(args: argparse.Namespace) -> int:
         trajectory, (planned.problem.terrain, planned.problem.friction), anchor_xy_m=anchor
     )
     animate_walk(
-        trajectory, report, planned, out, anchor_xy_m=anchor, fps=args.fps,
-        max_frames=args.max_frames, dpi=args.dpi,
+        trajectory, report, planned, out, anchor_xy_m=anchor,
+        fps=ANIMATION_FPS if args.fps is None else args.fps,
+        max_frames=ANIMATION_MAX_FRAMES if args.max_frames is None else args.max_frames,
+        dpi=args.dpi,
     )  # fmt: skip
     print(f"{out}: {report.verdict}, {trajectory.times_s[-1]:.2f} s of walk")
     return 0

@@ -1,9 +1,9 @@
 """The whole job: problem -> plan -> NAO joint trajectory -> verified outputs.
 
-:func:`run` chains the planner (:func:`slipplan.planner.plan`), the gait targets
-(:func:`slipplan.targets.targets_from_plan`), the whole-body inverse kinematics
-(:func:`slipplan.ik.to_joints`) and the verification from the joint angles alone
-(:func:`slipplan.verify.verify`), and writes every output into one folder:
+:func:`run` chains the planner (:func:`slipplan.planner.result`), the gait targets
+(:func:`slipplan.motion.targets.targets_from_plan`), the whole-body inverse kinematics
+(:func:`slipplan.motion.ik.to_joints`) and the verification from the joint angles alone
+(:func:`slipplan.verification.verify.verify`), and writes every output into one folder:
 
 =====================  ==========================================================
 ``plan.json``          the plan (COM, footholds, forces, margins, solver record)
@@ -33,11 +33,12 @@ from typing import Any
 import numpy as np
 
 from slipplan.errors import OutputExists, ParameterError
-from slipplan.plan import Plan
+from slipplan.geometry import SIDES
+from slipplan.motion.targets import GaitTargets
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.planner.result import Plan
 from slipplan.problem import Problem, load_problem
-from slipplan.targets import GaitTargets
-from slipplan.trajectory import JointTrajectory
-from slipplan.verify import VerificationReport
+from slipplan.verification.verify import VerificationReport
 
 __all__ = [
     "OUTPUT_FILES",
@@ -46,6 +47,7 @@ __all__ = [
     "default_problem",
     "default_problem_path",
     "run",
+    "verification_anchor_m",
 ]
 
 #: The files :func:`run` writes (the plan's figures are listed by :func:`_plan_figures`).
@@ -160,7 +162,7 @@ def run(
         out_dir: Output folder (created if needed).
         force: Overwrite outputs that already exist in ``out_dir``.
         rate_hz: Sampling rate of the joint trajectory (Hz, at least
-            :data:`slipplan.ik.MIN_RATE_HZ`, 50).
+            :data:`slipplan.motion.ik.MIN_RATE_HZ`, 50).
         clearance_m: Swing-foot clearance over the terrain (m).
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
@@ -176,10 +178,11 @@ def run(
         IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
     """
     from slipplan._validate import check_scalar
-    from slipplan.ik import MIN_RATE_HZ, to_joints
+    from slipplan.motion.ik import MIN_RATE_HZ, to_joints
+    from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan as make_plan
-    from slipplan.targets import targets_from_plan
-    from slipplan.verify import verify
+    from slipplan.verification.surface import Surface
+    from slipplan.verification.verify import verify
 
     check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, None, unit="Hz")  # before the plan's solve
     out = _prepare_folder(Path(out_dir), force, (ANIMATION_FILE,) if animate else ())
@@ -213,10 +216,10 @@ def run(
     outputs["joints_naoqi.json"] = trajectory.to_naoqi_json(out / "joints_naoqi.json", force=True)
 
     t = time.perf_counter()
-    anchor = first_anchor(planned)
+    anchor = verification_anchor_m(planned, trajectory.contacts)
     report = verify(
         trajectory,
-        (problem.terrain, problem.friction),
+        Surface(problem.terrain, problem.friction),
         anchor_xy_m=anchor[:2],
     )
     stage("verify", t)
@@ -256,7 +259,7 @@ def animate_walk(
 ) -> Path:
     """Write an animation of the robot walking (``.gif``; ``.mp4`` where ffmpeg is installed).
 
-    The robot is placed as the verification placed it (:func:`slipplan.kinematics.
+    The robot is placed as the verification placed it (:func:`slipplan.verification.kinematics.
     trajectory_kinematics` on the plan's terrain, first stance sole at ``anchor_xy_m``);
     forces, cones and utilisation come from ``report``.
 
@@ -278,15 +281,17 @@ def animate_walk(
         ParameterError: Bad ``fps``, ``max_frames`` or file suffix, or ``report`` not of
             ``trajectory``.
     """
-    from slipplan.kinematics import trajectory_kinematics
     from slipplan.plots.animation import WalkAnimation
     from slipplan.plots.style import problem_title
-    from slipplan.skeleton import frame_samples, skeleton
+    from slipplan.verification.kinematics import trajectory_kinematics
+    from slipplan.verification.skeleton import frame_samples, skeleton
 
     if report.times_s.shape != trajectory.times_s.shape:
         raise ParameterError("report", "<other samples>", "the verification of `trajectory`")
     terrain = planned.problem.terrain if planned.problem is not None else None
-    anchor = first_anchor(planned)[:2] if anchor_xy_m is None else anchor_xy_m
+    if anchor_xy_m is None:
+        anchor_xy_m = verification_anchor_m(planned, trajectory.contacts)[:2]
+    anchor = anchor_xy_m
     kin = trajectory_kinematics(trajectory, terrain=terrain, anchor_xy_m=anchor)
     samples = frame_samples(trajectory.times_s, fps, max_frames)
     name = planned.problem.name if planned.problem is not None else None
@@ -325,15 +330,19 @@ def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
     return written
 
 
-def first_anchor(planned: Plan) -> Any:
-    """World position of the sole :func:`slipplan.verify.verify` anchors first.
+def verification_anchor_m(planned: Plan, contacts: Any) -> Any:
+    """World position (x, y, z) of the sole the verification of ``planned``'s joints anchors
+    first (:func:`~slipplan.verification.kinematics.first_anchor` of their ``contacts``)."""
+    from slipplan.verification.kinematics import first_anchor
 
-    The verifier anchors the left sole when it is in contact at the first sample, else the
-    right one; the plan starts in double support, so it is the left start foothold.
-    """
+    return _first_anchor(planned, SIDES[first_anchor(contacts)])
+
+
+def _first_anchor(planned: Plan, side: str) -> Any:
+    """World position of the ``side`` foothold at the plan's start: where the verifier's first
+    anchor sole (:func:`~slipplan.verification.kinematics.first_anchor`) stands."""
     first = planned.times_s[0]
-    for side in ("left", "right"):
-        for foothold in planned.footholds:
-            if foothold.side == side and foothold.t_start_s <= first <= foothold.t_end_s:
-                return foothold.position_m
+    for foothold in planned.footholds:
+        if foothold.side == side and foothold.t_start_s <= first <= foothold.t_end_s:
+            return foothold.position_m
     raise ParameterError("plan.footholds", "no foothold at the start", "a stance at t = 0")

@@ -12,11 +12,11 @@ from PIL import Image
 
 from slipplan.cli import main
 from slipplan.errors import ParameterError
-from slipplan.kinematics import configurations, default_nao, trajectory_kinematics
-from slipplan.pipeline import RunResult, animate_walk, first_anchor, run
+from slipplan.pipeline import RunResult, animate_walk, run, verification_anchor_m
 from slipplan.plots.animation import VIEWS, WalkAnimation
 from slipplan.plots.style import UTILISATION_CMAP
-from slipplan.skeleton import frame_samples, skeleton
+from slipplan.verification.kinematics import configurations, default_nao, trajectory_kinematics
+from slipplan.verification.skeleton import frame_samples, skeleton
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,9 @@ def drawn(default_run):
     result, _ = default_run
     terrain = result.problem.terrain
     kin = trajectory_kinematics(
-        result.trajectory, terrain=terrain, anchor_xy_m=first_anchor(result.plan)[:2]
+        result.trajectory,
+        terrain=terrain,
+        anchor_xy_m=verification_anchor_m(result.plan, result.trajectory.contacts)[:2],
     )
     samples = frame_samples(result.trajectory.times_s, 12.5, 20)
     sk = skeleton(result.trajectory, kin, samples)

@@ -9,11 +9,11 @@ import pinocchio as pin
 import pytest
 
 from slipplan.cli import main
-from slipplan.ik import to_joints
+from slipplan.motion.ik import to_joints
+from slipplan.motion.targets import GaitTargets
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.motion.walks import standing_targets, walk_targets
 from slipplan.robots import nao_urdf_path
-from slipplan.targets import GaitTargets
-from slipplan.trajectory import JointTrajectory
-from slipplan.walks import standing_targets, walk_targets
 
 
 @pytest.fixture(scope="module")
@@ -109,9 +109,9 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, content, name, out):
 
 
 def test_a_shipped_plan_tracks_at_the_documented_minimum_rate(tmp_path, capsys):
-    # 50 Hz (slipplan.ik.MIN_RATE_HZ) is tracked like 100 Hz: the IK runs at 100 Hz on the
+    # 50 Hz (slipplan.motion.ik.MIN_RATE_HZ) is tracked like 100 Hz: the IK runs at 100 Hz on the
     # interpolated targets and returns every second sample; below 50 Hz is refused.
-    from slipplan.ik import MIN_RATE_HZ
+    from slipplan.motion.ik import MIN_RATE_HZ
     from slipplan.pipeline import default_problem
     from slipplan.planner import plan
 

@@ -65,15 +65,17 @@ def test_feet_have_one_colour_in_every_figure(planned, figures) -> None:
 def test_the_verification_figure_uses_the_same_colours_and_names_the_problem(
     tmp_path, planned
 ) -> None:
-    from slipplan.ik import to_joints
-    from slipplan.pipeline import first_anchor
-    from slipplan.targets import targets_from_plan
-    from slipplan.verify import verify
+    from slipplan.motion.ik import to_joints
+    from slipplan.motion.targets import targets_from_plan
+    from slipplan.pipeline import verification_anchor_m
+    from slipplan.verification.verify import verify
 
     problem = planned.problem
     joints = to_joints(targets_from_plan(planned, terrain=problem.terrain))
     report = verify(
-        joints, (problem.terrain, problem.friction), anchor_xy_m=first_anchor(planned)[:2]
+        joints,
+        (problem.terrain, problem.friction),
+        anchor_xy_m=verification_anchor_m(planned, joints.contacts)[:2],
     )
     fig = utilisation_figure(report, name=problem.name)
     top = fig.axes[0]

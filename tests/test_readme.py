@@ -27,7 +27,7 @@ def test_python_api_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     (verify_block,) = [
         b
         for b in re.findall(r"```python\n(.*?)```", README, flags=re.S)
-        if "from slipplan.verify import verify" in b
+        if "from slipplan.verification.verify import verify" in b
     ]
     (tmp_path / "joints.csv").write_bytes((tmp_path / "out" / "wood" / "joints.csv").read_bytes())
     names: dict[str, object] = {}

@@ -309,7 +309,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
             goal_error, goal_reached = float(plan.goal_error_m), bool(plan.goal_reached)
         if result.verified:
             outcome = Outcome.VERIFIED
-            if goal_reached is False:
+            if goal_error is not None and goal_reached is False:
                 reason = f"goal NOT reached: final COM {goal_error * 1e3:.1f} mm from it"
         elif result.status == "slipped":
             outcome = Outcome.SLIPPED

@@ -55,16 +55,17 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from slipplan.errors import OutputExists, ParameterError
+    from slipplan.motion.trajectory import JointTrajectory
     from slipplan.pipeline import (
         ANIMATION_FILE,
         ANIMATION_FPS,
         ANIMATION_MAX_FRAMES,
         animate_walk,
-        first_anchor,
+        verification_anchor_m,
     )
-    from slipplan.plan import Plan
-    from slipplan.trajectory import JointTrajectory
-    from slipplan.verify import verify
+    from slipplan.planner.result import Plan
+    from slipplan.verification.surface import Surface
+    from slipplan.verification.verify import verify
 
     folder = Path(args.run)
     for name in ("plan.json", "joints.csv"):
@@ -87,10 +88,9 @@ def run(args: argparse.Namespace) -> int:
             "--problem", None, "the problem file (plan.json's problem_file is gone)"
         )
     trajectory = JointTrajectory.from_csv(folder / "joints.csv")
-    anchor = first_anchor(planned)[:2]
-    report = verify(
-        trajectory, (planned.problem.terrain, planned.problem.friction), anchor_xy_m=anchor
-    )
+    anchor = verification_anchor_m(planned, trajectory.contacts)[:2]
+    surface = Surface(planned.problem.terrain, planned.problem.friction)
+    report = verify(trajectory, surface, anchor_xy_m=anchor)
     animate_walk(
         trajectory, report, planned, out, anchor_xy_m=anchor,
         fps=ANIMATION_FPS if args.fps is None else args.fps,

@@ -1,12 +1,12 @@
 """Animation of a verified walk: NAO as a stick-and-box figure in side, front and top views.
 
-The robot is drawn where :mod:`slipplan.skeleton` puts it (the verification's placement), with
-the terrain, the planned footholds, the COM, and each stance foot's ground force from the
-:class:`~slipplan.verify.VerificationReport` with its friction cone (half-angle
-``arctan(mu)`` about the terrain normal) coloured by the utilisation ``|f_t| / (mu f_n)``. A
-time bar below shows each foot's contact and the current time. Built without pyplot; frames
-are written one by one with a matplotlib writer (pillow for GIF, ffmpeg for MP4 when
-installed).
+The robot is drawn where :mod:`slipplan.verification.skeleton` puts it (the verification's
+placement), with the terrain, the planned footholds, the COM, and each stance foot's ground
+force from the :class:`~slipplan.verification.verify.VerificationReport` with its friction
+cone (half-angle ``arctan(mu)`` about the terrain normal) coloured by the utilisation
+``|f_t| / (mu f_n)``. A time bar below shows each foot's contact and the current time. Built
+without pyplot; frames are drawn by blitting the moving artists over the still background and
+written with pillow (GIF) or matplotlib's ffmpeg writer (MP4, where installed).
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ from matplotlib.patches import Polygon
 from slipplan.plots.style import FOOT_COLOURS, UTILISATION_CMAP
 
 if TYPE_CHECKING:
-    from slipplan.skeleton import Skeleton
-    from slipplan.verify import VerificationReport
+    from slipplan.verification.skeleton import Skeleton
+    from slipplan.verification.verify import VerificationReport
 
 __all__ = ["VIEWS", "WalkAnimation"]
 
@@ -326,7 +326,7 @@ class WalkAnimation:
                 duration=round(1000.0 / fps), optimize=True,
             )  # fmt: skip
         elif suffix == ".mp4" and mp4:
-            writer = animation.FFMpegWriter(fps=fps)
+            writer = animation.FFMpegWriter(fps=fps)  # type: ignore[arg-type]  # ffmpeg: any rate
             for art in self._moving():  # the writer draws whole figures
                 art.set_animated(False)
             with writer.saving(self.figure, str(path), dpi=self.dpi):

@@ -1,4 +1,4 @@
-"""Figures of a :class:`~slipplan.plan.Plan`: side view, top view, friction utilisation.
+"""Figures of a :class:`~slipplan.planner.result.Plan`: side view, top view, friction utilisation.
 
 Every function returns a :class:`matplotlib.figure.Figure` built without pyplot (no global
 state, no backend switch); save it with ``fig.savefig(path)``. Titles start with the problem's
@@ -8,7 +8,7 @@ name and mu; legends sit outside the data; each foot has its colour of
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.colors import Normalize
@@ -19,13 +19,13 @@ from slipplan.plots.style import FOOT_COLOURS, problem_title
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from slipplan.plan import Plan
+    from slipplan.planner.result import Plan
 
 __all__ = ["all_figures", "side_view", "top_view", "utilisation"]
 
 #: Foothold markers: left a filled triangle, right a larger hollow circle, so that both show
 #: where the two feet stand at the same x (or at the same place, in an in-place step).
-_MARKERS = {
+_MARKERS: dict[str, dict[str, Any]] = {
     "left": {"marker": "^", "ms": 7, "mfc": FOOT_COLOURS["left"], "mec": FOOT_COLOURS["left"]},
     "right": {"marker": "o", "ms": 11, "mfc": "none", "mec": FOOT_COLOURS["right"], "mew": 2},
 }
@@ -148,7 +148,7 @@ def top_view(plan: Plan) -> Figure:
                 color="steelblue",
             )
     ax.plot(plan.com_m[:, 0], plan.com_m[:, 1], color="k", lw=1, label="COM")
-    art = None
+    arts = []
     for side, marker in (("left", "^"), ("right", "v")):
         sel = np.array([f.side == side for f in plan.footholds])
         art = ax.scatter(
@@ -163,11 +163,12 @@ def top_view(plan: Plan) -> Figure:
             linewidths=1.8,
             label=f"{side} foothold",
         )
+        arts.append(art)
     for pos, text, side in _labels_by_place(plan):
         up = side == "left"  # left labels above the foot, right ones below
         ax.annotate(
             text,
-            pos,
+            (float(pos[0]), float(pos[1])),
             textcoords="offset points",
             xytext=(0, 8 if up else -9),
             ha="center",
@@ -179,7 +180,7 @@ def top_view(plan: Plan) -> Figure:
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal", adjustable="box")
     cax = ax.inset_axes((1.03, 0.0, 0.035, 1.0))  # exactly the axes' height
-    fig.colorbar(art, cax=cax, label="mu under the foot")
+    fig.colorbar(arts[-1], cax=cax, label="mu under the foot")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(f"{_title(plan)}: top view, footholds in order, coloured by mu", fontsize=10)

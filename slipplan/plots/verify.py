@@ -1,4 +1,4 @@
-"""Figures of a :class:`~slipplan.verify.VerificationReport` (no pyplot state)."""
+"""Figures of a :class:`~slipplan.verification.verify.VerificationReport` (no pyplot state)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 from slipplan.plots.style import FOOT_COLOURS, problem_title
 
 if TYPE_CHECKING:
-    from slipplan.verify import VerificationReport
+    from slipplan.verification.verify import VerificationReport
 
 __all__ = ["utilisation_figure"]
 
@@ -26,7 +26,7 @@ def utilisation_figure(report: VerificationReport, *, name: str | None = None) -
         report: The verification.
         name: Problem name for the title (default: the report's surface).
     """
-    from slipplan.contact import ContactState
+    from slipplan.model.contact import ContactState
 
     fig = Figure(figsize=(8.0, 5.0), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True)

@@ -1,6 +1,6 @@
 """NAO's links in the world at chosen samples of a joint trajectory, for drawing the robot.
 
-The world placement is :func:`slipplan.kinematics.trajectory_kinematics`'s (the one the
+The world placement is :func:`slipplan.verification.kinematics.trajectory_kinematics`'s (the one the
 verification uses: a sole in contact does not move and lies flat on the terrain); this module
 only adds the points a stick-and-box figure needs: every joint origin, the soles and the
 hands, from pinocchio's forward kinematics in the torso frame moved by that placement's torso
@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan.errors import ParameterError
-from slipplan.kinematics import TrajectoryKinematics, configurations, default_nao
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel
 from slipplan.robots.nao.params import (
     SOLE_CENTRE_X_M,
@@ -24,7 +24,7 @@ from slipplan.robots.nao.params import (
     SOLE_LENGTH_M,
     SOLE_WIDTH_M,
 )
-from slipplan.trajectory import JointTrajectory
+from slipplan.verification.kinematics import TrajectoryKinematics, configurations, default_nao
 
 __all__ = ["Skeleton", "frame_samples", "skeleton"]
 
@@ -115,8 +115,9 @@ def skeleton(
 
     Args:
         trajectory: The joint angles.
-        kinematics: Its world kinematics (:func:`~slipplan.kinematics.trajectory_kinematics`
-            with the terrain and anchor the verification used), which places the torso.
+        kinematics: Its world kinematics (:func:`~slipplan.verification.kinematics.
+            trajectory_kinematics` with the terrain and anchor the verification used), which
+            places the torso.
         samples: Sample indices to draw.
         nao: Loaded model (default: the packaged one).
 
@@ -141,8 +142,8 @@ def skeleton(
         parent = int(model.parents[j])
         if parent >= 2:
             segments[j - 2] = (index[model.names[parent]], index[model.names[j]])
-    for end, parent in zip(END_FRAMES, _END_PARENTS, strict=True):
-        segments.append((index[parent], index[end]))
+    for end, end_parent in zip(END_FRAMES, _END_PARENTS, strict=True):
+        segments.append((index[end_parent], index[end]))
     frames = [nao.frame_id(name) for name in END_FRAMES]
     q = configurations(trajectory, nao)[idx]
     torso = kinematics.torso_pose[idx]

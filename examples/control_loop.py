@@ -46,6 +46,9 @@ VELOCITY_NOISE_MPS = 0.003
 DRIFT_M = 0.001
 #: Wall-clock limit of each solve in the loop (s).
 MAX_TIME_S = 5.0
+#: Wall-clock limit of the cold comparison solves (s): generous, so that a loaded machine
+#: does not turn the comparison into a failure (they are not used by the loop).
+COLD_MAX_TIME_S = 60.0
 
 
 def measured_problem(previous: Plan, cycle: int, steps_left: int) -> tuple[Problem, float]:
@@ -131,7 +134,8 @@ def run_loop(
         )
         if cold:  # the comparison only: a cold solve that fails is noted, not fatal
             try:
-                reference = plan(measured)
+                cold_solver = dataclasses.replace(measured.solver, max_time_s=COLD_MAX_TIME_S)
+                reference = plan(dataclasses.replace(measured, solver=cold_solver))
                 record["cold_ms"] = 1e3 * reference.timings["solve_s"]
                 record["cold_iterations"] = reference.iterations
             except (PlanInfeasible, SolverFailed) as error:

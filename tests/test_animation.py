@@ -22,7 +22,7 @@ from slipplan.verification.skeleton import frame_samples, skeleton
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[RunResult, Path]:
     out = tmp_path_factory.mktemp("anim") / "out"
-    return run(None, out), out
+    return run(None, out, animate=True), out
 
 
 @pytest.fixture(scope="module")
@@ -127,6 +127,11 @@ def test_forces_and_cones_are_the_reports(default_run, drawn) -> None:
 
 def test_animation_file_has_one_frame_per_sample_and_the_cli_guards(default_run) -> None:
     result, out = default_run
+    # run(animate=True) (the CLI's run --animate) wrote walk.gif: real time at 12.5 frames/s
+    assert result.outputs["walk.gif"] == out / "walk.gif" and "animate" in result.timings_s
+    with Image.open(out / "walk.gif") as im:
+        assert im.n_frames == frame_samples(result.trajectory.times_s, 12.5, 150).size == 49
+    assert main(["run", "-o", str(out), "--animate", "--quiet"]) == 2  # walk.gif exists
     gif = out / "short.gif"
     animate_walk(result.trajectory, result.report, result.plan, gif, max_frames=6)
     with Image.open(gif) as im:
@@ -141,6 +146,6 @@ def test_animation_file_has_one_frame_per_sample_and_the_cli_guards(default_run)
     assert np.abs(anim_frames[0] - anim_frames[1]).sum() > 0
     assert main(["animate", str(out), "-o", str(gif), "--max-frames", "3"]) == 2  # exists
     assert main(["animate", str(out), "-o", str(out / "walk.avi"), "--max-frames", "3"]) == 2
-    assert main(["animate", str(out), "--max-frames", "3", "--fps", "5"]) == 0
+    assert main(["animate", str(out), "--max-frames", "3", "--fps", "5", "--force"]) == 0
     with Image.open(out / "walk.gif") as im:
         assert im.n_frames == 3

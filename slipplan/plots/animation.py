@@ -58,6 +58,21 @@ def _cone(apex: np.ndarray, normal: np.ndarray, mu: float, view: tuple[int, int]
     return np.array([tip, tip + length * rot[0] @ n, tip + length * rot[1] @ n])
 
 
+def _to_palette(rgba: np.ndarray) -> Any:
+    """A GIF frame: one palette per frame (fast octree, so each keeps its own cone shades),
+    whose near-white entry is made pure white (the octree averages the background with the
+    anti-aliased edges)."""
+    from PIL import Image
+
+    frame = Image.fromarray(rgba[..., :3]).quantize(
+        colors=96, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE
+    )
+    colours = np.array(frame.getpalette(), dtype=np.uint8).reshape(-1, 3)
+    colours[np.all(colours >= 250, axis=1)] = 255
+    frame.putpalette(colours.ravel().tolist())
+    return frame
+
+
 class WalkAnimation:
     """A figure of the walk and the artists that :meth:`update` moves to a frame.
 
@@ -303,7 +318,6 @@ class WalkAnimation:
             ParameterError: Another suffix, or ``.mp4`` without an ffmpeg writer installed.
         """
         from matplotlib import animation
-        from PIL import Image
 
         from slipplan.errors import ParameterError
 
@@ -311,16 +325,7 @@ class WalkAnimation:
         suffix = path.suffix.lower()
         mp4 = animation.writers.is_available("ffmpeg")
         if suffix == ".gif":
-            pictures = [self.frame_rgba(k)[..., :3] for k in range(self.n_frames)]
-            # One palette for all frames, from a few of them stacked (the cones' shades
-            # appear only in some frames).
-            pick = np.linspace(0, self.n_frames - 1, min(self.n_frames, 8)).astype(int)
-            mosaic = Image.fromarray(np.vstack([pictures[k] for k in pick]))
-            palette = mosaic.quantize(colors=128, dither=Image.Dither.NONE)
-            frames = [
-                Image.fromarray(p).quantize(palette=palette, dither=Image.Dither.NONE)
-                for p in pictures
-            ]
+            frames = [_to_palette(self.frame_rgba(k)) for k in range(self.n_frames)]
             frames[0].save(
                 path, save_all=True, append_images=frames[1:], loop=0,
                 duration=round(1000.0 / fps), optimize=True,

@@ -113,6 +113,8 @@ def test_forces_and_cones_are_the_reports(default_run, drawn) -> None:
                 seen_single = True
                 continue
             xs, zs = (np.asarray(a) for a in line.get_data())
+            base = report.sole_position_m if report.cop_m is None else report.cop_m
+            np.testing.assert_allclose([xs[0], zs[0]], base[k, i, [0, 2]], atol=1e-12)
             drawn_force = np.array([xs[1] - xs[0], zs[1] - zs[0]]) / anim.force_scale
             np.testing.assert_allclose(drawn_force, report.force_n[k, i, [0, 2]], atol=1e-9)
             colour = cmap(float(report.utilisation[k, i]))
@@ -149,3 +151,34 @@ def test_animation_file_has_one_frame_per_sample_and_the_cli_guards(default_run)
     assert main(["animate", str(out), "--max-frames", "3", "--fps", "5", "--force"]) == 0
     with Image.open(out / "walk.gif") as im:
         assert im.n_frames == 3
+
+
+def test_with_the_wrench_model_forces_start_at_each_soles_centre_of_pressure(
+    default_run, drawn
+) -> None:
+    from slipplan.verification.surface import Surface
+    from slipplan.verification.verify import verify
+
+    result, _ = default_run
+    _, sk, _ = drawn
+    problem = result.problem
+    report = verify(
+        result.trajectory,
+        Surface(problem.terrain, problem.friction),
+        anchor_xy_m=verification_anchor_m(result.plan, result.trajectory.contacts)[:2],
+        model="wrench",
+    )
+    anim = WalkAnimation(sk, report, terrain=problem.terrain)
+    moved = 0.0
+    for frame in range(sk.samples.size):
+        k = int(sk.samples[frame])
+        anim.update(frame)
+        for i, foot in enumerate(("left", "right")):
+            if not report.contacts[k, i]:
+                continue
+            xs, ys = (np.asarray(a) for a in anim.artists["top", f"force_{foot}"].get_data())
+            np.testing.assert_allclose([xs[0], ys[0]], report.cop_m[k, i, :2], atol=1e-12)
+            moved = max(
+                moved, float(np.linalg.norm(report.cop_m[k, i] - sk.sole_position_m[frame, i]))
+            )
+    assert moved > 0.005  # the CoP is not the sole point: it moves over the 160 x 88 mm sole

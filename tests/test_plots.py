@@ -79,7 +79,7 @@ def test_the_verification_figure_uses_the_same_colours_and_names_the_problem(
     )
     fig = utilisation_figure(report, name=problem.name)
     top = fig.axes[0]
-    assert top.get_title() == "default_wood, mu 0.5: verified from the joint angles"
+    assert top.get_title() == "default_wood, mu 0.5: verified from the joint angles (wrench model)"
     colours = {line.get_label(): to_rgba(line.get_color()) for line in top.get_lines()}
     for foot in ("left", "right"):
         assert colours[f"{foot} foot"] == to_rgba(FOOT_COLOURS[foot])

@@ -62,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         ANIMATION_MAX_FRAMES,
         animate_walk,
         verification_anchor_m,
+        verification_model,
     )
     from slipplan.planner.result import Plan
     from slipplan.verification.surface import Surface
@@ -90,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
     trajectory = JointTrajectory.from_csv(folder / "joints.csv")
     anchor = verification_anchor_m(planned, trajectory.contacts)[:2]
     surface = Surface(planned.problem.terrain, planned.problem.friction)
-    report = verify(trajectory, surface, anchor_xy_m=anchor)
+    model = verification_model(planned.problem)  # as `slipplan run` verified it
+    report = verify(trajectory, surface, anchor_xy_m=anchor, model=model)
     animate_walk(
         trajectory, report, planned, out, anchor_xy_m=anchor,
         fps=ANIMATION_FPS if args.fps is None else args.fps,

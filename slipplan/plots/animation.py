@@ -235,8 +235,12 @@ class WalkAnimation:
         ax = self._legend_ax
         ax.axis("off")
         handles = [
-            Line2D([], [], color=FOOT_COLOURS["left"], lw=2, label="left foot, its force"),
-            Line2D([], [], color=FOOT_COLOURS["right"], lw=2, label="right foot, its force"),
+            Line2D(
+                [], [], color=FOOT_COLOURS["left"], lw=2, label="left foot, its force at the CoP"
+            ),
+            Line2D(
+                [], [], color=FOOT_COLOURS["right"], lw=2, label="right foot, its force at the CoP"
+            ),
             Line2D([], [], ls="", marker="^", mfc="none", mec="0.3", label="planned foothold"),
             Line2D([], [], ls="", marker="o", mfc="w", mec="k", mew=1.5, label="COM"),
         ]
@@ -280,15 +284,18 @@ class WalkAnimation:
                 sole = sk.sole_position_m[frame, i]
                 art[view, f"sole_{foot}"].set_data([sole[h]], [sole[v]])
                 loaded = bool(rep.contacts[k, i]) and np.isfinite(rep.utilisation[k, i])
+                # the force acts at the centre of pressure (the sole point in the leg model)
+                base = sole if rep.cop_m is None or not loaded else rep.cop_m[k, i]
                 force = rep.force_n[k, i] * self.force_scale if loaded else np.zeros(3)
-                tip = sole + force
-                art[view, f"force_{foot}"].set_data([sole[h], tip[h]], [sole[v], tip[v]])
+                tip = base + force
+                art[view, f"force_{foot}"].set_data([base[h], tip[h]], [base[v], tip[v]])
                 art[view, f"force_{foot}"].set_visible(loaded)
                 if view != "top":
                     cone = art[view, f"cone_{foot}"]
                     cone.set_visible(loaded)
                     if loaded:
-                        cone.set_xy(_cone(sole, rep.normal[k, i], float(rep.mu[k, i]), (h, v), 0.1))
+                        mu = float(rep.mu[k, i])
+                        cone.set_xy(_cone(base, rep.normal[k, i], mu, (h, v), 0.1))
                         cone.set_facecolor(self.cmap(self.norm(float(rep.utilisation[k, i]))))
         x = float(sk.com_m[frame, 0])
         self._front_ground.set_ydata(self._height(np.full_like(self._front_ys, x), self._front_ys))

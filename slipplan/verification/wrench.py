@@ -5,7 +5,7 @@ Each stance sole ``s`` exerts on the robot a force ``f_s`` at a centre of pressu
 CoP (the sole rectangle: :data:`slipplan.verification.sole.SOLE_BOX_M`; 100 mm ahead of
 and 60 mm behind the sole point). Given the total wrench the motion needs
 (:mod:`slipplan.verification.centroidal`: force ``F`` and moment ``M`` about the COM ``c``),
-the program is
+the program is::
 
     minimise    max_s |f_s,t| / (mu_s f_s,n)                     (the worst utilisation)
     subject to  sum_s f_s = F,   sum_s (q_s - c) x f_s + tau_s n = M

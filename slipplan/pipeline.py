@@ -155,6 +155,7 @@ def run(
     progress: Progress | None = None,
     warm_start: Plan | None = None,
     animate: bool = False,
+    figures: bool = True,
 ) -> RunResult:
     """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
 
@@ -169,6 +170,7 @@ def run(
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
         animate: Also write :data:`ANIMATION_FILE`, the robot walking (:func:`animate_walk`).
+        figures: Write the PNG figures (False: the data files only, as the atlas does).
 
     Returns:
         A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
@@ -203,7 +205,7 @@ def run(
     t = time.perf_counter()
     planned = make_plan(problem, warm_start=warm_start)
     stage("plan", t)
-    outputs.update(_write_plan(planned, out))
+    outputs.update(_write_plan(planned, out, figures))
 
     t = time.perf_counter()
     targets = targets_from_plan(
@@ -229,11 +231,11 @@ def run(
 
     t = time.perf_counter()
     outputs["verification.json"] = report.to_json(out / "verification.json", force=True)
-    from slipplan.plots.verify import utilisation_figure
+    if figures:
+        from slipplan.plots.verify import utilisation_figure
 
-    figure = utilisation_figure(report, name=problem.name)
-    figure.savefig(out / "verification.png", dpi=120)
-    outputs["verification.png"] = out / "verification.png"
+        utilisation_figure(report, name=problem.name).savefig(out / "verification.png", dpi=120)
+        outputs["verification.png"] = out / "verification.png"
     stage("write", t)
     if animate:
         t = time.perf_counter()
@@ -329,10 +331,12 @@ def _prepare_folder(out: Path, force: bool, extra: tuple[str, ...] = ()) -> Path
     return out
 
 
-def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
+def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, Path]:
     from slipplan.plots.plan import all_figures
 
     written = {"plan.json": planned.to_json(out / "plan.json")}
+    if not figures:
+        return written
     for stem, figure in all_figures(planned).items():
         path = out / f"{stem}.png"
         figure.savefig(path, dpi=120)

@@ -5,7 +5,7 @@ Both engines have one interface: ``with engine: futures = engine.submit_all(call
 :class:`~slipplan.atlas.job.JobResult` (or the exception that stopped it) as soon as it
 finishes, and ``engine.cancel(futures)`` drops whatever has not finished.
 
-* :class:`LocalEngine`: a :class:`~concurrent.futures.ProcessPoolExecutor` of ``spawn``ed
+* :class:`LocalEngine`: a :class:`~concurrent.futures.ProcessPoolExecutor` of ``spawn``-started
   processes that live for the whole run (casadi, IPOPT and placo hold native state a forked
   child must not inherit). Workers exit at once on Ctrl-C (they write nothing: the driver is
   the only writer); a worker that dies breaks the pool: a new pool runs the unfinished jobs
@@ -48,7 +48,7 @@ def _worker_init() -> None:
 
 
 class LocalEngine:
-    """Jobs in local ``spawn``ed worker processes that live for the whole run.
+    """Jobs in local ``spawn``-started worker processes that live for the whole run.
 
     A worker process that dies (killed, out of memory, a crash in native code) breaks a
     process pool and every job it had not finished; the engine then starts a new pool and

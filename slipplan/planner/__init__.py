@@ -1,7 +1,8 @@
 """The CasADi planner: Problem -> :func:`build_nlp` -> :func:`solve` -> :class:`Plan`.
 
-:func:`plan` (in :mod:`.api`) is the user verb: a precheck, the step count, build, solve and
-the re-check by the paper's classifier. :mod:`.result` holds the :class:`Plan` it returns.
+:func:`plan` (in :mod:`~slipplan.planner.api`) is the user verb: a precheck, the step count,
+build, solve and the re-check by the paper's classifier. :mod:`~slipplan.planner.result` holds
+the :class:`Plan` it returns.
 """
 
 from slipplan.planner.api import plan, precheck

@@ -1,4 +1,5 @@
-"""A planning problem: the frozen dataclasses (:mod:`.spec`) and the TOML reader (:mod:`.load`).
+"""A planning problem: the frozen dataclasses (:mod:`~slipplan.problem.spec`) and the TOML
+reader (:mod:`~slipplan.problem.load`).
 
 :func:`load_problem` reads a TOML problem file into a validated :class:`Problem`; the README's
 section "Planning: problem files" lists its keys.

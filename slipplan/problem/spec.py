@@ -1,4 +1,5 @@
-"""A validated planning problem: frozen dataclasses (the TOML reader is :mod:`.load`).
+"""A validated planning problem: frozen dataclasses (the TOML reader is
+:mod:`~slipplan.problem.load`).
 
 A :class:`Problem` holds everything the planner needs: the robot, the terrain and its friction
 map, the start stance, the goal, the step count, the phase durations, the friction model and the

@@ -1,4 +1,5 @@
-"""Generate the NAO H25 V5.0 URDF (``nao.urdf`` beside this file) from :mod:`.params`.
+"""Generate the NAO H25 V5.0 URDF (``nao.urdf`` beside this file) from
+:mod:`~slipplan.robots.nao.params`.
 
 Run ``python -m slipplan.robots.nao.generate`` to rewrite the committed file, or with
 ``--check`` to exit 1 when the committed file differs from the generator's output. The output is

@@ -85,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("JOINTS", str(joints), "a .csv or NAOqi .json joint trajectory")
 
     anchor = (0.0, 0.0)
+    problem = None
     if args.problem is not None:
         from slipplan.problem import load_problem
 
@@ -115,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from slipplan.plots.verify import utilisation_figure
 
-        utilisation_figure(report).savefig(args.plot, dpi=120)
+        name = problem.name if problem is not None else None
+        utilisation_figure(report, name=name).savefig(args.plot, dpi=120)
     print(report.summary())
     return 0 if report.verified else 1

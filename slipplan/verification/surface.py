@@ -15,7 +15,7 @@ from slipplan._validate import check_scalar
 from slipplan.errors import ParameterError
 from slipplan.terrain import Flat, FrictionMap
 
-__all__ = ["FLAT", "FrictionLike", "Surface", "TerrainLike"]
+__all__ = ["FLAT", "FrictionLike", "Surface", "TerrainLike", "describe"]
 
 #: The default terrain: level ground at z = 0.
 FLAT = Flat()
@@ -45,6 +45,19 @@ def _constant_mu(mu: float) -> FrictionMap:
     return FrictionMap(check_scalar("mu", mu, 0.0, None, low_inclusive=False))
 
 
+def describe(terrain: Any, friction: Any) -> str:
+    """A readable name of a surface: ``"flat, mu 0.5"``, ``"plane, mu 0.9 (1 patch: ice mu
+    0.25)"`` (the terrain's kind and the friction's default mu and patches, not class names)."""
+    kind = type(terrain).__name__.lower()
+    default = getattr(friction, "default_mu", None)
+    text = f"{kind}, " + (f"mu {default:g}" if default is not None else type(friction).__name__)
+    patches = getattr(friction, "patches", ())
+    if patches:
+        named = ", ".join(f"{p.name} mu {p.mu:g}" for p in patches)
+        text += f" ({len(patches)} patch{'es' if len(patches) > 1 else ''}: {named})"
+    return text
+
+
 @dataclass(frozen=True)
 class Surface:
     """A terrain and the friction on it.
@@ -53,7 +66,7 @@ class Surface:
         terrain: The ground (:class:`TerrainLike`, e.g. any :class:`~slipplan.terrain.Terrain`).
         friction: The coefficient of friction over it (:class:`FrictionLike`, e.g. a
             :class:`~slipplan.terrain.FrictionMap`).
-        description: How reports name it; default ``"<terrain type>, <friction type>"``.
+        description: How reports name it; default :func:`describe`'s (``"flat, mu 0.5"``).
     """
 
     terrain: TerrainLike
@@ -70,8 +83,7 @@ class Surface:
                 "surface.friction", self.friction, "a mu > 0 or a FrictionMap with mu()"
             )
         if not self.description:
-            kinds = f"{type(self.terrain).__name__}, {type(self.friction).__name__}"
-            object.__setattr__(self, "description", kinds)
+            object.__setattr__(self, "description", describe(self.terrain, self.friction))
 
     @classmethod
     def of(cls, surface: Any) -> Surface:
@@ -85,14 +97,13 @@ class Surface:
         if isinstance(surface, Surface):
             return surface
         if _is_mu(surface):
-            return cls(FLAT, _constant_mu(float(surface)), f"flat, mu={float(surface):g}")
+            return cls(FLAT, _constant_mu(float(surface)))
         if isinstance(surface, tuple | list) and len(surface) == 2:
             terrain, friction = surface
             if not isinstance(terrain, TerrainLike):
                 raise ParameterError("surface[0]", terrain, "a terrain with height() and normal()")
             if _is_mu(friction):
-                name = f"{type(terrain).__name__}, mu={friction:g}"
-                return cls(terrain, _constant_mu(float(friction)), name)
+                return cls(terrain, _constant_mu(float(friction)))
             if not isinstance(friction, FrictionLike):
                 raise ParameterError("surface[1]", friction, "a mu > 0 or a FrictionMap with mu()")
             return cls(terrain, friction)

@@ -2,7 +2,7 @@
 IPOPT and fatrop, against a plain ``casadi.Opti`` + IPOPT formulation (MX symbols, default
 options) of the same flat problem, measured in the same run.
 
-    /work/venv/bin/python benchmarks/bench_planner.py [--repeats 7] [--solvers ipopt fatrop]
+    .venv/bin/python benchmarks/bench_planner.py [--repeats 7] [--solvers ipopt fatrop]
         [--knot-dt 0.04] [--problems flat_carpet flat_wood]
 
 "cold" = a solve from the default initial guess with the solver already built (the build is
@@ -214,7 +214,7 @@ def main() -> None:
     args = parser.parse_args()
     global KNOT_DT_S
     KNOT_DT_S = args.knot_dt
-    paths = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+    paths = sorted(PROBLEMS.glob("*.toml"))  # the feasible ones; problems/infeasible/ apart
     if args.problems:
         paths = [p for p in paths if p.stem in args.problems]
     dt = "each problem's" if KNOT_DT_S is None else f"{KNOT_DT_S:g} s"

@@ -14,6 +14,7 @@ plan's: :func:`verification_model`), and writes every output into one folder:
 ``verification.json``  per-sample, per-contact verification figures and the verdict
 ``verification.png``   friction utilisation and angle margin over time, from the joints
 ``summary.txt``        a short text summary of every stage
+``walk.gif``           with ``animate=True``: the robot walking (:func:`animate_walk`)
 =====================  ==========================================================
 
 An output folder that already holds any of these files is refused unless ``force`` is set, so
@@ -30,6 +31,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from slipplan.errors import OutputExists, ParameterError
 from slipplan.geometry import SIDES
 from slipplan.motion.targets import GaitTargets
@@ -41,9 +44,11 @@ from slipplan.verification.verify import VerificationReport
 __all__ = [
     "OUTPUT_FILES",
     "RunResult",
+    "animate_walk",
     "default_problem",
     "default_problem_path",
     "run",
+    "verification_anchor_m",
     "verification_model",
 ]
 
@@ -59,6 +64,11 @@ OUTPUT_FILES = (
     "verification.png",
     "summary.txt",
 )
+#: The animation :func:`run` writes with ``animate=True``.
+ANIMATION_FILE = "walk.gif"
+#: Animation defaults: frames per second of walk time, and at most this many frames.
+ANIMATION_FPS = 12.5
+ANIMATION_MAX_FRAMES = 150
 
 #: ``progress(stage, seconds)`` is called after each stage with its wall time (s).
 Progress = Callable[[str, float], None]
@@ -101,7 +111,11 @@ class RunResult:
         plan = self.plan
         steps = plan.step_lengths_m()
         longest = float(steps.max()) if steps.size else 0.0
-        ik_error = max(float(err.max()) for err in self.trajectory.tracking_errors.values())
+        err = {task: float(e.max()) for task, e in self.trajectory.tracking_errors.items()}
+        sole_m = max(err.get("left_sole_position", 0.0), err.get("right_sole_position", 0.0))
+        sole_rad = max(
+            err.get("left_sole_orientation", 0.0), err.get("right_sole_orientation", 0.0)
+        )
         lines = [
             f"problem: {self.problem.name}"
             + (f" ({self.problem.source})" if self.problem.source else ""),
@@ -113,7 +127,9 @@ class RunResult:
             + f" (final COM {plan.goal_error_m * 1e3:.1f} mm from it, tolerance "
             f"{plan.goal_tolerance_m * 1e3:.1f} mm)",
             f"joints: {self.trajectory.n_samples} samples of {len(self.trajectory.joint_names)} "
-            f"NAOqi joints, largest IK tracking error {ik_error:.2e} (m or rad)",
+            f"NAOqi joints; largest IK tracking errors: COM {err.get('com', 0.0) * 1e3:.3f} mm, "
+            f"soles {sole_m * 1e3:.3f} mm and {sole_rad * 1e3:.2f} mrad, trunk "
+            f"{err.get('trunk_orientation', 0.0) * 1e3:.1f} mrad",
             self.report.summary(),
             "timings: " + ", ".join(f"{k} {v:.3f} s" for k, v in self.timings_s.items()),
         ]
@@ -139,6 +155,7 @@ def run(
     clearance_m: float = 0.02,
     progress: Progress | None = None,
     warm_start: Plan | None = None,
+    animate: bool = False,
     figures: bool = True,
 ) -> RunResult:
     """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
@@ -148,10 +165,12 @@ def run(
             the built-in default (:func:`default_problem_path`).
         out_dir: Output folder (created if needed).
         force: Overwrite outputs that already exist in ``out_dir``.
-        rate_hz: Sampling rate of the joint trajectory (Hz).
+        rate_hz: Sampling rate of the joint trajectory (Hz, at least
+            :data:`slipplan.motion.ik.MIN_RATE_HZ`, 50).
         clearance_m: Swing-foot clearance over the terrain (m).
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
+        animate: Also write :data:`ANIMATION_FILE`, the robot walking (:func:`animate_walk`).
         figures: Write the PNG figures (False: the data files only, as the atlas does).
 
     Returns:
@@ -163,14 +182,15 @@ def run(
         PlanInfeasible, SolverFailed: No plan (nothing but the folder is written).
         IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
     """
-    from slipplan.motion.ik import to_joints
+    from slipplan._validate import check_scalar
+    from slipplan.motion.ik import MIN_RATE_HZ, to_joints
     from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan as make_plan
-    from slipplan.verification.kinematics import first_anchor
     from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
-    out = _prepare_folder(Path(out_dir), force)
+    check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, None, unit="Hz")  # before the plan's solve
+    out = _prepare_folder(Path(out_dir), force, (ANIMATION_FILE,) if animate else ())
     if problem is None:
         problem = default_problem()
     elif not isinstance(problem, Problem):
@@ -201,7 +221,7 @@ def run(
     outputs["joints_naoqi.json"] = trajectory.to_naoqi_json(out / "joints_naoqi.json", force=True)
 
     t = time.perf_counter()
-    anchor = _first_anchor(planned, SIDES[first_anchor(trajectory.contacts)])
+    anchor = verification_anchor_m(planned, trajectory.contacts)
     report = verify(
         trajectory,
         Surface(problem.terrain, problem.friction),
@@ -215,15 +235,83 @@ def run(
     if figures:
         from slipplan.plots.verify import utilisation_figure
 
-        utilisation_figure(report).savefig(out / "verification.png", dpi=120)
+        utilisation_figure(report, name=problem.name).savefig(out / "verification.png", dpi=120)
         outputs["verification.png"] = out / "verification.png"
     stage("write", t)
+    if animate:
+        t = time.perf_counter()
+        outputs[ANIMATION_FILE] = animate_walk(
+            trajectory, report, planned, out / ANIMATION_FILE, anchor_xy_m=anchor[:2]
+        )
+        stage("animate", t)
 
     result = RunResult(problem, planned, targets, trajectory, report, outputs, timings)
     summary = out / "summary.txt"
     summary.write_text(result.summary(), encoding="utf-8")
     outputs["summary.txt"] = summary
     return result
+
+
+def animate_walk(
+    trajectory: JointTrajectory,
+    report: VerificationReport,
+    planned: Plan,
+    path: str | Path,
+    *,
+    anchor_xy_m: Any = None,
+    fps: float = ANIMATION_FPS,
+    max_frames: int = ANIMATION_MAX_FRAMES,
+    dpi: float = 72.0,
+) -> Path:
+    """Write an animation of the robot walking (``.gif``; ``.mp4`` where ffmpeg is installed).
+
+    The robot is placed as the verification placed it (:func:`slipplan.verification.kinematics.
+    trajectory_kinematics` on the plan's terrain, first stance sole at ``anchor_xy_m``);
+    forces, cones and utilisation come from ``report``.
+
+    Args:
+        trajectory: The joint angles that were verified.
+        report: Their verification (same samples).
+        planned: The plan: footholds, its problem's terrain, name and mu for the title.
+        path: Output file (``.gif`` or ``.mp4``).
+        anchor_xy_m: World (x, y) of the first stance sole (m); default the plan's.
+        fps: Frames per second of walk time; the animation plays in real time (when
+            ``max_frames`` caps the frames, at a lower frame rate).
+        max_frames: Largest number of frames (>= 2).
+        dpi: Resolution of the frames (dots per inch; the figure is 9 x 5.6 in).
+
+    Returns:
+        ``path``.
+
+    Raises:
+        ParameterError: Bad ``fps``, ``max_frames`` or file suffix, or ``report`` not of
+            ``trajectory``.
+    """
+    from slipplan.plots.animation import WalkAnimation
+    from slipplan.plots.style import problem_title
+    from slipplan.verification.kinematics import trajectory_kinematics
+    from slipplan.verification.skeleton import frame_samples, skeleton
+
+    if report.times_s.shape != trajectory.times_s.shape:
+        raise ParameterError("report", "<other samples>", "the verification of `trajectory`")
+    terrain = planned.problem.terrain if planned.problem is not None else None
+    if anchor_xy_m is None:
+        anchor_xy_m = verification_anchor_m(planned, trajectory.contacts)[:2]
+    anchor = anchor_xy_m
+    kin = trajectory_kinematics(trajectory, terrain=terrain, anchor_xy_m=anchor)
+    samples = frame_samples(trajectory.times_s, fps, max_frames)
+    name = planned.problem.name if planned.problem is not None else None
+    title = f"{problem_title(name, [f.mu for f in planned.footholds])}: {report.verdict}"
+    figure = WalkAnimation(
+        skeleton(trajectory, kin, samples),
+        report,
+        terrain=terrain,
+        footholds=[(f.side, f.position_m) for f in planned.footholds],
+        title=title,
+        dpi=dpi,
+    )
+    step_s = float(np.mean(np.diff(trajectory.times_s[samples]))) if samples.size > 1 else 1.0
+    return figure.save(path, fps=1.0 / step_s)
 
 
 def verification_model(problem: Problem) -> str:
@@ -233,11 +321,11 @@ def verification_model(problem: Problem) -> str:
     return "leg_axis" if problem.model.kind == "leg_axis" else "wrench"
 
 
-def _prepare_folder(out: Path, force: bool) -> Path:
+def _prepare_folder(out: Path, force: bool, extra: tuple[str, ...] = ()) -> Path:
     if out.exists() and not out.is_dir():
         raise ParameterError("out_dir", str(out), "a folder (it exists as a file)")
     if not force:
-        for name in OUTPUT_FILES:
+        for name in (*OUTPUT_FILES, *extra):
             if (out / name).exists():
                 raise OutputExists(str(out / name))
     out.mkdir(parents=True, exist_ok=True)
@@ -255,6 +343,14 @@ def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, Pat
         figure.savefig(path, dpi=120)
         written[path.name] = path
     return written
+
+
+def verification_anchor_m(planned: Plan, contacts: Any) -> Any:
+    """World position (x, y, z) of the sole the verification of ``planned``'s joints anchors
+    first (:func:`~slipplan.verification.kinematics.first_anchor` of their ``contacts``)."""
+    from slipplan.verification.kinematics import first_anchor
+
+    return _first_anchor(planned, SIDES[first_anchor(contacts)])
 
 
 def _first_anchor(planned: Plan, side: str) -> Any:

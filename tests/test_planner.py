@@ -21,7 +21,7 @@ from slipplan.problem import SIDES, Stance, load_problem
 from slipplan.terrain import FrictionMap
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
-FEASIBLE = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+FEASIBLE = sorted(PROBLEMS.glob("*.toml"))  # the infeasible one is in problems/infeasible/
 #: The files these tests plan with the paper's leg-axis model (NAO's default is the wrench
 #: model, tested in test_wrench_plans.py): flat_wet (mu 0.1) is infeasible under it.
 LEG_AXIS_FEASIBLE = [p for p in FEASIBLE if p.stem != "flat_wet"]
@@ -186,7 +186,7 @@ def test_ice_patch_shortens_the_steps_on_the_ice(plans) -> None:
 
 
 def test_infeasible_problem_is_reported_with_its_reason() -> None:
-    problem = load_leg_axis(PROBLEMS / "infeasible_steep_ice.toml")
+    problem = load_leg_axis(PROBLEMS / "infeasible" / "steep_ice.toml")
     with pytest.raises(PlanInfeasible) as err:
         plan(problem)
     assert err.value.status == "precheck" and err.value.block == "friction_cone"

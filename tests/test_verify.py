@@ -366,15 +366,17 @@ def test_bad_input_is_a_parameter_error() -> None:
 
 
 def test_surface_of_turns_the_old_forms_into_one_typed_value() -> None:
-    from slipplan.terrain import Flat, Plane
+    from slipplan.terrain import Flat, FrictionPatch, Plane
 
     plane, wood = Plane(0.1), FrictionMap(0.5)
     level = Surface.of(0.7)
     assert isinstance(level.terrain, Flat) and level.terrain.z_m == 0.0
     np.testing.assert_array_equal(level.friction.mu([0.0, 3.0], [1.0, -2.0]), [0.7, 0.7])
-    assert level.description == "flat, mu=0.7"
+    assert level.description == "flat, mu 0.7"
     pair = Surface.of((plane, wood))
-    assert pair == Surface(plane, wood) and pair.description == "Plane, FrictionMap"
+    assert pair == Surface(plane, wood) and pair.description == "plane, mu 0.5"
+    ice = FrictionMap(0.9, (FrictionPatch.rectangle("ice", 0.25, 0.1, 0.3, -1.0, 1.0),))
+    assert Surface(plane, ice).description == "plane, mu 0.9 (1 patch: ice mu 0.25)"
     assert Surface.of(pair) is pair
     assert Surface.of((plane, 0.3)).friction.mu(0.0, 0.0) == 0.3
     assert isinstance(Surface.of(wood).terrain, Flat) and Surface.of(wood).friction is wood

@@ -207,7 +207,7 @@ def test_wrench_and_leg_axis_structures_differ() -> None:
     assert "moment" in a.structure.g.names and "moment" not in b.structure.g.names
 
 
-SHIPPED = sorted(p for p in PROBLEMS.glob("*.toml") if p.stem != "infeasible_steep_ice")
+SHIPPED = sorted(PROBLEMS.glob("*.toml"))  # the infeasible one is in problems/infeasible/
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
@@ -234,4 +234,4 @@ def test_every_shipped_problem_plans_under_the_wrench_model(path: Path) -> None:
 
 def test_infeasible_steep_ice_is_still_refused() -> None:
     with pytest.raises(PlanInfeasible, match="friction_cone"):
-        plan(load_problem(PROBLEMS / "infeasible_steep_ice.toml"))
+        plan(load_problem(PROBLEMS / "infeasible" / "steep_ice.toml"))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import multiprocessing
 import os
 import pickle
@@ -223,6 +224,8 @@ def _read_done(job_dir: Path, job: Job) -> JobRecord | None:
             outputs,
             resumed=True,
             required_mu=None if data.get("required_mu") is None else float(data["required_mu"]),
+            goal_error_m=None if data.get("goal_error_m") is None else float(data["goal_error_m"]),
+            goal_reached=None if data.get("goal_reached") is None else bool(data["goal_reached"]),
         )
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
@@ -290,6 +293,8 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     timings: dict[str, float] = {}
     outputs: dict[str, str] = {}
     required_mu: float | None = None
+    goal_error: float | None = None
+    goal_reached: bool | None = None
     try:
         if job_fn is None:
             from slipplan.pipeline import run as pipeline_run
@@ -303,8 +308,13 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
         planned = getattr(getattr(result, "plan", None), "required_mu", None)
         required_mu = float(planned) if planned is not None else None
+        plan = getattr(result, "plan", None)
+        if plan is not None and math.isfinite(float(getattr(plan, "goal_error_m", math.nan))):
+            goal_error, goal_reached = float(plan.goal_error_m), bool(plan.goal_reached)
         if result.verified:
             outcome = Outcome.VERIFIED
+            if goal_error is not None and goal_reached is False:
+                reason = f"goal NOT reached: final COM {goal_error * 1e3:.1f} mm from it"
         elif result.status == "slipped":
             outcome = Outcome.SLIPPED
             reason = _slip_reason(result)
@@ -324,6 +334,8 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         timings,
         outputs,
         required_mu=required_mu,
+        goal_error_m=goal_error,
+        goal_reached=goal_reached,
     )
     job_dir.mkdir(parents=True, exist_ok=True)
     (job_dir / "error.txt").unlink(missing_ok=True)
@@ -339,6 +351,8 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         "timings_s": timings,
         "outputs": outputs,
         "required_mu": required_mu,
+        "goal_error_m": goal_error,
+        "goal_reached": goal_reached,
     }
     write_atomic(job_dir / _DONE, json.dumps(marker, indent=2) + "\n")
     return record

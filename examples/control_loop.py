@@ -45,7 +45,7 @@ DEFAULT_PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "flat_wood.
 VELOCITY_NOISE_MPS = 0.003
 DRIFT_M = 0.001
 #: Wall-clock limit of each solve in the loop (s).
-MAX_TIME_S = 5.0
+MAX_TIME_S = 10.0
 #: Wall-clock limit of the cold comparison solves (s): generous, so that a loaded machine
 #: does not turn the comparison into a failure (they are not used by the loop).
 COLD_MAX_TIME_S = 60.0

@@ -466,7 +466,9 @@ def test_the_summary_says_whether_each_plan_reached_its_goal(tmp_path: Path) -> 
         assert summary["steps2"]["resumed"] == ("yes" if attempt else "no")
         short, full = summary["steps2"], summary["steps8"]
         assert short["outcome"] == full["outcome"] == "solved-verified"
-        assert short["goal_reached"] == "no" and float(short["goal_error_mm"]) > 200.0
+        # the front sole is at most 16 cm ahead and the COM ends at rest over a sole's CoP box
+        # (at most 7 cm ahead of the sole point with NAO's 3 cm margin): >= 17 cm short
+        assert short["goal_reached"] == "no" and float(short["goal_error_mm"]) > 150.0
         assert "goal NOT reached" in short["reason"]
         assert full["goal_reached"] == "yes" and float(full["goal_error_mm"]) < 10.0
         # resumed from done.json, the goal columns come back the same

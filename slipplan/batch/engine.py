@@ -223,6 +223,7 @@ def _read_done(job_dir: Path, job: Job) -> JobRecord | None:
             {str(k): float(v) for k, v in data["timings_s"].items()},
             outputs,
             resumed=True,
+            required_mu=None if data.get("required_mu") is None else float(data["required_mu"]),
             goal_error_m=None if data.get("goal_error_m") is None else float(data["goal_error_m"]),
             goal_reached=None if data.get("goal_reached") is None else bool(data["goal_reached"]),
         )
@@ -291,6 +292,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     error_type, reason = "", ""
     timings: dict[str, float] = {}
     outputs: dict[str, str] = {}
+    required_mu: float | None = None
     goal_error: float | None = None
     goal_reached: bool | None = None
     try:
@@ -304,6 +306,8 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         result = job_fn(problem, job_dir, force=force, progress=partial(_stage_time, timings))
         timings = {str(k): float(v) for k, v in dict(result.timings_s).items()}
         outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
+        planned = getattr(getattr(result, "plan", None), "required_mu", None)
+        required_mu = float(planned) if planned is not None else None
         plan = getattr(result, "plan", None)
         if plan is not None and math.isfinite(float(getattr(plan, "goal_error_m", math.nan))):
             goal_error, goal_reached = float(plan.goal_error_m), bool(plan.goal_reached)
@@ -329,6 +333,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         wall_s,
         timings,
         outputs,
+        required_mu=required_mu,
         goal_error_m=goal_error,
         goal_reached=goal_reached,
     )
@@ -345,6 +350,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         "wall_s": wall_s,
         "timings_s": timings,
         "outputs": outputs,
+        "required_mu": required_mu,
         "goal_error_m": goal_error,
         "goal_reached": goal_reached,
     }

@@ -36,6 +36,8 @@ class JobRecord:
         timings_s: Stage name -> time (s) as reported by the job function.
         outputs: Output name -> path relative to the job folder.
         resumed: True when the record was read from an earlier run's ``done.json``.
+        required_mu: The plan's required mu (largest ``|f_t| / f_n`` over its loaded
+            contacts), ``None`` without a plan.
         goal_error_m: Distance of the plan's final COM from its goal (m); None without a plan.
         goal_reached: Whether that is within the goal's tolerance; None without a plan.
     """
@@ -48,6 +50,7 @@ class JobRecord:
     timings_s: Mapping[str, float] = dataclasses.field(default_factory=dict)
     outputs: Mapping[str, str] = dataclasses.field(default_factory=dict)
     resumed: bool = False
+    required_mu: float | None = None
     goal_error_m: float | None = None
     goal_reached: bool | None = None
 
@@ -89,7 +92,16 @@ def write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-_COLUMNS = ("job", "outcome", "goal_error_mm", "goal_reached", "reason", "error_type", "wall_s")
+_COLUMNS = (
+    "job",
+    "outcome",
+    "goal_error_mm",
+    "goal_reached",
+    "reason",
+    "error_type",
+    "required_mu",
+    "wall_s",
+)
 
 
 def _goal_cells(r: JobRecord) -> list[str]:
@@ -111,6 +123,7 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
             *_goal_cells(r),
             r.reason,
             r.error_type,
+            f"{r.required_mu:.4f}" if r.required_mu is not None else "",
             f"{r.wall_s:.3f}",
             *(f"{r.timings_s[s]:.3f}" if s in r.timings_s else "" for s in stages),
             "yes" if r.resumed else "no",
@@ -130,8 +143,8 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
         f"# Batch summary: {len(rows)} jobs ({counts or 'none'})",
         "",
         "Times in seconds; `goal_error_mm`: distance of the plan's final COM from its goal "
-        "(`goal_reached`: within its tolerance); `resumed`: finished in an earlier run and "
-        "skipped.",
+        "(`goal_reached`: within its tolerance); `required_mu`: the plan's largest |f_t| / f_n; "
+        "`resumed`: finished in an earlier run and skipped.",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),

@@ -6,8 +6,8 @@ the :class:`Plan` it returns.
 """
 
 from slipplan.planner.api import plan, precheck
-from slipplan.planner.build import BLOCKS, Nlp, build_nlp
+from slipplan.planner.build import Nlp, build_nlp
 from slipplan.planner.result import Foothold, Plan
 from slipplan.planner.solve import solve
 
-__all__ = ["BLOCKS", "Foothold", "Nlp", "Plan", "build_nlp", "plan", "precheck", "solve"]
+__all__ = ["Foothold", "Nlp", "Plan", "build_nlp", "plan", "precheck", "solve"]

@@ -3,10 +3,12 @@
 The re-check does not trust the NLP's constraints: it recomputes, from the plan's numbers and
 the problem, the dynamics (exact integration), the footholds' heights and regions, the leg
 lengths and sideways tilts (hip = COM + hip offset, ankle = foothold + ankle height along the
-normal), and every
-contact with the foundation's classifier
+normal), the contact wrenches
+(:mod:`slipplan.planner.recheck_wrench`: moments about the COM, CoPs on the soles, friction
+with the yaw moment), and every contact with the foundation's classifier
 (:func:`slipplan.model.stance.check_stance` for the leg-axis model,
-:func:`slipplan.model.contact.classify_contact` for the forces of both models), using the **true**
+:func:`slipplan.model.contact.classify_contact` for the forces of every model), using the
+**true**
 mu and normal of the terrain under each foot. Any failure raises
 :class:`~slipplan.errors.SolverFailed` naming the block; a Plan that slips is never returned.
 """
@@ -22,6 +24,7 @@ from slipplan.errors import SolverFailed
 from slipplan.model.contact import ContactState, classify_contact
 from slipplan.model.stance import check_stance
 from slipplan.planner.guess import start_com
+from slipplan.planner.recheck_wrench import check_wrenches
 from slipplan.planner.result import Foothold, Plan, SolverState
 from slipplan.problem import SIDES
 
@@ -42,15 +45,17 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
     start = time.perf_counter()
     problem = nlp.problem
     sched = nlp.schedule
-    # The outputs by their names in build.py's plan_outputs function, not their positions.
-    out = nlp.structure.outputs(x=state.x, p=nlp.p)
-    com, vel, acc = (np.asarray(out[name]).T for name in ("com", "vel", "acc"))
-    per_kg = [np.asarray(out[f"{side}_force_per_kg"]).T for side in SIDES]
-    feet = np.asarray(out["feet"]).T
-    durations = np.asarray(out["durations"]).ravel()
-    times = sched.knot_times(durations)
+    # The outputs by their names in sections.outputs' plan_outputs function.
+    out = {k: np.asarray(v) for k, v in nlp.structure.outputs(x=state.x, p=nlp.p).items()}
+    com, vel, acc = (out[name].T for name in ("com", "vel", "acc"))
+    feet = out["feet"].T
+    times = sched.knot_times(out["durations"].ravel())
     mass = problem.robot.mass_kg
-    forces = {side: mass * per_kg[s] for s, side in enumerate(SIDES)}
+    forces = {side: mass * out[f"{side}_force_per_kg"].T for side in SIDES}
+    yaws = {side: mass * out[f"{side}_yaw_per_kg"].ravel() for side in SIDES}
+    cops = {side: out[f"{side}_cop"].T.copy() for side in SIDES}
+    for s, side in enumerate(SIDES):
+        cops[side][sched.knot_foothold[:, s] < 0] = np.nan
 
     bad = {b: r for b, r in fields["residuals"].items() if r > BLOCK_TOL}
     if bad:
@@ -131,6 +136,7 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
 
     if problem.model.kind == "leg_axis":
         _check_leg_axis(problem, sched, com, acc, feet, mu, normals, forces, utilisation, times)
+    required_mu = check_wrenches(problem, sched, times, com, feet, normals, mu, forces, cops, yaws)
 
     footholds = tuple(
         Foothold(
@@ -155,6 +161,10 @@ def assemble_plan(nlp: Any, state: SolverState, **fields: Any) -> Plan:
         footholds=footholds,
         forces_n=forces,
         utilisation=utilisation,
+        cop_m=cops,
+        yaw_moment_nm=yaws,
+        required_mu=required_mu,
+        model=str(problem.model.kind),
         timings=timings,
         problem=problem,
         solver_state=state,

@@ -121,13 +121,19 @@ def load_problem_file(path: Path) -> Problem:
             free=r.flag(tim, "free", "timing", False),
         ),
     )
-    mod = r.table(data.get("model", {}), "model", {"friction", "safety_factor"})
+    mod = r.table(data.get("model", {}), "model", {"friction", "safety_factor", "cop_margin_m"})
+    kind = (
+        r.choice(mod, "friction", "model", FRICTION_MODELS[0], FRICTION_MODELS)
+        if "friction" in mod
+        else None
+    )
     model = r.wrap(
-        "",
+        "model",
         lambda: FrictionModel(
-            r.choice(mod, "friction", "model", "leg_axis", FRICTION_MODELS),
+            kind,
             r.num(mod, "safety_factor", "model", FrictionModel().safety_factor),
-        ),
+            r.num(mod, "cop_margin_m", "model", FrictionModel().cop_margin_m),
+        ).for_robot(robot),
     )
     solver = _solver(r, data.get("solver", {}))
     return Problem(
@@ -168,6 +174,7 @@ def _robot(r: Reader, tbl: dict) -> tuple[RobotParams, float | None]:
             leg_roll_max_rad=base.leg_roll_max_rad,
             com_speed_max_mps=base.com_speed_max_mps,
             foot_extent_m=base.foot_extent_m,
+            foot_lateral_m=base.foot_lateral_m,
             name=kind,
         ),
     )

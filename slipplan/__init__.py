@@ -9,9 +9,11 @@ forward, y left, z up, gravity along -z):
 * joints: :func:`targets_from_plan` -> :class:`GaitTargets` -> :func:`to_joints` ->
   :class:`JointTrajectory` (NAOqi joint names, rad);
 * verification from the joint angles alone: :func:`verify` -> :class:`VerificationReport`;
+* physics ground truth (MuJoCo, the ``sim`` extra): :func:`simulate` -> :class:`SimReport`;
 * all of it at once: :func:`run` -> :class:`RunResult`; many at once: :func:`run_batch`.
 
-placo is imported only when :func:`to_joints` runs; pinocchio only when a NAO model is loaded.
+placo is imported only when :func:`to_joints` runs; pinocchio only when a NAO model is loaded;
+mujoco only when :func:`simulate` runs.
 """
 
 from slipplan.batch import BatchSummary, Job, expand_sweep, run_batch
@@ -19,6 +21,7 @@ from slipplan.contact import ContactClassification, ContactState, classify_conta
 from slipplan.errors import (
     DataFileError,
     IKFailed,
+    MissingExtra,
     NoSafeStep,
     OutputExists,
     OutputLocked,
@@ -41,6 +44,7 @@ from slipplan.safestep import SURFACES, SafeStep, max_safe_step, surface_table
 from slipplan.stance import StanceCheck, check_stance
 from slipplan.targets import GaitTargets, targets_from_plan
 from slipplan.trajectory import JointTrajectory
+from slipplan.verification.simulate import SimReport, simulate
 from slipplan.verify import VerificationReport, verify
 
 __version__ = "0.1.0"
@@ -57,6 +61,7 @@ __all__ = [
     "IKFailed",
     "Job",
     "JointTrajectory",
+    "MissingExtra",
     "NoSafeStep",
     "OscillatorResult",
     "OutputExists",
@@ -71,6 +76,7 @@ __all__ = [
     "RobotParams",
     "RunResult",
     "SafeStep",
+    "SimReport",
     "SlipplanError",
     "SolverFailed",
     "StanceCheck",
@@ -88,6 +94,7 @@ __all__ = [
     "region_map",
     "run",
     "run_batch",
+    "simulate",
     "simulate_oscillator",
     "surface_table",
     "targets_from_plan",

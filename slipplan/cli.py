@@ -25,7 +25,7 @@ EXIT_SLIP = 1
 EXIT_BAD_INPUT = 2
 
 #: Order in which commands are listed in ``--help``; discovered modules not listed come last.
-COMMAND_ORDER = ("run", "chart", "max_step", "plan", "ik", "verify", "batch")
+COMMAND_ORDER = ("run", "chart", "max_step", "plan", "ik", "verify", "simulate", "batch")
 
 
 def _command_modules() -> list[object]:

@@ -158,6 +158,20 @@ class OutputLocked(SlipplanError):
         )
 
 
+class MissingExtra(SlipplanError, ImportError):
+    """An optional dependency of one feature is not installed.
+
+    Attributes:
+        package: The missing import (``mujoco``).
+        extra: The slipplan extra that installs it (``sim``).
+    """
+
+    def __init__(self, package: str, extra: str) -> None:
+        self.package = package
+        self.extra = extra
+        super().__init__(f'{package} is not installed: pip install "slipplan[{extra}]"')
+
+
 def _short(value: Any) -> str:
     """Short representation of a value for an error message."""
     text = repr(value)

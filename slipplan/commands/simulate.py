@@ -1,0 +1,103 @@
+"""``slipplan simulate``: replay an output folder's joint trajectory in MuJoCo."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "simulate"
+HELP = "replay an output folder's joints.csv in MuJoCo (physics ground truth: walks/slips/falls)"
+
+_EPILOG = """\
+OUT is a folder written by `slipplan run` (or any folder with a joints.csv; plan.json, when
+present, gives the COM to track and the first stance foothold). The floor is --mu (level
+ground) or --problem (terrain and friction patches of a TOML problem file); with neither, the
+folder's plan.json gives the mu of its footholds (level ground). NAO (the package's URDF,
+free-floating, 160 x 88 mm sole boxes) stands in the first posture, settles for 0.5 s, the PD
+servos track the joints at 1 kHz, and the last posture is held for 0.5 s. The same joints are
+replayed on a floor of --control-mu to measure the noise floor: a stance phase slips when its
+sole slides more than 1 mm beyond the control run's slide of that phase. The robot falls when
+its trunk tilts more than 30 deg or its COM sinks below 70 % of its settled height.
+
+Writes OUT/sim.json (figures and thresholds, SI units) and OUT/sim.png, and prints one line.
+Exit status: 0 walks; 1 slips, falls or needs more than the effort limits (--torque-limits
+off); 2 bad input (or mujoco missing: pip install "slipplan[sim]").
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``slipplan simulate``."""
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = _EPILOG
+    parser.add_argument("out", metavar="OUT", help="output folder holding joints.csv")
+    surface = parser.add_mutually_exclusive_group()
+    surface.add_argument("--mu", type=float, help="friction coefficient of level ground (> 0)")
+    surface.add_argument("--problem", metavar="TOML", help="problem file: terrain and friction")
+    parser.add_argument("--force", action="store_true", help="overwrite sim.json / sim.png")
+    parser.add_argument(
+        "--torque-limits", choices=("urdf", "off"), default="off",
+        help="clamp the servos to the URDF effort limits (urdf) or not (off, default)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--control-mu", type=float, default=2.0,
+        help="friction of the noise-floor control run (default 2)",
+    )  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``slipplan simulate``."""
+    from slipplan.errors import OutputExists, ParameterError
+    from slipplan.verification.simulate import require_mujoco
+
+    require_mujoco()
+    out = Path(args.out)
+    joints = out / "joints.csv"
+    if not joints.is_file():
+        raise ParameterError("OUT", str(out), "a folder holding joints.csv (slipplan run -o OUT)")
+    targets = [out / "sim.json", out / "sim.png"]
+    for path in targets:
+        if path.exists() and not args.force:
+            raise OutputExists(str(path))
+    report = simulate_folder(
+        out,
+        mu=args.mu,
+        problem=args.problem,
+        torque_limits=args.torque_limits == "urdf",
+        control_mu=args.control_mu,
+    )
+    report.to_json(targets[0], force=args.force)
+    report.plot().savefig(targets[1], dpi=110)
+    print(report.summary())
+    return 0 if report.walks else 1
+
+
+def simulate_folder(
+    out: Path,
+    *,
+    mu: float | None = None,
+    problem: str | Path | None = None,
+    torque_limits: bool = False,
+    control_mu: float | None = 2.0,
+) -> object:
+    """Simulate ``out/joints.csv`` on the surface chosen like the command line does."""
+    from slipplan.errors import ParameterError
+    from slipplan.plan import Plan
+    from slipplan.trajectory import JointTrajectory
+    from slipplan.verification.simulate import simulate
+
+    trajectory = JointTrajectory.from_csv(out / "joints.csv")
+    plan = Plan.from_json(out / "plan.json") if (out / "plan.json").is_file() else None
+    surface: object
+    if problem is not None:
+        from slipplan.problem import load_problem
+
+        surface = load_problem(problem)
+    elif mu is not None:
+        surface = mu
+    elif plan is not None:
+        surface = min(f.mu for f in plan.footholds)
+    else:
+        raise ParameterError("--mu / --problem", None, "a floor: --mu MU or --problem TOML")
+    return simulate(
+        trajectory, surface, plan=plan, torque_limits=torque_limits, control_mu=control_mu
+    )

@@ -1,0 +1,1 @@
+"""Verification: checking NAO joint trajectories against slipping (models and physics)."""

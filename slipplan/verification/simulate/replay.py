@@ -1,0 +1,393 @@
+"""Replaying a joint trajectory in MuJoCo: placement, settling, servo tracking, recording.
+
+The robot starts in the trajectory's first posture with its first stance sole flat on the
+terrain at ``anchor_xy_m`` (the heading ``anchor_yaw_rad``), the same placement as
+:func:`slipplan.verify.verify`. A first posture that does not stand - another stance sole off
+the floor or tilted, or the COM outside the support polygon - is refused. The servos then hold
+that posture for ``settle_s`` so that the contacts reach equilibrium, the trajectory plays
+(the servo references interpolated linearly to every physics step, their velocities the
+trajectory's finite differences) and the last posture is held for ``hold_s``. The replay stops
+early when the robot falls.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipplan.errors import ParameterError
+from slipplan.trajectory import JointTrajectory
+from slipplan.verification.simulate.model import SOLE_HALF_SIZE_M, SimModel
+
+__all__ = [
+    "FALL_COM_DROP_FRACTION",
+    "FALL_TILT_RAD",
+    "START_GAP_TOL_M",
+    "START_TILT_TOL_RAD",
+    "Replay",
+    "replay",
+]
+
+#: A sole of the first posture counts as standing within this gap to the terrain (m) ...
+START_GAP_TOL_M = 5e-3
+#: ... and this tilt from the terrain's normal (rad, 3 degrees).
+START_TILT_TOL_RAD = math.radians(3.0)
+#: The robot has fallen when its trunk leans more than this from vertical (rad, 30 degrees) ...
+FALL_TILT_RAD = math.radians(30.0)
+#: ... or its COM height above the terrain drops below this fraction of the settled height.
+FALL_COM_DROP_FRACTION = 0.7
+#: The friction of a patchy floor is updated every this many physics steps.
+_FRICTION_UPDATE_STEPS = 10
+
+
+@dataclass(frozen=True, eq=False)
+class Replay:
+    """What one replay recorded, one row per physics step of the play and the hold.
+
+    Attributes:
+        times_s: Trajectory time (s): 0 at the first sample, past its end during the hold.
+        planned_contacts: Contact flags of the trajectory at each time (R, 2) [left, right].
+        sole_position_m: World position of each sole frame (R, 2, 3), m.
+        sole_yaw_rad: Heading of each sole (R, 2), rad.
+        sole_normal: Terrain normal under each sole (R, 2, 3).
+        force_n: Total contact force of the floor on each sole, world frame (R, 2, 3), N.
+        cop_m: Centre of pressure in each sole's frame (R, 2, 2) [x forward, y left], m; NaN
+            when the sole carries no load.
+        com_m: Whole-body COM, world (R, 3), m.
+        trunk_tilt_rad: Angle between the torso's z axis and the vertical (R,), rad.
+        torque_nm: Servo torque per actuated joint (R, J), N m.
+        joint_error_rad: Servo tracking error per joint (R, J), rad.
+        mu: Friction coefficient under each sole (R, 2).
+        joint_names: Actuated joints (J,).
+        effort_nm: URDF effort limits (J,), N m.
+        settled_com_height_m: COM height above the terrain after settling (m).
+        fell_at_s: Trajectory time of the fall, or None.
+        duration_s: Trajectory duration (s).
+        weight_n: Robot weight (N).
+        torque_limited: Whether the servos were clamped to the effort limits.
+        missing_joints: Actuated joints the trajectory does not name (held at 0 rad).
+    """
+
+    times_s: NDArray
+    planned_contacts: NDArray
+    sole_position_m: NDArray
+    sole_yaw_rad: NDArray
+    sole_normal: NDArray
+    force_n: NDArray
+    cop_m: NDArray
+    com_m: NDArray
+    trunk_tilt_rad: NDArray
+    torque_nm: NDArray
+    joint_error_rad: NDArray
+    mu: NDArray
+    joint_names: tuple[str, ...]
+    effort_nm: NDArray
+    settled_com_height_m: float
+    fell_at_s: float | None
+    duration_s: float
+    weight_n: float
+    torque_limited: bool
+    missing_joints: tuple[str, ...]
+
+
+def _references(
+    trajectory: JointTrajectory, sim: SimModel, times: NDArray
+) -> tuple[NDArray, NDArray, tuple[str, ...]]:
+    """Joint references and their velocities at ``times`` (clipped to the trajectory)."""
+    t = trajectory.times_s
+    index = {n: i for i, n in enumerate(trajectory.joint_names)}
+    q = np.zeros((times.size, len(sim.joint_names)))
+    qd = np.zeros_like(q)
+    missing = []
+    for j, name in enumerate(sim.joint_names):
+        if name not in index:
+            missing.append(name)
+            continue
+        column = trajectory.positions_rad[:, index[name]]
+        q[:, j] = np.interp(times, t, column)
+        if t.size > 1:
+            qd[:, j] = np.interp(times, t, np.gradient(column, t))
+    return q, qd, tuple(missing)
+
+
+def _contacts(trajectory: JointTrajectory, times: NDArray) -> NDArray | None:
+    if trajectory.contacts is None:
+        return None
+    idx = np.clip(np.searchsorted(trajectory.times_s, times, side="right") - 1, 0, None)
+    return trajectory.contacts[idx]
+
+
+def _rot_z(yaw: float) -> NDArray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _align_z(normal: NDArray) -> NDArray:
+    """Smallest rotation taking +z onto ``normal``."""
+    n = normal / np.linalg.norm(normal)
+    v = np.cross([0.0, 0.0, 1.0], n)
+    c = float(n[2])
+    if np.linalg.norm(v) < 1e-12:
+        return np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1.0 + c)
+
+
+def _mat_to_quat(rot: NDArray) -> NDArray:
+    import mujoco
+
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, rot.ravel())
+    return quat
+
+
+def _place(
+    sim: SimModel,
+    data: Any,
+    q0: NDArray,
+    stance: NDArray,
+    terrain: Any,
+    anchor_xy: NDArray,
+    anchor_yaw: float,
+) -> None:
+    """Put the first posture on the terrain (qpos of ``data``); refuse a non-standing one."""
+    import mujoco
+
+    m = sim.model
+    data.qpos[:] = 0.0
+    data.qpos[3] = 1.0
+    data.qpos[sim.qpos_adr] = q0
+    mujoco.mj_kinematics(m, data)
+    anchor = 0 if stance[0] else 1
+    body = sim.sole_body[anchor]
+    p_s, r_s = data.xpos[body].copy(), data.xmat[body].reshape(3, 3).copy()
+    z = float(np.asarray(terrain.height(anchor_xy[0], anchor_xy[1])).ravel()[0])
+    normal = np.asarray(terrain.normal(anchor_xy[0], anchor_xy[1]), dtype=float).reshape(3)
+    r_target = _align_z(normal) @ _rot_z(anchor_yaw)
+    r_base = r_target @ r_s.T
+    p_base = np.array([anchor_xy[0], anchor_xy[1], z]) - r_base @ p_s
+    data.qpos[0:3] = p_base
+    data.qpos[3:7] = _mat_to_quat(r_base)
+    mujoco.mj_kinematics(m, data)
+    mujoco.mj_comPos(m, data)
+    feet = ("left", "right")
+    corners = []
+    hx, hy = SOLE_HALF_SIZE_M
+    for i in (0, 1):
+        if not stance[i]:
+            continue
+        g = sim.sole_geom[i]
+        centre, rot = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)
+        for sx in (-1, 1):
+            for sy in (-1, 1):
+                corners.append((centre + rot @ np.array([sx * hx, sy * hy, 0.0]))[:2])
+        sole = data.xpos[sim.sole_body[i]]
+        ground = float(np.asarray(terrain.height(sole[0], sole[1])).ravel()[0])
+        n_i = np.asarray(terrain.normal(sole[0], sole[1]), dtype=float).reshape(3)
+        gap = float(sole[2] - ground)
+        tilt = math.acos(min(1.0, float(data.xmat[sim.sole_body[i]].reshape(3, 3)[:, 2] @ n_i)))
+        if abs(gap) > START_GAP_TOL_M or tilt > START_TILT_TOL_RAD:
+            raise ParameterError(
+                "trajectory (first posture)",
+                f"{feet[i]} sole {gap * 1e3:+.1f} mm from the floor, tilted "
+                f"{math.degrees(tilt):.1f} deg",
+                f"a standing posture: every stance sole on the terrain within "
+                f"{START_GAP_TOL_M * 1e3:g} mm and {math.degrees(START_TILT_TOL_RAD):g} deg",
+            )
+    com = data.subtree_com[m.body("torso").id][:2]
+    if not _inside_hull(np.array(corners), com):
+        raise ParameterError(
+            "trajectory (first posture)",
+            f"COM at ({com[0]:.3f}, {com[1]:.3f}) m",
+            "a standing posture: the COM above the support polygon of the stance soles",
+        )
+
+
+def _inside_hull(points: NDArray, p: NDArray) -> bool:
+    """Whether ``p`` lies in the convex hull of 2-D ``points`` (monotone chain)."""
+    pts = sorted(map(tuple, points))
+
+    def cross(o: Any, a: Any, b: Any) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[Any] = []
+    upper: list[Any] = []
+    for pt in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 0:
+            lower.pop()
+        lower.append(pt)
+    for pt in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], pt) <= 0:
+            upper.pop()
+        upper.append(pt)
+    hull = lower[:-1] + upper[:-1]
+    return all(cross(hull[i], hull[(i + 1) % len(hull)], p) >= 0 for i in range(len(hull)))
+
+
+def replay(
+    sim: SimModel,
+    trajectory: JointTrajectory,
+    terrain: Any,
+    *,
+    anchor_xy_m: Any = (0.0, 0.0),
+    anchor_yaw_rad: float = 0.0,
+    settle_s: float = 0.5,
+    hold_s: float = 0.5,
+    max_duration_s: float = 60.0,
+) -> Replay:
+    """Replay ``trajectory`` on ``sim`` (see the module docstring).
+
+    Args:
+        sim: The compiled model (:func:`~slipplan.verification.simulate.model.build_model`).
+        trajectory: NAO joint angles (rad); its contact flags mark the stance phases (inferred
+            from the first posture's sole heights when it has none).
+        terrain: The terrain the model was built on (placement and normals).
+        anchor_xy_m: World (x, y) of the first stance sole (m).
+        anchor_yaw_rad: Heading of the first stance sole (rad).
+        settle_s: Time the first posture is held before the trajectory plays (s).
+        hold_s: Time the last posture is held after it (s).
+        max_duration_s: Longest trajectory accepted (s).
+
+    Raises:
+        ParameterError: A bad duration, or a first posture that does not stand.
+    """
+    import mujoco
+
+    for name, value, high in (
+        ("settle_s", settle_s, 10.0),
+        ("hold_s", hold_s, 10.0),
+        ("max_duration_s", max_duration_s, 3600.0),
+    ):
+        if not (math.isfinite(value) and 0.0 <= value <= high):
+            raise ParameterError(name, value, f"[0, {high:g}] s")
+    duration = float(trajectory.times_s[-1] - trajectory.times_s[0])
+    if duration > max_duration_s:
+        raise ParameterError(
+            "trajectory duration", f"{duration:g} s", f"at most max_duration_s={max_duration_s:g} s"
+        )
+    m = sim.model
+    dt = float(m.opt.timestep)
+    t0 = float(trajectory.times_s[0])
+    n_play = math.floor(duration / dt + 1e-9) + 1
+    n_hold = round(hold_s / dt)
+    times = np.arange(n_play + n_hold) * dt
+    q_ref, qd_ref, missing = _references(trajectory, sim, t0 + np.minimum(times, duration))
+    qd_ref[n_play:] = 0.0
+    planned = _contacts(trajectory, t0 + np.minimum(times, duration))
+    data = mujoco.MjData(m)
+    anchor_xy = np.asarray(anchor_xy_m, dtype=float).reshape(2)
+    if planned is None:
+        planned = np.ones((times.size, 2), dtype=bool)
+    stance0 = planned[0]
+    if not stance0.any():
+        raise ParameterError(
+            "trajectory.contacts[0]", "no foot", "a first sample with a stance foot"
+        )
+    _place(sim, data, q_ref[0], stance0, terrain, anchor_xy, anchor_yaw_rad)
+    kp, kd = sim.settings.kp_nm_per_rad, sim.settings.kd_nms_per_rad
+    lead = kd / kp
+    torso = m.body("torso").id
+    weight = float(m.body_subtreemass[torso] * -m.opt.gravity[2])
+    if sim.variable_friction:
+        mujoco.mj_kinematics(m, data)
+        sim.update_friction(data)
+    # Settle: hold the first posture.
+    data.ctrl[:] = q_ref[0]
+    for k in range(round(settle_s / dt)):
+        if sim.variable_friction and k % _FRICTION_UPDATE_STEPS == 0:
+            sim.update_friction(data)
+        mujoco.mj_step(m, data)
+
+    def com_height() -> float:
+        com = data.subtree_com[torso]
+        return float(com[2] - np.asarray(terrain.height(com[0], com[1])).ravel()[0])
+
+    mujoco.mj_forward(m, data)
+    settled = com_height()
+    n = times.size
+    rec = {
+        "sole": np.full((n, 2, 3), np.nan),
+        "yaw": np.full((n, 2), np.nan),
+        "force": np.zeros((n, 2, 3)),
+        "cop": np.full((n, 2, 2), np.nan),
+        "com": np.full((n, 3), np.nan),
+        "tilt": np.full(n, np.nan),
+        "torque": np.zeros((n, len(sim.joint_names))),
+        "error": np.zeros((n, len(sim.joint_names))),
+        "mu": np.zeros((n, 2)),
+    }
+    mus = np.array(sim.sole_mu(data))
+    geom_foot = {sim.sole_geom[0]: 0, sim.sole_geom[1]: 1}
+    wrench = np.zeros(6)
+    fell_at = None
+    last = n
+    for k in range(n):
+        data.ctrl[:] = q_ref[k] + lead * qd_ref[k]
+        if sim.variable_friction and k % _FRICTION_UPDATE_STEPS == 0:
+            mus = np.array(sim.update_friction(data))
+        mujoco.mj_step(m, data)
+        rec["mu"][k] = mus
+        for i in (0, 1):
+            b = sim.sole_body[i]
+            rec["sole"][k, i] = data.xpos[b]
+            rot = data.xmat[b]
+            rec["yaw"][k, i] = math.atan2(rot[3], rot[0])
+        moment = np.zeros((2, 2))
+        normal_sum = np.zeros(2)
+        for c in range(data.ncon):
+            con = data.contact[c]
+            foot = geom_foot.get(int(con.geom1), geom_foot.get(int(con.geom2)))
+            if foot is None:
+                continue
+            mujoco.mj_contactForce(m, data, c, wrench)
+            frame = con.frame.reshape(3, 3)
+            f_world = frame.T @ wrench[:3]
+            # The frame's normal points from geom1 to geom2; the floor pushes the sole out of it.
+            sign = -1.0 if int(con.geom1) == sim.sole_geom[foot] else 1.0
+            rec["force"][k, foot] += sign * f_world
+            g = sim.sole_geom[foot]
+            local = data.geom_xmat[g].reshape(3, 3).T @ (con.pos - data.xpos[sim.sole_body[foot]])
+            moment[foot] += wrench[0] * local[:2]
+            normal_sum[foot] += wrench[0]
+        for i in (0, 1):
+            if normal_sum[i] > 0.0:
+                rec["cop"][k, i] = moment[i] / normal_sum[i]
+        rec["com"][k] = data.subtree_com[torso]
+        rec["tilt"][k] = math.acos(max(-1.0, min(1.0, float(data.xmat[torso][8]))))
+        rec["torque"][k] = data.actuator_force
+        rec["error"][k] = q_ref[k] - data.qpos[sim.qpos_adr]
+        if fell_at is None and (
+            rec["tilt"][k] > FALL_TILT_RAD or com_height() < FALL_COM_DROP_FRACTION * settled
+        ):
+            fell_at = float(times[k])
+            last = k + 1
+            break
+    normals = np.asarray(
+        terrain.normal(rec["sole"][:last, :, 0], rec["sole"][:last, :, 1]), dtype=float
+    ).reshape(last, 2, 3)
+    return Replay(
+        times_s=times[:last],
+        planned_contacts=planned[:last],
+        sole_position_m=rec["sole"][:last],
+        sole_yaw_rad=rec["yaw"][:last],
+        sole_normal=normals,
+        force_n=rec["force"][:last],
+        cop_m=rec["cop"][:last],
+        com_m=rec["com"][:last],
+        trunk_tilt_rad=rec["tilt"][:last],
+        torque_nm=rec["torque"][:last],
+        joint_error_rad=rec["error"][:last],
+        mu=rec["mu"][:last],
+        joint_names=sim.joint_names,
+        effort_nm=sim.effort_nm,
+        settled_com_height_m=settled,
+        fell_at_s=fell_at,
+        duration_s=duration,
+        weight_n=weight,
+        torque_limited=bool(np.any(m.actuator_forcelimited)),
+        missing_joints=missing,
+    )

@@ -1,0 +1,144 @@
+"""The MuJoCo replay: standing stays put, a walk on a near-frictionless floor slips, bad starts
+are refused, forces balance the weight, and a missing extra is one line."""
+
+from __future__ import annotations
+
+import importlib.util
+from functools import cache
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from slipplan.cli import main
+from slipplan.errors import MissingExtra, ParameterError
+from slipplan.robots import load_nao
+from slipplan.robots.nao.posture import stance_posture
+from slipplan.terrain import Flat, FrictionMap, FrictionPatch
+from slipplan.trajectory import JointTrajectory
+from slipplan.verification.simulate import simulate
+from slipplan.verification.simulate.model import build_model
+from slipplan.verification.simulate.replay import replay
+
+G = 9.81
+
+
+@cache
+def _nao():
+    return load_nao()
+
+
+def _standing(duration_s=1.0, com=(0.0, 0.0, 0.25), rate_hz=100.0, **overrides) -> JointTrajectory:
+    posture = stance_posture([0, 0.05, 0], [0, -0.05, 0], list(com), nao=_nao())
+    joints = dict(posture.joints_rad) | overrides
+    names = tuple(joints)
+    n = round(duration_s * rate_hz) + 1
+    positions = np.tile([joints[k] for k in names], (n, 1))
+    return JointTrajectory(
+        np.arange(n) / rate_hz, names, positions, contacts=np.ones((n, 2), dtype=bool)
+    )
+
+
+@cache
+def _walk() -> JointTrajectory:
+    """placo's walk generator, two 4 cm footsteps, through slipplan's IK (about 3 s)."""
+    from slipplan.ik import to_joints
+    from slipplan.ik_walk import WalkSpec, placo_walk_targets
+
+    spec = WalkSpec("short", 0.04, n_steps=2, single_support_s=0.5, double_support_s=0.25)
+    return to_joints(placo_walk_targets(spec))
+
+
+def test_standing_posture_stays_put_on_a_floor_of_mu_0_1() -> None:
+    report = simulate(_standing(), 0.1, control_mu=None)
+    assert report.verdict == "walks"
+    assert report.metrics.fell_at_s is None
+    assert report.metrics.max_slide_m < 1e-4
+    assert report.metrics.max_tilt_rad < 0.01
+
+
+def test_standing_feet_carry_the_weight_and_the_torques_hold_the_posture() -> None:
+    # Static equilibrium: the two soles' normal forces add up to m g; no tangential force
+    # is needed standing symmetrically, so the force ratios stay near zero.
+    sim = build_model(Flat(0.0), FrictionMap(0.5))
+    r = replay(sim, _standing(0.5), Flat(0.0))
+    mass = float(sim.model.body_subtreemass[sim.model.body("torso").id])
+    assert mass == pytest.approx(5.305, abs=0.01)  # the URDF's mass, no geom-derived extras
+    total = r.force_n.sum(axis=1)[-100:]
+    np.testing.assert_allclose(total[:, 2], mass * G, rtol=0.01)
+    assert np.max(np.abs(total[:, :2])) < 0.01 * mass * G
+    # Symmetric stance: each foot about half the weight.
+    np.testing.assert_allclose(r.force_n[-1, :, 2], 0.5 * mass * G, rtol=0.05)
+    assert np.max(np.abs(r.joint_error_rad[-100:])) < 0.01
+
+
+def test_walk_slips_on_a_floor_of_mu_0_02_and_not_on_wood() -> None:
+    walk = _walk()
+    slippery = simulate(walk, 0.02)
+    assert slippery.verdict in ("slips", "falls")
+    assert slippery.max_excess_slide_m > 1e-3
+    wood = simulate(walk, 0.5)
+    assert not wood.slipped
+    assert wood.max_excess_slide_m < 1e-3
+    # The control run is the same joints: its phases match, its slides are the noise floor.
+    assert len(wood.control.phases) == len(wood.metrics.phases)
+    assert wood.noise_floor_m < 2e-3
+
+
+def test_first_posture_far_from_standing_is_refused() -> None:
+    # The left knee bent by 0.6 rad: with the left sole placed flat on the floor, the right
+    # one is tilted and off it while the contact flags say both feet stand.
+    base = _standing(0.2)
+    knee = _standing(0.2).joint_names.index("LKneePitch")
+    bent = base.positions_rad.copy()
+    bent[:, knee] += 0.6
+    crouched = JointTrajectory(base.times_s, base.joint_names, bent, contacts=base.contacts)
+    with pytest.raises(ParameterError, match=r"first posture.*right sole .* tilted"):
+        simulate(crouched, 0.5, control_mu=None)
+
+
+def test_com_outside_the_support_polygon_is_refused() -> None:
+    # Both soles flat, the COM 0.12 m ahead of the sole points, 2 cm beyond the toes (the
+    # boxes reach 0.10 m ahead): not a standing posture. 0.08 m ahead is one.
+    leaning = _standing(0.2, com=(0.12, 0.0, 0.2))
+    with pytest.raises(ParameterError, match="COM"):
+        simulate(leaning, 0.5, control_mu=None, settle_s=0.0, hold_s=0.0)
+    forward = simulate(_standing(0.1, com=(0.08, 0.0, 0.2)), 0.5, control_mu=None, hold_s=0.0)
+    assert forward.metrics.fell_at_s is None
+
+
+def test_each_sole_gets_the_friction_of_the_patch_under_it() -> None:
+    friction = FrictionMap(0.5, (FrictionPatch.rectangle("ice", 0.05, -1, 1, 0.0, 1),))
+    sim = build_model(Flat(0.0), friction)
+    r = replay(sim, _standing(0.1), Flat(0.0))
+    assert r.mu[-1, 0] == pytest.approx(0.05)  # left sole (y = +0.05) on the ice patch
+    assert r.mu[-1, 1] == pytest.approx(0.5)
+    assert sim.model.pair_friction[sim.pair_ids[0][0], 0] == pytest.approx(0.05)
+
+
+def test_missing_mujoco_gives_one_line(monkeypatch, tmp_path, capsys) -> None:
+    real = importlib.util.find_spec
+
+    def find_spec(name, *args, **kwargs):
+        return None if name == "mujoco" else real(name, *args, **kwargs)
+
+    monkeypatch.setattr(importlib.util, "find_spec", find_spec)
+    _standing(0.1).to_csv(tmp_path / "joints.csv")
+    assert main(["simulate", str(tmp_path), "--mu", "0.5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert 'pip install "slipplan[sim]"' in err
+    with pytest.raises(MissingExtra):
+        simulate(_standing(0.1), 0.5)
+
+
+def test_cli_writes_outputs_and_never_overwrites(tmp_path, capsys) -> None:
+    _standing(0.3).to_csv(tmp_path / "joints.csv")
+    assert main(["simulate", str(tmp_path), "--mu", "0.3"]) == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("simulation: walks")
+    assert (tmp_path / "sim.json").is_file() and (tmp_path / "sim.png").is_file()
+    assert main(["simulate", str(tmp_path), "--mu", "0.3"]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert main(["simulate", str(tmp_path), "--mu", "-1", "--force"]) == 2

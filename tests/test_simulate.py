@@ -15,7 +15,7 @@ from slipplan.cli import main
 from slipplan.errors import MissingExtra, ParameterError
 from slipplan.robots import load_nao
 from slipplan.robots.nao.posture import stance_posture
-from slipplan.terrain import Flat, FrictionMap, FrictionPatch
+from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Steps
 from slipplan.trajectory import JointTrajectory
 from slipplan.verification.simulate import simulate
 from slipplan.verification.simulate.model import build_model
@@ -142,3 +142,32 @@ def test_cli_writes_outputs_and_never_overwrites(tmp_path, capsys) -> None:
     assert main(["simulate", str(tmp_path), "--mu", "0.3"]) == 2
     assert "exists" in capsys.readouterr().err
     assert main(["simulate", str(tmp_path), "--mu", "-1", "--force"]) == 2
+
+
+@pytest.mark.parametrize(
+    "terrain",
+    [
+        Plane(np.radians(10.0), np.radians(30.0), 0.1),
+        Steps([0.2, 0.4], [0.0, 0.02, 0.04]),
+        HeightMap(
+            0.004 * np.sin(np.add.outer(np.arange(30) * 0.7, np.arange(40) * 0.3)),
+            0.02,
+            (-0.2, -0.3),
+        ),
+    ],
+    ids=["plane", "steps", "heightmap"],
+)
+def test_floor_geometry_matches_the_terrain(terrain) -> None:
+    # A vertical ray onto the compiled floor hits the terrain's own height: exactly on
+    # planes and treads, within the spline-vs-bilinear difference on a height map.
+    import mujoco
+
+    sim = build_model(terrain, FrictionMap(0.5))
+    data = mujoco.MjData(sim.model)
+    mujoco.mj_forward(sim.model, data)
+    hit = np.zeros(1, dtype=np.int32)
+    for x, y in [(0.1, 0.0), (0.3, 0.2), (0.5, -0.1), (0.27, 0.13)]:
+        dist = mujoco.mj_ray(
+            sim.model, data, np.array([x, y, 5.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, hit
+        )
+        assert 5.0 - dist == pytest.approx(float(np.ravel(terrain.height(x, y))[0]), abs=3e-4)

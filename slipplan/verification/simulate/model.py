@@ -186,7 +186,7 @@ def _floor(spec: Any, mujoco: Any, terrain: Any) -> list[Any]:
         # uphill direction, by the slope angle.
         d = terrain.direction_rad
         axis = np.array([math.sin(d), -math.cos(d), 0.0])
-        half = -0.5 * terrain.slope_rad
+        half = 0.5 * terrain.slope_rad
         g.quat = [math.cos(half), *(math.sin(half) * axis)]
         geoms.append(g)
     elif isinstance(terrain, Steps):

@@ -13,6 +13,8 @@
 ``verification.json``  per-sample, per-contact verification figures and the verdict
 ``verification.png``   friction utilisation and angle margin over time, from the joints
 ``summary.txt``        a short text summary of every stage
+``sim.json``           with ``simulate=True``: the MuJoCo replay's figures and verdict
+``sim.png``            with ``simulate=True``: its slides, force ratios and torques
 =====================  ==========================================================
 
 An output folder that already holds any of these files is refused unless ``force`` is set, so
@@ -36,7 +38,14 @@ from slipplan.targets import GaitTargets
 from slipplan.trajectory import JointTrajectory
 from slipplan.verify import VerificationReport
 
-__all__ = ["OUTPUT_FILES", "RunResult", "default_problem", "default_problem_path", "run"]
+__all__ = [
+    "OUTPUT_FILES",
+    "SIM_OUTPUT_FILES",
+    "RunResult",
+    "default_problem",
+    "default_problem_path",
+    "run",
+]
 
 #: The files :func:`run` writes (the plan's figures are listed by :func:`_plan_figures`).
 OUTPUT_FILES = (
@@ -50,6 +59,8 @@ OUTPUT_FILES = (
     "verification.png",
     "summary.txt",
 )
+#: The files :func:`run` adds with ``simulate=True``.
+SIM_OUTPUT_FILES = ("sim.json", "sim.png")
 
 #: ``progress(stage, seconds)`` is called after each stage with its wall time (s).
 Progress = Callable[[str, float], None]
@@ -66,7 +77,9 @@ class RunResult:
         trajectory: NAO joint trajectory (NAOqi names, rad).
         report: Verification of the trajectory from its joint angles alone.
         outputs: Output name -> path.
-        timings_s: Stage -> wall time (s): ``plan``, ``targets``, ``ik``, ``verify``, ``write``.
+        timings_s: Stage -> wall time (s): ``plan``, ``targets``, ``ik``, ``verify``, ``write``
+            (and ``simulate``).
+        sim: The MuJoCo replay's report when the run simulated, else None.
     """
 
     problem: Problem
@@ -76,11 +89,17 @@ class RunResult:
     report: VerificationReport
     outputs: dict[str, Path] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
+    sim: Any = None
 
     @property
     def verified(self) -> bool:
         """No foot slips at any sample of the joint trajectory."""
         return self.report.verified
+
+    @property
+    def simulation(self) -> str:
+        """The simulation's verdict (``walks``, ``slips``, ...), or ``""`` when not simulated."""
+        return "" if self.sim is None else str(self.sim.verdict)
 
     @property
     def status(self) -> str:
@@ -105,6 +124,7 @@ class RunResult:
             f"joints: {self.trajectory.n_samples} samples of {len(self.trajectory.joint_names)} "
             f"NAOqi joints, largest IK tracking error {ik_error:.2e} (m or rad)",
             self.report.summary(),
+            *([self.sim.summary()] if self.sim is not None else []),
             "timings: " + ", ".join(f"{k} {v:.3f} s" for k, v in self.timings_s.items()),
         ]
         return "\n".join(lines) + "\n"
@@ -129,6 +149,7 @@ def run(
     clearance_m: float = 0.02,
     progress: Progress | None = None,
     warm_start: Plan | None = None,
+    simulate: bool = False,
 ) -> RunResult:
     """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
 
@@ -141,6 +162,9 @@ def run(
         clearance_m: Swing-foot clearance over the terrain (m).
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
+        simulate: Also replay the joints in MuJoCo on the problem's floor
+            (:func:`slipplan.verification.simulate.simulate`, defaults; needs the ``sim``
+            extra) and write ``sim.json`` and ``sim.png``.
 
     Returns:
         A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
@@ -150,12 +174,17 @@ def run(
         ProblemFileError: The problem file is bad.
         PlanInfeasible, SolverFailed: No plan (nothing but the folder is written).
         IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
+        MissingExtra: ``simulate`` without ``mujoco`` installed (checked before planning).
     """
     from slipplan.ik import to_joints
     from slipplan.planner import plan as make_plan
     from slipplan.targets import targets_from_plan
     from slipplan.verify import verify
 
+    if simulate:
+        from slipplan.verification.simulate import require_mujoco
+
+        require_mujoco()
     out = _prepare_folder(Path(out_dir), force)
     if problem is None:
         problem = default_problem()
@@ -202,7 +231,18 @@ def run(
     outputs["verification.png"] = out / "verification.png"
     stage("write", t)
 
-    result = RunResult(problem, planned, targets, trajectory, report, outputs, timings)
+    sim = None
+    if simulate:
+        from slipplan.verification.simulate import simulate as simulate_joints
+
+        t = time.perf_counter()
+        sim = simulate_joints(trajectory, problem, plan=planned)
+        outputs["sim.json"] = sim.to_json(out / "sim.json", force=True)
+        sim.plot().savefig(out / "sim.png", dpi=110)
+        outputs["sim.png"] = out / "sim.png"
+        stage("simulate", t)
+
+    result = RunResult(problem, planned, targets, trajectory, report, outputs, timings, sim)
     summary = out / "summary.txt"
     summary.write_text(result.summary(), encoding="utf-8")
     outputs["summary.txt"] = summary
@@ -213,7 +253,7 @@ def _prepare_folder(out: Path, force: bool) -> Path:
     if out.exists() and not out.is_dir():
         raise ParameterError("out_dir", str(out), "a folder (it exists as a file)")
     if not force:
-        for name in OUTPUT_FILES:
+        for name in (*OUTPUT_FILES, *SIM_OUTPUT_FILES):
             if (out / name).exists():
                 raise OutputExists(str(out / name))
     out.mkdir(parents=True, exist_ok=True)

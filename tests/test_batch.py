@@ -214,6 +214,13 @@ def test_job_names_must_be_filesystem_safe() -> None:
     assert Job.from_file("/some/dir/flat wood.v2.toml").name == "flat_wood.v2"
 
 
+def simulated_standing_job(problem: Path, out_dir: Path, *, force: bool = False, progress=None):
+    """standing_job with a simulation verdict, as ``pipeline.run(simulate=True)`` gives one."""
+    result = standing_job(problem, out_dir, force=force, progress=progress)
+    result.simulation = "walks" if result.verified else "slips"
+    return result
+
+
 # --- the engine -----------------------------------------------------------------------------------
 
 
@@ -514,3 +521,20 @@ def test_batch_command_on_two_problems_interrupted_then_resumed(tmp_path: Path) 
         assert {"plan", "ik", "verify"} <= set(done["timings_s"])
         plan = json.loads((out / job / "plan.json").read_text())
         assert {f["mu"] for f in plan["footholds"]} == {mu}
+
+
+def test_simulation_verdict_is_a_summary_column_and_survives_a_resume(tmp_path: Path) -> None:
+    wood = write_problem(tmp_path, "wood", mu=0.5, slope_deg=10.0)
+    pushed = write_problem(tmp_path, "pushed", mu=0.5, slope_deg=10.0, push_mps2=4.0)
+    out = tmp_path / "out"
+    jobs = [Job.from_file(p) for p in (wood, pushed)]
+    run_batch(jobs, out, workers=1, job_fn=simulated_standing_job, progress=False)
+    rows = read_summary(out)
+    assert rows["wood"]["simulation"] == "walks" and rows["pushed"]["simulation"] == "slips"
+    again = run_batch(jobs, out, workers=1, job_fn=simulated_standing_job, progress=False)
+    assert all(r.resumed for r in again.records)
+    assert [r.simulation for r in again.records] == ["walks", "slips"]
+    assert "| simulation |" in (out / "summary.md").read_text().replace("outcome | ", "")
+    # Without a simulation the column is there and empty.
+    plain = run_batch(jobs, tmp_path / "plain", workers=1, job_fn=standing_job, progress=False)
+    assert [r.simulation for r in plain.records] == ["", ""]

@@ -76,3 +76,22 @@ def test_cli_run_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "infeasible" in err[0] and "Traceback" not in err[0]
     assert main(["run", str(tmp_path / "missing.toml"), "-o", str(tmp_path / "m")]) == 2
+
+
+def test_run_with_simulate_adds_the_replay(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("mujoco")
+    from slipplan.pipeline import SIM_OUTPUT_FILES
+
+    out = tmp_path / "sim"
+    assert main(["run", "-o", str(out), "--simulate", "--quiet"]) in (0, 1)
+    text = capsys.readouterr().out
+    sim = json.loads((out / "sim.json").read_text(encoding="utf-8"))
+    assert all((out / name).is_file() for name in SIM_OUTPUT_FILES)
+    assert f"simulation: {sim['verdict']}" in text
+    # The default plan (four short steps on wood) does not slip or fall in the replay, and
+    # the replay tracks the planned COM within a centimetre.
+    assert not sim["slipped"] and not sim["fell"]
+    assert sim["metrics"]["com_error_max_m"] < 0.01
+    assert "simulate" in (out / "summary.txt").read_text(encoding="utf-8")

@@ -58,6 +58,7 @@ def run_batch(
     job_fn: Callable[..., Any] | None = None,
     force: bool = False,
     progress: bool | TextIO = True,
+    simulate: bool = False,
 ) -> BatchSummary:
     """Run jobs in parallel worker processes, one folder each, and write the summary table.
 
@@ -74,6 +75,8 @@ def run_batch(
         force: Re-run every job, even those with a valid ``done.json``.
         progress: True: a progress bar on stderr (one line per finished job when stderr is
             not a terminal); False: silent; or a text stream to write to.
+        simulate: Run the default pipeline with ``simulate=True`` (MuJoCo replay; the summary's
+            ``simulation`` column); a job finished earlier without a simulation runs again.
 
     Raises:
         OutputExists: ``out_dir`` holds files of something else than a batch, without ``force``.
@@ -95,9 +98,17 @@ def run_batch(
         pickle.dumps(job_fn)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
         raise ParameterError("job_fn", job_fn, "a picklable, module-level function") from exc
+    if simulate:
+        if job_fn is not None:
+            raise ParameterError("simulate", True, "False with a custom job_fn")
+        from slipplan.pipeline import run as pipeline_run
+        from slipplan.verification.simulate import require_mujoco
+
+        require_mujoco()
+        job_fn = partial(pipeline_run, simulate=True)
     out = Path(out_dir)
     with _folder_lock(out, force):
-        return _run_locked(jobs, out, job_fn, force, workers, progress)
+        return _run_locked(jobs, out, job_fn, force, workers, progress, simulate)
 
 
 def _run_locked(
@@ -107,12 +118,15 @@ def _run_locked(
     force: bool,
     workers: int,
     progress: bool | TextIO,
+    simulate: bool = False,
 ) -> BatchSummary:
     _write_manifest(out, jobs)
     records: dict[str, JobRecord] = {}
     todo: list[Job] = []
     for job in jobs:
         earlier = None if force else _read_done(out / job.name, job)
+        if earlier is not None and simulate and not earlier.simulation:
+            earlier = None  # finished without the simulation this batch asks for
         if earlier is None:
             todo.append(job)
         else:
@@ -222,6 +236,7 @@ def _read_done(job_dir: Path, job: Job) -> JobRecord | None:
             {str(k): float(v) for k, v in data["timings_s"].items()},
             outputs,
             resumed=True,
+            simulation=str(data.get("simulation", "")),
         )
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
@@ -288,6 +303,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     error_type, reason = "", ""
     timings: dict[str, float] = {}
     outputs: dict[str, str] = {}
+    simulation = ""
     try:
         if job_fn is None:
             from slipplan.pipeline import run as pipeline_run
@@ -299,6 +315,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         result = job_fn(problem, job_dir, force=force, progress=partial(_stage_time, timings))
         timings = {str(k): float(v) for k, v in dict(result.timings_s).items()}
         outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
+        simulation = str(getattr(result, "simulation", ""))
         if result.verified:
             outcome = Outcome.VERIFIED
         elif result.status == "slipped":
@@ -311,7 +328,10 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     except SlipplanError as exc:
         outcome, error_type, reason = Outcome.FAILED, type(exc).__name__, str(exc)
     wall_s = time.perf_counter() - start
-    record = JobRecord(job.name, outcome, one_line(reason), error_type, wall_s, timings, outputs)
+    record = JobRecord(
+        job.name, outcome, one_line(reason), error_type, wall_s, timings, outputs,
+        simulation=simulation,
+    )  # fmt: skip
     job_dir.mkdir(parents=True, exist_ok=True)
     (job_dir / "error.txt").unlink(missing_ok=True)
     marker = {
@@ -325,6 +345,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         "wall_s": wall_s,
         "timings_s": timings,
         "outputs": outputs,
+        "simulation": simulation,
     }
     write_atomic(job_dir / _DONE, json.dumps(marker, indent=2) + "\n")
     return record

@@ -36,6 +36,8 @@ class JobRecord:
         timings_s: Stage name -> time (s) as reported by the job function.
         outputs: Output name -> path relative to the job folder.
         resumed: True when the record was read from an earlier run's ``done.json``.
+        simulation: The MuJoCo replay's verdict (``walks``, ``slips``, ``falls``,
+            ``over torque limits``) when the batch simulated, else ``""``.
     """
 
     name: str
@@ -46,6 +48,7 @@ class JobRecord:
     timings_s: Mapping[str, float] = dataclasses.field(default_factory=dict)
     outputs: Mapping[str, str] = dataclasses.field(default_factory=dict)
     resumed: bool = False
+    simulation: str = ""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,7 +88,7 @@ def write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-_COLUMNS = ("job", "outcome", "reason", "error_type", "wall_s")
+_COLUMNS = ("job", "outcome", "simulation", "reason", "error_type", "wall_s")
 
 
 def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord]) -> BatchSummary:
@@ -98,6 +101,7 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
         [
             r.name,
             r.outcome.value,
+            r.simulation,
             r.reason,
             r.error_type,
             f"{r.wall_s:.3f}",
@@ -118,7 +122,8 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
     lines = [
         f"# Batch summary: {len(rows)} jobs ({counts or 'none'})",
         "",
-        "Times in seconds; `resumed`: finished in an earlier run and skipped.",
+        "Times in seconds; `simulation`: the MuJoCo replay's verdict (`--simulate`, else "
+        "empty); `resumed`: finished in an earlier run and skipped.",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),

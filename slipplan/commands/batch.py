@@ -52,6 +52,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="re-run every job and write into an existing non-batch folder",
     )
+    parser.add_argument(
+        "--simulate",
+        action="store_true",
+        help='also replay each job in MuJoCo (sim.json; summary column "simulation")',
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -72,7 +77,9 @@ def run(args: argparse.Namespace) -> int:
         jobs.extend(expand_sweep(sweep))
     for job in jobs:  # bad input fails here, before any worker starts (exit 2)
         job.load()
-    summary = run_batch(jobs, args.out, workers=args.workers, force=args.force)
+    summary = run_batch(
+        jobs, args.out, workers=args.workers, force=args.force, simulate=args.simulate
+    )
     counts = ", ".join(f"{n} {o}" for o, n in summary.counts.items() if n)
     print(f"{len(summary.records)} jobs: {counts}; summary: {summary.summary_md}")
     return 0 if summary.all_verified else 1

@@ -14,10 +14,12 @@ built-in default runs: a few steps on level wood (mu 0.5). The outputs go into O
 and the plan's figures, joints.csv (time s, then one column per NAOqi joint, rad),
 joints_naoqi.json (ALMotion.angleInterpolation names / angleLists / timeLists),
 verification.json and verification.png (the verdict and margins, checked from the joint angles
-alone) and summary.txt. An OUT that already holds any of them is refused unless --force.
-Progress goes to stderr, one line per stage with its time.
+alone) and summary.txt; with --simulate also sim.json and sim.png (the joints replayed in
+MuJoCo on the problem's floor, see `slipplan simulate --help`). An OUT that already holds
+any of them is refused unless --force. Progress goes to stderr, one line per stage with its time.
 
-Exit status: 0 planned and verified; 1 the joints slip somewhere (outputs kept for inspection);
+Exit status: 0 planned and verified (and, with --simulate, the simulation walks); 1 the
+joints slip somewhere (or the simulation does not walk) (outputs kept for inspection);
 2 bad input, an infeasible problem, a solver failure or an IK failure (one line: the reason;
 the outputs of the stages that finished are kept).
 """
@@ -39,6 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--clearance-mm", type=float, default=20.0,
         help="swing-foot clearance over the terrain (mm, default 20)",
     )  # fmt: skip
+    parser.add_argument(
+        "--simulate", action="store_true",
+        help='also replay the joints in MuJoCo (sim.json, sim.png; needs "slipplan[sim]")',
+    )  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -57,7 +63,9 @@ def run(args: argparse.Namespace) -> int:
         rate_hz=args.rate_hz,
         clearance_m=args.clearance_mm * 1e-3,
         progress=progress,
+        simulate=args.simulate,
     )
     print(result.summary(), end="")
     print(f"outputs: {args.out}/")
-    return 0 if result.verified else 1
+    walks = result.sim is None or result.sim.walks
+    return 0 if result.verified and walks else 1

@@ -1,0 +1,284 @@
+"""verify measured against the physics: a labelled set of NAO walks, judged by both.
+
+The walks: slipplan's own plans (``problems/flat_carpet.toml``, ``flat_wood.toml``,
+``flat_ice.toml``, each planned at its own mu) replayed on floors of their mu, half of it and
+0.1; placo's walk generator (:mod:`slipplan.ik_walk`) at 4 cm (0.5 / 0.25 s) and 8 cm
+(0.4 / 0.2 s) steps on floors of 0.5, 0.25 and 0.1. Every walk is turned into NAO joints once
+(slipplan's IK), then for each floor ``slipplan.verify`` gives its verdict from the joint
+angles and ``slipplan.simulate`` replays the joints in MuJoCo (the control run at mu 2,
+shared by the floors of one walk, gives the noise floor).
+
+Prints a Markdown table (verify's verdict and worst utilisation next to the simulation's
+verdict, slide, noise floor and force ratio) and the confusion counts; ``--figure`` draws
+them. ``--verify-model`` is passed to ``verify(model=...)`` (``leg_axis`` is today's model;
+any other needs a verify that accepts it). ``--sensitivity`` reruns every replay at two other
+servo gains, time steps and contact softnesses and reports which verdicts flip. Joints are
+cached in ``--cache`` (default ``out/verify_vs_simulate``) so a rerun with another verify model
+does not plan again.
+
+Run headless::
+
+    python examples/verify_vs_simulate.py --figure docs/verify_vs_simulate.png
+    python examples/verify_vs_simulate.py --sensitivity
+    python examples/verify_vs_simulate.py --verify-model wrench
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import inspect
+import json
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from slipplan.errors import ParameterError, SlipplanError
+from slipplan.plan import Plan
+from slipplan.trajectory import JointTrajectory
+from slipplan.verification.simulate import ContactSettings, SimReport, simulate
+from slipplan.verify import verify
+
+ROOT = Path(__file__).resolve().parents[1]
+#: slipplan's plans: problem file stem (planned at the file's own mu).
+PLANS = ("flat_carpet", "flat_wood", "flat_ice")
+#: placo's walks: name -> (step length m, single support s, double support s).
+PLACO = {"placo 4cm": (0.04, 0.5, 0.25), "placo 8cm": (0.08, 0.4, 0.2)}
+PLACO_MUS = (0.5, 0.25, 0.1)
+CONTROL_MU = 2.0
+#: The sensitivity study: name -> settings (the default, then two values of each knob).
+_BASE = ContactSettings()
+SETTINGS = {
+    "default": _BASE,
+    "gains x0.5": dataclasses.replace(
+        _BASE, kp_nm_per_rad=0.5 * _BASE.kp_nm_per_rad, kd_nms_per_rad=0.5 * _BASE.kd_nms_per_rad
+    ),
+    "gains x2": dataclasses.replace(
+        _BASE, kp_nm_per_rad=2.0 * _BASE.kp_nm_per_rad, kd_nms_per_rad=2.0 * _BASE.kd_nms_per_rad
+    ),
+    "dt 0.5 ms": dataclasses.replace(_BASE, timestep_s=0.5e-3),
+    "dt 2 ms": dataclasses.replace(_BASE, timestep_s=2e-3),
+    "contact 5 ms": dataclasses.replace(_BASE, solref_timeconst_s=0.005),
+    "contact 20 ms": dataclasses.replace(_BASE, solref_timeconst_s=0.02),
+}
+
+
+@dataclass
+class Walk:
+    """One joint trajectory and the floors it is judged on."""
+
+    name: str
+    trajectory: JointTrajectory
+    plan: Plan | None
+    mus: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Row:
+    """One walk on one floor, judged by verify and by the simulation."""
+
+    walk: str
+    mu: float
+    verify_verdict: str
+    verify_worst_utilisation: float
+    sim_verdict: str
+    slide_m: float
+    noise_floor_m: float
+    excess_slide_m: float
+    ratio_single_p95: float
+    ratio_single_max: float
+    torque_ratio_max: float
+    com_error_max_m: float
+
+    @property
+    def verify_slips(self) -> bool:
+        """verify says a foot slips."""
+        return self.verify_verdict != "verified"
+
+    @property
+    def sim_slips(self) -> bool:
+        """The simulation says the walk slips or falls (torque limits aside)."""
+        return self.sim_verdict in ("slips", "falls")
+
+
+def _walks(cache: Path) -> list[Walk]:
+    """Plan / generate every walk and its joints, or read them from ``cache``."""
+    from slipplan.ik import to_joints
+
+    out = []
+    for stem in PLANS:
+        folder = cache / stem
+        if not (folder / "joints.csv").is_file():
+            from slipplan.pipeline import run
+
+            print(f"planning {stem} ...", file=sys.stderr)
+            run(ROOT / "problems" / f"{stem}.toml", folder, force=True)
+        plan = Plan.from_json(folder / "plan.json")
+        mu = min(f.mu for f in plan.footholds)
+        mus = tuple(dict.fromkeys((mu, round(0.5 * mu, 3), 0.1)))
+        out.append(Walk(stem, JointTrajectory.from_csv(folder / "joints.csv"), plan, mus))
+    for name, (step, single, double) in PLACO.items():
+        folder = cache / name.replace(" ", "_")
+        if not (folder / "joints.csv").is_file():
+            from slipplan.ik_walk import WalkSpec, placo_walk_targets
+
+            print(f"generating {name} ...", file=sys.stderr)
+            folder.mkdir(parents=True, exist_ok=True)
+            targets = placo_walk_targets(WalkSpec(name, step, 4, single, double))
+            to_joints(targets).to_csv(folder / "joints.csv", force=True)
+        out.append(Walk(name, JointTrajectory.from_csv(folder / "joints.csv"), None, PLACO_MUS))
+    return out
+
+
+def _verify(walk: Walk, mu: float, model: str) -> tuple[str, float]:
+    kwargs = {}
+    if "model" in inspect.signature(verify).parameters:
+        kwargs["model"] = model
+    elif model != "leg_axis":
+        raise ParameterError("--verify-model", model, "leg_axis (this verify has no other model)")
+    anchor = (0.0, 0.05)
+    if walk.plan is not None:
+        left = next(f for f in walk.plan.footholds if f.side == "left")
+        anchor = (float(left.position_m[0]), float(left.position_m[1]))
+    report = verify(walk.trajectory, float(mu), anchor_xy_m=anchor, **kwargs)
+    return ("verified" if report.verified else "slip"), float(report.max_utilisation)
+
+
+def _simulate(walk: Walk, mu: float, settings: ContactSettings, control: SimReport) -> SimReport:
+    report = simulate(walk.trajectory, float(mu), plan=walk.plan, control_mu=None,
+                      settings=settings)  # fmt: skip
+    return dataclasses.replace(report, control=control.metrics, control_mu=CONTROL_MU)
+
+
+def judge(walks: Sequence[Walk], settings: ContactSettings, verify_model: str) -> list[Row]:
+    """Every walk on every floor, judged by verify and by the simulation."""
+    rows = []
+    for walk in walks:
+        control = simulate(
+            walk.trajectory, CONTROL_MU, plan=walk.plan, control_mu=None, settings=settings
+        )
+        for mu in walk.mus:
+            v_verdict, v_util = _verify(walk, mu, verify_model)
+            sim = _simulate(walk, mu, settings, control)
+            m = sim.metrics
+            rows.append(
+                Row(
+                    walk=walk.name,
+                    mu=float(mu),
+                    verify_verdict=v_verdict,
+                    verify_worst_utilisation=v_util,
+                    sim_verdict=sim.verdict,
+                    slide_m=m.max_slide_m,
+                    noise_floor_m=sim.noise_floor_m,
+                    excess_slide_m=sim.max_excess_slide_m,
+                    ratio_single_p95=float(np.nanmax(m.ratio_single_p95)),
+                    ratio_single_max=float(np.nanmax(m.ratio_single)),
+                    torque_ratio_max=max(m.torque_ratio.values()),
+                    com_error_max_m=m.com_error_max_m,
+                )
+            )
+            print(f"{walk.name} mu {mu:g}: verify {v_verdict}, simulation {sim.verdict}",
+                  file=sys.stderr)  # fmt: skip
+    return rows
+
+
+def markdown_table(rows: Sequence[Row], verify_model: str) -> str:
+    """The rows as a Markdown table (mm, ratios)."""
+    lines = [
+        f"| walk | mu | verify ({verify_model}) | worst utilisation | simulation | slide mm "
+        "| noise floor mm | beyond it mm | single-support \\|Ft\\|/Fn p95 / max | peak torque "
+        "/ limit | agree |",
+        "| --- | ---: | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for r in rows:
+        agree = "yes" if r.verify_slips == r.sim_slips else "**no**"
+        lines.append(
+            f"| {r.walk} | {r.mu:g} | {r.verify_verdict} | {r.verify_worst_utilisation:.2f} | "
+            f"{r.sim_verdict} | {r.slide_m * 1e3:.2f} | {r.noise_floor_m * 1e3:.2f} | "
+            f"{r.excess_slide_m * 1e3:+.2f} | {r.ratio_single_p95:.3f} / "
+            f"{r.ratio_single_max:.3f} | {r.torque_ratio_max:.2f} | {agree} |"
+        )
+    return "\n".join(lines)
+
+
+def confusion(rows: Sequence[Row]) -> np.ndarray:
+    """Counts [verify verified / slip] x [simulation no slip / slips / falls]."""
+    counts = np.zeros((2, 3), dtype=int)
+    for r in rows:
+        col = {"slips": 1, "falls": 2}.get(r.sim_verdict, 0)
+        counts[int(r.verify_slips), col] += 1
+    return counts
+
+
+def confusion_figure(counts: np.ndarray, verify_model: str):  # type: ignore[no-untyped-def]
+    """The confusion counts as an annotated matrix."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.5, 3.2), layout="constrained")
+    ax = fig.subplots()
+    ax.imshow(counts, cmap="Blues", vmin=0)
+    for (i, j), n in np.ndenumerate(counts):
+        ax.text(j, i, str(n), ha="center", va="center", fontsize=14,
+                color="white" if n > counts.max() / 2 else "black")  # fmt: skip
+    ax.set_xticks(range(3), ["walks\n(no slip)", "slips", "falls"])
+    ax.set_yticks(range(2), ["verified", "slip"])
+    ax.set_xlabel("MuJoCo replay")
+    ax.set_ylabel(f"verify ({verify_model})")
+    ax.set_title(f"verify vs simulation: {int(counts.sum())} walk x floor cases")
+    return fig
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Build the labelled set, print the table and the counts; see the module docstring."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--verify-model", default="leg_axis", help="verify(model=...)")
+    parser.add_argument("--cache", type=Path, default=Path("out/verify_vs_simulate"))
+    parser.add_argument("--figure", type=Path, help="write the confusion-count figure (PNG)")
+    parser.add_argument("--json", type=Path, help="write the rows as JSON")
+    parser.add_argument(
+        "--sensitivity", action="store_true",
+        help="rerun at two other servo gains, time steps and contact softnesses",
+    )  # fmt: skip
+    parser.add_argument("--walks", nargs="*", help="only these walks (names as in the table)")
+    args = parser.parse_args(argv)
+    try:
+        walks = _walks(args.cache)
+        if args.walks:
+            walks = [w for w in walks if w.name in args.walks]
+        rows = judge(walks, SETTINGS["default"], args.verify_model)
+        print(markdown_table(rows, args.verify_model))
+        counts = confusion(rows)
+        print(f"\nconfusion [verify verified/slip] x [simulation no slip/slips/falls]:\n{counts}")
+        if args.figure:
+            confusion_figure(counts, args.verify_model).savefig(args.figure, dpi=110)
+        results = {"default": [dataclasses.asdict(r) for r in rows]}
+        if args.sensitivity:
+            print("\n| setting | verdicts that flip (walk, mu: default -> this) | largest "
+                  "change of the slide beyond the noise floor mm |")  # fmt: skip
+            print("| --- | --- | ---: |")
+            for name, settings in SETTINGS.items():
+                if name == "default":
+                    continue
+                other = judge(walks, settings, args.verify_model)
+                results[name] = [dataclasses.asdict(r) for r in other]
+                flips = [
+                    f"{a.walk} {a.mu:g}: {a.sim_verdict} -> {b.sim_verdict}"
+                    for a, b in zip(rows, other, strict=True)
+                    if a.sim_slips != b.sim_slips
+                ]
+                change = max(abs(a.excess_slide_m - b.excess_slide_m)
+                             for a, b in zip(rows, other, strict=True))  # fmt: skip
+                print(f"| {name} | {'; '.join(flips) or 'none'} | {change * 1e3:.2f} |")
+        if args.json:
+            args.json.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
+    except SlipplanError as exc:
+        print(f"verify_vs_simulate: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -61,8 +61,8 @@ SETTINGS = {
     ),
     "dt 0.5 ms": dataclasses.replace(_BASE, timestep_s=0.5e-3),
     "dt 2 ms": dataclasses.replace(_BASE, timestep_s=2e-3),
-    "contact 5 ms": dataclasses.replace(_BASE, solref_timeconst_s=0.005),
-    "contact 20 ms": dataclasses.replace(_BASE, solref_timeconst_s=0.02),
+    "contact x0.5": dataclasses.replace(_BASE, solref_timeconst_s=0.5 * _BASE.solref_timeconst_s),
+    "contact x2": dataclasses.replace(_BASE, solref_timeconst_s=2.0 * _BASE.solref_timeconst_s),
 }
 
 
@@ -86,10 +86,12 @@ class Row:
     verify_worst_utilisation: float
     sim_verdict: str
     slide_m: float
+    shift_m: float
     noise_floor_m: float
     excess_slide_m: float
     ratio_single_p95: float
     ratio_single_max: float
+    cone_edge_share: float
     torque_ratio_max: float
     com_error_max_m: float
 
@@ -172,10 +174,12 @@ def judge(walks: Sequence[Walk], settings: ContactSettings, verify_model: str) -
                     verify_worst_utilisation=v_util,
                     sim_verdict=sim.verdict,
                     slide_m=m.max_slide_m,
+                    shift_m=m.max_shift_m,
                     noise_floor_m=sim.noise_floor_m,
                     excess_slide_m=sim.max_excess_slide_m,
                     ratio_single_p95=float(np.nanmax(m.ratio_single_p95)),
                     ratio_single_max=float(np.nanmax(m.ratio_single)),
+                    cone_edge_share=float(np.nanmax(m.cone_edge_share)),
                     torque_ratio_max=max(m.torque_ratio.values()),
                     com_error_max_m=m.com_error_max_m,
                 )
@@ -189,17 +193,19 @@ def markdown_table(rows: Sequence[Row], verify_model: str) -> str:
     """The rows as a Markdown table (mm, ratios)."""
     lines = [
         f"| walk | mu | verify ({verify_model}) | worst utilisation | simulation | slide mm "
-        "| noise floor mm | beyond it mm | single-support \\|Ft\\|/Fn p95 / max | peak torque "
-        "/ limit | agree |",
-        "| --- | ---: | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| sole shift mm | noise floor mm | beyond it mm | single-support \\|Ft\\|/Fn p95 / max "
+        "| at the cone's edge | peak torque / limit | agree |",
+        "| --- | ---: | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for r in rows:
         agree = "yes" if r.verify_slips == r.sim_slips else "**no**"
         lines.append(
             f"| {r.walk} | {r.mu:g} | {r.verify_verdict} | {r.verify_worst_utilisation:.2f} | "
-            f"{r.sim_verdict} | {r.slide_m * 1e3:.2f} | {r.noise_floor_m * 1e3:.2f} | "
+            f"{r.sim_verdict} | {r.slide_m * 1e3:.2f} | {r.shift_m * 1e3:.2f} | "
+            f"{r.noise_floor_m * 1e3:.2f} | "
             f"{r.excess_slide_m * 1e3:+.2f} | {r.ratio_single_p95:.3f} / "
-            f"{r.ratio_single_max:.3f} | {r.torque_ratio_max:.2f} | {agree} |"
+            f"{r.ratio_single_max:.3f} | {100 * r.cone_edge_share:.1f} % | "
+            f"{r.torque_ratio_max:.2f} | {agree} |"
         )
     return "\n".join(lines)
 

@@ -4,9 +4,12 @@ Every figure is computed from a :class:`~slipplan.verification.simulate.replay.R
 (plus the plan's COM for the tracking error):
 
 * **Stance phases** are the runs of the trajectory's contact flags per foot. A phase's
-  **slide** is the largest in-plane (terrain tangent) distance of the sole frame's origin from
-  where it was at the phase's first loaded sample (normal force above
-  :data:`LOADED_FRACTION` of the weight), until the phase ends.
+  **slide** is how far the sole slides on the floor: the in-plane (terrain tangent) velocity
+  of the sole's material point at its centre of pressure, integrated over the phase's loaded
+  samples (normal force above :data:`LOADED_FRACTION` of the weight), and the largest
+  distance that displacement reaches from the phase's first loaded sample. A sole that tips
+  about an edge does not slide there (its pivot stays put); its origin moves, which the
+  phase's ``shift_m`` reports (the sole frame's in-plane displacement over the same samples).
 * **Force ratio** |F_t| / F_n of each foot's total contact force (the sum over its MuJoCo
   contact points, so the friction the whole sole needs), at the samples where that foot
   carries more than :data:`LOADED_FRACTION` of the weight; single support (only that foot
@@ -28,10 +31,12 @@ from numpy.typing import NDArray
 from slipplan.verification.simulate.model import SOLE_HALF_SIZE_M
 from slipplan.verification.simulate.replay import Replay
 
-__all__ = ["LOADED_FRACTION", "Metrics", "StancePhase", "measure"]
+__all__ = ["CONE_EDGE_FRACTION", "LOADED_FRACTION", "Metrics", "StancePhase", "measure"]
 
 #: A sole is loaded when its normal force exceeds this fraction of the robot's weight.
 LOADED_FRACTION = 0.1
+#: A loaded sole is at the cone's edge when |F_t| / F_n reaches this fraction of mu.
+CONE_EDGE_FRACTION = 0.98
 #: The sole box's centre in the sole frame (m; the URDF's collision origin, left foot; the
 #: right one mirrored in y).
 _BOX_CENTRE_M = (0.02, 0.0034)
@@ -46,7 +51,10 @@ class StancePhase:
         foot: ``"left"`` or ``"right"``.
         t_start_s: First time of the phase (s).
         t_end_s: Last time of the phase (s).
-        slide_m: Largest in-plane sole displacement during the phase (m); NaN if never loaded.
+        slide_m: Largest slide of the sole's loaded point during the phase (m); NaN if never
+            loaded.
+        shift_m: Largest in-plane displacement of the sole frame's origin (m; NaN if never
+            loaded): the slide plus any tipping or rocking of the sole.
         mu: Lowest friction coefficient under the sole during the phase.
     """
 
@@ -54,6 +62,7 @@ class StancePhase:
     t_start_s: float
     t_end_s: float
     slide_m: float
+    shift_m: float
     mu: float
 
 
@@ -70,6 +79,9 @@ class Metrics:
         ratio_double: Per foot, the largest |F_t|/F_n in double support (NaN if none).
         ratio_single_p95: The 95th percentile of the single-support ratios, per foot.
         ratio_double_p95: The 95th percentile of the double-support ratios, per foot.
+        cone_edge_share: Per foot, the share of its loaded samples at the friction cone's edge
+            (|F_t| >= :data:`CONE_EDGE_FRACTION` mu F_n: the sole slides there, however
+            little); NaN when never loaded.
         cop_edge_min_m: Per foot, the smallest distance of the CoP to the sole's edge (m).
         torque_ratio: Per joint, the peak |torque| / effort limit.
         torque_over_s: Time with some joint above its effort limit (s).
@@ -84,6 +96,7 @@ class Metrics:
     ratio_double: tuple[float, float]
     ratio_single_p95: tuple[float, float]
     ratio_double_p95: tuple[float, float]
+    cone_edge_share: tuple[float, float]
     cop_edge_min_m: tuple[float, float]
     torque_ratio: dict[str, float]
     torque_over_s: float
@@ -94,6 +107,11 @@ class Metrics:
         """Largest slide of any stance phase (m; 0 with no loaded phase)."""
         slides = [p.slide_m for p in self.phases if math.isfinite(p.slide_m)]
         return max(slides, default=0.0)
+
+    @property
+    def max_shift_m(self) -> float:
+        """Largest sole-origin shift of any stance phase (m; 0 with no loaded phase)."""
+        return max((p.shift_m for p in self.phases if math.isfinite(p.shift_m)), default=0.0)
 
 
 def _runs(flags: NDArray) -> list[tuple[int, int]]:
@@ -120,19 +138,26 @@ def measure(replay: Replay, plan_com: Any = None) -> Metrics:
     ratio = np.where(loaded, f_t / np.where(loaded, f_n, 1.0), np.nan)
     planned = r.planned_contacts
     single = planned.sum(axis=1) == 1
+    dt = _dt(r)
     phases = []
     for i, foot in enumerate(FEET):
         for a, b in _runs(planned[:, i]):
             on = np.flatnonzero(loaded[a:b, i])
             mu = float(np.min(r.mu[a:b, i]))
+            t_a, t_b = float(r.times_s[a]), float(r.times_s[b - 1])
             if on.size == 0:
-                phases.append(StancePhase(foot, r.times_s[a], r.times_s[b - 1], math.nan, mu))
+                phases.append(StancePhase(foot, t_a, t_b, math.nan, math.nan, mu))
                 continue
             k0 = a + int(on[0])
+            nrm = n_vec[k0:b, i]
             d = r.sole_position_m[k0:b, i] - r.sole_position_m[k0, i]
-            d = d - np.einsum("tj,tj->t", d, n_vec[k0:b, i])[:, None] * n_vec[k0:b, i]
-            slide = float(np.max(np.linalg.norm(d, axis=1)))
-            phases.append(StancePhase(foot, r.times_s[a], r.times_s[b - 1], slide, mu))
+            d = d - np.einsum("tj,tj->t", d, nrm)[:, None] * nrm
+            shift = float(np.max(np.linalg.norm(d, axis=1)))
+            v = np.where(loaded[k0:b, i, None], r.cop_velocity_mps[k0:b, i], 0.0)
+            v = np.nan_to_num(v - np.einsum("tj,tj->t", v, nrm)[:, None] * nrm)
+            path = np.cumsum(v, axis=0) * dt
+            slide = float(np.max(np.linalg.norm(path, axis=1)))
+            phases.append(StancePhase(foot, t_a, t_b, slide, shift, mu))
     phases.sort(key=lambda p: (p.t_start_s, p.foot))
     err_max = err_rms = math.nan
     if plan_com is not None:
@@ -159,6 +184,10 @@ def measure(replay: Replay, plan_com: Any = None) -> Metrics:
         ),
         ratio_double_p95=tuple(  # type: ignore[arg-type]
             _stat(ratio[~single & loaded[:, i], i], lambda v: np.percentile(v, 95)) for i in (0, 1)
+        ),
+        cone_edge_share=tuple(  # type: ignore[arg-type]
+            _stat(ratio[loaded[:, i], i] >= CONE_EDGE_FRACTION * r.mu[loaded[:, i], i], np.mean)
+            for i in (0, 1)
         ),
         cop_edge_min_m=(edge[0], edge[1]),
         torque_ratio={n: float(v) for n, v in zip(r.joint_names, torque.max(axis=0), strict=True)},

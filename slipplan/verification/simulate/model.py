@@ -64,7 +64,7 @@ class ContactSettings:
     timestep_s: float = 1e-3
     kp_nm_per_rad: float = 1000.0
     kd_nms_per_rad: float = 10.0
-    solref_timeconst_s: float = 0.01
+    solref_timeconst_s: float = 0.005
     armature_kgm2: float = 2e-3
     joint_damping_nms: float = 0.01
     impratio: float = 100.0

@@ -57,6 +57,9 @@ class Replay:
         force_n: Total contact force of the floor on each sole, world frame (R, 2, 3), N.
         cop_m: Centre of pressure in each sole's frame (R, 2, 2) [x forward, y left], m; NaN
             when the sole carries no load.
+        cop_velocity_mps: World velocity of the sole's material point at its centre of
+            pressure (R, 2, 3), m/s (NaN when unloaded): zero while that point sticks, even
+            when the sole tips about it.
         com_m: Whole-body COM, world (R, 3), m.
         trunk_tilt_rad: Angle between the torso's z axis and the vertical (R,), rad.
         torque_nm: Servo torque per actuated joint (R, J), N m.
@@ -79,6 +82,7 @@ class Replay:
     sole_normal: NDArray
     force_n: NDArray
     cop_m: NDArray
+    cop_velocity_mps: NDArray
     com_m: NDArray
     trunk_tilt_rad: NDArray
     torque_nm: NDArray
@@ -314,6 +318,7 @@ def replay(
         "yaw": np.full((n, 2), np.nan),
         "force": np.zeros((n, 2, 3)),
         "cop": np.full((n, 2, 2), np.nan),
+        "cop_vel": np.full((n, 2, 3), np.nan),
         "com": np.full((n, 3), np.nan),
         "tilt": np.full(n, np.nan),
         "torque": np.zeros((n, len(sim.joint_names))),
@@ -323,6 +328,7 @@ def replay(
     mus = np.array(sim.sole_mu(data))
     geom_foot = {sim.sole_geom[0]: 0, sim.sole_geom[1]: 1}
     wrench = np.zeros(6)
+    twist = np.zeros(6)
     fell_at = None
     last = n
     for k in range(n):
@@ -355,7 +361,13 @@ def replay(
             normal_sum[foot] += wrench[0]
         for i in (0, 1):
             if normal_sum[i] > 0.0:
-                rec["cop"][k, i] = moment[i] / normal_sum[i]
+                cop = moment[i] / normal_sum[i]
+                rec["cop"][k, i] = cop
+                b = sim.sole_body[i]
+                rot = data.xmat[b].reshape(3, 3)
+                mujoco.mj_objectVelocity(m, data, mujoco.mjtObj.mjOBJ_BODY, b, twist, 0)
+                lever = rot @ np.array([cop[0], cop[1], 0.0])
+                rec["cop_vel"][k, i] = twist[3:] + np.cross(twist[:3], lever)
         rec["com"][k] = data.subtree_com[torso]
         rec["tilt"][k] = math.acos(max(-1.0, min(1.0, float(data.xmat[torso][8]))))
         rec["torque"][k] = data.actuator_force
@@ -377,6 +389,7 @@ def replay(
         sole_normal=normals,
         force_n=rec["force"][:last],
         cop_m=rec["cop"][:last],
+        cop_velocity_mps=rec["cop_vel"][:last],
         com_m=rec["com"][:last],
         trunk_tilt_rad=rec["tilt"][:last],
         torque_nm=rec["torque"][:last],

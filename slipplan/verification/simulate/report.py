@@ -101,6 +101,11 @@ class SimReport:
         return self.max_excess_slide_m > SLIP_MARGIN_M
 
     @property
+    def control_fell_at_s(self) -> float | None:
+        """When the control run fell (its noise floor stops there), or None."""
+        return None if self.control is None else self.control.fell_at_s
+
+    @property
     def fell(self) -> bool:
         """The robot fell."""
         return self.metrics.fell_at_s is not None
@@ -135,6 +140,8 @@ class SimReport:
             if self.control is not None
             else "no control run"
         )
+        if self.control_fell_at_s is not None:
+            floor += f", the control run fell at t={self.control_fell_at_s:.2f} s"
         fall = f" at t={m.fell_at_s:.2f} s" if m.fell_at_s is not None else ""
         single = np.nanmax(m.ratio_single) if np.any(np.isfinite(m.ratio_single)) else math.nan
         return (
@@ -168,6 +175,7 @@ class SimReport:
                     "loaded_fraction_of_weight": LOADED_FRACTION,
                 },
                 "noise_floor_m": self.noise_floor_m,
+                "control_fell_at_s": self.control_fell_at_s,
                 "max_excess_slide_m": self.max_excess_slide_m,
                 "excess_slides_m": self.excess_slides_m,
                 "surface": self.surface,

@@ -106,12 +106,15 @@ class Row:
         return self.sim_verdict in ("slips", "falls")
 
 
-def _walks(cache: Path) -> list[Walk]:
-    """Plan / generate every walk and its joints, or read them from ``cache``."""
+def _walks(cache: Path, only: Sequence[str] | None = None) -> list[Walk]:
+    """Plan / generate every walk (or those named in ``only``) and its joints, or read them
+    from ``cache``."""
     from slipplan.ik import to_joints
 
     out = []
     for stem in PLANS:
+        if only and stem not in only:
+            continue
         folder = cache / stem
         if not (folder / "joints.csv").is_file():
             from slipplan.pipeline import run
@@ -123,6 +126,8 @@ def _walks(cache: Path) -> list[Walk]:
         mus = tuple(dict.fromkeys((mu, round(0.5 * mu, 3), 0.1)))
         out.append(Walk(stem, JointTrajectory.from_csv(folder / "joints.csv"), plan, mus))
     for name, (step, single, double) in PLACO.items():
+        if only and name not in only:
+            continue
         folder = cache / name.replace(" ", "_")
         if not (folder / "joints.csv").is_file():
             from slipplan.ik_walk import WalkSpec, placo_walk_targets
@@ -251,9 +256,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--walks", nargs="*", help="only these walks (names as in the table)")
     args = parser.parse_args(argv)
     try:
-        walks = _walks(args.cache)
-        if args.walks:
-            walks = [w for w in walks if w.name in args.walks]
+        walks = _walks(args.cache, args.walks)
         rows = judge(walks, SETTINGS["default"], args.verify_model)
         print(markdown_table(rows, args.verify_model))
         counts = confusion(rows)

@@ -59,3 +59,26 @@ def test_full_pipeline_example_writes_naoqi_json(tmp_path: Path) -> None:
     data = json.loads((out / "joints_naoqi.json").read_text(encoding="utf-8"))
     assert set(data) >= {"names", "angleLists", "timeLists"}
     assert all(len(a) == len(t) for a, t in zip(data["angleLists"], data["timeLists"], strict=True))
+
+
+def test_verify_vs_simulate_example(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # One walk of the labelled set (placo, 4 cm steps) on its three floors: on wood both
+    # judges agree that it holds; the table and the counts cover every floor.
+    pytest.importorskip("mujoco")
+    example = load("verify_vs_simulate")
+    args = ["--walks", "placo 4cm", "--cache", str(tmp_path), "--json", str(tmp_path / "r.json")]
+    assert example.main(args) == 0
+    rows = json.loads((tmp_path / "r.json").read_text(encoding="utf-8"))["default"]
+    assert [r["mu"] for r in rows] == [0.5, 0.25, 0.1]
+    wood = rows[0]
+    assert wood["verify_verdict"] == "verified" and wood["sim_verdict"] != "slips"
+    assert wood["excess_slide_m"] < 1e-3
+    # Less friction never makes the replay's sole slide less (beyond the noise floor).
+    assert rows[2]["excess_slide_m"] > wood["excess_slide_m"]
+    out = capsys.readouterr().out
+    assert out.count("| placo 4cm |") == 3
+    assert "confusion" in out
+    with pytest.raises(SystemExit):
+        example.main(["--verify-model"])
+    assert example.main(["--walks", "placo 4cm", "--cache", str(tmp_path),
+                         "--verify-model", "nonsense"]) == 2  # fmt: skip

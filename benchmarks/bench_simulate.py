@@ -43,6 +43,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         replay(sim, trajectory, Flat(0.0), settle_s=settle_s, hold_s=hold_s)
 
     t_settle_only = median_time(lambda: play(0.5, 0.0), args.repeats, warmup=True)
+    n_steps = round((duration + 0.5) / settings.timestep_s)
+
+    def bare_steps() -> None:  # the floor under the replay: mj_step alone, same model
+        import mujoco
+
+        data = mujoco.MjData(sim.model)
+        data.qpos[2] = 0.33  # the torso at standing height; the servos hold all joints at 0
+        for _ in range(n_steps):
+            mujoco.mj_step(sim.model, data)
+
+    t_bare = median_time(bare_steps, args.repeats, warmup=True)
     simulated = duration + 0.5  # play + settle in that call
     t_full = median_time(
         lambda: simulate(trajectory, 0.5, control_mu=2.0, settings=settings), args.repeats
@@ -58,6 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = [
         ("to_joints (placo IK) of the walk (baseline)", t_ik, t_ik / duration),
         ("build_model (URDF -> MjModel)", t_build, float("nan")),
+        ("bare mj_step loop, same model and step count (floor)", t_bare, t_bare / simulated),
         (f"replay: settle 0.5 s + play {duration:.1f} s", t_settle_only, per_s),
         ("simulate(): 2 replays (floor + mu-2 control) + metrics", t_full,
          t_full / (2 * (duration + 1.0))),

@@ -326,58 +326,62 @@ def replay(
         "mu": np.zeros((n, 2)),
     }
     mus = np.array(sim.sole_mu(data))
-    geom_foot = {sim.sole_geom[0]: 0, sim.sole_geom[1]: 1}
-    wrench = np.zeros(6)
-    twist = np.zeros(6)
     fell_at = None
     last = n
+    sole_bodies = list(sim.sole_body)
+    sole_geoms = np.array(sim.sole_geom)
+    body_obj = mujoco.mjtObj.mjOBJ_BODY
+    rot = np.zeros((n, 2, 3, 3))
+    twist = np.zeros((n, 2, 6))  # [angular, linear] at each sole frame's origin, world axes
+    drop = FALL_COM_DROP_FRACTION * settled
     for k in range(n):
         data.ctrl[:] = q_ref[k] + lead * qd_ref[k]
         if sim.variable_friction and k % _FRICTION_UPDATE_STEPS == 0:
             mus = np.array(sim.update_friction(data))
         mujoco.mj_step(m, data)
         rec["mu"][k] = mus
+        rec["sole"][k] = data.xpos[sole_bodies]
+        rot[k] = data.xmat[sole_bodies].reshape(2, 3, 3)
         for i in (0, 1):
-            b = sim.sole_body[i]
-            rec["sole"][k, i] = data.xpos[b]
-            rot = data.xmat[b]
-            rec["yaw"][k, i] = math.atan2(rot[3], rot[0])
-        moment = np.zeros((2, 2))
-        normal_sum = np.zeros(2)
-        for c in range(data.ncon):
-            con = data.contact[c]
-            foot = geom_foot.get(int(con.geom1), geom_foot.get(int(con.geom2)))
-            if foot is None:
-                continue
-            mujoco.mj_contactForce(m, data, c, wrench)
-            frame = con.frame.reshape(3, 3)
-            f_world = frame.T @ wrench[:3]
-            # The frame's normal points from geom1 to geom2; the floor pushes the sole out of it.
-            sign = -1.0 if int(con.geom1) == sim.sole_geom[foot] else 1.0
-            rec["force"][k, foot] += sign * f_world
-            g = sim.sole_geom[foot]
-            local = data.geom_xmat[g].reshape(3, 3).T @ (con.pos - data.xpos[sim.sole_body[foot]])
-            moment[foot] += wrench[0] * local[:2]
-            normal_sum[foot] += wrench[0]
-        for i in (0, 1):
-            if normal_sum[i] > 0.0:
-                cop = moment[i] / normal_sum[i]
-                rec["cop"][k, i] = cop
-                b = sim.sole_body[i]
-                rot = data.xmat[b].reshape(3, 3)
-                mujoco.mj_objectVelocity(m, data, mujoco.mjtObj.mjOBJ_BODY, b, twist, 0)
-                lever = rot @ np.array([cop[0], cop[1], 0.0])
-                rec["cop_vel"][k, i] = twist[3:] + np.cross(twist[:3], lever)
+            mujoco.mj_objectVelocity(m, data, body_obj, sole_bodies[i], twist[k, i], 0)
+        ncon = data.ncon
+        if ncon:
+            con = data.contact
+            g1, g2 = con.geom1[:ncon], con.geom2[:ncon]
+            # Elliptic cones: efc_force holds each contact's force in its frame (normal first).
+            adr = con.efc_address[:ncon]
+            local_f = data.efc_force[adr[:, None] + np.arange(3)]
+            frames = con.frame[:ncon].reshape(ncon, 3, 3)
+            f_world = np.einsum("cji,cj->ci", frames, local_f)
+            pos = con.pos[:ncon]
+            for i in (0, 1):
+                # The frame's normal points from geom1 to geom2: the floor pushes the sole
+                # out of it when the sole is geom1.
+                first, second = g1 == sole_geoms[i], g2 == sole_geoms[i]
+                mine = first | second
+                if not mine.any():
+                    continue
+                sign = np.where(first[mine], -1.0, 1.0)
+                rec["force"][k, i] = (sign[:, None] * f_world[mine]).sum(axis=0)
+                fn = local_f[mine, 0]
+                total = fn.sum()
+                if total > 0.0:
+                    local = (pos[mine] - rec["sole"][k, i]) @ rot[k, i]
+                    rec["cop"][k, i] = (fn[:, None] * local[:, :2]).sum(axis=0) / total
         rec["com"][k] = data.subtree_com[torso]
         rec["tilt"][k] = math.acos(max(-1.0, min(1.0, float(data.xmat[torso][8]))))
         rec["torque"][k] = data.actuator_force
         rec["error"][k] = q_ref[k] - data.qpos[sim.qpos_adr]
-        if fell_at is None and (
-            rec["tilt"][k] > FALL_TILT_RAD or com_height() < FALL_COM_DROP_FRACTION * settled
+        if rec["tilt"][k] > FALL_TILT_RAD or (
+            k % _FRICTION_UPDATE_STEPS == 0 and com_height() < drop
         ):
             fell_at = float(times[k])
             last = k + 1
             break
+    rec["yaw"] = np.arctan2(rot[..., 1, 0], rot[..., 0, 0])
+    # Velocity of the sole's material point under the CoP: v + omega x (R cop).
+    lever = np.einsum("tfij,tfj->tfi", rot[..., :2], rec["cop"])
+    rec["cop_vel"] = twist[..., 3:] + np.cross(twist[..., :3], lever)
     normals = np.asarray(
         terrain.normal(rec["sole"][:last, :, 0], rec["sole"][:last, :, 1]), dtype=float
     ).reshape(last, 2, 3)

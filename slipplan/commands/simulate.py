@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from slipplan.verification.simulate import SimReport
 
 NAME = "simulate"
 HELP = "replay an output folder's joints.csv in MuJoCo (physics ground truth: walks/slips/falls)"
@@ -78,7 +82,7 @@ def simulate_folder(
     problem: str | Path | None = None,
     torque_limits: bool = False,
     control_mu: float | None = 2.0,
-) -> object:
+) -> SimReport:
     """Simulate ``out/joints.csv`` on the surface chosen like the command line does."""
     from slipplan.errors import ParameterError
     from slipplan.plan import Plan

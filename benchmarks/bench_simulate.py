@@ -20,7 +20,7 @@ from collections.abc import Sequence
 
 from _common import benchmark_walk, median_time
 
-from slipplan.ik import to_joints
+from slipplan.motion.ik import to_joints
 from slipplan.terrain import Flat, FrictionMap
 from slipplan.verification.simulate import ContactSettings, simulate
 from slipplan.verification.simulate.model import build_model

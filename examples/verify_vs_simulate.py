@@ -2,7 +2,7 @@
 
 The walks: slipplan's own plans (``problems/flat_carpet.toml``, ``flat_wood.toml``,
 ``flat_ice.toml``, each planned at its own mu) replayed on floors of their mu, half of it and
-0.1; placo's walk generator (:mod:`slipplan.ik_walk`) at 4 cm (0.5 / 0.25 s) and 8 cm
+0.1; placo's walk generator (:mod:`slipplan.motion.ik_walk`) at 4 cm (0.5 / 0.25 s) and 8 cm
 (0.4 / 0.2 s) steps on floors of 0.5, 0.25 and 0.1. Every walk is turned into NAO joints once
 (slipplan's IK), then for each floor ``slipplan.verify`` gives its verdict from the joint
 angles and ``slipplan.simulate`` replays the joints in MuJoCo (the control run at mu 2,
@@ -37,10 +37,10 @@ from pathlib import Path
 import numpy as np
 
 from slipplan.errors import ParameterError, SlipplanError
-from slipplan.plan import Plan
-from slipplan.trajectory import JointTrajectory
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.planner.result import Plan
 from slipplan.verification.simulate import ContactSettings, SimReport, simulate
-from slipplan.verify import verify
+from slipplan.verification.verify import verify
 
 ROOT = Path(__file__).resolve().parents[1]
 #: slipplan's plans: problem file stem (planned at the file's own mu).
@@ -109,7 +109,7 @@ class Row:
 def _walks(cache: Path, only: Sequence[str] | None = None) -> list[Walk]:
     """Plan / generate every walk (or those named in ``only``) and its joints, or read them
     from ``cache``."""
-    from slipplan.ik import to_joints
+    from slipplan.motion.ik import to_joints
 
     out = []
     for stem in PLANS:
@@ -130,7 +130,7 @@ def _walks(cache: Path, only: Sequence[str] | None = None) -> list[Walk]:
             continue
         folder = cache / name.replace(" ", "_")
         if not (folder / "joints.csv").is_file():
-            from slipplan.ik_walk import WalkSpec, placo_walk_targets
+            from slipplan.motion.ik_walk import WalkSpec, placo_walk_targets
 
             print(f"generating {name} ...", file=sys.stderr)
             folder.mkdir(parents=True, exist_ok=True)

@@ -13,10 +13,10 @@ pytest.importorskip("mujoco")
 
 from slipplan.cli import main
 from slipplan.errors import MissingExtra, ParameterError
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import load_nao
 from slipplan.robots.nao.posture import stance_posture
 from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Steps
-from slipplan.trajectory import JointTrajectory
 from slipplan.verification.simulate import simulate
 from slipplan.verification.simulate.model import build_model
 from slipplan.verification.simulate.replay import replay
@@ -43,8 +43,8 @@ def _standing(duration_s=1.0, com=(0.0, 0.0, 0.25), rate_hz=100.0, **overrides) 
 @cache
 def _walk() -> JointTrajectory:
     """placo's walk generator, two 4 cm footsteps, through slipplan's IK (about 3 s)."""
-    from slipplan.ik import to_joints
-    from slipplan.ik_walk import WalkSpec, placo_walk_targets
+    from slipplan.motion.ik import to_joints
+    from slipplan.motion.ik_walk import WalkSpec, placo_walk_targets
 
     spec = WalkSpec("short", 0.04, n_steps=2, single_support_s=0.5, double_support_s=0.25)
     return to_joints(placo_walk_targets(spec))

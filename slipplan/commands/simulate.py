@@ -70,7 +70,9 @@ def run(args: argparse.Namespace) -> int:
         control_mu=args.control_mu,
     )
     report.to_json(targets[0], force=args.force)
-    report.plot().savefig(targets[1], dpi=110)
+    from slipplan.plots.simulate import report_figure
+
+    report_figure(report).savefig(targets[1], dpi=110)
     print(report.summary())
     return 0 if report.walks else 1
 
@@ -85,8 +87,8 @@ def simulate_folder(
 ) -> SimReport:
     """Simulate ``out/joints.csv`` on the surface chosen like the command line does."""
     from slipplan.errors import ParameterError
-    from slipplan.plan import Plan
-    from slipplan.trajectory import JointTrajectory
+    from slipplan.motion.trajectory import JointTrajectory
+    from slipplan.planner.result import Plan
     from slipplan.verification.simulate import simulate
 
     trajectory = JointTrajectory.from_csv(out / "joints.csv")

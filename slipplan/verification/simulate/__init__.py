@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from slipplan.errors import MissingExtra, ParameterError
-from slipplan.trajectory import JointTrajectory
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.verification.simulate.metrics import LOADED_FRACTION, Metrics, StancePhase, measure
 from slipplan.verification.simulate.model import ContactSettings, build_model
 from slipplan.verification.simulate.replay import Replay, replay
@@ -111,12 +111,12 @@ def simulate(
     """Replay a NAO joint trajectory in MuJoCo and judge whether it walks, slips or falls.
 
     Args:
-        trajectory: The joints (a :class:`~slipplan.trajectory.JointTrajectory` or a
+        trajectory: The joints (a :class:`~slipplan.motion.trajectory.JointTrajectory` or a
             joints.csv); its contact flags mark the stance phases (inferred from the
             kinematics when it has none).
         surface: A mu (level floor at z = 0), a FrictionMap (level floor), a
             ``(terrain, friction)`` pair or a :class:`~slipplan.problem.Problem`.
-        plan: The :class:`~slipplan.plan.Plan` the joints came from, for the COM tracking
+        plan: The :class:`~slipplan.planner.result.Plan` the joints came from, for the COM tracking
             error and the placement of the first stance sole.
         anchor_xy_m: World (x, y) of the first stance sole (m); default the plan's first
             foothold of that foot, else the problem's start foot, else (0, 0).
@@ -144,7 +144,7 @@ def simulate(
     if control_mu is not None and not (math.isfinite(control_mu) and 0.0 < control_mu <= 100.0):
         raise ParameterError("control_mu", control_mu, "(0, 100] or None")
     if trajectory.contacts is None:
-        from slipplan.kinematics import trajectory_kinematics
+        from slipplan.verification.kinematics import trajectory_kinematics
 
         kin = trajectory_kinematics(trajectory, terrain=terrain)
         trajectory = JointTrajectory(

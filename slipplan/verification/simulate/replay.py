@@ -2,12 +2,12 @@
 
 The robot starts in the trajectory's first posture with its first stance sole flat on the
 terrain at ``anchor_xy_m`` (the heading ``anchor_yaw_rad``), the same placement as
-:func:`slipplan.verify.verify`. A first posture that does not stand - another stance sole off
-the floor or tilted, or the COM outside the support polygon - is refused. The servos then hold
-that posture for ``settle_s`` so that the contacts reach equilibrium, the trajectory plays
-(the servo references interpolated linearly to every physics step, their velocities the
-trajectory's finite differences) and the last posture is held for ``hold_s``. The replay stops
-early when the robot falls.
+:func:`slipplan.verification.verify.verify`. A first posture that does not stand - another
+stance sole off the floor or tilted, or the COM outside the support polygon - is refused. The
+servos then hold that posture for ``settle_s`` so that the contacts reach equilibrium, the
+trajectory plays (the servo references interpolated linearly to every physics step, their
+velocities the trajectory's finite differences) and the last posture is held for ``hold_s``.
+The replay stops early when the robot falls.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan.errors import ParameterError
-from slipplan.trajectory import JointTrajectory
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.verification.simulate.model import SOLE_HALF_SIZE_M, SimModel
 
 __all__ = [

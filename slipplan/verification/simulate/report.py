@@ -194,9 +194,3 @@ class SimReport:
     def to_json(self, path: str | Path, *, force: bool = False) -> Path:
         """Write :meth:`to_dict` as JSON (refuses an existing file unless ``force``)."""
         return write_new_text(path, json.dumps(self.to_dict(), indent=1) + "\n", force=force)
-
-    def plot(self) -> Any:
-        """Slides per stance phase against the control, force ratios and torques."""
-        from slipplan.plots.simulate import report_figure
-
-        return report_figure(self)

@@ -1,4 +1,4 @@
-"""A validated planning problem: frozen dataclasses and the TOML loader.
+"""A validated planning problem: frozen dataclasses (the TOML reader is :mod:`.load`).
 
 A :class:`Problem` holds everything the planner needs: the robot, the terrain and its friction
 map, the start stance, the goal, the step count, the phase durations, the friction model and the
@@ -16,10 +16,10 @@ from typing import Any
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
-from slipplan.robot import RobotParams
+from slipplan.geometry import SIDES
+from slipplan.model.robot import RobotParams
 from slipplan.terrain import FrictionMap, Terrain
 
-SIDES = ("left", "right")
 FRICTION_MODELS = ("leg_axis", "cone")
 SOLVERS = ("ipopt", "fatrop")
 #: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
@@ -204,7 +204,7 @@ class SolverOptions:
     Attributes:
         name: ``"ipopt"`` (MUMPS) or ``"fatrop"``.
         max_iter: Iteration limit.
-        tol: Convergence and constraint-violation tolerance.
+        tol: Convergence and constraint-violation tolerance, in (0, 0.1].
         weights: Objective weights.
         maximise_margin: Add a slack ``s`` with ``utilisation <= 1 - s`` at every contact and
             reward a large ``s`` (the smallest friction margin).
@@ -229,8 +229,8 @@ class SolverOptions:
             raise ParameterError("solver.name", self.name, "'ipopt' or 'fatrop'")
         if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
             raise ParameterError("solver.max_iter", self.max_iter, "an integer in [1, 100000]")
-        if not (math.isfinite(self.tol) and 0 < self.tol < 1):
-            raise ParameterError("solver.tol", self.tol, "a value in (0, 1)")
+        if not (math.isfinite(self.tol) and 0 < self.tol <= 0.1):
+            raise ParameterError("solver.tol", self.tol, "a value in (0, 0.1]")
         _positive("solver.foothold_search_m", self.foothold_search_m)
         if self.max_time_s is not None:
             _positive("solver.max_time_s", self.max_time_s)
@@ -356,17 +356,3 @@ class Problem:
         return (
             -robot.hip_offset_m[2] + robot.ankle_height_m + NOMINAL_LEG_FRACTION * robot.leg_max_m
         )
-
-
-def load_problem(path: str | Path) -> Problem:
-    """Read and validate a TOML problem file (see README, "Planning: problem files").
-
-    Relative data paths inside (height maps) are resolved against the file's folder.
-
-    Raises:
-        ProblemFileError: Unreadable file, bad TOML, unknown key, or a value out of range; the
-            message names the file, the key, the value and the valid range.
-    """
-    from slipplan.planner.problem_file import load_problem_file
-
-    return load_problem_file(Path(path))

@@ -1,18 +1,18 @@
 """Verification of a NAO joint trajectory by the paper's stick/slip classifier.
 
-From the joint angles alone (:mod:`slipplan.kinematics`): pinocchio forward kinematics gives
-the whole-body COM, the sole positions and velocities, and the COM acceleration (second finite
+From the joint angles alone (:mod:`slipplan.verification.kinematics`): pinocchio forward kinematics
+gives the whole-body COM, the sole positions and velocities, and the COM acceleration (second finite
 differences). Per sample, the feet in contact (given, or inferred from gap and speed) carry the
-robot as in the paper's leg-axis model (:func:`slipplan.stance.check_stance`): each pushes
+robot as in the paper's leg-axis model (:func:`slipplan.model.stance.check_stance`): each pushes
 along sole -> COM, magnitudes by non-negative least squares of
 ``sum_i lambda_i u_i = m (g + a)`` (two feet: least squares, the residual is reported). The
-contact classifier (:func:`slipplan.contact.classify_contact`) then labels each foot
+contact classifier (:func:`slipplan.model.contact.classify_contact`) then labels each foot
 SEPARATION / STICK / SLIP from its gap, its velocity and that reaction, with the surface's mu
 and normal under it. The trajectory is **verified** when no foot slips at any sample.
 
 Both feet of all samples are evaluated in one pass of array operations, one array per
-coordinate (:func:`slipplan.stance.leg_axis`, the arithmetic of ``check_stance``, with the feet
-in contact as its support; :func:`slipplan.contact.contact_states`, the decision of
+coordinate (:func:`slipplan.model.stance.leg_axis`, the arithmetic of ``check_stance``, with the
+feet in contact as its support; :func:`slipplan.model.contact.contact_states`, the decision of
 ``classify_contact``): the same numbers as calling those two per sample, without their
 validation and broadcasting on every batch (``tests/test_verify.py`` compares them).
 
@@ -26,30 +26,31 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import numbers
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from slipplan._io import write_new_text
-from slipplan._validate import check_scalar
-from slipplan.contact import ContactState, contact_states
 from slipplan.errors import ParameterError
-from slipplan.kinematics import FLAT, default_nao, trajectory_kinematics
-from slipplan.robot import RobotParams
+from slipplan.geometry import SIDES
+from slipplan.model.contact import ContactState, contact_states
+from slipplan.model.robot import RobotParams
+from slipplan.model.stance import leg_axis
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel
-from slipplan.stance import leg_axis
-from slipplan.trajectory import JointTrajectory
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+from slipplan.verification.kinematics import (
+    GAP_TOL_M,
+    VELOCITY_TOL_MPS,
+    default_nao,
+    trajectory_kinematics,
+)
+from slipplan.verification.surface import FrictionLike, Surface, TerrainLike
 
 __all__ = ["VerificationReport", "WorstContact", "verify"]
 
-FEET = ("left", "right")
 #: A force-balance residual above this fraction of m|g + a| counts as unbalanced. The COM
 #: acceleration is a second difference of the forward-kinematics COM: at 100 Hz a 10 um
 #: wiggle of an IK that tracks the COM within 1 mm already reads as 0.1 m/s^2, 1 % of g, so
@@ -86,7 +87,7 @@ class VerificationReport:
         times_s: Sample times (T,), s.
         contacts: Feet in contact (T, 2), given or inferred.
         contacts_inferred: Whether the contacts were inferred from the kinematics.
-        state: :class:`~slipplan.contact.ContactState` per foot (T, 2), int8.
+        state: :class:`~slipplan.model.contact.ContactState` per foot (T, 2), int8.
         utilisation: ``|f_t| / (mu f_n)`` of each foot's leg-axis reaction (T, 2); NaN out
             of contact; below 1 sticks.
         angle_margin_rad: ``arctan(mu) - angle(leg, normal)`` (T, 2), rad; NaN out of contact.
@@ -171,7 +172,7 @@ class VerificationReport:
         return WorstContact(
             sample=int(k),
             time_s=float(self.times_s[k]),
-            foot=FEET[i],
+            foot=SIDES[i],
             margin_rad=float(self.angle_margin_rad[k, i]),
             utilisation=float(self.utilisation[k, i]),
             state=ContactState(int(self.state[k, i])),
@@ -192,7 +193,7 @@ class VerificationReport:
                 f"(utilisation {worst.utilisation:.3f}) at sample {worst.sample}, "
                 f"t={worst.time_s:.3f} s, {worst.foot} foot ({worst.state.name.lower()})"
             )
-        for i, foot in enumerate(FEET):
+        for i, foot in enumerate(SIDES):
             share = self.slip_share[i]
             text = "no stance" if math.isnan(share) else f"{100 * share:.1f}% slip"
             lines.append(f"{foot} foot: {int(self.stance_samples[i])} stance samples, {text}")
@@ -218,7 +219,9 @@ class VerificationReport:
             "contacts_inferred": self.contacts_inferred,
             "missing_joints": list(self.missing_joints),
             "max_utilisation": _clean(self.max_utilisation),
-            "slip_share": {f: _clean(float(s)) for f, s in zip(FEET, self.slip_share, strict=True)},
+            "slip_share": {
+                f: _clean(float(s)) for f, s in zip(SIDES, self.slip_share, strict=True)
+            },
             "worst": None
             if worst is None
             else {
@@ -251,12 +254,6 @@ class VerificationReport:
         text = json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
         return write_new_text(path, text, force=force)
 
-    def plot(self) -> Figure:
-        """Utilisation and angle margin over time (see :mod:`slipplan.plots.verify`)."""
-        from slipplan.plots.verify import utilisation_figure
-
-        return utilisation_figure(self)
-
 
 def _clean(value: Any) -> Any:
     arr = np.asarray(value, dtype=float)
@@ -264,15 +261,6 @@ def _clean(value: Any) -> Any:
         v = float(arr)
         return v if math.isfinite(v) else None
     return [_clean(v) for v in arr]
-
-
-class _ConstantMu:
-    def __init__(self, mu: float) -> None:
-        ok = type(mu) is float and math.isfinite(mu) and mu > 0.0
-        self.value = mu if ok else check_scalar("mu", mu, 0.0, None, low_inclusive=False)
-
-    def mu(self, x_m: Any, y_m: Any) -> NDArray:
-        return np.full(np.broadcast_shapes(np.shape(x_m), np.shape(y_m)), self.value)
 
 
 def _unit_xyz(normal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -292,59 +280,32 @@ def _default_robot(nao: NaoModel) -> RobotParams:
     return _LAST_ROBOT[0][1]
 
 
-def _is_terrain(obj: Any) -> bool:
-    return callable(getattr(obj, "height", None)) and callable(getattr(obj, "normal", None))
-
-
-def _surface(surface: Any) -> tuple[Any, Any, str]:
-    """(terrain, friction, description) from a mu, a FrictionMap or (Terrain, friction)."""
-    valid = "a friction coefficient > 0, a FrictionMap, or a (Terrain, FrictionMap or mu) pair"
-    if isinstance(surface, numbers.Real) and not isinstance(surface, bool):
-        return FLAT, _ConstantMu(float(surface)), f"flat, mu={float(surface):g}"
-    if isinstance(surface, tuple | list) and len(surface) == 2:
-        terrain, friction = surface
-        if not _is_terrain(terrain):
-            raise ParameterError("surface[0]", terrain, "a terrain with height() and normal()")
-        if isinstance(friction, numbers.Real) and not isinstance(friction, bool):
-            return (
-                terrain,
-                _ConstantMu(float(friction)),
-                f"{type(terrain).__name__}, mu={friction:g}",
-            )
-        if not callable(getattr(friction, "mu", None)):
-            raise ParameterError("surface[1]", friction, "a mu > 0 or a FrictionMap with mu()")
-        return terrain, friction, f"{type(terrain).__name__}, {type(friction).__name__}"
-    if callable(getattr(surface, "mu", None)):
-        terrain = surface if _is_terrain(surface) else FLAT
-        return terrain, surface, f"{type(terrain).__name__}, {type(surface).__name__}"
-    raise ParameterError("surface", surface, valid)
-
-
 def verify(
     trajectory: JointTrajectory,
-    surface: Any,
+    surface: Surface | float | FrictionLike | tuple[TerrainLike, FrictionLike | float],
     contacts: Any = None,
     *,
     robot: RobotParams | None = None,
     nao: NaoModel | None = None,
     anchor_xy_m: Any = (0.0, 0.0),
     anchor_yaw_rad: float = 0.0,
-    gap_tol_m: float = 1e-3,
-    velocity_tol_mps: float = 5e-3,
+    gap_tol_m: float = GAP_TOL_M,
+    velocity_tol_mps: float = VELOCITY_TOL_MPS,
 ) -> VerificationReport:
     """Verify a joint trajectory against slipping, from its joint angles alone.
 
     Args:
         trajectory: NAO joint angles over time.
-        surface: A friction coefficient (level ground at z = 0), a FrictionMap (level
-            ground), or a ``(terrain, friction)`` pair: any terrain with vectorised
-            ``height(x, y)`` / ``normal(x, y)`` and a mu or anything with ``mu(x, y)``.
+        surface: A :class:`~slipplan.verification.surface.Surface`, or what
+            :meth:`Surface.of <slipplan.verification.surface.Surface.of>` turns into one: a
+            friction coefficient (level ground at z = 0), a FrictionMap (level ground), or a
+            ``(terrain, friction or mu)`` pair.
         contacts: Feet in contact (T, 2) ``[left, right]``; default ``trajectory.contacts``;
             inferred (gap and speed within the tolerances) when both are ``None``.
         robot: Mass and gravity for the forces; default :meth:`RobotParams.nao` with the mass
             of the loaded model.
-        nao: Loaded model (default :func:`~slipplan.kinematics.default_nao`, the packaged
-            model loaded once per process).
+        nao: Loaded model (default :func:`~slipplan.verification.kinematics.default_nao`, the
+            packaged model loaded once per process).
         anchor_xy_m: World (x, y) of the first stance sole (m); matters on uneven terrain
             and friction maps.
         anchor_yaw_rad: Heading of the first stance sole (rad).
@@ -357,7 +318,8 @@ def verify(
     Raises:
         ParameterError: A bad surface, contacts of the wrong shape, or a bad tolerance.
     """
-    terrain, friction, description = _surface(surface)
+    ground = Surface.of(surface)
+    terrain, friction = ground.terrain, ground.friction
     nao = default_nao() if nao is None else nao
     robot = _default_robot(nao) if robot is None else robot
     kin = trajectory_kinematics(
@@ -423,5 +385,5 @@ def verify(
         unbalanced=~flying & (legs.residual_n > UNBALANCED_FRACTION * weight),
         mass_kg=robot.mass_kg,
         missing_joints=tuple(j for j in nao.joint_names if j not in trajectory.joint_names),
-        surface=description,
+        surface=ground.description,
     )

@@ -17,7 +17,14 @@ from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import load_nao
 from slipplan.robots.nao.posture import stance_posture
 from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Steps
-from slipplan.verification.simulate import simulate
+from slipplan.verification.simulate import (
+    NOISE_FLOOR_CAP_M,
+    ContactSettings,
+    Metrics,
+    SimReport,
+    StancePhase,
+    simulate,
+)
 from slipplan.verification.simulate.model import build_model
 from slipplan.verification.simulate.replay import replay
 
@@ -171,3 +178,49 @@ def test_floor_geometry_matches_the_terrain(terrain) -> None:
             sim.model, data, np.array([x, y, 5.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, hit
         )
         assert 5.0 - dist == pytest.approx(float(np.ravel(terrain.height(x, y))[0]), abs=3e-4)
+
+
+def _metrics(slides_m, fell_at_s=None) -> Metrics:
+    phases = tuple(
+        StancePhase("left", float(k), k + 0.5, s, s, 0.5) for k, s in enumerate(slides_m)
+    )
+    nan, nan2 = float("nan"), (float("nan"), float("nan"))
+    return Metrics(
+        phases=phases,
+        fell_at_s=fell_at_s,
+        com_error_max_m=nan,
+        com_error_rms_m=nan,
+        ratio_single=nan2,
+        ratio_double=nan2,
+        ratio_single_p95=nan2,
+        ratio_double_p95=nan2,
+        cone_edge_share=nan2,
+        cop_edge_min_m=nan2,
+        torque_ratio={"LKneePitch": 0.5},
+        torque_over_s=0.0,
+        max_tilt_rad=0.0,
+    )
+
+
+def test_verdict_compares_each_phase_with_its_control_phase_up_to_the_cap() -> None:
+    # Phase by phase: 1.5 - 0.2 = 1.3 mm beyond its noise floor slips; 2.5 mm against a control
+    # that moved 3 mm is excused only up to the 2 mm cap (0.5 mm: no slip).
+    settings = ContactSettings()
+
+    def report(main, control):
+        return SimReport(_metrics(main), _metrics(control), 2.0, "flat", False, settings, 1.0, 0.0)
+
+    slips = report([0.5e-3, 1.5e-3], [0.4e-3, 0.2e-3])
+    assert slips.excess_slides_m == pytest.approx([0.1e-3, 1.3e-3])
+    assert slips.verdict == "slips"
+    capped = report([2.5e-3], [3.0e-3])
+    assert capped.excess_slides_m == pytest.approx([2.5e-3 - NOISE_FLOOR_CAP_M])
+    assert capped.verdict == "walks"
+    fallen = SimReport(_metrics([0.0], 0.3), None, None, "flat", False, settings, 1.0, 0.0)
+    assert fallen.verdict == "falls"
+
+
+def test_torque_limits_clamp_every_servo_to_its_effort() -> None:
+    report = simulate(_standing(0.3), 0.5, control_mu=None, torque_limits=True)
+    assert max(report.metrics.torque_ratio.values()) <= 1.0 + 1e-9
+    assert report.metrics.torque_over_s == 0.0

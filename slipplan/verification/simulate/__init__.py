@@ -25,10 +25,16 @@ from slipplan.motion.trajectory import JointTrajectory
 from slipplan.verification.simulate.metrics import LOADED_FRACTION, Metrics, StancePhase, measure
 from slipplan.verification.simulate.model import ContactSettings, build_model
 from slipplan.verification.simulate.replay import Replay, replay
-from slipplan.verification.simulate.report import SLIP_MARGIN_M, VERDICTS, SimReport
+from slipplan.verification.simulate.report import (
+    NOISE_FLOOR_CAP_M,
+    SLIP_MARGIN_M,
+    VERDICTS,
+    SimReport,
+)
 
 __all__ = [
     "LOADED_FRACTION",
+    "NOISE_FLOOR_CAP_M",
     "SLIP_MARGIN_M",
     "VERDICTS",
     "ContactSettings",

@@ -4,7 +4,9 @@ Verdict (first that applies): **falls** (trunk tilt above 30 degrees or the COM 
 its settled height, :mod:`~slipplan.verification.simulate.replay`); **slips** (some stance
 phase slides more than :data:`SLIP_MARGIN_M` beyond the same phase of the control run, the
 same joints on a floor of ``control_mu``: what the servos, the soft contacts and the
-integrator move a sole that cannot slip is the noise floor, and only the excess is slip);
+integrator move a sole that cannot slip is the noise floor, and only the excess is slip; a
+control phase that moves more than :data:`NOISE_FLOOR_CAP_M` is no noise floor any more - the
+walk rocks, tips or diverges there - so the allowance stops at that cap);
 **over torque limits** (the servos were not clamped and some joint needed more than its URDF
 effort limit); else **walks**.
 """
@@ -24,10 +26,12 @@ from slipplan.verification.simulate.metrics import LOADED_FRACTION, Metrics
 from slipplan.verification.simulate.model import ContactSettings
 from slipplan.verification.simulate.replay import FALL_COM_DROP_FRACTION, FALL_TILT_RAD
 
-__all__ = ["SLIP_MARGIN_M", "VERDICTS", "SimReport"]
+__all__ = ["NOISE_FLOOR_CAP_M", "SLIP_MARGIN_M", "VERDICTS", "SimReport"]
 
 #: A stance phase slips when it slides this much more than in the control run (m).
 SLIP_MARGIN_M = 1e-3
+#: The most a control run's slide in one phase excuses as noise (m).
+NOISE_FLOOR_CAP_M = 2e-3
 #: The verdicts, from worst to best.
 VERDICTS = ("falls", "slips", "over torque limits", "walks")
 
@@ -75,12 +79,13 @@ class SimReport:
 
     @property
     def excess_slides_m(self) -> list[float]:
-        """Per stance phase, its slide less the control run's slide of that phase (m)."""
+        """Per stance phase, its slide less the control run's slide of that phase (m; that
+        allowance at most :data:`NOISE_FLOOR_CAP_M`)."""
         out = []
         control = self.control.phases if self.control is not None else ()
         for k, phase in enumerate(self.metrics.phases):
             base = control[k].slide_m if k < len(control) else 0.0
-            base = base if math.isfinite(base) else 0.0
+            base = min(base, NOISE_FLOOR_CAP_M) if math.isfinite(base) else 0.0
             slide = phase.slide_m if math.isfinite(phase.slide_m) else 0.0
             out.append(slide - base)
         return out
@@ -170,6 +175,7 @@ class SimReport:
                 "over_torque": self.over_torque,
                 "thresholds": {
                     "slip_margin_m": SLIP_MARGIN_M,
+                    "noise_floor_cap_m": NOISE_FLOOR_CAP_M,
                     "fall_tilt_rad": FALL_TILT_RAD,
                     "fall_com_drop_fraction": FALL_COM_DROP_FRACTION,
                     "loaded_fraction_of_weight": LOADED_FRACTION,

@@ -97,7 +97,7 @@ class Row:
 
     @property
     def verify_slips(self) -> bool:
-        """verify says a foot slips."""
+        """verify does not pass the walk (a foot slips, or tips under the wrench model)."""
         return self.verify_verdict != "verified"
 
     @property
@@ -151,7 +151,8 @@ def _verify(walk: Walk, mu: float, model: str) -> tuple[str, float]:
         left = next(f for f in walk.plan.footholds if f.side == "left")
         anchor = (float(left.position_m[0]), float(left.position_m[1]))
     report = verify(walk.trajectory, float(mu), anchor_xy_m=anchor, **kwargs)
-    return ("verified" if report.verified else "slip"), float(report.max_utilisation)
+    verdict = getattr(report, "verdict", "verified" if report.verified else "slip")
+    return str(verdict), float(report.max_utilisation)
 
 
 def _simulate(walk: Walk, mu: float, settings: ContactSettings, control: SimReport) -> SimReport:
@@ -216,7 +217,7 @@ def markdown_table(rows: Sequence[Row], verify_model: str) -> str:
 
 
 def confusion(rows: Sequence[Row]) -> np.ndarray:
-    """Counts [verify verified / slip] x [simulation no slip / slips / falls]."""
+    """Counts [verify verified / slip or tip] x [simulation no slip / slips / falls]."""
     counts = np.zeros((2, 3), dtype=int)
     for r in rows:
         col = {"slips": 1, "falls": 2}.get(r.sim_verdict, 0)
@@ -235,7 +236,7 @@ def confusion_figure(counts: np.ndarray, verify_model: str):  # type: ignore[no-
         ax.text(j, i, str(n), ha="center", va="center", fontsize=14,
                 color="white" if n > counts.max() / 2 else "black")  # fmt: skip
     ax.set_xticks(range(3), ["walks\n(no slip)", "slips", "falls"])
-    ax.set_yticks(range(2), ["verified", "slip"])
+    ax.set_yticks(range(2), ["verified", "slip\n(or tip)"])
     ax.set_xlabel("MuJoCo replay")
     ax.set_ylabel(f"verify ({verify_model})")
     ax.set_title(f"verify vs simulation: {int(counts.sum())} walk x floor cases")
@@ -260,7 +261,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = judge(walks, SETTINGS["default"], args.verify_model)
         print(markdown_table(rows, args.verify_model))
         counts = confusion(rows)
-        print(f"\nconfusion [verify verified/slip] x [simulation no slip/slips/falls]:\n{counts}")
+        print(f"\nconfusion [verify verified/slip or tip] x [simulation no slip/slips/falls]:"
+              f"\n{counts}")  # fmt: skip
         if args.figure:
             confusion_figure(counts, args.verify_model).savefig(args.figure, dpi=110)
         results = {"default": [dataclasses.asdict(r) for r in rows]}

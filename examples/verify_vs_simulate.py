@@ -92,6 +92,7 @@ class Row:
     ratio_single_p95: float
     ratio_single_max: float
     cone_edge_share: float
+    cop_near_edge_share: float
     torque_ratio_max: float
     com_error_max_m: float
 
@@ -186,6 +187,7 @@ def judge(walks: Sequence[Walk], settings: ContactSettings, verify_model: str) -
                     ratio_single_p95=float(np.nanmax(m.ratio_single_p95)),
                     ratio_single_max=float(np.nanmax(m.ratio_single)),
                     cone_edge_share=float(np.nanmax(m.cone_edge_share)),
+                    cop_near_edge_share=float(np.nanmax(m.cop_near_edge_share)),
                     torque_ratio_max=max(m.torque_ratio.values()),
                     com_error_max_m=m.com_error_max_m,
                 )
@@ -200,8 +202,9 @@ def markdown_table(rows: Sequence[Row], verify_model: str) -> str:
     lines = [
         f"| walk | mu | verify ({verify_model}) | worst utilisation | simulation | slide mm "
         "| sole shift mm | noise floor mm | beyond it mm | single-support \\|Ft\\|/Fn p95 / max "
-        "| at the cone's edge | peak torque / limit | agree |",
-        "| --- | ---: | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| at the cone's edge | CoP within 5 mm of a sole edge | peak torque / limit | agree |",
+        "| --- | ---: | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: "
+        "| --- |",
     ]
     for r in rows:
         agree = "yes" if r.verify_slips == r.sim_slips else "**no**"
@@ -211,6 +214,7 @@ def markdown_table(rows: Sequence[Row], verify_model: str) -> str:
             f"{r.noise_floor_m * 1e3:.2f} | "
             f"{r.excess_slide_m * 1e3:+.2f} | {r.ratio_single_p95:.3f} / "
             f"{r.ratio_single_max:.3f} | {100 * r.cone_edge_share:.1f} % | "
+            f"{100 * r.cop_near_edge_share:.1f} % | "
             f"{r.torque_ratio_max:.2f} | {agree} |"
         )
     return "\n".join(lines)

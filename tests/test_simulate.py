@@ -63,6 +63,9 @@ def test_standing_posture_stays_put_on_a_floor_of_mu_0_1() -> None:
     assert report.metrics.fell_at_s is None
     assert report.metrics.max_slide_m < 1e-4
     assert report.metrics.max_tilt_rad < 0.01
+    # Standing symmetrically, each CoP stays near the sole's middle, far from its edges.
+    assert max(report.metrics.cop_near_edge_share) == 0.0
+    assert min(report.metrics.cop_edge_min_m) > 0.02
 
 
 def test_standing_feet_carry_the_weight_and_the_torques_hold_the_posture() -> None:
@@ -196,6 +199,7 @@ def _metrics(slides_m, fell_at_s=None) -> Metrics:
         ratio_double_p95=nan2,
         cone_edge_share=nan2,
         cop_edge_min_m=nan2,
+        cop_near_edge_share=nan2,
         torque_ratio={"LKneePitch": 0.5},
         torque_over_s=0.0,
         max_tilt_rad=0.0,

@@ -31,12 +31,21 @@ from numpy.typing import NDArray
 from slipplan.verification.simulate.model import SOLE_HALF_SIZE_M
 from slipplan.verification.simulate.replay import Replay
 
-__all__ = ["CONE_EDGE_FRACTION", "LOADED_FRACTION", "Metrics", "StancePhase", "measure"]
+__all__ = [
+    "CONE_EDGE_FRACTION",
+    "COP_NEAR_EDGE_M",
+    "LOADED_FRACTION",
+    "Metrics",
+    "StancePhase",
+    "measure",
+]
 
 #: A sole is loaded when its normal force exceeds this fraction of the robot's weight.
 LOADED_FRACTION = 0.1
 #: A loaded sole is at the cone's edge when |F_t| / F_n reaches this fraction of mu.
 CONE_EDGE_FRACTION = 0.98
+#: A loaded sole's CoP this close to its edge counts as near the edge (m).
+COP_NEAR_EDGE_M = 5e-3
 #: The sole box's centre in the sole frame (m; the URDF's collision origin, left foot; the
 #: right one mirrored in y).
 _BOX_CENTRE_M = (0.02, 0.0034)
@@ -82,7 +91,11 @@ class Metrics:
         cone_edge_share: Per foot, the share of its loaded samples at the friction cone's edge
             (|F_t| >= :data:`CONE_EDGE_FRACTION` mu F_n: the sole slides there, however
             little); NaN when never loaded.
-        cop_edge_min_m: Per foot, the smallest distance of the CoP to the sole's edge (m).
+        cop_edge_min_m: Per foot, the smallest distance of the CoP to the sole's edge (m; 0
+            at a touch-down on an edge, so see also ``cop_near_edge_share``).
+        cop_near_edge_share: Per foot, the share of its loaded samples with the CoP within
+            :data:`COP_NEAR_EDGE_M` of the sole's edge (the sole about to tip); NaN when never
+            loaded.
         torque_ratio: Per joint, the peak |torque| / effort limit.
         torque_over_s: Time with some joint above its effort limit (s).
         max_tilt_rad: Largest trunk tilt (rad).
@@ -98,6 +111,7 @@ class Metrics:
     ratio_double_p95: tuple[float, float]
     cone_edge_share: tuple[float, float]
     cop_edge_min_m: tuple[float, float]
+    cop_near_edge_share: tuple[float, float]
     torque_ratio: dict[str, float]
     torque_over_s: float
     max_tilt_rad: float
@@ -165,12 +179,13 @@ def measure(replay: Replay, plan_com: Any = None) -> Metrics:
         err = np.linalg.norm(r.com_m[play] - np.asarray(plan_com(r.times_s[play])), axis=1)
         err_max, err_rms = float(err.max()), float(np.sqrt(np.mean(err**2)))
     hx, hy = SOLE_HALF_SIZE_M
-    edge = []
+    edge, near = [], []
     for i in (0, 1):
         cx, cy = _BOX_CENTRE_M[0], _BOX_CENTRE_M[1] * (1 if i == 0 else -1)
         cop = r.cop_m[loaded[:, i], i]
         dist = np.minimum(hx - np.abs(cop[:, 0] - cx), hy - np.abs(cop[:, 1] - cy))
         edge.append(_stat(dist, np.min))
+        near.append(_stat(dist < COP_NEAR_EDGE_M, np.mean))
     torque = np.abs(r.torque_nm) / r.effort_nm
     return Metrics(
         phases=tuple(phases),
@@ -190,6 +205,7 @@ def measure(replay: Replay, plan_com: Any = None) -> Metrics:
             for i in (0, 1)
         ),
         cop_edge_min_m=(edge[0], edge[1]),
+        cop_near_edge_share=(near[0], near[1]),
         torque_ratio={n: float(v) for n, v in zip(r.joint_names, torque.max(axis=0), strict=True)},
         torque_over_s=float(np.any(torque > 1.0 + 1e-9, axis=1).sum() * _dt(r)),
         max_tilt_rad=float(np.max(r.trunk_tilt_rad)),

@@ -153,6 +153,7 @@ def run(
     progress: Progress | None = None,
     warm_start: Plan | None = None,
     simulate: bool = False,
+    figures: bool = True,
 ) -> RunResult:
     """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
 
@@ -168,6 +169,7 @@ def run(
         simulate: Also replay the joints in MuJoCo on the problem's floor
             (:func:`slipplan.verification.simulate.simulate`, defaults; needs the ``sim``
             extra) and write ``sim.json`` and ``sim.png``.
+        figures: Write the PNG figures (False: the data files only, as the atlas does).
 
     Returns:
         A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
@@ -206,7 +208,7 @@ def run(
     t = time.perf_counter()
     planned = make_plan(problem, warm_start=warm_start)
     stage("plan", t)
-    outputs.update(_write_plan(planned, out))
+    outputs.update(_write_plan(planned, out, figures))
 
     t = time.perf_counter()
     targets = targets_from_plan(
@@ -232,11 +234,11 @@ def run(
 
     t = time.perf_counter()
     outputs["verification.json"] = report.to_json(out / "verification.json", force=True)
-    from slipplan.plots.verify import utilisation_figure
+    if figures:
+        from slipplan.plots.verify import utilisation_figure
 
-    figure = utilisation_figure(report)
-    figure.savefig(out / "verification.png", dpi=120)
-    outputs["verification.png"] = out / "verification.png"
+        utilisation_figure(report).savefig(out / "verification.png", dpi=120)
+        outputs["verification.png"] = out / "verification.png"
     stage("write", t)
 
     sim = None
@@ -246,10 +248,11 @@ def run(
         t = time.perf_counter()
         sim = simulate_joints(trajectory, problem, plan=planned)
         outputs["sim.json"] = sim.to_json(out / "sim.json", force=True)
-        from slipplan.plots.simulate import report_figure
+        if figures:
+            from slipplan.plots.simulate import report_figure
 
-        report_figure(sim).savefig(out / "sim.png", dpi=110)
-        outputs["sim.png"] = out / "sim.png"
+            report_figure(sim).savefig(out / "sim.png", dpi=110)
+            outputs["sim.png"] = out / "sim.png"
         stage("simulate", t)
 
     result = RunResult(problem, planned, targets, trajectory, report, outputs, timings, sim)
@@ -277,10 +280,12 @@ def _prepare_folder(out: Path, force: bool) -> Path:
     return out
 
 
-def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
+def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, Path]:
     from slipplan.plots.plan import all_figures
 
     written = {"plan.json": planned.to_json(out / "plan.json")}
+    if not figures:
+        return written
     for stem, figure in all_figures(planned).items():
         path = out / f"{stem}.png"
         figure.savefig(path, dpi=120)

@@ -46,6 +46,8 @@ __all__ = [
     "simulate",
 ]
 
+#: How to install the simulation's dependency (the ``sim`` extra: MuJoCo).
+INSTALL_HINT = 'pip install "slipplan[sim]"'
 #: Rate of the time series kept in the report for its figure (Hz).
 _SERIES_RATE_HZ = 100.0
 
@@ -57,11 +59,11 @@ def require_mujoco() -> None:
     except (ImportError, ValueError):
         found = False
     if not found:
-        raise MissingExtra("mujoco", "sim")
+        raise MissingExtra("mujoco", INSTALL_HINT)
     try:
         import mujoco  # noqa: F401
     except ImportError:
-        raise MissingExtra("mujoco", "sim") from None
+        raise MissingExtra("mujoco", INSTALL_HINT) from None
 
 
 def _surface(surface: Any) -> tuple[Any, Any, str, tuple[float, float] | None]:

@@ -38,6 +38,8 @@ class JobRecord:
         resumed: True when the record was read from an earlier run's ``done.json``.
         simulation: The MuJoCo replay's verdict (``walks``, ``slips``, ``falls``,
             ``over torque limits``) when the batch simulated, else ``""``.
+        goal_error_m: Distance of the plan's final COM from its goal (m); None without a plan.
+        goal_reached: Whether that is within the goal's tolerance; None without a plan.
     """
 
     name: str
@@ -49,6 +51,8 @@ class JobRecord:
     outputs: Mapping[str, str] = dataclasses.field(default_factory=dict)
     resumed: bool = False
     simulation: str = ""
+    goal_error_m: float | None = None
+    goal_reached: bool | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,7 +92,22 @@ def write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-_COLUMNS = ("job", "outcome", "simulation", "reason", "error_type", "wall_s")
+_COLUMNS = (
+    "job",
+    "outcome",
+    "simulation",
+    "goal_error_mm",
+    "goal_reached",
+    "reason",
+    "error_type",
+    "wall_s",
+)
+
+
+def _goal_cells(r: JobRecord) -> list[str]:
+    error = "" if r.goal_error_m is None else f"{r.goal_error_m * 1e3:.1f}"
+    reached = "" if r.goal_reached is None else ("yes" if r.goal_reached else "no")
+    return [error, reached]
 
 
 def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord]) -> BatchSummary:
@@ -102,6 +121,7 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
             r.name,
             r.outcome.value,
             r.simulation,
+            *_goal_cells(r),
             r.reason,
             r.error_type,
             f"{r.wall_s:.3f}",
@@ -123,7 +143,9 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
         f"# Batch summary: {len(rows)} jobs ({counts or 'none'})",
         "",
         "Times in seconds; `simulation`: the MuJoCo replay's verdict (`--simulate`, else "
-        "empty); `resumed`: finished in an earlier run and skipped.",
+        "empty); `goal_error_mm`: distance of the plan's final COM from its goal "
+        "(`goal_reached`: within its tolerance); `resumed`: finished in an earlier run and "
+        "skipped.",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),

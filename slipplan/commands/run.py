@@ -14,9 +14,10 @@ built-in default runs: a few steps on level wood (mu 0.5). The outputs go into O
 and the plan's figures, joints.csv (time s, then one column per NAOqi joint, rad),
 joints_naoqi.json (ALMotion.angleInterpolation names / angleLists / timeLists),
 verification.json and verification.png (the verdict and margins, checked from the joint angles
-alone) and summary.txt; with --simulate also sim.json and sim.png (the joints replayed in
-MuJoCo on the problem's floor, see `slipplan simulate --help`). An OUT that already holds
-any of them is refused unless --force. Progress goes to stderr, one line per stage with its time.
+alone), summary.txt and, with --animate, walk.gif (see `slipplan animate`); with --simulate
+also sim.json and sim.png (the joints replayed in MuJoCo on the problem's floor, see
+`slipplan simulate --help`). An OUT that already holds any of them is refused unless --force.
+Progress goes to stderr, one line per stage with its time.
 
 Exit status: 0 planned and verified (and, with --simulate, the simulation walks); 1 the
 joints slip somewhere (or the simulation does not walk) (outputs kept for inspection);
@@ -35,11 +36,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--force", action="store_true", help="overwrite outputs in OUT")
     parser.add_argument(
-        "--rate-hz", type=float, default=100.0, help="joint trajectory rate (Hz, default 100)"
+        "--rate-hz",
+        type=float,
+        default=100.0,
+        help="joint trajectory rate (Hz, at least 50; default 100)",
     )
     parser.add_argument(
-        "--clearance-mm", type=float, default=20.0,
-        help="swing-foot clearance over the terrain (mm, default 20)",
+        "--clearance-m", type=float, default=0.02,
+        help="swing-foot clearance over the terrain (m, default 0.02; the same option as ik's)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--animate", action="store_true",
+        help="also write walk.gif: the robot walking (see `slipplan animate --help`)",
     )  # fmt: skip
     parser.add_argument(
         "--simulate", action="store_true",
@@ -61,9 +69,10 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         force=args.force,
         rate_hz=args.rate_hz,
-        clearance_m=args.clearance_mm * 1e-3,
+        clearance_m=args.clearance_m,
         progress=progress,
         simulate=args.simulate,
+        animate=args.animate,
     )
     print(result.summary(), end="")
     print(f"outputs: {args.out}/")

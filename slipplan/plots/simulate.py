@@ -17,7 +17,7 @@ _COLOURS = {"left": "tab:blue", "right": "tab:orange"}
 
 def report_figure(report: SimReport) -> Figure:
     """Three panels: slide per stance phase (replay, control, threshold), the force ratio
-    |F_t|/F_n of each foot over time against mu, and the peak torque of each joint against
+    ``|F_t|/F_n`` of each foot over time against mu, and the peak torque of each joint against
     its effort limit."""
     from slipplan.verification.simulate.report import SLIP_MARGIN_M
 

@@ -10,7 +10,7 @@ Every figure is computed from a :class:`~slipplan.verification.simulate.replay.R
   distance that displacement reaches from the phase's first loaded sample. A sole that tips
   about an edge does not slide there (its pivot stays put); its origin moves, which the
   phase's ``shift_m`` reports (the sole frame's in-plane displacement over the same samples).
-* **Force ratio** |F_t| / F_n of each foot's total contact force (the sum over its MuJoCo
+* **Force ratio** ``|F_t| / F_n`` of each foot's total contact force (the sum over its MuJoCo
   contact points, so the friction the whole sole needs), at the samples where that foot
   carries more than :data:`LOADED_FRACTION` of the weight; single support (only that foot
   planned in contact) and double support apart.
@@ -42,7 +42,7 @@ __all__ = [
 
 #: A sole is loaded when its normal force exceeds this fraction of the robot's weight.
 LOADED_FRACTION = 0.1
-#: A loaded sole is at the cone's edge when |F_t| / F_n reaches this fraction of mu.
+#: A loaded sole is at the cone's edge when ``|F_t| / F_n`` reaches this fraction of mu.
 CONE_EDGE_FRACTION = 0.98
 #: A loaded sole's CoP this close to its edge counts as near the edge (m).
 COP_NEAR_EDGE_M = 5e-3
@@ -84,19 +84,19 @@ class Metrics:
         fell_at_s: Trajectory time of the fall, or None.
         com_error_max_m: Largest distance of the COM from the plan's (m); NaN without a plan.
         com_error_rms_m: Its RMS over the play (m); NaN without a plan.
-        ratio_single: Per foot, the largest |F_t|/F_n in single support (NaN if none).
-        ratio_double: Per foot, the largest |F_t|/F_n in double support (NaN if none).
+        ratio_single: Per foot, the largest ``|F_t|/F_n`` in single support (NaN if none).
+        ratio_double: Per foot, the largest ``|F_t|/F_n`` in double support (NaN if none).
         ratio_single_p95: The 95th percentile of the single-support ratios, per foot.
         ratio_double_p95: The 95th percentile of the double-support ratios, per foot.
         cone_edge_share: Per foot, the share of its loaded samples at the friction cone's edge
-            (|F_t| >= :data:`CONE_EDGE_FRACTION` mu F_n: the sole slides there, however
+            (``|F_t| >= CONE_EDGE_FRACTION * mu * F_n``: the sole slides there, however
             little); NaN when never loaded.
         cop_edge_min_m: Per foot, the smallest distance of the CoP to the sole's edge (m; 0
             at a touch-down on an edge, so see also ``cop_near_edge_share``).
         cop_near_edge_share: Per foot, the share of its loaded samples with the CoP within
             :data:`COP_NEAR_EDGE_M` of the sole's edge (the sole about to tip); NaN when never
             loaded.
-        torque_ratio: Per joint, the peak |torque| / effort limit.
+        torque_ratio: Per joint, the peak ``|torque|`` / effort limit.
         torque_over_s: Time with some joint above its effort limit (s).
         max_tilt_rad: Largest trunk tilt (rad).
     """

@@ -63,7 +63,7 @@ class SimReport:
         wall_time_s: Wall time of both replays (s).
         missing_joints: Joints the trajectory does not name (held at 0 rad).
         series: Time series at 100 Hz for the figure: ``times_s`` (S,), ``ratio`` (S, 2)
-            |F_t|/F_n per foot (NaN unloaded), ``mu`` (S, 2), ``control_ratio`` (S, 2) or None.
+            ``|F_t|/F_n`` per foot (NaN unloaded), ``mu`` (S, 2), ``control_ratio`` (S, 2) or None.
     """
 
     metrics: Metrics

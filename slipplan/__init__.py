@@ -9,9 +9,11 @@ forward, y left, z up, gravity along -z):
 * joints: :func:`targets_from_plan` -> :class:`GaitTargets` -> :func:`to_joints` ->
   :class:`JointTrajectory` (NAOqi joint names, rad);
 * verification from the joint angles alone: :func:`verify` -> :class:`VerificationReport`;
+* physics ground truth (MuJoCo, the ``sim`` extra): :func:`simulate` -> :class:`SimReport`;
 * all of it at once: :func:`run` -> :class:`RunResult`; many at once: :func:`run_batch`.
 
-placo is imported only when :func:`to_joints` runs; pinocchio only when a NAO model is loaded.
+placo is imported only when :func:`to_joints` runs; pinocchio only when a NAO model is loaded;
+mujoco only when :func:`simulate` runs.
 """
 
 from slipplan._version import __version__
@@ -19,6 +21,7 @@ from slipplan.batch import BatchSummary, Job, expand_sweep, run_batch
 from slipplan.errors import (
     DataFileError,
     IKFailed,
+    MissingExtra,
     NoSafeStep,
     OutputExists,
     OutputLocked,
@@ -43,6 +46,7 @@ from slipplan.planner import plan
 from slipplan.planner.result import Foothold, Plan
 from slipplan.problem import Problem, load_problem
 from slipplan.robots import load_nao, nao_urdf_path
+from slipplan.verification.simulate import SimReport, simulate
 from slipplan.verification.verify import VerificationReport, verify
 
 __all__ = [
@@ -57,6 +61,7 @@ __all__ = [
     "IKFailed",
     "Job",
     "JointTrajectory",
+    "MissingExtra",
     "NoSafeStep",
     "OscillatorResult",
     "OutputExists",
@@ -71,6 +76,7 @@ __all__ = [
     "RobotParams",
     "RunResult",
     "SafeStep",
+    "SimReport",
     "SlipplanError",
     "SolverFailed",
     "StanceCheck",
@@ -88,6 +94,7 @@ __all__ = [
     "region_map",
     "run",
     "run_batch",
+    "simulate",
     "simulate_oscillator",
     "surface_table",
     "targets_from_plan",

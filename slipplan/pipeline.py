@@ -14,6 +14,8 @@ plan's: :func:`verification_model`), and writes every output into one folder:
 ``verification.json``  per-sample, per-contact verification figures and the verdict
 ``verification.png``   friction utilisation and angle margin over time, from the joints
 ``summary.txt``        a short text summary of every stage
+``sim.json``           with ``simulate=True``: the MuJoCo replay's figures and verdict
+``sim.png``            with ``simulate=True``: its slides, force ratios and torques
 ``walk.gif``           with ``animate=True``: the robot walking (:func:`animate_walk`)
 =====================  ==========================================================
 
@@ -43,6 +45,7 @@ from slipplan.verification.verify import VerificationReport
 
 __all__ = [
     "OUTPUT_FILES",
+    "SIM_OUTPUT_FILES",
     "RunResult",
     "animate_walk",
     "default_problem",
@@ -64,6 +67,8 @@ OUTPUT_FILES = (
     "verification.png",
     "summary.txt",
 )
+#: The files :func:`run` adds with ``simulate=True``.
+SIM_OUTPUT_FILES = ("sim.json", "sim.png")
 #: The animation :func:`run` writes with ``animate=True``.
 ANIMATION_FILE = "walk.gif"
 #: Animation defaults: frames per second of walk time, and at most this many frames.
@@ -85,7 +90,9 @@ class RunResult:
         trajectory: NAO joint trajectory (NAOqi names, rad).
         report: Verification of the trajectory from its joint angles alone.
         outputs: Output name -> path.
-        timings_s: Stage -> wall time (s): ``plan``, ``targets``, ``ik``, ``verify``, ``write``.
+        timings_s: Stage -> wall time (s): ``plan``, ``targets``, ``ik``, ``verify``, ``write``
+            (and ``simulate``).
+        sim: The MuJoCo replay's report when the run simulated, else None.
     """
 
     problem: Problem
@@ -95,11 +102,17 @@ class RunResult:
     report: VerificationReport
     outputs: dict[str, Path] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
+    sim: Any = None
 
     @property
     def verified(self) -> bool:
         """No foot slips at any sample of the joint trajectory."""
         return self.report.verified
+
+    @property
+    def simulation(self) -> str:
+        """The simulation's verdict (``walks``, ``slips``, ...), or ``""`` when not simulated."""
+        return "" if self.sim is None else str(self.sim.verdict)
 
     @property
     def status(self) -> str:
@@ -130,6 +143,7 @@ class RunResult:
             f"soles {sole_m * 1e3:.3f} mm and {sole_rad * 1e3:.2f} mrad, trunk "
             f"{err.get('trunk_orientation', 0.0) * 1e3:.1f} mrad",
             self.report.summary(),
+            *([self.sim.summary()] if self.sim is not None else []),
             "timings: " + ", ".join(f"{k} {v:.3f} s" for k, v in self.timings_s.items()),
         ]
         return "\n".join(lines) + "\n"
@@ -154,6 +168,7 @@ def run(
     clearance_m: float = 0.02,
     progress: Progress | None = None,
     warm_start: Plan | None = None,
+    simulate: bool = False,
     animate: bool = False,
     figures: bool = True,
 ) -> RunResult:
@@ -169,6 +184,9 @@ def run(
         clearance_m: Swing-foot clearance over the terrain (m).
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
+        simulate: Also replay the joints in MuJoCo on the problem's floor
+            (:func:`slipplan.verification.simulate.simulate`, defaults; needs the ``sim``
+            extra) and write ``sim.json`` and ``sim.png``.
         animate: Also write :data:`ANIMATION_FILE`, the robot walking (:func:`animate_walk`).
         figures: Write the PNG figures (False: the data files only, as the atlas does).
 
@@ -180,6 +198,7 @@ def run(
         ProblemFileError: The problem file is bad.
         PlanInfeasible, SolverFailed: No plan (nothing but the folder is written).
         IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
+        MissingExtra: ``simulate`` without ``mujoco`` installed (checked before planning).
     """
     from slipplan._validate import check_scalar
     from slipplan.motion.ik import MIN_RATE_HZ, to_joints
@@ -188,8 +207,14 @@ def run(
     from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
+    if simulate:
+        from slipplan.verification.simulate import require_mujoco
+
+        require_mujoco()
     check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, None, unit="Hz")  # before the plan's solve
-    out = _prepare_folder(Path(out_dir), force, (ANIMATION_FILE,) if animate else ())
+    out = _prepare_folder(
+        Path(out_dir), force, ((ANIMATION_FILE,) if animate else ()) + SIM_OUTPUT_FILES
+    )
     if problem is None:
         problem = default_problem()
     elif not isinstance(problem, Problem):
@@ -244,7 +269,21 @@ def run(
         )
         stage("animate", t)
 
-    result = RunResult(problem, planned, targets, trajectory, report, outputs, timings)
+    sim = None
+    if simulate:
+        from slipplan.verification.simulate import simulate as simulate_joints
+
+        t = time.perf_counter()
+        sim = simulate_joints(trajectory, problem, plan=planned)
+        outputs["sim.json"] = sim.to_json(out / "sim.json", force=True)
+        if figures:
+            from slipplan.plots.simulate import report_figure
+
+            report_figure(sim).savefig(out / "sim.png", dpi=110)
+            outputs["sim.png"] = out / "sim.png"
+        stage("simulate", t)
+
+    result = RunResult(problem, planned, targets, trajectory, report, outputs, timings, sim)
     summary = out / "summary.txt"
     summary.write_text(result.summary(), encoding="utf-8")
     outputs["summary.txt"] = summary

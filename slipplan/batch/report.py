@@ -36,6 +36,8 @@ class JobRecord:
         timings_s: Stage name -> time (s) as reported by the job function.
         outputs: Output name -> path relative to the job folder.
         resumed: True when the record was read from an earlier run's ``done.json``.
+        simulation: The MuJoCo replay's verdict (``walks``, ``slips``, ``falls``,
+            ``over torque limits``) when the batch simulated, else ``""``.
         goal_error_m: Distance of the plan's final COM from its goal (m); None without a plan.
         goal_reached: Whether that is within the goal's tolerance; None without a plan.
     """
@@ -48,6 +50,7 @@ class JobRecord:
     timings_s: Mapping[str, float] = dataclasses.field(default_factory=dict)
     outputs: Mapping[str, str] = dataclasses.field(default_factory=dict)
     resumed: bool = False
+    simulation: str = ""
     goal_error_m: float | None = None
     goal_reached: bool | None = None
 
@@ -89,7 +92,16 @@ def write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-_COLUMNS = ("job", "outcome", "goal_error_mm", "goal_reached", "reason", "error_type", "wall_s")
+_COLUMNS = (
+    "job",
+    "outcome",
+    "simulation",
+    "goal_error_mm",
+    "goal_reached",
+    "reason",
+    "error_type",
+    "wall_s",
+)
 
 
 def _goal_cells(r: JobRecord) -> list[str]:
@@ -108,6 +120,7 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
         [
             r.name,
             r.outcome.value,
+            r.simulation,
             *_goal_cells(r),
             r.reason,
             r.error_type,
@@ -129,7 +142,8 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
     lines = [
         f"# Batch summary: {len(rows)} jobs ({counts or 'none'})",
         "",
-        "Times in seconds; `goal_error_mm`: distance of the plan's final COM from its goal "
+        "Times in seconds; `simulation`: the MuJoCo replay's verdict (`--simulate`, else "
+        "empty); `goal_error_mm`: distance of the plan's final COM from its goal "
         "(`goal_reached`: within its tolerance); `resumed`: finished in an earlier run and "
         "skipped.",
         "",

@@ -14,11 +14,13 @@ built-in default runs: a few steps on level wood (mu 0.5). The outputs go into O
 and the plan's figures, joints.csv (time s, then one column per NAOqi joint, rad),
 joints_naoqi.json (ALMotion.angleInterpolation names / angleLists / timeLists),
 verification.json and verification.png (the verdict and margins, checked from the joint angles
-alone), summary.txt and, with --animate, walk.gif (see `slipplan animate`). An OUT that
-already holds any of them is refused unless --force.
+alone), summary.txt and, with --animate, walk.gif (see `slipplan animate`); with --simulate
+also sim.json and sim.png (the joints replayed in MuJoCo on the problem's floor, see
+`slipplan simulate --help`). An OUT that already holds any of them is refused unless --force.
 Progress goes to stderr, one line per stage with its time.
 
-Exit status: 0 planned and verified; 1 the joints slip somewhere (outputs kept for inspection);
+Exit status: 0 planned and verified (and, with --simulate, the simulation walks); 1 the
+joints slip somewhere (or the simulation does not walk) (outputs kept for inspection);
 2 bad input, an infeasible problem, a solver failure or an IK failure (one line: the reason;
 the outputs of the stages that finished are kept).
 """
@@ -47,6 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--animate", action="store_true",
         help="also write walk.gif: the robot walking (see `slipplan animate --help`)",
     )  # fmt: skip
+    parser.add_argument(
+        "--simulate", action="store_true",
+        help='also replay the joints in MuJoCo (sim.json, sim.png; needs "slipplan[sim]")',
+    )  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -65,8 +71,10 @@ def run(args: argparse.Namespace) -> int:
         rate_hz=args.rate_hz,
         clearance_m=args.clearance_m,
         progress=progress,
+        simulate=args.simulate,
         animate=args.animate,
     )
     print(result.summary(), end="")
     print(f"outputs: {args.out}/")
-    return 0 if result.verified else 1
+    walks = result.sim is None or result.sim.walks
+    return 0 if result.verified and walks else 1

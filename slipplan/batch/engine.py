@@ -59,6 +59,7 @@ def run_batch(
     job_fn: Callable[..., Any] | None = None,
     force: bool = False,
     progress: bool | TextIO = True,
+    simulate: bool = False,
 ) -> BatchSummary:
     """Run jobs in parallel worker processes, one folder each, and write the summary table.
 
@@ -75,6 +76,8 @@ def run_batch(
         force: Re-run every job, even those with a valid ``done.json``.
         progress: True: a progress bar on stderr (one line per finished job when stderr is
             not a terminal); False: silent; or a text stream to write to.
+        simulate: Run the default pipeline with ``simulate=True`` (MuJoCo replay; the summary's
+            ``simulation`` column); a job finished earlier without a simulation runs again.
 
     Raises:
         OutputExists: ``out_dir`` holds files of something else than a batch, without ``force``.
@@ -96,9 +99,17 @@ def run_batch(
         pickle.dumps(job_fn)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
         raise ParameterError("job_fn", job_fn, "a picklable, module-level function") from exc
+    if simulate:
+        if job_fn is not None:
+            raise ParameterError("simulate", True, "False with a custom job_fn")
+        from slipplan.pipeline import run as pipeline_run
+        from slipplan.verification.simulate import require_mujoco
+
+        require_mujoco()
+        job_fn = partial(pipeline_run, simulate=True)
     out = Path(out_dir)
     with _folder_lock(out, force):
-        return _run_locked(jobs, out, job_fn, force, workers, progress)
+        return _run_locked(jobs, out, job_fn, force, workers, progress, simulate)
 
 
 def _run_locked(
@@ -108,12 +119,15 @@ def _run_locked(
     force: bool,
     workers: int,
     progress: bool | TextIO,
+    simulate: bool = False,
 ) -> BatchSummary:
     _write_manifest(out, jobs)
     records: dict[str, JobRecord] = {}
     todo: list[Job] = []
     for job in jobs:
         earlier = None if force else _read_done(out / job.name, job)
+        if earlier is not None and simulate and not earlier.simulation:
+            earlier = None  # finished without the simulation this batch asks for
         if earlier is None:
             todo.append(job)
         else:
@@ -224,6 +238,7 @@ def _read_done(job_dir: Path, job: Job) -> JobRecord | None:
             outputs,
             resumed=True,
             required_mu=None if data.get("required_mu") is None else float(data["required_mu"]),
+            simulation=str(data.get("simulation", "")),
             goal_error_m=None if data.get("goal_error_m") is None else float(data["goal_error_m"]),
             goal_reached=None if data.get("goal_reached") is None else bool(data["goal_reached"]),
         )
@@ -293,6 +308,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
     timings: dict[str, float] = {}
     outputs: dict[str, str] = {}
     required_mu: float | None = None
+    simulation = ""
     goal_error: float | None = None
     goal_reached: bool | None = None
     try:
@@ -308,6 +324,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
         planned = getattr(getattr(result, "plan", None), "required_mu", None)
         required_mu = float(planned) if planned is not None else None
+        simulation = str(getattr(result, "simulation", ""))
         plan = getattr(result, "plan", None)
         if plan is not None and math.isfinite(float(getattr(plan, "goal_error_m", math.nan))):
             goal_error, goal_reached = float(plan.goal_error_m), bool(plan.goal_reached)
@@ -336,6 +353,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         required_mu=required_mu,
         goal_error_m=goal_error,
         goal_reached=goal_reached,
+        simulation=simulation,
     )
     job_dir.mkdir(parents=True, exist_ok=True)
     (job_dir / "error.txt").unlink(missing_ok=True)
@@ -351,6 +369,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         "timings_s": timings,
         "outputs": outputs,
         "required_mu": required_mu,
+        "simulation": simulation,
         "goal_error_m": goal_error,
         "goal_reached": goal_reached,
     }

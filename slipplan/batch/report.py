@@ -38,6 +38,8 @@ class JobRecord:
         resumed: True when the record was read from an earlier run's ``done.json``.
         required_mu: The plan's required mu (largest ``|f_t| / f_n`` over its loaded
             contacts), ``None`` without a plan.
+        simulation: The MuJoCo replay's verdict (``walks``, ``slips``, ``falls``,
+            ``over torque limits``) when the batch simulated, else ``""``.
         goal_error_m: Distance of the plan's final COM from its goal (m); None without a plan.
         goal_reached: Whether that is within the goal's tolerance; None without a plan.
     """
@@ -51,6 +53,7 @@ class JobRecord:
     outputs: Mapping[str, str] = dataclasses.field(default_factory=dict)
     resumed: bool = False
     required_mu: float | None = None
+    simulation: str = ""
     goal_error_m: float | None = None
     goal_reached: bool | None = None
 
@@ -95,6 +98,7 @@ def write_atomic(path: Path, text: str) -> None:
 _COLUMNS = (
     "job",
     "outcome",
+    "simulation",
     "goal_error_mm",
     "goal_reached",
     "reason",
@@ -120,6 +124,7 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
         [
             r.name,
             r.outcome.value,
+            r.simulation,
             *_goal_cells(r),
             r.reason,
             r.error_type,
@@ -142,7 +147,8 @@ def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord])
     lines = [
         f"# Batch summary: {len(rows)} jobs ({counts or 'none'})",
         "",
-        "Times in seconds; `goal_error_mm`: distance of the plan's final COM from its goal "
+        "Times in seconds; `simulation`: the MuJoCo replay's verdict (`--simulate`, else "
+        "empty); `goal_error_mm`: distance of the plan's final COM from its goal "
         "(`goal_reached`: within its tolerance); `required_mu`: the plan's largest |f_t| / f_n; "
         "`resumed`: finished in an earlier run and skipped.",
         "",

@@ -1,0 +1,230 @@
+"""The MuJoCo replay: standing stays put, a walk on a near-frictionless floor slips, bad starts
+are refused, forces balance the weight, and a missing extra is one line."""
+
+from __future__ import annotations
+
+import importlib.util
+from functools import cache
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from slipplan.cli import main
+from slipplan.errors import MissingExtra, ParameterError
+from slipplan.motion.trajectory import JointTrajectory
+from slipplan.robots import load_nao
+from slipplan.robots.nao.posture import stance_posture
+from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Steps
+from slipplan.verification.simulate import (
+    NOISE_FLOOR_CAP_M,
+    ContactSettings,
+    Metrics,
+    SimReport,
+    StancePhase,
+    simulate,
+)
+from slipplan.verification.simulate.model import build_model
+from slipplan.verification.simulate.replay import replay
+
+G = 9.81
+
+
+@cache
+def _nao():
+    return load_nao()
+
+
+def _standing(duration_s=1.0, com=(0.0, 0.0, 0.25), rate_hz=100.0, **overrides) -> JointTrajectory:
+    posture = stance_posture([0, 0.05, 0], [0, -0.05, 0], list(com), nao=_nao())
+    joints = dict(posture.joints_rad) | overrides
+    names = tuple(joints)
+    n = round(duration_s * rate_hz) + 1
+    positions = np.tile([joints[k] for k in names], (n, 1))
+    return JointTrajectory(
+        np.arange(n) / rate_hz, names, positions, contacts=np.ones((n, 2), dtype=bool)
+    )
+
+
+@cache
+def _walk() -> JointTrajectory:
+    """placo's walk generator, two 4 cm footsteps, through slipplan's IK (about 3 s)."""
+    from slipplan.motion.ik import to_joints
+    from slipplan.motion.ik_walk import WalkSpec, placo_walk_targets
+
+    spec = WalkSpec("short", 0.04, n_steps=2, single_support_s=0.5, double_support_s=0.25)
+    return to_joints(placo_walk_targets(spec))
+
+
+def test_standing_posture_stays_put_on_a_floor_of_mu_0_1() -> None:
+    report = simulate(_standing(), 0.1, control_mu=None)
+    assert report.verdict == "walks"
+    assert report.metrics.fell_at_s is None
+    assert report.metrics.max_slide_m < 1e-4
+    assert report.metrics.max_tilt_rad < 0.01
+    # Standing symmetrically, each CoP stays near the sole's middle, far from its edges.
+    assert max(report.metrics.cop_near_edge_share) == 0.0
+    assert min(report.metrics.cop_edge_min_m) > 0.02
+
+
+def test_standing_feet_carry_the_weight_and_the_torques_hold_the_posture() -> None:
+    # Static equilibrium: the two soles' normal forces add up to m g; no tangential force
+    # is needed standing symmetrically, so the force ratios stay near zero.
+    sim = build_model(Flat(0.0), FrictionMap(0.5))
+    r = replay(sim, _standing(0.5), Flat(0.0))
+    mass = float(sim.model.body_subtreemass[sim.model.body("torso").id])
+    assert mass == pytest.approx(5.305, abs=0.01)  # the URDF's mass, no geom-derived extras
+    total = r.force_n.sum(axis=1)[-100:]
+    np.testing.assert_allclose(total[:, 2], mass * G, rtol=0.01)
+    assert np.max(np.abs(total[:, :2])) < 0.01 * mass * G
+    # Symmetric stance: each foot about half the weight.
+    np.testing.assert_allclose(r.force_n[-1, :, 2], 0.5 * mass * G, rtol=0.05)
+    assert np.max(np.abs(r.joint_error_rad[-100:])) < 0.01
+
+
+def test_walk_slips_on_a_floor_of_mu_0_02_and_not_on_wood() -> None:
+    walk = _walk()
+    slippery = simulate(walk, 0.02)
+    assert slippery.verdict in ("slips", "falls")
+    assert slippery.max_excess_slide_m > 1e-3
+    wood = simulate(walk, 0.5)
+    assert not wood.slipped
+    assert wood.max_excess_slide_m < 1e-3
+    # The control run is the same joints: its phases match, its slides are the noise floor.
+    assert len(wood.control.phases) == len(wood.metrics.phases)
+    assert wood.noise_floor_m < 2e-3
+
+
+def test_first_posture_far_from_standing_is_refused() -> None:
+    # The left knee bent by 0.6 rad: with the left sole placed flat on the floor, the right
+    # one is tilted and off it while the contact flags say both feet stand.
+    base = _standing(0.2)
+    knee = _standing(0.2).joint_names.index("LKneePitch")
+    bent = base.positions_rad.copy()
+    bent[:, knee] += 0.6
+    crouched = JointTrajectory(base.times_s, base.joint_names, bent, contacts=base.contacts)
+    with pytest.raises(ParameterError, match=r"first posture.*right sole .* tilted"):
+        simulate(crouched, 0.5, control_mu=None)
+
+
+def test_com_outside_the_support_polygon_is_refused() -> None:
+    # Both soles flat, the COM 0.12 m ahead of the sole points, 2 cm beyond the toes (the
+    # boxes reach 0.10 m ahead): not a standing posture. 0.08 m ahead is one.
+    leaning = _standing(0.2, com=(0.12, 0.0, 0.2))
+    with pytest.raises(ParameterError, match="COM"):
+        simulate(leaning, 0.5, control_mu=None, settle_s=0.0, hold_s=0.0)
+    forward = simulate(_standing(0.1, com=(0.08, 0.0, 0.2)), 0.5, control_mu=None, hold_s=0.0)
+    assert forward.metrics.fell_at_s is None
+
+
+def test_each_sole_gets_the_friction_of_the_patch_under_it() -> None:
+    friction = FrictionMap(0.5, (FrictionPatch.rectangle("ice", 0.05, -1, 1, 0.0, 1),))
+    sim = build_model(Flat(0.0), friction)
+    r = replay(sim, _standing(0.1), Flat(0.0))
+    assert r.mu[-1, 0] == pytest.approx(0.05)  # left sole (y = +0.05) on the ice patch
+    assert r.mu[-1, 1] == pytest.approx(0.5)
+    assert sim.model.pair_friction[sim.pair_ids[0][0], 0] == pytest.approx(0.05)
+
+
+def test_missing_mujoco_gives_one_line(monkeypatch, tmp_path, capsys) -> None:
+    real = importlib.util.find_spec
+
+    def find_spec(name, *args, **kwargs):
+        return None if name == "mujoco" else real(name, *args, **kwargs)
+
+    monkeypatch.setattr(importlib.util, "find_spec", find_spec)
+    _standing(0.1).to_csv(tmp_path / "joints.csv")
+    assert main(["simulate", str(tmp_path), "--mu", "0.5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert 'pip install "slipplan[sim]"' in err
+    with pytest.raises(MissingExtra):
+        simulate(_standing(0.1), 0.5)
+
+
+def test_cli_writes_outputs_and_never_overwrites(tmp_path, capsys) -> None:
+    _standing(0.3).to_csv(tmp_path / "joints.csv")
+    assert main(["simulate", str(tmp_path), "--mu", "0.3"]) == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("simulation: walks")
+    assert (tmp_path / "sim.json").is_file() and (tmp_path / "sim.png").is_file()
+    assert main(["simulate", str(tmp_path), "--mu", "0.3"]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert main(["simulate", str(tmp_path), "--mu", "-1", "--force"]) == 2
+
+
+@pytest.mark.parametrize(
+    "terrain",
+    [
+        Plane(np.radians(10.0), np.radians(30.0), 0.1),
+        Steps([0.2, 0.4], [0.0, 0.02, 0.04]),
+        HeightMap(
+            0.004 * np.sin(np.add.outer(np.arange(30) * 0.7, np.arange(40) * 0.3)),
+            0.02,
+            (-0.2, -0.3),
+        ),
+    ],
+    ids=["plane", "steps", "heightmap"],
+)
+def test_floor_geometry_matches_the_terrain(terrain) -> None:
+    # A vertical ray onto the compiled floor hits the terrain's own height: exactly on
+    # planes and treads, within the spline-vs-bilinear difference on a height map.
+    import mujoco
+
+    sim = build_model(terrain, FrictionMap(0.5))
+    data = mujoco.MjData(sim.model)
+    mujoco.mj_forward(sim.model, data)
+    hit = np.zeros(1, dtype=np.int32)
+    for x, y in [(0.1, 0.0), (0.3, 0.2), (0.5, -0.1), (0.27, 0.13)]:
+        dist = mujoco.mj_ray(
+            sim.model, data, np.array([x, y, 5.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, hit
+        )
+        assert 5.0 - dist == pytest.approx(float(np.ravel(terrain.height(x, y))[0]), abs=3e-4)
+
+
+def _metrics(slides_m, fell_at_s=None) -> Metrics:
+    phases = tuple(
+        StancePhase("left", float(k), k + 0.5, s, s, 0.5) for k, s in enumerate(slides_m)
+    )
+    nan, nan2 = float("nan"), (float("nan"), float("nan"))
+    return Metrics(
+        phases=phases,
+        fell_at_s=fell_at_s,
+        com_error_max_m=nan,
+        com_error_rms_m=nan,
+        ratio_single=nan2,
+        ratio_double=nan2,
+        ratio_single_p95=nan2,
+        ratio_double_p95=nan2,
+        cone_edge_share=nan2,
+        cop_edge_min_m=nan2,
+        cop_near_edge_share=nan2,
+        torque_ratio={"LKneePitch": 0.5},
+        torque_over_s=0.0,
+        max_tilt_rad=0.0,
+    )
+
+
+def test_verdict_compares_each_phase_with_its_control_phase_up_to_the_cap() -> None:
+    # Phase by phase: 1.5 - 0.2 = 1.3 mm beyond its noise floor slips; 2.5 mm against a control
+    # that moved 3 mm is excused only up to the 2 mm cap (0.5 mm: no slip).
+    settings = ContactSettings()
+
+    def report(main, control):
+        return SimReport(_metrics(main), _metrics(control), 2.0, "flat", False, settings, 1.0, 0.0)
+
+    slips = report([0.5e-3, 1.5e-3], [0.4e-3, 0.2e-3])
+    assert slips.excess_slides_m == pytest.approx([0.1e-3, 1.3e-3])
+    assert slips.verdict == "slips"
+    capped = report([2.5e-3], [3.0e-3])
+    assert capped.excess_slides_m == pytest.approx([2.5e-3 - NOISE_FLOOR_CAP_M])
+    assert capped.verdict == "walks"
+    fallen = SimReport(_metrics([0.0], 0.3), None, None, "flat", False, settings, 1.0, 0.0)
+    assert fallen.verdict == "falls"
+
+
+def test_torque_limits_clamp_every_servo_to_its_effort() -> None:
+    report = simulate(_standing(0.3), 0.5, control_mu=None, torque_limits=True)
+    assert max(report.metrics.torque_ratio.values()) <= 1.0 + 1e-9
+    assert report.metrics.torque_over_s == 0.0

@@ -165,9 +165,13 @@ def test_torsion_cone_rejects_too_much_yaw() -> None:
 
 
 def test_model_defaults_follow_the_robot() -> None:
+    """Both robots default to the paper's leg-axis model (NAO's wrench model is opt-in until
+    the replay confirms its plans); wrench needs soles."""
     nao = Problem(terrain=Flat(), friction=FrictionMap(0.5), robot=RobotParams.nao())
     paper = Problem(terrain=Flat(), friction=FrictionMap(0.5), robot=RobotParams.paper())
-    assert nao.model.kind == "wrench" and paper.model.kind == "leg_axis"
+    assert nao.model.kind == "leg_axis" and paper.model.kind == "leg_axis"
+    wrench = Problem(terrain=Flat(), friction=FrictionMap(0.5), model=FrictionModel("wrench"))
+    assert wrench.model.kind == "wrench"
     assert RobotParams.nao().sole_box_m("left") == pytest.approx((-0.06, 0.1, -0.0406, 0.0474))
     assert RobotParams.nao().sole_box_m("right") == pytest.approx((-0.06, 0.1, -0.0474, 0.0406))
     with pytest.raises(ParameterError, match=r"model\.friction"):
@@ -190,6 +194,8 @@ def test_problem_file_reads_the_model(tmp_path) -> None:
     path = tmp_path / "p.toml"
     base = "[goal]\ndistance_m = 0.1\n[steps]\ncount = 2\n[friction]\nmu = 0.3\n"
     path.write_text(base + "[model]\ncop_margin_m = 0.01\n", encoding="utf-8")
+    assert load_problem(path).model.kind == "leg_axis"
+    path.write_text(base + '[model]\nfriction = "wrench"\ncop_margin_m = 0.01\n', encoding="utf-8")
     problem = load_problem(path)
     assert problem.model.kind == "wrench" and problem.model.cop_margin_m == 0.01
     path.write_text(base + '[robot]\nmodel = "paper"\n', encoding="utf-8")

@@ -151,6 +151,16 @@ def test_required_mu_is_the_largest_tangential_ratio(wet_plan) -> None:
     assert wet_plan.required_mu == pytest.approx(max(ratios), rel=1e-9)
 
 
+def as_wrench(problem: Problem) -> Problem:
+    """``problem`` under the wrench model (opt-in: NAO's default is still the leg axis)."""
+    weights = dataclasses.replace(problem.solver.weights, friction=None)  # the model's own
+    return dataclasses.replace(
+        problem,
+        model=FrictionModel("wrench"),
+        solver=dataclasses.replace(problem.solver, weights=weights),
+    )
+
+
 def _standing(kind: str, mu: float) -> Problem:
     """Feet 10 cm apart, one step in place and back to rest, the COM to end where it began."""
     return Problem(
@@ -197,7 +207,7 @@ def test_max_step_nao_agrees_with_the_planner(nao_step) -> None:
 
 
 def test_wrench_and_leg_axis_structures_differ() -> None:
-    wood = load_problem(PROBLEMS / "flat_wood.toml")
+    wood = as_wrench(load_problem(PROBLEMS / "flat_wood.toml"))
     paper = dataclasses.replace(wood, model=dataclasses.replace(wood.model, kind="leg_axis"))
     assert wood.model.kind == "wrench"
     from slipplan.planner import build_nlp
@@ -212,9 +222,9 @@ SHIPPED = sorted(PROBLEMS.glob("*.toml"))  # the infeasible one is in problems/i
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
 def test_every_shipped_problem_plans_under_the_wrench_model(path: Path) -> None:
-    """NAO's default model plans every feasible shipped file to its goal, its forces in the
+    """The wrench model plans every feasible shipped file to its goal, its forces in the
     cones of the true surface and its contact moments balanced about the COM."""
-    p = plan(load_problem(path))
+    p = plan(as_wrench(load_problem(path)))
     assert p.model == "wrench" and p.goal_reached
     assert max(p.residuals.values()) < 1e-6
     assert 0.0 < p.required_mu <= max(f.mu for f in p.footholds) / 1.05 + 1e-6

@@ -76,7 +76,8 @@ def step_walk(
     model: FrictionModel | None = None,
 ) -> tuple[Problem, np.ndarray]:
     """The walk that tests ``step_m`` (module docstring) and its footholds' fixed x (m); the
-    contact ``model`` defaults to the robot's.
+    contact ``model`` defaults to the wrench model for a robot with soles (NAO), else the
+    robot's default.
 
     Raises:
         ParameterError: Bad mu, slope or direction.
@@ -99,7 +100,7 @@ def step_walk(
         steps=Steps(count=WALK_STEPS),
         timing=Timing(),
         robot=robot,
-        model=model or FrictionModel(),
+        model=model or FrictionModel("wrench" if robot.has_soles else None),
         solver=SolverOptions(max_iter=WALK_MAX_ITER),
         name=f"walk of {1e3 * step_m:.1f} mm steps",
     )

@@ -24,7 +24,9 @@ from slipplan.terrain import FrictionMap, Terrain
 
 FRICTION_MODELS = ("leg_axis", "cone", "wrench")
 #: The default contact model of a robot without (False) and with (True) soles of an area.
-DEFAULT_FRICTION_MODEL = {False: "leg_axis", True: "wrench"}
+#: NAO keeps the paper's leg-axis model until the wrench model's plans are confirmed in the
+#: MuJoCo replay (``slipplan simulate``); ask for ``[model] friction = "wrench"`` to use it.
+DEFAULT_FRICTION_MODEL = {False: "leg_axis", True: "leg_axis"}
 #: The default weight of the required mu in the objective, per contact model.
 DEFAULT_FRICTION_WEIGHT = {"leg_axis": 0.0, "cone": 0.0, "wrench": 1.0}
 #: Default ``[model] cop_margin_m`` (m): how far inside the sole's edges the wrench model keeps

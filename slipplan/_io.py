@@ -1,25 +1,257 @@
-"""File-writing helpers shared by every module that writes user files (internal)."""
+"""Reading and writing user files: validated up front, written atomically (internal).
+
+Every module that writes a user's file or folder goes through here, so the promises hold in
+one place:
+
+* Targets are checked before any work (:func:`check_output_file`, :func:`check_output_folder`):
+  a name, an existing parent folder, no folder where a file goes (or the reverse), a known
+  image suffix, and no existing output without ``force``.
+* Files are written to a temporary file beside the target and moved into place when complete
+  (:func:`write_file`); without ``force`` the move never replaces a file that appeared meanwhile.
+* Folders are written into a temporary folder beside the target and moved into place when the
+  command has finished (:func:`output_folder`); ``force`` replaces the old folder whole (its
+  files never mix with the new ones), a run that fails leaves nothing behind, and a folder
+  holding files slipplan did not write is never replaced.
+* Every :class:`OSError` becomes :class:`~slipplan.errors.OutputError` (writing) or
+  :class:`~slipplan.errors.DataFileError` (reading), one line naming the path and the reason.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import secrets
+import shutil
+from collections.abc import Callable, Collection, Iterator
 from pathlib import Path
+from typing import Any
 
-from slipplan.errors import OutputExists
+from slipplan.errors import DataFileError, OutputError, OutputExists, ParameterError
+
+#: Image suffixes matplotlib writes without extra packages (``savefig`` formats).
+IMAGE_SUFFIXES = (".eps", ".jpeg", ".jpg", ".pdf", ".png", ".ps", ".svg", ".svgz", ".tif", ".tiff")
+
+
+def reason(exc: OSError) -> str:
+    """The operating system's one-line reason for ``exc`` (e.g. ``Permission denied``)."""
+    return exc.strerror or str(exc) or type(exc).__name__
+
+
+def read_bytes(path: str | Path) -> bytes:
+    """The bytes of a user's file; any :class:`OSError` becomes a DataFileError."""
+    try:
+        return Path(path).read_bytes()
+    except OSError as exc:
+        raise DataFileError(str(path), f"cannot read the file: {reason(exc)}") from exc
+
+
+def read_text(path: str | Path) -> str:
+    """The UTF-8 text of a user's file (DataFileError when unreadable or not UTF-8)."""
+    raw = read_bytes(path)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DataFileError(str(path), f"not a UTF-8 text file ({exc.reason})") from exc
+
+
+def check_output_file(
+    flag: str,
+    path: str | Path,
+    *,
+    force: bool = False,
+    suffixes: Collection[str] | None = None,
+) -> Path:
+    """Check, before any work, that ``path`` can take a new file; returns it as a Path.
+
+    Args:
+        flag: The parameter's name as the user spelled it (``--out``, ``out_path``).
+        path: The file.
+        force: Whether an existing file may be replaced.
+        suffixes: Allowed suffixes (lower case, with the dot); ``None`` allows any.
+
+    Raises:
+        ParameterError: An empty name, a folder, a missing parent folder or a bad suffix.
+        OutputExists: The file exists and ``force`` is not set.
+    """
+    out = _named(flag, path, "a file name")
+    if suffixes is not None and out.suffix.lower() not in suffixes:
+        raise ParameterError(flag, str(out), f"a file name ending in {' / '.join(suffixes)}")
+    parent = out.parent
+    if not parent.is_dir():
+        what = "is a file" if parent.exists() else "does not exist"
+        raise ParameterError(flag, str(out), f"a file in an existing folder ({parent} {what})")
+    if out.is_dir():
+        raise ParameterError(flag, str(out), "a file name (it is a folder)")
+    if out.exists() and not force:
+        raise OutputExists(str(out))
+    return out
+
+
+def check_image_file(flag: str, path: str | Path, *, force: bool = False) -> Path:
+    """:func:`check_output_file` for a figure: the suffix names a format matplotlib writes."""
+    return check_output_file(flag, path, force=force, suffixes=IMAGE_SUFFIXES)
+
+
+def write_file(path: str | Path, write: Callable[[Path], Any], *, force: bool = False) -> Path:
+    """Write a file atomically: ``write(tmp)`` fills a temporary file beside ``path``, which is
+    then moved into place. Without ``force`` an existing ``path`` is never replaced, even one
+    that appeared while writing.
+
+    Raises:
+        OutputExists: ``path`` exists and ``force`` is false.
+        OutputError: The operating system refused (permissions, read-only, disk full...).
+    """
+    out = Path(path)
+    if out.exists() and not force:
+        raise OutputExists(str(out))
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        try:
+            write(tmp)
+            if force:
+                os.replace(tmp, out)
+            else:
+                _link_new(tmp, out)
+        finally:
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
+    except OSError as exc:
+        raise OutputError(str(out), f"cannot write the file: {reason(exc)}") from exc
+    return out
+
+
+def write_text(path: str | Path, text: str, *, force: bool = False) -> Path:
+    """:func:`write_file` for UTF-8 text."""
+    return write_file(path, lambda tmp: tmp.write_text(text, encoding="utf-8"), force=force)
+
+
+def save_figure(figure: Any, path: str | Path, *, force: bool = False, dpi: int = 120) -> Path:
+    """Save a matplotlib figure atomically in the format its suffix names.
+
+    Raises:
+        ParameterError: The suffix is not an image format (see :data:`IMAGE_SUFFIXES`).
+        OutputExists, OutputError: As :func:`write_file`.
+    """
+    out = Path(path)
+    fmt = out.suffix.lower().lstrip(".")
+    if f".{fmt}" not in IMAGE_SUFFIXES:
+        valid = f"an image file ending in {' / '.join(IMAGE_SUFFIXES)}"
+        raise ParameterError("path", str(out), valid)
+    return write_file(out, lambda tmp: figure.savefig(tmp, format=fmt, dpi=dpi), force=force)
+
+
+def _link_new(tmp: Path, out: Path) -> None:
+    """Move ``tmp`` to ``out`` unless ``out`` exists (a hard link is created exclusively)."""
+    try:
+        os.link(tmp, out)
+    except FileExistsError:
+        raise OutputExists(str(out)) from None
+    except OSError:  # a file system without hard links: check, then move
+        if out.exists():
+            raise OutputExists(str(out)) from None
+        os.replace(tmp, out)
+
+
+def check_output_folder(
+    flag: str, path: str | Path, *, force: bool = False, replaceable: Collection[str] = ()
+) -> Path:
+    """Check, before any work, that ``path`` can become an output folder; returns it.
+
+    The folder must be absent or empty; with ``force`` it may also hold an earlier run's
+    outputs, but only files named in ``replaceable`` (anything else is a user's and is never
+    replaced).
+
+    Raises:
+        ParameterError: An empty name (``-o ""``), ``.``, a missing parent folder, or a file.
+        OutputExists: The folder holds files and ``force`` is not set, or holds files that are
+            not in ``replaceable``.
+    """
+    out = _named(flag, path, "a folder name")
+    parent = out.parent
+    if not parent.is_dir():
+        what = "is a file" if parent.exists() else "does not exist"
+        raise ParameterError(flag, str(out), f"a folder in an existing folder ({parent} {what})")
+    if out.exists() and not out.is_dir():
+        raise ParameterError(flag, str(out), "a folder (it exists as a file)")
+    if out.is_dir():
+        try:
+            entries = sorted(p.name for p in out.iterdir())
+        except OSError as exc:
+            raise OutputError(str(out), f"cannot list the folder: {reason(exc)}") from exc
+        if entries and not force:
+            raise OutputExists(str(out))
+        foreign = [name for name in entries if name not in replaceable]
+        if foreign:
+            raise OutputError(
+                str(out),
+                f"holds files slipplan did not write ({', '.join(foreign[:3])}"
+                f"{', ...' if len(foreign) > 3 else ''}): refusing to replace it even with "
+                "--force; move them or choose another folder",
+            )
+    return out
+
+
+@contextlib.contextmanager
+def output_folder(
+    flag: str, path: str | Path, *, force: bool = False, replaceable: Collection[str] = ()
+) -> Iterator[Path]:
+    """Write a folder atomically: yields an empty temporary folder beside ``path``; when the
+    block ends without an exception it replaces ``path`` whole, else it is removed.
+
+    Checks ``path`` first with :func:`check_output_folder` (same arguments and errors).
+
+    Raises:
+        OutputError: The temporary folder cannot be created or moved into place.
+    """
+    out = check_output_folder(flag, path, force=force, replaceable=replaceable)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        tmp.mkdir()
+    except OSError as exc:
+        raise OutputError(str(out), f"cannot create the output folder: {reason(exc)}") from exc
+    try:
+        yield tmp
+        _move_folder(tmp, out, force=force, replaceable=replaceable, flag=flag)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _move_folder(
+    tmp: Path, out: Path, *, force: bool, replaceable: Collection[str], flag: str
+) -> None:
+    """Move the finished ``tmp`` to ``out``, replacing an earlier ``out`` whole."""
+    check_output_folder(flag, out, force=force, replaceable=replaceable)  # it may have changed
+    old = out.with_name(f".{out.name}.{os.getpid()}.{secrets.token_hex(4)}.old")
+    try:
+        if out.is_dir() and any(out.iterdir()):
+            os.rename(out, old)
+            try:
+                os.rename(tmp, out)
+            except OSError:
+                os.rename(old, out)  # put the earlier folder back
+                raise
+        else:
+            os.replace(tmp, out)  # onto an absent or empty folder
+    except OSError as exc:
+        raise OutputError(str(out), f"cannot move the outputs into place: {reason(exc)}") from exc
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _named(flag: str, path: str | Path, what: str) -> Path:
+    """``path`` as a Path; refuses an empty name and names without a last part (``.``)."""
+    if not isinstance(path, str | os.PathLike) or str(path) == "":
+        raise ParameterError(flag, path, what)
+    out = Path(path)
+    if out.name in ("", ".", ".."):
+        raise ParameterError(flag, str(path), f"{what} (not {str(path)!r})")
+    return out
 
 
 def write_new_text(path: str | Path, text: str, *, force: bool = False) -> Path:
     """Write ``text`` (UTF-8) to ``path``; without ``force`` an existing file is never touched.
 
-    The existence check and the creation are one operation (exclusive open), so a file that
-    appears meanwhile is not overwritten either.
-
     Raises:
         OutputExists: ``path`` exists and ``force`` is false.
+        OutputError: The operating system refused.
     """
-    out = Path(path)
-    try:
-        with out.open("w" if force else "x", encoding="utf-8") as handle:
-            handle.write(text)
-    except FileExistsError:
-        raise OutputExists(str(out)) from None
-    return out
+    return write_text(path, text, force=force)

@@ -6,8 +6,11 @@ only the standard library at module level; heavy imports (numpy, casadi, placo) 
 ``run``, so ``slipplan --help`` stays fast.
 
 Exit codes: 0 success, 1 a verification found a slip (``verify``, ``run``), 2 bad input,
-an infeasible problem or a solver failure. Errors of the :class:`~slipplan.errors.SlipplanError`
-family print one line on stderr and no traceback.
+an infeasible problem or a solver failure, 130 Ctrl-C (SIGINT), 143 SIGTERM. Errors of the
+:class:`~slipplan.errors.SlipplanError` family, and any operating-system error on a file,
+print one line on stderr and no traceback.
+SIGTERM ends a command like Ctrl-C does (exit 143 instead of 130): the batch stops its workers
+and records what finished.
 """
 
 from __future__ import annotations
@@ -15,14 +18,20 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import signal
 import sys
+import threading
 from collections.abc import Sequence
+from typing import Any
 
 from slipplan import __version__
 
 EXIT_OK = 0
 EXIT_SLIP = 1
 EXIT_BAD_INPUT = 2
+#: 128 + the signal number, as a shell reports a process ended by SIGINT / SIGTERM.
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
 
 #: Order in which commands are listed in ``--help``; discovered modules not listed come last.
 COMMAND_ORDER = ("run", "chart", "max_step", "plan", "ik", "verify", "batch")
@@ -63,21 +72,57 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (also usable from tests)."""
-    from slipplan.errors import SlipplanError
+    from slipplan.errors import SlipplanError, Terminated
 
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
+    previous = _catch_sigterm()
     try:
         return int(args._run(args))
+    except Terminated:
+        print(f"slipplan {args.command}: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_TERMINATED
     except SlipplanError as exc:
-        print(f"slipplan {args.command}: error: {exc}", file=sys.stderr)
+        print(f"slipplan {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        # the last line of defence: a file operation no slipplan module wrapped (every one
+        # should raise OutputError or DataFileError); still one line, exit 2, no traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(
+            f"slipplan {args.command}: error: {where}{exc.strerror or exc}",
+            file=sys.stderr,
+        )
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"slipplan {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _catch_sigterm() -> Any:
+    """Make SIGTERM raise :class:`~slipplan.errors.Terminated` in the main thread (so a
+    command cleans up as on Ctrl-C); returns the previous handler (None: not the main thread,
+    where handlers cannot be set)."""
+    from slipplan.errors import Terminated
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum: int, frame: object) -> None:
+        raise Terminated(signum)
+
+    return signal.signal(signal.SIGTERM, handler)
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message of ``exc`` on one line (a multi-line message would look like two errors)."""
+    return " ".join(str(exc).split())
 
 
 def entry_point() -> None:

@@ -141,6 +141,21 @@ class OutputExists(SlipplanError):
         super().__init__(f"{self.path} exists: refusing to overwrite it (use --force)")
 
 
+class OutputError(SlipplanError):
+    """An output cannot be written: permissions, a read-only file system, a missing folder, a
+    file where a folder is expected, a full disk, or an image format that is not supported.
+
+    Attributes:
+        path: The file or folder.
+        detail: What went wrong (the operating system's reason) and what to change.
+    """
+
+    def __init__(self, path: str, detail: str) -> None:
+        self.path = str(path)
+        self.detail = detail
+        super().__init__(f"{self.path}: {detail}")
+
+
 class OutputLocked(SlipplanError):
     """Another live process (a batch) is writing to the output folder.
 
@@ -165,3 +180,17 @@ def _short(value: Any) -> str:
         shape = getattr(value, "shape", None)
         text = f"<array shape {shape}>" if shape is not None else text[:77] + "..."
     return text
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: raised in the main thread by the CLI's handler so that a command stops
+    the way Ctrl-C stops it (temporary outputs removed, a batch's workers stopped and its
+    summary written). Not a :class:`SlipplanError`: it is a request to stop, not an error.
+
+    Attributes:
+        signum: The signal number (``signal.SIGTERM``).
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = int(signum)
+        super().__init__(f"terminated by signal {self.signum}")

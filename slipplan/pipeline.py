@@ -15,9 +15,12 @@
 ``summary.txt``        a short text summary of every stage
 =====================  ==========================================================
 
-An output folder that already holds any of these files is refused unless ``force`` is set, so
-nothing a user wrote is overwritten silently. When a stage fails, the outputs of the stages
-before it stay in the folder for inspection and the stage's error is raised.
+Every argument is checked before any work. The outputs are written into a temporary folder
+beside the output folder and moved into place only when the run has finished (a slip found by
+the verification is a finished run): a run that fails leaves nothing behind and an earlier
+folder untouched. An existing, non-empty output folder is refused unless ``force`` is set, and
+``force`` replaces it whole (no file of the earlier run survives beside the new ones) only
+when it holds nothing but files a run writes, so nothing a user wrote is ever lost.
 """
 
 from __future__ import annotations
@@ -29,14 +32,25 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from slipplan.errors import OutputExists, ParameterError
+from slipplan._io import save_figure, write_text
+from slipplan.errors import ParameterError
 from slipplan.plan import Plan
 from slipplan.problem import Problem, load_problem
 from slipplan.targets import GaitTargets
 from slipplan.trajectory import JointTrajectory
 from slipplan.verify import VerificationReport
 
-__all__ = ["OUTPUT_FILES", "RunResult", "default_problem", "default_problem_path", "run"]
+__all__ = [
+    "MAX_CLEARANCE_M",
+    "MAX_RATE_HZ",
+    "OUTPUT_FILES",
+    "REPLACEABLE",
+    "RunResult",
+    "check_run_arguments",
+    "default_problem",
+    "default_problem_path",
+    "run",
+]
 
 #: The files :func:`run` writes (the plan's figures are listed by :func:`_plan_figures`).
 OUTPUT_FILES = (
@@ -50,6 +64,16 @@ OUTPUT_FILES = (
     "verification.png",
     "summary.txt",
 )
+
+#: Files an earlier run may leave in a folder that ``force`` replaces: the outputs, and the
+#: marker and error note a batch writes beside them (anything else is a user's file).
+REPLACEABLE = frozenset((*OUTPUT_FILES, "done.json", "error.txt"))
+
+#: Highest joint-trajectory rate (Hz): NAO's motion loop runs at 100 Hz; 1 kHz is ten times it.
+MAX_RATE_HZ = 1000.0
+#: Highest swing-foot clearance (m): beyond about 5 cm NAO cannot lift a sole over the terrain
+#: while the stance leg holds the planned COM (the IK fails).
+MAX_CLEARANCE_M = 0.05
 
 #: ``progress(stage, seconds)`` is called after each stage with its wall time (s).
 Progress = Callable[[str, float], None]
@@ -135,10 +159,11 @@ def run(
     Args:
         problem: A :class:`~slipplan.problem.Problem`, a TOML problem file, or ``None`` for
             the built-in default (:func:`default_problem_path`).
-        out_dir: Output folder (created if needed).
-        force: Overwrite outputs that already exist in ``out_dir``.
-        rate_hz: Sampling rate of the joint trajectory (Hz).
-        clearance_m: Swing-foot clearance over the terrain (m).
+        out_dir: Output folder, inside an existing folder; absent, empty or (with ``force``)
+            an earlier run's.
+        force: Replace an earlier run's output folder whole.
+        rate_hz: Sampling rate of the joint trajectory (Hz), in (0, :data:`MAX_RATE_HZ`].
+        clearance_m: Swing-foot clearance over the terrain (m), in [0, :data:`MAX_CLEARANCE_M`].
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
 
@@ -146,88 +171,106 @@ def run(
         A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
 
     Raises:
-        OutputExists: ``out_dir`` holds an output file and ``force`` is not set.
+        ParameterError: A bad argument (see :func:`check_run_arguments`), checked first.
+        OutputExists: ``out_dir`` holds files and ``force`` is not set.
+        OutputError: The outputs cannot be written (permissions, read-only file system...).
         ProblemFileError: The problem file is bad.
-        PlanInfeasible, SolverFailed: No plan (nothing but the folder is written).
-        IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
+        PlanInfeasible, SolverFailed: No plan. IKFailed: the plan cannot be tracked by NAO.
+            After any error nothing is written and an earlier ``out_dir`` is unchanged.
     """
+    from slipplan._io import output_folder
     from slipplan.ik import to_joints
     from slipplan.planner import plan as make_plan
     from slipplan.targets import targets_from_plan
     from slipplan.verify import verify
 
-    out = _prepare_folder(Path(out_dir), force)
+    final = check_run_arguments(out_dir, force=force, rate_hz=rate_hz, clearance_m=clearance_m)
     if problem is None:
         problem = default_problem()
     elif not isinstance(problem, Problem):
         problem = load_problem(problem)
+    if warm_start is not None and not isinstance(warm_start, Plan):
+        raise ParameterError("warm_start", warm_start, "a Plan or None")
     timings: dict[str, float] = {}
-    outputs: dict[str, Path] = {}
+    written: dict[str, str] = {}
 
     def stage(name: str, started: float) -> None:
         timings[name] = time.perf_counter() - started
         if progress is not None:
             progress(name, timings[name])
 
-    t = time.perf_counter()
-    planned = make_plan(problem, warm_start=warm_start)
-    stage("plan", t)
-    outputs.update(_write_plan(planned, out))
+    with output_folder("out_dir", final, force=force, replaceable=REPLACEABLE) as out:
+        t = time.perf_counter()
+        planned = make_plan(problem, warm_start=warm_start)
+        stage("plan", t)
+        written.update(_write_plan(planned, out))
 
-    t = time.perf_counter()
-    targets = targets_from_plan(
-        planned, rate_hz=rate_hz, terrain=problem.terrain, clearance_m=clearance_m
-    )
-    stage("targets", t)
+        t = time.perf_counter()
+        targets = targets_from_plan(
+            planned, rate_hz=rate_hz, terrain=problem.terrain, clearance_m=clearance_m
+        )
+        stage("targets", t)
 
-    t = time.perf_counter()
-    trajectory = to_joints(targets)
-    stage("ik", t)
-    outputs["joints.csv"] = trajectory.to_csv(out / "joints.csv", force=True)
-    outputs["joints_naoqi.json"] = trajectory.to_naoqi_json(out / "joints_naoqi.json", force=True)
+        t = time.perf_counter()
+        trajectory = to_joints(targets)
+        stage("ik", t)
+        trajectory.to_csv(out / "joints.csv")
+        trajectory.to_naoqi_json(out / "joints_naoqi.json")
+        written.update({"joints.csv": "joints.csv", "joints_naoqi.json": "joints_naoqi.json"})
 
-    t = time.perf_counter()
-    anchor = _first_anchor(planned)
-    report = verify(
-        trajectory,
-        (problem.terrain, problem.friction),
-        anchor_xy_m=anchor[:2],
-    )
-    stage("verify", t)
+        t = time.perf_counter()
+        anchor = _first_anchor(planned)
+        report = verify(
+            trajectory,
+            (problem.terrain, problem.friction),
+            anchor_xy_m=anchor[:2],
+        )
+        stage("verify", t)
 
-    t = time.perf_counter()
-    outputs["verification.json"] = report.to_json(out / "verification.json", force=True)
-    figure = report.plot()
-    figure.savefig(out / "verification.png", dpi=120)
-    outputs["verification.png"] = out / "verification.png"
-    stage("write", t)
+        t = time.perf_counter()
+        report.to_json(out / "verification.json")
+        save_figure(report.plot(), out / "verification.png")
+        written.update({n: n for n in ("verification.json", "verification.png")})
+        stage("write", t)
 
-    result = RunResult(problem, planned, targets, trajectory, report, outputs, timings)
-    summary = out / "summary.txt"
-    summary.write_text(result.summary(), encoding="utf-8")
-    outputs["summary.txt"] = summary
+        outputs = {name: final / rel for name, rel in written.items()}
+        outputs["summary.txt"] = final / "summary.txt"
+        result = RunResult(problem, planned, targets, trajectory, report, outputs, timings)
+        write_text(out / "summary.txt", result.summary())
     return result
 
 
-def _prepare_folder(out: Path, force: bool) -> Path:
-    if out.exists() and not out.is_dir():
-        raise ParameterError("out_dir", str(out), "a folder (it exists as a file)")
-    if not force:
-        for name in OUTPUT_FILES:
-            if (out / name).exists():
-                raise OutputExists(str(out / name))
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+def check_run_arguments(
+    out_dir: str | Path, *, force: bool, rate_hz: float, clearance_m: float
+) -> Path:
+    """Check the output folder and the sampling arguments of :func:`run` before any work.
+
+    Returns:
+        The output folder as a Path.
+
+    Raises:
+        ParameterError: A bad folder name, ``rate_hz`` outside (0, :data:`MAX_RATE_HZ`] Hz or
+            ``clearance_m`` outside [0, :data:`MAX_CLEARANCE_M`] m.
+        OutputExists: ``out_dir`` holds files and ``force`` is not set (or, with ``force``,
+            files that :func:`run` did not write).
+    """
+    from slipplan._io import check_output_folder
+    from slipplan._validate import check_scalar
+
+    check_scalar("rate_hz", rate_hz, 0.0, MAX_RATE_HZ, low_inclusive=False, unit="Hz")
+    check_scalar("clearance_m", clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
+    return check_output_folder("out_dir", out_dir, force=force, replaceable=REPLACEABLE)
 
 
-def _write_plan(planned: Plan, out: Path) -> dict[str, Path]:
+def _write_plan(planned: Plan, out: Path) -> dict[str, str]:
+    """Write plan.json and the plan's figures into ``out``; returns name -> file name."""
     from slipplan.plots.plan import all_figures
 
-    written = {"plan.json": planned.to_json(out / "plan.json")}
+    planned.to_json(out / "plan.json")
+    written = {"plan.json": "plan.json"}
     for stem, figure in all_figures(planned).items():
-        path = out / f"{stem}.png"
-        figure.savefig(path, dpi=120)
-        written[path.name] = path
+        save_figure(figure, out / f"{stem}.png")
+        written[f"{stem}.png"] = f"{stem}.png"
     return written
 
 

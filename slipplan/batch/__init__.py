@@ -12,18 +12,23 @@ type and message); ``interrupted`` (not finished: Ctrl-C or a worker process tha
 Resuming: a finished job writes ``done.json`` into its folder, atomically and last, holding the
 outcome and a fingerprint of its input (the problem file's SHA-256 and the overrides). Running
 the same batch again skips every job whose marker is present, matches its input and lists
-outputs that all exist, and re-runs the others (with ``force`` for their own left-over folder).
+outputs that all exist, and re-runs the others (an earlier run's folder of a job that runs
+again is removed first, so no stale file survives beside the new ones).
 Only deterministic outcomes get a marker: verified, slipped and every
 :class:`~slipplan.errors.SlipplanError`. An unexpected exception (a bug, a full disk) is
 recorded in the summary and in ``<job>/error.txt`` but gets no marker, so a resume retries it.
-Interrupted jobs get no marker either.
+Interrupted jobs get no marker either. A folder holding another batch (a different job list)
+is refused without ``force``: its summary is not overwritten.
 
 Worker processes use the ``spawn`` start method: casadi, IPOPT and placo hold threads and
 native state that a forked child must not inherit, and ``spawn`` behaves the same on Linux,
-macOS and Windows. Each worker exits at once on SIGINT (Ctrl-C reaches the whole process group),
-leaving no marker; the parent then cancels the pending jobs, writes the summary of what finished
-and re-raises :class:`KeyboardInterrupt`. When only the parent is interrupted (a notebook
-kernel, ``kill -INT`` of its pid), the running jobs finish first (their markers are valid).
+macOS and Windows. Workers die at once on SIGINT and SIGTERM (the default actions, effective
+even inside native code), leaving no marker. When the parent is interrupted (Ctrl-C reaches the
+whole process group; ``kill -INT`` or ``kill -TERM`` of its pid reaches only it; the CLI turns
+SIGTERM into :class:`~slipplan.errors.Terminated`), it kills and reaps every worker (no
+orphans), removes their half-written temporary folders, records as finished exactly the jobs
+whose ``done.json`` this run wrote, writes the summary and re-raises; the CLI exits 130
+(SIGINT) or 143 (SIGTERM), and running the batch again completes exactly the rest.
 A worker that dies (killed, out of memory, a crash in native code) breaks the pool: every job
 not finished by then is reported ``interrupted``, without a marker, and the batch returns;
 running it again resumes them.

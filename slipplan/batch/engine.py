@@ -7,6 +7,9 @@ import json
 import multiprocessing
 import os
 import pickle
+import re
+import secrets
+import shutil
 import signal
 import time
 import traceback
@@ -17,6 +20,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, TextIO
 
+from slipplan._io import reason
 from slipplan.batch.jobs import Job
 from slipplan.batch.report import (
     BatchSummary,
@@ -28,6 +32,7 @@ from slipplan.batch.report import (
     write_summary,
 )
 from slipplan.errors import (
+    OutputError,
     OutputExists,
     OutputLocked,
     ParameterError,
@@ -63,8 +68,9 @@ def run_batch(
 
     Args:
         jobs: The jobs; names must be unique.
-        out_dir: Batch output folder. Created if absent; if it exists it must be empty or an
-            earlier batch folder (holding ``batch.json``), unless ``force``.
+        out_dir: Batch output folder, inside an existing folder. Created if absent; if it
+            exists it must be empty or a folder of the same batch (its ``batch.json`` lists
+            the same jobs), unless ``force``.
         workers: Worker processes (default :func:`default_workers`).
         job_fn: ``job_fn(problem, job_dir, *, force, progress=None)`` returning an object with
             ``.verified``, ``.status``, ``.timings_s`` and ``.outputs`` (default:
@@ -77,11 +83,14 @@ def run_batch(
 
     Raises:
         OutputExists: ``out_dir`` holds files of something else than a batch, without ``force``.
+        OutputError: ``out_dir`` holds another batch (a different job list), without
+            ``force``, or cannot be written (permissions, read-only file system...).
         OutputLocked: Another live batch is writing to ``out_dir`` (its lock file
             ``.batch.lock`` holds its process id; a lock left by a process that died is taken
             over). ``force`` does not override it.
         ParameterError: Duplicate job names, ``workers`` < 1, or an unpicklable ``job_fn``.
-        KeyboardInterrupt: After writing the summary of the jobs that finished.
+        KeyboardInterrupt: Ctrl-C or (:class:`~slipplan.errors.Terminated`) SIGTERM, after
+            stopping the workers and writing the summary of the jobs that finished.
     """
     jobs = list(jobs)
     names = [job.name for job in jobs]
@@ -108,11 +117,14 @@ def _run_locked(
     workers: int,
     progress: bool | TextIO,
 ) -> BatchSummary:
+    if not force:
+        _check_same_batch(out, jobs)
     _write_manifest(out, jobs)
+    run_id = secrets.token_hex(8)  # written into this run's markers
     records: dict[str, JobRecord] = {}
     todo: list[Job] = []
     for job in jobs:
-        earlier = None if force else _read_done(out / job.name, job)
+        earlier = None if force else _read_done(out / job.name, job, "")
         if earlier is None:
             todo.append(job)
         else:
@@ -123,15 +135,24 @@ def _run_locked(
             bar.finished(records[job.name])
     try:
         if todo:
-            _run_pool(todo, out, job_fn, force, min(workers, len(todo)), records, bar)
-    except KeyboardInterrupt:
-        _fill_interrupted(jobs, records, "interrupted (Ctrl-C)")
+            _run_pool(todo, out, job_fn, force, min(workers, len(todo)), records, bar, run_id)
+    except KeyboardInterrupt as exc:
+        # the workers are stopped; done.json is the truth about what finished meanwhile
+        for job in todo:
+            if job.name not in records:
+                record = _read_done(out / job.name, job, run_id)
+                if record is not None and not record.resumed:
+                    records[job.name] = record
+        _remove_partial_outputs(out)
+        what = "SIGTERM" if getattr(exc, "signum", signal.SIGINT) == signal.SIGTERM else "Ctrl-C"
+        _fill_interrupted(jobs, records, f"interrupted ({what})")
         bar.close()
         unfinished = sum(r.outcome is Outcome.INTERRUPTED for r in records.values())
         bar.note(f"batch interrupted: {unfinished} job(s) unfinished; run again to resume")
         write_summary(out, jobs, records)
         raise
     bar.close()
+    _remove_partial_outputs(out)
     unfinished = sum(r.outcome is Outcome.INTERRUPTED for r in records.values())
     if unfinished:
         bar.note(f"batch: a worker process died; {unfinished} job(s) unfinished; run again")
@@ -144,11 +165,20 @@ def _folder_lock(out: Path, force: bool) -> Iterator[None]:
     it and hold its lock file for the batch's duration."""
     if out.exists() and not out.is_dir():
         raise OutputExists(str(out))
+    if not out.parent.is_dir():
+        raise ParameterError("out_dir", str(out), "a folder in an existing folder")
     lock = out / LOCK_FILE
-    foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
-    if foreign and not (out / _MANIFEST).is_file() and not force:
-        raise OutputExists(str(out))
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
+        if foreign and not (out / _MANIFEST).is_file() and not force:
+            raise OutputExists(str(out))
+        out.mkdir(exist_ok=True)
+        return (yield from _hold_lock(out, lock))
+    except OSError as exc:
+        raise OutputError(str(out), f"cannot write the batch folder: {reason(exc)}") from exc
+
+
+def _hold_lock(out: Path, lock: Path) -> Iterator[None]:
     for _ in range(2):  # a second try after removing a dead process's lock
         try:
             fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
@@ -190,22 +220,40 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _manifest(jobs: Sequence[Job]) -> dict[str, Any]:
+    return {
+        "jobs": [
+            {"name": j.name, "problem": str(j.problem_path), "overrides": dict(j.overrides)}
+            for j in jobs
+        ]
+    }
+
+
+def _check_same_batch(out: Path, jobs: Sequence[Job]) -> None:
+    """Refuse a folder that holds another batch (a different job list): its summary is not
+    this batch's to overwrite without ``force``."""
+    try:
+        earlier = json.loads((out / _MANIFEST).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return
+    except (OSError, ValueError):
+        earlier = None
+    # JSON round trip: tuples become lists, as in the file
+    if earlier != json.loads(json.dumps(_manifest(jobs))):
+        raise OutputError(
+            str(out),
+            "holds another batch (its job list differs from this one): refusing to overwrite "
+            "its summary; use --force or another folder",
+        )
+
+
 def _write_manifest(out: Path, jobs: Sequence[Job]) -> None:
-    manifest = out / _MANIFEST
-    text = json.dumps(
-        {
-            "jobs": [
-                {"name": j.name, "problem": str(j.problem_path), "overrides": dict(j.overrides)}
-                for j in jobs
-            ]
-        },
-        indent=2,
-    )
-    write_atomic(manifest, text + "\n")
+    write_atomic(out / _MANIFEST, json.dumps(_manifest(jobs), indent=2) + "\n")
 
 
-def _read_done(job_dir: Path, job: Job) -> JobRecord | None:
-    """The record of an earlier, complete run of ``job``, or None when it must run again."""
+def _read_done(job_dir: Path, job: Job, run_id: str) -> JobRecord | None:
+    """The record of a complete run of ``job``, or None when it must run again; ``resumed``
+    unless the marker was written by the batch run ``run_id``."""
     try:
         data = json.loads((job_dir / _DONE).read_text(encoding="utf-8"))
         if data["fingerprint"] != job.fingerprint():
@@ -221,7 +269,7 @@ def _read_done(job_dir: Path, job: Job) -> JobRecord | None:
             float(data["wall_s"]),
             {str(k): float(v) for k, v in data["timings_s"].items()},
             outputs,
-            resumed=True,
+            resumed=data.get("run") != run_id,
         )
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
@@ -235,6 +283,7 @@ def _run_pool(
     workers: int,
     records: dict[str, JobRecord],
     bar: Progress,
+    run_id: str,
 ) -> None:
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
@@ -242,7 +291,8 @@ def _run_pool(
         pending: dict[Future[JobRecord], Job] = {}
         for job in todo:
             job_force = force or (out / job.name).exists()
-            pending[pool.submit(_run_job, job, out / job.name, job_fn, job_force)] = job
+            future = pool.submit(_run_job, job, out / job.name, job_fn, job_force, run_id)
+            pending[future] = job
         while pending:
             done, _ = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
             bar.tick()
@@ -254,16 +304,60 @@ def _run_pool(
                     record = JobRecord(job.name, Outcome.INTERRUPTED, "a worker process died")
                 records[job.name] = record
                 bar.finished(record)
+    except BaseException:  # Ctrl-C, SIGTERM (cli), a bug: no worker may outlive the batch
+        _stop_workers(pool)
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Kill the pool's worker processes at once and reap them (the jobs they run leave no
+    marker; their half-written folders are temporary ones, removed afterwards).
+
+    Python 3.14 has ``ProcessPoolExecutor.kill_workers``; before it, the executor's own
+    ``_processes`` (pid -> Process) is the only handle on them.
+    """
+    kill = getattr(pool, "kill_workers", None)
+    if callable(kill):
+        kill()
+        return
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError):
+            process.kill()
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError):
+            process.join(_REAP_TIMEOUT_S)
+
+
+#: Longest wait (s) for a killed worker process to be reaped.
+_REAP_TIMEOUT_S = 10.0
+
+#: Temporary folders and files of :mod:`slipplan._io` (``.<name>.<pid>.<hex>.tmp|old``).
+_PARTIAL = re.compile(r"^\..+\.\d+\.[0-9a-f]{8}\.(tmp|old)$")
+
+
+def _remove_partial_outputs(out: Path) -> None:
+    """Remove the temporary folders of jobs that were stopped half-way (the batch holds the
+    folder's lock, so no other process is writing them)."""
+    with contextlib.suppress(OSError):
+        for entry in out.iterdir():
+            if _PARTIAL.match(entry.name):
+                if entry.is_dir():
+                    shutil.rmtree(entry, ignore_errors=True)
+                else:
+                    entry.unlink(missing_ok=True)
+
+
 def _worker_init() -> None:
-    """Worker start-up: leave at once on Ctrl-C, writing nothing more (no done marker)."""
-    signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
+    """Worker start-up: Ctrl-C (SIGINT to the process group) and SIGTERM end the worker at
+    once, even inside native code (the default actions), writing nothing more (no marker)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def _run_job(job: Job, job_dir: Path, job_fn: Any, force: bool) -> JobRecord:
+def _run_job(job: Job, job_dir: Path, job_fn: Any, force: bool, run_id: str) -> JobRecord:
     """Worker side of one job; the only place that catches any ``Exception``.
 
     A job that raises something outside the SlipplanError family (a bug, a full disk) is
@@ -272,7 +366,7 @@ def _run_job(job: Job, job_dir: Path, job_fn: Any, force: bool) -> JobRecord:
     """
     start = time.perf_counter()
     try:
-        return _execute(job, job_dir, job_fn, force, start)
+        return _execute(job, job_dir, job_fn, force, start, run_id)
     except Exception as exc:  # any bug in a job must not stop the batch: record it, no marker
         with contextlib.suppress(OSError):
             (job_dir / _DONE).unlink(missing_ok=True)
@@ -282,12 +376,16 @@ def _run_job(job: Job, job_dir: Path, job_fn: Any, force: bool) -> JobRecord:
         return JobRecord(job.name, Outcome.FAILED, one_line(exc), type(exc).__name__, wall_s)
 
 
-def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) -> JobRecord:
+def _execute(
+    job: Job, job_dir: Path, job_fn: Any, force: bool, start: float, run_id: str
+) -> JobRecord:
     """Run one job, classify its outcome and write ``done.json`` last."""
     fingerprint = job.fingerprint()  # of the input as it is when the job starts
     error_type, reason = "", ""
     timings: dict[str, float] = {}
     outputs: dict[str, str] = {}
+    if job_dir.is_dir():  # an earlier run's outputs and marker: this run replaces them all
+        shutil.rmtree(job_dir)
     try:
         if job_fn is None:
             from slipplan.pipeline import run as pipeline_run
@@ -325,6 +423,7 @@ def _execute(job: Job, job_dir: Path, job_fn: Any, force: bool, start: float) ->
         "wall_s": wall_s,
         "timings_s": timings,
         "outputs": outputs,
+        "run": run_id,
     }
     write_atomic(job_dir / _DONE, json.dumps(marker, indent=2) + "\n")
     return record

@@ -23,7 +23,9 @@ A sweep file (TOML) names a base problem and lists values (slope in degrees, pos
 
 Exit status: 0 every job solved and verified; 1 some job slipped, was infeasible, failed or
 was interrupted by a dying worker (see the summary); 2 bad input (a missing or invalid problem
-or sweep file, an output folder that is not a batch folder without --force); 130 Ctrl-C.
+or sweep file, an output folder that is not this batch's folder without --force, an output
+that cannot be written); 130 Ctrl-C, 143 SIGTERM (the workers are stopped, finished jobs keep
+their done.json and the summary says which were interrupted; run again to finish the rest).
 """
 
 
@@ -61,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
     from slipplan.batch import Job, expand_sweep, run_batch
     from slipplan.errors import ParameterError, ProblemFileError
 
+    if args.out == "":
+        raise ParameterError("--out", "", "a folder name")
     if not args.problems and not args.sweep:
         raise ParameterError("problems", [], "at least one problem file or --sweep file")
     jobs: list[Job] = []

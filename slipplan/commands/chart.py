@@ -61,24 +61,20 @@ def run(args: argparse.Namespace) -> int:
     """Run ``slipplan chart``."""
     import numpy as np
 
+    from slipplan._io import check_image_file, check_output_file, save_figure, write_file
     from slipplan._validate import check_range, check_scalar
-    from slipplan.errors import OutputExists, ParameterError
+    from slipplan.errors import ParameterError
     from slipplan.plots.regions import figure6, shared_margins_m
     from slipplan.regions import region_map
 
     d_m = check_range("--d-mm", args.d_mm, 0.0, None, low_inclusive=False, unit="mm") * 1e-3
     mus = check_range("--mu", args.mu, 0.0, None, low_inclusive=False)
     res_m = 1e-3 * check_scalar("--resolution-mm", args.resolution_mm, 0.1, 50.0, unit="mm")
-    outputs = [Path(args.output)] + ([Path(args.data)] if args.data else [])
-    for path, flag in zip(outputs, ("--output", "--data"), strict=False):
-        if not path.parent.is_dir():
-            raise ParameterError(flag, str(path), "a file in an existing folder")
-        if path.is_dir():
-            raise ParameterError(flag, str(path), "a file name (it is a folder)")
-        if path.exists() and not args.force:
-            raise OutputExists(str(path))
-    if args.data and not str(args.data).endswith(".npz"):
-        raise ParameterError("--data", args.data, "a file name ending in .npz")
+    outputs = [check_image_file("--output", args.output, force=args.force)]
+    if args.data is not None:
+        outputs.append(check_output_file("--data", args.data, force=args.force, suffixes=[".npz"]))
+        if outputs[1].resolve() == outputs[0].resolve():
+            raise ParameterError("--data", args.data, "a file other than --output")
 
     margins = shared_margins_m(d_m)
     maps = [
@@ -86,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         for d, pad in zip(d_m, margins, strict=True)
     ]
     fig = figure6(maps)
-    fig.savefig(outputs[0], dpi=150)
+    save_figure(fig, outputs[0], force=args.force, dpi=150)
     print(f"wrote {outputs[0]} ({len(d_m)} x {len(mus)} panels)")
     if args.data:
         arrays: dict[str, np.ndarray] = {"D_m": d_m, "mu": mus, "h_m": maps[0][0].h_m}
@@ -94,7 +90,11 @@ def run(args: argparse.Namespace) -> int:
             for j, m in enumerate(row):
                 arrays[f"x_m_{i}_{j}"] = m.x_m
                 arrays[f"labels_{i}_{j}"] = m.labels
-        with open(outputs[1], "wb") as handle:
-            np.savez_compressed(handle, allow_pickle=False, **arrays)  # type: ignore[arg-type]
+
+        def write_npz(tmp: Path) -> None:
+            with tmp.open("wb") as handle:
+                np.savez_compressed(handle, allow_pickle=False, **arrays)  # type: ignore[arg-type]
+
+        write_file(outputs[1], write_npz, force=args.force)
         print(f"wrote {outputs[1]}")
     return 0

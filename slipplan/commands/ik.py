@@ -54,16 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan ik``."""
-    from slipplan.errors import OutputExists, ParameterError
+    from slipplan._io import check_output_file
     from slipplan.ik import to_joints
 
-    out = Path(args.out)
-    if out.suffix.lower() not in (".csv", ".json"):
-        raise ParameterError("--out", str(out), "a file name ending in .csv or .json")
-    if out.exists() and not args.force:
-        raise OutputExists(str(out))
-    if not out.parent.is_dir():
-        raise ParameterError("--out", str(out), "a file in an existing folder")
+    out = check_output_file("--out", args.out, force=args.force, suffixes=(".csv", ".json"))
     targets = _load_targets(Path(args.targets), args.rate_hz, args.clearance_m, args.com_offset_m)
     trajectory = to_joints(targets, rate_hz=args.rate_hz, tolerance_m=args.tolerance_m)
     if out.suffix.lower() == ".csv":
@@ -82,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _load_targets(path: Path, rate_hz: float, clearance_m: float, com_dz_m: float):  # type: ignore[no-untyped-def]
     """GaitTargets from a targets .npz or a plan JSON."""
+    from slipplan._io import read_text
     from slipplan.errors import DataFileError, ParameterError
     from slipplan.targets import GaitTargets, targets_from_plan
 
@@ -90,9 +85,9 @@ def _load_targets(path: Path, rate_hz: float, clearance_m: float, com_dz_m: floa
     if path.suffix.lower() == ".npz":
         return GaitTargets.from_npz(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DataFileError(str(path), f"cannot read JSON: {exc}") from exc
+        data = json.loads(read_text(path))
+    except json.JSONDecodeError as exc:
+        raise DataFileError(str(path), f"not valid JSON ({exc.msg}, line {exc.lineno})") from exc
     plan: Any
     if isinstance(data, dict) and "format" in data:
         from slipplan.plan import Plan

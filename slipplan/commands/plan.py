@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 NAME = "plan"
 HELP = (
@@ -17,11 +16,13 @@ PROBLEM is a TOML problem file (format in the README, section "Planning: problem
 angles in degrees there, everything else SI). OUT is a folder; it receives plan.json (times s,
 com m, footholds with side/position/mu/normal/t_start/t_end, forces N per foot) and three PNG
 figures: side.png (terrain, footholds, COM height), top.png (footholds coloured by mu) and
-utilisation.png (friction utilisation per contact over time). Existing files there are never
-overwritten without --force.
+utilisation.png (friction utilisation per contact over time). They are moved into OUT only
+when all are written; an OUT that holds files is refused unless --force, which replaces it
+whole (only when it holds nothing but these files).
 
 Exit status: 0 solved (and re-checked by the stick/slip classifier); 2 bad input, an
-infeasible problem or a solver failure (one line saying why).
+infeasible problem, a solver failure or an output that cannot be written (one line saying why;
+nothing is written).
 """
 
 
@@ -31,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = _EPILOG
     parser.add_argument("problem", metavar="PROBLEM", help="problem file (.toml)")
     parser.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
-    parser.add_argument("--force", action="store_true", help="overwrite existing output files")
+    parser.add_argument("--force", action="store_true", help="replace an earlier plan's OUT whole")
     parser.add_argument(
         "--solver",
         choices=("ipopt", "fatrop"),
@@ -44,28 +45,22 @@ def run(args: argparse.Namespace) -> int:
     """Run ``slipplan plan``."""
     import dataclasses
 
-    from slipplan.errors import OutputExists, ParameterError
+    from slipplan._io import check_output_folder, output_folder, save_figure
     from slipplan.planner import plan
     from slipplan.plots.plan import all_figures
     from slipplan.problem import load_problem
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ParameterError("--out", str(out), "a folder (it exists as a file)")
-    if not args.force:
-        for name in OUTPUT_FILES:
-            if (out / name).exists():
-                raise OutputExists(str(out / name))
+    out = check_output_folder("--out", args.out, force=args.force, replaceable=OUTPUT_FILES)
     problem = load_problem(args.problem)
     if args.solver is not None:
         problem = dataclasses.replace(
             problem, solver=dataclasses.replace(problem.solver, name=args.solver)
         )
     result = plan(problem)
-    out.mkdir(parents=True, exist_ok=True)
-    result.to_json(out / "plan.json")
-    for stem, fig in all_figures(result).items():
-        fig.savefig(out / f"{stem}.png", dpi=120)
+    with output_folder("--out", out, force=args.force, replaceable=OUTPUT_FILES) as tmp:
+        result.to_json(tmp / "plan.json")
+        for stem, fig in all_figures(result).items():
+            save_figure(fig, tmp / f"{stem}.png")
     steps = result.step_lengths_m()
     print(
         f"{problem.name}: {result.status} in {result.iterations} iterations "

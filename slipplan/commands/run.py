@@ -14,12 +14,15 @@ built-in default runs: a few steps on level wood (mu 0.5). The outputs go into O
 and the plan's figures, joints.csv (time s, then one column per NAOqi joint, rad),
 joints_naoqi.json (ALMotion.angleInterpolation names / angleLists / timeLists),
 verification.json and verification.png (the verdict and margins, checked from the joint angles
-alone) and summary.txt. An OUT that already holds any of them is refused unless --force.
+alone) and summary.txt. They are written into a temporary folder beside OUT and moved into
+place when the run has finished, so a run that fails leaves nothing behind and an earlier OUT
+unchanged. An OUT that holds files is refused unless --force, which replaces it whole (no file
+of the earlier run survives) and only when it holds nothing but a run's outputs.
 Progress goes to stderr, one line per stage with its time.
 
 Exit status: 0 planned and verified; 1 the joints slip somewhere (outputs kept for inspection);
-2 bad input, an infeasible problem, a solver failure or an IK failure (one line: the reason;
-the outputs of the stages that finished are kept).
+2 bad input, an output that cannot be written, an infeasible problem, a solver failure or an
+IK failure (one line: the reason; nothing is written).
 """
 
 
@@ -31,20 +34,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "-o", "--out", metavar="OUT", default="slipplan-out", help="output folder (slipplan-out)"
     )
-    parser.add_argument("--force", action="store_true", help="overwrite outputs in OUT")
+    parser.add_argument("--force", action="store_true", help="replace an earlier run's OUT whole")
     parser.add_argument(
-        "--rate-hz", type=float, default=100.0, help="joint trajectory rate (Hz, default 100)"
-    )
+        "--rate-hz", type=float, default=100.0,
+        help="joint trajectory rate (Hz, 0 < rate <= 1000, default 100)",
+    )  # fmt: skip
     parser.add_argument(
         "--clearance-mm", type=float, default=20.0,
-        help="swing-foot clearance over the terrain (mm, default 20)",
+        help="swing-foot clearance over the terrain (mm, 0 to 50, default 20)",
     )  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan run``."""
+    from slipplan._io import check_output_folder
+    from slipplan._validate import check_scalar
+    from slipplan.pipeline import MAX_CLEARANCE_M, MAX_RATE_HZ, REPLACEABLE
     from slipplan.pipeline import run as run_pipeline
+
+    # every argument is checked before the planner starts
+    check_scalar("--rate-hz", args.rate_hz, 0.0, MAX_RATE_HZ, low_inclusive=False, unit="Hz")
+    check_scalar("--clearance-mm", args.clearance_mm, 0.0, MAX_CLEARANCE_M * 1e3, unit="mm")
+    check_output_folder("--out", args.out, force=args.force, replaceable=REPLACEABLE)
 
     def progress(stage: str, seconds: float) -> None:
         if not args.quiet:

@@ -51,16 +51,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan verify``."""
-    from slipplan.errors import OutputExists, ParameterError
+    from slipplan._io import check_image_file, check_output_file, save_figure
+    from slipplan.errors import ParameterError
     from slipplan.trajectory import JointTrajectory
     from slipplan.verify import verify
 
-    outputs = [(flag, Path(p)) for flag, p in (("--out", args.out), ("--plot", args.plot)) if p]
-    for flag, path in outputs:
-        if path.exists() and not args.force:
-            raise OutputExists(str(path))
-        if not path.parent.is_dir():
-            raise ParameterError(flag, str(path), "a file in an existing folder")
+    if args.out is not None:
+        check_output_file("--out", args.out, force=args.force)
+    if args.plot is not None:
+        check_image_file("--plot", args.plot, force=args.force)
+    if args.out is not None and args.plot is not None and Path(args.out) == Path(args.plot):
+        raise ParameterError("--plot", args.plot, "a file other than --out")
     joints = Path(args.joints)
     suffix = joints.suffix.lower()
     if suffix == ".csv":
@@ -95,9 +96,9 @@ def run(args: argparse.Namespace) -> int:
         gap_tol_m=args.gap_tol_m,
         velocity_tol_mps=args.velocity_tol_mps,
     )
-    if args.out:
+    if args.out is not None:
         report.to_json(args.out, force=args.force)
-    if args.plot:
-        report.plot().savefig(args.plot, dpi=120)
+    if args.plot is not None:
+        save_figure(report.plot(), args.plot, force=args.force)
     print(report.summary())
     return 0 if report.verified else 1

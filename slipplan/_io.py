@@ -22,7 +22,7 @@ import contextlib
 import os
 import secrets
 import shutil
-from collections.abc import Callable, Collection, Iterator
+from collections.abc import Callable, Collection, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -84,7 +84,28 @@ def check_output_file(
         raise ParameterError(flag, str(out), "a file name (it is a folder)")
     if out.exists() and not force:
         raise OutputExists(str(out))
+    _probe(out, directory=False)
     return out
+
+
+def _probe(out: Path, *, directory: bool) -> None:
+    """Create and remove a temporary file (or folder) beside ``out``: the folder must take new
+    entries (not read-only, not /proc, permissions), found out before any work starts."""
+    tmp = _temporary(out, "tmp")
+    try:
+        if directory:
+            tmp.mkdir()
+            tmp.rmdir()
+        else:
+            tmp.touch(exist_ok=False)
+            tmp.unlink()
+    except OSError as exc:
+        raise OutputError(str(out), f"cannot write here: {reason(exc)}") from exc
+
+
+def _temporary(out: Path, kind: str) -> Path:
+    """A fresh hidden name beside ``out``: ``.<name>.<pid>.<8 hex>.<kind>``."""
+    return out.with_name(f".{out.name}.{os.getpid()}.{secrets.token_hex(4)}.{kind}")
 
 
 def check_image_file(flag: str, path: str | Path, *, force: bool = False) -> Path:
@@ -101,23 +122,42 @@ def write_file(path: str | Path, write: Callable[[Path], Any], *, force: bool = 
         OutputExists: ``path`` exists and ``force`` is false.
         OutputError: The operating system refused (permissions, read-only, disk full...).
     """
-    out = Path(path)
-    if out.exists() and not force:
-        raise OutputExists(str(out))
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    return write_files([(path, write)], force=force)[0]
+
+
+def write_files(
+    items: Sequence[tuple[str | Path, Callable[[Path], Any]]], *, force: bool = False
+) -> list[Path]:
+    """:func:`write_file` for several files at once: every file is written to its temporary
+    first, and only when all are complete are they moved into place (a failure writes none).
+
+    Raises:
+        OutputExists, OutputError: As :func:`write_file`.
+    """
+    outs = [Path(path) for path, _ in items]
+    for out in outs:
+        if out.exists() and not force:
+            raise OutputExists(str(out))
+    temps = [_temporary(out, "tmp") for out in outs]
+    current = outs[0] if outs else Path()
     try:
         try:
-            write(tmp)
-            if force:
-                os.replace(tmp, out)
-            else:
-                _link_new(tmp, out)
+            for out, tmp, (_, write) in zip(outs, temps, items, strict=True):
+                current = out
+                write(tmp)
+            for out, tmp in zip(outs, temps, strict=True):
+                current = out
+                if force:
+                    os.replace(tmp, out)
+                else:
+                    _link_new(tmp, out)
         finally:
-            with contextlib.suppress(OSError):
-                tmp.unlink(missing_ok=True)
+            for tmp in temps:
+                with contextlib.suppress(OSError):
+                    tmp.unlink(missing_ok=True)
     except OSError as exc:
-        raise OutputError(str(out), f"cannot write the file: {reason(exc)}") from exc
-    return out
+        raise OutputError(str(current), f"cannot write the file: {reason(exc)}") from exc
+    return outs
 
 
 def write_text(path: str | Path, text: str, *, force: bool = False) -> Path:
@@ -182,12 +222,14 @@ def check_output_folder(
             raise OutputExists(str(out))
         foreign = [name for name in entries if name not in replaceable]
         if foreign:
-            raise OutputError(
+            raise OutputExists(
                 str(out),
-                f"holds files slipplan did not write ({', '.join(foreign[:3])}"
+                detail=f"holds files slipplan did not write ({', '.join(foreign[:3])}"
                 f"{', ...' if len(foreign) > 3 else ''}): refusing to replace it even with "
                 "--force; move them or choose another folder",
             )
+    else:
+        _probe(out, directory=True)
     return out
 
 
@@ -204,7 +246,7 @@ def output_folder(
         OutputError: The temporary folder cannot be created or moved into place.
     """
     out = check_output_folder(flag, path, force=force, replaceable=replaceable)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    tmp = _temporary(out, "tmp")
     try:
         tmp.mkdir()
     except OSError as exc:
@@ -221,7 +263,7 @@ def _move_folder(
 ) -> None:
     """Move the finished ``tmp`` to ``out``, replacing an earlier ``out`` whole."""
     check_output_folder(flag, out, force=force, replaceable=replaceable)  # it may have changed
-    old = out.with_name(f".{out.name}.{os.getpid()}.{secrets.token_hex(4)}.old")
+    old = _temporary(out, "old")
     try:
         if out.is_dir() and any(out.iterdir()):
             os.rename(out, old)

@@ -134,11 +134,13 @@ class IKFailed(SlipplanError):
 
 
 class OutputExists(SlipplanError):
-    """An output file or folder exists and would be overwritten without ``force``."""
+    """An output file or folder exists and would be overwritten without ``force`` (or holds a
+    user's files that even ``force`` does not replace: then ``detail`` says so)."""
 
-    def __init__(self, path: str) -> None:
+    def __init__(self, path: str, detail: str | None = None) -> None:
         self.path = str(path)
-        super().__init__(f"{self.path} exists: refusing to overwrite it (use --force)")
+        self.detail = detail or "exists: refusing to overwrite it (use --force)"
+        super().__init__(f"{self.path} {self.detail}")
 
 
 class OutputError(SlipplanError):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 
 NAME = "chart"
@@ -61,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``slipplan chart``."""
     import numpy as np
 
-    from slipplan._io import check_image_file, check_output_file, save_figure, write_file
+    from slipplan._io import check_image_file, check_output_file, write_files
     from slipplan._validate import check_range, check_scalar
     from slipplan.errors import ParameterError
     from slipplan.plots.regions import figure6, shared_margins_m
@@ -82,8 +83,9 @@ def run(args: argparse.Namespace) -> int:
         for d, pad in zip(d_m, margins, strict=True)
     ]
     fig = figure6(maps)
-    save_figure(fig, outputs[0], force=args.force, dpi=150)
-    print(f"wrote {outputs[0]} ({len(d_m)} x {len(mus)} panels)")
+    files: list[tuple[Path, Callable[[Path], object]]] = [
+        (outputs[0], lambda tmp: fig.savefig(tmp, format=outputs[0].suffix[1:].lower(), dpi=150))
+    ]
     if args.data:
         arrays: dict[str, np.ndarray] = {"D_m": d_m, "mu": mus, "h_m": maps[0][0].h_m}
         for i, row in enumerate(maps):
@@ -95,6 +97,9 @@ def run(args: argparse.Namespace) -> int:
             with tmp.open("wb") as handle:
                 np.savez_compressed(handle, allow_pickle=False, **arrays)  # type: ignore[arg-type]
 
-        write_file(outputs[1], write_npz, force=args.force)
+        files.append((outputs[1], write_npz))
+    write_files(files, force=args.force)  # both or neither
+    print(f"wrote {outputs[0]} ({len(d_m)} x {len(mus)} panels)")
+    if args.data:
         print(f"wrote {outputs[1]}")
     return 0

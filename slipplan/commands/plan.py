@@ -56,8 +56,8 @@ def run(args: argparse.Namespace) -> int:
         problem = dataclasses.replace(
             problem, solver=dataclasses.replace(problem.solver, name=args.solver)
         )
-    result = plan(problem)
     with output_folder("--out", out, force=args.force, replaceable=OUTPUT_FILES) as tmp:
+        result = plan(problem)
         result.to_json(tmp / "plan.json")
         for stem, fig in all_figures(result).items():
             save_figure(fig, tmp / f"{stem}.png")

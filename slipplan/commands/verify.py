@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 
 NAME = "verify"
@@ -51,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan verify``."""
-    from slipplan._io import check_image_file, check_output_file, save_figure
+    from slipplan._io import check_image_file, check_output_file, write_files
     from slipplan.errors import ParameterError
     from slipplan.trajectory import JointTrajectory
     from slipplan.verify import verify
@@ -96,9 +97,12 @@ def run(args: argparse.Namespace) -> int:
         gap_tol_m=args.gap_tol_m,
         velocity_tol_mps=args.velocity_tol_mps,
     )
+    files: list[tuple[str, Callable[[Path], object]]] = []
     if args.out is not None:
-        report.to_json(args.out, force=args.force)
+        files.append((args.out, lambda tmp: report.to_json(tmp, force=True)))
     if args.plot is not None:
-        save_figure(report.plot(), args.plot, force=args.force)
+        fmt = Path(args.plot).suffix[1:].lower()
+        files.append((args.plot, lambda tmp: report.plot().savefig(tmp, format=fmt, dpi=120)))
+    write_files(files, force=args.force)  # both or neither
     print(report.summary())
     return 0 if report.verified else 1

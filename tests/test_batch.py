@@ -10,6 +10,7 @@ it must be a module-level function of this (importable) module.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import importlib.util
@@ -30,6 +31,7 @@ import pytest
 
 from slipplan.batch import Job, Outcome, apply_overrides, expand_sweep, run_batch
 from slipplan.errors import (
+    OutputError,
     OutputExists,
     OutputLocked,
     ParameterError,
@@ -514,3 +516,109 @@ def test_batch_command_on_two_problems_interrupted_then_resumed(tmp_path: Path) 
         assert {"plan", "ik", "verify"} <= set(done["timings_s"])
         plan = json.loads((out / job / "plan.json").read_text())
         assert {f["mu"] for f in plan["footholds"]} == {mu}
+
+
+def _children(pid: int) -> set[int]:
+    """Process ids of the children of ``pid`` (Linux /proc; empty when unavailable)."""
+    found: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        with contextlib.suppress(OSError):
+            found |= {int(c) for c in (task / "children").read_text().split()}
+    return found
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    stat = Path(f"/proc/{pid}/stat")
+    with contextlib.suppress(OSError):
+        return stat.read_text().split()[2] == "Z"  # a zombie is dead, waiting for its parent
+    return True
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_to_the_batch_process_alone_stops_its_workers_and_keeps_the_truth(
+    tmp_path: Path, signum: int
+) -> None:
+    """``kill -TERM`` / ``kill -INT`` of the batch's pid (not its process group): the workers
+    are killed (no orphans), the job that finished stays finished, the running one is
+    interrupted, exit 143 / 130; running again completes exactly the rest."""
+    from slipplan.cli import main
+    from slipplan.pipeline import default_problem_path
+
+    default = default_problem_path().read_text(encoding="utf-8")
+    problems = []
+    for name in ("a_first", "b_second", "c_third"):
+        problems.append(tmp_path / f"{name}.toml")
+        problems[-1].write_text(default)
+    out = tmp_path / "out"
+    args = ["batch", *map(str, problems), "-o", str(out), "--workers", "1"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "slipplan", *args],
+        start_new_session=True,  # the signal below reaches the batch process only
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 300
+    try:
+        while not (out / "a_first" / "done.json").exists():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "job a did not finish in time"
+            time.sleep(0.01)
+        workers = _children(proc.pid)
+        assert workers, "the batch runs its jobs in worker processes"
+        os.kill(proc.pid, signum)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 128 + signum, err
+    assert "Traceback" not in err
+    wait_until = time.monotonic() + 30
+    while not all(_gone(pid) for pid in workers) and time.monotonic() < wait_until:
+        time.sleep(0.05)
+    assert all(_gone(pid) for pid in workers), "a worker outlived its batch"
+    table = read_summary(out)
+    assert table["a_first"]["outcome"] == "solved-verified"  # finished: not "interrupted"
+    assert table["b_second"]["outcome"] == table["c_third"]["outcome"] == "interrupted"
+    assert not (out / "b_second" / "done.json").exists()
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == []  # no temporaries
+    marker_a = out / "a_first" / "done.json"
+    before = (marker_a.read_bytes(), marker_a.stat().st_mtime_ns)
+
+    assert main([*args, "--workers", "2"]) == 0  # resumed: b and c run, a does not
+    assert (marker_a.read_bytes(), marker_a.stat().st_mtime_ns) == before
+    table = read_summary(out)
+    assert {n: r["resumed"] for n, r in table.items()} == {
+        "a_first": "yes",
+        "b_second": "no",
+        "c_third": "no",
+    }
+    assert {r["outcome"] for r in table.values()} == {"solved-verified"}
+
+
+def test_a_second_batch_never_overwrites_another_batchs_summary(tmp_path: Path) -> None:
+    wood = write_problem(tmp_path, "wood", mu=0.5, slope_deg=0.0)
+    ice = write_problem(tmp_path, "ice", mu=0.3, slope_deg=0.0)
+    out = tmp_path / "out"
+    run_batch([Job.from_file(wood)], out, job_fn=standing_job, progress=False)
+    before = (out / "summary.csv").read_bytes()
+    with pytest.raises(OutputError, match="another batch"):
+        run_batch([Job.from_file(ice)], out, job_fn=standing_job, progress=False)
+    assert (out / "summary.csv").read_bytes() == before
+    assert calls(tmp_path, "ice") == 0
+    summary = run_batch([Job.from_file(ice)], out, job_fn=standing_job, progress=False, force=True)
+    assert [r.name for r in summary.records] == ["ice"]
+
+
+def test_a_rerun_job_leaves_no_file_of_its_earlier_run(tmp_path: Path) -> None:
+    problem = write_problem(tmp_path, "wood", mu=0.5, slope_deg=0.0)
+    out = tmp_path / "out"
+    run_batch([Job.from_file(problem)], out, job_fn=standing_job, progress=False)
+    (out / "wood" / "stale.txt").write_text("left by an earlier version of the job")
+    run_batch([Job.from_file(problem)], out, job_fn=standing_job, progress=False, force=True)
+    assert sorted(p.name for p in (out / "wood").iterdir()) == ["done.json", "result.json"]

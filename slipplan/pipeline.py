@@ -34,6 +34,7 @@ from typing import Any
 
 from slipplan._io import save_figure, write_text
 from slipplan.errors import ParameterError
+from slipplan.limits import MAX_CLEARANCE_M, MAX_RATE_HZ
 from slipplan.plan import Plan
 from slipplan.problem import Problem, load_problem
 from slipplan.targets import GaitTargets
@@ -41,8 +42,6 @@ from slipplan.trajectory import JointTrajectory
 from slipplan.verify import VerificationReport
 
 __all__ = [
-    "MAX_CLEARANCE_M",
-    "MAX_RATE_HZ",
     "OUTPUT_FILES",
     "REPLACEABLE",
     "RunResult",
@@ -68,12 +67,6 @@ OUTPUT_FILES = (
 #: Files an earlier run may leave in a folder that ``force`` replaces: the outputs, and the
 #: marker and error note a batch writes beside them (anything else is a user's file).
 REPLACEABLE = frozenset((*OUTPUT_FILES, "done.json", "error.txt"))
-
-#: Highest joint-trajectory rate (Hz): NAO's motion loop runs at 100 Hz; 1 kHz is ten times it.
-MAX_RATE_HZ = 1000.0
-#: Highest swing-foot clearance (m): beyond about 5 cm NAO cannot lift a sole over the terrain
-#: while the stance leg holds the planned COM (the IK fails).
-MAX_CLEARANCE_M = 0.05
 
 #: ``progress(stage, seconds)`` is called after each stage with its wall time (s).
 Progress = Callable[[str, float], None]

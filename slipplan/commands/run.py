@@ -50,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``slipplan run``."""
     from slipplan._io import check_output_folder
     from slipplan._validate import check_scalar
-    from slipplan.pipeline import MAX_CLEARANCE_M, MAX_RATE_HZ, REPLACEABLE
+    from slipplan.limits import MAX_CLEARANCE_M, MAX_RATE_HZ
+    from slipplan.pipeline import REPLACEABLE
     from slipplan.pipeline import run as run_pipeline
 
     # every argument is checked before the planner starts

@@ -8,10 +8,12 @@ solves the NLP, and returns a Plan re-checked by the foundation's classifier.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
-from slipplan.errors import PlanInfeasible
+from slipplan.errors import ParameterError, PlanInfeasible
+from slipplan.limits import MAX_KNOTS, MAX_NLP_VARIABLES
 from slipplan.plan import Plan
 from slipplan.planner.build import _CACHE, BLOCKS, Nlp, build_nlp
 from slipplan.planner.guess import start_feet
@@ -19,7 +21,18 @@ from slipplan.planner.shift import shifted_state
 from slipplan.planner.solve import solve
 from slipplan.problem import Problem
 
-__all__ = ["BLOCKS", "Nlp", "build_nlp", "plan", "precheck", "solve"]
+__all__ = [
+    "BLOCKS",
+    "Nlp",
+    "build_nlp",
+    "check_plan_arguments",
+    "check_size",
+    "check_variables",
+    "n_knots",
+    "plan",
+    "precheck",
+    "solve",
+]
 
 
 def precheck(problem: Problem) -> None:
@@ -63,6 +76,63 @@ def precheck(problem: Problem) -> None:
             )
 
 
+def check_plan_arguments(problem: Any, warm_start: Any = None) -> None:
+    """The types :func:`plan` takes, checked first.
+
+    Raises:
+        ParameterError: ``problem`` is not a Problem (a path: load it with
+            :func:`slipplan.problem.load_problem`), or ``warm_start`` is not a Plan or None.
+    """
+    if not isinstance(problem, Problem):
+        hint = "load a problem file with slipplan.load_problem(path)"
+        raise ParameterError("problem", problem, "a slipplan.Problem", hint=hint)
+    if warm_start is not None and not isinstance(warm_start, Plan):
+        raise ParameterError("warm_start", warm_start, "a slipplan.Plan or None")
+
+
+def n_knots(problem: Problem, n_steps: int) -> int:
+    """Knot intervals of the NLP of ``problem`` with ``n_steps`` steps (as
+    :func:`~slipplan.planner.schedule.make_schedule` counts them), without building it."""
+    timing = problem.timing
+    n_ss = max(1, round(timing.single_support_s / timing.knot_dt_s))
+    n_ds = max(1, round(timing.double_support_s / timing.knot_dt_s))
+    return n_ds * (n_steps + 1) + n_ss * n_steps
+
+
+def check_size(problem: Problem, n_steps: int) -> None:
+    """Refuse an NLP larger than :data:`~slipplan.limits.MAX_KNOTS` before building it.
+
+    Raises:
+        ParameterError: Naming the knot count, the limit, and what makes it large.
+    """
+    knots = n_knots(problem, n_steps)
+    if knots > MAX_KNOTS:
+        timing = problem.timing
+        raise ParameterError(
+            "timing",
+            f"{knots} knots ({n_steps} steps of {timing.single_support_s:g} s + "
+            f"{timing.double_support_s:g} s at knot_dt_s = {timing.knot_dt_s:g} s)",
+            f"at most {MAX_KNOTS} knots (slipplan.limits.MAX_KNOTS)",
+            hint="use fewer steps, shorter phases or a larger knot_dt_s",
+        )
+
+
+def check_variables(nlp: Nlp) -> None:
+    """Refuse an NLP with more than :data:`~slipplan.limits.MAX_NLP_VARIABLES` variables.
+
+    Raises:
+        ParameterError: Naming the count and the limit.
+    """
+    count = int(np.size(nlp.x0))
+    if count > MAX_NLP_VARIABLES:
+        raise ParameterError(
+            "problem",
+            f"an NLP of {count} variables",
+            f"at most {MAX_NLP_VARIABLES} (slipplan.limits.MAX_NLP_VARIABLES)",
+            hint="use fewer steps or a larger knot_dt_s",
+        )
+
+
 def _step_counts(problem: Problem) -> list[int]:
     if problem.steps.count is not None:
         return [problem.steps.count]
@@ -88,15 +158,22 @@ def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
             shifted in time starts the solver (the first swing may be the other side).
 
     Raises:
+        ParameterError: ``problem`` is not a Problem, a bad ``warm_start``, or an NLP larger
+            than :data:`~slipplan.limits.MAX_KNOTS` / :data:`~slipplan.limits.MAX_NLP_VARIABLES`
+            (checked before the build / the solve).
         PlanInfeasible: Precheck failure, a solver-proven infeasibility, or (with a maximum
             step count) no count reaches the goal.
-        SolverFailed: The solver stopped without a solution, or it failed the re-check.
+        SolverFailed: The solver stopped without a solution (its iteration or wall-time
+            limit, ``[solver] max_iter`` / ``max_time_s``), or it failed the re-check.
     """
+    check_plan_arguments(problem, warm_start)
     precheck(problem)
     counts = _step_counts(problem)
+    check_size(problem, max(counts))
     best: Plan | None = None
     for n_steps in counts:
         nlp = build_nlp(problem, n_steps)
+        check_variables(nlp)
         warm = (
             warm_start
             if (

@@ -126,6 +126,24 @@ def _worst_block(worst: dict[str, tuple[float, str]]) -> tuple[str, str]:
     return name, f"largest violation {value:.3g} at {label}"
 
 
+#: IPOPT statuses of a solve stopped by its wall-clock or CPU-time limit.
+TIME_LIMIT_STATUSES = frozenset({"Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"})
+
+
+def _limit_hit(nlp: Nlp, status: str, iterations: int, solve_s: float) -> str:
+    """The end of a SolverFailed message: the iterations, and the limit that stopped it."""
+    opts = nlp.problem.solver
+    text = f" after {iterations} iterations ({solve_s:.1f} s)"
+    if status in TIME_LIMIT_STATUSES:
+        text += (
+            f"; stopped by the wall-time limit solver.max_time_s = {opts.max_time_s:g} s "
+            '(raise it, or max_time_s = "none" in [solver] to lift it)'
+        )
+    elif status == "Maximum_Iterations_Exceeded":
+        text += f"; stopped by the iteration limit solver.max_iter = {opts.max_iter}"
+    return text
+
+
 def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
     """Solve ``nlp`` and return its re-checked :class:`~slipplan.plan.Plan`.
 
@@ -170,7 +188,7 @@ def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
         block, detail = _worst_block(worst)
         if status in INFEASIBLE_STATUSES:
             raise PlanInfeasible(status, block, detail + f" after {iterations} iterations")
-        raise SolverFailed(status, block, detail + f" after {iterations} iterations")
+        raise SolverFailed(status, block, detail + _limit_hit(nlp, status, iterations, solve_s))
     state = SolverState(
         nlp.structure.key,
         x,

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
+from slipplan.limits import MAX_MU
 from slipplan.terrain.base import Box, broadcast_xy
 
 #: Points closer than this to a polygon edge count as on the polygon (m).
@@ -33,7 +34,7 @@ class FrictionPatch:
 
     Attributes:
         name: Name of the surface (e.g. ``"ice"``), used in reports.
-        mu: Coefficient of friction, finite and > 0.
+        mu: Coefficient of friction, in (0, :data:`~slipplan.limits.MAX_MU`].
         polygon_m: Vertices ``((x, y), ...)`` in m, at least 3, in either winding order, without
             repeating the first vertex; the polygon must be simple (no self-intersection) and
             have a positive area.
@@ -46,7 +47,7 @@ class FrictionPatch:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError("name", self.name, "a non-empty string")
-        mu = check_scalar(f"{self.name}.mu", self.mu, 0.0, low_inclusive=False)
+        mu = check_scalar(f"{self.name}.mu", self.mu, 0.0, MAX_MU, low_inclusive=False)
         object.__setattr__(self, "mu", mu)
         vertices = as_float_array(f"{self.name}.polygon_m", self.polygon_m, (None, 2))
         if vertices.ndim != 2 or len(vertices) < 3:
@@ -95,7 +96,8 @@ class FrictionMap:
     """A default mu with friction patches laid on top of it, in order (last one wins).
 
     Attributes:
-        default_mu: Coefficient of friction where no patch applies, finite and > 0.
+        default_mu: Coefficient of friction where no patch applies, in
+            (0, :data:`~slipplan.limits.MAX_MU`].
         patches: The patches, in layering order.
     """
 
@@ -103,7 +105,7 @@ class FrictionMap:
     patches: tuple[FrictionPatch, ...] = ()
 
     def __post_init__(self) -> None:
-        mu = check_scalar("default_mu", self.default_mu, 0.0, low_inclusive=False)
+        mu = check_scalar("default_mu", self.default_mu, 0.0, MAX_MU, low_inclusive=False)
         object.__setattr__(self, "default_mu", mu)
         patches = tuple(self.patches)
         for i, patch in enumerate(patches):

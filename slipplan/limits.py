@@ -1,0 +1,56 @@
+"""The documented bounds on work: every solve, IK run and output is bounded by default.
+
+Sizes are checked before any work starts and raise :class:`~slipplan.errors.ParameterError`
+naming the limit; time limits stop a running solve or IK with
+:class:`~slipplan.errors.SolverFailed` / :class:`~slipplan.errors.IKFailed` naming the limit.
+The shipped problems stay far inside every bound (``benchmarks/RESULTS.md`` lists their sizes
+and times): the largest, ``problems/stairs_2cm.toml``, has 855 knots and about 6 900 NLP
+variables.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "DEFAULT_IK_TIME_S",
+    "DEFAULT_SOLVE_TIME_S",
+    "MAX_CLEARANCE_M",
+    "MAX_IK_SAMPLES",
+    "MAX_KNOTS",
+    "MAX_MU",
+    "MAX_NLP_VARIABLES",
+    "MAX_RATE_HZ",
+    "MIN_KNOT_DT_S",
+]
+
+#: Most knot intervals of one NLP (all phases of all steps). Building the symbolic NLP takes
+#: about 12 ms per knot and the solve grows faster; 1500 knots is 30 s of walking at the
+#: default 20 ms spacing (about 40 steps).
+MAX_KNOTS = 1500
+
+#: Most decision variables of one NLP (checked after the build, before the solve).
+MAX_NLP_VARIABLES = 30_000
+
+#: Smallest knot spacing (s): 5 ms resolves NAO's fastest phases several times over.
+MIN_KNOT_DT_S = 0.005
+
+#: Default wall-clock limit of one NLP solve (s), ``[solver] max_time_s``; ``"none"`` in a
+#: problem file (``None`` in Python) lifts it. The shipped problems solve in under 15 s.
+DEFAULT_SOLVE_TIME_S = 60.0
+
+#: Most samples of one whole-body IK run (about 20 minutes of walking at 100 Hz).
+MAX_IK_SAMPLES = 120_000
+
+#: Default wall-clock limit of one whole-body IK run (s); about 1 ms per sample is typical.
+DEFAULT_IK_TIME_S = 300.0
+
+#: Highest joint-trajectory rate (Hz): NAO's motion loop runs at 100 Hz; 1 kHz is ten times it.
+MAX_RATE_HZ = 1000.0
+
+#: Highest swing-foot clearance (m): beyond about 5 cm NAO cannot lift a sole over the terrain
+#: while the stance leg holds the planned COM (the IK fails).
+MAX_CLEARANCE_M = 0.05
+
+#: Highest friction coefficient of a surface: measured coefficients stay below about 2
+#: (rubber on dry concrete); beyond 10 the cone constraint loses all meaning and its scaling
+#: stalls the solver (mu = 1e9 ran into the time limit).
+MAX_MU = 10.0

@@ -30,24 +30,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("targets", metavar="TARGETS", help="plan.json or targets .npz")
     parser.add_argument("-o", "--out", required=True, metavar="JOINTS", help="joints .csv/.json")
     parser.add_argument(
-        "--rate-hz", type=float, default=100.0, help="sampling rate of the joints (Hz, default 100)"
+        "--rate-hz",
+        type=float,
+        default=100.0,
+        help="sampling rate of the joints (Hz, 0 < rate <= 1000, default 100)",
     )
     parser.add_argument(
         "--clearance-m",
         type=float,
         default=0.02,
-        help="swing-foot clearance over the terrain, for plans (m, default 0.02)",
+        help="swing-foot clearance over the terrain, for plans (m, 0 to 0.05, default 0.02)",
     )
     parser.add_argument(
         "--com-offset-m",
         type=float,
         default=0.0,
-        help="height added to a plan's COM (m, default 0). Plans of the NAO model already "
-        "carry the whole-body COM the IK tracks; use it only for plans made with the paper's "
-        'point-leg robot (`model = "paper"`), whose point mass sits at the hips',
+        help="height added to a plan's COM (m, -0.2 to 0.2, default 0). Plans of the NAO model "
+        "already carry the whole-body COM the IK tracks; use it only for plans made with the "
+        "paper's point-leg robot "
+        '(`model = "paper"`), whose point mass sits at the hips',
     )
     parser.add_argument(
-        "--tolerance-m", type=float, default=1e-3, help="COM/sole tolerance (m, default 0.001)"
+        "--tolerance-m",
+        type=float,
+        default=1e-3,
+        help="COM/sole tolerance (m, 0 < tol <= 0.05, default 0.001)",
     )
     parser.add_argument("--force", action="store_true", help="overwrite JOINTS if it exists")
 
@@ -55,8 +62,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan ik``."""
     from slipplan._io import check_output_file
+    from slipplan._validate import check_scalar
     from slipplan.ik import to_joints
+    from slipplan.limits import MAX_CLEARANCE_M, MAX_RATE_HZ
 
+    check_scalar("--rate-hz", args.rate_hz, 0.0, MAX_RATE_HZ, low_inclusive=False, unit="Hz")
+    check_scalar("--clearance-m", args.clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
+    check_scalar("--com-offset-m", args.com_offset_m, -0.2, 0.2, unit="m")
+    check_scalar("--tolerance-m", args.tolerance_m, 0.0, 0.05, low_inclusive=False, unit="m")
     out = check_output_file("--out", args.out, force=args.force, suffixes=(".csv", ".json"))
     targets = _load_targets(Path(args.targets), args.rate_hz, args.clearance_m, args.com_offset_m)
     trajectory = to_joints(targets, rate_hz=args.rate_hz, tolerance_m=args.tolerance_m)

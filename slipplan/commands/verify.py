@@ -19,7 +19,14 @@ foot in contact pushes along sole -> COM (the paper's leg model) and is classifi
 slip or separation per sample. Contacts come from the file, or are inferred from the sole
 gap and speed when the file has none (or with --infer-contacts).
 
-Exit status: 0 verified (no foot slips at any sample); 1 a slip was found; 2 bad input.
+Refused (exit 2, one line): a missing leg joint, a joint past its URDF limits by more than
+0.05 rad, times that are not seconds (a median spacing outside 0.1 ms to 0.1 s), and a
+trajectory the contact model cannot balance at more than 5 % of its loaded samples (it does
+not match the surface or the model: a slope checked with --mu, wrong units). With --mu, soles
+tilted more than 3 deg from the trunk's horizontal draw a one-line warning (use --problem).
+
+Exit status: 0 verified (no foot slips at any sample); 1 a slip was found; 2 bad input or a
+trajectory that cannot be judged.
 """
 
 
@@ -53,7 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan verify``."""
     from slipplan._io import check_image_file, check_output_file, write_files
-    from slipplan.errors import ParameterError
+    from slipplan.errors import DataFileError, ParameterError
     from slipplan.trajectory import JointTrajectory
     from slipplan.verify import verify
 
@@ -82,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
         anchor = problem.start.right_m if starts_right else problem.start.left_m
     else:
         surface = args.mu
+        _warn_if_not_level(trajectory)
     if args.anchor_xy is not None:
         anchor = tuple(args.anchor_xy)
     contacts = None
@@ -97,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
         gap_tol_m=args.gap_tol_m,
         velocity_tol_mps=args.velocity_tol_mps,
     )
+    if not report.matches:  # no verdict to give: nothing is written
+        raise DataFileError(str(joints), report.mismatch)
     files: list[tuple[str, Callable[[Path], object]]] = []
     if args.out is not None:
         files.append((args.out, lambda tmp: report.to_json(tmp, force=True)))
@@ -106,3 +116,25 @@ def run(args: argparse.Namespace) -> int:
     write_files(files, force=args.force)  # both or neither
     print(report.summary())
     return 0 if report.verified else 1
+
+
+def _warn_if_not_level(trajectory: object) -> None:
+    """One line on stderr when the stance soles are tilted against the trunk: the trajectory
+    was made for a slope, and ``--mu`` (level ground) misjudges it."""
+    import math
+    import sys
+
+    from slipplan.kinematics import default_nao, relative_kinematics
+    from slipplan.verify_inputs import LEVEL_TOLERANCE_RAD, check_trajectory, sole_tilt_rad
+
+    nao = default_nao()
+    check_trajectory(trajectory, nao)  # refuse bad input before measuring it
+    _, soles = relative_kinematics(trajectory, nao)  # type: ignore[arg-type]
+    tilt = sole_tilt_rad(soles, getattr(trajectory, "contacts", None))
+    if tilt > LEVEL_TOLERANCE_RAD:
+        print(
+            f"slipplan verify: warning: the stance soles are tilted {math.degrees(tilt):.1f} deg "
+            f"from the trunk's horizontal (more than {math.degrees(LEVEL_TOLERANCE_RAD):g} deg): "
+            "--mu means level ground; give the terrain with --problem",
+            file=sys.stderr,
+        )

@@ -24,7 +24,7 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
-from slipplan import __version__
+from slipplan._version import __version__
 
 EXIT_OK = 0
 EXIT_SLIP = 1

@@ -18,6 +18,7 @@ __all__ = [
     "MAX_KNOTS",
     "MAX_MU",
     "MAX_NLP_VARIABLES",
+    "MAX_PHASE_S",
     "MAX_RATE_HZ",
     "MIN_KNOT_DT_S",
 ]
@@ -29,6 +30,9 @@ MAX_KNOTS = 1500
 
 #: Most decision variables of one NLP (checked after the build, before the solve).
 MAX_NLP_VARIABLES = 30_000
+
+#: Longest phase (s), fixed or the upper bound of a free one: NAO steps last about a second.
+MAX_PHASE_S = 10.0
 
 #: Smallest knot spacing (s): 5 ms resolves NAO's fastest phases several times over.
 MIN_KNOT_DT_S = 0.005

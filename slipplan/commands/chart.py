@@ -65,8 +65,8 @@ def run(args: argparse.Namespace) -> int:
     from slipplan._io import check_image_file, check_output_file, write_files
     from slipplan._validate import check_range, check_scalar
     from slipplan.errors import ParameterError
+    from slipplan.model.regions import region_map
     from slipplan.plots.regions import figure6, shared_margins_m
-    from slipplan.regions import region_map
 
     d_m = check_range("--d-mm", args.d_mm, 0.0, None, low_inclusive=False, unit="mm") * 1e-3
     mus = check_range("--mu", args.mu, 0.0, None, low_inclusive=False)

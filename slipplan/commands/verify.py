@@ -48,12 +48,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--anchor-xy", type=float, nargs=2, metavar=("X", "Y"), default=None,
         help="world x y of the first stance sole (m); default the problem's start or 0 0",
     )  # fmt: skip
+    from slipplan.verification.kinematics import GAP_TOL_M, VELOCITY_TOL_MPS
+
     parser.add_argument(
-        "--gap-tol-m", type=float, default=1e-3, help="largest gap of a sole in contact (m)"
-    )
+        "--gap-tol-m", type=float, default=GAP_TOL_M,
+        help="largest gap of a sole in contact (m; default %(default)g)",
+    )  # fmt: skip
     parser.add_argument(
-        "--velocity-tol-mps", type=float, default=5e-3,
-        help="largest speed of a sole at rest (m/s)",
+        "--velocity-tol-mps", type=float, default=VELOCITY_TOL_MPS,
+        help="largest speed of a sole at rest (m/s; default %(default)g)",
     )  # fmt: skip
 
 
@@ -61,8 +64,10 @@ def run(args: argparse.Namespace) -> int:
     """Run ``slipplan verify``."""
     from slipplan._io import check_image_file, check_output_file, write_files
     from slipplan.errors import DataFileError, ParameterError
-    from slipplan.trajectory import JointTrajectory
-    from slipplan.verify import verify
+    from slipplan.motion.trajectory import JointTrajectory
+    from slipplan.verification.kinematics import first_anchor
+    from slipplan.verification.surface import Surface
+    from slipplan.verification.verify import verify
 
     if args.out is not None:
         check_output_file("--out", args.out, force=args.force)
@@ -84,9 +89,9 @@ def run(args: argparse.Namespace) -> int:
         from slipplan.problem import load_problem
 
         problem = load_problem(args.problem)
-        surface = (problem.terrain, problem.friction)
-        starts_right = trajectory.contacts is not None and not trajectory.contacts[0, 0]
-        anchor = problem.start.right_m if starts_right else problem.start.left_m
+        surface = Surface(problem.terrain, problem.friction)
+        used = None if args.infer_contacts else trajectory.contacts
+        anchor = (problem.start.left_m, problem.start.right_m)[first_anchor(used)]
     else:
         surface = args.mu
         _warn_if_not_level(trajectory)
@@ -111,8 +116,11 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         files.append((args.out, lambda tmp: report.to_json(tmp, force=True)))
     if args.plot is not None:
+        from slipplan.plots.verify import utilisation_figure
+
         fmt = Path(args.plot).suffix[1:].lower()
-        files.append((args.plot, lambda tmp: report.plot().savefig(tmp, format=fmt, dpi=120)))
+        figure = utilisation_figure(report)
+        files.append((args.plot, lambda tmp: figure.savefig(tmp, format=fmt, dpi=120)))
     write_files(files, force=args.force)  # both or neither
     print(report.summary())
     return 0 if report.verified else 1
@@ -124,8 +132,8 @@ def _warn_if_not_level(trajectory: object) -> None:
     import math
     import sys
 
-    from slipplan.kinematics import default_nao, relative_kinematics
-    from slipplan.verify_inputs import LEVEL_TOLERANCE_RAD, check_trajectory, sole_tilt_rad
+    from slipplan.verification.inputs import LEVEL_TOLERANCE_RAD, check_trajectory, sole_tilt_rad
+    from slipplan.verification.kinematics import default_nao, relative_kinematics
 
     nao = default_nao()
     check_trajectory(trajectory, nao)  # refuse bad input before measuring it

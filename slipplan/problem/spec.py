@@ -1,4 +1,4 @@
-"""A validated planning problem: frozen dataclasses and the TOML loader.
+"""A validated planning problem: frozen dataclasses (the TOML reader is :mod:`.load`).
 
 A :class:`Problem` holds everything the planner needs: the robot, the terrain and its friction
 map, the start stance, the goal, the step count, the phase durations, the friction model and the
@@ -16,10 +16,11 @@ from typing import Any
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
-from slipplan.robot import RobotParams
+from slipplan.geometry import SIDES
+from slipplan.limits import DEFAULT_SOLVE_TIME_S, MAX_PHASE_S, MIN_KNOT_DT_S
+from slipplan.model.robot import RobotParams
 from slipplan.terrain import FrictionMap, Terrain
 
-SIDES = ("left", "right")
 FRICTION_MODELS = ("leg_axis", "cone")
 SOLVERS = ("ipopt", "fatrop")
 #: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
@@ -132,9 +133,11 @@ class Timing:
         single_support_s: Duration of each single-support phase (s).
         double_support_s: Duration of each double-support phase, the first and last included (s).
         knot_dt_s: Target knot spacing (s); each phase gets ``round(duration / knot_dt_s)`` knots.
+            In [:data:`~slipplan.limits.MIN_KNOT_DT_S`, the shortest phase].
         free: When true, each phase's duration is a variable within the bounds below.
         single_support_min_s / single_support_max_s: Bounds of a free single support (s).
         double_support_min_s / double_support_max_s: Bounds of a free double support (s).
+            No phase may last more than :data:`~slipplan.limits.MAX_PHASE_S`.
     """
 
     single_support_s: float = 0.7
@@ -152,10 +155,21 @@ class Timing:
         for kind in ("single_support", "double_support"):
             lo, hi = getattr(self, f"{kind}_min_s"), getattr(self, f"{kind}_max_s")
             _positive(f"timing.{kind}_min_s", lo)
+            if not hi <= MAX_PHASE_S:
+                valid = f"at most {MAX_PHASE_S:g} s (slipplan.limits.MAX_PHASE_S)"
+                raise ParameterError(f"timing.{kind}_max_s", hi, valid)
             if not lo <= getattr(self, f"{kind}_s") <= hi:
                 raise ParameterError(
                     f"timing.{kind}_s", getattr(self, f"{kind}_s"), f"a value in [{lo}, {hi}] s"
                 )
+        shortest = min(self.single_support_s, self.double_support_s)
+        if not MIN_KNOT_DT_S <= self.knot_dt_s <= shortest:
+            raise ParameterError(
+                "timing.knot_dt_s",
+                self.knot_dt_s,
+                f"a value in [{MIN_KNOT_DT_S:g}, {shortest:g}] s (at least one knot per "
+                "phase; slipplan.limits.MIN_KNOT_DT_S below)",
+            )
 
 
 @dataclass(frozen=True)
@@ -204,16 +218,18 @@ class SolverOptions:
     Attributes:
         name: ``"ipopt"`` (MUMPS) or ``"fatrop"``.
         max_iter: Iteration limit.
-        tol: Convergence and constraint-violation tolerance.
+        tol: Convergence and constraint-violation tolerance, in (0, 0.1].
         weights: Objective weights.
         maximise_margin: Add a slack ``s`` with ``utilisation <= 1 - s`` at every contact and
             reward a large ``s`` (the smallest friction margin).
         foothold_search_m: Half-size of the square around each foothold's initial guess that the
             foothold must stay in (m); its mu is the lowest mu within that square.
-        max_time_s: Wall-clock limit of one NLP solve (s), IPOPT only; ``None``: no limit (the
-            iteration limit alone bounds the solve, and the outcome does not depend on the
-            machine's speed). A solve that hits it raises ``SolverFailed``. For control loops:
-            an ill-posed re-plan can take seconds per IPOPT iteration.
+        max_time_s: Wall-clock limit of one NLP solve (s), IPOPT only; default
+            :data:`~slipplan.limits.DEFAULT_SOLVE_TIME_S` (60 s); ``None`` lifts it (``"none"``
+            in a problem file: the iteration limit alone bounds the solve). A solve that hits
+            it raises ``SolverFailed`` naming the limit. fatrop has no time limit: with it the
+            default becomes ``None`` (its solves are bounded by ``max_iter``) and any other
+            value is refused.
     """
 
     name: str = "ipopt"
@@ -222,16 +238,18 @@ class SolverOptions:
     weights: Weights = field(default_factory=Weights)
     maximise_margin: bool = False
     foothold_search_m: float = 0.05
-    max_time_s: float | None = None
+    max_time_s: float | None = DEFAULT_SOLVE_TIME_S
 
     def __post_init__(self) -> None:
         if self.name not in SOLVERS:
             raise ParameterError("solver.name", self.name, "'ipopt' or 'fatrop'")
         if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
             raise ParameterError("solver.max_iter", self.max_iter, "an integer in [1, 100000]")
-        if not (math.isfinite(self.tol) and 0 < self.tol < 1):
-            raise ParameterError("solver.tol", self.tol, "a value in (0, 1)")
+        if not (math.isfinite(self.tol) and 0 < self.tol <= 0.1):
+            raise ParameterError("solver.tol", self.tol, "a value in (0, 0.1]")
         _positive("solver.foothold_search_m", self.foothold_search_m)
+        if self.name != "ipopt" and self.max_time_s == DEFAULT_SOLVE_TIME_S:
+            object.__setattr__(self, "max_time_s", None)  # fatrop: max_iter bounds the solve
         if self.max_time_s is not None:
             _positive("solver.max_time_s", self.max_time_s)
             if self.name != "ipopt":
@@ -356,17 +374,3 @@ class Problem:
         return (
             -robot.hip_offset_m[2] + robot.ankle_height_m + NOMINAL_LEG_FRACTION * robot.leg_max_m
         )
-
-
-def load_problem(path: str | Path) -> Problem:
-    """Read and validate a TOML problem file (see README, "Planning: problem files").
-
-    Relative data paths inside (height maps) are resolved against the file's folder.
-
-    Raises:
-        ProblemFileError: Unreadable file, bad TOML, unknown key, or a value out of range; the
-            message names the file, the key, the value and the valid range.
-    """
-    from slipplan.planner.problem_file import load_problem_file
-
-    return load_problem_file(Path(path))

@@ -113,6 +113,8 @@ CASES = {
         [PLAN, "-o", "j.csv", "--rate-hz", "0"],
         [PLAN, "-o", "j.csv", "--rate-hz", "nan"],
         [PLAN, "-o", "j.csv", "--tolerance-m", "-1"],
+        [PLAN, "-o", "j.csv", "--rate-hz", "1e6"],
+        [PLAN, "-o", "j.csv", "--clearance-m", "0.5"],
     ],
     "verify": [
         [JOINTS, "--mu", "0.5", "--plot", "u.txt"],

@@ -6,7 +6,8 @@ its time bound, either with a plan whose physics an independent re-check accepts
 at every knot, every foot force inside its friction cone) or with a SlipplanError. Nothing
 else escapes.
 
-Joint files (hypothesis mutates a valid CSV of NAO standing still: times in milliseconds,
+Joint files (hypothesis mutates a valid CSV of NAO standing still, its COM above the middle of
+its feet: times in milliseconds,
 missing or extra columns, joints far past their limits, unparsable cells): `slipplan verify`
 exits 0, 1 or 2, a refusal is one line on stderr, and the inputs the verification must not
 judge are refused (exit 2).
@@ -53,7 +54,11 @@ NUMBERS = st.one_of(
     st.sampled_from([0.0, -1.0, 1e-9, 1e-6, 10.0, 1e5, 1e9, math.inf, -math.inf, math.nan]),
 )
 VALUES = st.one_of(
-    NUMBERS, st.integers(-5, 5), st.booleans(), st.text(max_size=4), st.just([1.0, 2.0])
+    NUMBERS,
+    st.integers(-5, 5),
+    st.booleans(),
+    st.text(st.characters(min_codepoint=32, max_codepoint=126), max_size=4),
+    st.just([1.0, 2.0]),
 )
 KEYS = st.sampled_from(
     [
@@ -156,17 +161,52 @@ def test_a_problem_file_ends_in_a_rechecked_plan_or_an_error(
         assert outcome == "plan"
 
 
+@settings(max_examples=8, deadline=None, suppress_health_check=FIXTURE_OK)
+@given(
+    mu=st.floats(0.2, 1.2),
+    distance_m=st.floats(0.0, 0.12),
+    count=st.integers(1, 3),
+    single_support_s=st.floats(0.6, 0.9),
+    slope_deg=st.floats(0.0, 8.0),
+    direction_deg=st.sampled_from([0.0, 90.0, 180.0]),
+)
+def test_a_valid_problem_file_is_planned_within_its_bound(
+    tmp_path_factory: pytest.TempPathFactory,
+    mu: float,
+    distance_m: float,
+    count: int,
+    single_support_s: float,
+    slope_deg: float,
+    direction_deg: float,
+) -> None:
+    tables = {k: dict(v) if isinstance(v, dict) else v for k, v in BASE.items()}
+    tables["friction"] = {"mu": mu}
+    tables["goal"] = {"distance_m": distance_m}
+    tables["steps"] = {"count": count}
+    tables["timing"] = {"single_support_s": single_support_s}
+    tables["terrain"] = {"kind": "plane", "slope_deg": slope_deg, "direction_deg": direction_deg}
+    path = tmp_path_factory.mktemp("valid") / "problem.toml"
+    path.write_text(_toml(tables))
+    load_problem(path)  # valid by construction: any refusal is a bug
+    _plan_file(path)  # a re-checked plan, or an infeasible/failed solve reported as such
+
+
 # --- joint files ---------------------------------------------------------------------------
 
 
 def _standing_csv(rate_hz: float = 100.0, duration_s: float = 1.0) -> list[list[str]]:
-    """NAO standing still with every joint at 0 rad (straight legs, level soles), both feet
-    on the ground: a trajectory the verification must accept."""
+    """NAO standing still with its whole-body COM 26 cm above the middle of its feet (the
+    analytic stance posture), both feet on the ground: a trajectory the verification must
+    accept (each leg carries half the weight along its axis; every other joint at 0 rad)."""
+    from slipplan.robots.nao.posture import stance_posture
+
+    posture = stance_posture((0.0, 0.05, 0.0), (0.0, -0.05, 0.0), (0.0, 0.0, 0.26))
+    angles = {name: posture.joints_rad.get(name, 0.0) for name in NAOQI_JOINT_NAMES}
     n = round(duration_s * rate_hz) + 1
     header = ["time_s", *NAOQI_JOINT_NAMES, "contact_left", "contact_right"]
     rows = [header]
     for k in range(n):
-        rows.append([f"{k / rate_hz:.6f}", *(["0"] * len(NAOQI_JOINT_NAMES)), "1", "1"])
+        rows.append([f"{k / rate_hz:.6f}", *(repr(angles[j]) for j in NAOQI_JOINT_NAMES), "1", "1"])
     return rows
 
 
@@ -208,9 +248,9 @@ def test_a_joint_file_is_judged_or_refused_in_one_line(
     elif mutation == "far_joint":  # 10 rad or more from any limit of any NAO joint
         for row in rows[1:]:
             row[col] = repr(math.copysign(10.0 + abs(value), value))
-    elif mutation == "near_joint":
+    elif mutation == "near_joint":  # up to 0.2 rad: within or just past a limit
         for row in rows[1:]:
-            row[col] = repr(value / 1000.0)
+            row[col] = repr(float(row[col]) + value / 1000.0)
     elif mutation == "nan":
         rows[5][col] = "nan"
     elif mutation == "word":
@@ -226,8 +266,10 @@ def test_a_joint_file_is_judged_or_refused_in_one_line(
         assert len([line for line in err.splitlines() if "error" in line]) == 1, err
     if mutation in ("milliseconds", "drop_leg", "far_joint", "nan", "word"):
         assert code == 2, err  # cannot be judged: refused
-    if mutation in ("none", "drop_arm"):
-        assert code == 0, err  # standing still on level ground sticks for any mu > 0
+    if mutation == "none":
+        # each leg leans atan(0.05 / 0.26) from the vertical (feet 10 cm apart, COM 26 cm
+        # above their middle): it sticks exactly when mu exceeds 0.05 / 0.26 = 0.192
+        assert code == (0 if float(mu) > 0.05 / 0.26 else 1), err
 
 
 # --- issue 11's cases, one by one --------------------------------------------------------

@@ -3,7 +3,8 @@
 :func:`run` chains the planner (:func:`slipplan.planner.result`), the gait targets
 (:func:`slipplan.motion.targets.targets_from_plan`), the whole-body inverse kinematics
 (:func:`slipplan.motion.ik.to_joints`) and the verification from the joint angles alone
-(:func:`slipplan.verification.verify.verify`), and writes every output into one folder:
+(:func:`slipplan.verification.verify.verify`, with the contact model that matches the
+plan's: :func:`verification_model`), and writes every output into one folder:
 
 =====================  ==========================================================
 ``plan.json``          the plan (COM, footholds, forces, margins, solver record)
@@ -50,6 +51,7 @@ __all__ = [
     "default_problem",
     "default_problem_path",
     "run",
+    "verification_model",
 ]
 
 #: The files :func:`run` writes (the plan's figures are listed by :func:`_plan_figures`).
@@ -220,6 +222,7 @@ def run(
             trajectory,
             Surface(problem.terrain, problem.friction),
             anchor_xy_m=anchor[:2],
+            model=verification_model(problem),
         )
         stage("verify", t)
 
@@ -258,6 +261,13 @@ def check_run_arguments(
     check_scalar("rate_hz", rate_hz, 0.0, MAX_RATE_HZ, low_inclusive=False, unit="Hz")
     check_scalar("clearance_m", clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
     return check_output_folder("out_dir", out_dir, force=force, replaceable=REPLACEABLE)
+
+
+def verification_model(problem: Problem) -> str:
+    """The verification model that matches the plan's contact model: the paper's leg axis for
+    ``leg_axis`` plans, NAO's sole wrench cones for ``wrench`` and ``cone`` plans (a free force
+    per foot needs the soles' moments to balance the robot)."""
+    return "leg_axis" if problem.model.kind == "leg_axis" else "wrench"
 
 
 def _write_plan(planned: Plan, out: Path) -> dict[str, str]:

@@ -258,7 +258,7 @@ def test_a_joint_file_is_judged_or_refused_in_one_line(
     path = tmp_path_factory.mktemp("joints") / "joints.csv"
     _write_csv(path, rows)
     capsys.readouterr()
-    code = main(["verify", str(path), "--mu", mu])
+    code = main(["verify", str(path), "--mu", mu, "--model", "leg_axis"])
     err = capsys.readouterr().err
     assert code in (0, 1, 2)
     assert "Traceback" not in err

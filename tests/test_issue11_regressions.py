@@ -219,15 +219,22 @@ def test_a_slope_walk_checked_as_level_ground_is_not_verified(
 ) -> None:
     joints = str(walks["slope"] / "joints.csv")
     report = tmp_path / "r.json"
-    assert main(["verify", joints, "--mu", "0.9", "-o", str(report)]) == 2
+    leg_axis = ["--model", "leg_axis"]
+    assert main(["verify", joints, "--mu", "0.9", "-o", str(report), *leg_axis]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2  # the warning, then the refusal
     assert "warning" in err[0] and "tilted" in err[0] and "--problem" in err[0]
-    assert "does not match the surface or the model" in err[1]
+    assert "does not match the surface or the leg_axis model" in err[1]
     assert not report.exists()
-    # with its own terrain it is verified, and there is no warning
+    # the wrench model balances the walk on level ground too (the whole robot tilted 10 deg
+    # keeps its centre of pressure on the soles), so only the warning says it is misjudged
+    main(["verify", joints, "--mu", "0.9"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "tilted" in err[0]
+    # with its own terrain it is verified by both models, and there is no warning
     problem = str(PROBLEMS / "slope_up_10deg.toml")
-    assert main(["verify", joints, "--problem", problem]) == 0
+    for model in ("leg_axis", "wrench"):
+        assert main(["verify", joints, "--problem", problem, "--model", model]) == 0
     assert capsys.readouterr().err == ""
 
 

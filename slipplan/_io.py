@@ -199,18 +199,18 @@ def check_output_folder(
 
     The folder must be absent or empty; with ``force`` it may also hold an earlier run's
     outputs, but only files named in ``replaceable`` (anything else is a user's and is never
-    replaced).
+    replaced). Missing parent folders are created by :func:`output_folder` (and removed again
+    when the block fails).
 
     Raises:
-        ParameterError: An empty name (``-o ""``), ``.``, a missing parent folder, or a file.
+        ParameterError: An empty name (``-o ""``), ``.``, a file on the path, or a file.
         OutputExists: The folder holds files and ``force`` is not set, or holds files that are
             not in ``replaceable``.
     """
     out = _named(flag, path, "a folder name")
-    parent = out.parent
-    if not parent.is_dir():
-        what = "is a file" if parent.exists() else "does not exist"
-        raise ParameterError(flag, str(out), f"a folder in an existing folder ({parent} {what})")
+    base = _existing_ancestor(out.parent)
+    if not base.is_dir():
+        raise ParameterError(flag, str(out), f"a folder path ({base} is a file)")
     if out.exists() and not out.is_dir():
         raise ParameterError(flag, str(out), "a folder (it exists as a file)")
     if out.is_dir():
@@ -229,8 +229,15 @@ def check_output_folder(
                 "--force; move them or choose another folder",
             )
     else:
-        _probe(out, directory=True)
+        _probe(base / out.name if base != out.parent else out, directory=True)
     return out
+
+
+def _existing_ancestor(folder: Path) -> Path:
+    """``folder`` or its nearest ancestor that exists."""
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    return folder
 
 
 @contextlib.contextmanager
@@ -246,16 +253,35 @@ def output_folder(
         OutputError: The temporary folder cannot be created or moved into place.
     """
     out = check_output_folder(flag, path, force=force, replaceable=replaceable)
+    created = _missing_parents(out)
     tmp = _temporary(out, "tmp")
+    done = False
     try:
-        tmp.mkdir()
-    except OSError as exc:
-        raise OutputError(str(out), f"cannot create the output folder: {reason(exc)}") from exc
-    try:
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            tmp.mkdir()
+        except OSError as exc:
+            detail = f"cannot create the output folder: {reason(exc)}"
+            raise OutputError(str(out), detail) from exc
         yield tmp
         _move_folder(tmp, out, force=force, replaceable=replaceable, flag=flag)
+        done = True
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+        if not done:  # the parent folders this call created go too
+            for folder in created:
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
+
+
+def _missing_parents(out: Path) -> list[Path]:
+    """The parent folders of ``out`` that do not exist yet, deepest first."""
+    missing = []
+    folder = out.parent
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    return missing
 
 
 def _move_folder(

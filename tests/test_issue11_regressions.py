@@ -274,6 +274,6 @@ def test_run_force_replaces_the_folder_whole(walks: dict[str, Path], tmp_path: P
 
 
 def test_a_failed_run_leaves_nothing(tmp_path: Path) -> None:
-    out = tmp_path / "steep"
+    out = tmp_path / "new" / "parents" / "steep"  # missing parents are created, then removed
     assert main(["run", str(PROBLEMS / "infeasible_steep_ice.toml"), "-o", str(out)]) == 2
     assert list(tmp_path.iterdir()) == []

@@ -43,7 +43,11 @@ def test_slip_grows_as_friction_drops_and_ice_defeats_placo(rows):
         assert all(r.over_cone_share <= r.slip_share for r in mine)
         carpet, ice = mine[0], mine[-1]
         assert carpet.over_cone_share == 0.0 and carpet.worst_utilisation < 1.0
-        assert carpet.verified and carpet.slip_share == 0.0
+        assert carpet.slip_share == 0.0
+        # placo's fast walk is no leg-axis motion at 8.7 % of its loaded samples (more than
+        # the 5 % a verdict allows): the paper's model gives it no verdict rather than
+        # "verified"; the slow one (4.5 %) is verified
+        assert carpet.verified == (walk == "4cm")
         assert ice.over_cone_share > 0.5 and not ice.verified
 
 

@@ -67,7 +67,9 @@ def test_single_support_with_the_cop_off_the_sole_tips(com_x: float, label: str)
     left = [0.0, 0.05, 0.0]
     contacts = np.tile([True, False], (5, 1))
     trajectory = _standing(left, [com_x, -0.05, 0.03], [com_x, 0.05, 0.22], contacts=contacts)
-    report = verify(trajectory, 0.5, anchor_xy_m=left[:2])
+    # an analytic posture past NAO's joint limits (the lifted right ankle rolls 0.6 rad, its
+    # limit is 0.4): a study of the sole's tipping, so the limit check is lifted
+    report = verify(trajectory, 0.5, anchor_xy_m=left[:2], joint_limit_tol_rad=None)
     assert np.all(report.state[:, 0] == FootLabel[label.upper()])
     assert np.all(report.state[:, 1] == FootLabel.SEPARATION)
     expected_margin = min(0.10 - com_x, com_x + 0.06)  # along x; the y margin is 44 mm
@@ -316,7 +318,7 @@ def test_report_json_summary_and_plot_carry_the_wrench_fields(tmp_path: Path) ->
     left = [0.0, 0.05, 0.0]
     contacts = np.tile([True, False], (5, 1))
     trajectory = _standing(left, [0.12, -0.05, 0.03], [0.12, 0.05, 0.22], contacts=contacts)
-    report = verify(trajectory, 0.5, anchor_xy_m=left[:2])
+    report = verify(trajectory, 0.5, anchor_xy_m=left[:2], joint_limit_tol_rad=None)
     data = json.loads(report.to_json(tmp_path / "r.json").read_text())
     assert data["model"] == "wrench" and data["verdict"] == "tip found"
     assert data["samples"]["state"][0] == ["tip", "separation"]

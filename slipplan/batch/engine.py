@@ -68,7 +68,7 @@ def run_batch(
 
     Args:
         jobs: The jobs; names must be unique.
-        out_dir: Batch output folder, inside an existing folder. Created if absent; if it
+        out_dir: Batch output folder. Created if absent (with its parents); if it
             exists it must be empty or a folder of the same batch (its ``batch.json`` lists
             the same jobs), unless ``force``.
         workers: Worker processes (default :func:`default_workers`).
@@ -165,14 +165,12 @@ def _folder_lock(out: Path, force: bool) -> Iterator[None]:
     it and hold its lock file for the batch's duration."""
     if out.exists() and not out.is_dir():
         raise OutputExists(str(out))
-    if not out.parent.is_dir():
-        raise ParameterError("out_dir", str(out), "a folder in an existing folder")
     lock = out / LOCK_FILE
     try:
         foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
         if foreign and not (out / _MANIFEST).is_file() and not force:
             raise OutputExists(str(out))
-        out.mkdir(exist_ok=True)
+        out.mkdir(parents=True, exist_ok=True)
         return (yield from _hold_lock(out, lock))
     except OSError as exc:
         raise OutputError(str(out), f"cannot write the batch folder: {reason(exc)}") from exc

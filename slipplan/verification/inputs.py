@@ -38,11 +38,12 @@ __all__ = [
     "sole_tilt_rad",
 ]
 
-#: How far (rad) a joint may pass its URDF position limit and still be judged: NAO's joint
-#: encoders read about 0.1 deg; 0.1 rad (5.7 deg) leaves room for a controller's overshoot,
-#: limits that differ between NAO versions and analytic test postures near a limit, and still
-#: refuses every posture NAO cannot take by far (a hip roll of 40 rad). The hands (an opening
-#: fraction, no effect on the kinematics) are not checked.
+#: How far (rad) a joint may pass its URDF position limit and still be judged: 0.1 rad
+#: (5.7 deg) leaves room for a controller's overshoot and for limits that differ between NAO
+#: versions, and refuses what is no NAO posture (a hip roll of 40 rad: wrong units or
+#: columns). ``verify(..., joint_limit_tol_rad=None)`` lifts the check for analytic postures
+#: beyond NAO's range. The hands (an opening fraction, no effect on the kinematics) are not
+#: checked.
 JOINT_LIMIT_TOLERANCE_RAD = 0.1
 
 #: Median sample spacing (s) of a trajectory in seconds: from 0.1 ms (10 kHz) to 0.5 s (2 Hz,
@@ -65,8 +66,12 @@ LEVEL_TOLERANCE_RAD = math.radians(3.0)
 LEG_JOINT_PREFIXES = ("LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle")
 
 
-def check_trajectory(trajectory: Any, nao: NaoModel) -> None:
+def check_trajectory(
+    trajectory: Any, nao: NaoModel, joint_limit_tol_rad: float | None = JOINT_LIMIT_TOLERANCE_RAD
+) -> None:
     """Refuse a trajectory the verification cannot judge (see the module docstring).
+
+    ``joint_limit_tol_rad`` is how far past its limits a joint may be (``None``: unchecked).
 
     Raises:
         ParameterError: Not a JointTrajectory, a missing leg joint, a joint outside its
@@ -97,10 +102,12 @@ def check_trajectory(trajectory: Any, nao: NaoModel) -> None:
                 f"({1.0 / MAX_SAMPLE_DT_S:g} Hz to {1.0 / MIN_SAMPLE_DT_S:g} Hz)",
                 hint="times in milliseconds? resample sparse keyframes to at least 2 Hz",
             )
+    if joint_limit_tol_rad is None:
+        return
     lower, upper = nao.joint_limits()
     limits = dict(zip(nao.joint_names, zip(lower, upper, strict=True), strict=True))
     positions = np.asarray(trajectory.positions_rad, dtype=float)
-    tol = JOINT_LIMIT_TOLERANCE_RAD
+    tol = float(joint_limit_tol_rad)
     for j, name in enumerate(names):
         if name not in limits or name.endswith("Hand"):
             continue

@@ -133,10 +133,13 @@ class VerificationReport:
     @property
     def unbalanced_share(self) -> float:
         """Share of the samples with a foot on the ground that the contact model cannot
-        balance (0 when no sample has a contact)."""
+        balance and does not explain as a tipping foot (0 when no sample has a contact): a
+        sample whose CoP leaves a sole is judged (tip), one the model cannot balance at all
+        is not."""
         loaded = np.any(self.contacts, axis=1)
         count = int(np.sum(loaded))
-        return float(np.sum(self.unbalanced & loaded)) / count if count else 0.0
+        unexplained = self.unbalanced & ~np.any(self.tip, axis=1) & loaded
+        return float(np.sum(unexplained)) / count if count else 0.0
 
     @property
     def matches(self) -> bool:
@@ -153,7 +156,8 @@ class VerificationReport:
         loaded = int(np.sum(np.any(self.contacts, axis=1)))
         return (
             f"the trajectory does not match the surface or the {self.model} model: "
-            f"{int(np.sum(self.unbalanced))} of {loaded} samples with a foot on the ground "
+            f"{round(self.unbalanced_share * loaded)} of {loaded} samples with a foot on the "
+            "ground "
             f"({100 * self.unbalanced_share:.0f} %, more than "
             f"{100 * MAX_UNBALANCED_SHARE:g} %) cannot be balanced (largest residual "
             f"{float(np.max(self.residual_n)):.3g} N); check the surface (a slope checked "

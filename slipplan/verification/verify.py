@@ -47,7 +47,7 @@ from slipplan.model.stance import leg_axis
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel
 from slipplan.verification.centroidal import placed_wrench
-from slipplan.verification.inputs import check_trajectory
+from slipplan.verification.inputs import JOINT_LIMIT_TOLERANCE_RAD, check_trajectory
 from slipplan.verification.kinematics import (
     GAP_TOL_M,
     VELOCITY_TOL_MPS,
@@ -96,6 +96,7 @@ def verify(
     gap_tol_m: float = GAP_TOL_M,
     velocity_tol_mps: float = VELOCITY_TOL_MPS,
     model: str = "wrench",
+    joint_limit_tol_rad: float | None = JOINT_LIMIT_TOLERANCE_RAD,
 ) -> VerificationReport:
     """Verify a joint trajectory against slipping, from its joint angles alone.
 
@@ -117,6 +118,8 @@ def verify(
         gap_tol_m: Largest gap of a sole in contact (m).
         velocity_tol_mps: Largest speed of a sole at rest (m/s).
         model: ``"wrench"`` (soles with area, the default) or ``"leg_axis"`` (the paper's).
+        joint_limit_tol_rad: How far past its URDF limits a joint may be (rad); ``None``
+            lifts the check (analytic postures beyond NAO's range).
 
     Returns:
         A :class:`VerificationReport`.
@@ -132,7 +135,8 @@ def verify(
     ground = Surface.of(surface)
     terrain, friction = ground.terrain, ground.friction
     nao = default_nao() if nao is None else nao
-    check_trajectory(trajectory, nao)  # what cannot be judged is refused before any physics
+    # what cannot be judged is refused before any physics
+    check_trajectory(trajectory, nao, joint_limit_tol_rad)
     robot = _default_robot(nao) if robot is None else robot
     placement: dict[str, Any] = dict(
         contacts=contacts,

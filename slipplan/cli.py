@@ -34,7 +34,7 @@ EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
 
 #: Order in which commands are listed in ``--help``; discovered modules not listed come last.
-COMMAND_ORDER = ("run", "chart", "max_step", "plan", "ik", "verify", "batch")
+COMMAND_ORDER = ("run", "chart", "max_step", "plan", "ik", "verify", "batch", "atlas")
 
 
 def _command_modules() -> list[object]:

@@ -184,6 +184,20 @@ def _short(value: Any) -> str:
     return text
 
 
+class MissingExtra(SlipplanError, ImportError):
+    """An optional dependency (an extra of the package) is not installed.
+
+    Attributes:
+        module: The module that could not be imported.
+        install: The command that installs it.
+    """
+
+    def __init__(self, module: str, install: str) -> None:
+        self.module = module
+        self.install = install
+        super().__init__(f"{module} is not installed: {install}")
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM arrived: raised in the main thread by the CLI's handler so that a command stops
     the way Ctrl-C stops it (temporary outputs removed, a batch's workers stopped and its

@@ -149,6 +149,7 @@ def run(
     clearance_m: float = 0.02,
     progress: Progress | None = None,
     warm_start: Plan | None = None,
+    figures: bool = True,
 ) -> RunResult:
     """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
 
@@ -162,6 +163,7 @@ def run(
         clearance_m: Swing-foot clearance over the terrain (m), in [0, :data:`MAX_CLEARANCE_M`].
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
+        figures: Write the PNG figures (False: the data files only, as the atlas does).
 
     Returns:
         A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
@@ -201,7 +203,7 @@ def run(
         t = time.perf_counter()
         planned = make_plan(problem, warm_start=warm_start)
         stage("plan", t)
-        written.update(_write_plan(planned, out))
+        written.update(_write_plan(planned, out, figures))
 
         t = time.perf_counter()
         targets = targets_from_plan(
@@ -228,10 +230,12 @@ def run(
 
         t = time.perf_counter()
         report.to_json(out / "verification.json")
-        from slipplan.plots.verify import utilisation_figure
+        written["verification.json"] = "verification.json"
+        if figures:
+            from slipplan.plots.verify import utilisation_figure
 
-        save_figure(utilisation_figure(report), out / "verification.png")
-        written.update({n: n for n in ("verification.json", "verification.png")})
+            save_figure(utilisation_figure(report), out / "verification.png")
+            written["verification.png"] = "verification.png"
         stage("write", t)
 
         outputs = {name: final / rel for name, rel in written.items()}
@@ -270,12 +274,15 @@ def verification_model(problem: Problem) -> str:
     return "leg_axis" if problem.model.kind == "leg_axis" else "wrench"
 
 
-def _write_plan(planned: Plan, out: Path) -> dict[str, str]:
-    """Write plan.json and the plan's figures into ``out``; returns name -> file name."""
+def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, str]:
+    """Write plan.json and (``figures``) the plan's figures into ``out``; returns name -> file
+    name."""
     from slipplan.plots.plan import all_figures
 
     planned.to_json(out / "plan.json")
     written = {"plan.json": "plan.json"}
+    if not figures:
+        return written
     for stem, figure in all_figures(planned).items():
         save_figure(figure, out / f"{stem}.png")
         written[f"{stem}.png"] = f"{stem}.png"

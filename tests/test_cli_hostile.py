@@ -152,6 +152,12 @@ CASES = {
         ["garbage.toml", "-o", "r"],
         [UNWRITABLE, "-o", "r"],
     ],
+    "atlas": [
+        ["missing.toml", "-o", "a"],
+        ["garbage.toml", "-o", "a"],
+        ["afile", "-o", "a"],
+        [UNWRITABLE, "-o", "a"],
+    ],
     "batch": [
         [WOOD, "-o", f"{UNWRITABLE}/b"],
         [WOOD, "-o", "afile/b"],

@@ -33,7 +33,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("slipplan.motion",),
     ("slipplan.verification",),
     ("slipplan.plots",),
-    ("slipplan.pipeline", "slipplan.batch"),
+    ("slipplan.pipeline", "slipplan.batch", "slipplan.atlas"),
     ("slipplan.commands", "slipplan.cli"),
     ("slipplan", "slipplan.__main__"),
 )

@@ -156,7 +156,7 @@ def run(
     Args:
         problem: A :class:`~slipplan.problem.Problem`, a TOML problem file, or ``None`` for
             the built-in default (:func:`default_problem_path`).
-        out_dir: Output folder, inside an existing folder; absent, empty or (with ``force``)
+        out_dir: Output folder: absent (created with its parents), empty or (with ``force``)
             an earlier run's.
         force: Replace an earlier run's output folder whole.
         rate_hz: Sampling rate of the joint trajectory (Hz), in (0, :data:`MAX_RATE_HZ`].

@@ -14,6 +14,7 @@ plan's: :func:`verification_model`), and writes every output into one folder:
 ``verification.json``  per-sample, per-contact verification figures and the verdict
 ``verification.png``   friction utilisation and angle margin over time, from the joints
 ``summary.txt``        a short text summary of every stage
+``walk.gif``           with ``animate=True``: the robot walking (:func:`animate_walk`)
 =====================  ==========================================================
 
 Every argument is checked before any work. The outputs are written into a temporary folder
@@ -33,6 +34,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from slipplan._io import save_figure, write_text
 from slipplan.errors import ParameterError
 from slipplan.geometry import SIDES
@@ -47,10 +50,12 @@ __all__ = [
     "OUTPUT_FILES",
     "REPLACEABLE",
     "RunResult",
+    "animate_walk",
     "check_run_arguments",
     "default_problem",
     "default_problem_path",
     "run",
+    "verification_anchor_m",
     "verification_model",
 ]
 
@@ -66,10 +71,15 @@ OUTPUT_FILES = (
     "verification.png",
     "summary.txt",
 )
+#: The animation :func:`run` writes with ``animate=True``.
+ANIMATION_FILE = "walk.gif"
+#: Animation defaults: frames per second of walk time, and at most this many frames.
+ANIMATION_FPS = 12.5
+ANIMATION_MAX_FRAMES = 150
 
 #: Files an earlier run may leave in a folder that ``force`` replaces: the outputs, and the
 #: marker and error note a batch writes beside them (anything else is a user's file).
-REPLACEABLE = frozenset((*OUTPUT_FILES, "done.json", "error.txt"))
+REPLACEABLE = frozenset((*OUTPUT_FILES, ANIMATION_FILE, "done.json", "error.txt"))
 
 #: ``progress(stage, seconds)`` is called after each stage with its wall time (s).
 Progress = Callable[[str, float], None]
@@ -112,7 +122,11 @@ class RunResult:
         plan = self.plan
         steps = plan.step_lengths_m()
         longest = float(steps.max()) if steps.size else 0.0
-        ik_error = max(float(err.max()) for err in self.trajectory.tracking_errors.values())
+        err = {task: float(e.max()) for task, e in self.trajectory.tracking_errors.items()}
+        sole_m = max(err.get("left_sole_position", 0.0), err.get("right_sole_position", 0.0))
+        sole_rad = max(
+            err.get("left_sole_orientation", 0.0), err.get("right_sole_orientation", 0.0)
+        )
         lines = [
             f"problem: {self.problem.name}"
             + (f" ({self.problem.source})" if self.problem.source else ""),
@@ -123,7 +137,9 @@ class RunResult:
             + f" (final COM {plan.goal_error_m * 1e3:.1f} mm from it, tolerance "
             f"{plan.goal_tolerance_m * 1e3:.1f} mm)",
             f"joints: {self.trajectory.n_samples} samples of {len(self.trajectory.joint_names)} "
-            f"NAOqi joints, largest IK tracking error {ik_error:.2e} (m or rad)",
+            f"NAOqi joints; largest IK tracking errors: COM {err.get('com', 0.0) * 1e3:.3f} mm, "
+            f"soles {sole_m * 1e3:.3f} mm and {sole_rad * 1e3:.2f} mrad, trunk "
+            f"{err.get('trunk_orientation', 0.0) * 1e3:.1f} mrad",
             self.report.summary(),
             "timings: " + ", ".join(f"{k} {v:.3f} s" for k, v in self.timings_s.items()),
         ]
@@ -149,6 +165,7 @@ def run(
     clearance_m: float = 0.02,
     progress: Progress | None = None,
     warm_start: Plan | None = None,
+    animate: bool = False,
     figures: bool = True,
 ) -> RunResult:
     """Plan, map to NAO joints, verify from the joint angles, and write the outputs.
@@ -159,10 +176,12 @@ def run(
         out_dir: Output folder: absent (created with its parents), empty or (with ``force``)
             an earlier run's.
         force: Replace an earlier run's output folder whole.
-        rate_hz: Sampling rate of the joint trajectory (Hz), in (0, :data:`MAX_RATE_HZ`].
+        rate_hz: Sampling rate of the joint trajectory (Hz), from
+            :data:`slipplan.motion.ik.MIN_RATE_HZ` (50) to :data:`MAX_RATE_HZ`.
         clearance_m: Swing-foot clearance over the terrain (m), in [0, :data:`MAX_CLEARANCE_M`].
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
+        animate: Also write :data:`ANIMATION_FILE`, the robot walking (:func:`animate_walk`).
         figures: Write the PNG figures (False: the data files only, as the atlas does).
 
     Returns:
@@ -180,7 +199,6 @@ def run(
     from slipplan.motion.ik import to_joints
     from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan as make_plan
-    from slipplan.verification.kinematics import first_anchor
     from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
@@ -219,7 +237,7 @@ def run(
         written.update({"joints.csv": "joints.csv", "joints_naoqi.json": "joints_naoqi.json"})
 
         t = time.perf_counter()
-        anchor = _first_anchor(planned, SIDES[first_anchor(trajectory.contacts)])
+        anchor = verification_anchor_m(planned, trajectory.contacts)
         report = verify(
             trajectory,
             Surface(problem.terrain, problem.friction),
@@ -234,9 +252,14 @@ def run(
         if figures:
             from slipplan.plots.verify import utilisation_figure
 
-            save_figure(utilisation_figure(report), out / "verification.png")
+            save_figure(utilisation_figure(report, name=problem.name), out / "verification.png")
             written["verification.png"] = "verification.png"
         stage("write", t)
+        if animate:
+            t = time.perf_counter()
+            animate_walk(trajectory, report, planned, out / ANIMATION_FILE, anchor_xy_m=anchor[:2])
+            written[ANIMATION_FILE] = ANIMATION_FILE
+            stage("animate", t)
 
         outputs = {name: final / rel for name, rel in written.items()}
         outputs["summary.txt"] = final / "summary.txt"
@@ -254,17 +277,80 @@ def check_run_arguments(
         The output folder as a Path.
 
     Raises:
-        ParameterError: A bad folder name, ``rate_hz`` outside (0, :data:`MAX_RATE_HZ`] Hz or
+        ParameterError: A bad folder name, ``rate_hz`` outside [50, :data:`MAX_RATE_HZ`] Hz or
             ``clearance_m`` outside [0, :data:`MAX_CLEARANCE_M`] m.
         OutputExists: ``out_dir`` holds files and ``force`` is not set (or, with ``force``,
             files that :func:`run` did not write).
     """
     from slipplan._io import check_output_folder
     from slipplan._validate import check_scalar
+    from slipplan.motion.ik import MIN_RATE_HZ
 
-    check_scalar("rate_hz", rate_hz, 0.0, MAX_RATE_HZ, low_inclusive=False, unit="Hz")
+    check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, MAX_RATE_HZ, unit="Hz")
     check_scalar("clearance_m", clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
     return check_output_folder("out_dir", out_dir, force=force, replaceable=REPLACEABLE)
+
+
+def animate_walk(
+    trajectory: JointTrajectory,
+    report: VerificationReport,
+    planned: Plan,
+    path: str | Path,
+    *,
+    anchor_xy_m: Any = None,
+    fps: float = ANIMATION_FPS,
+    max_frames: int = ANIMATION_MAX_FRAMES,
+    dpi: float = 72.0,
+) -> Path:
+    """Write an animation of the robot walking (``.gif``; ``.mp4`` where ffmpeg is installed).
+
+    The robot is placed as the verification placed it (:func:`slipplan.verification.kinematics.
+    trajectory_kinematics` on the plan's terrain, first stance sole at ``anchor_xy_m``);
+    forces, cones and utilisation come from ``report``.
+
+    Args:
+        trajectory: The joint angles that were verified.
+        report: Their verification (same samples).
+        planned: The plan: footholds, its problem's terrain, name and mu for the title.
+        path: Output file (``.gif`` or ``.mp4``).
+        anchor_xy_m: World (x, y) of the first stance sole (m); default the plan's.
+        fps: Frames per second of walk time; the animation plays in real time (when
+            ``max_frames`` caps the frames, at a lower frame rate).
+        max_frames: Largest number of frames (>= 2).
+        dpi: Resolution of the frames (dots per inch; the figure is 9 x 5.6 in).
+
+    Returns:
+        ``path``.
+
+    Raises:
+        ParameterError: Bad ``fps``, ``max_frames`` or file suffix, or ``report`` not of
+            ``trajectory``.
+    """
+    from slipplan.plots.animation import WalkAnimation
+    from slipplan.plots.style import problem_title
+    from slipplan.verification.kinematics import trajectory_kinematics
+    from slipplan.verification.skeleton import frame_samples, skeleton
+
+    if report.times_s.shape != trajectory.times_s.shape:
+        raise ParameterError("report", "<other samples>", "the verification of `trajectory`")
+    terrain = planned.problem.terrain if planned.problem is not None else None
+    if anchor_xy_m is None:
+        anchor_xy_m = verification_anchor_m(planned, trajectory.contacts)[:2]
+    anchor = anchor_xy_m
+    kin = trajectory_kinematics(trajectory, terrain=terrain, anchor_xy_m=anchor)
+    samples = frame_samples(trajectory.times_s, fps, max_frames)
+    name = planned.problem.name if planned.problem is not None else None
+    title = f"{problem_title(name, [f.mu for f in planned.footholds])}: {report.verdict}"
+    figure = WalkAnimation(
+        skeleton(trajectory, kin, samples),
+        report,
+        terrain=terrain,
+        footholds=[(f.side, f.position_m) for f in planned.footholds],
+        title=title,
+        dpi=dpi,
+    )
+    step_s = float(np.mean(np.diff(trajectory.times_s[samples]))) if samples.size > 1 else 1.0
+    return figure.save(path, fps=1.0 / step_s)
 
 
 def verification_model(problem: Problem) -> str:
@@ -287,6 +373,14 @@ def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, str
         save_figure(figure, out / f"{stem}.png")
         written[f"{stem}.png"] = f"{stem}.png"
     return written
+
+
+def verification_anchor_m(planned: Plan, contacts: Any) -> Any:
+    """World position (x, y, z) of the sole the verification of ``planned``'s joints anchors
+    first (:func:`~slipplan.verification.kinematics.first_anchor` of their ``contacts``)."""
+    from slipplan.verification.kinematics import first_anchor
+
+    return _first_anchor(planned, SIDES[first_anchor(contacts)])
 
 
 def _first_anchor(planned: Plan, side: str) -> Any:

@@ -256,7 +256,7 @@ def test_run_force_that_fails_in_the_ik_leaves_the_earlier_folder_whole(
     before = _tree(tmp_path)
     # 5 cm of clearance is inside the stated range, but NAO's IK cannot track it here
     code = main(["run", str(PROBLEMS / "flat_carpet.toml"), "-o", str(out), "--force",
-                 "--clearance-mm", "50", "--quiet"])  # fmt: skip
+                 "--clearance-m", "0.05", "--quiet"])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and "IK failed" in err
     assert _tree(tmp_path) == before  # the old plan, joints and verdict, and nothing new

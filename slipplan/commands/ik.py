@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--rate-hz",
         type=float,
         default=100.0,
-        help="sampling rate of the joints (Hz, 0 < rate <= 1000, default 100)",
+        help="sampling rate of the joints (Hz, 50 <= rate <= 1000, default 100)",
     )
     parser.add_argument(
         "--clearance-m",
@@ -66,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from slipplan.limits import MAX_CLEARANCE_M, MAX_RATE_HZ
     from slipplan.motion.ik import to_joints
 
+    # its lower bound (MIN_RATE_HZ) is the IK's own check, named rate_hz
     check_scalar("--rate-hz", args.rate_hz, 0.0, MAX_RATE_HZ, low_inclusive=False, unit="Hz")
     check_scalar("--clearance-m", args.clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
     check_scalar("--com-offset-m", args.com_offset_m, -0.2, 0.2, unit="m")
@@ -78,10 +79,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         trajectory.to_naoqi_json(out, force=args.force)
     worst = {task: float(err.max()) for task, err in trajectory.tracking_errors.items()}
+    sole_rad = max(worst["left_sole_orientation"], worst["right_sole_orientation"])
     print(
         f"{out}: {len(trajectory.times_s)} samples over {trajectory.times_s[-1]:.3f} s at "
         f"{args.rate_hz:g} Hz; worst COM error {worst['com'] * 1e3:.3f} mm, sole "
-        f"{max(worst['left_sole_position'], worst['right_sole_position']) * 1e3:.3f} mm",
+        f"{max(worst['left_sole_position'], worst['right_sole_position']) * 1e3:.3f} mm and "
+        f"{sole_rad * 1e3:.2f} mrad, trunk {worst['trunk_orientation'] * 1e3:.1f} mrad",
         file=sys.stdout,
     )
     return 0

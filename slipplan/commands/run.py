@@ -14,10 +14,11 @@ built-in default runs: a few steps on level wood (mu 0.5). The outputs go into O
 and the plan's figures, joints.csv (time s, then one column per NAOqi joint, rad),
 joints_naoqi.json (ALMotion.angleInterpolation names / angleLists / timeLists),
 verification.json and verification.png (the verdict and margins, checked from the joint angles
-alone) and summary.txt. They are written into a temporary folder beside OUT and moved into
-place when the run has finished, so a run that fails leaves nothing behind and an earlier OUT
-unchanged. An OUT that holds files is refused unless --force, which replaces it whole (no file
-of the earlier run survives) and only when it holds nothing but a run's outputs.
+alone), summary.txt and, with --animate, walk.gif (see `slipplan animate`). They are written
+into a temporary folder beside OUT and moved into place when the run has finished, so a run
+that fails leaves nothing behind and an earlier OUT unchanged. An OUT that holds files is
+refused unless --force, which replaces it whole (no file of the earlier run survives) and only
+when it holds nothing but a run's outputs.
 Progress goes to stderr, one line per stage with its time.
 
 Exit status: 0 planned and verified; 1 the joints slip somewhere (outputs kept for inspection);
@@ -36,12 +37,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--force", action="store_true", help="replace an earlier run's OUT whole")
     parser.add_argument(
-        "--rate-hz", type=float, default=100.0,
-        help="joint trajectory rate (Hz, 0 < rate <= 1000, default 100)",
+        "--rate-hz",
+        type=float,
+        default=100.0,
+        help="joint trajectory rate (Hz, 50 to 1000, default 100)",
+    )
+    parser.add_argument(
+        "--clearance-m", type=float, default=0.02,
+        help="swing-foot clearance over the terrain (m, 0 to 0.05, default 0.02; as ik's)",
     )  # fmt: skip
     parser.add_argument(
-        "--clearance-mm", type=float, default=20.0,
-        help="swing-foot clearance over the terrain (mm, 0 to 50, default 20)",
+        "--animate", action="store_true",
+        help="also write walk.gif: the robot walking (see `slipplan animate --help`)",
     )  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
@@ -51,12 +58,13 @@ def run(args: argparse.Namespace) -> int:
     from slipplan._io import check_output_folder
     from slipplan._validate import check_scalar
     from slipplan.limits import MAX_CLEARANCE_M, MAX_RATE_HZ
+    from slipplan.motion.ik import MIN_RATE_HZ
     from slipplan.pipeline import REPLACEABLE
     from slipplan.pipeline import run as run_pipeline
 
     # every argument is checked before the planner starts
-    check_scalar("--rate-hz", args.rate_hz, 0.0, MAX_RATE_HZ, low_inclusive=False, unit="Hz")
-    check_scalar("--clearance-mm", args.clearance_mm, 0.0, MAX_CLEARANCE_M * 1e3, unit="mm")
+    check_scalar("--rate-hz", args.rate_hz, MIN_RATE_HZ, MAX_RATE_HZ, unit="Hz")
+    check_scalar("--clearance-m", args.clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
     check_output_folder("--out", args.out, force=args.force, replaceable=REPLACEABLE)
 
     def progress(stage: str, seconds: float) -> None:
@@ -68,8 +76,9 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         force=args.force,
         rate_hz=args.rate_hz,
-        clearance_m=args.clearance_mm * 1e-3,
+        clearance_m=args.clearance_m,
         progress=progress,
+        animate=args.animate,
     )
     print(result.summary(), end="")
     print(f"outputs: {args.out}/")

@@ -93,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("JOINTS", str(joints), "a .csv or NAOqi .json joint trajectory")
 
     anchor = (0.0, 0.0)
+    problem = None
     if args.problem is not None:
         from slipplan.problem import load_problem
 
@@ -128,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
         from slipplan.plots.verify import utilisation_figure
 
         fmt = Path(args.plot).suffix[1:].lower()
-        figure = utilisation_figure(report)
+        name = problem.name if problem is not None else None
+        figure = utilisation_figure(report, name=name)
         files.append((args.plot, lambda tmp: figure.savefig(tmp, format=fmt, dpi=120)))
     write_files(files, force=args.force)  # both or neither
     print(report.summary())

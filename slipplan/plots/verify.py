@@ -7,15 +7,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
+from slipplan.plots.style import FOOT_COLOURS, problem_title
+
 if TYPE_CHECKING:
     from slipplan.verification.verify import VerificationReport
 
 __all__ = ["utilisation_figure"]
 
-_COLOURS = {"left": "tab:blue", "right": "tab:orange"}
 
-
-def utilisation_figure(report: VerificationReport) -> Figure:
+def utilisation_figure(report: VerificationReport, *, name: str | None = None) -> Figure:
     """Friction utilisation and angle margin of each foot over time (and, for the wrench
     model, the CoP margin to the sole edge).
 
@@ -24,6 +24,10 @@ def utilisation_figure(report: VerificationReport) -> Figure:
     normal)`` in degrees (negative slips). Bottom (wrench model): the distance of each foot's
     centre of pressure to its sole edge in mm, tip samples marked with circles. Gaps in a
     curve are samples out of contact.
+
+    Args:
+        report: The verification.
+        name: Problem name for the title (default: the report's surface).
     """
     from slipplan.model.contact import ContactState
 
@@ -34,7 +38,7 @@ def utilisation_figure(report: VerificationReport) -> Figure:
     top, middle = axes[0], axes[1]
     t = report.times_s
     for i, foot in enumerate(("left", "right")):
-        colour = _COLOURS[foot]
+        colour = FOOT_COLOURS[foot]
         top.plot(t, report.utilisation[:, i], color=colour, label=f"{foot} foot")
         middle.plot(t, np.degrees(report.angle_margin_rad[:, i]), color=colour, label=foot)
         slip = report.state[:, i] == ContactState.SLIP
@@ -48,12 +52,16 @@ def utilisation_figure(report: VerificationReport) -> Figure:
                 axes[2].plot(t[tip], margin_mm[tip], "o", color=colour, ms=3, mfc="none")
     top.axhline(1.0, color="k", ls="--", lw=1.0, label="cone edge (slip above)")
     top.set_ylabel("utilisation |f_t| / (mu f_n)")
-    top.set_title(f"{report.verdict} ({report.model} model): {report.surface}")
-    top.legend(loc="upper right", fontsize="small")
+    head = problem_title(name, report.mu) if name else report.surface
+    top.set_title(
+        f"{head}: {report.verdict} from the joint angles ({report.model} model)", fontsize=10
+    )
+    top.set_ylim(0.0, max(1.1, float(np.nanmax(report.utilisation, initial=0.0)) + 0.05))
     middle.axhline(0.0, color="k", ls="--", lw=1.0)
     middle.set_ylabel("angle margin (deg)")
     if wrench:
         axes[2].axhline(0.0, color="k", ls="--", lw=1.0)
         axes[2].set_ylabel("CoP margin to sole edge (mm)")
     axes[-1].set_xlabel("time (s)")
+    fig.legend(*top.get_legend_handles_labels(), loc="outside right upper", fontsize="small")
     return fig

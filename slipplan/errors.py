@@ -142,11 +142,28 @@ class IKFailed(SlipplanError):
 
 
 class OutputExists(SlipplanError):
-    """An output file or folder exists and would be overwritten without ``force``."""
+    """An output file or folder exists and would be overwritten without ``force`` (or holds a
+    user's files that even ``force`` does not replace: then ``detail`` says so)."""
 
-    def __init__(self, path: str) -> None:
+    def __init__(self, path: str, detail: str | None = None) -> None:
         self.path = str(path)
-        super().__init__(f"{self.path} exists: refusing to overwrite it (use --force)")
+        self.detail = detail or "exists: refusing to overwrite it (use --force)"
+        super().__init__(f"{self.path} {self.detail}")
+
+
+class OutputError(SlipplanError):
+    """An output cannot be written: permissions, a read-only file system, a missing folder, a
+    file where a folder is expected, a full disk, or an image format that is not supported.
+
+    Attributes:
+        path: The file or folder.
+        detail: What went wrong (the operating system's reason) and what to change.
+    """
+
+    def __init__(self, path: str, detail: str) -> None:
+        self.path = str(path)
+        self.detail = detail
+        super().__init__(f"{self.path}: {detail}")
 
 
 class OutputLocked(SlipplanError):
@@ -187,3 +204,17 @@ class MissingExtra(SlipplanError, ImportError):
         self.module = module
         self.install = install
         super().__init__(f"{module} is not installed: {install}")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: raised in the main thread by the CLI's handler so that a command stops
+    the way Ctrl-C stops it (temporary outputs removed, a batch's workers stopped and its
+    summary written). Not a :class:`SlipplanError`: it is a request to stop, not an error.
+
+    Attributes:
+        signum: The signal number (``signal.SIGTERM``).
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = int(signum)
+        super().__init__(f"terminated by signal {self.signum}")

@@ -18,7 +18,13 @@ PACKAGE = Path(__file__).resolve().parent.parent / "slipplan"
 #: A module belongs to the longest prefix listed; the root package (``slipplan/__init__.py``,
 #: the curated public API) and ``__main__`` are the top.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("slipplan.errors", "slipplan._validate", "slipplan._io", "slipplan._version"),
+    (
+        "slipplan.errors",
+        "slipplan._validate",
+        "slipplan._io",
+        "slipplan._version",
+        "slipplan.limits",
+    ),
     ("slipplan.geometry",),
     ("slipplan.robots", "slipplan.terrain"),
     ("slipplan.model",),

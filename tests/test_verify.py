@@ -349,7 +349,9 @@ def test_report_json_summary_and_plot(tmp_path: Path) -> None:
 
 
 def test_bad_input_is_a_parameter_error() -> None:
-    trajectory = JointTrajectory([0.0], ("HeadYaw",), [[0.0]])
+    from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
+
+    trajectory = JointTrajectory([0.0], NAOQI_JOINT_NAMES, [[0.0] * len(NAOQI_JOINT_NAMES)])
     with pytest.raises(ParameterError, match="surface"):
         verify(trajectory, "ice")
     with pytest.raises(ParameterError, match="mu"):
@@ -545,7 +547,13 @@ def test_world_placement_of_an_ik_walk_returns_its_targets() -> None:
     np.testing.assert_allclose(kin.sole_position_m, soles[..., :3, 3], atol=1e-3)
     np.testing.assert_allclose(kin.com_m, np.asarray(targets.com_m), atol=1e-3)
     report = verify(trajectory, 0.9, anchor_xy_m=start[:2, 3], anchor_yaw_rad=yaw)
-    assert report.verified  # slipplan's own swing profile on carpet
+    assert not np.any(report.slip)  # slipplan's own swing profile on carpet
+    # ... but its hand-made COM is no leg-axis motion: in single support the COM accelerates
+    # off the stance leg's axis (residuals up to 15 % of the weight at most samples), so the
+    # paper's model cannot balance the walk and no verdict is given
+    assert report.unbalanced_share > 0.5
+    assert not report.matches and not report.verified
+    assert report.verdict == "does not match the surface or the model"
 
 
 def test_worst_margin_is_found_where_the_leg_leans_most() -> None:

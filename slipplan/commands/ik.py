@@ -33,40 +33,45 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--rate-hz",
         type=float,
         default=100.0,
-        help="sampling rate of the joints (Hz, at least 50; default 100)",
+        help="sampling rate of the joints (Hz, 50 <= rate <= 1000, default 100)",
     )
     parser.add_argument(
         "--clearance-m",
         type=float,
         default=0.02,
-        help="swing-foot clearance over the terrain, for plans (m, default 0.02)",
+        help="swing-foot clearance over the terrain, for plans (m, 0 to 0.05, default 0.02)",
     )
     parser.add_argument(
         "--com-offset-m",
         type=float,
         default=0.0,
-        help="height added to a plan's COM (m, default 0). Plans of the NAO model already "
-        "carry the whole-body COM the IK tracks; use it only for plans made with the paper's "
-        'point-leg robot (`model = "paper"`), whose point mass sits at the hips',
+        help="height added to a plan's COM (m, -0.2 to 0.2, default 0). Plans of the NAO model "
+        "already carry the whole-body COM the IK tracks; use it only for plans made with the "
+        "paper's point-leg robot "
+        '(`model = "paper"`), whose point mass sits at the hips',
     )
     parser.add_argument(
-        "--tolerance-m", type=float, default=1e-3, help="COM/sole tolerance (m, default 0.001)"
+        "--tolerance-m",
+        type=float,
+        default=1e-3,
+        help="COM/sole tolerance (m, 0 < tol <= 0.05, default 0.001)",
     )
     parser.add_argument("--force", action="store_true", help="overwrite JOINTS if it exists")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan ik``."""
-    from slipplan.errors import OutputExists, ParameterError
+    from slipplan._io import check_output_file
+    from slipplan._validate import check_scalar
+    from slipplan.limits import MAX_CLEARANCE_M, MAX_RATE_HZ
     from slipplan.motion.ik import to_joints
 
-    out = Path(args.out)
-    if out.suffix.lower() not in (".csv", ".json"):
-        raise ParameterError("--out", str(out), "a file name ending in .csv or .json")
-    if out.exists() and not args.force:
-        raise OutputExists(str(out))
-    if not out.parent.is_dir():
-        raise ParameterError("--out", str(out), "a file in an existing folder")
+    # its lower bound (MIN_RATE_HZ) is the IK's own check, named rate_hz
+    check_scalar("--rate-hz", args.rate_hz, 0.0, MAX_RATE_HZ, low_inclusive=False, unit="Hz")
+    check_scalar("--clearance-m", args.clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
+    check_scalar("--com-offset-m", args.com_offset_m, -0.2, 0.2, unit="m")
+    check_scalar("--tolerance-m", args.tolerance_m, 0.0, 0.05, low_inclusive=False, unit="m")
+    out = check_output_file("--out", args.out, force=args.force, suffixes=(".csv", ".json"))
     targets = _load_targets(Path(args.targets), args.rate_hz, args.clearance_m, args.com_offset_m)
     trajectory = to_joints(targets, rate_hz=args.rate_hz, tolerance_m=args.tolerance_m)
     if out.suffix.lower() == ".csv":
@@ -87,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _load_targets(path: Path, rate_hz: float, clearance_m: float, com_dz_m: float):  # type: ignore[no-untyped-def]
     """GaitTargets from a targets .npz or a plan JSON."""
+    from slipplan._io import read_text
     from slipplan.errors import DataFileError, ParameterError
     from slipplan.motion.targets import GaitTargets, targets_from_plan
 
@@ -95,9 +101,9 @@ def _load_targets(path: Path, rate_hz: float, clearance_m: float, com_dz_m: floa
     if path.suffix.lower() == ".npz":
         return GaitTargets.from_npz(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DataFileError(str(path), f"cannot read JSON: {exc}") from exc
+        data = json.loads(read_text(path))
+    except json.JSONDecodeError as exc:
+        raise DataFileError(str(path), f"not valid JSON ({exc.msg}, line {exc.lineno})") from exc
     plan: Any
     if isinstance(data, dict) and "format" in data:
         from slipplan.planner.result import Plan

@@ -16,13 +16,16 @@ joints_naoqi.json (ALMotion.angleInterpolation names / angleLists / timeLists),
 verification.json and verification.png (the verdict and margins, checked from the joint angles
 alone), summary.txt and, with --animate, walk.gif (see `slipplan animate`); with --simulate
 also sim.json and sim.png (the joints replayed in MuJoCo on the problem's floor, see
-`slipplan simulate --help`). An OUT that already holds any of them is refused unless --force.
+`slipplan simulate --help`). They are written into a temporary folder beside OUT and moved
+into place when the run has finished, so a run that fails leaves nothing behind and an earlier
+OUT unchanged. An OUT that holds files is refused unless --force, which replaces it whole (no
+file of the earlier run survives) and only when it holds nothing but a run's outputs.
 Progress goes to stderr, one line per stage with its time.
 
 Exit status: 0 planned and verified (and, with --simulate, the simulation walks); 1 the
 joints slip somewhere (or the simulation does not walk) (outputs kept for inspection);
-2 bad input, an infeasible problem, a solver failure or an IK failure (one line: the reason;
-the outputs of the stages that finished are kept).
+2 bad input, an output that cannot be written, an infeasible problem, a solver failure or an
+IK failure (one line: the reason; nothing is written).
 """
 
 
@@ -34,16 +37,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "-o", "--out", metavar="OUT", default="slipplan-out", help="output folder (slipplan-out)"
     )
-    parser.add_argument("--force", action="store_true", help="overwrite outputs in OUT")
+    parser.add_argument("--force", action="store_true", help="replace an earlier run's OUT whole")
     parser.add_argument(
         "--rate-hz",
         type=float,
         default=100.0,
-        help="joint trajectory rate (Hz, at least 50; default 100)",
+        help="joint trajectory rate (Hz, 50 to 1000, default 100)",
     )
     parser.add_argument(
         "--clearance-m", type=float, default=0.02,
-        help="swing-foot clearance over the terrain (m, default 0.02; the same option as ik's)",
+        help="swing-foot clearance over the terrain (m, 0 to 0.05, default 0.02; as ik's)",
     )  # fmt: skip
     parser.add_argument(
         "--animate", action="store_true",
@@ -58,7 +61,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan run``."""
+    from slipplan._io import check_output_folder
+    from slipplan._validate import check_scalar
+    from slipplan.limits import MAX_CLEARANCE_M, MAX_RATE_HZ
+    from slipplan.motion.ik import MIN_RATE_HZ
+    from slipplan.pipeline import REPLACEABLE
     from slipplan.pipeline import run as run_pipeline
+
+    # every argument is checked before the planner starts
+    check_scalar("--rate-hz", args.rate_hz, MIN_RATE_HZ, MAX_RATE_HZ, unit="Hz")
+    check_scalar("--clearance-m", args.clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
+    check_output_folder("--out", args.out, force=args.force, replaceable=REPLACEABLE)
 
     def progress(stage: str, seconds: float) -> None:
         if not args.quiet:

@@ -23,6 +23,7 @@ World frame: x forward, y left, z up (m). Contacts are ``[left, right]`` boolean
 
 from __future__ import annotations
 
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan._validate import as_float_array, check_scalar
-from slipplan.errors import DataFileError, OutputExists, ParameterError
+from slipplan.errors import DataFileError, ParameterError
 from slipplan.geometry import SIDES
 from slipplan.motion.swing import (
     NAO_FOOTPRINT_M,
@@ -175,12 +176,13 @@ class GaitTargets:
 
     def to_npz(self, path: str | Path, *, force: bool = False) -> Path:
         """Write the targets to a ``.npz`` file (no pickles); refuses to overwrite without force."""
-        path = Path(path)
-        if path.exists() and not force:
-            raise OutputExists(str(path))
-        with path.open("wb") as stream:
-            np.savez(stream, **{name: getattr(self, name) for name in _FIELDS})
-        return path
+        from slipplan._io import write_file
+
+        def write(tmp: Path) -> None:
+            with tmp.open("wb") as stream:
+                np.savez(stream, **{name: getattr(self, name) for name in _FIELDS})
+
+        return write_file(path, write, force=force)
 
     @classmethod
     def from_npz(cls, path: str | Path) -> GaitTargets:
@@ -192,7 +194,7 @@ class GaitTargets:
         try:
             with np.load(Path(path), allow_pickle=False) as data:
                 arrays = {name: np.array(data[name]) for name in _FIELDS}
-        except (OSError, ValueError, KeyError) as exc:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
             raise DataFileError(str(path), f"not a slipplan targets file ({exc})") from exc
         try:
             return cls(**arrays)

@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tomllib
 from pathlib import Path
 from typing import Any
 
-from slipplan.errors import DataFileError
+from slipplan.errors import DataFileError, ParameterError
 from slipplan.model.robot import RobotParams
 from slipplan.problem.spec import (
     FRICTION_MODELS,
@@ -71,9 +72,12 @@ def load_problem(path: str | Path) -> Problem:
     Relative data paths inside (height maps) are resolved against the file's folder.
 
     Raises:
+        ParameterError: ``path`` is not a path (str or os.PathLike).
         ProblemFileError: Unreadable file, bad TOML, unknown key, or a value out of range; the
             message names the file, the key, the value and the valid range.
     """
+    if not isinstance(path, str | os.PathLike) or str(path) == "":
+        raise ParameterError("path", path, "a problem file path (str or os.PathLike)")
     return load_problem_file(Path(path))
 
 
@@ -353,6 +357,18 @@ def _solver(r: Reader, tbl: Any) -> SolverOptions:
             weights=weights,
             maximise_margin=r.flag(tbl, "maximise_margin", "solver", False),
             foothold_search_m=r.num(tbl, "foothold_search_m", "solver", default.foothold_search_m),
-            max_time_s=r.number(tbl, "max_time_s", "solver", None),
+            max_time_s=_max_time(r, tbl, default.max_time_s),
         ),
     )
+
+
+def _max_time(r: Reader, tbl: Any, default: float | None) -> float | None:
+    """``[solver] max_time_s``: seconds, or ``"none"`` to lift the limit."""
+    if tbl.get("max_time_s") == "none":
+        return None
+    value = tbl.get("max_time_s")
+    if isinstance(value, str):
+        raise r.error(
+            "solver.max_time_s", f'value {value!r} is invalid: expected seconds or "none"'
+        )
+    return r.number(tbl, "max_time_s", "solver", default)

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from slipplan._io import write_new_text
 from slipplan.geometry import SIDES
 from slipplan.model.contact import ContactState
+from slipplan.verification.inputs import MAX_UNBALANCED_SHARE
 from slipplan.verification.sole import FootLabel
 
 __all__ = ["VerificationReport", "WorstContact"]
@@ -125,12 +126,50 @@ class VerificationReport:
 
     @property
     def verified(self) -> bool:
-        """No foot slips or tips at any sample."""
-        return not bool(np.any(self.slip) or np.any(self.tip))
+        """No foot slips or tips at any sample, and the contact model balances the trajectory
+        (:attr:`matches`): a verdict on a trajectory it cannot balance would not be true."""
+        return self.matches and not bool(np.any(self.slip) or np.any(self.tip))
+
+    @property
+    def unbalanced_share(self) -> float:
+        """Share of the samples with a foot on the ground that the contact model cannot
+        balance and does not explain as a tipping foot (0 when no sample has a contact): a
+        sample whose CoP leaves a sole is judged (tip), one the model cannot balance at all
+        is not."""
+        loaded = np.any(self.contacts, axis=1)
+        count = int(np.sum(loaded))
+        unexplained = self.unbalanced & ~np.any(self.tip, axis=1) & loaded
+        return float(np.sum(unexplained)) / count if count else 0.0
+
+    @property
+    def matches(self) -> bool:
+        """At most :data:`~slipplan.verification.inputs.MAX_UNBALANCED_SHARE` of the loaded
+        samples are unbalanced; beyond it the trajectory does not match the surface or the
+        model and no verdict is given."""
+        return self.unbalanced_share <= MAX_UNBALANCED_SHARE
+
+    @property
+    def mismatch(self) -> str:
+        """Why no verdict is given (``""`` when :attr:`matches`)."""
+        if self.matches:
+            return ""
+        loaded = int(np.sum(np.any(self.contacts, axis=1)))
+        return (
+            f"the trajectory does not match the surface or the {self.model} model: "
+            f"{round(self.unbalanced_share * loaded)} of {loaded} samples with a foot on the "
+            "ground "
+            f"({100 * self.unbalanced_share:.0f} %, more than "
+            f"{100 * MAX_UNBALANCED_SHARE:g} %) cannot be balanced (largest residual "
+            f"{float(np.max(self.residual_n)):.3g} N); check the surface (a slope checked "
+            "with --mu?), the time unit and the joints"
+        )
 
     @property
     def verdict(self) -> str:
-        """``"verified"``, ``"slip found"`` or (no slip) ``"tip found"``."""
+        """``"verified"``, ``"slip found"``, (no slip) ``"tip found"`` or, when the contact
+        model cannot balance the trajectory, ``"does not match the surface or the model"``."""
+        if not self.matches:
+            return "does not match the surface or the model"
         if self.verified:
             return "verified"
         return "slip found" if np.any(self.slip) else "tip found"

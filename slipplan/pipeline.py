@@ -19,9 +19,12 @@ plan's: :func:`verification_model`), and writes every output into one folder:
 ``walk.gif``           with ``animate=True``: the robot walking (:func:`animate_walk`)
 =====================  ==========================================================
 
-An output folder that already holds any of these files is refused unless ``force`` is set, so
-nothing a user wrote is overwritten silently. When a stage fails, the outputs of the stages
-before it stay in the folder for inspection and the stage's error is raised.
+Every argument is checked before any work. The outputs are written into a temporary folder
+beside the output folder and moved into place only when the run has finished (a slip found by
+the verification is a finished run): a run that fails leaves nothing behind and an earlier
+folder untouched. An existing, non-empty output folder is refused unless ``force`` is set, and
+``force`` replaces it whole (no file of the earlier run survives beside the new ones) only
+when it holds nothing but files a run writes, so nothing a user wrote is ever lost.
 """
 
 from __future__ import annotations
@@ -35,8 +38,10 @@ from typing import Any
 
 import numpy as np
 
-from slipplan.errors import OutputExists, ParameterError
+from slipplan._io import save_figure, write_text
+from slipplan.errors import ParameterError
 from slipplan.geometry import SIDES
+from slipplan.limits import MAX_CLEARANCE_M, MAX_RATE_HZ
 from slipplan.motion.targets import GaitTargets
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.planner.result import Plan
@@ -45,9 +50,11 @@ from slipplan.verification.verify import VerificationReport
 
 __all__ = [
     "OUTPUT_FILES",
+    "REPLACEABLE",
     "SIM_OUTPUT_FILES",
     "RunResult",
     "animate_walk",
+    "check_run_arguments",
     "default_problem",
     "default_problem_path",
     "run",
@@ -74,6 +81,12 @@ ANIMATION_FILE = "walk.gif"
 #: Animation defaults: frames per second of walk time, and at most this many frames.
 ANIMATION_FPS = 12.5
 ANIMATION_MAX_FRAMES = 150
+
+#: Files an earlier run may leave in a folder that ``force`` replaces: the outputs, and the
+#: marker and error note a batch writes beside them (anything else is a user's file).
+REPLACEABLE = frozenset(
+    (*OUTPUT_FILES, *SIM_OUTPUT_FILES, ANIMATION_FILE, "done.json", "error.txt")
+)
 
 #: ``progress(stage, seconds)`` is called after each stage with its wall time (s).
 Progress = Callable[[str, float], None]
@@ -178,11 +191,12 @@ def run(
     Args:
         problem: A :class:`~slipplan.problem.Problem`, a TOML problem file, or ``None`` for
             the built-in default (:func:`default_problem_path`).
-        out_dir: Output folder (created if needed).
-        force: Overwrite outputs that already exist in ``out_dir``.
-        rate_hz: Sampling rate of the joint trajectory (Hz, at least
-            :data:`slipplan.motion.ik.MIN_RATE_HZ`, 50).
-        clearance_m: Swing-foot clearance over the terrain (m).
+        out_dir: Output folder: absent (created with its parents), empty or (with ``force``)
+            an earlier run's.
+        force: Replace an earlier run's output folder whole.
+        rate_hz: Sampling rate of the joint trajectory (Hz), from
+            :data:`slipplan.motion.ik.MIN_RATE_HZ` (50) to :data:`MAX_RATE_HZ`.
+        clearance_m: Swing-foot clearance over the terrain (m), in [0, :data:`MAX_CLEARANCE_M`].
         progress: Called as ``progress(stage, seconds)`` after each stage.
         warm_start: An earlier plan of a problem of the same structure, to warm-start the NLP.
         simulate: Also replay the joints in MuJoCo on the problem's floor
@@ -195,100 +209,127 @@ def run(
         A :class:`RunResult`; ``result.verified`` tells whether the joints stick throughout.
 
     Raises:
-        OutputExists: ``out_dir`` holds an output file and ``force`` is not set.
+        ParameterError: A bad argument (see :func:`check_run_arguments`), checked first.
+        OutputExists: ``out_dir`` holds files and ``force`` is not set.
+        OutputError: The outputs cannot be written (permissions, read-only file system...).
         ProblemFileError: The problem file is bad.
-        PlanInfeasible, SolverFailed: No plan (nothing but the folder is written).
-        IKFailed: The plan cannot be tracked by NAO (``plan.json`` and its figures are kept).
+        PlanInfeasible, SolverFailed: No plan. IKFailed: the plan cannot be tracked by NAO.
+            After any error nothing is written and an earlier ``out_dir`` is unchanged.
         MissingExtra: ``simulate`` without ``mujoco`` installed (checked before planning).
     """
-    from slipplan._validate import check_scalar
-    from slipplan.motion.ik import MIN_RATE_HZ, to_joints
+    from slipplan._io import output_folder
+    from slipplan.motion.ik import to_joints
     from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan as make_plan
     from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
+    final = check_run_arguments(out_dir, force=force, rate_hz=rate_hz, clearance_m=clearance_m)
     if simulate:
         from slipplan.verification.simulate import require_mujoco
 
         require_mujoco()
-    check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, None, unit="Hz")  # before the plan's solve
-    out = _prepare_folder(
-        Path(out_dir), force, ((ANIMATION_FILE,) if animate else ()) + SIM_OUTPUT_FILES
-    )
     if problem is None:
         problem = default_problem()
     elif not isinstance(problem, Problem):
         problem = load_problem(problem)
+    if warm_start is not None and not isinstance(warm_start, Plan):
+        raise ParameterError("warm_start", warm_start, "a Plan or None")
     timings: dict[str, float] = {}
-    outputs: dict[str, Path] = {}
+    written: dict[str, str] = {}
 
     def stage(name: str, started: float) -> None:
         timings[name] = time.perf_counter() - started
         if progress is not None:
             progress(name, timings[name])
 
-    t = time.perf_counter()
-    planned = make_plan(problem, warm_start=warm_start)
-    stage("plan", t)
-    outputs.update(_write_plan(planned, out, figures))
-
-    t = time.perf_counter()
-    targets = targets_from_plan(
-        planned, rate_hz=rate_hz, terrain=problem.terrain, clearance_m=clearance_m
-    )
-    stage("targets", t)
-
-    t = time.perf_counter()
-    trajectory = to_joints(targets)
-    stage("ik", t)
-    outputs["joints.csv"] = trajectory.to_csv(out / "joints.csv", force=True)
-    outputs["joints_naoqi.json"] = trajectory.to_naoqi_json(out / "joints_naoqi.json", force=True)
-
-    t = time.perf_counter()
-    anchor = verification_anchor_m(planned, trajectory.contacts)
-    report = verify(
-        trajectory,
-        Surface(problem.terrain, problem.friction),
-        anchor_xy_m=anchor[:2],
-        model=verification_model(problem),
-    )
-    stage("verify", t)
-
-    t = time.perf_counter()
-    outputs["verification.json"] = report.to_json(out / "verification.json", force=True)
-    if figures:
-        from slipplan.plots.verify import utilisation_figure
-
-        utilisation_figure(report, name=problem.name).savefig(out / "verification.png", dpi=120)
-        outputs["verification.png"] = out / "verification.png"
-    stage("write", t)
-    if animate:
+    with output_folder("out_dir", final, force=force, replaceable=REPLACEABLE) as out:
         t = time.perf_counter()
-        outputs[ANIMATION_FILE] = animate_walk(
-            trajectory, report, planned, out / ANIMATION_FILE, anchor_xy_m=anchor[:2]
+        planned = make_plan(problem, warm_start=warm_start)
+        stage("plan", t)
+        written.update(_write_plan(planned, out, figures))
+
+        t = time.perf_counter()
+        targets = targets_from_plan(
+            planned, rate_hz=rate_hz, terrain=problem.terrain, clearance_m=clearance_m
         )
-        stage("animate", t)
-
-    sim = None
-    if simulate:
-        from slipplan.verification.simulate import simulate as simulate_joints
+        stage("targets", t)
 
         t = time.perf_counter()
-        sim = simulate_joints(trajectory, problem, plan=planned)
-        outputs["sim.json"] = sim.to_json(out / "sim.json", force=True)
+        trajectory = to_joints(targets)
+        stage("ik", t)
+        trajectory.to_csv(out / "joints.csv")
+        trajectory.to_naoqi_json(out / "joints_naoqi.json")
+        written.update({"joints.csv": "joints.csv", "joints_naoqi.json": "joints_naoqi.json"})
+
+        t = time.perf_counter()
+        anchor = verification_anchor_m(planned, trajectory.contacts)
+        report = verify(
+            trajectory,
+            Surface(problem.terrain, problem.friction),
+            anchor_xy_m=anchor[:2],
+            model=verification_model(problem),
+        )
+        stage("verify", t)
+
+        t = time.perf_counter()
+        report.to_json(out / "verification.json")
+        written["verification.json"] = "verification.json"
         if figures:
-            from slipplan.plots.simulate import report_figure
+            from slipplan.plots.verify import utilisation_figure
 
-            report_figure(sim).savefig(out / "sim.png", dpi=110)
-            outputs["sim.png"] = out / "sim.png"
-        stage("simulate", t)
+            save_figure(utilisation_figure(report, name=problem.name), out / "verification.png")
+            written["verification.png"] = "verification.png"
+        stage("write", t)
+        if animate:
+            t = time.perf_counter()
+            animate_walk(trajectory, report, planned, out / ANIMATION_FILE, anchor_xy_m=anchor[:2])
+            written[ANIMATION_FILE] = ANIMATION_FILE
+            stage("animate", t)
 
-    result = RunResult(problem, planned, targets, trajectory, report, outputs, timings, sim)
-    summary = out / "summary.txt"
-    summary.write_text(result.summary(), encoding="utf-8")
-    outputs["summary.txt"] = summary
+        sim = None
+        if simulate:
+            from slipplan.verification.simulate import simulate as simulate_joints
+
+            t = time.perf_counter()
+            sim = simulate_joints(trajectory, problem, plan=planned)
+            sim.to_json(out / "sim.json")
+            written["sim.json"] = "sim.json"
+            if figures:
+                from slipplan.plots.simulate import report_figure
+
+                save_figure(report_figure(sim), out / "sim.png")
+                written["sim.png"] = "sim.png"
+            stage("simulate", t)
+
+        outputs = {name: final / rel for name, rel in written.items()}
+        outputs["summary.txt"] = final / "summary.txt"
+        result = RunResult(problem, planned, targets, trajectory, report, outputs, timings, sim)
+        write_text(out / "summary.txt", result.summary())
     return result
+
+
+def check_run_arguments(
+    out_dir: str | Path, *, force: bool, rate_hz: float, clearance_m: float
+) -> Path:
+    """Check the output folder and the sampling arguments of :func:`run` before any work.
+
+    Returns:
+        The output folder as a Path.
+
+    Raises:
+        ParameterError: A bad folder name, ``rate_hz`` outside [50, :data:`MAX_RATE_HZ`] Hz or
+            ``clearance_m`` outside [0, :data:`MAX_CLEARANCE_M`] m.
+        OutputExists: ``out_dir`` holds files and ``force`` is not set (or, with ``force``,
+            files that :func:`run` did not write).
+    """
+    from slipplan._io import check_output_folder
+    from slipplan._validate import check_scalar
+    from slipplan.motion.ik import MIN_RATE_HZ
+
+    check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, MAX_RATE_HZ, unit="Hz")
+    check_scalar("clearance_m", clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
+    return check_output_folder("out_dir", out_dir, force=force, replaceable=REPLACEABLE)
 
 
 def animate_walk(
@@ -360,27 +401,18 @@ def verification_model(problem: Problem) -> str:
     return "leg_axis" if problem.model.kind == "leg_axis" else "wrench"
 
 
-def _prepare_folder(out: Path, force: bool, extra: tuple[str, ...] = ()) -> Path:
-    if out.exists() and not out.is_dir():
-        raise ParameterError("out_dir", str(out), "a folder (it exists as a file)")
-    if not force:
-        for name in (*OUTPUT_FILES, *extra):
-            if (out / name).exists():
-                raise OutputExists(str(out / name))
-    out.mkdir(parents=True, exist_ok=True)
-    return out
-
-
-def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, Path]:
+def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, str]:
+    """Write plan.json and (``figures``) the plan's figures into ``out``; returns name -> file
+    name."""
     from slipplan.plots.plan import all_figures
 
-    written = {"plan.json": planned.to_json(out / "plan.json")}
+    planned.to_json(out / "plan.json")
+    written = {"plan.json": "plan.json"}
     if not figures:
         return written
     for stem, figure in all_figures(planned).items():
-        path = out / f"{stem}.png"
-        figure.savefig(path, dpi=120)
-        written[path.name] = path
+        save_figure(figure, out / f"{stem}.png")
+        written[f"{stem}.png"] = f"{stem}.png"
     return written
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 
 NAME = "verify"
@@ -22,8 +23,14 @@ is stick, slip, tip (no distribution keeps the CoPs on the soles) or separation 
 come from the file, or are inferred from the sole gap and speed when the file has none (or
 with --infer-contacts).
 
+Refused (exit 2, one line): a missing leg joint, a joint past its URDF limits by more than
+0.1 rad, times that are not seconds (a median spacing outside 0.1 ms to 0.5 s), and a
+trajectory the contact model cannot balance at more than 5 % of its loaded samples (it does
+not match the surface or the model: a slope checked with --mu, wrong units). With --mu, soles
+tilted more than 3 deg from the trunk's horizontal draw a one-line warning (use --problem).
+
 Exit status: 0 verified (no foot slips or tips at any sample); 1 a slip or tip was found;
-2 bad input.
+2 bad input or a trajectory that cannot be judged.
 """
 
 
@@ -63,18 +70,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan verify``."""
-    from slipplan.errors import OutputExists, ParameterError
+    from slipplan._io import check_image_file, check_output_file, write_files
+    from slipplan.errors import DataFileError, ParameterError
     from slipplan.motion.trajectory import JointTrajectory
     from slipplan.verification.kinematics import first_anchor
     from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
-    outputs = [(flag, Path(p)) for flag, p in (("--out", args.out), ("--plot", args.plot)) if p]
-    for flag, path in outputs:
-        if path.exists() and not args.force:
-            raise OutputExists(str(path))
-        if not path.parent.is_dir():
-            raise ParameterError(flag, str(path), "a file in an existing folder")
+    if args.out is not None:
+        check_output_file("--out", args.out, force=args.force)
+    if args.plot is not None:
+        check_image_file("--plot", args.plot, force=args.force)
+    if args.out is not None and args.plot is not None and Path(args.out) == Path(args.plot):
+        raise ParameterError("--plot", args.plot, "a file other than --out")
     joints = Path(args.joints)
     suffix = joints.suffix.lower()
     if suffix == ".csv":
@@ -95,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
         anchor = (problem.start.left_m, problem.start.right_m)[first_anchor(used)]
     else:
         surface = args.mu
+        _warn_if_not_level(trajectory)
     if args.anchor_xy is not None:
         anchor = tuple(args.anchor_xy)
     contacts = None
@@ -111,12 +120,40 @@ def run(args: argparse.Namespace) -> int:
         velocity_tol_mps=args.velocity_tol_mps,
         model=args.model,
     )
-    if args.out:
-        report.to_json(args.out, force=args.force)
-    if args.plot:
+    if not report.matches:  # no verdict to give: nothing is written
+        raise DataFileError(str(joints), report.mismatch)
+    files: list[tuple[str, Callable[[Path], object]]] = []
+    if args.out is not None:
+        files.append((args.out, lambda tmp: report.to_json(tmp, force=True)))
+    if args.plot is not None:
         from slipplan.plots.verify import utilisation_figure
 
+        fmt = Path(args.plot).suffix[1:].lower()
         name = problem.name if problem is not None else None
-        utilisation_figure(report, name=name).savefig(args.plot, dpi=120)
+        figure = utilisation_figure(report, name=name)
+        files.append((args.plot, lambda tmp: figure.savefig(tmp, format=fmt, dpi=120)))
+    write_files(files, force=args.force)  # both or neither
     print(report.summary())
     return 0 if report.verified else 1
+
+
+def _warn_if_not_level(trajectory: object) -> None:
+    """One line on stderr when the stance soles are tilted against the trunk: the trajectory
+    was made for a slope, and ``--mu`` (level ground) misjudges it."""
+    import math
+    import sys
+
+    from slipplan.verification.inputs import LEVEL_TOLERANCE_RAD, check_trajectory, sole_tilt_rad
+    from slipplan.verification.kinematics import default_nao, relative_kinematics
+
+    nao = default_nao()
+    check_trajectory(trajectory, nao)  # refuse bad input before measuring it
+    _, soles = relative_kinematics(trajectory, nao)  # type: ignore[arg-type]
+    tilt = sole_tilt_rad(soles, getattr(trajectory, "contacts", None))
+    if tilt > LEVEL_TOLERANCE_RAD:
+        print(
+            f"slipplan verify: warning: the stance soles are tilted {math.degrees(tilt):.1f} deg "
+            f"from the trunk's horizontal (more than {math.degrees(LEVEL_TOLERANCE_RAD):g} deg): "
+            "--mu means level ground; give the terrain with --problem",
+            file=sys.stderr,
+        )

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan._validate import check_range, check_scalar
+from slipplan.errors import ParameterError
 from slipplan.model.regions import (
     _FOOT_SNAP,
     Region,
@@ -131,6 +132,8 @@ def critical_mu_sweep(
     """
     robot = _point_leg_robot(robot)
     d_arr = check_range("D_m", D_values_m, 0.0, None, low_inclusive=False, unit="m").ravel()
+    if d_arr.size == 0:
+        raise ParameterError("D_m", D_values_m, "at least one feet distance (m)")
     res, margin, h_max = _check_grid(robot, float(d_arr.max()), resolution_m, x_margin_m, h_max_m)
     # Every distance's hip grid (as hip_grid builds it), stacked column-wise.
     n_d = np.floor(d_arr / res + 1e-9).astype(np.int64) + 2 * math.floor(margin / res + 1e-9)

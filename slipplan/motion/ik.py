@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import check_scalar
 from slipplan.errors import IKFailed, ParameterError
+from slipplan.limits import DEFAULT_IK_TIME_S, MAX_IK_SAMPLES
 from slipplan.motion.targets import GaitTargets
 from slipplan.motion.trajectory import JointTrajectory
 
@@ -223,6 +225,7 @@ def solve_ik(
     trunk_tolerance_rad: float = 0.1,
     iterations: int = 1,
     warmup_iterations: int = 200,
+    max_time_s: float | None = DEFAULT_IK_TIME_S,
 ) -> tuple[NDArray, dict[str, NDArray]]:
     """Track ``targets`` sample by sample; returns configurations (T, nq) and task errors.
 
@@ -234,10 +237,14 @@ def solve_ik(
         trunk_tolerance_rad: Largest accepted trunk orientation error (rad).
         iterations: QP steps per sample (velocity limits are split over them).
         warmup_iterations: Most QP steps to reach the first sample from the rest posture.
+        max_time_s: Wall-clock limit of the run (s); ``None`` lifts it.
 
     Raises:
+        ParameterError: More than :data:`~slipplan.limits.MAX_IK_SAMPLES` samples, or a bad
+            tolerance, iteration count or time limit.
         IKFailed: The first sample whose error exceeds its tolerance, or whose QP is
-            infeasible.
+            infeasible, or the sample reached when the time limit ran out (task
+            ``"wall time (max_time_s)"``, error and tolerance in s).
     """
     tol_m = check_scalar("tolerance_m", tolerance_m, 0.0, None, low_inclusive=False, unit="m")
     tol_rad = check_scalar("tolerance_rad", tolerance_rad, 0.0, None, low_inclusive=False)
@@ -246,9 +253,17 @@ def solve_ik(
     )
     if not isinstance(iterations, int) or iterations < 1:
         raise ParameterError("iterations", iterations, "an integer >= 1")
+    check_sample_count(len(targets))
+    limit_s = None
+    if max_time_s is not None:
+        limit_s = check_scalar("max_time_s", max_time_s, 0.0, None, low_inclusive=False, unit="s")
     trunk = targets.trunk_rotation()
     qs = []
+    start = time.perf_counter()
     for k in range(len(targets)):
+        elapsed = time.perf_counter() - start
+        if limit_s is not None and elapsed > limit_s:
+            raise IKFailed(k, float(targets.times_s[k]), _TIME_TASK, elapsed, limit_s)
         sample = IKSample(targets.com_m[k], targets.left_sole[k], targets.right_sole[k], trunk[k])
         try:
             if k == 0:
@@ -287,6 +302,7 @@ def to_joints(
     urdf_path: str | Path | None = None,
     iterations: int = 1,
     ik: WholeBodyIK | None = None,
+    max_time_s: float | None = DEFAULT_IK_TIME_S,
 ) -> JointTrajectory:
     """NAO joint trajectory tracking ``targets`` (see :func:`build_ik` and :func:`solve_ik`).
 
@@ -306,6 +322,8 @@ def to_joints(
             it at the first sample, so the result is the same bit for bit, and placo's robot
             is not rebuilt (each ``placo.RobotWrapper`` keeps about 1.5 MB of native memory
             that is never returned). Not thread-safe: give each thread its own ``build_ik()``.
+        max_time_s: Wall-clock limit of the IK run (s), default
+            :data:`~slipplan.limits.DEFAULT_IK_TIME_S`; ``None`` lifts it.
 
     Returns:
         A :class:`slipplan.motion.trajectory.JointTrajectory`: times (s), NAOqi joint names, angles
@@ -313,14 +331,20 @@ def to_joints(
         :data:`TASKS` (m or rad).
 
     Raises:
-        ParameterError: ``rate_hz`` below :data:`MIN_RATE_HZ`, or targets sampled more
-            sparsely than that.
-        IKFailed: A target cannot be tracked within tolerance (sample, time, task, error).
+        ParameterError: Not GaitTargets, ``rate_hz`` below :data:`MIN_RATE_HZ`, targets
+            sampled more sparsely than that, or more than
+            :data:`~slipplan.limits.MAX_IK_SAMPLES` samples (checked before resampling).
+        IKFailed: A target cannot be tracked within tolerance (sample, time, task, error), or
+            the time limit ran out.
     """
 
+    if not isinstance(targets, GaitTargets):
+        raise ParameterError("targets", targets, "slipplan.GaitTargets")
     if rate_hz is not None:
-        check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, None, unit="Hz")
-        targets = targets.resample(rate_hz)
+        rate = check_scalar("rate_hz", rate_hz, MIN_RATE_HZ, None, unit="Hz")
+        span = float(targets.times_s[-1] - targets.times_s[0])
+        check_sample_count(int(np.floor(span * rate + 1e-6)) + 1)  # before resampling
+        targets = targets.resample(rate)
     if len(targets) > 1:
         period = float(np.max(np.diff(targets.times_s)))
         if period > 1.0 / MIN_RATE_HZ + 1e-9:
@@ -336,6 +360,7 @@ def to_joints(
         tolerance_rad=tolerance_rad,
         trunk_tolerance_rad=trunk_tolerance_rad,
         iterations=iterations,
+        max_time_s=max_time_s,
     )
     if every > 1:
         q = q[::every][: len(targets)]
@@ -348,6 +373,25 @@ def to_joints(
         contacts=np.array(targets.contacts),
         tracking_errors=errors,
     )
+
+
+#: Task name of an IKFailed raised by the time limit.
+_TIME_TASK = "wall time (max_time_s)"
+
+
+def check_sample_count(count: int) -> None:
+    """Refuse an IK run of more than :data:`~slipplan.limits.MAX_IK_SAMPLES` samples.
+
+    Raises:
+        ParameterError: Naming the count and the limit.
+    """
+    if count > MAX_IK_SAMPLES:
+        raise ParameterError(
+            "targets",
+            f"{count} samples",
+            f"at most {MAX_IK_SAMPLES} IK samples (slipplan.limits.MAX_IK_SAMPLES)",
+            hint="a lower rate_hz or a shorter walk",
+        )
 
 
 def _tracked_targets(targets: GaitTargets) -> tuple[GaitTargets, int]:

@@ -242,10 +242,15 @@ class Plan:
         }
 
     def to_json(self, path: str | Path) -> Path:
-        """Write ``plan.json`` to ``path``; returns the path."""
-        path = Path(path)
-        path.write_text(json.dumps(self.to_dict(), indent=1) + "\n", encoding="utf-8")
-        return path
+        """Write ``plan.json`` to ``path`` atomically (an existing file is replaced whole);
+        returns the path.
+
+        Raises:
+            OutputError: The file cannot be written.
+        """
+        from slipplan._io import write_text
+
+        return write_text(path, json.dumps(self.to_dict(), indent=1) + "\n", force=True)
 
     @classmethod
     def from_json(cls, path: str | Path) -> Plan:
@@ -270,11 +275,17 @@ class Plan:
     def _from_dict(cls, data: dict[str, Any]) -> Plan:
         times = np.asarray(data["times"], dtype=float)
         n = len(times)
+        if times.ndim != 1 or n < 2 or not np.all(np.isfinite(times)):
+            raise ValueError("times must be at least two finite numbers")
+        if not np.all(np.diff(times) > 0):
+            raise ValueError("times must increase")
 
         def rows(value: Any) -> np.ndarray:
             arr = np.asarray(value, dtype=float)
             if arr.shape != (n, 3):
                 raise ValueError(f"expected {n} x 3 values, got shape {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError("NaN or infinity where finite numbers are required")
             return arr
 
         footholds = tuple(
@@ -290,6 +301,11 @@ class Plan:
         )
         if any(f.side not in SIDES for f in footholds):
             raise ValueError("foothold side must be 'left' or 'right'")
+        numbers = [v for f in footholds for v in (*f.position_m, *f.normal, f.t_start_s, f.t_end_s)]
+        if not all(math.isfinite(v) for v in numbers) or not all(
+            math.isfinite(f.mu) and f.mu > 0 for f in footholds
+        ):
+            raise ValueError("a foothold holds NaN, infinity or a mu <= 0")
         problem = None
         source = data.get("problem_file")
         if source and Path(source).is_file():

@@ -288,6 +288,18 @@ class Plan:
                 raise ValueError("NaN or infinity where finite numbers are required")
             return arr
 
+        def rows_in_contact(value: Any) -> np.ndarray:
+            """Rows where ``null`` marks a knot out of contact (NaN); every other row finite."""
+            present = [r is not None for r in value]
+            arr = np.full((len(value), 3), math.nan)
+            if any(present):
+                arr[present] = np.asarray([r for r in value if r is not None], dtype=float)
+            if arr.shape != (n, 3):
+                raise ValueError(f"expected {n} x 3 values, got shape {arr.shape}")
+            if not np.all(np.isfinite(arr[present])):
+                raise ValueError("NaN or infinity where finite numbers are required")
+            return arr
+
         footholds = tuple(
             Foothold(
                 side=str(f["side"]),
@@ -331,10 +343,7 @@ class Plan:
             objective=float(data.get("objective", math.nan)),
             goal_error_m=float(data.get("goal_error", math.nan)),
             goal_tolerance_m=float(data.get("goal_tolerance", math.nan)),
-            cop_m={
-                side: rows([[math.nan] * 3 if r is None else r for r in data["cop"][side]])
-                for side in data.get("cop", {})
-            },
+            cop_m={side: rows_in_contact(data["cop"][side]) for side in data.get("cop", {})},
             yaw_moment_nm={
                 side: np.asarray(data["yaw_moment"][side], dtype=float).reshape(n)
                 for side in data.get("yaw_moment", {})

@@ -30,7 +30,7 @@ from slipplan.planner.result import Plan
 from slipplan.problem import FrictionModel, Goal, Problem, SolverOptions, Stance, Steps, Timing
 from slipplan.terrain import Flat, FrictionMap, Plane
 
-#: Steps of the walk: three of the length tested and one that closes the stance.
+#: Number of steps in the walk, three of the length tested and one that closes the stance.
 WALK_STEPS = 4
 #: Iteration limit of each walk's solve: feasible walks converge in 25-45 IPOPT iterations;
 #: one that has not converged by then counts as not walkable (an infeasible walk otherwise

@@ -31,7 +31,7 @@ from slipplan.atlas.spec import AtlasJob, AtlasSpec, apply_atlas_overrides, load
 from slipplan.atlas.table import AtlasResult, JobRow, write_tables
 from slipplan.batch import Outcome
 from slipplan.batch.engine import LOCK_FILE
-from slipplan.errors import OutputExists, OutputLocked, ParameterError
+from slipplan.errors import OutputExists, ParameterError
 
 MANIFEST = "atlas.json"
 DONE = "done.json"
@@ -218,7 +218,7 @@ def _note(stream: TextIO | None, text: str) -> None:
 def _folder_lock(out: Path, force: bool) -> Any:
     """Check ``out`` (absent, empty or an atlas folder, unless ``force``), create it and hold
     its lock file (``.batch.lock``, the batch's) while the atlas runs."""
-    from slipplan.batch.engine import _alive, _lock_holder
+    from slipplan.batch.engine import _hold_lock
 
     if out.exists() and not out.is_dir():
         raise OutputExists(str(out))
@@ -226,22 +226,4 @@ def _folder_lock(out: Path, force: bool) -> Any:
     if foreign and not (out / MANIFEST).is_file() and not force:
         raise OutputExists(str(out))
     out.mkdir(parents=True, exist_ok=True)
-    lock = out / LOCK_FILE
-    for _ in range(2):  # a second try after removing a dead process's lock
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            holder = _lock_holder(lock)
-            if holder is not None and _alive(holder):
-                raise OutputLocked(str(out), holder) from None
-            lock.unlink(missing_ok=True)
-            continue
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(f"{os.getpid()}\n")
-        break
-    else:
-        raise OutputLocked(str(out), _lock_holder(lock) or -1)
-    try:
-        yield
-    finally:
-        lock.unlink(missing_ok=True)
+    yield from _hold_lock(out, out / LOCK_FILE)

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from slipplan.batch import SWEEP_KEYS, Job, apply_overrides
+from slipplan.batch.jobs import goal_heading_rad
 from slipplan.errors import ParameterError, ProblemFileError
 
 #: How the best gait of a cell is chosen among its verified candidates (see ``table``).
@@ -250,12 +251,7 @@ def apply_atlas_overrides(problem: Any, overrides: Mapping[str, float | int]) ->
         start = problem.start
         mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
         mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
-        goal_x, goal_y = problem.goal.position_m
-        heading = (
-            math.atan2(goal_y - mid_y, goal_x - mid_x)
-            if (goal_x, goal_y) != (mid_x, mid_y)
-            else 0.0
-        )
+        heading = goal_heading_rad(problem)
         reach = int(count) * length
         goal = (mid_x + reach * math.cos(heading), mid_y + reach * math.sin(heading))
         changes["goal"] = dataclasses.replace(problem.goal, position_m=goal)

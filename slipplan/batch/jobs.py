@@ -252,12 +252,7 @@ def apply_overrides(problem: Problem, overrides: Mapping[str, float | int]) -> P
         start = problem.start
         mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
         mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
-        goal_x, goal_y = problem.goal.position_m
-        direction = (
-            math.atan2(goal_y - mid_y, goal_x - mid_x)
-            if (goal_x, goal_y) != (mid_x, mid_y)
-            else 0.0
-        )
+        direction = goal_heading_rad(problem)
         if slope_deg < 0:
             direction += math.pi
         z_mid = float(problem.terrain.height(mid_x, mid_y))
@@ -280,3 +275,14 @@ def apply_overrides(problem: Problem, overrides: Mapping[str, float | int]) -> P
     if text:
         changes["name"] = f"{problem.name} ({text})"
     return dataclasses.replace(problem, **changes)
+
+
+def goal_heading_rad(problem: Problem) -> float:
+    """Heading (rad, from +x) from the start feet's midpoint to the goal; 0 when they meet."""
+    start = problem.start
+    mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
+    mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
+    goal_x, goal_y = problem.goal.position_m
+    if (goal_x, goal_y) == (mid_x, mid_y):
+        return 0.0
+    return math.atan2(goal_y - mid_y, goal_x - mid_x)

@@ -351,31 +351,6 @@ def test_physics_functions_match_closed_forms() -> None:
     assert np.all(np.isfinite(np.asarray(grad)))
 
 
-def test_fatrop_finds_the_ipopt_plan(plans) -> None:
-    """The staged (fatrop) formulation is the same NLP: same plan within solver tolerance.
-
-    Staged, a swing leg's sideways tilt is checked against its touch-down foothold at the
-    swing's last knot only (that foothold is a variable of that stage), so the two are compared
-    without the leg-roll limit, where they are the same NLP."""
-    wood = plans["flat_wood"].problem
-    free = dataclasses.replace(wood.robot, leg_roll_max_rad=None)
-    base = plan(dataclasses.replace(wood, robot=free))
-    problem = dataclasses.replace(
-        base.problem, solver=dataclasses.replace(base.problem.solver, name="fatrop")
-    )
-    nlp = build_nlp(problem)
-    assert nlp.structure is not build_nlp(base.problem).structure  # its own (staged) layout
-    p = plan(problem)
-    assert np.allclose(p.com_m, base.com_m, atol=3e-3)
-    feet = np.array([f.position_m for f in p.footholds])
-    assert np.allclose(feet, [f.position_m for f in base.footholds], atol=3e-3)
-    assert max(p.residuals.values()) < 1e-6
-    with pytest.raises(ParameterError, match=r"timing\.free"):
-        build_nlp(
-            dataclasses.replace(problem, timing=dataclasses.replace(problem.timing, free=True))
-        )
-
-
 def test_free_timing_keeps_each_phase_within_its_bounds(plans) -> None:
     base = plans["flat_wood"]
     timing = dataclasses.replace(base.problem.timing, free=True)

@@ -226,6 +226,11 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
             np.where(sched.knot_foothold >= 0, sched.knot_foothold, 0), axis=0
         )
         xl.set(x0, "foot_state", np.vstack([feet[carried[:, 0]].T, feet[carried[:, 1]].T]))
+        # the foothold at or after each knot (indices grow along a side): the current one in
+        # stance, the next one in a swing
+        later = np.where(sched.knot_foothold >= 0, sched.knot_foothold, sched.n_footholds)
+        aim = np.minimum.accumulate(later[::-1], axis=0)[::-1]
+        xl.set(x0, "target_state", np.vstack([feet[aim[:, 0]].T, feet[aim[:, 1]].T]))
     if xl.has("margin"):
         xl.set(x0, "margin", 0.0)
         xl.set(lbx, "margin", 0.0)

@@ -48,7 +48,9 @@ def objective(sym: Symbols, model: LegAxis, acc: list[Any]) -> Any:
         z_feet = sum(sym.foot(k, s)[2] for s, _ in sym.stance(k)) / len(sym.stance(k))
         total += w["com_height"] * dts[k] * ((com[2, k] - z_feet - h_nom) / h_nom) ** 2
         if k + 1 < n:
-            total += w["smoothness"] * casadi.sumsqr(acc[k + 1] - acc[k]) / gravity**2
+            # staged: the previous acceleration is a state of knot k + 1 (stage-local term)
+            before = acc[k] if sym.v["acc_prev"] is None else sym.v["acc_prev"][:, k + 1]
+            total += w["smoothness"] * casadi.sumsqr(acc[k + 1] - before) / gravity**2
     if sym.v["margin"] is not None:
         total -= w["margin"] * sym.v["margin"][0, 0]
     if sym.v["required_mu"] is not None:
@@ -58,19 +60,27 @@ def objective(sym: Symbols, model: LegAxis, acc: list[Any]) -> Any:
 
 def dynamics(sym: Symbols, g: Constraints, k: int, acc: list[Any]) -> None:
     """Block ``dynamics`` of interval ``k`` (exact constant-acceleration integration; staged:
-    the feet carried, the global scalars constant)."""
+    the feet carried, each landing foot taking its target; the target of a swing starting at
+    knot ``k + 1`` is its step's foothold, else carried; ``acc_prev`` takes ``a_k``; the
+    global scalars constant)."""
     if k >= sym.n:
         return
     com, vel, state = sym.v["com"], sym.v["vel"], sym.v["foot_state"]
     c_next, v_next = physics.dynamics_step()(com[:, k], vel[:, k], acc[k], sym.dts[k])
     rows = [com[:, k + 1] - c_next, vel[:, k + 1] - v_next]
     if state is not None:
-        landing = sym.landing_sides(k + 1)
+        landing, lifting = sym.landing_sides(k + 1), sym.lift_step(k + 1)
+        target = sym.v["target_state"]
+        # rows in the order of the states (fatrop's structure detection reads them so)
         for s in (0, 1):
-            carried = (
-                sym.v["footholds"][:, landing[s]] if s in landing else state[3 * s : 3 * s + 3, k]
-            )
-            rows.append(state[3 * s : 3 * s + 3, k + 1] - carried)
+            here = slice(3 * s, 3 * s + 3)
+            carried = target[here, k] if s in landing else state[here, k]
+            rows.append(state[here, k + 1] - carried)
+        for s in (0, 1):
+            here = slice(3 * s, 3 * s + 3)
+            aim = sym.v["footholds"][:, lifting[s]] if s in lifting else target[here, k]
+            rows.append(target[here, k + 1] - aim)
+        rows.append(sym.v["acc_prev"][:, k + 1] - acc[k])
     if sym.staged:
         for name in ("margin", "required_mu"):
             if sym.v[name] is not None:
@@ -87,6 +97,8 @@ def boundary(sym: Symbols, g: Constraints, k: int, acc: list[Any]) -> None:
         if sym.v["foot_state"] is not None:
             start = casadi.vec(sym.par("start_feet"))
             g.add("boundary", sym.v["foot_state"][:, 0] - start, "start feet", 0.0, 0.0)
+            g.add("boundary", sym.v["target_state"][:, 0] - start, "start targets", 0.0, 0.0)
+            g.add("boundary", sym.v["acc_prev"][:, 0], "no acceleration before", 0.0, 0.0)
     if k == n - 1:
         g.add("boundary", acc[n - 1], "final acceleration (at rest)", 0.0, 0.0)
     if k == n:
@@ -117,21 +129,23 @@ def leg_length(sym: Symbols, g: Constraints, k: int) -> None:
 
 def steps(sym: Symbols, g: Constraints, k: int) -> None:
     """Blocks ``step_limits``, ``terrain_contact`` and ``foothold_regions`` of the steps
-    landing at knot ``k + 1`` (relative to the other foot at knot ``k``)."""
-    footholds, height = sym.v["footholds"], sym.problem.terrain.height_function()
+    landing at knot ``k + 1`` (relative to the other foot at knot ``k``; the foothold seen as
+    the swing's target, the same variable staged or not)."""
+    height = sym.problem.terrain.height_function()
     for side, j in sym.landing_sides(k + 1).items():
-        d = footholds[:, j] - sym.foot(k, 1 - side)
+        foothold = sym.target(k, side)
+        d = foothold - sym.foot(k, 1 - side)
         label = f"step {j + 1} ({SIDES[side]})"
         lateral = d[1] if side == 0 else -d[1]
         g.add("step_limits", d[0], label + " length", Ref(Limit.STEP_X_LO), Ref(Limit.STEP_X_HI))
         g.add("step_limits", lateral, label + " width", Ref(Limit.STEP_Y_LO), Ref(Limit.STEP_Y_HI))
         g.add("step_limits", d[2], label + " height", Ref(Limit.STEP_Z_LO), Ref(Limit.STEP_Z_HI))
-        on_ground = footholds[2, j] - height(footholds[0, j], footholds[1, j])
+        on_ground = foothold[2] - height(foothold[0], foothold[1])
         g.add("terrain_contact", on_ground, label, 0.0, 0.0)
         x_lo, x_hi = Ref(Limit.REGION_X_LO, j), Ref(Limit.REGION_X_HI, j)
         y_lo, y_hi = Ref(Limit.REGION_Y_LO, j), Ref(Limit.REGION_Y_HI, j)
-        g.add("foothold_regions", footholds[0, j], label + " x", x_lo, x_hi)
-        g.add("foothold_regions", footholds[1, j], label + " y", y_lo, y_hi)
+        g.add("foothold_regions", foothold[0], label + " x", x_lo, x_hi)
+        g.add("foothold_regions", foothold[1], label + " y", y_lo, y_hi)
 
 
 def outputs(sym: Symbols, model: LegAxis, acc: list[Any]) -> casadi.Function:

@@ -31,6 +31,14 @@ SUCCESS_STATUSES = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 FATROP_STATUSES = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
 
 
+#: fatrop's ``tol`` as a fraction of ``[solver] tol``: fatrop's stopping test is looser than
+#: IPOPT's scaled one; at the same ``tol`` (1e-6) it stopped 1-2 iterations early on every
+#: shipped problem, 0.01-2 % above IPOPT's optimum (13 mm in the footholds on flat_wood); at a
+#: tenth it lands within 0.5 mm of IPOPT's plan (a hundredth: the wrench problem flat_wet
+#: ends in fatrop's error code 1 after 78 iterations; issue 14).
+FATROP_TOL_FACTOR = 1e-1
+
+
 def status_name(raw: Any) -> str:
     """A readable solver status: IPOPT's names as they are, fatrop's codes by name."""
     if isinstance(raw, bool) or not isinstance(raw, int | np.integer):
@@ -49,7 +57,11 @@ def solver_options(
     """The nlpsol options of a solver (``equality``: fatrop's equality rows; ``max_time_s``:
     IPOPT's wall-clock limit in s)."""
     if name == "fatrop":
-        fatrop: dict[str, Any] = {"print_level": 0, "max_iter": max_iter, "tol": tol}
+        fatrop: dict[str, Any] = {
+            "print_level": 0,
+            "max_iter": max_iter,
+            "tol": tol * FATROP_TOL_FACTOR,
+        }
         if warm:  # fatrop starts from x0, lam_g0 given by the caller; a small barrier
             fatrop.update({"mu_init": 1e-5, "bound_push": 1e-8, "bound_frac": 1e-8})
         return {

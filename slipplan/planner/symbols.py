@@ -2,11 +2,21 @@
 reads (internal): :class:`Symbols`.
 
 Variables ``x`` (SI units): COM ``com`` (m) and velocity ``vel`` (m/s) at knots ``0..N``; with
-fatrop's staged layout ``foot_state`` (each foot's last foothold, m) and, when present, the
-global scalars carried as states; the contact model's force variables at knots ``0..N-1``
+fatrop's staged layout also, as states, ``foot_state`` (each foot's last foothold, m),
+``target_state`` (each foot's next foothold from its lift-off on, m), ``acc_prev`` (the
+previous knot's COM acceleration, m/s^2) and, when present, the global scalars; the contact
+model's force variables at knots ``0..N-1``
 (:mod:`slipplan.planner.contact_model`); the footholds (m); free phase durations (s); the
 friction margin ``margin`` and the objective's required mu ``required_mu`` (dimensionless).
 Parameters ``p``: every number of the problem the symbolic NLP does not fix.
+
+The staged layout is the same NLP as the compact one, written so that every objective term and
+constraint row of knot ``k`` reads stage ``k``'s variables only (the Lagrangian's Hessian is
+block-diagonal by stage, as fatrop's interface assumes): the extra states are fixed by the
+dynamics rows (``acc_prev[k+1] = a_k``, the feet and targets carried, a step's foothold a
+control of the stage before its lift-off), so that the smoothness term reads
+``|a_k+1 - acc_prev_k+1|^2`` and a swing leg's tilt is checked against its touch-down foothold
+at every swing knot, as in the compact layout.
 """
 
 from __future__ import annotations
@@ -82,6 +92,28 @@ class Symbols:
         """Parameter ``name``."""
         return self.p.syms[name]
 
+    def target(self, k: int, s: int) -> Any:
+        """The foothold side ``s``'s foot lands on next, seen from its swing knot ``k`` (m; the
+        target state when staged)."""
+        state = self.v["target_state"]
+        if state is not None:
+            return state[3 * s : 3 * s + 3, k]
+        after = self.sched.knot_foothold[k:, s]
+        return self.feet[int(after[after >= 0][0])]
+
+    def target_normal(self, k: int, s: int) -> Any:
+        """Unit surface normal under :meth:`target`."""
+        state = self.v["target_state"]
+        if state is not None:
+            return self.problem.terrain.normal_function()(state[3 * s, k], state[3 * s + 1, k])
+        after = self.sched.knot_foothold[k:, s]
+        return self.normals[int(after[after >= 0][0])]
+
+    def lift_step(self, k: int) -> dict[int, int]:
+        """Side -> step index of the feet whose swing starts at knot ``k`` (the lift-off knot:
+        the foot carried force over interval ``k - 1`` and carries none over ``k``)."""
+        return _lift_steps(self.sched, k)
+
     def foot(self, k: int, s: int) -> Any:
         """Sole point of side ``s``'s foot at knot ``k`` (m; the state when staged)."""
         state = self.v["foot_state"]
@@ -108,8 +140,7 @@ class Symbols:
     def legs_at(self, k: int) -> list[tuple[int, int, Any]]:
         """(side, foothold, ankle point) of both legs at knot ``k``: a stance leg's foothold; a
         swing leg's lift-off and touch-down footholds, raised by :data:`SWING_LIFT_M` (staged:
-        the lift-off foothold is the foot's state, the touch-down one enters at the swing's
-        last knot only)."""
+        the lift-off foothold is the foot's state, the touch-down one the target state)."""
         out = []
         fh_table = self.sched.knot_foothold
         ankle_height = self.par("ankle_height")
@@ -133,10 +164,9 @@ class Symbols:
             after = fh_table[k:, s]
             nxt = int(after[after >= 0][0])
             # The straight swing path is a convex combination of the two footholds and the
-            # tilt constraint is linear in the ankle: both ends bound the whole path. Staged
-            # (fatrop), the touch-down foothold is a variable of the swing's last stage only.
-            if state is None or fh_table[k + 1, s] >= 0:
-                out.append((s, nxt, self.feet[nxt] + ankle_height * self.normals[nxt] + lift))
+            # tilt constraint is linear in the ankle: both ends bound the whole path.
+            target = self.target(k, s) + ankle_height * self.target_normal(k, s) + lift
+            out.append((s, nxt, target))
         return out
 
     def global_scalar(self, name: str, k: int) -> Any:
@@ -194,7 +224,8 @@ def make_symbols(problem: Problem, sched: Schedule, force_shapes: dict[str, int]
     # ------------------------------------------------------------------ variables
     x = Layout("x")
     v: dict[str, Any] = {"com": x.add("com", 3, n + 1), "vel": x.add("vel", 3, n + 1)}
-    v["foot_state"] = x.add("foot_state", 6, n + 1) if staged else None
+    for name, rows in (("foot_state", 6), ("target_state", 6), ("acc_prev", 3)):
+        v[name] = x.add(name, rows, n + 1) if staged else None
     scalars = []
     if problem.solver.maximise_margin:
         scalars.append("margin")
@@ -208,11 +239,13 @@ def make_symbols(problem: Problem, sched: Schedule, force_shapes: dict[str, int]
     v["durations"] = x.add("durations", n_phase) if problem.timing.free else None
     if staged:
         order: list[tuple[str, int]] = []
+        states = ["com", "vel", "foot_state", "target_state", "acc_prev", *scalars]
+        lifting = {j: k for k in range(n + 1) for j in _lift_steps(sched, k).values()}
         for k in range(n + 1):
-            order += [("com", k), ("vel", k), ("foot_state", k)] + [(s, k) for s in scalars]
+            order += [(name, k) for name in states]
             if k < n:
                 order += [(name, k) for name in force_shapes]
-                order += [("footholds", j) for j in landing if landing[j] == k + 1]
+                order += [("footholds", j) for j in lifting if lifting[j] == k + 1]
         x.reorder(order)
 
     # ----------------------------------------------------------------- parameters
@@ -246,6 +279,18 @@ def make_symbols(problem: Problem, sched: Schedule, force_shapes: dict[str, int]
         normal_fn(steps[0, j], steps[1, j]) for j in range(n_steps)
     ]
     return sym
+
+
+def _lift_steps(sched: Schedule, k: int) -> dict[int, int]:
+    """Side -> step index of the swings starting at knot ``k`` (see :meth:`Symbols.lift_step`)."""
+    fh = sched.knot_foothold
+    out = {}
+    if 0 < k < len(fh):
+        for s in (0, 1):
+            if fh[k, s] < 0 <= fh[k - 1, s]:
+                after = fh[k:, s]
+                out[s] = int(after[after >= 0][0]) - 2
+    return out
 
 
 def phase_durations(sym: Symbols) -> Any:

@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="replace an earlier plan's OUT whole")
     parser.add_argument(
         "--solver",
-        choices=("ipopt", "fatrop"),
+        choices=("ipopt", "fatrop", "fastip"),
         default=None,
         help="NLP solver (default: the problem file's, else ipopt)",
     )

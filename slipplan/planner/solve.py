@@ -4,6 +4,9 @@
 Solvers are created once per (structure, solver, options, cold/warm) and cached on the
 structure. IPOPT runs with MUMPS, the exact Hessian and no output; a warm start passes the
 earlier plan's primal and dual solution and turns on IPOPT's ``warm_start_init_point``.
+``fastip`` (:mod:`slipplan.planner.fastip`) runs first and IPOPT only when it fails, stalls
+or its solution fails the re-check: the plan's ``timings`` then carry both ``fastip_s`` and
+``fallback_ipopt_s``, and its status and iterations are IPOPT's.
 """
 
 from __future__ import annotations
@@ -37,6 +40,14 @@ FATROP_STATUSES = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
 #: tenth it lands within 0.5 mm of IPOPT's plan (a hundredth: the wrench problem flat_wet
 #: ends in fatrop's error code 1 after 78 iterations; issue 14).
 FATROP_TOL_FACTOR = 1e-1
+
+
+#: fastip's ``tol`` as a fraction of ``[solver] tol``: at the same ``tol`` it stopped 0.9 %
+#: above IPOPT's optimum on flat_wood (5 mm in the COM); at a hundredth it reaches it (1e-5 m)
+#: in about 8 more iterations.
+FASTIP_TOL_FACTOR = 1e-2
+#: What fastip needs.
+FASTIP_HINT = "install its linear solver: pip install 'slipplan[fast]' (qdldl)"
 
 
 def status_name(raw: Any) -> str:
@@ -103,18 +114,20 @@ def solver_options(
     return {"expand": True, "print_time": False, "ipopt": ipopt}
 
 
-def get_solver(nlp: Nlp, warm: bool) -> casadi.Function:
-    """The cached solver of ``nlp``'s structure for its solver options."""
+def get_solver(nlp: Nlp, warm: bool, name: str | None = None) -> casadi.Function:
+    """The cached solver of ``nlp``'s structure for its solver options (``name`` overrides
+    the problem's solver: IPOPT as fastip's fallback)."""
     opts = nlp.problem.solver
-    key = (opts.name, opts.max_iter, opts.tol, opts.max_time_s, warm)
+    name = name or opts.name
+    key = (name, opts.max_iter, opts.tol, opts.max_time_s, warm)
     solvers = nlp.structure.solvers
     if key not in solvers:
         solvers[key] = casadi.nlpsol(
-            "slipplan_" + opts.name,
-            opts.name,
+            "slipplan_" + name,
+            name,
             nlp.structure.nlp,
             solver_options(
-                opts.name,
+                name,
                 opts.max_iter,
                 opts.tol,
                 warm,
@@ -200,7 +213,15 @@ def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
                 "a Plan solved in this session for a problem with the same structure",
             )
         args.update({"x0": state.x, "lam_x0": state.lam_x, "lam_g0": state.lam_g})
-    solver = get_solver(nlp, warm_start is not None)
+    timings: dict[str, float] = {"build_s": nlp.build_s}
+    if nlp.problem.solver.name == "fastip":
+        fast = _fast_plan(nlp, args, warm_start is not None, timings)
+        if fast is not None:
+            return fast
+        args = {k: args[k] for k in ("x0", "lbx", "ubx", "lbg", "ubg", "p")}  # IPOPT cold
+        warm_start = None
+    name = "ipopt" if nlp.problem.solver.name == "fastip" else None
+    solver = get_solver(nlp, warm_start is not None, name)
     start = time.perf_counter()
     result = solver(**args)
     solve_s = time.perf_counter() - start
@@ -220,7 +241,10 @@ def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
         np.asarray(result["lam_x"]).ravel(),
         np.asarray(result["lam_g"]).ravel(),
     )
-    timings = {"build_s": nlp.build_s, "solve_s": solve_s}
+    if "fastip_s" in timings:
+        timings["fallback_ipopt_s"] = solve_s
+        solve_s += timings["fastip_s"]
+    timings["solve_s"] = solve_s
     return assemble_plan(
         nlp,
         state,
@@ -230,3 +254,45 @@ def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
         residuals=residuals,
         objective=float(result["f"]),
     )
+
+
+def _fast_plan(
+    nlp: Nlp, args: dict[str, Any], warm: bool, timings: dict[str, float]
+) -> Plan | None:
+    """The plan of the fastip solver, or ``None`` (and ``timings["fastip_s"]``) when it fails,
+    stalls or its solution fails the re-check: the caller then runs IPOPT."""
+    from slipplan.planner.fastip import solve_fast
+
+    opts = nlp.problem.solver
+    cache: Any = nlp.structure.solvers.setdefault(("fastip",), {})  # type: ignore[arg-type]
+    try:
+        result = solve_fast(
+            cache,
+            nlp.structure.nlp,
+            args,
+            max_iter=opts.max_iter,
+            tol=opts.tol * FASTIP_TOL_FACTOR,
+            max_time_s=opts.max_time_s,
+            warm=warm,
+        )
+    except ImportError as exc:
+        raise ParameterError(
+            "solver.name", "fastip", "'ipopt' or 'fatrop' without qdldl", hint=FASTIP_HINT
+        ) from exc
+    timings["fastip_s"] = result.solve_s
+    if not result.success:
+        return None
+    residuals, _ = block_residuals(nlp, result.x)
+    state = SolverState(nlp.structure.key, result.x, result.lam_x, result.lam_g)
+    try:
+        return assemble_plan(
+            nlp,
+            state,
+            status=result.status,
+            iterations=result.iterations,
+            timings={"build_s": nlp.build_s, "solve_s": result.solve_s, **timings},
+            residuals=residuals,
+            objective=result.f,
+        )
+    except SolverFailed:
+        return None

@@ -36,7 +36,7 @@ DEFAULT_FRICTION_WEIGHT = {"leg_axis": 0.0, "cone": 0.0, "wrench": 1.0}
 #: the CoP up to 30 mm beyond the planned one at a lift-off (a 10 ms tip on flat_wood with
 #: 20 mm; with 30 mm the smallest margin left is 13 mm).
 COP_MARGIN_M = 0.03
-SOLVERS = ("ipopt", "fatrop")
+SOLVERS = ("ipopt", "fatrop", "fastip")
 #: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
 #: height when the problem gives none.
 NOMINAL_LEG_FRACTION = 0.9
@@ -276,7 +276,8 @@ class SolverOptions:
     """NLP solver settings.
 
     Attributes:
-        name: ``"ipopt"`` (MUMPS) or ``"fatrop"``.
+        name: ``"ipopt"`` (MUMPS), ``"fatrop"`` (on the staged layout) or ``"fastip"``
+            (slipplan's interior point on qdldl, IPOPT as its fallback; the ``fast`` extra).
         max_iter: Iteration limit.
         tol: Convergence and constraint-violation tolerance, in (0, 0.1].
         weights: Objective weights.
@@ -284,7 +285,8 @@ class SolverOptions:
             reward a large ``s`` (the smallest friction margin).
         foothold_search_m: Half-size of the square around each foothold's initial guess that the
             foothold must stay in (m); its mu is the lowest mu within that square.
-        max_time_s: Wall-clock limit of one NLP solve (s), IPOPT only; default
+        max_time_s: Wall-clock limit of one NLP solve (s), IPOPT and fastip (each of its
+            two stages: the fast path, then the IPOPT fallback); default
             :data:`~slipplan.limits.DEFAULT_SOLVE_TIME_S` (60 s); ``None`` lifts it (``"none"``
             in a problem file: the iteration limit alone bounds the solve). A solve that hits
             it raises ``SolverFailed`` naming the limit. fatrop has no time limit: with it the
@@ -302,17 +304,17 @@ class SolverOptions:
 
     def __post_init__(self) -> None:
         if self.name not in SOLVERS:
-            raise ParameterError("solver.name", self.name, "'ipopt' or 'fatrop'")
+            raise ParameterError("solver.name", self.name, "'ipopt', 'fatrop' or 'fastip'")
         if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
             raise ParameterError("solver.max_iter", self.max_iter, "an integer in [1, 100000]")
         if not (math.isfinite(self.tol) and 0 < self.tol <= 0.1):
             raise ParameterError("solver.tol", self.tol, "a value in (0, 0.1]")
         _positive("solver.foothold_search_m", self.foothold_search_m)
-        if self.name != "ipopt" and self.max_time_s == DEFAULT_SOLVE_TIME_S:
+        if self.name == "fatrop" and self.max_time_s == DEFAULT_SOLVE_TIME_S:
             object.__setattr__(self, "max_time_s", None)  # fatrop: max_iter bounds the solve
         if self.max_time_s is not None:
             _positive("solver.max_time_s", self.max_time_s)
-            if self.name != "ipopt":
+            if self.name == "fatrop":
                 raise ParameterError(
                     "solver.max_time_s", self.max_time_s, "unset with solver 'fatrop' (ipopt only)"
                 )

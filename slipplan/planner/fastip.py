@@ -1,0 +1,390 @@
+"""A lean primal-dual interior-point solver for the planner's NLP on a sparse LDL^T (qdldl)
+(internal): :func:`solve_fast`, ``[solver] name = "fastip"``. IPOPT stays the reference and
+the fallback (:mod:`slipplan.planner.solve` runs it when this solver fails or stalls).
+
+Why: the planner's KKT system is very sparse and banded (a few nonzeros per row, the knots
+one after another); MUMPS spends about two thirds of each IPOPT iteration on it, a plain
+LDL^T with a fixed AMD ordering factors it about 5x faster (issue 14).
+
+The method (Nocedal & Wright, ch. 19; Waechter & Biegler 2006 for the safeguards):
+
+* ``min f(x)  s.t.  lbg <= g(x) <= ubg,  lbx <= x <= ubx`` with a slack ``s`` per inequality
+  row (``g(x) - s = 0``, ``lbg <= s <= ubg``), fixed variables removed, log barriers on every
+  finite bound of ``v = (x, s)``;
+* the Newton step of the perturbed KKT conditions in the condensed system of
+  :mod:`slipplan.planner.kkt`, factored by qdldl (AMD once per structure, numeric
+  refactorisation per iteration); inertia correction: ``delta`` grows until the factor has
+  ``n`` positive and ``m`` negative pivots, so that the step descends;
+* the barrier parameter by Mehrotra's predictor-corrector rule (an affine step, the centring
+  ``sigma = (mu_aff / mu)^3`` and the second-order complementarity correction);
+* fraction-to-the-boundary limits (``tau = max(0.99, 1 - mu)``) and a backtracking line
+  search with IPOPT's acceptance test (sufficient decrease of the infeasibility ``|c|_1`` or
+  of the barrier objective; an Armijo step on the barrier objective where nearly feasible);
+* convergence by IPOPT's scaled optimality error (dual infeasibility, constraint violation
+  and complementarity within ``tol``).
+
+It never proves infeasibility: a failure returns ``success=False`` with the reason, and the
+caller runs IPOPT (restoration phase, infeasibility detection).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from slipplan.planner.kkt import DELTA_C, Evaluator, Kkt, functions, make_kkt
+
+#: Share of a bound's range the starting point keeps from it (IPOPT's bound_push and
+#: bound_frac, 1e-2 each); a warm start keeps 1e-8.
+BOUND_PUSH, WARM_BOUND_PUSH = 1e-2, 1e-8
+#: Barrier parameter of a warm start (as IPOPT's warm start in slipplan).
+WARM_MU = 1e-6
+#: First inertia-correcting regularisation, its growth factor and its cap (IPOPT's
+#: first_hessian_perturbation and kappa_w_plus; the cap is lower than IPOPT's 1e20: past it
+#: the step is too short to matter and the fallback does better).
+DELTA_FIRST, DELTA_GROW, DELTA_MAX = 1e-4, 8.0, 1e10
+#: Armijo constant, the backtracking factor and the most backtracks of one line search.
+ARMIJO, BACKTRACK, MAX_BACKTRACKS = 1e-4, 0.5, 12
+#: IPOPT's acceptance constants: gamma_theta, gamma_phi, s_phi, s_theta.
+GAMMA_THETA, GAMMA_PHI, S_PHI, S_THETA = 1e-5, 1e-8, 2.3, 1.1
+#: Bound-multiplier safeguard (IPOPT's kappa_sigma).
+KAPPA_SIGMA = 1e10
+
+
+@dataclass
+class FastResult:
+    """The outcome of :func:`solve_fast`: casadi's result fields and the solver's record."""
+
+    success: bool
+    status: str
+    iterations: int
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    f: float
+    solve_s: float
+
+
+def fraction_to_boundary(dist: np.ndarray, step: np.ndarray, tau: float) -> float:
+    """Largest ``alpha`` in (0, 1] with ``dist + alpha step >= (1 - tau) dist``."""
+    shrinking = step < 0
+    if not shrinking.any():
+        return 1.0
+    return float(min(1.0, np.min(-tau * dist[shrinking] / step[shrinking])))
+
+
+class _Bounds:
+    """The finite bounds of ``v = (x_free, s)``: distances ``v - lo`` and ``hi - v``."""
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.lo, self.hi = lo, hi
+        self.has_lo = np.flatnonzero(np.isfinite(lo))
+        self.has_hi = np.flatnonzero(np.isfinite(hi))
+
+    def dist(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return v[self.has_lo] - self.lo[self.has_lo], self.hi[self.has_hi] - v[self.has_hi]
+
+    def push(self, v: np.ndarray, push: float) -> np.ndarray:
+        """``v`` moved inside its bounds by IPOPT's bound_push / bound_frac rule."""
+        lo_f, hi_f = np.isfinite(self.lo), np.isfinite(self.hi)
+        span = np.where(lo_f & hi_f, self.hi - self.lo, np.inf)
+        p_lo = push * np.minimum(np.maximum(1.0, np.abs(np.where(lo_f, self.lo, 0.0))), span)
+        p_hi = push * np.minimum(np.maximum(1.0, np.abs(np.where(hi_f, self.hi, 0.0))), span)
+        out = np.maximum(v, np.where(lo_f, self.lo + p_lo, -np.inf))
+        return np.minimum(out, np.where(hi_f, self.hi - p_hi, np.inf))
+
+    def signed(self, z_lo: np.ndarray, z_hi: np.ndarray, size: int) -> np.ndarray:
+        """``z_hi - z_lo`` on ``v`` (casadi's sign convention of bound multipliers)."""
+        out = np.zeros(size)
+        out[self.has_lo] -= z_lo
+        out[self.has_hi] += z_hi
+        return out
+
+
+@dataclass
+class _Point:
+    """One primal-dual iterate: ``v = (x_free, s)``, the full ``x``, ``f``, ``grad f``, ``g``
+    (bounded rows), the multipliers ``y`` and the bound multipliers with their distances."""
+
+    v: np.ndarray
+    x: np.ndarray
+    f: float
+    grad: np.ndarray
+    g: np.ndarray
+    y: np.ndarray
+    z_lo: np.ndarray
+    z_hi: np.ndarray
+    d_lo: np.ndarray
+    d_hi: np.ndarray
+
+
+class _Solver:
+    """The iteration of :func:`solve_fast` on one KKT pattern."""
+
+    def __init__(self, K: Kkt, ev: Evaluator, lbg: np.ndarray, bounds: _Bounds) -> None:
+        self.K, self.ev, self.bounds = K, ev, bounds
+        self.s_fixed = np.where(np.isin(np.arange(K.m), K.ineq), 0.0, lbg)
+
+    def evaluate(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        f, grad, g = self.ev.fg(x)
+        return f, grad, g[self.K.rows]
+
+    def residual(self, pt: _Point) -> np.ndarray:
+        """``c = g(x) - s`` (``s`` the slack, or the equality's value)."""
+        s = self.s_fixed.copy()
+        s[self.K.ineq] = pt.v[self.K.n :]
+        return pt.g - s
+
+    def error(self, pt: _Point, c: np.ndarray) -> tuple[float, float, float]:
+        """IPOPT's scaled dual infeasibility, the constraint violation, the complementarity."""
+        K, n = self.K, self.K.n
+        z_v = self.bounds.signed(pt.z_lo, pt.z_hi, pt.v.size)
+        r_x = pt.grad[K.free] + K.jf.T @ pt.y + z_v[:n]
+        r_s = -pt.y[K.ineq] + z_v[n:]
+        z_sum, z_count = pt.z_lo.sum() + pt.z_hi.sum(), pt.z_lo.size + pt.z_hi.size
+        s_d = max(100.0, (np.abs(pt.y).sum() + z_sum) / max(1, K.m + z_count)) / 100.0
+        s_c = max(100.0, z_sum / max(1, z_count)) / 100.0
+        compl = np.concatenate([pt.d_lo * pt.z_lo, pt.d_hi * pt.z_hi])
+        dual = max(_inf_norm(r_x), _inf_norm(r_s)) / s_d
+        return dual, _inf_norm(c), (float(compl.max()) if compl.size else 0.0) / s_c
+
+    def factor(self, pt: _Point, sigma: np.ndarray) -> bool:
+        """Assemble and factor the KKT matrix at ``pt``, regularised until its inertia is
+        right; ``False`` when no regularisation up to :data:`DELTA_MAX` gives it."""
+        K = self.K
+        y_all = np.zeros(self.ev.y.size)
+        y_all[K.rows] = pt.y
+        h = self.ev.hess(pt.x, y_all)[K.h_sel]
+        bottom = np.full(K.m, -DELTA_C)
+        bottom[K.ineq] = -1.0 / sigma[K.n :]
+        delta = 0.0
+        while delta <= DELTA_MAX:
+            if K.inertia_ok(K.matrix(h, np.concatenate([sigma[: K.n] + delta, bottom]))):
+                K.delta_last = delta
+                return True
+            if delta == 0.0:
+                delta = DELTA_FIRST if K.delta_last == 0.0 else max(1e-20, K.delta_last / 3.0)
+            else:
+                delta *= DELTA_GROW
+        return False
+
+    def direction(
+        self, pt: _Point, c: np.ndarray, sigma: np.ndarray, mu_lo: np.ndarray, mu_hi: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """The Newton step ``(dv, dy, dz_lo, dz_hi)`` for complementarity targets ``mu_lo``,
+        ``mu_hi`` (one per bound)."""
+        K, b, n = self.K, self.bounds, self.K.n
+        barrier = b.signed(mu_lo / pt.d_lo, mu_hi / pt.d_hi, pt.v.size)
+        rhs_x = -(pt.grad[K.free] + K.jf.T @ pt.y + barrier[:n])
+        rs_mu = -pt.y[K.ineq] + barrier[n:]
+        rhs_c = -c.copy()
+        rhs_c[K.ineq] -= rs_mu / sigma[n:]
+        sol = K.solve(np.concatenate([rhs_x, rhs_c]))
+        dy = sol[n:]
+        dv = np.concatenate([sol[:n], (dy[K.ineq] - rs_mu) / sigma[n:]])
+        dz_lo = mu_lo / pt.d_lo - pt.z_lo - pt.z_lo / pt.d_lo * dv[b.has_lo]
+        dz_hi = mu_hi / pt.d_hi - pt.z_hi + pt.z_hi / pt.d_hi * dv[b.has_hi]
+        return dv, dy, dz_lo, dz_hi
+
+    def step_limits(self, pt: _Point, step: tuple[np.ndarray, ...], tau: float) -> tuple:
+        dv, _, dz_lo, dz_hi = step
+        dv_lo, dv_hi = dv[self.bounds.has_lo], -dv[self.bounds.has_hi]
+        a_p = min(
+            fraction_to_boundary(pt.d_lo, dv_lo, tau), fraction_to_boundary(pt.d_hi, dv_hi, tau)
+        )
+        a_d = min(
+            fraction_to_boundary(pt.z_lo, dz_lo, tau), fraction_to_boundary(pt.z_hi, dz_hi, tau)
+        )
+        return a_p, a_d, dv_lo, dv_hi
+
+    def mehrotra(self, pt: _Point, c: np.ndarray, sigma: np.ndarray, tol: float) -> tuple:
+        """The corrected step and its barrier parameter."""
+        affine = self.direction(pt, c, sigma, np.zeros(pt.z_lo.size), np.zeros(pt.z_hi.size))
+        a_p, a_d, dv_lo, dv_hi = self.step_limits(pt, affine, 1.0)
+        _, _, dz_lo, dz_hi = affine
+        compl = np.concatenate([pt.d_lo * pt.z_lo, pt.d_hi * pt.z_hi])
+        after = np.concatenate(
+            [
+                (pt.d_lo + a_p * dv_lo) * (pt.z_lo + a_d * dz_lo),
+                (pt.d_hi + a_p * dv_hi) * (pt.z_hi + a_d * dz_hi),
+            ]
+        )
+        mu_now = float(compl.mean()) if compl.size else 0.0
+        centring = min(1.0, (float(after.mean()) / mu_now) ** 3) if mu_now > 0 else 0.0
+        mu = max(centring * mu_now, tol / 10.0)
+        step = self.direction(pt, c, sigma, mu - dv_lo * dz_lo, mu - dv_hi * dz_hi)
+        return step, mu
+
+    def line_search(
+        self, pt: _Point, c: np.ndarray, step: tuple, mu: float, theta_lim: tuple[float, float]
+    ) -> _Point | None:
+        """The accepted trial point along ``step`` (``None``: no acceptable step length)."""
+        K, b, n = self.K, self.bounds, self.K.n
+        dv, dy, dz_lo, dz_hi = step
+        tau = max(0.99, 1.0 - mu)
+        a_max, a_z, _, _ = self.step_limits(pt, step, tau)
+        theta_max, theta_min = theta_lim
+        theta = float(np.abs(c).sum())
+        phi = pt.f - mu * (np.log(pt.d_lo).sum() + np.log(pt.d_hi).sum())
+        grad_v = np.concatenate([pt.grad[K.free], np.zeros(pt.v.size - n)])
+        grad_v += b.signed(mu / pt.d_lo, mu / pt.d_hi, pt.v.size)
+        slope = float(grad_v @ dv)
+        switching_base = theta <= theta_min and slope < 0
+        alpha = a_max
+        for _ in range(MAX_BACKTRACKS):
+            v = pt.v + alpha * dv
+            x = pt.x.copy()
+            x[K.free] = v[:n]
+            f, grad, g = self.evaluate(x)
+            d_lo, d_hi = b.dist(v)
+            trial = _Point(v, x, f, grad, g, pt.y, pt.z_lo, pt.z_hi, d_lo, d_hi)
+            theta_t = float(np.abs(self.residual(trial)).sum())
+            phi_t = f - mu * (np.log(d_lo).sum() + np.log(d_hi).sum())
+            if np.isfinite(phi_t) and theta_t <= theta_max:
+                if switching_base and alpha * (-slope) ** S_PHI > theta**S_THETA:
+                    ok = phi_t <= phi + ARMIJO * alpha * slope
+                else:
+                    ok = theta_t <= (1 - GAMMA_THETA) * theta or phi_t <= phi - GAMMA_PHI * theta
+                if ok:
+                    trial.y = pt.y + a_z * dy
+                    trial.z_lo = np.clip(
+                        pt.z_lo + a_z * dz_lo, mu / (KAPPA_SIGMA * d_lo), KAPPA_SIGMA * mu / d_lo
+                    )
+                    trial.z_hi = np.clip(
+                        pt.z_hi + a_z * dz_hi, mu / (KAPPA_SIGMA * d_hi), KAPPA_SIGMA * mu / d_hi
+                    )
+                    return trial
+            alpha *= BACKTRACK
+        return None
+
+
+def _start(
+    solver: _Solver, args: dict[str, Any], lbx: np.ndarray, ubx: np.ndarray, warm: bool
+) -> _Point:
+    """The starting point: ``x0`` inside its bounds, the slacks at ``g(x0)`` inside theirs;
+    cold: zero multipliers and unit bound multipliers (IPOPT's), warm: the given ones, each
+    bound multiplier at least ``WARM_MU`` over its distance."""
+    K, b = solver.K, solver.bounds
+    x = np.clip(np.asarray(args["x0"], float).copy(), lbx, ubx)
+    x[K.fixed] = lbx[K.fixed]
+    _, _, g = solver.evaluate(x)
+    v = b.push(np.concatenate([x[K.free], g[K.ineq]]), WARM_BOUND_PUSH if warm else BOUND_PUSH)
+    x[K.free] = v[: K.n]
+    f, grad, g = solver.evaluate(x)
+    d_lo, d_hi = b.dist(v)
+    if warm and "lam_g0" in args:
+        y = np.asarray(args["lam_g0"], float).ravel()[K.rows].copy()
+        z_v = np.concatenate([np.asarray(args["lam_x0"], float).ravel()[K.free], y[K.ineq]])
+        z_lo = np.maximum(np.maximum(-z_v[b.has_lo], 0.0), WARM_MU / d_lo)
+        z_hi = np.maximum(np.maximum(z_v[b.has_hi], 0.0), WARM_MU / d_hi)
+    else:
+        y, z_lo, z_hi = np.zeros(K.m), np.ones(d_lo.size), np.ones(d_hi.size)
+    return _Point(v, x, f, grad, g, y, z_lo, z_hi, d_lo, d_hi)
+
+
+def solve_fast(
+    cache: dict[str, Any],
+    nlp_dict: dict[str, Any],
+    args: dict[str, Any],
+    *,
+    max_iter: int,
+    tol: float,
+    max_time_s: float | None,
+    warm: bool,
+) -> FastResult:
+    """Solve the NLP ``nlp_dict`` for the numbers ``args`` (casadi's nlpsol arguments x0,
+    lbx, ubx, lbg, ubg, p and, warm, lam_x0 and lam_g0).
+
+    Args:
+        cache: Per-structure store: the casadi Functions and the KKT patterns (built on the
+            first call, reused after; not counted in ``solve_s``).
+        nlp_dict: The structure's ``{"x", "p", "f", "g"}``.
+        args: The numbers.
+        max_iter: Iteration limit.
+        tol: Scaled optimality and constraint-violation tolerance.
+        max_time_s: Wall-time limit (s), or ``None``.
+        warm: Start from ``x0``, ``lam_x0``, ``lam_g0`` with a small barrier.
+    """
+    if "functions" not in cache:
+        cache["functions"] = functions(nlp_dict)
+    lbx, ubx = np.asarray(args["lbx"], float), np.asarray(args["ubx"], float)
+    lbg, ubg = np.asarray(args["lbg"], float), np.asarray(args["ubg"], float)
+    bounded = np.isfinite(lbg) | np.isfinite(ubg)
+    mask = (lbx >= ubx).tobytes() + (lbg == ubg).tobytes() + bounded.tobytes()
+    patterns = cache.setdefault("kkt", {})
+    if mask not in patterns:
+        patterns[mask] = make_kkt(cache["functions"], lbx, ubx, lbg, ubg)
+    K: Kkt = patterns[mask]
+    start = time.perf_counter()
+    ev = Evaluator(cache["functions"], np.asarray(args["p"], float), lbx.size, lbg.size)
+    lo, hi = lbg[K.rows], ubg[K.rows]
+    bounds = _Bounds(
+        np.concatenate([lbx[K.free], lo[K.ineq]]), np.concatenate([ubx[K.free], hi[K.ineq]])
+    )
+    solver = _Solver(K, ev, lo, bounds)
+    pt = _start(solver, args, lbx, ubx, warm)
+    status, it = "Maximum_Iterations_Exceeded", 0
+    theta0 = float(np.abs(solver.residual(pt)).sum())
+    theta_lim = (1e4 * max(1.0, theta0), 1e-4 * max(1.0, theta0))
+    for it in range(max_iter + 1):
+        K.jf.data[:] = ev.jac(pt.x)[K.j_sel]
+        c = solver.residual(pt)
+        errors = solver.error(pt, c)
+        if max(errors) <= tol:
+            status = "Solve_Succeeded"
+            break
+        if not np.all(np.isfinite(errors)):
+            status = "Invalid_Number_Detected"
+            break
+        if it == max_iter:
+            break
+        if max_time_s is not None and time.perf_counter() - start > max_time_s:
+            status = "Maximum_WallTime_Exceeded"
+            break
+        sigma = bounds.signed(-pt.z_lo / pt.d_lo, pt.z_hi / pt.d_hi, pt.v.size)
+        if not solver.factor(pt, sigma):
+            status = "Error_In_Step_Computation"
+            break
+        step, mu = solver.mehrotra(pt, c, sigma, tol)
+        trial = solver.line_search(pt, c, step, mu, theta_lim)
+        if trial is None:
+            status = "Restoration_Needed"  # IPOPT's restoration phase takes over
+            break
+        pt = trial
+    return FastResult(
+        status == "Solve_Succeeded",
+        status,
+        it,
+        pt.x,
+        _bound_multipliers(solver, pt, lbx.size),
+        _row_multipliers(K, pt, lbg.size),
+        pt.f,
+        time.perf_counter() - start,
+    )
+
+
+def _row_multipliers(K: Kkt, pt: _Point, ng: int) -> np.ndarray:
+    lam_g = np.zeros(ng)
+    lam_g[K.rows] = pt.y
+    return lam_g
+
+
+def _bound_multipliers(solver: _Solver, pt: _Point, nx: int) -> np.ndarray:
+    """casadi's ``lam_x``: ``z_hi - z_lo`` on the free variables; on the fixed ones the
+    multiplier that balances the Lagrangian's gradient."""
+    K = solver.K
+    lam_x = np.zeros(nx)
+    lam_x[K.free] = solver.bounds.signed(pt.z_lo, pt.z_hi, pt.v.size)[: K.n]
+    if K.fixed.size:
+        y_all = _row_multipliers(K, pt, solver.ev.y.size)
+        jac = np.zeros(nx)
+        np.add.at(jac, K.j_cols, solver.ev.jac(pt.x) * y_all[K.j_rows])
+        lam_x[K.fixed] = -(pt.grad + jac)[K.fixed]
+    return lam_x
+
+
+def _inf_norm(a: np.ndarray) -> float:
+    return float(np.abs(a).max()) if a.size else 0.0

@@ -1,0 +1,184 @@
+"""The KKT system of the fastip solver (internal): the casadi Functions of one structure, the
+fixed CSC pattern of the condensed system and the qdldl factor that is refactored on it.
+
+The condensed primal-dual system of :mod:`slipplan.planner.fastip`, upper triangle, on the
+free variables (``lbx < ubx``) and the rows that bound anything (a finite ``lbg`` or ``ubg``)::
+
+    [ W + Sigma_x + delta I    J^T ]
+    [ J                        -D  ]
+
+``W`` the Hessian of the Lagrangian ``f + y.g``, ``J`` the constraint Jacobian, ``Sigma_x``
+the primal-dual barrier Hessian of the variable bounds, ``D`` the inverse slack barrier
+Hessian on inequality rows and :data:`DELTA_C` on equality rows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi
+import numpy as np
+import scipy.sparse as sp
+
+#: Regularisation of the equality rows' diagonal block (keeps the LDL^T pivots nonzero).
+DELTA_C = 1e-9
+
+
+def functions(nlp_dict: dict[str, Any]) -> tuple[casadi.Function, casadi.Function, Any]:
+    """``fg(x, p) -> (f, grad f, g)``, ``jac(x, p) -> J`` and ``hess(x, p, y) -> triu(W)``
+    (SX, generated once per structure)."""
+    x, p, f, g = (nlp_dict[k] for k in ("x", "p", "f", "g"))
+    y = casadi.SX.sym("y", g.numel())
+    fg = casadi.Function("fastip_fg", [x, p], [f, casadi.gradient(f, x), g])
+    jac = casadi.Function("fastip_jac", [x, p], [casadi.jacobian(g, x)])
+    w = casadi.triu(casadi.hessian(f + casadi.dot(y, g), x)[0])
+    return fg, jac, casadi.Function("fastip_hess", [x, p, y], [w])
+
+
+def _triplets(sparsity: casadi.Sparsity) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of a casadi sparsity's nonzeros, in its (column-major) order."""
+    rows = np.array(sparsity.row(), dtype=np.int64)
+    cols = np.repeat(np.arange(sparsity.size2()), np.diff(np.array(sparsity.colind())))
+    return rows, cols
+
+
+@dataclass
+class Kkt:
+    """The pattern of one structure with one set of fixed variables and bounded rows.
+
+    Attributes:
+        free, fixed: Indices of the free and the fixed variables.
+        rows: Indices of the rows that bound anything; ``eq`` / ``ineq`` index into them.
+        n, m: Free variables, bounded rows.
+        j_sel: The Jacobian's nonzeros in free columns and bounded rows (CSC order of ``jf``).
+        jf: ``J`` on the free columns and bounded rows (its data rewritten per iteration).
+        h_sel: The Hessian's nonzeros in free rows and columns.
+        k_index: Where each entry of ``(h, J^T, diagonal)`` lands in the KKT data.
+        pattern: The KKT matrix's CSC pattern (upper triangle).
+    """
+
+    free: np.ndarray
+    fixed: np.ndarray
+    rows: np.ndarray
+    eq: np.ndarray
+    ineq: np.ndarray
+    n: int
+    m: int
+    j_rows: np.ndarray
+    j_cols: np.ndarray
+    j_sel: np.ndarray
+    jf: sp.csc_matrix
+    h_sel: np.ndarray
+    k_index: np.ndarray
+    pattern: sp.csc_matrix
+    factor: Any = None
+    delta_last: float = 0.0
+
+    def matrix(self, h: np.ndarray, diagonal: np.ndarray) -> sp.csc_matrix:
+        """The KKT matrix with Hessian nonzeros ``h`` (selected), the current ``jf`` and the
+        diagonal ``(n + m,)`` added."""
+        data = np.bincount(
+            self.k_index,
+            weights=np.concatenate([h, self.jf.data, diagonal]),
+            minlength=self.pattern.nnz,
+        )
+        return sp.csc_matrix((data, self.pattern.indices, self.pattern.indptr), self.pattern.shape)
+
+    def inertia_ok(self, matrix: sp.csc_matrix) -> bool:
+        """Factor ``matrix`` (AMD ordering on the first call, numeric refactorisation after)
+        and check its inertia: ``n`` positive and ``m`` negative pivots."""
+        import qdldl
+
+        if self.factor is None:
+            self.factor = qdldl.Solver(matrix, upper=True)
+        else:
+            self.factor.update(matrix, upper=True)
+        pivots = self.factor.factors()[1]
+        return bool(
+            np.count_nonzero(pivots > 0) == self.n and np.count_nonzero(pivots < 0) == self.m
+        )
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """The last factor's solution of ``K d = rhs``."""
+        return np.asarray(self.factor.solve(rhs))
+
+
+def make_kkt(
+    funcs: tuple, lbx: np.ndarray, ubx: np.ndarray, lbg: np.ndarray, ubg: np.ndarray
+) -> Kkt:
+    """The KKT pattern of ``funcs`` for these bounds (which variables are fixed, which rows
+    are equalities or bound nothing)."""
+    _, jac, hess = funcs
+    nx = lbx.size
+    free, fixed = np.flatnonzero(lbx < ubx), np.flatnonzero(lbx >= ubx)
+    rows = np.flatnonzero(np.isfinite(lbg) | np.isfinite(ubg))
+    eq = np.flatnonzero(lbg[rows] == ubg[rows])
+    ineq = np.flatnonzero(lbg[rows] < ubg[rows])
+    n, m = free.size, rows.size
+    where, row_where = np.full(nx, -1), np.full(lbg.size, -1)
+    where[free], row_where[rows] = np.arange(n), np.arange(m)
+    j_rows, j_cols = _triplets(jac.sparsity_out(0))
+    j_sel = np.flatnonzero((where[j_cols] >= 0) & (row_where[j_rows] >= 0))
+    jr, jc = row_where[j_rows[j_sel]], where[j_cols[j_sel]]
+    jf = sp.csc_matrix((np.zeros(j_sel.size), (jr, jc)), shape=(m, n))
+    jf.sort_indices()  # casadi's column-major order with sorted rows: the order of j_sel
+    h_rows, h_cols = _triplets(hess.sparsity_out(0))
+    h_sel = np.flatnonzero((where[h_rows] >= 0) & (where[h_cols] >= 0))
+    rows_k = np.concatenate([where[h_rows[h_sel]], jc, np.arange(n + m)])
+    cols_k = np.concatenate([where[h_cols[h_sel]], n + jr, np.arange(n + m)])
+    unique, k_index = np.unique(cols_k * (n + m) + rows_k, return_inverse=True)
+    u_cols, u_rows = np.divmod(unique, n + m)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(u_cols, minlength=n + m))])
+    pattern = sp.csc_matrix(
+        (np.ones(unique.size), u_rows.astype(np.int32), indptr), shape=(n + m, n + m)
+    )
+    return Kkt(
+        free, fixed, rows, eq, ineq, n, m, j_rows, j_cols, j_sel, jf, h_sel, k_index, pattern
+    )
+
+
+class Evaluator:
+    """The casadi Functions evaluated into preallocated arrays (no DM conversions)."""
+
+    def __init__(self, funcs: tuple, p: np.ndarray, nx: int, ng: int) -> None:
+        fg, jac, hess = funcs
+        self.p = np.ascontiguousarray(p, dtype=float)
+        self.x, self.y = np.zeros(nx), np.zeros(ng)
+        self.f, self.grad, self.g = np.zeros(1), np.zeros(nx), np.zeros(ng)
+        self.j = np.zeros(jac.sparsity_out(0).nnz())
+        self.h = np.zeros(hess.sparsity_out(0).nnz())
+        self._fg = self._bind(fg, [self.x, self.p], [self.f, self.grad, self.g])
+        self._jac = self._bind(jac, [self.x, self.p], [self.j])
+        self._hess = self._bind(hess, [self.x, self.p, self.y], [self.h])
+
+    @staticmethod
+    def _bind(fn: casadi.Function, ins: list[np.ndarray], outs: list[np.ndarray]) -> Any:
+        buf, trigger = fn.buffer()
+        # the SWIG wrapper takes (index, buffer): its typemap supplies the size
+        set_arg: Any = buf.set_arg
+        set_res: Any = buf.set_res
+        for i, a in enumerate(ins):
+            set_arg(i, a.data)
+        for i, a in enumerate(outs):
+            set_res(i, a.data)
+        return buf, trigger
+
+    def fg(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """Objective, its gradient and the constraints at ``x``."""
+        self.x[:] = x
+        self._fg[1]()
+        return float(self.f[0]), self.grad.copy(), self.g.copy()
+
+    def jac(self, x: np.ndarray) -> np.ndarray:
+        """The Jacobian's nonzeros at ``x``."""
+        self.x[:] = x
+        self._jac[1]()
+        return self.j.copy()
+
+    def hess(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The Lagrangian Hessian's upper-triangle nonzeros at ``x``, multipliers ``y``."""
+        self.x[:] = x
+        self.y[:] = y
+        self._hess[1]()
+        return self.h.copy()

@@ -88,3 +88,47 @@ def testfraction_to_boundary_keeps_the_given_share_of_each_distance() -> None:
     assert alpha == pytest.approx(0.99 / 4.0)
     assert np.all(dist + alpha * step >= (1 - 0.99) * dist - 1e-15)
     assert fraction_to_boundary(dist, np.abs(step), 0.99) == 1.0
+
+
+def _tiny(f_expr, x, g_expr, **numbers):  # type: ignore[no-untyped-def]
+    import casadi
+
+    from slipplan.planner.fastip import solve_fast
+
+    p = casadi.SX.sym("p", 0)
+    nlp = {"x": x, "p": p, "f": f_expr, "g": g_expr}
+    args = {"p": np.zeros(0), **{k: np.asarray(v, float) for k, v in numbers.items()}}
+    return solve_fast({}, nlp, args, max_iter=100, tol=1e-10, max_time_s=None, warm=False)
+
+
+def test_fastip_finds_a_projection_and_its_multipliers() -> None:
+    """min |x - (2, 1)|^2 s.t. x0 + x1 <= 1, x0 >= 0, and a fixed x2 = 3 that enters the
+    objective as x2 * x0: the minimiser of (x0 - 2)^2 + 3 x0 + (x1 - 1)^2 on the half plane
+    is (0.25, 0.75) with lam_g = 0.5 (the gradient (2 (x0 - 2) + 3, 2 (x1 - 1)) = (-0.5, -0.5)
+    balanced by lam_g (1, 1)); the fixed variable's multiplier balances d f / d x2 = x0."""
+    import casadi
+
+    x = casadi.SX.sym("x", 3)
+    f = (x[0] - 2) ** 2 + (x[1] - 1) ** 2 + x[2] * x[0]
+    r = _tiny(
+        f, x, x[0] + x[1], x0=[0.5, 0.0, 3.0], lbx=[0, -np.inf, 3], ubx=[np.inf, np.inf, 3],
+        lbg=[-np.inf], ubg=[1.0],
+    )  # fmt: skip
+    assert r.success
+    # stationarity: 2 (x0 - 2) + 3 + lam = 0 and 2 (x1 - 1) + lam = 0, x0 + x1 = 1
+    assert np.allclose(r.x, [0.25, 0.75, 3.0], atol=1e-7)
+    assert r.lam_g[0] == pytest.approx(0.5, abs=1e-7)
+    assert r.lam_x[2] == pytest.approx(-0.25, abs=1e-7)  # d f / d x2 = x0, balanced
+    assert abs(r.lam_x[0]) < 1e-7 and abs(r.lam_x[1]) < 1e-7
+
+
+def test_fastip_corrects_the_inertia_of_a_concave_objective() -> None:
+    """min -x^2 on [-1, 2] from 0.5: the Hessian is negative (regularised to descend); the
+    local minimiser reached is the upper bound, with multiplier -f'(2) = 4."""
+    import casadi
+
+    x = casadi.SX.sym("x", 1)
+    r = _tiny(-(x[0] ** 2), x, casadi.SX(0, 1), x0=[0.5], lbx=[-1], ubx=[2], lbg=[], ubg=[])
+    assert r.success
+    assert r.x[0] == pytest.approx(2.0, abs=1e-7)
+    assert r.lam_x[0] == pytest.approx(4.0, rel=1e-6)

@@ -16,7 +16,9 @@ The method (Nocedal & Wright, ch. 19; Waechter & Biegler 2006 for the safeguards
   refactorisation per iteration); inertia correction: ``delta`` grows until the factor has
   ``n`` positive and ``m`` negative pivots, so that the step descends;
 * the barrier parameter by Mehrotra's predictor-corrector rule (an affine step, the centring
-  ``sigma = (mu_aff / mu)^3`` and the second-order complementarity correction);
+  ``sigma = (mu_aff / mu)^3`` and the second-order complementarity correction); where its
+  line search fails, IPOPT's monotone rule from there on (``mu`` fixed until the barrier
+  problem is solved to ``10 mu``, then ``mu <- min(0.2 mu, mu^1.5)``);
 * fraction-to-the-boundary limits (``tau = max(0.99, 1 - mu)``) and a backtracking line
   search with IPOPT's acceptance test (sufficient decrease of the infeasibility ``|c|_1`` or
   of the barrier objective; an Armijo step on the barrier objective where nearly feasible);
@@ -319,7 +321,10 @@ def solve_fast(
         patterns[mask] = make_kkt(cache["functions"], lbx, ubx, lbg, ubg)
     K: Kkt = patterns[mask]
     start = time.perf_counter()
-    ev = Evaluator(cache["functions"], np.asarray(args["p"], float), lbx.size, lbg.size)
+    if "evaluator" not in cache:
+        cache["evaluator"] = Evaluator(cache["functions"], args["p"], lbx.size, lbg.size)
+    ev: Evaluator = cache["evaluator"]
+    ev.p[:] = np.asarray(args["p"], float)
     lo, hi = lbg[K.rows], ubg[K.rows]
     bounds = _Bounds(
         np.concatenate([lbx[K.free], lo[K.ineq]]), np.concatenate([ubx[K.free], hi[K.ineq]])
@@ -327,6 +332,7 @@ def solve_fast(
     solver = _Solver(K, ev, lo, bounds)
     pt = _start(solver, args, lbx, ubx, warm)
     status, it = "Maximum_Iterations_Exceeded", 0
+    mu_fixed: float | None = None  # the monotone mode's barrier parameter, once in it
     theta0 = float(np.abs(solver.residual(pt)).sum())
     theta_lim = (1e4 * max(1.0, theta0), 1e-4 * max(1.0, theta0))
     for it in range(max_iter + 1):
@@ -348,8 +354,18 @@ def solve_fast(
         if not solver.factor(pt, sigma):
             status = "Error_In_Step_Computation"
             break
-        step, mu = solver.mehrotra(pt, c, sigma, tol)
+        if mu_fixed is None:
+            step, mu = solver.mehrotra(pt, c, sigma, tol)
+        else:
+            mu_fixed = _monotone_mu(mu_fixed, errors, pt, tol)
+            ones = np.full(pt.z_lo.size, mu_fixed), np.full(pt.z_hi.size, mu_fixed)
+            step, mu = solver.direction(pt, c, sigma, *ones), mu_fixed
         trial = solver.line_search(pt, c, step, mu, theta_lim)
+        if trial is None and mu_fixed is None:
+            # Mehrotra's barrier stalled: IPOPT's monotone (Fiacco-McCormick) mode from here
+            compl = np.concatenate([pt.d_lo * pt.z_lo, pt.d_hi * pt.z_hi])
+            mu_fixed = max(float(compl.mean()) if compl.size else tol, tol / 10.0)
+            continue
         if trial is None:
             status = "Restoration_Needed"  # IPOPT's restoration phase takes over
             break
@@ -364,6 +380,16 @@ def solve_fast(
         pt.f,
         time.perf_counter() - start,
     )
+
+
+def _monotone_mu(mu: float, errors: tuple[float, float, float], pt: _Point, tol: float) -> float:
+    """IPOPT's monotone update: ``mu <- max(tol / 10, min(0.2 mu, mu^1.5))`` once the barrier
+    problem's error (dual and primal infeasibility, complementarity about ``mu``) is within
+    ``10 mu``."""
+    compl = np.concatenate([pt.d_lo * pt.z_lo, pt.d_hi * pt.z_hi]) - mu
+    if max(errors[0], errors[1], _inf_norm(compl)) <= 10.0 * mu:
+        return max(tol / 10.0, min(0.2 * mu, mu**1.5))
+    return mu
 
 
 def _row_multipliers(K: Kkt, pt: _Point, ng: int) -> np.ndarray:

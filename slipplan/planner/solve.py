@@ -46,6 +46,9 @@ FATROP_TOL_FACTOR = 1e-1
 #: above IPOPT's optimum on flat_wood (5 mm in the COM); at a hundredth it reaches it (1e-5 m)
 #: in about 8 more iterations.
 FASTIP_TOL_FACTOR = 1e-2
+#: fastip's own iteration limit (at most ``[solver] max_iter``): a solve that needs more has
+#: stalled (IPOPT needs 18-35 iterations on the shipped problems) and IPOPT takes over.
+FASTIP_MAX_ITER = 100
 #: What fastip needs.
 FASTIP_HINT = "install its linear solver: pip install 'slipplan[fast]' (qdldl)"
 
@@ -261,16 +264,16 @@ def _fast_plan(
 ) -> Plan | None:
     """The plan of the fastip solver, or ``None`` (and ``timings["fastip_s"]``) when it fails,
     stalls or its solution fails the re-check: the caller then runs IPOPT."""
-    from slipplan.planner.fastip import solve_fast
-
     opts = nlp.problem.solver
     cache: Any = nlp.structure.solvers.setdefault(("fastip",), {})  # type: ignore[arg-type]
     try:
+        from slipplan.planner.fastip import solve_fast  # needs qdldl and scipy (the extra)
+
         result = solve_fast(
             cache,
             nlp.structure.nlp,
             args,
-            max_iter=opts.max_iter,
+            max_iter=min(opts.max_iter, FASTIP_MAX_ITER),
             tol=opts.tol * FASTIP_TOL_FACTOR,
             max_time_s=opts.max_time_s,
             warm=warm,

@@ -1,0 +1,445 @@
+"""A validated planning problem: frozen dataclasses (the TOML reader is
+:mod:`~slipplan.problem.load`).
+
+A :class:`Problem` holds everything the planner needs: the robot, the terrain and its friction
+map, the start stance, the goal, the step count, the phase durations, the friction model and the
+solver options. :func:`load_problem` reads one from a TOML file (format in the README, section
+"Planning: problem files"); every error names the file, the dotted key, the value and the valid
+range (:class:`~slipplan.errors.ProblemFileError`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from slipplan._validate import as_float_array
+from slipplan.errors import ParameterError
+from slipplan.geometry import SIDES
+from slipplan.limits import DEFAULT_SOLVE_TIME_S, MAX_PHASE_S, MIN_KNOT_DT_S
+from slipplan.model.robot import RobotParams
+from slipplan.terrain import FrictionMap, Terrain
+
+FRICTION_MODELS = ("leg_axis", "cone", "wrench")
+#: The default contact model of a robot without (False) and with (True) soles of an area.
+#: NAO keeps the paper's leg-axis model until the wrench model's plans are confirmed in the
+#: MuJoCo replay (``slipplan simulate``); ask for ``[model] friction = "wrench"`` to use it.
+DEFAULT_FRICTION_MODEL = {False: "leg_axis", True: "leg_axis"}
+#: The default weight of the required mu in the objective, per contact model.
+DEFAULT_FRICTION_WEIGHT = {"leg_axis": 0.0, "cone": 0.0, "wrench": 1.0}
+#: Default ``[model] cop_margin_m`` (m): how far inside the sole's edges the wrench model keeps
+#: each centre of pressure. 30 mm of NAO's 160 x 88 mm sole: the point mass leaves out the
+#: swing leg's angular momentum, and the joints' own centroidal wrench (verification) needed
+#: the CoP up to 30 mm beyond the planned one at a lift-off (a 10 ms tip on flat_wood with
+#: 20 mm; with 30 mm the smallest margin left is 13 mm).
+COP_MARGIN_M = 0.03
+SOLVERS = ("ipopt", "fatrop")
+#: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
+#: height when the problem gives none.
+NOMINAL_LEG_FRACTION = 0.9
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(name, value, "a finite value > 0")
+    return value
+
+
+@dataclass(frozen=True)
+class TerrainSpec:
+    """The terrain as written in the problem file (kept for reports and JSON).
+
+    Attributes:
+        kind: ``"flat"``, ``"plane"``, ``"steps"`` or ``"heightmap"``.
+        parameters: The other keys of the ``[terrain]`` table, as read (SI units).
+    """
+
+    kind: str = "flat"
+    parameters: tuple[tuple[str, Any], ...] = ()
+
+
+@dataclass(frozen=True)
+class Stance:
+    """The start stance: both feet on the terrain, and the COM's position and velocity.
+
+    A control pipeline re-plans from the robot's measured state: the feet in contact, the COM
+    and its velocity (the robot need not be at rest).
+
+    Attributes:
+        left_m: (x, y) of the left foot (m); z is the terrain height there.
+        right_m: (x, y) of the right foot (m).
+        com_m: Initial COM (x, y, z) in m, or ``None`` for "above the midpoint of the feet at the
+            nominal height".
+        com_vel_mps: Initial COM velocity (x, y, z) in m/s; (0, 0, 0) starts at rest.
+    """
+
+    left_m: tuple[float, float] = (0.0, 0.05)
+    right_m: tuple[float, float] = (0.0, -0.05)
+    com_m: tuple[float, float, float] | None = None
+    com_vel_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name, size in (("left_m", 2), ("right_m", 2), ("com_m", 3), ("com_vel_mps", 3)):
+            value = getattr(self, name)
+            if value is None and name == "com_m":
+                continue
+            arr = as_float_array(f"start.{name}", value, shape=(size,))
+            if arr.ndim != 1:
+                raise ParameterError(f"start.{name}", value, f"{size} finite numbers")
+            object.__setattr__(self, name, tuple(float(v) for v in arr))
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Where the COM should end, at rest.
+
+    Attributes:
+        position_m: Goal (x, y) of the COM (m).
+        tolerance_m: Distance (m) under which the goal counts as reached (used to choose the step
+            count when only a maximum is given).
+    """
+
+    position_m: tuple[float, float] = (0.5, 0.0)
+    tolerance_m: float = 0.01
+
+    def __post_init__(self) -> None:
+        _positive("goal.tolerance_m", self.tolerance_m)
+
+
+@dataclass(frozen=True)
+class Steps:
+    """The contact schedule: steps alternate sides, starting with ``first_side``.
+
+    Attributes:
+        count: Exact number of steps, or ``None`` when ``max_count`` is given.
+        max_count: Largest number of steps; the planner uses the fewest steps that reach the goal.
+        first_side: Side of the first swing foot, ``"left"`` or ``"right"``.
+    """
+
+    count: int | None = 6
+    max_count: int | None = None
+    first_side: str = "left"
+
+    def __post_init__(self) -> None:
+        if (self.count is None) == (self.max_count is None):
+            raise ParameterError("steps", (self.count, self.max_count), "count or max, not both")
+        for name, value in (("steps.count", self.count), ("steps.max", self.max_count)):
+            if value is not None and not (isinstance(value, int) and 1 <= value <= 40):
+                raise ParameterError(name, value, "an integer in [1, 40]")
+        if self.first_side not in SIDES:
+            raise ParameterError("steps.first", self.first_side, "'left' or 'right'")
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Phase durations and the knot spacing.
+
+    The defaults suit NAO: with a single support of 0.6 s a swing of two 8 cm steps (16 cm) keeps
+    the swing leg's hip and ankle pitch joints at their velocity limits (6.4 rad/s) for a few
+    samples at most, so the whole-body IK still tracks the COM and soles; at 0.3 s they
+    saturate for a third of the swing and the COM cannot be tracked.
+
+    Attributes:
+        single_support_s: Duration of each single-support phase (s).
+        double_support_s: Duration of each double-support phase, the first and last included (s).
+        knot_dt_s: Target knot spacing (s); each phase gets ``round(duration / knot_dt_s)`` knots.
+            In [:data:`~slipplan.limits.MIN_KNOT_DT_S`, the shortest phase].
+        free: When true, each phase's duration is a variable within the bounds below.
+        single_support_min_s / single_support_max_s: Bounds of a free single support (s).
+        double_support_min_s / double_support_max_s: Bounds of a free double support (s).
+            No phase may last more than :data:`~slipplan.limits.MAX_PHASE_S`.
+    """
+
+    single_support_s: float = 0.7
+    double_support_s: float = 0.2
+    knot_dt_s: float = 0.02
+    free: bool = False
+    single_support_min_s: float = 0.3
+    single_support_max_s: float = 1.0
+    double_support_min_s: float = 0.1
+    double_support_max_s: float = 0.4
+
+    def __post_init__(self) -> None:
+        for name in ("single_support_s", "double_support_s", "knot_dt_s"):
+            _positive(f"timing.{name}", getattr(self, name))
+        for kind in ("single_support", "double_support"):
+            lo, hi = getattr(self, f"{kind}_min_s"), getattr(self, f"{kind}_max_s")
+            _positive(f"timing.{kind}_min_s", lo)
+            if not hi <= MAX_PHASE_S:
+                valid = f"at most {MAX_PHASE_S:g} s (slipplan.limits.MAX_PHASE_S)"
+                raise ParameterError(f"timing.{kind}_max_s", hi, valid)
+            if not lo <= getattr(self, f"{kind}_s") <= hi:
+                raise ParameterError(
+                    f"timing.{kind}_s", getattr(self, f"{kind}_s"), f"a value in [{lo}, {hi}] s"
+                )
+        shortest = min(self.single_support_s, self.double_support_s)
+        if not MIN_KNOT_DT_S <= self.knot_dt_s <= shortest:
+            raise ParameterError(
+                "timing.knot_dt_s",
+                self.knot_dt_s,
+                f"a value in [{MIN_KNOT_DT_S:g}, {shortest:g}] s (at least one knot per "
+                "phase; slipplan.limits.MIN_KNOT_DT_S below)",
+            )
+
+
+@dataclass(frozen=True)
+class FrictionModel:
+    """How contact forces are modelled.
+
+    Attributes:
+        kind: ``"leg_axis"`` (eq. 15, the paper's model: each foot pushes along foot -> COM),
+            ``"cone"`` (eq. 4: a free 3D force per foot with ``|f_t| <= mu f_n`` and zero total
+            moment about the COM) or ``"wrench"`` (flat soles: each foot's force inside its
+            cone acts at a centre of pressure anywhere on the sole rectangle less
+            ``cop_margin_m``, with a bounded yaw moment; the moments about the COM balance;
+            see :mod:`slipplan.planner.contact_model`). ``None`` (the default) is the robot's
+            own: ``"wrench"`` for feet with an area (NAO), ``"leg_axis"`` for point feet (the
+            paper's robot); :class:`Problem` resolves it.
+        safety_factor: The NLP uses ``mu / safety_factor`` (>= 1); above 1 keeps every contact
+            strictly inside the cone, as the paper's strict stick condition asks.
+        cop_margin_m: Wrench model: the centre of pressure stays this far inside every edge
+            of the sole (m, >= 0, less than half the sole's smaller side); it is also the
+            radius of the yaw-moment bound (see the contact model).
+    """
+
+    kind: str | None = None
+    safety_factor: float = 1.05
+    cop_margin_m: float = COP_MARGIN_M
+
+    def __post_init__(self) -> None:
+        if self.kind is not None and self.kind not in FRICTION_MODELS:
+            raise ParameterError("model.friction", self.kind, "'leg_axis', 'cone' or 'wrench'")
+        if not (math.isfinite(self.safety_factor) and 1.0 <= self.safety_factor <= 10.0):
+            raise ParameterError("model.safety_factor", self.safety_factor, "a value in [1, 10]")
+        margin = float(self.cop_margin_m)
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise ParameterError("model.cop_margin_m", self.cop_margin_m, "a finite value >= 0 (m)")
+
+    def for_robot(self, robot: RobotParams) -> FrictionModel:
+        """This model with ``kind`` resolved for ``robot``, checked against its soles.
+
+        Raises:
+            ParameterError: ``"wrench"`` for point feet, or a CoP margin that leaves no sole.
+        """
+        kind = self.kind or DEFAULT_FRICTION_MODEL[robot.has_soles]
+        if kind == "wrench":
+            if not robot.has_soles:
+                raise ParameterError(
+                    "model.friction",
+                    kind,
+                    f"'leg_axis' or 'cone' for robot {robot.name!r}, whose feet are points "
+                    "(the wrench model needs a sole rectangle)",
+                )
+            x_min, x_max, y_min, y_max = robot.sole_box_m("left")
+            half = min(x_max - x_min, y_max - y_min) / 2.0
+            if self.cop_margin_m >= half:
+                raise ParameterError(
+                    "model.cop_margin_m",
+                    self.cop_margin_m,
+                    f"[0, {half:g}) m (half the sole's smaller side)",
+                )
+        return self if kind == self.kind else dataclasses.replace(self, kind=kind)
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Objective weights (dimensionless; every term is normalised, see the planner docs).
+
+    ``friction`` weighs the required mu (the largest ``|f_t| / f_n`` of the plan, minimised
+    among the plans that reach the goal); ``None`` is the model's default, resolved by
+    :class:`Problem`: 1 for the wrench model, 0 (off) for the paper's leg-axis and cone models,
+    whose plans keep the paper's objective (their required mu is reported all the same).
+    """
+
+    goal: float = 100.0
+    effort: float = 0.01
+    smoothness: float = 0.001
+    com_height: float = 1.0
+    margin: float = 10.0
+    friction: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("goal", "effort", "smoothness", "com_height", "margin", "friction"):
+            if name == "friction" and self.friction is None:
+                continue
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value >= 0):
+                raise ParameterError(f"solver.weights.{name}", value, "a finite value >= 0")
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """NLP solver settings.
+
+    Attributes:
+        name: ``"ipopt"`` (MUMPS) or ``"fatrop"``.
+        max_iter: Iteration limit.
+        tol: Convergence and constraint-violation tolerance, in (0, 0.1].
+        weights: Objective weights.
+        maximise_margin: Add a slack ``s`` with ``utilisation <= 1 - s`` at every contact and
+            reward a large ``s`` (the smallest friction margin).
+        foothold_search_m: Half-size of the square around each foothold's initial guess that the
+            foothold must stay in (m); its mu is the lowest mu within that square.
+        max_time_s: Wall-clock limit of one NLP solve (s), IPOPT only; default
+            :data:`~slipplan.limits.DEFAULT_SOLVE_TIME_S` (60 s); ``None`` lifts it (``"none"``
+            in a problem file: the iteration limit alone bounds the solve). A solve that hits
+            it raises ``SolverFailed`` naming the limit. fatrop has no time limit: with it the
+            default becomes ``None`` (its solves are bounded by ``max_iter``) and any other
+            value is refused.
+    """
+
+    name: str = "ipopt"
+    max_iter: int = 300
+    tol: float = 1e-6
+    weights: Weights = field(default_factory=Weights)
+    maximise_margin: bool = False
+    foothold_search_m: float = 0.05
+    max_time_s: float | None = DEFAULT_SOLVE_TIME_S
+
+    def __post_init__(self) -> None:
+        if self.name not in SOLVERS:
+            raise ParameterError("solver.name", self.name, "'ipopt' or 'fatrop'")
+        if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
+            raise ParameterError("solver.max_iter", self.max_iter, "an integer in [1, 100000]")
+        if not (math.isfinite(self.tol) and 0 < self.tol <= 0.1):
+            raise ParameterError("solver.tol", self.tol, "a value in (0, 0.1]")
+        _positive("solver.foothold_search_m", self.foothold_search_m)
+        if self.name != "ipopt" and self.max_time_s == DEFAULT_SOLVE_TIME_S:
+            object.__setattr__(self, "max_time_s", None)  # fatrop: max_iter bounds the solve
+        if self.max_time_s is not None:
+            _positive("solver.max_time_s", self.max_time_s)
+            if self.name != "ipopt":
+                raise ParameterError(
+                    "solver.max_time_s", self.max_time_s, "unset with solver 'fatrop' (ipopt only)"
+                )
+
+
+@dataclass(frozen=True)
+class StepLimits:
+    """Kinematic limits of a step, relative to the stance foot (m).
+
+    The defaults are NAO's (:meth:`nao`): NAOqi's largest forward step (MaxStepX = 8 cm), a short
+    step back, and feet (88 mm wide, hips 100 mm apart) 9 to 14 cm apart between sole frames so
+    that they never overlap. :meth:`paper` gives the looser limits used with the paper's model.
+
+    Attributes:
+        length_max_m: Largest forward distance of the new foot ahead of the stance foot.
+        length_back_m: Largest distance of the new foot behind the stance foot.
+        width_min_m / width_max_m: Lateral distance between the feet (left foot on the left).
+        height_max_m: Largest height difference between the feet.
+        heel_overhang_m: How far the heel (the sole behind the sole point) may reach behind
+            the back of a stair tread's foothold region (the tread less its edge margin), where
+            the terrain there is nowhere higher than the tread (stairs up): it hangs over the
+            edge itself by ``heel_overhang_m - edge_margin_m`` (m). 0 keeps the whole foot on
+            the tread; at most the robot's heel extent (``foot_extent_m[0]``, checked by the
+            problem file and the planner). The sole point stays in the region; the planner's
+            contact is that point, so a heel over air carries nothing, and a swinging sole
+            still clears every edge with its whole rectangle.
+    """
+
+    length_max_m: float = 0.08
+    length_back_m: float = 0.04
+    width_min_m: float = 0.09
+    width_max_m: float = 0.14
+    height_max_m: float = 0.04
+    heel_overhang_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("length_max_m", "length_back_m", "width_min_m", "width_max_m"):
+            _positive(f"limits.{name}", getattr(self, name))
+        _positive("limits.height_max_m", self.height_max_m)
+        overhang = float(self.heel_overhang_m)
+        if not (math.isfinite(overhang) and overhang >= 0.0):
+            raise ParameterError(
+                "limits.heel_overhang_m", self.heel_overhang_m, "a finite value >= 0 (m)"
+            )
+        if self.width_min_m >= self.width_max_m:
+            raise ParameterError("limits.width_min_m", self.width_min_m, "< limits.width_max_m")
+
+    @classmethod
+    def nao(cls) -> StepLimits:
+        """NAO's limits (the defaults)."""
+        return cls()
+
+    @classmethod
+    def paper(cls) -> StepLimits:
+        """Looser limits for the paper's point-mass model (no feet to collide)."""
+        return cls(
+            length_max_m=0.14,
+            length_back_m=0.05,
+            width_min_m=0.04,
+            width_max_m=0.12,
+            height_max_m=0.05,
+        )
+
+    @classmethod
+    def for_robot(cls, model: str) -> StepLimits:
+        """The default limits of robot model ``"nao"`` or ``"paper"``."""
+        return cls.paper() if model == "paper" else cls.nao()
+
+
+def default_robot() -> RobotParams:
+    """NAO when the NAO model provides its parameters, else the paper's Table 1."""
+    nao = getattr(RobotParams, "nao", None)
+    return nao() if callable(nao) else RobotParams.paper()
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A complete, validated planning problem (SI units).
+
+    Attributes:
+        name: Label used in reports.
+        terrain: The terrain (:mod:`slipplan.terrain`).
+        friction: Friction over the terrain.
+        start: Start stance.
+        goal: Goal of the COM.
+        steps: Contact schedule.
+        timing: Phase durations.
+        model: Friction model and safety factor.
+        solver: Solver options.
+        robot: Robot parameters (mass, leg range, hip offsets).
+        limits: Kinematic step limits.
+        com_height_m: Nominal COM height above the mean height of the stance feet (m); ``None``
+            = the geometry's: ``-hip_offset_z + ankle_height_m + 0.9 * leg_max_m``.
+        terrain_spec: The terrain as written in the file.
+        source: The problem file, when loaded from one.
+    """
+
+    terrain: Terrain
+    friction: FrictionMap
+    start: Stance = field(default_factory=Stance)
+    goal: Goal = field(default_factory=Goal)
+    steps: Steps = field(default_factory=Steps)
+    timing: Timing = field(default_factory=Timing)
+    model: FrictionModel = field(default_factory=FrictionModel)
+    solver: SolverOptions = field(default_factory=SolverOptions)
+    robot: RobotParams = field(default_factory=default_robot)
+    limits: StepLimits = field(default_factory=StepLimits)
+    com_height_m: float | None = None
+    name: str = "problem"
+    terrain_spec: TerrainSpec = field(default_factory=TerrainSpec)
+    source: Path | None = None
+
+    def __post_init__(self) -> None:
+        model = self.model.for_robot(self.robot)
+        object.__setattr__(self, "model", model)
+        weights = self.solver.weights
+        if weights.friction is None:
+            friction = DEFAULT_FRICTION_WEIGHT[str(model.kind)]
+            weights = dataclasses.replace(weights, friction=friction)
+            object.__setattr__(self, "solver", dataclasses.replace(self.solver, weights=weights))
+
+    @property
+    def nominal_com_height_m(self) -> float:
+        """The nominal COM height above the stance feet (m)."""
+        if self.com_height_m is not None:
+            return float(self.com_height_m)
+        robot = self.robot
+        return (
+            -robot.hip_offset_m[2] + robot.ankle_height_m + NOMINAL_LEG_FRACTION * robot.leg_max_m
+        )

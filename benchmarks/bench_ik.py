@@ -17,7 +17,8 @@ from collections.abc import Sequence
 import numpy as np
 from _common import benchmark_walk, median_time
 
-from slipplan.motion.ik import IKSample, build_ik, solve_ik, to_joints
+from slipplan.motion.ik import solve_ik, to_joints
+from slipplan.motion.ik_problem import IKSample, build_ik
 from slipplan.verification.verify import verify
 
 

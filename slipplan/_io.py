@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import secrets
 import shutil
 from collections.abc import Callable, Collection, Iterator, Sequence
@@ -91,7 +92,7 @@ def check_output_file(
 def _probe(out: Path, *, directory: bool) -> None:
     """Create and remove a temporary file (or folder) beside ``out``: the folder must take new
     entries (not read-only, not /proc, permissions), found out before any work starts."""
-    tmp = _temporary(out, "tmp")
+    tmp = temporary_path(out, "tmp")
     try:
         if directory:
             tmp.mkdir()
@@ -103,9 +104,70 @@ def _probe(out: Path, *, directory: bool) -> None:
         raise OutputError(str(out), f"cannot write here: {reason(exc)}") from exc
 
 
-def _temporary(out: Path, kind: str) -> Path:
-    """A fresh hidden name beside ``out``: ``.<name>.<pid>.<8 hex>.<kind>``."""
+def temporary_path(out: Path, kind: str = "tmp") -> Path:
+    """A fresh hidden name beside ``out``: ``.<name>.<pid>.<8 hex>.<kind>`` (``tmp`` or
+    ``old``); :func:`remove_stale_temporaries` recognises it when its process has died."""
     return out.with_name(f".{out.name}.{os.getpid()}.{secrets.token_hex(4)}.{kind}")
+
+
+#: The names :func:`temporary_path` makes: ``.<name>.<pid>.<8 hex>.tmp`` or ``.old``.
+TEMPORARY_NAME = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[0-9a-f]{8}\.(?P<kind>tmp|old)$")
+
+
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists on this machine (signal 0 probes without signalling)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # it exists, owned by someone else
+        return True
+    except OSError:  # e.g. a pid beyond the system's range
+        return False
+    return True
+
+
+def remove_stale_temporaries(folder: Path, name: str | None = None) -> list[Path]:
+    """Remove the temporary files and folders that dead processes left in ``folder``.
+
+    A process killed by SIGKILL (or a crash, or a power cut) cannot remove the hidden
+    temporary it was writing (``.<name>.<pid>.<8 hex>.tmp``, see :func:`output_folder` and
+    :func:`write_file`). Only entries with exactly that name pattern whose process id is no
+    longer alive are removed: the temporaries of live processes (another run writing beside
+    this one) and every other file, a user's included, are left alone. A ``.old`` entry (an
+    earlier output folder moved aside while its replacement moves in) is removed only when its
+    target exists again, so an interrupted replace never loses both.
+
+    Args:
+        folder: The folder to clean (a missing or unreadable one is skipped).
+        name: Only the temporaries of this target name; None: of any target.
+
+    Returns:
+        The entries removed.
+    """
+    removed: list[Path] = []
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        found = TEMPORARY_NAME.match(entry.name)
+        if found is None or (name is not None and found["name"] != name):
+            continue
+        pid = int(found["pid"])
+        if pid == os.getpid() or process_alive(pid):
+            continue
+        if found["kind"] == "old" and not (folder / found["name"]).exists():
+            continue
+        with contextlib.suppress(OSError):
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()
+            removed.append(entry)
+    return removed
 
 
 def check_image_file(flag: str, path: str | Path, *, force: bool = False) -> Path:
@@ -138,7 +200,9 @@ def write_files(
     for out in outs:
         if out.exists() and not force:
             raise OutputExists(str(out))
-    temps = [_temporary(out, "tmp") for out in outs]
+    for out in outs:
+        remove_stale_temporaries(out.parent, out.name)
+    temps = [temporary_path(out, "tmp") for out in outs]
     current = outs[0] if outs else Path()
     try:
         try:
@@ -253,8 +317,9 @@ def output_folder(
         OutputError: The temporary folder cannot be created or moved into place.
     """
     out = check_output_folder(flag, path, force=force, replaceable=replaceable)
+    remove_stale_temporaries(out.parent, out.name)
     created = _missing_parents(out)
-    tmp = _temporary(out, "tmp")
+    tmp = temporary_path(out, "tmp")
     done = False
     try:
         try:
@@ -289,7 +354,7 @@ def _move_folder(
 ) -> None:
     """Move the finished ``tmp`` to ``out``, replacing an earlier ``out`` whole."""
     check_output_folder(flag, out, force=force, replaceable=replaceable)  # it may have changed
-    old = _temporary(out, "old")
+    old = temporary_path(out, "old")
     try:
         if out.is_dir() and any(out.iterdir()):
             os.rename(out, old)

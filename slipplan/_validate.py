@@ -7,6 +7,7 @@ offending element is reported.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -78,6 +79,18 @@ def check_scalar(
     if arr.ndim != 0:
         raise ParameterError(name, value, "a single number")
     return float(arr)
+
+
+def check_positive(name: str, value: Any) -> float:
+    """``value`` as a float, which must be finite and > 0.
+
+    Raises:
+        ParameterError: Naming ``name``, the value and the range "a finite value > 0".
+    """
+    number = float(value)
+    if not (math.isfinite(number) and number > 0):
+        raise ParameterError(name, number, "a finite value > 0")
+    return number
 
 
 def _describe(

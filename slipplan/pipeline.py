@@ -16,7 +16,7 @@ plan's: :func:`verification_model`), and writes every output into one folder:
 ``summary.txt``        a short text summary of every stage
 ``sim.json``           with ``simulate=True``: the MuJoCo replay's figures and verdict
 ``sim.png``            with ``simulate=True``: its slides, force ratios and torques
-``walk.gif``           with ``animate=True``: the robot walking (:func:`animate_walk`)
+``walk.gif``           with ``animate=True``: the robot walking (``plots.walk``)
 =====================  ==========================================================
 
 Every argument is checked before any work. The outputs are written into a temporary folder
@@ -34,18 +34,17 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from slipplan._io import save_figure, write_text
 from slipplan.errors import ParameterError
-from slipplan.geometry import SIDES
 from slipplan.limits import MAX_CLEARANCE_M, MAX_RATE_HZ
 from slipplan.motion.targets import GaitTargets
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.planner.result import Plan
+from slipplan.plots.walk import animate_walk
 from slipplan.problem import Problem, load_problem
+from slipplan.verification.anchor import verification_anchor_m
+from slipplan.verification.simulate.report import SimReport
 from slipplan.verification.verify import VerificationReport
 
 __all__ = [
@@ -53,12 +52,10 @@ __all__ = [
     "REPLACEABLE",
     "SIM_OUTPUT_FILES",
     "RunResult",
-    "animate_walk",
     "check_run_arguments",
     "default_problem",
     "default_problem_path",
     "run",
-    "verification_anchor_m",
     "verification_model",
 ]
 
@@ -78,9 +75,6 @@ OUTPUT_FILES = (
 SIM_OUTPUT_FILES = ("sim.json", "sim.png")
 #: The animation :func:`run` writes with ``animate=True``.
 ANIMATION_FILE = "walk.gif"
-#: Animation defaults: frames per second of walk time, and at most this many frames.
-ANIMATION_FPS = 12.5
-ANIMATION_MAX_FRAMES = 150
 
 #: Files an earlier run may leave in a folder that ``force`` replaces: the outputs, and the
 #: marker and error note a batch writes beside them (anything else is a user's file).
@@ -115,7 +109,7 @@ class RunResult:
     report: VerificationReport
     outputs: dict[str, Path] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
-    sim: Any = None
+    sim: SimReport | None = None
 
     @property
     def verified(self) -> bool:
@@ -202,7 +196,8 @@ def run(
         simulate: Also replay the joints in MuJoCo on the problem's floor
             (:func:`slipplan.verification.simulate.simulate`, defaults; needs the ``sim``
             extra) and write ``sim.json`` and ``sim.png``.
-        animate: Also write :data:`ANIMATION_FILE`, the robot walking (:func:`animate_walk`).
+        animate: Also write :data:`ANIMATION_FILE`, the robot walking
+            (:func:`~slipplan.plots.walk.animate_walk`).
         figures: Write the PNG figures (False: the data files only, as the atlas does).
 
     Returns:
@@ -332,68 +327,6 @@ def check_run_arguments(
     return check_output_folder("out_dir", out_dir, force=force, replaceable=REPLACEABLE)
 
 
-def animate_walk(
-    trajectory: JointTrajectory,
-    report: VerificationReport,
-    planned: Plan,
-    path: str | Path,
-    *,
-    anchor_xy_m: Any = None,
-    fps: float = ANIMATION_FPS,
-    max_frames: int = ANIMATION_MAX_FRAMES,
-    dpi: float = 72.0,
-) -> Path:
-    """Write an animation of the robot walking (``.gif``; ``.mp4`` where ffmpeg is installed).
-
-    The robot is placed as the verification placed it (:func:`slipplan.verification.kinematics.
-    trajectory_kinematics` on the plan's terrain, first stance sole at ``anchor_xy_m``);
-    forces, cones and utilisation come from ``report``.
-
-    Args:
-        trajectory: The joint angles that were verified.
-        report: Their verification (same samples).
-        planned: The plan: footholds, its problem's terrain, name and mu for the title.
-        path: Output file (``.gif`` or ``.mp4``).
-        anchor_xy_m: World (x, y) of the first stance sole (m); default the plan's.
-        fps: Frames per second of walk time; the animation plays in real time (when
-            ``max_frames`` caps the frames, at a lower frame rate).
-        max_frames: Largest number of frames (>= 2).
-        dpi: Resolution of the frames (dots per inch; the figure is 9 x 5.6 in).
-
-    Returns:
-        ``path``.
-
-    Raises:
-        ParameterError: Bad ``fps``, ``max_frames`` or file suffix, or ``report`` not of
-            ``trajectory``.
-    """
-    from slipplan.plots.animation import WalkAnimation
-    from slipplan.plots.style import problem_title
-    from slipplan.verification.kinematics import trajectory_kinematics
-    from slipplan.verification.skeleton import frame_samples, skeleton
-
-    if report.times_s.shape != trajectory.times_s.shape:
-        raise ParameterError("report", "<other samples>", "the verification of `trajectory`")
-    terrain = planned.problem.terrain if planned.problem is not None else None
-    if anchor_xy_m is None:
-        anchor_xy_m = verification_anchor_m(planned, trajectory.contacts)[:2]
-    anchor = anchor_xy_m
-    kin = trajectory_kinematics(trajectory, terrain=terrain, anchor_xy_m=anchor)
-    samples = frame_samples(trajectory.times_s, fps, max_frames)
-    name = planned.problem.name if planned.problem is not None else None
-    title = f"{problem_title(name, [f.mu for f in planned.footholds])}: {report.verdict}"
-    figure = WalkAnimation(
-        skeleton(trajectory, kin, samples),
-        report,
-        terrain=terrain,
-        footholds=[(f.side, f.position_m) for f in planned.footholds],
-        title=title,
-        dpi=dpi,
-    )
-    step_s = float(np.mean(np.diff(trajectory.times_s[samples]))) if samples.size > 1 else 1.0
-    return figure.save(path, fps=1.0 / step_s)
-
-
 def verification_model(problem: Problem) -> str:
     """The verification model that matches the plan's contact model: the paper's leg axis for
     ``leg_axis`` plans, NAO's sole wrench cones for ``wrench`` and ``cone`` plans (a free force
@@ -414,21 +347,3 @@ def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, str
         save_figure(figure, out / f"{stem}.png")
         written[f"{stem}.png"] = f"{stem}.png"
     return written
-
-
-def verification_anchor_m(planned: Plan, contacts: Any) -> Any:
-    """World position (x, y, z) of the sole the verification of ``planned``'s joints anchors
-    first (:func:`~slipplan.verification.kinematics.first_anchor` of their ``contacts``)."""
-    from slipplan.verification.kinematics import first_anchor
-
-    return _first_anchor(planned, SIDES[first_anchor(contacts)])
-
-
-def _first_anchor(planned: Plan, side: str) -> Any:
-    """World position of the ``side`` foothold at the plan's start: where the verifier's first
-    anchor sole (:func:`~slipplan.verification.kinematics.first_anchor`) stands."""
-    first = planned.times_s[0]
-    for foothold in planned.footholds:
-        if foothold.side == side and foothold.t_start_s <= first <= foothold.t_end_s:
-            return foothold.position_m
-    raise ParameterError("plan.footholds", "no foothold at the start", "a stance at t = 0")

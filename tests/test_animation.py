@@ -12,9 +12,11 @@ from PIL import Image
 
 from slipplan.cli import main
 from slipplan.errors import ParameterError
-from slipplan.pipeline import RunResult, animate_walk, run, verification_anchor_m
+from slipplan.pipeline import RunResult, run
 from slipplan.plots.animation import VIEWS, WalkAnimation
 from slipplan.plots.style import UTILISATION_CMAP
+from slipplan.plots.walk import animate_walk
+from slipplan.verification.anchor import verification_anchor_m
 from slipplan.verification.kinematics import configurations, default_nao, trajectory_kinematics
 from slipplan.verification.skeleton import frame_samples, skeleton
 
@@ -43,9 +45,10 @@ def drawn(default_run):
 def test_the_command_help_states_the_pipelines_defaults() -> None:
     import slipplan.commands.animate as command
     import slipplan.pipeline as pipeline
+    import slipplan.plots.walk as walk
 
-    assert command.DEFAULT_FPS == pipeline.ANIMATION_FPS
-    assert command.DEFAULT_MAX_FRAMES == pipeline.ANIMATION_MAX_FRAMES
+    assert command.DEFAULT_FPS == walk.ANIMATION_FPS
+    assert command.DEFAULT_MAX_FRAMES == walk.ANIMATION_MAX_FRAMES
     assert pipeline.ANIMATION_FILE == "walk.gif"
 
 

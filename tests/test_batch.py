@@ -358,7 +358,7 @@ def test_bad_batches_are_refused(tmp_path: Path) -> None:
 def test_a_folder_another_live_batch_writes_is_refused_and_a_dead_ones_lock_taken_over(
     tmp_path: Path,
 ) -> None:
-    from slipplan.batch.engine import LOCK_FILE
+    from slipplan.batch.lock import LOCK_FILE
 
     problem = write_problem(tmp_path, "wood", mu=0.5, slope_deg=10.0)
     out = tmp_path / "out"

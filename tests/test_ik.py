@@ -223,7 +223,8 @@ def test_both_feet_yawed_the_same_way_cannot_keep_the_trunk_straight():
 def test_to_joints_reuses_one_ik_per_process_with_identical_results() -> None:
     # The shared problem is reset at every call: reusing it changes nothing, bit for bit,
     # compared with a freshly built one.
-    from slipplan.motion.ik import _shared_ik, build_ik, to_joints
+    from slipplan.motion.ik import _shared_ik, to_joints
+    from slipplan.motion.ik_problem import build_ik
     from slipplan.motion.walks import walk_targets
 
     targets = walk_targets()

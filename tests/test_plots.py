@@ -67,7 +67,7 @@ def test_the_verification_figure_uses_the_same_colours_and_names_the_problem(
 ) -> None:
     from slipplan.motion.ik import to_joints
     from slipplan.motion.targets import targets_from_plan
-    from slipplan.pipeline import verification_anchor_m
+    from slipplan.verification.anchor import verification_anchor_m
     from slipplan.verification.verify import verify
 
     problem = planned.problem

@@ -22,15 +22,16 @@ import json
 import os
 import shutil
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
+from slipplan._io import remove_stale_temporaries, temporary_path
 from slipplan.atlas.job import JobResult, run_atlas_job
 from slipplan.atlas.spec import AtlasJob, AtlasSpec, apply_atlas_overrides, load_atlas_spec
 from slipplan.atlas.table import AtlasResult, JobRow, write_tables
 from slipplan.batch import Outcome
-from slipplan.batch.engine import LOCK_FILE
+from slipplan.batch.lock import LOCK_FILE, hold_lock
 from slipplan.errors import OutputExists, ParameterError
 
 MANIFEST = "atlas.json"
@@ -84,6 +85,7 @@ def run_atlas(
     out = Path(out_dir)
     stream = (sys.stderr if progress is True else progress) or None
     with engine, _folder_lock(out, force):  # a scheduler that cannot be reached: no folder
+        remove_stale_temporaries(out / JOBS_DIR)  # of an earlier run that was killed
         _write_manifest(out, spec, jobs)
         rows: dict[str, JobRow] = {}
         todo = []
@@ -155,8 +157,7 @@ def _write_job(out: Path, job: AtlasJob, fingerprint: str, result: JobResult) ->
     """Write one result's files into ``out/jobs/<job>/`` (renamed into place whole) with its
     done marker last, unless the outcome is not deterministic."""
     final = out / JOBS_DIR / job.name
-    tmp = final.with_name(f".{job.name}.{os.getpid()}.tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
+    tmp = temporary_path(final)
     tmp.mkdir(parents=True)
     for rel, data in result.files.items():
         target = tmp / rel
@@ -215,15 +216,14 @@ def _note(stream: TextIO | None, text: str) -> None:
 
 
 @contextlib.contextmanager
-def _folder_lock(out: Path, force: bool) -> Any:
+def _folder_lock(out: Path, force: bool) -> Iterator[None]:
     """Check ``out`` (absent, empty or an atlas folder, unless ``force``), create it and hold
-    its lock file (``.batch.lock``, the batch's) while the atlas runs."""
-    from slipplan.batch.engine import _hold_lock
-
+    its lock (:func:`slipplan.batch.lock.hold_lock`, the batch's) while the atlas runs."""
     if out.exists() and not out.is_dir():
         raise OutputExists(str(out))
     foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
     if foreign and not (out / MANIFEST).is_file() and not force:
         raise OutputExists(str(out))
     out.mkdir(parents=True, exist_ok=True)
-    yield from _hold_lock(out, out / LOCK_FILE)
+    with hold_lock(out):
+        yield

@@ -1,19 +1,18 @@
-"""The batch engine: jobs in spawned worker processes, done markers, resume (internal)."""
+"""The batch engine: the folder, its manifest, the worker pool and resume (internal).
+
+The worker side of a job and its done marker are :mod:`slipplan.batch.worker`; the folder's
+lock is :mod:`slipplan.batch.lock`.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import json
-import math
 import multiprocessing
 import os
 import pickle
-import re
 import secrets
-import shutil
 import signal
-import time
-import traceback
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -21,30 +20,25 @@ from functools import partial
 from pathlib import Path
 from typing import Any, TextIO
 
-from slipplan._io import reason
+from slipplan._io import reason, remove_stale_temporaries
 from slipplan.batch.jobs import Job
+from slipplan.batch.lock import LOCK_FILE, hold_lock
 from slipplan.batch.report import (
     BatchSummary,
     JobRecord,
     Outcome,
     Progress,
-    one_line,
     write_atomic,
     write_summary,
 )
+from slipplan.batch.worker import read_done, run_job, worker_init
 from slipplan.errors import (
     OutputError,
     OutputExists,
-    OutputLocked,
     ParameterError,
-    PlanInfeasible,
-    SlipplanError,
 )
 
 _MANIFEST = "batch.json"
-_DONE = "done.json"
-#: Lock file of a running batch in its folder, holding the batch's process id.
-LOCK_FILE = ".batch.lock"
 
 
 def default_workers() -> int:
@@ -132,12 +126,13 @@ def _run_locked(
 ) -> BatchSummary:
     if not force:
         _check_same_batch(out, jobs)
+    remove_stale_temporaries(out)  # of an earlier batch that was killed (SIGKILL, a crash)
     _write_manifest(out, jobs)
     run_id = secrets.token_hex(8)  # written into this run's markers
     records: dict[str, JobRecord] = {}
     todo: list[Job] = []
     for job in jobs:
-        earlier = None if force else _read_done(out / job.name, job, "")
+        earlier = None if force else read_done(out / job.name, job, "")
         if earlier is not None and simulate and not earlier.simulation:
             earlier = None  # finished without the simulation this batch asks for
         if earlier is None:
@@ -155,10 +150,10 @@ def _run_locked(
         # the workers are stopped; done.json is the truth about what finished meanwhile
         for job in todo:
             if job.name not in records:
-                record = _read_done(out / job.name, job, run_id)
+                record = read_done(out / job.name, job, run_id)
                 if record is not None and not record.resumed:
                     records[job.name] = record
-        _remove_partial_outputs(out)
+        remove_stale_temporaries(out)  # the stopped jobs' half-written folders
         what = "SIGTERM" if getattr(exc, "signum", signal.SIGINT) == signal.SIGTERM else "Ctrl-C"
         _fill_interrupted(jobs, records, f"interrupted ({what})")
         bar.close()
@@ -167,7 +162,7 @@ def _run_locked(
         write_summary(out, jobs, records)
         raise
     bar.close()
-    _remove_partial_outputs(out)
+    remove_stale_temporaries(out)
     unfinished = sum(r.outcome is Outcome.INTERRUPTED for r in records.values())
     if unfinished:
         bar.note(f"batch: a worker process died; {unfinished} job(s) unfinished; run again")
@@ -180,57 +175,15 @@ def _folder_lock(out: Path, force: bool) -> Iterator[None]:
     it and hold its lock file for the batch's duration."""
     if out.exists() and not out.is_dir():
         raise OutputExists(str(out))
-    lock = out / LOCK_FILE
     try:
         foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
         if foreign and not (out / _MANIFEST).is_file() and not force:
             raise OutputExists(str(out))
         out.mkdir(parents=True, exist_ok=True)
-        return (yield from _hold_lock(out, lock))
+        with hold_lock(out):
+            yield
     except OSError as exc:
         raise OutputError(str(out), f"cannot write the batch folder: {reason(exc)}") from exc
-
-
-def _hold_lock(out: Path, lock: Path) -> Iterator[None]:
-    for _ in range(2):  # a second try after removing a dead process's lock
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            holder = _lock_holder(lock)
-            if holder is not None and _alive(holder):
-                raise OutputLocked(str(out), holder) from None
-            lock.unlink(missing_ok=True)
-            continue
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(f"{os.getpid()}\n")
-        break
-    else:
-        raise OutputLocked(str(out), _lock_holder(lock) or -1)
-    try:
-        yield
-    finally:
-        lock.unlink(missing_ok=True)
-
-
-def _lock_holder(lock: Path) -> int | None:
-    """Process id in a lock file (None: unreadable, e.g. half-written)."""
-    try:
-        return int(lock.read_text(encoding="utf-8").strip())
-    except (OSError, ValueError):
-        return None
-
-
-def _alive(pid: int) -> bool:
-    """Whether process ``pid`` exists (signal 0 probes without signalling)."""
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # it exists, owned by someone else
-        return True
-    return True
 
 
 def _manifest(jobs: Sequence[Job]) -> dict[str, Any]:
@@ -264,34 +217,6 @@ def _write_manifest(out: Path, jobs: Sequence[Job]) -> None:
     write_atomic(out / _MANIFEST, json.dumps(_manifest(jobs), indent=2) + "\n")
 
 
-def _read_done(job_dir: Path, job: Job, run_id: str) -> JobRecord | None:
-    """The record of a complete run of ``job``, or None when it must run again; ``resumed``
-    unless the marker was written by the batch run ``run_id``."""
-    try:
-        data = json.loads((job_dir / _DONE).read_text(encoding="utf-8"))
-        if data["fingerprint"] != job.fingerprint():
-            return None
-        outputs = {str(k): str(v) for k, v in data["outputs"].items()}
-        if not all((job_dir / p).exists() for p in outputs.values()):
-            return None
-        return JobRecord(
-            job.name,
-            Outcome(data["outcome"]),
-            str(data["reason"]),
-            str(data["error_type"]),
-            float(data["wall_s"]),
-            {str(k): float(v) for k, v in data["timings_s"].items()},
-            outputs,
-            resumed=data.get("run") != run_id,
-            required_mu=None if data.get("required_mu") is None else float(data["required_mu"]),
-            simulation=str(data.get("simulation", "")),
-            goal_error_m=None if data.get("goal_error_m") is None else float(data["goal_error_m"]),
-            goal_reached=None if data.get("goal_reached") is None else bool(data["goal_reached"]),
-        )
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        return None
-
-
 def _run_pool(
     todo: list[Job],
     out: Path,
@@ -303,12 +228,12 @@ def _run_pool(
     run_id: str,
 ) -> None:
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=worker_init)
     try:
         pending: dict[Future[JobRecord], Job] = {}
         for job in todo:
             job_force = force or (out / job.name).exists()
-            future = pool.submit(_run_job, job, out / job.name, job_fn, job_force, run_id)
+            future = pool.submit(run_job, job, out / job.name, job_fn, job_force, run_id)
             pending[future] = job
         while pending:
             done, _ = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
@@ -350,148 +275,6 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
 
 #: Longest wait (s) for a killed worker process to be reaped.
 _REAP_TIMEOUT_S = 10.0
-
-#: Temporary folders and files of :mod:`slipplan._io` (``.<name>.<pid>.<hex>.tmp|old``).
-_PARTIAL = re.compile(r"^\..+\.\d+\.[0-9a-f]{8}\.(tmp|old)$")
-
-
-def _remove_partial_outputs(out: Path) -> None:
-    """Remove the temporary folders of jobs that were stopped half-way (the batch holds the
-    folder's lock, so no other process is writing them)."""
-    with contextlib.suppress(OSError):
-        for entry in out.iterdir():
-            if _PARTIAL.match(entry.name):
-                if entry.is_dir():
-                    shutil.rmtree(entry, ignore_errors=True)
-                else:
-                    entry.unlink(missing_ok=True)
-
-
-def _worker_init() -> None:
-    """Worker start-up: Ctrl-C (SIGINT to the process group) and SIGTERM end the worker at
-    once, even inside native code (the default actions), writing nothing more (no marker)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
-def _run_job(job: Job, job_dir: Path, job_fn: Any, force: bool, run_id: str) -> JobRecord:
-    """Worker side of one job; the only place that catches any ``Exception``.
-
-    A job that raises something outside the SlipplanError family (a bug, a full disk) is
-    recorded as failed with its type and message, its traceback goes to ``error.txt``, and it
-    gets no done marker. KeyboardInterrupt and SystemExit are not caught: they end the batch.
-    """
-    start = time.perf_counter()
-    try:
-        return _execute(job, job_dir, job_fn, force, start, run_id)
-    except Exception as exc:  # any bug in a job must not stop the batch: record it, no marker
-        with contextlib.suppress(OSError):
-            (job_dir / _DONE).unlink(missing_ok=True)
-            job_dir.mkdir(parents=True, exist_ok=True)
-            (job_dir / "error.txt").write_text(traceback.format_exc(), encoding="utf-8")
-        wall_s = time.perf_counter() - start
-        return JobRecord(job.name, Outcome.FAILED, one_line(exc), type(exc).__name__, wall_s)
-
-
-def _execute(
-    job: Job, job_dir: Path, job_fn: Any, force: bool, start: float, run_id: str
-) -> JobRecord:
-    """Run one job, classify its outcome and write ``done.json`` last."""
-    fingerprint = job.fingerprint()  # of the input as it is when the job starts
-    error_type, reason = "", ""
-    timings: dict[str, float] = {}
-    outputs: dict[str, str] = {}
-    required_mu: float | None = None
-    simulation = ""
-    if job_dir.is_dir():  # an earlier run's outputs and marker: this run replaces them all
-        shutil.rmtree(job_dir)
-    goal_error: float | None = None
-    goal_reached: bool | None = None
-    try:
-        if job_fn is None:
-            from slipplan.pipeline import run as pipeline_run
-
-            job_fn = pipeline_run
-        problem = job.load() if job.overrides else job.problem_path
-        # progress(stage, seconds) is called in this process: it keeps the stage times of a
-        # job that fails half-way, for the summary
-        result = job_fn(problem, job_dir, force=force, progress=partial(_stage_time, timings))
-        timings = {str(k): float(v) for k, v in dict(result.timings_s).items()}
-        outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
-        planned = getattr(getattr(result, "plan", None), "required_mu", None)
-        required_mu = float(planned) if planned is not None else None
-        simulation = str(getattr(result, "simulation", ""))
-        plan = getattr(result, "plan", None)
-        if plan is not None and math.isfinite(float(getattr(plan, "goal_error_m", math.nan))):
-            goal_error, goal_reached = float(plan.goal_error_m), bool(plan.goal_reached)
-        if result.verified:
-            outcome = Outcome.VERIFIED
-            if goal_error is not None and goal_reached is False:
-                reason = f"goal NOT reached: final COM {goal_error * 1e3:.1f} mm from it"
-        elif result.status == "slipped":
-            outcome = Outcome.SLIPPED
-            reason = _slip_reason(result)
-        else:
-            outcome, reason = Outcome.FAILED, f"unexpected status {result.status!r}"
-    except PlanInfeasible as exc:
-        outcome, error_type, reason = Outcome.INFEASIBLE, type(exc).__name__, str(exc)
-    except SlipplanError as exc:
-        outcome, error_type, reason = Outcome.FAILED, type(exc).__name__, str(exc)
-    wall_s = time.perf_counter() - start
-    record = JobRecord(
-        job.name,
-        outcome,
-        one_line(reason),
-        error_type,
-        wall_s,
-        timings,
-        outputs,
-        required_mu=required_mu,
-        goal_error_m=goal_error,
-        goal_reached=goal_reached,
-        simulation=simulation,
-    )
-    job_dir.mkdir(parents=True, exist_ok=True)
-    (job_dir / "error.txt").unlink(missing_ok=True)
-    marker = {
-        "job": job.name,
-        "problem": str(job.problem_path),
-        "overrides": dict(job.overrides),
-        "fingerprint": fingerprint,
-        "outcome": outcome.value,
-        "reason": record.reason,
-        "error_type": error_type,
-        "wall_s": wall_s,
-        "timings_s": timings,
-        "outputs": outputs,
-        "required_mu": required_mu,
-        "simulation": simulation,
-        "run": run_id,
-        "goal_error_m": goal_error,
-        "goal_reached": goal_reached,
-    }
-    write_atomic(job_dir / _DONE, json.dumps(marker, indent=2) + "\n")
-    return record
-
-
-def _stage_time(timings: dict[str, float], stage: str, seconds: float) -> None:
-    timings[str(stage)] = float(seconds)
-
-
-def _slip_reason(result: Any) -> str:
-    """Why a run slipped: its ``reason``, else the verdict and worst-margin lines of its report."""
-    reason = str(getattr(result, "reason", "") or "")
-    summary = getattr(getattr(result, "report", None), "summary", None)
-    if not reason and callable(summary):
-        reason = "; ".join(str(summary()).splitlines()[:2])
-    return reason or "the verification found a slip"
-
-
-def _relative(path: Path, base: Path) -> str:
-    try:
-        return str(path.resolve().relative_to(base.resolve()))
-    except ValueError:
-        return str(path)
 
 
 def _fill_interrupted(jobs: Iterable[Job], records: dict[str, JobRecord], reason: str) -> None:

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 NAME = "animate"
-#: The help's defaults; tests keep them equal to slipplan.pipeline's ANIMATION_* constants
+#: The help's defaults; tests keep them equal to slipplan.plots.walk's ANIMATION_* constants
 #: (not imported here: ``slipplan --help`` imports every command module).
 DEFAULT_FPS = 12.5
 DEFAULT_MAX_FRAMES = 150
@@ -56,15 +56,10 @@ def run(args: argparse.Namespace) -> int:
 
     from slipplan.errors import OutputExists, ParameterError
     from slipplan.motion.trajectory import JointTrajectory
-    from slipplan.pipeline import (
-        ANIMATION_FILE,
-        ANIMATION_FPS,
-        ANIMATION_MAX_FRAMES,
-        animate_walk,
-        verification_anchor_m,
-        verification_model,
-    )
+    from slipplan.pipeline import ANIMATION_FILE, verification_model
     from slipplan.planner.result import Plan
+    from slipplan.plots.walk import ANIMATION_FPS, ANIMATION_MAX_FRAMES, animate_walk
+    from slipplan.verification.anchor import verification_anchor_m
     from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 

@@ -1,31 +1,15 @@
-"""Whole-body inverse kinematics of NAO with placo: gait targets -> joint trajectory.
+"""Whole-body inverse kinematics of NAO: gait targets -> joint trajectory.
 
-The only module (with its placo-baseline sibling :mod:`slipplan.motion.ik_walk`) that imports placo,
-always inside functions. :func:`build_ik` builds the problem once; :meth:`WholeBodyIK.step`
-moves the robot one sample towards a set of targets; :func:`solve_ik` runs a whole
-:class:`~slipplan.motion.targets.GaitTargets`; :func:`to_joints` does both.
-
-The QP solved at every sample (placo's ``KinematicsSolver``, one linearised step):
-
-* **hard**: the left and right sole poses (equalities), the coupling
-  LHipYawPitch = RHipYawPitch (NAO drives both with one motor), joint position limits, and
-  joint velocity limits over the sample period;
-* **soft**: the whole-body COM (weight ``com_weight`` per m^2), the trunk orientation (weight
-  ``trunk_weight`` per rad^2, small: the COM comes first), and a posture regularisation of the
-  leg joints;
-* head and arms are held at a rest posture (masked), so the legs and the floating base carry the
-  COM.
-
-Why the trunk yields: with the soles fixed, the base and the 11 leg DOFs (the hip yaw-pitch
-coupling removes one) leave 5 DOFs for 6 soft task coordinates. On flat ground the missing one
-is the trunk yaw, which the feet fix anyway; on a slope, a sideways COM shift with an upright
-trunk would need the two hips to yaw the same way, which the coupled joint cannot do, so the
-trunk yaws or rolls a little instead. Its error has its own, looser tolerance.
+:func:`solve_ik` runs a built problem (:func:`slipplan.motion.ik_problem.build_ik`, placo)
+over a whole :class:`~slipplan.motion.targets.GaitTargets`, sample by sample;
+:func:`to_joints` builds (once per process) and runs it, and returns the NAOqi joint
+trajectory.
 
 The first sample is reached from the rest posture by iterating without velocity limits. After
 solving, every task's error is measured by independent forward kinematics with pinocchio
-(:func:`tracking_errors`); any error above tolerance raises :class:`~slipplan.errors.IKFailed`
-naming the first failing sample, its time, the task and the error.
+(:func:`slipplan.motion.ik_errors.tracking_errors`); any error above tolerance raises
+:class:`~slipplan.errors.IKFailed` naming the first failing sample, its time, the task and the
+error.
 """
 
 from __future__ import annotations
@@ -33,9 +17,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,22 +25,11 @@ from numpy.typing import NDArray
 from slipplan._validate import check_scalar
 from slipplan.errors import IKFailed, ParameterError
 from slipplan.limits import DEFAULT_IK_TIME_S, MAX_IK_SAMPLES
+from slipplan.motion.ik_errors import TASKS, naoqi_columns, tracking_errors
+from slipplan.motion.ik_problem import IKSample, WholeBodyIK, build_ik
 from slipplan.motion.targets import GaitTargets
 from slipplan.motion.trajectory import JointTrajectory
 
-#: NAO rest posture (rad; hands: open fraction), close to NAOqi's "StandInit".
-REST_POSTURE_RAD: dict[str, float] = {
-    "LShoulderPitch": 1.40, "LShoulderRoll": 0.30, "LElbowYaw": -1.39, "LElbowRoll": -1.00,
-    "RShoulderPitch": 1.40, "RShoulderRoll": -0.30, "RElbowYaw": 1.39, "RElbowRoll": 1.00,
-    "LHand": 0.25, "RHand": 0.25, "LHipPitch": -0.45, "LKneePitch": 0.70, "LAnklePitch": -0.35,
-    "RHipPitch": -0.45, "RKneePitch": 0.70, "RAnklePitch": -0.35,
-}  # fmt: skip
-
-#: Tasks whose tracking error is measured; suffix tells the unit (m or rad).
-TASKS = (
-    "com", "left_sole_position", "left_sole_orientation", "right_sole_position",
-    "right_sole_orientation", "trunk_orientation", "hip_coupling", "joint_limits",
-)  # fmt: skip
 #: Longest sample period the IK tracks directly (s). Sparser targets are tracked at
 #: ``m`` times their rate (``m = ceil(period / this)``; the targets interpolated in between,
 #: soles along the geodesic) and every ``m``-th sample is returned: one linearised QP step over
@@ -69,151 +40,6 @@ MAX_QP_STEP_S = 0.01
 #: verification differentiates the COM twice over the samples, so fewer samples than knots
 #: would skip the plan's own resolution.
 MIN_RATE_HZ = 50.0
-_LEG_PREFIXES = ("LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle")
-_FRAMES = {"left": "l_sole", "right": "r_sole", "trunk": "torso"}
-
-
-@dataclass(frozen=True)
-class IKSample:
-    """Targets of one sample (world frame): COM (3,) m, soles (4, 4), trunk rotation (3, 3)."""
-
-    com_m: NDArray
-    left_sole: NDArray
-    right_sole: NDArray
-    trunk_rotation: NDArray
-
-
-class WholeBodyIK:
-    """A built IK problem (see :func:`build_ik`); holds placo's robot, solver and tasks."""
-
-    def __init__(self, robot: Any, solver: Any, tasks: dict[str, Any], urdf_path: Path) -> None:
-        self._robot = robot
-        self._solver = solver
-        self._tasks = tasks
-        self.urdf_path = urdf_path
-        self.joint_names: tuple[str, ...] = tuple(str(n) for n in robot.joint_names())
-
-    def reset(self, sample: IKSample) -> None:
-        """Put the robot in the rest posture with its soles' mid-point under the targets'."""
-        robot = self._robot
-        lower, upper = self.joint_limits()
-        for name, lo, hi in zip(self.joint_names, lower, upper, strict=True):
-            robot.set_joint(name, float(np.clip(REST_POSTURE_RAD.get(name, 0.0), lo, hi)))
-        robot.set_T_world_fbase(np.eye(4))
-        robot.update_kinematics()
-        mid_now = 0.5 * (self._pose("left")[:3, 3] + self._pose("right")[:3, 3])
-        mid_goal = 0.5 * (sample.left_sole[:3, 3] + sample.right_sole[:3, 3])
-        base = np.eye(4)
-        base[:3, :3] = sample.trunk_rotation
-        base[:3, 3] = mid_goal - sample.trunk_rotation @ mid_now
-        robot.set_T_world_fbase(base)
-        robot.update_kinematics()
-
-    def step(self, sample: IKSample, *, dt_s: float | None, iterations: int = 1) -> None:
-        """Move towards ``sample`` by ``iterations`` QP steps; ``dt_s=None``: no velocity limits.
-
-        Raises:
-            IKFailed: The QP is infeasible (a hard task conflicts with the joint limits); the
-                sample index and time are filled in by the caller (-1 and NaN here).
-        """
-        tasks = self._tasks
-        tasks["left"].T_world_frame = sample.left_sole
-        tasks["right"].T_world_frame = sample.right_sole
-        tasks["com"].target_world = sample.com_m
-        tasks["trunk"].R_world_frame = sample.trunk_rotation
-        solver = self._solver
-        solver.enable_velocity_limits(dt_s is not None)
-        solver.dt = (dt_s / iterations) if dt_s is not None else 0.0
-        for _ in range(iterations):
-            self._robot.update_kinematics()
-            try:
-                solver.solve(True)
-            except RuntimeError as exc:  # placo raises QPError as RuntimeError
-                self._robot.update_kinematics()
-                task, error = max(self._position_errors(sample).items(), key=lambda kv: kv[1])
-                raise IKFailed(
-                    -1, float("nan"), f"{task} (QP infeasible: {exc})", error, 0.0
-                ) from exc
-        self._robot.update_kinematics()
-
-    def configuration(self) -> NDArray:
-        """Current pinocchio configuration (torso position, quaternion xyzw, joint angles)."""
-        return np.array(self._robot.state.q, dtype=float)
-
-    def joint_limits(self) -> tuple[NDArray, NDArray]:
-        """(lower, upper) position limits of :attr:`joint_names` (rad)."""
-        limits = np.array([self._robot.get_joint_limits(n) for n in self.joint_names])
-        return limits[:, 0], limits[:, 1]
-
-    def _pose(self, side: str) -> NDArray:
-        return np.asarray(self._robot.get_T_world_frame(_FRAMES[side]))
-
-    def _position_errors(self, sample: IKSample) -> dict[str, float]:
-        """Distances (m) of the COM and the soles from their targets, now."""
-        now = {"com": np.asarray(self._robot.com_world()), "left_sole": self._pose("left")[:3, 3],
-               "right_sole": self._pose("right")[:3, 3]}  # fmt: skip
-        goal = {"com": sample.com_m, "left_sole": sample.left_sole[:3, 3],
-                "right_sole": sample.right_sole[:3, 3]}  # fmt: skip
-        return {task: float(np.linalg.norm(now[task] - goal[task])) for task in now}
-
-    def _converged(self, sample: IKSample, tol_m: float, tol_rad: float) -> bool:
-        com = np.asarray(self._robot.com_world())
-        trunk = self._tasks["trunk"].error_norm()
-        return bool(np.linalg.norm(com - sample.com_m) < tol_m and trunk < tol_rad)
-
-
-def build_ik(
-    urdf_path: str | Path | None = None,
-    *,
-    com_weight: float = 1.0,
-    trunk_weight: float = 1e-4,
-    posture_weight: float = 1e-8,
-) -> WholeBodyIK:
-    """Build the whole-body IK problem for NAO (see the module docstring for the tasks).
-
-    Args:
-        urdf_path: NAO URDF with frames ``l_sole``, ``r_sole`` and ``torso``; default the
-            packaged model (:func:`slipplan.robots.nao_urdf_path`).
-        com_weight: Weight of the COM task (per m^2).
-        trunk_weight: Weight of the trunk orientation task (per rad^2).
-        posture_weight: Weight of the leg-posture regularisation (per rad^2).
-    """
-    import placo
-
-    from slipplan.robots import nao_urdf_path
-
-    path = Path(urdf_path) if urdf_path is not None else nao_urdf_path()
-    if not path.is_file():
-        raise ParameterError("urdf_path", str(path), "an existing URDF file")
-    weights = {name: check_scalar(name, value, 0.0, None, low_inclusive=False)
-               for name, value in (("com_weight", com_weight), ("trunk_weight", trunk_weight),
-                                   ("posture_weight", posture_weight))}  # fmt: skip
-    robot = placo.RobotWrapper(str(path))
-    names = [str(n) for n in robot.joint_names()]
-    for needed in ("LHipYawPitch", "RHipYawPitch", *_FRAMES.values()):
-        if needed not in names and needed not in list(robot.frame_names()):
-            raise ParameterError("urdf_path", str(path), f"a NAO model with '{needed}'")
-    solver = placo.KinematicsSolver(robot)
-    tasks: dict[str, Any] = {}
-    for side in ("left", "right"):
-        tasks[side] = solver.add_frame_task(_FRAMES[side], np.eye(4))
-        tasks[side].configure(f"{side}_sole", "hard", 1.0, 1.0)
-    tasks["com"] = solver.add_com_task(np.zeros(3))
-    tasks["com"].configure("com", "soft", weights["com_weight"])
-    tasks["trunk"] = solver.add_orientation_task(_FRAMES["trunk"], np.eye(3))
-    tasks["trunk"].configure("trunk_orientation", "soft", weights["trunk_weight"])
-    tasks["coupling"] = solver.add_gear_task()
-    tasks["coupling"].set_gear("RHipYawPitch", "LHipYawPitch", 1.0)
-    tasks["coupling"].configure("hip_coupling", "hard", 1.0)
-    legs = {n: REST_POSTURE_RAD.get(n, 0.0) for n in names if n.startswith(_LEG_PREFIXES)}
-    tasks["posture"] = solver.add_joints_task()
-    tasks["posture"].set_joints(legs)
-    tasks["posture"].configure("posture", "soft", weights["posture_weight"])
-    for name in names:
-        if name not in legs:
-            solver.mask_dof(name)
-    solver.enable_joint_limits(True)
-    return WholeBodyIK(robot, solver, tasks, path)
 
 
 def solve_ik(
@@ -230,7 +56,7 @@ def solve_ik(
     """Track ``targets`` sample by sample; returns configurations (T, nq) and task errors.
 
     Args:
-        ik: From :func:`build_ik`.
+        ik: From :func:`~slipplan.motion.ik_problem.build_ik`.
         targets: The targets; their sample times set the velocity-limit horizon.
         tolerance_m: Largest accepted COM / sole position error (m).
         tolerance_rad: Largest accepted sole orientation and hip coupling error (rad).
@@ -270,7 +96,7 @@ def solve_ik(
                 ik.reset(sample)
                 for _ in range(warmup_iterations // 10):
                     ik.step(sample, dt_s=None, iterations=10)
-                    if ik._converged(sample, 0.1 * tol_m, 0.1 * tol_rad):
+                    if ik.converged(sample, 0.1 * tol_m, 0.1 * tol_rad):
                         break
             else:
                 dt = float(targets.times_s[k] - targets.times_s[k - 1])
@@ -304,7 +130,7 @@ def to_joints(
     ik: WholeBodyIK | None = None,
     max_time_s: float | None = DEFAULT_IK_TIME_S,
 ) -> JointTrajectory:
-    """NAO joint trajectory tracking ``targets`` (see :func:`build_ik` and :func:`solve_ik`).
+    """NAO joint trajectory tracking ``targets`` (see :func:`solve_ik`).
 
     Args:
         targets: COM, sole poses, trunk orientation and contacts over time.
@@ -317,18 +143,19 @@ def to_joints(
         iterations: QP steps per tracked sample. Targets sampled more sparsely than
             :data:`MAX_QP_STEP_S` (e.g. 50 Hz) are tracked at a multiple of their rate and
             returned at theirs.
-        ik: A problem from :func:`build_ik` to reuse; ``urdf_path`` is then ignored. By
-            default one problem per URDF is built once per process and reused: solving resets
-            it at the first sample, so the result is the same bit for bit, and placo's robot
-            is not rebuilt (each ``placo.RobotWrapper`` keeps about 1.5 MB of native memory
-            that is never returned). Not thread-safe: give each thread its own ``build_ik()``.
+        ik: A problem from :func:`~slipplan.motion.ik_problem.build_ik` to reuse;
+            ``urdf_path`` is then ignored. By default one problem per URDF is built once per
+            process and reused: solving resets it at the first sample, so the result is the
+            same bit for bit, and placo's robot is not rebuilt (each ``placo.RobotWrapper``
+            keeps about 1.5 MB of native memory that is never returned). Not thread-safe: give
+            each thread its own ``build_ik()``.
         max_time_s: Wall-clock limit of the IK run (s), default
             :data:`~slipplan.limits.DEFAULT_IK_TIME_S`; ``None`` lifts it.
 
     Returns:
         A :class:`slipplan.motion.trajectory.JointTrajectory`: times (s), NAOqi joint names, angles
         (rad), the targets' contacts, and per-sample ``tracking_errors`` of every task in
-        :data:`TASKS` (m or rad).
+        :data:`~slipplan.motion.ik_errors.TASKS` (m or rad).
 
     Raises:
         ParameterError: Not GaitTargets, ``rate_hz`` below :data:`MIN_RATE_HZ`, targets
@@ -365,7 +192,7 @@ def to_joints(
     if every > 1:
         q = q[::every][: len(targets)]
         errors = tracking_errors(q, targets, ik.urdf_path)
-    names, columns = _naoqi_columns(ik.urdf_path)
+    names, columns = naoqi_columns(ik.urdf_path)
     return JointTrajectory(
         times_s=np.array(targets.times_s),
         joint_names=names,
@@ -418,68 +245,3 @@ def _tracked_targets(targets: GaitTargets) -> tuple[GaitTargets, int]:
 def _shared_ik(urdf_path: str | None) -> WholeBodyIK:
     """The process-wide IK problem with the default weights for one URDF (see to_joints)."""
     return build_ik(urdf_path)
-
-
-def tracking_errors(q: NDArray, targets: GaitTargets, urdf_path: str | Path) -> dict[str, NDArray]:
-    """Per-sample error of every task in :data:`TASKS`, by pinocchio forward kinematics.
-
-    Args:
-        q: Configurations (T, nq) (torso position, quaternion xyzw, joints in model order).
-        targets: The targets they should reach.
-        urdf_path: The URDF the configurations belong to.
-
-    Returns:
-        Task name -> (T,) errors: distances (m) for the COM and sole positions, geodesic
-        angles (rad) for orientations, ``|LHipYawPitch - RHipYawPitch|`` (rad) and the largest
-        joint-limit violation (rad, 0 inside the limits).
-    """
-    import pinocchio as pin
-
-    nao = _nao(str(urdf_path))
-    model, data = nao.model, nao.data
-    frames = {side: nao.frame_id(frame) for side, frame in _FRAMES.items()}
-    count = len(targets)
-    com = np.empty((count, 3))
-    rot = {side: np.empty((count, 3, 3)) for side in _FRAMES}
-    pos = {side: np.empty((count, 3)) for side in _FRAMES}
-    for k in range(count):
-        com[k] = pin.centerOfMass(model, data, q[k])  # also runs the forward kinematics
-        for side, frame in frames.items():
-            pose = pin.updateFramePlacement(model, data, frame)
-            rot[side][k], pos[side][k] = pose.rotation, pose.translation
-    out = {"com": np.linalg.norm(com - targets.com_m, axis=1)}
-    for side in ("left", "right"):
-        goal = targets.sole(side)
-        out[f"{side}_sole_position"] = np.linalg.norm(pos[side] - goal[:, :3, 3], axis=1)
-        out[f"{side}_sole_orientation"] = _angles(rot[side], goal[:, :3, :3])
-    out["trunk_orientation"] = _angles(rot["trunk"], targets.trunk_rotation())
-    il, ir = nao.q_index("LHipYawPitch"), nao.q_index("RHipYawPitch")
-    out["hip_coupling"] = np.abs(q[:, il] - q[:, ir])
-    joints = q[:, 7:]
-    below = model.lowerPositionLimit[7:] - joints
-    above = joints - model.upperPositionLimit[7:]
-    out["joint_limits"] = np.maximum(0.0, np.maximum(below, above).max(axis=1))
-    return {task: out[task] for task in TASKS}
-
-
-def _angles(a: NDArray, b: NDArray) -> NDArray:
-    """Geodesic angles (rad) between rotation stacks a and b, (T, 3, 3) each."""
-    cos = (np.einsum("tij,tij->t", a, b) - 1.0) / 2.0
-    return np.arccos(np.clip(cos, -1.0, 1.0))
-
-
-@functools.lru_cache(maxsize=4)
-def _nao(urdf_path: str) -> Any:
-    """The pinocchio model of ``urdf_path`` (cached: loading parses the URDF)."""
-    from slipplan.robots import load_nao
-
-    return load_nao(urdf_path)
-
-
-def _naoqi_columns(urdf_path: Path) -> tuple[tuple[str, ...], list[int]]:
-    """NAOqi joint names present in the model, in NAOqi order, and their q columns."""
-    from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
-
-    nao = _nao(str(urdf_path))
-    names = tuple(n for n in NAOQI_JOINT_NAMES if n in nao.joint_names)
-    return names, [nao.q_index(n) for n in names]

@@ -18,21 +18,19 @@ from typing import Any
 
 from slipplan.errors import DataFileError, ParameterError
 from slipplan.model.robot import RobotParams
+from slipplan.problem.solver_options import SOLVERS, SolverOptions, Weights
 from slipplan.problem.spec import (
     FRICTION_MODELS,
     SIDES,
-    SOLVERS,
     FrictionModel,
     Goal,
     Problem,
-    SolverOptions,
     Stance,
-    StepLimits,
     Steps,
     TerrainSpec,
     Timing,
-    Weights,
 )
+from slipplan.problem.step_limits import StepLimits
 from slipplan.problem.toml_reader import Reader
 from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Terrain
 from slipplan.terrain import Steps as StepsTerrain

@@ -2,10 +2,12 @@
 :mod:`~slipplan.problem.load`).
 
 A :class:`Problem` holds everything the planner needs: the robot, the terrain and its friction
-map, the start stance, the goal, the step count, the phase durations, the friction model and the
-solver options. :func:`load_problem` reads one from a TOML file (format in the README, section
-"Planning: problem files"); every error names the file, the dotted key, the value and the valid
-range (:class:`~slipplan.errors.ProblemFileError`).
+map, the start stance, the goal, the step count, the phase durations, the friction model, the
+solver options (:mod:`~slipplan.problem.solver_options`) and the step limits
+(:mod:`~slipplan.problem.step_limits`). :func:`~slipplan.problem.load.load_problem` reads one
+from a TOML file (format in the README, section "Planning: problem files"); every error names
+the file, the dotted key, the value and the valid range
+(:class:`~slipplan.errors.ProblemFileError`).
 """
 
 from __future__ import annotations
@@ -16,11 +18,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from slipplan._validate import as_float_array
+from slipplan._validate import as_float_array, check_positive
 from slipplan.errors import ParameterError
 from slipplan.geometry import SIDES
-from slipplan.limits import DEFAULT_SOLVE_TIME_S, MAX_PHASE_S, MIN_KNOT_DT_S
+from slipplan.limits import MAX_PHASE_S, MIN_KNOT_DT_S
 from slipplan.model.robot import RobotParams
+from slipplan.problem.solver_options import SolverOptions
+from slipplan.problem.step_limits import StepLimits
 from slipplan.terrain import FrictionMap, Terrain
 
 FRICTION_MODELS = ("leg_axis", "cone", "wrench")
@@ -36,17 +40,9 @@ DEFAULT_FRICTION_WEIGHT = {"leg_axis": 0.0, "cone": 0.0, "wrench": 1.0}
 #: the CoP up to 30 mm beyond the planned one at a lift-off (a 10 ms tip on flat_wood with
 #: 20 mm; with 30 mm the smallest margin left is 13 mm).
 COP_MARGIN_M = 0.03
-SOLVERS = ("ipopt", "fatrop")
 #: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
 #: height when the problem gives none.
 NOMINAL_LEG_FRACTION = 0.9
-
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ParameterError(name, value, "a finite value > 0")
-    return value
 
 
 @dataclass(frozen=True)
@@ -107,7 +103,7 @@ class Goal:
     tolerance_m: float = 0.01
 
     def __post_init__(self) -> None:
-        _positive("goal.tolerance_m", self.tolerance_m)
+        check_positive("goal.tolerance_m", self.tolerance_m)
 
 
 @dataclass(frozen=True)
@@ -165,10 +161,10 @@ class Timing:
 
     def __post_init__(self) -> None:
         for name in ("single_support_s", "double_support_s", "knot_dt_s"):
-            _positive(f"timing.{name}", getattr(self, name))
+            check_positive(f"timing.{name}", getattr(self, name))
         for kind in ("single_support", "double_support"):
             lo, hi = getattr(self, f"{kind}_min_s"), getattr(self, f"{kind}_max_s")
-            _positive(f"timing.{kind}_min_s", lo)
+            check_positive(f"timing.{kind}_min_s", lo)
             if not hi <= MAX_PHASE_S:
                 valid = f"at most {MAX_PHASE_S:g} s (slipplan.limits.MAX_PHASE_S)"
                 raise ParameterError(f"timing.{kind}_max_s", hi, valid)
@@ -243,143 +239,6 @@ class FrictionModel:
                     f"[0, {half:g}) m (half the sole's smaller side)",
                 )
         return self if kind == self.kind else dataclasses.replace(self, kind=kind)
-
-
-@dataclass(frozen=True)
-class Weights:
-    """Objective weights (dimensionless; every term is normalised, see the planner docs).
-
-    ``friction`` weighs the required mu (the largest ``|f_t| / f_n`` of the plan, minimised
-    among the plans that reach the goal); ``None`` is the model's default, resolved by
-    :class:`Problem`: 1 for the wrench model, 0 (off) for the paper's leg-axis and cone models,
-    whose plans keep the paper's objective (their required mu is reported all the same).
-    """
-
-    goal: float = 100.0
-    effort: float = 0.01
-    smoothness: float = 0.001
-    com_height: float = 1.0
-    margin: float = 10.0
-    friction: float | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("goal", "effort", "smoothness", "com_height", "margin", "friction"):
-            if name == "friction" and self.friction is None:
-                continue
-            value = float(getattr(self, name))
-            if not (math.isfinite(value) and value >= 0):
-                raise ParameterError(f"solver.weights.{name}", value, "a finite value >= 0")
-
-
-@dataclass(frozen=True)
-class SolverOptions:
-    """NLP solver settings.
-
-    Attributes:
-        name: ``"ipopt"`` (MUMPS) or ``"fatrop"``.
-        max_iter: Iteration limit.
-        tol: Convergence and constraint-violation tolerance, in (0, 0.1].
-        weights: Objective weights.
-        maximise_margin: Add a slack ``s`` with ``utilisation <= 1 - s`` at every contact and
-            reward a large ``s`` (the smallest friction margin).
-        foothold_search_m: Half-size of the square around each foothold's initial guess that the
-            foothold must stay in (m); its mu is the lowest mu within that square.
-        max_time_s: Wall-clock limit of one NLP solve (s), IPOPT only; default
-            :data:`~slipplan.limits.DEFAULT_SOLVE_TIME_S` (60 s); ``None`` lifts it (``"none"``
-            in a problem file: the iteration limit alone bounds the solve). A solve that hits
-            it raises ``SolverFailed`` naming the limit. fatrop has no time limit: with it the
-            default becomes ``None`` (its solves are bounded by ``max_iter``) and any other
-            value is refused.
-    """
-
-    name: str = "ipopt"
-    max_iter: int = 300
-    tol: float = 1e-6
-    weights: Weights = field(default_factory=Weights)
-    maximise_margin: bool = False
-    foothold_search_m: float = 0.05
-    max_time_s: float | None = DEFAULT_SOLVE_TIME_S
-
-    def __post_init__(self) -> None:
-        if self.name not in SOLVERS:
-            raise ParameterError("solver.name", self.name, "'ipopt' or 'fatrop'")
-        if not (isinstance(self.max_iter, int) and 1 <= self.max_iter <= 100000):
-            raise ParameterError("solver.max_iter", self.max_iter, "an integer in [1, 100000]")
-        if not (math.isfinite(self.tol) and 0 < self.tol <= 0.1):
-            raise ParameterError("solver.tol", self.tol, "a value in (0, 0.1]")
-        _positive("solver.foothold_search_m", self.foothold_search_m)
-        if self.name != "ipopt" and self.max_time_s == DEFAULT_SOLVE_TIME_S:
-            object.__setattr__(self, "max_time_s", None)  # fatrop: max_iter bounds the solve
-        if self.max_time_s is not None:
-            _positive("solver.max_time_s", self.max_time_s)
-            if self.name != "ipopt":
-                raise ParameterError(
-                    "solver.max_time_s", self.max_time_s, "unset with solver 'fatrop' (ipopt only)"
-                )
-
-
-@dataclass(frozen=True)
-class StepLimits:
-    """Kinematic limits of a step, relative to the stance foot (m).
-
-    The defaults are NAO's (:meth:`nao`): NAOqi's largest forward step (MaxStepX = 8 cm), a short
-    step back, and feet (88 mm wide, hips 100 mm apart) 9 to 14 cm apart between sole frames so
-    that they never overlap. :meth:`paper` gives the looser limits used with the paper's model.
-
-    Attributes:
-        length_max_m: Largest forward distance of the new foot ahead of the stance foot.
-        length_back_m: Largest distance of the new foot behind the stance foot.
-        width_min_m / width_max_m: Lateral distance between the feet (left foot on the left).
-        height_max_m: Largest height difference between the feet.
-        heel_overhang_m: How far the heel (the sole behind the sole point) may reach behind
-            the back of a stair tread's foothold region (the tread less its edge margin), where
-            the terrain there is nowhere higher than the tread (stairs up): it hangs over the
-            edge itself by ``heel_overhang_m - edge_margin_m`` (m). 0 keeps the whole foot on
-            the tread; at most the robot's heel extent (``foot_extent_m[0]``, checked by the
-            problem file and the planner). The sole point stays in the region; the planner's
-            contact is that point, so a heel over air carries nothing, and a swinging sole
-            still clears every edge with its whole rectangle.
-    """
-
-    length_max_m: float = 0.08
-    length_back_m: float = 0.04
-    width_min_m: float = 0.09
-    width_max_m: float = 0.14
-    height_max_m: float = 0.04
-    heel_overhang_m: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in ("length_max_m", "length_back_m", "width_min_m", "width_max_m"):
-            _positive(f"limits.{name}", getattr(self, name))
-        _positive("limits.height_max_m", self.height_max_m)
-        overhang = float(self.heel_overhang_m)
-        if not (math.isfinite(overhang) and overhang >= 0.0):
-            raise ParameterError(
-                "limits.heel_overhang_m", self.heel_overhang_m, "a finite value >= 0 (m)"
-            )
-        if self.width_min_m >= self.width_max_m:
-            raise ParameterError("limits.width_min_m", self.width_min_m, "< limits.width_max_m")
-
-    @classmethod
-    def nao(cls) -> StepLimits:
-        """NAO's limits (the defaults)."""
-        return cls()
-
-    @classmethod
-    def paper(cls) -> StepLimits:
-        """Looser limits for the paper's point-mass model (no feet to collide)."""
-        return cls(
-            length_max_m=0.14,
-            length_back_m=0.05,
-            width_min_m=0.04,
-            width_max_m=0.12,
-            height_max_m=0.05,
-        )
-
-    @classmethod
-    def for_robot(cls, model: str) -> StepLimits:
-        """The default limits of robot model ``"nao"`` or ``"paper"``."""
-        return cls.paper() if model == "paper" else cls.nao()
 
 
 def default_robot() -> RobotParams:

@@ -3,11 +3,12 @@
 The robot starts in the trajectory's first posture with its first stance sole flat on the
 terrain at ``anchor_xy_m`` (the heading ``anchor_yaw_rad``), the same placement as
 :func:`slipplan.verification.verify.verify`. A first posture that does not stand - another
-stance sole off the floor or tilted, or the COM outside the support polygon - is refused. The
-servos then hold that posture for ``settle_s`` so that the contacts reach equilibrium, the
-trajectory plays (the servo references interpolated linearly to every physics step, their
-velocities the trajectory's finite differences) and the last posture is held for ``hold_s``.
-The replay stops early when the robot falls.
+stance sole off the floor or tilted, or the COM outside the support polygon - is refused
+(:mod:`~slipplan.verification.simulate.placement`). The servos then hold that posture for
+``settle_s`` so that the contacts reach equilibrium, the trajectory plays (the servo
+references interpolated linearly to every physics step, their velocities the trajectory's
+finite differences) and the last posture is held for ``hold_s``. The replay stops early when
+the robot falls.
 """
 
 from __future__ import annotations
@@ -21,21 +22,16 @@ from numpy.typing import NDArray
 
 from slipplan.errors import ParameterError
 from slipplan.motion.trajectory import JointTrajectory
-from slipplan.verification.simulate.model import SOLE_HALF_SIZE_M, SimModel
+from slipplan.verification.simulate.model import SimModel
+from slipplan.verification.simulate.placement import place
 
 __all__ = [
     "FALL_COM_DROP_FRACTION",
     "FALL_TILT_RAD",
-    "START_GAP_TOL_M",
-    "START_TILT_TOL_RAD",
     "Replay",
     "replay",
 ]
 
-#: A sole of the first posture counts as standing within this gap to the terrain (m) ...
-START_GAP_TOL_M = 5e-3
-#: ... and this tilt from the terrain's normal (rad, 3 degrees).
-START_TILT_TOL_RAD = math.radians(3.0)
 #: The robot has fallen when its trunk leans more than this from vertical (rad, 30 degrees) ...
 FALL_TILT_RAD = math.radians(30.0)
 #: ... or its COM height above the terrain drops below this fraction of the settled height.
@@ -125,113 +121,6 @@ def _contacts(trajectory: JointTrajectory, times: NDArray) -> NDArray | None:
     return trajectory.contacts[idx]
 
 
-def _rot_z(yaw: float) -> NDArray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _align_z(normal: NDArray) -> NDArray:
-    """Smallest rotation taking +z onto ``normal``."""
-    n = normal / np.linalg.norm(normal)
-    v = np.cross([0.0, 0.0, 1.0], n)
-    c = float(n[2])
-    if np.linalg.norm(v) < 1e-12:
-        return np.eye(3)
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + vx + vx @ vx / (1.0 + c)
-
-
-def _mat_to_quat(rot: NDArray) -> NDArray:
-    import mujoco
-
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, rot.ravel())
-    return quat
-
-
-def _place(
-    sim: SimModel,
-    data: Any,
-    q0: NDArray,
-    stance: NDArray,
-    terrain: Any,
-    anchor_xy: NDArray,
-    anchor_yaw: float,
-) -> None:
-    """Put the first posture on the terrain (qpos of ``data``); refuse a non-standing one."""
-    import mujoco
-
-    m = sim.model
-    data.qpos[:] = 0.0
-    data.qpos[3] = 1.0
-    data.qpos[sim.qpos_adr] = q0
-    mujoco.mj_kinematics(m, data)
-    anchor = 0 if stance[0] else 1
-    body = sim.sole_body[anchor]
-    p_s, r_s = data.xpos[body].copy(), data.xmat[body].reshape(3, 3).copy()
-    z = float(np.asarray(terrain.height(anchor_xy[0], anchor_xy[1])).ravel()[0])
-    normal = np.asarray(terrain.normal(anchor_xy[0], anchor_xy[1]), dtype=float).reshape(3)
-    r_target = _align_z(normal) @ _rot_z(anchor_yaw)
-    r_base = r_target @ r_s.T
-    p_base = np.array([anchor_xy[0], anchor_xy[1], z]) - r_base @ p_s
-    data.qpos[0:3] = p_base
-    data.qpos[3:7] = _mat_to_quat(r_base)
-    mujoco.mj_kinematics(m, data)
-    mujoco.mj_comPos(m, data)
-    feet = ("left", "right")
-    corners = []
-    hx, hy = SOLE_HALF_SIZE_M
-    for i in (0, 1):
-        if not stance[i]:
-            continue
-        g = sim.sole_geom[i]
-        centre, rot = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)
-        for sx in (-1, 1):
-            for sy in (-1, 1):
-                corners.append((centre + rot @ np.array([sx * hx, sy * hy, 0.0]))[:2])
-        sole = data.xpos[sim.sole_body[i]]
-        ground = float(np.asarray(terrain.height(sole[0], sole[1])).ravel()[0])
-        n_i = np.asarray(terrain.normal(sole[0], sole[1]), dtype=float).reshape(3)
-        gap = float(sole[2] - ground)
-        tilt = math.acos(min(1.0, float(data.xmat[sim.sole_body[i]].reshape(3, 3)[:, 2] @ n_i)))
-        if abs(gap) > START_GAP_TOL_M or tilt > START_TILT_TOL_RAD:
-            raise ParameterError(
-                "trajectory (first posture)",
-                f"{feet[i]} sole {gap * 1e3:+.1f} mm from the floor, tilted "
-                f"{math.degrees(tilt):.1f} deg",
-                f"a standing posture: every stance sole on the terrain within "
-                f"{START_GAP_TOL_M * 1e3:g} mm and {math.degrees(START_TILT_TOL_RAD):g} deg",
-            )
-    com = data.subtree_com[m.body("torso").id][:2]
-    if not _inside_hull(np.array(corners), com):
-        raise ParameterError(
-            "trajectory (first posture)",
-            f"COM at ({com[0]:.3f}, {com[1]:.3f}) m",
-            "a standing posture: the COM above the support polygon of the stance soles",
-        )
-
-
-def _inside_hull(points: NDArray, p: NDArray) -> bool:
-    """Whether ``p`` lies in the convex hull of 2-D ``points`` (monotone chain)."""
-    pts = sorted(map(tuple, points))
-
-    def cross(o: Any, a: Any, b: Any) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[Any] = []
-    upper: list[Any] = []
-    for pt in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 0:
-            lower.pop()
-        lower.append(pt)
-    for pt in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], pt) <= 0:
-            upper.pop()
-        upper.append(pt)
-    hull = lower[:-1] + upper[:-1]
-    return all(cross(hull[i], hull[(i + 1) % len(hull)], p) >= 0 for i in range(len(hull)))
-
-
 def replay(
     sim: SimModel,
     trajectory: JointTrajectory,
@@ -291,7 +180,7 @@ def replay(
         raise ParameterError(
             "trajectory.contacts[0]", "no foot", "a first sample with a stance foot"
         )
-    _place(sim, data, q_ref[0], stance0, terrain, anchor_xy, anchor_yaw_rad)
+    place(sim, data, q_ref[0], stance0, terrain, anchor_xy, anchor_yaw_rad)
     kp, kd = sim.settings.kp_nm_per_rad, sim.settings.kd_nms_per_rad
     lead = kd / kp
     torso = m.body("torso").id

@@ -26,7 +26,9 @@ from typing import Any
 
 from slipplan.atlas.metrics import METRIC_COLUMNS, run_metrics
 from slipplan.batch import Outcome
-from slipplan.errors import PlanInfeasible, SlipplanError
+from slipplan.batch.report import one_line
+from slipplan.batch.worker import error_verdict, relative, run_verdict, stage_time
+from slipplan.errors import SlipplanError
 
 #: One job at a time per process: a Dask worker started with several threads would otherwise
 #: run two solves at once on the same cached casadi solver objects.
@@ -95,7 +97,7 @@ def run_atlas_job(name: str, problem: Any, job_fn: Callable[..., Any] | None = N
             return JobResult(
                 name,
                 Outcome.FAILED,
-                _one_line(exc),
+                one_line(exc),
                 type(exc).__name__,
                 dict.fromkeys(METRIC_COLUMNS, math.nan),
                 timings,
@@ -124,28 +126,19 @@ def _execute(
     error_type, reason = "", ""
     try:
         result = job_fn(
-            problem, folder, force=True, progress=partial(_stage, timings), figures=False
+            problem, folder, force=True, progress=partial(stage_time, timings), figures=False
         )
         timings.update({str(k): float(v) for k, v in dict(result.timings_s).items()})
-        outputs = {str(k): _relative(Path(v), folder) for k, v in dict(result.outputs).items()}
+        outputs = {str(k): relative(Path(v), folder) for k, v in dict(result.outputs).items()}
         metrics.update(run_metrics(result))
-        if result.verified:
-            outcome = Outcome.VERIFIED
-        elif result.status == "slipped":
-            outcome = Outcome.SLIPPED
-            report = getattr(result, "report", None)
-            reason = "; ".join(str(report.summary()).splitlines()[:2]) if report else "slipped"
-        else:
-            outcome, reason = Outcome.FAILED, f"unexpected status {result.status!r}"
-    except PlanInfeasible as exc:
-        outcome, error_type, reason = Outcome.INFEASIBLE, type(exc).__name__, str(exc)
+        outcome, reason = run_verdict(result)
     except SlipplanError as exc:
-        outcome, error_type, reason = Outcome.FAILED, type(exc).__name__, str(exc)
+        outcome, error_type, reason = error_verdict(exc)
     files = _read_files(folder)
     return JobResult(
         name,
         outcome,
-        _one_line(reason),
+        one_line(reason),
         error_type,
         metrics,
         timings,
@@ -156,10 +149,6 @@ def _execute(
     )
 
 
-def _stage(timings: dict[str, float], stage: str, seconds: float) -> None:
-    timings[str(stage)] = float(seconds)
-
-
 def _read_files(folder: Path) -> dict[str, bytes]:
     files: dict[str, bytes] = {}
     with contextlib.suppress(FileNotFoundError):
@@ -167,14 +156,3 @@ def _read_files(folder: Path) -> dict[str, bytes]:
             if path.is_file():
                 files[str(path.relative_to(folder))] = path.read_bytes()
     return files
-
-
-def _relative(path: Path, base: Path) -> str:
-    try:
-        return str(path.resolve().relative_to(base.resolve()))
-    except ValueError:
-        return str(path)
-
-
-def _one_line(text: object) -> str:
-    return " ".join(str(text).split())

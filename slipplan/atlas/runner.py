@@ -17,12 +17,11 @@ whose values or base changed.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -31,8 +30,8 @@ from slipplan.atlas.job import JobResult, run_atlas_job
 from slipplan.atlas.spec import AtlasJob, AtlasSpec, apply_atlas_overrides, load_atlas_spec
 from slipplan.atlas.table import AtlasResult, JobRow, write_tables
 from slipplan.batch import Outcome
-from slipplan.batch.lock import LOCK_FILE, hold_lock
-from slipplan.errors import OutputExists, ParameterError
+from slipplan.batch.lock import output_folder_lock
+from slipplan.errors import ParameterError
 
 MANIFEST = "atlas.json"
 DONE = "done.json"
@@ -67,6 +66,7 @@ def run_atlas(
             any job runs).
         OutputExists: ``out_dir`` holds something else than an atlas, without ``force``.
         OutputLocked: Another live run writes to ``out_dir``.
+        OutputError: ``out_dir`` cannot be written (permissions, read-only file system...).
         MissingExtra: pyarrow (or the engine's package) is not installed.
         KeyboardInterrupt: After cancelling the engine's work and writing the tables of the
             jobs that finished.
@@ -84,7 +84,8 @@ def run_atlas(
     engine = make_engine("local") if engine is None else engine
     out = Path(out_dir)
     stream = (sys.stderr if progress is True else progress) or None
-    with engine, _folder_lock(out, force):  # a scheduler that cannot be reached: no folder
+    # a scheduler that cannot be reached: no folder
+    with engine, output_folder_lock(out, manifest=MANIFEST, force=force, what="atlas"):
         remove_stale_temporaries(out / JOBS_DIR)  # of an earlier run that was killed
         _write_manifest(out, spec, jobs)
         rows: dict[str, JobRow] = {}
@@ -213,17 +214,3 @@ def _note(stream: TextIO | None, text: str) -> None:
     if stream is not None:
         stream.write(text + "\n")
         stream.flush()
-
-
-@contextlib.contextmanager
-def _folder_lock(out: Path, force: bool) -> Iterator[None]:
-    """Check ``out`` (absent, empty or an atlas folder, unless ``force``), create it and hold
-    its lock (:func:`slipplan.batch.lock.hold_lock`, the batch's) while the atlas runs."""
-    if out.exists() and not out.is_dir():
-        raise OutputExists(str(out))
-    foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
-    if foreign and not (out / MANIFEST).is_file() and not force:
-        raise OutputExists(str(out))
-    out.mkdir(parents=True, exist_ok=True)
-    with hold_lock(out):
-        yield

@@ -248,9 +248,7 @@ def apply_atlas_overrides(problem: Any, overrides: Mapping[str, float | int]) ->
     if "step_length_m" in overrides:
         length = float(overrides["step_length_m"])
         count = problem.steps.count if problem.steps.count is not None else problem.steps.max_count
-        start = problem.start
-        mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
-        mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
+        mid_x, mid_y = problem.start.midpoint_m
         heading = goal_heading_rad(problem)
         reach = int(count) * length
         goal = (mid_x + reach * math.cos(heading), mid_y + reach * math.sin(heading))

@@ -13,16 +13,16 @@ import os
 import pickle
 import secrets
 import signal
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from functools import partial
 from pathlib import Path
 from typing import Any, TextIO
 
-from slipplan._io import reason, remove_stale_temporaries
+from slipplan._io import remove_stale_temporaries
 from slipplan.batch.jobs import Job
-from slipplan.batch.lock import LOCK_FILE, hold_lock
+from slipplan.batch.lock import output_folder_lock
 from slipplan.batch.report import (
     BatchSummary,
     JobRecord,
@@ -34,7 +34,6 @@ from slipplan.batch.report import (
 from slipplan.batch.worker import read_done, run_job, worker_init
 from slipplan.errors import (
     OutputError,
-    OutputExists,
     ParameterError,
 )
 
@@ -111,7 +110,7 @@ def run_batch(
         require_mujoco()
         job_fn = partial(pipeline_run, simulate=True)
     out = Path(out_dir)
-    with _folder_lock(out, force):
+    with output_folder_lock(out, manifest=_MANIFEST, force=force, what="batch"):
         return _run_locked(jobs, out, job_fn, force, workers, progress, simulate)
 
 
@@ -167,23 +166,6 @@ def _run_locked(
     if unfinished:
         bar.note(f"batch: a worker process died; {unfinished} job(s) unfinished; run again")
     return write_summary(out, jobs, records)
-
-
-@contextlib.contextmanager
-def _folder_lock(out: Path, force: bool) -> Iterator[None]:
-    """Check ``out`` (empty, absent or an earlier batch's folder, unless ``force``), create
-    it and hold its lock file for the batch's duration."""
-    if out.exists() and not out.is_dir():
-        raise OutputExists(str(out))
-    try:
-        foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
-        if foreign and not (out / _MANIFEST).is_file() and not force:
-            raise OutputExists(str(out))
-        out.mkdir(parents=True, exist_ok=True)
-        with hold_lock(out):
-            yield
-    except OSError as exc:
-        raise OutputError(str(out), f"cannot write the batch folder: {reason(exc)}") from exc
 
 
 def _manifest(jobs: Sequence[Job]) -> dict[str, Any]:

@@ -249,9 +249,7 @@ def apply_overrides(problem: Problem, overrides: Mapping[str, float | int]) -> P
                 "a base problem on flat or planar terrain",
                 hint=f"the base terrain is {type(problem.terrain).__name__}",
             )
-        start = problem.start
-        mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
-        mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
+        mid_x, mid_y = problem.start.midpoint_m
         direction = goal_heading_rad(problem)
         if slope_deg < 0:
             direction += math.pi
@@ -279,9 +277,7 @@ def apply_overrides(problem: Problem, overrides: Mapping[str, float | int]) -> P
 
 def goal_heading_rad(problem: Problem) -> float:
     """Heading (rad, from +x) from the start feet's midpoint to the goal; 0 when they meet."""
-    start = problem.start
-    mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
-    mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
+    mid_x, mid_y = problem.start.midpoint_m
     goal_x, goal_y = problem.goal.position_m
     if (goal_x, goal_y) == (mid_x, mid_y):
         return 0.0

@@ -15,10 +15,10 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from slipplan._io import process_alive
-from slipplan.errors import OutputLocked
+from slipplan._io import process_alive, reason
+from slipplan.errors import OutputError, OutputExists, OutputLocked
 
-__all__ = ["LOCK_FILE", "hold_lock", "lock_holder"]
+__all__ = ["LOCK_FILE", "hold_lock", "lock_holder", "output_folder_lock"]
 
 #: Lock file of a running batch or atlas in its folder, holding the run's process id.
 LOCK_FILE = ".batch.lock"
@@ -63,6 +63,45 @@ def hold_lock(folder: str | os.PathLike[str]) -> Iterator[Path]:
         yield lock
     finally:
         lock.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def output_folder_lock(
+    folder: str | os.PathLike[str], *, manifest: str, force: bool, what: str
+) -> Iterator[Path]:
+    """Check ``folder``, create it and hold its lock (:func:`hold_lock`) for the ``with`` block.
+
+    The folder must be absent, empty (but for a lock file) or an earlier run's, which holds
+    its ``manifest`` file; ``force`` also accepts any other folder (the run's own outputs
+    replace their earlier versions; nothing else in it is touched).
+
+    Args:
+        folder: The output folder (its missing parents are created).
+        manifest: File name that marks the folder as an earlier run's (``batch.json``).
+        force: Accept a folder that holds other files.
+        what: The run's kind for messages (``batch``, ``atlas``).
+
+    Yields:
+        The folder as a Path.
+
+    Raises:
+        OutputExists: ``folder`` is a file, or holds other files without ``manifest`` and
+            ``force`` is not set.
+        OutputLocked: A live process holds the folder's lock.
+        OutputError: The folder cannot be written (any :class:`OSError` in the block too).
+    """
+    out = Path(folder)
+    if out.exists() and not out.is_dir():
+        raise OutputExists(str(out))
+    try:
+        foreign = [p for p in out.iterdir() if p.name != LOCK_FILE] if out.is_dir() else []
+        if foreign and not (out / manifest).is_file() and not force:
+            raise OutputExists(str(out))
+        out.mkdir(parents=True, exist_ok=True)
+        with hold_lock(out):
+            yield out
+    except OSError as exc:
+        raise OutputError(str(out), f"cannot write the {what} folder: {reason(exc)}") from exc
 
 
 def lock_holder(lock: str | os.PathLike[str]) -> int | None:

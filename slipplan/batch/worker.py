@@ -102,28 +102,20 @@ def _execute(
         problem = job.load() if job.overrides else job.problem_path
         # progress(stage, seconds) is called in this process: it keeps the stage times of a
         # job that fails half-way, for the summary
-        result = job_fn(problem, job_dir, force=force, progress=partial(_stage_time, timings))
+        result = job_fn(problem, job_dir, force=force, progress=partial(stage_time, timings))
         timings = {str(k): float(v) for k, v in dict(result.timings_s).items()}
-        outputs = {str(k): _relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
+        outputs = {str(k): relative(Path(v), job_dir) for k, v in dict(result.outputs).items()}
         planned = getattr(getattr(result, "plan", None), "required_mu", None)
         required_mu = float(planned) if planned is not None else None
         simulation = str(getattr(result, "simulation", ""))
         plan = getattr(result, "plan", None)
         if plan is not None and math.isfinite(float(getattr(plan, "goal_error_m", math.nan))):
             goal_error, goal_reached = float(plan.goal_error_m), bool(plan.goal_reached)
-        if result.verified:
-            outcome = Outcome.VERIFIED
-            if goal_error is not None and goal_reached is False:
-                reason = f"goal NOT reached: final COM {goal_error * 1e3:.1f} mm from it"
-        elif result.status == "slipped":
-            outcome = Outcome.SLIPPED
-            reason = _slip_reason(result)
-        else:
-            outcome, reason = Outcome.FAILED, f"unexpected status {result.status!r}"
-    except PlanInfeasible as exc:
-        outcome, error_type, reason = Outcome.INFEASIBLE, type(exc).__name__, str(exc)
+        outcome, reason = run_verdict(result)
+        if outcome is Outcome.VERIFIED and goal_error is not None and goal_reached is False:
+            reason = f"goal NOT reached: final COM {goal_error * 1e3:.1f} mm from it"
     except SlipplanError as exc:
-        outcome, error_type, reason = Outcome.FAILED, type(exc).__name__, str(exc)
+        outcome, error_type, reason = error_verdict(exc)
     wall_s = time.perf_counter() - start
     record = JobRecord(
         job.name,
@@ -161,7 +153,26 @@ def _execute(
     return record
 
 
-def _stage_time(timings: dict[str, float], stage: str, seconds: float) -> None:
+def run_verdict(result: Any) -> tuple[Outcome, str]:
+    """The outcome of a pipeline run that returned (a :class:`~slipplan.pipeline.RunResult` or
+    alike) and its reason: verified (``""``), slipped (why) or failed (an unexpected status).
+    The batch and the atlas classify their jobs with it."""
+    if result.verified:
+        return Outcome.VERIFIED, ""
+    if result.status == "slipped":
+        return Outcome.SLIPPED, _slip_reason(result)
+    return Outcome.FAILED, f"unexpected status {result.status!r}"
+
+
+def error_verdict(exc: SlipplanError) -> tuple[Outcome, str, str]:
+    """``(outcome, error type, reason)`` of a run that raised a SlipplanError: infeasible for
+    :class:`~slipplan.errors.PlanInfeasible` (a deterministic answer), failed otherwise."""
+    outcome = Outcome.INFEASIBLE if isinstance(exc, PlanInfeasible) else Outcome.FAILED
+    return outcome, type(exc).__name__, str(exc)
+
+
+def stage_time(timings: dict[str, float], stage: str, seconds: float) -> None:
+    """``progress(stage, seconds)`` of a pipeline run that records into ``timings``."""
     timings[str(stage)] = float(seconds)
 
 
@@ -174,7 +185,8 @@ def _slip_reason(result: Any) -> str:
     return reason or "the verification found a slip"
 
 
-def _relative(path: Path, base: Path) -> str:
+def relative(path: Path, base: Path) -> str:
+    """``path`` relative to ``base`` when inside it, else as given."""
     try:
         return str(path.resolve().relative_to(base.resolve()))
     except ValueError:

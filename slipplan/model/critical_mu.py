@@ -14,7 +14,6 @@ directly can differ from them only for cells within float rounding of the cone's
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, overload
@@ -24,12 +23,7 @@ from numpy.typing import NDArray
 
 from slipplan._validate import check_range, check_scalar
 from slipplan.errors import ParameterError
-from slipplan.model.regions import (
-    _FOOT_SNAP,
-    Region,
-    _check_grid,
-    _point_leg_robot,
-)
+from slipplan.model.regions import Region, check_grid, hip_grid, point_leg_robot
 from slipplan.model.robot import RobotParams
 
 __all__ = ["CriticalMu", "CriticalMuSweep", "critical_mu", "critical_mu_sweep"]
@@ -130,24 +124,13 @@ def critical_mu_sweep(
     Returns:
         A :class:`CriticalMuSweep`: a sequence of :class:`CriticalMu`, one per distance.
     """
-    robot = _point_leg_robot(robot)
+    robot = point_leg_robot(robot)
     d_arr = check_range("D_m", D_values_m, 0.0, None, low_inclusive=False, unit="m").ravel()
     if d_arr.size == 0:
         raise ParameterError("D_m", D_values_m, "at least one feet distance (m)")
-    res, margin, h_max = _check_grid(robot, float(d_arr.max()), resolution_m, x_margin_m, h_max_m)
-    # Every distance's hip grid (as hip_grid builds it), stacked column-wise.
-    n_d = np.floor(d_arr / res + 1e-9).astype(np.int64) + 2 * math.floor(margin / res + 1e-9)
-    sizes = n_d + 1
-    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    k = np.arange(int(sizes.sum())) - np.repeat(starts, sizes)
-    u = (k - np.repeat(n_d / 2.0, sizes)) * res
-    half = np.repeat(d_arr / 2.0, sizes)
-    between = np.abs(u) <= half + _FOOT_SNAP * res
-    h = np.arange(math.floor(h_max / res + 1e-9) + 1) * res
-    t1 = np.abs(half + u)
-    t2 = np.abs(half - u)
-    t_max = np.maximum(t1, t2)
-    t_min = np.minimum(t1, t2)
+    res, margin, h_max = check_grid(robot, float(d_arr.max()), resolution_m, x_margin_m, h_max_m)
+    grid = hip_grid(d_arr, res, margin, h_max)  # every distance's columns, stacked
+    h, between, t_max, t_min = grid.h_m, grid.between, grid.far_m, grid.near_m
     nh = h.size
     shape = t_max.shape
     lmin, lmax = robot.leg_min_m, robot.leg_max_m
@@ -184,9 +167,9 @@ def critical_mu_sweep(
         np.divide(t_max, cm, out=cm)
     return CriticalMuSweep(
         D_m=d_arr,
-        starts=starts,
-        sizes=sizes,
-        x_m=half + u,
+        starts=grid.starts,
+        sizes=grid.sizes,
+        x_m=grid.x_m,
         h_m=h,
         critical_mu=cm,
         max_offset_m=t_max,

@@ -38,17 +38,22 @@ from slipplan._validate import check_scalar
 from slipplan.model.robot import RobotParams
 
 __all__ = [
+    "FOOT_SNAP",
+    "MAX_CELLS",
+    "HipGrid",
     "Region",
     "RegionMap",
+    "check_grid",
     "hip_grid",
+    "point_leg_robot",
     "region_map",
     "region_map_loop",
 ]
 
 #: A grid point within this fraction of a cell of a foot counts as above it.
-_FOOT_SNAP = 1e-9
+FOOT_SNAP = 1e-9
 #: Largest grid one region map may hold (cells), to refuse absurd resolutions early.
-_MAX_CELLS = 5e7
+MAX_CELLS = 5e7
 
 
 class Region(enum.IntEnum):
@@ -84,21 +89,61 @@ class RegionMap:
         return float(np.mean(self.labels == region))
 
 
-def hip_grid(
-    D_m: float, resolution_m: float, x_margin_m: float, h_max_m: float
-) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """The hip grid of Algorithm 1 (steps 1-2).
+@dataclass(frozen=True)
+class HipGrid:
+    """The hip grid of Algorithm 1 (steps 1-2) for one or more feet distances.
 
-    Returns:
-        ``(x_m, h_m, u_m, between)``: x positions (nx,), heights (nh,), offsets from the middle
-        of the feet ``u = x - D/2`` (nx,), and whether the COM is between the feet (nx,).
+    The x columns of every distance stand side by side (distance ``i`` holds columns
+    ``starts[i]`` to ``starts[i] + sizes[i] - 1``); the heights are shared.
+
+    Attributes:
+        D_m: Distances between the feet (m), (n_D,).
+        starts: First column of each distance, (n_D,).
+        sizes: Number of columns of each distance, (n_D,).
+        x_m: Hip position of each column, foot 1 at 0 and foot 2 at its ``D``, (cols,), m.
+        h_m: Hip heights ``j * resolution_m``, (nh,), m.
+        between: Whether the COM of each column is between the feet (step 3), (cols,).
+        near_m: Horizontal offset of the nearer foot ``min_i |x - x_i|``, (cols,), m.
+        far_m: Horizontal offset of the farther foot ``max_i |x - x_i|``, (cols,), m.
     """
+
+    D_m: NDArray
+    starts: NDArray
+    sizes: NDArray
+    x_m: NDArray
+    h_m: NDArray
+    between: NDArray
+    near_m: NDArray
+    far_m: NDArray
+
+
+def hip_grid(D_m: Any, resolution_m: float, x_margin_m: float, h_max_m: float) -> HipGrid:
+    """The hip grid of Algorithm 1 (steps 1-2) of one distance ``D_m`` or of many (m; the
+    arguments are not checked here: :func:`check_grid`).
+
+    Each distance's x axis is centred on the middle of its feet (see the module docstring);
+    with several distances their columns are stacked (:class:`HipGrid`).
+    """
+    d = np.atleast_1d(np.asarray(D_m, dtype=float))
+    res = resolution_m
     # The feet's lattice (as without margin), extended by whole cells on both sides.
-    n = math.floor(D_m / resolution_m + 1e-9) + 2 * math.floor(x_margin_m / resolution_m + 1e-9)
-    u = (np.arange(n + 1) - n / 2.0) * resolution_m
-    between = np.abs(u) <= D_m / 2.0 + _FOOT_SNAP * resolution_m
-    h = np.arange(math.floor(h_max_m / resolution_m + 1e-9) + 1) * resolution_m
-    return D_m / 2.0 + u, h, u, between
+    n = np.floor(d / res + 1e-9).astype(np.int64) + 2 * math.floor(x_margin_m / res + 1e-9)
+    sizes = n + 1
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    k = np.arange(int(sizes.sum())) - np.repeat(starts, sizes)
+    u = (k - np.repeat(n / 2.0, sizes)) * res  # offset from the middle of the feet
+    half = np.repeat(d / 2.0, sizes)
+    t1, t2 = np.abs(half + u), np.abs(half - u)
+    return HipGrid(
+        D_m=d,
+        starts=starts,
+        sizes=sizes,
+        x_m=half + u,
+        h_m=np.arange(math.floor(h_max_m / res + 1e-9) + 1) * res,
+        between=np.abs(u) <= half + FOOT_SNAP * res,
+        near_m=np.minimum(t1, t2),
+        far_m=np.maximum(t1, t2),
+    )
 
 
 def region_map(
@@ -129,16 +174,14 @@ def region_map(
     robot, d, mu_f, res, margin, h_max = _map_inputs(
         D_m, mu, robot, resolution_m, x_margin_m, h_max_m
     )
-    x, h, u, between = hip_grid(d, res, margin, h_max)
-    t_max = np.maximum(np.abs(d / 2.0 + u), np.abs(d / 2.0 - u))
-    t_min = np.minimum(np.abs(d / 2.0 + u), np.abs(d / 2.0 - u))
-    hc = h[:, None]
+    grid = hip_grid(d, res, margin, h_max)
+    t_max, t_min, hc = grid.far_m, grid.near_m, grid.h_m[:, None]
     long_leg = np.sqrt(t_max * t_max + hc * hc)
     short_leg = np.sqrt(t_min * t_min + hc * hc)
-    reach = between & (short_leg >= robot.leg_min_m) & (long_leg <= robot.leg_max_m)
+    reach = grid.between & (short_leg >= robot.leg_min_m) & (long_leg <= robot.leg_max_m)
     stick = mu_f * hc > t_max
     labels = np.where(reach, np.where(stick, Region.STICK, Region.SLIP), Region.UNREACHABLE)
-    return RegionMap(d, mu_f, x, h, labels.astype(np.int8), robot)
+    return RegionMap(d, mu_f, grid.x_m, grid.h_m, labels.astype(np.int8), robot)
 
 
 def region_map_loop(
@@ -157,7 +200,8 @@ def region_map_loop(
     robot, d, mu_f, res, margin, h_max = _map_inputs(
         D_m, mu, robot, resolution_m, x_margin_m, h_max_m
     )
-    x, h, _, _ = hip_grid(d, res, margin, h_max)
+    grid = hip_grid(d, res, margin, h_max)
+    x, h = grid.x_m, grid.h_m
     lmin, lmax = robot.leg_min_m, robot.leg_max_m
     labels = np.zeros((h.size, x.size), dtype=np.int8)
     for j in range(h.size):  # step 2: every hip position
@@ -165,7 +209,7 @@ def region_map_loop(
         for k in range(x.size):
             uk = (k - (x.size - 1) / 2.0) * res
             # Step 3: the COM between the feet and both legs within their range.
-            if abs(uk) > d / 2.0 + _FOOT_SNAP * res:
+            if abs(uk) > d / 2.0 + FOOT_SNAP * res:
                 continue
             offsets = (abs(d / 2.0 + uk), abs(d / 2.0 - uk))
             if not all(lmin <= math.sqrt(t * t + hj * hj) <= lmax for t in offsets):
@@ -176,7 +220,7 @@ def region_map_loop(
     return RegionMap(d, mu_f, x, h, labels, robot)
 
 
-def _point_leg_robot(robot: RobotParams | None) -> RobotParams:
+def point_leg_robot(robot: RobotParams | None) -> RobotParams:
     """The robot of Algorithm 1: the paper's by default; point legs required."""
     robot = RobotParams.paper() if robot is None else robot
     robot.require_point_legs("Algorithm 1")
@@ -192,26 +236,32 @@ def _map_inputs(
     h_max_m: float | None,
 ) -> tuple[RobotParams, float, float, float, float, float]:
     """Validated ``(robot, D, mu, resolution, margin, h_max)`` of one region map."""
-    robot = _point_leg_robot(robot)
+    robot = point_leg_robot(robot)
     d = check_scalar("D_m", D_m, 0.0, None, low_inclusive=False, unit="m")
     mu_f = check_scalar("mu", mu, 0.0, None, low_inclusive=False)
-    res, margin, h_max = _check_grid(robot, d, resolution_m, x_margin_m, h_max_m)
+    res, margin, h_max = check_grid(robot, d, resolution_m, x_margin_m, h_max_m)
     return robot, d, mu_f, res, margin, h_max
 
 
-def _check_grid(
+def check_grid(
     robot: RobotParams,
     D_m: float,
     resolution_m: float,
     x_margin_m: float,
     h_max_m: float | None,
 ) -> tuple[float, float, float]:
+    """Validated ``(resolution_m, x_margin_m, h_max_m)`` of a grid up to feet distance ``D_m``
+    (m): positive, finite, and at most :data:`MAX_CELLS` cells.
+
+    Raises:
+        ParameterError: A value out of range, or a grid too fine for :data:`MAX_CELLS`.
+    """
     res = check_scalar("resolution_m", resolution_m, 0.0, None, low_inclusive=False, unit="m")
     margin = check_scalar("x_margin_m", x_margin_m, 0.0, None, unit="m")
     h_max = robot.leg_max_m if h_max_m is None else h_max_m
     h_max = check_scalar("h_max_m", h_max, 0.0, None, low_inclusive=False, unit="m")
     cells = (h_max / res + 1.0) * ((D_m + 2.0 * margin) / res + 1.0)
-    if cells > _MAX_CELLS:
-        finest = math.sqrt(h_max * (D_m + 2.0 * margin) / _MAX_CELLS)
-        check_scalar("resolution_m", res, finest, None, unit=f"m (at most {_MAX_CELLS:.0e} cells)")
+    if cells > MAX_CELLS:
+        finest = math.sqrt(h_max * (D_m + 2.0 * margin) / MAX_CELLS)
+        check_scalar("resolution_m", res, finest, None, unit=f"m (at most {MAX_CELLS:.0e} cells)")
     return res, margin, h_max

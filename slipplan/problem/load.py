@@ -322,8 +322,7 @@ def _goal(r: Reader, tbl: Any, start: Stance, terrain: Any) -> Goal:
             "from the start feet's midpoint)",
         )
     if distance is not None:
-        mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
-        mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
+        mid_x, mid_y = start.midpoint_m
         position = (mid_x + distance, mid_y)
     key = "goal.position_m" if distance is None else "goal.distance_m"
     _inside(r, terrain, key, position)  # type: ignore[arg-type]

@@ -88,6 +88,15 @@ class Stance:
                 raise ParameterError(f"start.{name}", value, f"{size} finite numbers")
             object.__setattr__(self, name, tuple(float(v) for v in arr))
 
+    @property
+    def midpoint_m(self) -> tuple[float, float]:
+        """(x, y) of the midpoint of the two feet (m): where a goal distance and the walking
+        direction start from."""
+        return (
+            0.5 * (self.left_m[0] + self.right_m[0]),
+            0.5 * (self.left_m[1] + self.right_m[1]),
+        )
+
 
 @dataclass(frozen=True)
 class Goal:

@@ -669,3 +669,25 @@ def test_a_rerun_job_leaves_no_file_of_its_earlier_run(tmp_path: Path) -> None:
     (out / "wood" / "stale.txt").write_text("left by an earlier version of the job")
     run_batch([Job.from_file(problem)], out, job_fn=standing_job, progress=False, force=True)
     assert sorted(p.name for p in (out / "wood").iterdir()) == ["done.json", "result.json"]
+
+
+def test_a_killed_batchs_temporaries_are_removed_by_the_next_run(tmp_path: Path) -> None:
+    """SIGKILL leaves a job's hidden temporary folder and no lock holder alive; the next run
+    of the batch removes the temporaries of dead processes and nothing else."""
+    problem = write_problem(tmp_path, "stand", mu=0.5, slope_deg=5.0)
+    out = tmp_path / "out"
+    run_batch([Job.from_file(problem)], out, job_fn=standing_job, progress=False)
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    pid = int(dead.stdout)
+    stale = out / f".stand.{pid}.0123abcd.tmp"
+    stale.mkdir()
+    (stale / "result.json").write_text("half")
+    (out / ".batch.lock").write_text(f"{pid}\n")  # the killed batch's lock
+    mine = out / "notes.txt"
+    mine.write_text("mine")
+    summary = run_batch([Job.from_file(problem)], out, job_fn=standing_job, progress=False)
+    assert summary.all_verified
+    assert not stale.exists()
+    assert mine.read_text() == "mine"
+    assert not (out / ".batch.lock").exists()

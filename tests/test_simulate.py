@@ -11,11 +11,11 @@ import pytest
 
 pytest.importorskip("mujoco")
 
+from postures import nao, standing
+
 from slipplan.cli import main
 from slipplan.errors import MissingExtra, ParameterError
 from slipplan.motion.trajectory import JointTrajectory
-from slipplan.robots import load_nao
-from slipplan.robots.nao.posture import stance_posture
 from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Steps
 from slipplan.verification.simulate import (
     NOISE_FLOOR_CAP_M,
@@ -31,20 +31,13 @@ from slipplan.verification.simulate.replay import replay
 G = 9.81
 
 
-@cache
-def _nao():
-    return load_nao()
+_nao = nao
 
 
 def _standing(duration_s=1.0, com=(0.0, 0.0, 0.25), rate_hz=100.0, **overrides) -> JointTrajectory:
-    posture = stance_posture([0, 0.05, 0], [0, -0.05, 0], list(com), nao=_nao())
-    joints = dict(posture.joints_rad) | overrides
-    names = tuple(joints)
+    """Feet 10 cm apart, ``duration_s`` (s) standing still; ``overrides``: joint angles (rad)."""
     n = round(duration_s * rate_hz) + 1
-    positions = np.tile([joints[k] for k in names], (n, 1))
-    return JointTrajectory(
-        np.arange(n) / rate_hz, names, positions, contacts=np.ones((n, 2), dtype=bool)
-    )
+    return standing([0, 0.05, 0], [0, -0.05, 0], com, n, rate_hz, overrides=overrides)
 
 
 @cache

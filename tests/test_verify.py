@@ -16,6 +16,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
+from postures import nao, standing
 
 from slipplan.errors import IKFailed, OutputExists, ParameterError
 from slipplan.geometry import surface_frame
@@ -25,7 +26,6 @@ from slipplan.model.robot import RobotParams
 from slipplan.model.stance import check_stance
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.plots.verify import utilisation_figure
-from slipplan.robots import load_nao
 from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG
 from slipplan.robots.nao.posture import stance_posture
 from slipplan.terrain import FrictionMap
@@ -47,17 +47,8 @@ def verify(*args, **kwargs):
     return verify_any_model(*args, model="leg_axis", **kwargs)
 
 
-@cache
-def _nao():
-    return load_nao()
-
-
-def _standing(left, right, com, n=4, rate_hz=100.0, contacts=True, **kwargs) -> JointTrajectory:
-    posture = stance_posture(left, right, com, nao=_nao(), **kwargs)
-    names = tuple(posture.joints_rad)
-    positions = np.tile([posture.joints_rad[n_] for n_ in names], (n, 1))
-    flags = np.ones((n, 2), dtype=bool) if contacts is True else contacts
-    return JointTrajectory(np.arange(n) / rate_hz, names, positions, contacts=flags)
+_nao = nao
+_standing = standing
 
 
 # --- finite differences -------------------------------------------------------------------

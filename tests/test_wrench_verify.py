@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from functools import cache
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -14,10 +14,9 @@ import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from postures import nao, standing
 
-from slipplan.motion.trajectory import JointTrajectory
 from slipplan.plots.verify import utilisation_figure
-from slipplan.robots import load_nao
 from slipplan.robots.nao.posture import stance_posture
 from slipplan.verification.centroidal import centroidal_wrench
 from slipplan.verification.sole import SOLE_BOX_M, FootLabel, torsion_radius_m
@@ -27,17 +26,8 @@ from slipplan.verification.wrench import UNBALANCED_FRACTION, distribute
 G = 9.80665
 
 
-@cache
-def _nao():
-    return load_nao()
-
-
-def _standing(left, right, com, n=5, contacts=True) -> JointTrajectory:
-    posture = stance_posture(np.asarray(left), np.asarray(right), np.asarray(com), nao=_nao())
-    names = tuple(posture.joints_rad)
-    positions = np.tile([posture.joints_rad[n_] for n_ in names], (n, 1))
-    flags = np.ones((n, 2), dtype=bool) if contacts is True else contacts
-    return JointTrajectory(np.arange(n) / 100.0, names, positions, contacts=flags)
+_nao = nao
+_standing = partial(standing, n=5)
 
 
 # --- the two cases ----------------------------------------------------------------

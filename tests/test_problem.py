@@ -110,7 +110,7 @@ def test_distance_goal_is_measured_from_the_start_midpoint(tmp_path: Path) -> No
         (MINIMAL + "[model]\nfriction = 'magic'\n", "model.friction", "'leg_axis'"),
         (MINIMAL + "[model]\nsafety_factor = 0.5\n", "model.safety_factor", "[1, 10]"),
         (MINIMAL + "[timing]\nsingle_support_s = -1\n", "timing.single_support_s", "(0, inf]"),
-        (MINIMAL + "[solver]\nname = 'snopt'\n", "solver.name", "'ipopt', 'fatrop' or 'fastip'"),
+        (MINIMAL + "[solver]\nname = 'snopt'\n", "solver.name", "'ipopt' or 'fatrop' or 'fastip'"),
         (MINIMAL + "[solver]\nmax_time_s = 0\n", "solver.max_time_s", "a finite value > 0"),
         (
             MINIMAL + "[solver]\nname = 'fatrop'\nmax_time_s = 1.0\n",

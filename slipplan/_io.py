@@ -25,9 +25,12 @@ import secrets
 import shutil
 from collections.abc import Callable, Collection, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from slipplan.errors import DataFileError, OutputError, OutputExists, ParameterError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Image suffixes matplotlib writes without extra packages (``savefig`` formats).
 IMAGE_SUFFIXES = (".eps", ".jpeg", ".jpg", ".pdf", ".png", ".ps", ".svg", ".svgz", ".tif", ".tiff")
@@ -175,7 +178,7 @@ def check_image_file(flag: str, path: str | Path, *, force: bool = False) -> Pat
     return check_output_file(flag, path, force=force, suffixes=IMAGE_SUFFIXES)
 
 
-def write_file(path: str | Path, write: Callable[[Path], Any], *, force: bool = False) -> Path:
+def write_file(path: str | Path, write: Callable[[Path], object], *, force: bool = False) -> Path:
     """Write a file atomically: ``write(tmp)`` fills a temporary file beside ``path``, which is
     then moved into place. Without ``force`` an existing ``path`` is never replaced, even one
     that appeared while writing.
@@ -188,7 +191,7 @@ def write_file(path: str | Path, write: Callable[[Path], Any], *, force: bool = 
 
 
 def write_files(
-    items: Sequence[tuple[str | Path, Callable[[Path], Any]]], *, force: bool = False
+    items: Sequence[tuple[str | Path, Callable[[Path], object]]], *, force: bool = False
 ) -> list[Path]:
     """:func:`write_file` for several files at once: every file is written to its temporary
     first, and only when all are complete are they moved into place (a failure writes none).
@@ -229,7 +232,7 @@ def write_text(path: str | Path, text: str, *, force: bool = False) -> Path:
     return write_file(path, lambda tmp: tmp.write_text(text, encoding="utf-8"), force=force)
 
 
-def save_figure(figure: Any, path: str | Path, *, force: bool = False, dpi: int = 120) -> Path:
+def save_figure(figure: Figure, path: str | Path, *, force: bool = False, dpi: int = 120) -> Path:
     """Save a matplotlib figure atomically in the format its suffix names.
 
     Raises:

@@ -9,10 +9,9 @@ footholds, the swing targets and the verifier's placement all use this one frame
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
@@ -29,7 +28,7 @@ SIDES = ("left", "right")
 FRAME_TOL = 1e-6
 
 
-def surface_frame(normal: Any, yaw_rad: float = 0.0) -> NDArray:
+def surface_frame(normal: ArrayLike, yaw_rad: float = 0.0) -> NDArray:
     """Rotation (3, 3) of a sole on a surface: z along the unit ``normal``, x along the
     heading ``yaw_rad`` (rad, about the world z) projected onto the surface, y = z x x.
 

@@ -27,6 +27,7 @@ import signal
 import uuid
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
+from types import ModuleType
 from typing import Any
 
 from slipplan.errors import MissingExtra, ParameterError
@@ -200,7 +201,9 @@ class DaskEngine:
             self._client.cancel(futures, force=True)
 
 
-def make_engine(name: str, *, workers: int | None = None, scheduler: Any = None) -> Any:
+def make_engine(
+    name: str, *, workers: int | None = None, scheduler: Any = None
+) -> LocalEngine | DaskEngine:
     """The engine ``name`` (:data:`ENGINES`), checked before any work starts.
 
     Raises:
@@ -223,7 +226,7 @@ def make_engine(name: str, *, workers: int | None = None, scheduler: Any = None)
     raise ParameterError("--engine", name, f"one of {', '.join(ENGINES)}")
 
 
-def import_extra(module: str) -> Any:
+def import_extra(module: str) -> ModuleType:
     """Import an optional dependency of the atlas, or raise :class:`MissingExtra`."""
     import importlib
 

@@ -4,15 +4,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from slipplan.atlas.spec import AtlasSpec
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Axis labels of the surface keys (the figure shows lengths in mm).
 _LABELS = {"mu": "mu", "slope_deg": "slope (deg, + uphill)", "stair_height_m": "riser (mm)"}
 
 
-def atlas_figure(spec: AtlasSpec, cells: Sequence[dict[str, Any]]) -> Any:
+def atlas_figure(spec: AtlasSpec, cells: Sequence[dict[str, Any]]) -> Figure:
     """Two maps over mu (x) and the slope or riser height (y): the best gait's longest step
     (mm) and its required mu, with each cell's value written in it (``-``: no verified gait).
 

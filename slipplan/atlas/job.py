@@ -22,13 +22,16 @@ import traceback
 from collections.abc import Callable, Mapping
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from slipplan.atlas.metrics import METRIC_COLUMNS, run_metrics
 from slipplan.batch import Outcome
 from slipplan.batch.report import one_line
-from slipplan.batch.worker import error_verdict, relative, run_verdict, stage_time
+from slipplan.batch.worker import RunLike, error_verdict, relative, run_verdict, stage_time
 from slipplan.errors import SlipplanError
+
+if TYPE_CHECKING:
+    from slipplan.problem import Problem
 
 #: One job at a time per process: a Dask worker started with several threads would otherwise
 #: run two solves at once on the same cached casadi solver objects.
@@ -72,7 +75,9 @@ def worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def run_atlas_job(name: str, problem: Any, job_fn: Callable[..., Any] | None = None) -> JobResult:
+def run_atlas_job(
+    name: str, problem: Problem, job_fn: Callable[..., RunLike] | None = None
+) -> JobResult:
     """Run one job in this process and return its outcome, metrics and output files.
 
     Args:

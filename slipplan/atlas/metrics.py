@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from slipplan.batch.worker import RunLike
+    from slipplan.planner.result import Plan
 
 #: A contact counts as loaded when its normal force exceeds this share of the plan's largest
 #: normal force (below it the tangential/normal ratio is numerical noise of a lift-off).
@@ -29,7 +33,7 @@ METRIC_COLUMNS = (
 )
 
 
-def required_mu(plan: Any) -> float:
+def required_mu(plan: Plan) -> float:
     """Largest ``|f_t| / f_n`` over the plan's loaded contacts: the smallest mu it needs.
 
     For every foothold, the planned force of each knot in its contact interval
@@ -70,7 +74,7 @@ def required_mu(plan: Any) -> float:
     return float(np.max(ratio_all[loaded]))
 
 
-def run_metrics(result: Any) -> dict[str, float]:
+def run_metrics(result: RunLike) -> dict[str, float]:
     """The atlas's figures of one pipeline run (SI units; see :data:`METRIC_COLUMNS`).
 
     ``longest_step_m`` is the longest forward step of the plan, ``distance_m`` the horizontal

@@ -23,7 +23,7 @@ import shutil
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from slipplan._io import remove_stale_temporaries, temporary_path
 from slipplan.atlas.job import JobResult, run_atlas_job
@@ -32,6 +32,10 @@ from slipplan.atlas.table import AtlasResult, JobRow, write_tables
 from slipplan.batch import Outcome
 from slipplan.batch.lock import output_folder_lock
 from slipplan.errors import ParameterError
+
+if TYPE_CHECKING:
+    from slipplan.atlas.engines import DaskEngine, LocalEngine
+    from slipplan.batch.worker import RunLike
 
 MANIFEST = "atlas.json"
 DONE = "done.json"
@@ -42,10 +46,10 @@ def run_atlas(
     spec: AtlasSpec | str | os.PathLike[str],
     out_dir: str | os.PathLike[str],
     *,
-    engine: Any = None,
+    engine: LocalEngine | DaskEngine | None = None,
     force: bool = False,
     progress: bool | TextIO = True,
-    job_fn: Callable[..., Any] | None = None,
+    job_fn: Callable[..., RunLike] | None = None,
 ) -> AtlasResult:
     """Compute an atlas (every job not done yet) and write its tables and figure.
 

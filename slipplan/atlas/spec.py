@@ -31,6 +31,7 @@ from typing import Any
 from slipplan.batch import SWEEP_KEYS, Job, apply_overrides
 from slipplan.batch.jobs import goal_heading_rad
 from slipplan.errors import ParameterError, ProblemFileError
+from slipplan.problem import Problem
 
 #: How the best gait of a cell is chosen among its verified candidates (see ``table``).
 CRITERIA = ("longest_step", "fastest", "largest_margin")
@@ -72,7 +73,7 @@ class AtlasJob(Job):
 
     cell: tuple[tuple[str, float], ...] = ()
 
-    def load(self) -> Any:
+    def load(self) -> Problem:
         """The problem: the base file with the surface and gait values applied.
 
         Raises:
@@ -222,7 +223,7 @@ def _values(where: str, key: str, values: Any) -> list[Any]:
     return out
 
 
-def apply_atlas_overrides(problem: Any, overrides: Mapping[str, float | int]) -> Any:
+def apply_atlas_overrides(problem: Problem, overrides: Mapping[str, float | int]) -> Problem:
     """A copy of a problem with atlas values applied (the base problem is unchanged).
 
     * ``mu``, ``slope_deg``, ``steps``: as in :func:`slipplan.batch.apply_overrides`.
@@ -247,7 +248,8 @@ def apply_atlas_overrides(problem: Any, overrides: Mapping[str, float | int]) ->
         changes.update(_stairs(problem, float(overrides["stair_height_m"])))
     if "step_length_m" in overrides:
         length = float(overrides["step_length_m"])
-        count = problem.steps.count if problem.steps.count is not None else problem.steps.max_count
+        steps = problem.steps
+        count = steps.count if steps.count is not None else (steps.max_count or 0)
         mid_x, mid_y = problem.start.midpoint_m
         heading = goal_heading_rad(problem)
         reach = int(count) * length
@@ -264,7 +266,8 @@ def apply_atlas_overrides(problem: Any, overrides: Mapping[str, float | int]) ->
             kind = key[: -len("_s")]
             bounds[f"{kind}_min_s"] = min(getattr(old, f"{kind}_min_s"), value)
             bounds[f"{kind}_max_s"] = max(getattr(old, f"{kind}_max_s"), value)
-        changes["timing"] = dataclasses.replace(old, **timing, **bounds)
+        values: dict[str, Any] = {**timing, **bounds}
+        changes["timing"] = dataclasses.replace(old, **values)
     if overrides and changes:
         text = ", ".join(f"{k}={v:g}" for k, v in sorted(overrides.items()))
         base_name = problem.name.split(" (")[0]

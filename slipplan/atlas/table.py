@@ -21,6 +21,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from slipplan.atlas.job import JobResult
 from slipplan.atlas.metrics import METRIC_COLUMNS
 from slipplan.atlas.spec import GAIT_KEYS, SURFACE_KEYS, AtlasJob, AtlasSpec, job_name
 from slipplan.batch import Outcome
@@ -70,7 +71,7 @@ class JobRow:
     resumed: bool = False
 
     @classmethod
-    def from_result(cls, job: AtlasJob, result: Any) -> JobRow:
+    def from_result(cls, job: AtlasJob, result: JobResult) -> JobRow:
         """The row of a :class:`~slipplan.atlas.job.JobResult`."""
         return cls(
             job.name,

@@ -31,7 +31,7 @@ from slipplan.batch.report import (
     write_atomic,
     write_summary,
 )
-from slipplan.batch.worker import read_done, run_job, worker_init
+from slipplan.batch.worker import RunLike, read_done, run_job, worker_init
 from slipplan.errors import (
     OutputError,
     ParameterError,
@@ -54,7 +54,7 @@ def run_batch(
     out_dir: str | os.PathLike[str],
     *,
     workers: int | None = None,
-    job_fn: Callable[..., Any] | None = None,
+    job_fn: Callable[..., RunLike] | None = None,
     force: bool = False,
     progress: bool | TextIO = True,
     simulate: bool = False,

@@ -10,7 +10,9 @@ import sys
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TextIO
+
+from slipplan.batch.jobs import Job
 
 
 class Outcome(enum.StrEnum):
@@ -114,7 +116,7 @@ def _goal_cells(r: JobRecord) -> list[str]:
     return [error, reached]
 
 
-def write_summary(out: Path, jobs: Sequence[Any], records: dict[str, JobRecord]) -> BatchSummary:
+def write_summary(out: Path, jobs: Sequence[Job], records: dict[str, JobRecord]) -> BatchSummary:
     rows = [records[job.name] for job in jobs]
     stages: list[str] = []
     for record in rows:

@@ -10,13 +10,15 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import shutil
 import signal
 import time
 import traceback
+from collections.abc import Callable, Mapping
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from slipplan.batch.jobs import Job
 from slipplan.batch.report import JobRecord, Outcome, one_line, write_atomic
@@ -24,6 +26,20 @@ from slipplan.errors import PlanInfeasible, SlipplanError
 
 #: The marker a finished job writes last into its folder.
 DONE_FILE = "done.json"
+
+
+class RunLike(Protocol):
+    """What a job function returns: a :class:`~slipplan.pipeline.RunResult` or any object
+    with these attributes (``plan``, ``report`` and ``simulation`` are read when present)."""
+
+    @property
+    def verified(self) -> bool: ...
+    @property
+    def status(self) -> str: ...
+    @property
+    def timings_s(self) -> Mapping[str, float]: ...
+    @property
+    def outputs(self) -> Mapping[str, str | os.PathLike[str]]: ...
 
 
 def read_done(job_dir: Path, job: Job, run_id: str) -> JobRecord | None:
@@ -61,7 +77,9 @@ def worker_init() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def run_job(job: Job, job_dir: Path, job_fn: Any, force: bool, run_id: str) -> JobRecord:
+def run_job(
+    job: Job, job_dir: Path, job_fn: Callable[..., RunLike] | None, force: bool, run_id: str
+) -> JobRecord:
     """Worker side of one job; the only place that catches any ``Exception``.
 
     A job that raises something outside the SlipplanError family (a bug, a full disk) is
@@ -81,7 +99,12 @@ def run_job(job: Job, job_dir: Path, job_fn: Any, force: bool, run_id: str) -> J
 
 
 def _execute(
-    job: Job, job_dir: Path, job_fn: Any, force: bool, start: float, run_id: str
+    job: Job,
+    job_dir: Path,
+    job_fn: Callable[..., RunLike] | None,
+    force: bool,
+    start: float,
+    run_id: str,
 ) -> JobRecord:
     """Run one job, classify its outcome and write ``done.json`` last."""
     fingerprint = job.fingerprint()  # of the input as it is when the job starts
@@ -153,7 +176,7 @@ def _execute(
     return record
 
 
-def run_verdict(result: Any) -> tuple[Outcome, str]:
+def run_verdict(result: RunLike) -> tuple[Outcome, str]:
     """The outcome of a pipeline run that returned (a :class:`~slipplan.pipeline.RunResult` or
     alike) and its reason: verified (``""``), slipped (why) or failed (an unexpected status).
     The batch and the atlas classify their jobs with it."""

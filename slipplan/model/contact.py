@@ -24,10 +24,9 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array, check_range, check_scalar
 from slipplan.errors import ParameterError
@@ -82,11 +81,11 @@ def contact_states(closed: NDArray, pushed: NDArray, at_rest: NDArray, inside: N
 
 
 def classify_contact(
-    gap_m: Any,
-    velocity_mps: Any,
-    reaction_n: Any,
-    mu: Any,
-    normal: Any = (0.0, 0.0, 1.0),
+    gap_m: ArrayLike,
+    velocity_mps: ArrayLike,
+    reaction_n: ArrayLike,
+    mu: ArrayLike,
+    normal: ArrayLike = (0.0, 0.0, 1.0),
     *,
     gap_tol_m: float = 1e-6,
     velocity_tol_mps: float = 1e-6,

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Any, overload
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import check_range, check_scalar
 from slipplan.errors import ParameterError
@@ -62,7 +62,7 @@ class CriticalMu:
         rows = np.arange(self.h_m.size)[:, None]
         return (rows >= self.row_lo) & (rows <= self.row_hi)
 
-    def labels(self, mu: Any) -> NDArray:
+    def labels(self, mu: ArrayLike) -> NDArray:
         """Region labels for one mu (nh, nx) or an array of mu (..., nh, nx), int8.
 
         Exactly the labels of :func:`region_map` (same float64 product rule).
@@ -72,7 +72,7 @@ class CriticalMu:
         out = np.where(stick, np.int8(Region.STICK), np.int8(Region.SLIP))
         return np.where(self.reachable, out, np.int8(Region.UNREACHABLE)).astype(np.int8)
 
-    def first_stick_row(self, mu: Any) -> NDArray:
+    def first_stick_row(self, mu: ArrayLike) -> NDArray:
         """Per column and mu, the lowest row where both feet stick, (..., nx) int.
 
         Rows ``>=`` it and inside ``[row_lo, row_hi]`` are STICK, the other reachable rows
@@ -109,7 +109,7 @@ def critical_mu(
 
 
 def critical_mu_sweep(
-    D_values_m: Any,
+    D_values_m: ArrayLike,
     *,
     robot: RobotParams | None = None,
     resolution_m: float = 0.001,
@@ -233,7 +233,7 @@ class CriticalMuSweep(Sequence[CriticalMu]):
             robot=self.robot,
         )
 
-    def first_stick_row(self, mu: Any) -> NDArray:
+    def first_stick_row(self, mu: ArrayLike) -> NDArray:
         """:meth:`CriticalMu.first_stick_row` for every stacked column at once, (..., cols)."""
         return _first_stick_row(self.max_offset_m, mu, self.resolution_m, self.h_m.size)
 

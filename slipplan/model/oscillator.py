@@ -38,7 +38,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
@@ -82,16 +82,16 @@ class OscillatorResult:
 
 
 def simulate_oscillator(
-    force_n: Callable[[float], Any] | Any,
+    force_n: Callable[[float], ArrayLike] | ArrayLike,
     *,
     mass_kg: float,
     mu: float,
     duration_s: float,
     dt_s: float = 1e-4,
-    stiffness_npm: Any = None,
-    damping_nspm: Any = None,
-    position0_m: Any = (0.0, 0.0, 0.0),
-    velocity0_mps: Any = (0.0, 0.0, 0.0),
+    stiffness_npm: ArrayLike | None = None,
+    damping_nspm: ArrayLike | None = None,
+    position0_m: ArrayLike = (0.0, 0.0, 0.0),
+    velocity0_mps: ArrayLike = (0.0, 0.0, 0.0),
 ) -> OscillatorResult:
     """Integrate the frictional oscillator with exact stick and Coulomb slip.
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import check_scalar
 from slipplan.model.robot import RobotParams
@@ -117,7 +117,7 @@ class HipGrid:
     far_m: NDArray
 
 
-def hip_grid(D_m: Any, resolution_m: float, x_margin_m: float, h_max_m: float) -> HipGrid:
+def hip_grid(D_m: ArrayLike, resolution_m: float, x_margin_m: float, h_max_m: float) -> HipGrid:
     """The hip grid of Algorithm 1 (steps 1-2) of one distance ``D_m`` or of many (m; the
     arguments are not checked here: :func:`check_grid`).
 

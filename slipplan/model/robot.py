@@ -16,9 +16,9 @@ point feet) is where the ``wrench`` contact model may put each foot's centre of 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
@@ -153,7 +153,9 @@ class RobotParams:
         right = left * np.array([1.0, -1.0, 1.0])
         return np.stack([left, right])
 
-    def leg_lengths_m(self, com_m: Any, feet_m: Any, normals: Any = (0.0, 0.0, 1.0)) -> np.ndarray:
+    def leg_lengths_m(
+        self, com_m: ArrayLike, feet_m: ArrayLike, normals: ArrayLike = (0.0, 0.0, 1.0)
+    ) -> np.ndarray:
         """Hip -> ankle distances (m) of the (left, right) legs.
 
         Args:

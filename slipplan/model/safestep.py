@@ -55,7 +55,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import check_range
 from slipplan.errors import NoSafeStep, ParameterError
@@ -134,8 +134,8 @@ class SurfaceTable:
 
 
 def max_safe_step(
-    mu: Any,
-    slope_deg: Any = 0.0,
+    mu: ArrayLike,
+    slope_deg: ArrayLike = 0.0,
     *,
     policy: str = "free",
     direction: str = "up",

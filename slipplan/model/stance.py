@@ -43,10 +43,10 @@ foot to the COM, as in the paper.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array, check_range
 from slipplan.errors import ParameterError
@@ -105,7 +105,7 @@ class StanceCheck:
     all_stick: NDArray
 
 
-def unit_normals(name: str, normal: Any, shape: tuple[int, ...]) -> NDArray:
+def unit_normals(name: str, normal: ArrayLike, shape: tuple[int, ...]) -> NDArray:
     """Validate surface normals, broadcast them to ``shape`` (..., 3) and normalise them.
 
     Raises:
@@ -125,13 +125,13 @@ def unit_normals(name: str, normal: Any, shape: tuple[int, ...]) -> NDArray:
 
 
 def check_stance(
-    feet_m: Any,
-    com_m: Any,
-    mu: Any,
-    normal: Any = (0.0, 0.0, 1.0),
+    feet_m: ArrayLike,
+    com_m: ArrayLike,
+    mu: ArrayLike,
+    normal: ArrayLike = (0.0, 0.0, 1.0),
     *,
     robot: RobotParams | None = None,
-    com_acc_mps2: Any = (0.0, 0.0, 0.0),
+    com_acc_mps2: ArrayLike = (0.0, 0.0, 0.0),
 ) -> StanceCheck:
     """Check a one- or two-foot stance with the paper's leg-axis model (eq. 7-15).
 

@@ -13,10 +13,8 @@ Frames: x forward, y left, z up (m); angles in rad; the hip yaw-pitch joint is l
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan.errors import ParameterError
 from slipplan.robots.nao.params import JOINTS, LEFT_LEG, RIGHT_LEG, link_m
@@ -27,7 +25,7 @@ _LIMITS = {j.name: (j.lower_rad, j.upper_rad) for j in JOINTS}
 _SPEEDS = {j.name: j.velocity_radps for j in JOINTS}
 
 
-def leg_angles_rad(side: str, hip_to_ankle_m: Any) -> dict[str, NDArray]:
+def leg_angles_rad(side: str, hip_to_ankle_m: ArrayLike) -> dict[str, NDArray]:
     """Leg joint angles (rad) putting the ankle at ``hip_to_ankle_m`` (..., 3) from the hip,
     trunk upright, sole parallel to the trunk, hip yaw-pitch 0.
 
@@ -61,7 +59,7 @@ def leg_angles_rad(side: str, hip_to_ankle_m: Any) -> dict[str, NDArray]:
     return dict(zip(names, angles, strict=True))
 
 
-def joint_margin_rad(side: str, hip_to_ankle_m: Any) -> NDArray:
+def joint_margin_rad(side: str, hip_to_ankle_m: ArrayLike) -> NDArray:
     """Smallest distance (rad) of any leg angle of :func:`leg_angles_rad` from its limit,
     (...,); negative where a joint would have to pass its limit."""
     margins = [
@@ -71,7 +69,7 @@ def joint_margin_rad(side: str, hip_to_ankle_m: Any) -> NDArray:
     return np.min(np.stack(margins), axis=0)
 
 
-def joint_speed_ratio(side: str, hip_to_ankle_m: Any, times_s: Any) -> float:
+def joint_speed_ratio(side: str, hip_to_ankle_m: ArrayLike, times_s: ArrayLike) -> float:
     """Largest leg joint speed along a path of ankle offsets (n, 3) sampled at ``times_s``
     (n,), as a fraction of that joint's velocity limit (finite differences of
     :func:`leg_angles_rad`); above 1 the leg cannot follow. 0 for fewer than two samples."""

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import functools
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
@@ -47,7 +47,7 @@ NAO_FOOTPRINT_M = (
 )
 
 
-def rpy_to_matrix(rpy_rad: Any) -> NDArray:
+def rpy_to_matrix(rpy_rad: ArrayLike) -> NDArray:
     """Rotation matrices (..., 3, 3) R = Rz(yaw) Ry(pitch) Rx(roll) from (..., 3) angles (rad)."""
     rpy = np.asarray(rpy_rad, dtype=float)
     cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
@@ -60,7 +60,7 @@ def rpy_to_matrix(rpy_rad: Any) -> NDArray:
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
 
-def footprint_points(box_m: Any, spacing_m: float = 0.01) -> NDArray:
+def footprint_points(box_m: ArrayLike, spacing_m: float = 0.01) -> NDArray:
     """Points (n, 3) covering a sole rectangle in its own frame (z = 0), edges included.
 
     Args:
@@ -79,7 +79,7 @@ def footprint_points(box_m: Any, spacing_m: float = 0.01) -> NDArray:
 def swing_raise_m(
     start: NDArray,
     end: NDArray,
-    height: Any,
+    height: Callable[[NDArray, NDArray], ArrayLike],
     clearance_m: float,
     footprint: NDArray,
     ramp_m: float = RAMP_M,
@@ -133,7 +133,7 @@ def swing_poses(
     start: NDArray,
     end: NDArray,
     phase: NDArray,
-    height: Any,
+    height: Callable[[NDArray, NDArray], ArrayLike],
     clearance_m: float,
     footprint: NDArray,
     timing: SwingTiming | float,
@@ -223,7 +223,7 @@ def exp_so3(vec: NDArray) -> NDArray:
     return np.eye(3) + s * k + c * (k @ k)
 
 
-def matrix_to_rpy(rot: Any) -> NDArray:
+def matrix_to_rpy(rot: ArrayLike) -> NDArray:
     """Roll, pitch, yaw (..., 3) of rotation matrices (..., 3, 3), inverse of
     :func:`rpy_to_matrix` for pitch in (-pi/2, pi/2)."""
     r = np.asarray(rot, dtype=float)

@@ -30,11 +30,12 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import DataFileError, ParameterError
 from slipplan.geometry import SIDES
+from slipplan.model.robot import RobotParams
 from slipplan.motion.swing import (
     NAO_FOOTPRINT_M,
     exp_so3,
@@ -46,6 +47,8 @@ from slipplan.motion.swing import (
     sole_track,
 )
 from slipplan.motion.swing_timing import SWING_REACH_SLACK_M, LegReach
+from slipplan.planner.result import Plan
+from slipplan.terrain import Terrain
 
 _ORTHO_TOL = 1e-6
 
@@ -56,9 +59,9 @@ class FootholdLike(Protocol):
     @property
     def side(self) -> str: ...
     @property
-    def position_m(self) -> Any: ...
+    def position_m(self) -> ArrayLike: ...
     @property
-    def normal(self) -> Any: ...
+    def normal(self) -> ArrayLike: ...
     @property
     def t_start_s(self) -> float: ...
     @property
@@ -206,18 +209,18 @@ _FIELDS = ("times_s", "com_m", "left_sole", "right_sole", "trunk_rpy_rad", "cont
 
 
 def targets_from_footholds(
-    times_s: Any,
-    com_m: Any,
+    times_s: ArrayLike,
+    com_m: ArrayLike,
     footholds: Sequence[FootholdLike],
     *,
     rate_hz: float = 100.0,
-    terrain: Any = None,
+    terrain: Terrain | None = None,
     clearance_m: float = 0.02,
-    footprint_m: Any = None,
+    footprint_m: ArrayLike | None = None,
     vertical_fraction: float = 0.25,
     yaw_rad: float = 0.0,
-    trunk_rpy_rad: Any = None,
-    robot: Any = None,
+    trunk_rpy_rad: ArrayLike | None = None,
+    robot: RobotParams | None = None,
 ) -> GaitTargets:
     """Targets sampled at ``rate_hz`` from a COM trajectory and footholds.
 
@@ -286,7 +289,7 @@ def targets_from_footholds(
     for s, side in enumerate(SIDES):
         spans = side_spans(footholds, side, yaw)
         reach = None
-        if hips is not None:
+        if robot is not None and hips is not None:
             longest = robot.leg_max_m + SWING_REACH_SLACK_M
             reach = LegReach(hips[s], robot.leg_min_m, longest, robot.ankle_height_m, side, times)
         pose, contact = sole_track(spans, side, times, height, clearance, points[side], frac, reach)
@@ -296,12 +299,12 @@ def targets_from_footholds(
 
 
 def targets_from_plan(
-    plan: Any,
+    plan: Plan,
     *,
     rate_hz: float = 100.0,
-    terrain: Any = None,
+    terrain: Terrain | None = None,
     clearance_m: float = 0.02,
-    com_offset_m: Any = (0.0, 0.0, 0.0),
+    com_offset_m: ArrayLike = (0.0, 0.0, 0.0),
     **options: Any,
 ) -> GaitTargets:
     """Targets from a :class:`slipplan.planner.result.Plan` (or any object with ``times_s``,

@@ -7,14 +7,14 @@ World frame: x forward, y left, z up (m).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
 from slipplan.geometry import SIDES
 from slipplan.motion.targets import ContactSpan, GaitTargets, sample_times, targets_from_footholds
+from slipplan.terrain import Terrain
 
 __all__ = ["standing_targets", "walk_targets"]
 
@@ -25,8 +25,8 @@ def standing_targets(
     rate_hz: float = 100.0,
     feet_y_m: float = 0.05,
     feet_x_m: float = 0.0,
-    com_m: Any = (0.0, 0.0, 0.26),
-    sway_m: Any = (0.0, 0.0, 0.0),
+    com_m: ArrayLike = (0.0, 0.0, 0.26),
+    sway_m: ArrayLike = (0.0, 0.0, 0.0),
     sway_period_s: float = 1.0,
 ) -> GaitTargets:
     """Both feet flat on z = 0 and a COM holding still or swaying sinusoidally.
@@ -68,7 +68,7 @@ def walk_targets(
     com_sway_m: float = 0.02,
     rate_hz: float = 100.0,
     clearance_m: float = 0.02,
-    terrain: Any = None,
+    terrain: Terrain | None = None,
 ) -> GaitTargets:
     """A hand-made straight walk (for tests and examples; kinematic, not dynamically planned).
 

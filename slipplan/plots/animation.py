@@ -26,6 +26,7 @@ from slipplan.plots.style import FOOT_COLOURS, UTILISATION_CMAP
 
 if TYPE_CHECKING:
     from slipplan.verification.skeleton import Skeleton
+    from slipplan.verification.surface import TerrainLike
     from slipplan.verification.verify import VerificationReport
 
 __all__ = ["VIEWS", "WalkAnimation"]
@@ -99,7 +100,7 @@ class WalkAnimation:
         skeleton: Skeleton,
         report: VerificationReport,
         *,
-        terrain: Any = None,
+        terrain: TerrainLike | None = None,
         footholds: Sequence[tuple[str, Sequence[float]]] = (),
         title: str = "",
         force_scale_m_per_n: float | None = None,
@@ -175,7 +176,9 @@ class WalkAnimation:
             ax.tick_params(labelsize=7)
             ax.set_title(f"{view} view", fontsize=9)
 
-    def _background(self, terrain: Any, footholds: Sequence[tuple[str, Sequence[float]]]) -> None:
+    def _background(
+        self, terrain: TerrainLike | None, footholds: Sequence[tuple[str, Sequence[float]]]
+    ) -> None:
         y_mid = float(np.mean(self.skeleton.com_m[:, 1]))
         xs = np.linspace(self.lo[0], self.hi[0], 300)
         self._terrain = terrain

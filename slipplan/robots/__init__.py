@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from slipplan.errors import ParameterError
 from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
@@ -78,8 +79,8 @@ class NaoModel:
     def configuration(
         self,
         joints_rad: dict[str, float] | None = None,
-        base_position_m: Any = (0.0, 0.0, 0.0),
-        base_quaternion_xyzw: Any = (0.0, 0.0, 0.0, 1.0),
+        base_position_m: ArrayLike = (0.0, 0.0, 0.0),
+        base_quaternion_xyzw: ArrayLike = (0.0, 0.0, 0.0, 1.0),
     ) -> np.ndarray:
         """Configuration vector from NAOqi-named joint angles (rad) and a torso pose."""
         q = self.neutral()

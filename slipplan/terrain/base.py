@@ -23,7 +23,7 @@ from typing import Any
 
 import casadi
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
@@ -69,13 +69,13 @@ class Box:
                 raise ParameterError("z_m", self.z_m, "a finite height (m) or None")
             object.__setattr__(self, "z_m", z)
 
-    def contains(self, x_m: Any, y_m: Any) -> NDArray[np.bool_]:
+    def contains(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray[np.bool_]:
         """Whether the points ``(x_m, y_m)`` lie in the closed box (vectorised, m)."""
         x, y = broadcast_xy(x_m, y_m)
         return (x >= self.x_min_m) & (x <= self.x_max_m) & (y >= self.y_min_m) & (y <= self.y_max_m)
 
 
-def broadcast_xy(x_m: Any, y_m: Any) -> tuple[NDArray, NDArray]:
+def broadcast_xy(x_m: ArrayLike, y_m: ArrayLike) -> tuple[NDArray, NDArray]:
     """Validate two coordinate arrays (finite floats, m) and broadcast them to one shape."""
     x = as_float_array("x_m", x_m)
     y = as_float_array("y_m", y_m)
@@ -87,7 +87,7 @@ def broadcast_xy(x_m: Any, y_m: Any) -> tuple[NDArray, NDArray]:
         ) from exc
 
 
-def vertical_normals(x_m: Any, y_m: Any) -> NDArray:
+def vertical_normals(x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
     """The level-ground normal ``(0, 0, 1)`` at every point, shape ``(..., 3)`` (writable)."""
     x, _ = broadcast_xy(x_m, y_m)
     return np.broadcast_to(np.array([0.0, 0.0, 1.0]), (*x.shape, 3)).copy()
@@ -127,11 +127,11 @@ class Terrain(abc.ABC):
 
     # ----------------------------------------------------------------- numeric interface
     @abc.abstractmethod
-    def height(self, x_m: Any, y_m: Any) -> NDArray:
+    def height(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """Terrain height at ``(x_m, y_m)`` (m), vectorised: broadcast shape ``(...)``."""
 
     @abc.abstractmethod
-    def normal(self, x_m: Any, y_m: Any) -> NDArray:
+    def normal(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """Upward unit surface normal at ``(x_m, y_m)``, shape ``(..., 3)``."""
 
     @abc.abstractmethod
@@ -142,7 +142,7 @@ class Terrain(abc.ABC):
     def foothold_regions(self) -> list[Box]:
         """Axis-aligned boxes where a foot may land (whole domain, or stair treads)."""
 
-    def contains(self, x_m: Any, y_m: Any) -> NDArray[np.bool_]:
+    def contains(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray[np.bool_]:
         """Whether the points lie in the (closed) domain of the terrain (vectorised)."""
         x_min, x_max, y_min, y_max = self.bounds()
         return Box(x_min, x_max, y_min, y_max).contains(x_m, y_m)

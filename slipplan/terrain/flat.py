@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import casadi
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import check_scalar
 from slipplan.terrain.base import Box, Terrain, broadcast_xy, vertical_normals
@@ -33,12 +32,12 @@ class Flat(Terrain):
     def __repr__(self) -> str:
         return f"Flat(z_m={self._z_m!r})"
 
-    def height(self, x_m: Any, y_m: Any) -> NDArray:
+    def height(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """Height ``z_m`` at every point (m), shape of the broadcast inputs."""
         x, _ = broadcast_xy(x_m, y_m)
         return np.full(x.shape, self._z_m)
 
-    def normal(self, x_m: Any, y_m: Any) -> NDArray:
+    def normal(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """The vertical unit normal ``(0, 0, 1)`` at every point, shape ``(..., 3)``."""
         return vertical_normals(x_m, y_m)
 

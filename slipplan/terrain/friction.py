@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
@@ -77,14 +76,14 @@ class FrictionPatch:
         """Vertices as an ``(n, 2)`` array (m)."""
         return np.array(self.polygon_m)
 
-    def contains(self, x_m: Any, y_m: Any) -> NDArray[np.bool_]:
+    def contains(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray[np.bool_]:
         """Whether the points lie in the closed polygon (vectorised)."""
         x, y = broadcast_xy(x_m, y_m)
         return _inside(self.vertices, x, y) | (
             _edge_distance(self.vertices, x, y) <= BOUNDARY_TOLERANCE_M
         )
 
-    def distance(self, x_m: Any, y_m: Any) -> NDArray:
+    def distance(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """Distance from the points to the closed polygon (0 inside), vectorised (m)."""
         x, y = broadcast_xy(x_m, y_m)
         d = _edge_distance(self.vertices, x, y)
@@ -113,7 +112,7 @@ class FrictionMap:
                 raise ParameterError(f"patches[{i}]", patch, "a FrictionPatch")
         object.__setattr__(self, "patches", patches)
 
-    def patch_index(self, x_m: Any, y_m: Any) -> NDArray[np.int_]:
+    def patch_index(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray[np.int_]:
         """Index of the patch that sets mu at each point, ``-1`` for the default (vectorised)."""
         x, y = broadcast_xy(x_m, y_m)
         index = np.full(x.shape, -1, dtype=int)
@@ -121,7 +120,7 @@ class FrictionMap:
             index[patch.contains(x, y)] = i
         return index
 
-    def mu(self, x_m: Any, y_m: Any) -> NDArray:
+    def mu(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """Coefficient of friction at each point (vectorised; last matching patch wins)."""
         index = self.patch_index(x_m, y_m)
         table = np.array([*(p.mu for p in self.patches), self.default_mu])
@@ -134,7 +133,7 @@ class FrictionMap:
         i = int(self.patch_index(x, y))
         return None if i < 0 else self.patches[i]
 
-    def min_mu_within(self, x_m: Any, y_m: Any, radius_m: float) -> NDArray:
+    def min_mu_within(self, x_m: ArrayLike, y_m: ArrayLike, radius_m: float) -> NDArray:
         """A conservative (lowest) mu over the disc of ``radius_m`` around each point.
 
         The result is the smallest mu of every patch whose polygon comes within ``radius_m`` of

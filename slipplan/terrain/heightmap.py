@@ -25,7 +25,7 @@ from typing import Any
 
 import casadi
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import DataFileError, ParameterError
@@ -61,7 +61,7 @@ class HeightMap(Terrain):
     name = "heightmap"
 
     def __init__(
-        self, grid_m: Any, resolution_m: float, origin_m: tuple[float, float] = (0.0, 0.0)
+        self, grid_m: ArrayLike, resolution_m: float, origin_m: tuple[float, float] = (0.0, 0.0)
     ) -> None:
         try:
             grid = np.asarray(grid_m, dtype=float)
@@ -156,12 +156,12 @@ class HeightMap(Terrain):
         """The whole domain."""
         return [Box(*self.bounds())]
 
-    def height(self, x_m: Any, y_m: Any) -> NDArray:
+    def height(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """Interpolated height (m); raises ParameterError outside the domain."""
         x, y = self._inside(x_m, y_m)
         return evaluate_function(self.height_function(), x, y)
 
-    def normal(self, x_m: Any, y_m: Any) -> NDArray:
+    def normal(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """Upward unit normal of the interpolated surface, ``(..., 3)``."""
         x, y = self._inside(x_m, y_m)
         return evaluate_function(self.normal_function(), x, y)

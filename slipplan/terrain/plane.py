@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import casadi
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import check_scalar
 from slipplan.terrain.base import Box, Terrain, broadcast_xy
@@ -65,12 +64,12 @@ class Plane(Terrain):
             f"z0_m={self._z0_m!r})"
         )
 
-    def height(self, x_m: Any, y_m: Any) -> NDArray:
+    def height(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """Height of the plane (m), shape of the broadcast inputs."""
         x, y = broadcast_xy(x_m, y_m)
         return self._z0_m + self._gx * x + self._gy * y
 
-    def normal(self, x_m: Any, y_m: Any) -> NDArray:
+    def normal(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """The constant upward unit normal, shape ``(..., 3)``."""
         x, _ = broadcast_xy(x_m, y_m)
         return np.broadcast_to(self._n, (*x.shape, 3)).copy()

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import casadi
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
@@ -46,7 +45,9 @@ class Steps(Terrain):
 
     name = "steps"
 
-    def __init__(self, edges_x_m: Any, heights_m: Any, edge_margin_m: float = 0.01) -> None:
+    def __init__(
+        self, edges_x_m: ArrayLike, heights_m: ArrayLike, edge_margin_m: float = 0.01
+    ) -> None:
         edges = as_float_array("edges_x_m", edges_x_m)
         if edges.ndim != 1 or edges.size < 1:
             raise ParameterError("edges_x_m", edges_x_m, "a 1-D sequence of at least one x (m)")
@@ -101,17 +102,17 @@ class Steps(Terrain):
             f"edge_margin_m={self._margin!r})"
         )
 
-    def tread_index(self, x_m: Any) -> NDArray[np.int_]:
+    def tread_index(self, x_m: ArrayLike) -> NDArray[np.int_]:
         """Index of the tread under each x (vectorised); an edge belongs to the next tread."""
         x = as_float_array("x_m", x_m)
         return np.searchsorted(self._edges, x, side="right")
 
-    def height(self, x_m: Any, y_m: Any) -> NDArray:
+    def height(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """Exact, piecewise-constant tread height (m), shape of the broadcast inputs."""
         x, _ = broadcast_xy(x_m, y_m)
         return self._heights[self.tread_index(x)]
 
-    def normal(self, x_m: Any, y_m: Any) -> NDArray:
+    def normal(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray:
         """``(0, 0, 1)`` everywhere (the treads are level), shape ``(..., 3)``."""
         return vertical_normals(x_m, y_m)
 

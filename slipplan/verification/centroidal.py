@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan.errors import ParameterError
 from slipplan.model.robot import STANDARD_GRAVITY_MPS2
@@ -84,9 +84,9 @@ class CentroidalWrench:
 
 
 def centroidal_wrench(
-    times_s: Any,
-    torso_pose: Any,
-    q: Any,
+    times_s: ArrayLike,
+    torso_pose: ArrayLike,
+    q: ArrayLike,
     nao: NaoModel,
     *,
     gravity_mps2: float = STANDARD_GRAVITY_MPS2,

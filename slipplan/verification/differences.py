@@ -10,17 +10,15 @@ and last samples on the ground.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan.errors import ParameterError
 
 __all__ = ["apply_stencil", "contact_velocities", "derivative", "stencil_weights"]
 
 
-def derivative(values: Any, times_s: Any, order: int = 1) -> NDArray:
+def derivative(values: ArrayLike, times_s: ArrayLike, order: int = 1) -> NDArray:
     """First or second time derivative of samples (T, ...) by finite differences.
 
     Three-point Lagrange formulas on non-uniform grids: central inside, one-sided at the ends,

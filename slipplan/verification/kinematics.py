@@ -39,7 +39,7 @@ from functools import cache
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan._validate import as_float_array, check_scalar
 from slipplan.errors import ParameterError
@@ -77,7 +77,7 @@ VELOCITY_TOL_MPS = 5e-3
 _CHUNK = 64
 
 
-def first_anchor(contacts: Any) -> int:
+def first_anchor(contacts: ArrayLike | None) -> int:
     """The sole the world placement anchors first: 0 (left) unless only the right sole is in
     contact at the first sample (1). ``contacts`` is (T, 2) ``[left, right]`` or None (left).
 
@@ -239,10 +239,10 @@ def _invert(poses: NDArray) -> NDArray:
 def trajectory_kinematics(
     trajectory: JointTrajectory,
     *,
-    contacts: Any = None,
+    contacts: ArrayLike | None = None,
     terrain: TerrainLike | None = None,
     nao: NaoModel | None = None,
-    anchor_xy_m: Any = (0.0, 0.0),
+    anchor_xy_m: ArrayLike = (0.0, 0.0),
     anchor_yaw_rad: float = 0.0,
     gap_tol_m: float = GAP_TOL_M,
     velocity_tol_mps: float = VELOCITY_TOL_MPS,

@@ -10,10 +10,9 @@ pose, and the corners of the torso and sole boxes.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan.errors import ParameterError
 from slipplan.motion.trajectory import JointTrajectory
@@ -65,7 +64,7 @@ class Skeleton:
     sole_position_m: NDArray
 
 
-def frame_samples(times_s: Any, fps: float, max_frames: int) -> NDArray:
+def frame_samples(times_s: ArrayLike, fps: float, max_frames: int) -> NDArray:
     """Sample indices for an animation at ``fps`` frames per second of walk time, at most
     ``max_frames`` of them (then spread evenly over the walk); the first and the last sample
     are always included.
@@ -107,7 +106,7 @@ def _foot_ranges(side: int) -> tuple[tuple[float, float], ...]:
 def skeleton(
     trajectory: JointTrajectory,
     kinematics: TrajectoryKinematics,
-    samples: Any,
+    samples: ArrayLike,
     *,
     nao: NaoModel | None = None,
 ) -> Skeleton:

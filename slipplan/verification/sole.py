@@ -9,10 +9,9 @@ sole point, 60 mm behind it.
 from __future__ import annotations
 
 import enum
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan.robots.nao.params import (
     SOLE_CENTRE_X_M,
@@ -64,8 +63,8 @@ class FootLabel(enum.IntEnum):
 
 
 def torsion_radius_m(
-    offset_x_m: Any,
-    offset_y_m: Any,
+    offset_x_m: ArrayLike,
+    offset_y_m: ArrayLike,
     half_x_m: float = SOLE_LENGTH_M / 2,
     half_y_m: float = SOLE_WIDTH_M / 2,
 ) -> NDArray:
@@ -95,7 +94,7 @@ def torsion_radius_m(
     return np.where(inside, np.maximum(kappa, 0.0), 0.0)
 
 
-def sole_margin_m(local_xy_m: Any, side: int) -> NDArray:
+def sole_margin_m(local_xy_m: ArrayLike, side: int) -> NDArray:
     """Distance of points (..., 2) in a sole frame to the nearest edge of the sole rectangle
     (m; negative outside). ``side``: 0 left, 1 right."""
     offset = np.abs(np.asarray(local_xy_m, dtype=float) - SOLE_CENTRE_M[side])

@@ -11,6 +11,8 @@ import numbers
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
+from numpy.typing import ArrayLike, NDArray
+
 from slipplan._validate import check_scalar
 from slipplan.errors import ParameterError
 from slipplan.terrain import Flat, FrictionMap
@@ -25,15 +27,15 @@ FLAT = Flat()
 class TerrainLike(Protocol):
     """Anything with vectorised ``height(x_m, y_m)`` (m) and ``normal(x_m, y_m)`` (..., 3)."""
 
-    def height(self, x_m: Any, y_m: Any) -> Any: ...
-    def normal(self, x_m: Any, y_m: Any) -> Any: ...
+    def height(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray: ...
+    def normal(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray: ...
 
 
 @runtime_checkable
 class FrictionLike(Protocol):
     """Anything with a vectorised coefficient of friction ``mu(x_m, y_m)`` (> 0)."""
 
-    def mu(self, x_m: Any, y_m: Any) -> Any: ...
+    def mu(self, x_m: ArrayLike, y_m: ArrayLike) -> NDArray: ...
 
 
 def _is_mu(value: Any) -> bool:
@@ -45,7 +47,7 @@ def _constant_mu(mu: float) -> FrictionMap:
     return FrictionMap(check_scalar("mu", mu, 0.0, None, low_inclusive=False))
 
 
-def describe(terrain: Any, friction: Any) -> str:
+def describe(terrain: TerrainLike, friction: FrictionLike) -> str:
     """A readable name of a surface: ``"flat, mu 0.5"``, ``"plane, mu 0.9 (1 patch: ice mu
     0.25)"`` (the terrain's kind and the friction's default mu and patches, not class names)."""
     kind = type(terrain).__name__.lower()

@@ -38,7 +38,7 @@ import dataclasses
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan.errors import ParameterError
 from slipplan.model.contact import contact_states
@@ -87,11 +87,11 @@ def _default_robot(nao: NaoModel) -> RobotParams:
 def verify(
     trajectory: JointTrajectory,
     surface: Surface | float | FrictionLike | tuple[TerrainLike, FrictionLike | float],
-    contacts: Any = None,
+    contacts: ArrayLike | None = None,
     *,
     robot: RobotParams | None = None,
     nao: NaoModel | None = None,
-    anchor_xy_m: Any = (0.0, 0.0),
+    anchor_xy_m: ArrayLike = (0.0, 0.0),
     anchor_yaw_rad: float = 0.0,
     gap_tol_m: float = GAP_TOL_M,
     velocity_tol_mps: float = VELOCITY_TOL_MPS,

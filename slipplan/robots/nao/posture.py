@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan.errors import IKFailed
 from slipplan.robots import NaoModel, load_nao
@@ -62,12 +62,12 @@ def _pose(position: Any, rotation: Any = None) -> Any:
 
 
 def stance_posture(
-    left_sole_m: Any,
-    right_sole_m: Any,
-    com_m: Any,
+    left_sole_m: ArrayLike,
+    right_sole_m: ArrayLike,
+    com_m: ArrayLike,
     *,
-    left_rotation: Any = None,
-    right_rotation: Any = None,
+    left_rotation: ArrayLike | None = None,
+    right_rotation: ArrayLike | None = None,
     fixed_rad: dict[str, float] | None = None,
     nao: NaoModel | None = None,
     tol: float = 1e-10,

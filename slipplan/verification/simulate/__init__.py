@@ -16,9 +16,10 @@ import math
 import numbers
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from slipplan.errors import MissingExtra, ParameterError
 from slipplan.motion.trajectory import JointTrajectory
@@ -31,6 +32,11 @@ from slipplan.verification.simulate.report import (
     VERDICTS,
     SimReport,
 )
+
+if TYPE_CHECKING:
+    from slipplan.planner.result import Plan
+    from slipplan.problem import Problem
+    from slipplan.terrain import FrictionMap, Terrain
 
 __all__ = [
     "LOADED_FRACTION",
@@ -104,10 +110,10 @@ def _plan_anchor(plan: Any, left_first: bool) -> tuple[float, float]:
 
 def simulate(
     trajectory: JointTrajectory | str | Path,
-    surface: Any,
+    surface: Problem | float | FrictionMap | tuple[Terrain, FrictionMap | float],
     *,
-    plan: Any = None,
-    anchor_xy_m: Any = None,
+    plan: Plan | None = None,
+    anchor_xy_m: ArrayLike | None = None,
     anchor_yaw_rad: float = 0.0,
     torque_limits: bool = False,
     control_mu: float | None = 2.0,

@@ -22,11 +22,12 @@ Every figure is computed from a :class:`~slipplan.verification.simulate.replay.R
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan.verification.simulate.model import SOLE_HALF_SIZE_M
 from slipplan.verification.simulate.replay import Replay
@@ -137,7 +138,7 @@ def _stat(values: NDArray, fn: Any) -> float:
     return float(fn(values)) if values.size else math.nan
 
 
-def measure(replay: Replay, plan_com: Any = None) -> Metrics:
+def measure(replay: Replay, plan_com: Callable[[NDArray], ArrayLike] | None = None) -> Metrics:
     """The :class:`Metrics` of ``replay``.
 
     Args:

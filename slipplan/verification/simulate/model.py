@@ -27,13 +27,19 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from slipplan.errors import ParameterError
 from slipplan.robots.nao.params import NAOQI_JOINT_NAMES
+
+if TYPE_CHECKING:
+    from mujoco import MjData
+
+    from slipplan.terrain import Terrain
+    from slipplan.verification.surface import FrictionLike
 
 __all__ = ["SOLE_HALF_SIZE_M", "ContactSettings", "SimModel", "build_model"]
 
@@ -129,7 +135,7 @@ class SimModel:
         m.actuator_biasprm[:, 1] = -kp_nm_per_rad
         m.actuator_biasprm[:, 2] = -kd_nms_per_rad
 
-    def sole_mu(self, data: Any) -> tuple[float, float]:
+    def sole_mu(self, data: MjData) -> tuple[float, float]:
         """mu of the friction map under each sole: the lowest at its centre and corners."""
         out = []
         hx, hy = SOLE_HALF_SIZE_M
@@ -141,7 +147,7 @@ class SimModel:
             out.append(float(np.min(self.friction.mu(pts[:, 0], pts[:, 1]))))
         return out[0], out[1]
 
-    def update_friction(self, data: Any) -> tuple[float, float]:
+    def update_friction(self, data: MjData) -> tuple[float, float]:
         """Set every pair's sliding friction to the mu under its sole; returns both mu."""
         mus = self.sole_mu(data)
         for pairs, mu in zip(self.pair_ids, mus, strict=True):
@@ -227,8 +233,8 @@ def _floor(spec: Any, mujoco: Any, terrain: Any) -> list[Any]:
 
 
 def build_model(
-    terrain: Any,
-    friction: Any,
+    terrain: Terrain,
+    friction: FrictionLike,
     *,
     torque_limits: bool = False,
     settings: ContactSettings | None = None,

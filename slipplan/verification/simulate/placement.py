@@ -9,7 +9,7 @@ places it with). The other stance sole must then stand too (within :data:`START_
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,6 +17,11 @@ from numpy.typing import NDArray
 from slipplan.errors import ParameterError
 from slipplan.geometry import SIDES, surface_frame
 from slipplan.verification.simulate.model import SOLE_HALF_SIZE_M, SimModel
+
+if TYPE_CHECKING:
+    from mujoco import MjData
+
+    from slipplan.terrain import Terrain
 
 __all__ = ["START_GAP_TOL_M", "START_TILT_TOL_RAD", "place"]
 
@@ -36,10 +41,10 @@ def _mat_to_quat(rot: NDArray) -> NDArray:
 
 def place(
     sim: SimModel,
-    data: Any,
+    data: MjData,
     q0: NDArray,
     stance: NDArray,
-    terrain: Any,
+    terrain: Terrain,
     anchor_xy: NDArray,
     anchor_yaw: float,
 ) -> None:

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from slipplan.errors import ParameterError
 from slipplan.motion.trajectory import JointTrajectory
+from slipplan.terrain import Terrain
 from slipplan.verification.simulate.model import SimModel
 from slipplan.verification.simulate.placement import place
 
@@ -124,9 +124,9 @@ def _contacts(trajectory: JointTrajectory, times: NDArray) -> NDArray | None:
 def replay(
     sim: SimModel,
     trajectory: JointTrajectory,
-    terrain: Any,
+    terrain: Terrain,
     *,
-    anchor_xy_m: Any = (0.0, 0.0),
+    anchor_xy_m: ArrayLike = (0.0, 0.0),
     anchor_yaw_rad: float = 0.0,
     settle_s: float = 0.5,
     hold_s: float = 0.5,

@@ -179,3 +179,37 @@ def test_the_walker_sees_imports_inside_functions_and_finds_circles(tmp_path: Pa
     ]
     found["slipplan.errors"].clear()
     assert find_cycle(found) is None and upward_imports(found) == []
+
+
+#: Folders whose modules the README's layout table lists one by one (``planner/`` is left out
+#: while its restructuring is under way; ``commands/`` is "one module per command").
+MAPPED = ("model", "problem", "motion", "verification", "verification/simulate", "plots",
+          "batch", "atlas")  # fmt: skip
+#: A module may hold about this many lines (the style rule: one concept per module).
+MAX_MODULE_LINES = 420
+
+
+def _layout_rows() -> list[str]:
+    text = (PACKAGE.parent / "README.md").read_text(encoding="utf-8")
+    start = text.index("\nLayout:")
+    return [line for line in text[start:].splitlines() if line.startswith("| ")]
+
+
+@pytest.mark.parametrize("folder", MAPPED)
+def test_the_readme_layout_table_names_every_module(folder: str) -> None:
+    name = folder.rsplit("/", 1)[-1]
+    rows = [row for row in _layout_rows() if f"`{name}/`" in row]
+    assert len(rows) == 1, f"one row of the README's layout table holds `{name}/`"
+    stems = sorted(p.stem for p in (PACKAGE / folder).glob("*.py") if p.stem != "__init__")
+    missing = [stem for stem in stems if f"`{stem}`" not in rows[0]]
+    assert not missing, f"README's layout table does not name {folder}/{missing}"
+
+
+def test_no_module_is_much_over_400_lines() -> None:
+    long = {
+        str(path.relative_to(PACKAGE.parent)): count
+        for path in sorted(PACKAGE.rglob("*.py"))
+        if "planner" not in path.parts  # under restructuring by other work this session
+        and (count := len(path.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES
+    }
+    assert not long, f"modules over {MAX_MODULE_LINES} lines (split along concept lines): {long}"

@@ -34,8 +34,9 @@ not finished by then is reported ``interrupted``, without a marker, and the batc
 running it again resumes them.
 
 Module layout: :mod:`slipplan.batch.jobs` (jobs, sweep files, overrides),
-:mod:`slipplan.batch.engine` (worker processes, markers, resume) and
-:mod:`slipplan.batch.report` (records, summary table, progress bar).
+:mod:`slipplan.batch.engine` (the folder, the worker pool, resume), :mod:`slipplan.batch.worker`
+(one job in a worker, its verdict and done marker), :mod:`slipplan.batch.lock` (the folder lock,
+shared with the atlas) and :mod:`slipplan.batch.report` (records, summary table, progress bar).
 """
 
 from slipplan.batch.engine import (

@@ -318,10 +318,15 @@ def test_an_interrupted_run_leaves_no_marker_and_resumes_only_unfinished_jobs(
     assert read_summary(out)["b"]["outcome"] == "interrupted"
     finished = {n for n in names if (out / n / "done.json").exists()}
     assert "a" in finished  # ran before b on the single worker
+    # c may have started on the worker before the batch stopped it (a race on a loaded
+    # machine): then it was killed half-way, without a marker, and must run once more
+    started = {n: calls(tmp_path, n) for n in names}
     summary = run_batch(jobs, out, workers=1, job_fn=standing_job, progress=False)
     assert summary.all_verified
     assert {r.name for r in summary.records if r.resumed} == finished
-    assert [calls(tmp_path, n) for n in names] == [1, 2, 1]  # every job completed exactly once
+    again = {n: calls(tmp_path, n) - started[n] for n in names}
+    assert again == {n: 0 if n in finished else 1 for n in names}  # the unfinished, once more
+    assert started["a"] == 1 and started["b"] == 1
 
 
 def test_a_killed_worker_interrupts_its_jobs_and_resume_reruns_them(tmp_path: Path) -> None:

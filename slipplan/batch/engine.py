@@ -32,10 +32,7 @@ from slipplan.batch.report import (
     write_summary,
 )
 from slipplan.batch.worker import RunLike, read_done, run_job, worker_init
-from slipplan.errors import (
-    OutputError,
-    ParameterError,
-)
+from slipplan.errors import OutputError, ParameterError
 
 _MANIFEST = "batch.json"
 
@@ -117,7 +114,7 @@ def run_batch(
 def _run_locked(
     jobs: list[Job],
     out: Path,
-    job_fn: Any,
+    job_fn: Callable[..., RunLike] | None,
     force: bool,
     workers: int,
     progress: bool | TextIO,
@@ -202,7 +199,7 @@ def _write_manifest(out: Path, jobs: Sequence[Job]) -> None:
 def _run_pool(
     todo: list[Job],
     out: Path,
-    job_fn: Any,
+    job_fn: Callable[..., RunLike] | None,
     force: bool,
     workers: int,
     records: dict[str, JobRecord],

@@ -1,0 +1,134 @@
+"""The fastip solver (slipplan's interior point on qdldl) against IPOPT, the reference, on every
+shipped feasible problem; IPOPT as its fallback proves infeasibility (issue 14)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slipplan.errors import PlanInfeasible
+from slipplan.planner import build_nlp, plan, solve
+from slipplan.planner.fastip import fraction_to_boundary
+from slipplan.problem import load_problem
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+FEASIBLE = sorted(PROBLEMS.glob("*.toml"))  # the infeasible one is in problems/infeasible/
+SLOW = {"mixed_ice_patch", "rough", "stairs_2cm", "flat_wet"}
+
+
+def _named(problem, solver: str):  # type: ignore[no-untyped-def]
+    return dataclasses.replace(problem, solver=dataclasses.replace(problem.solver, name=solver))
+
+
+@pytest.fixture(scope="module")
+def wood():  # type: ignore[no-untyped-def]
+    problem = load_problem(PROBLEMS / "flat_wood.toml")
+    return plan(_named(problem, "ipopt")), plan(_named(problem, "fastip"))
+
+
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p for p in FEASIBLE],
+    ids=lambda p: p.stem,
+)
+def test_fastip_reaches_the_ipopt_optimum_or_falls_back(path: Path) -> None:
+    problem = load_problem(path)
+    reference = plan(_named(problem, "ipopt"))
+    fast = plan(_named(problem, "fastip"))
+    assert fast.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert max(fast.residuals.values()) < 1e-6  # and it passed the re-check (plan() raises)
+    assert fast.goal_error_m == pytest.approx(reference.goal_error_m, abs=2e-3)
+    if "fallback_ipopt_s" in fast.timings:  # IPOPT's own plan, said so in the timings
+        assert np.allclose(fast.com_m, reference.com_m, atol=1e-6)
+        return
+    assert fast.objective == pytest.approx(reference.objective, rel=2e-3)
+    assert np.abs(fast.com_m - reference.com_m).max() < 5e-3
+    feet = np.array([f.position_m for f in fast.footholds])
+    assert np.abs(feet - [f.position_m for f in reference.footholds]).max() < 5e-3
+
+
+def test_fastip_solves_flat_wood_itself_at_ipopts_optimum(wood) -> None:  # type: ignore[no-untyped-def]
+    reference, fast = wood
+    assert "fallback_ipopt_s" not in fast.timings and fast.timings["fastip_s"] > 0
+    assert np.abs(fast.com_m - reference.com_m).max() < 1e-3
+    assert fast.objective == pytest.approx(reference.objective, rel=1e-3)
+
+
+def test_fastip_warm_start_converges_in_a_few_iterations(wood) -> None:  # type: ignore[no-untyped-def]
+    _, fast = wood
+    problem = fast.problem
+    goal = dataclasses.replace(
+        problem.goal,
+        position_m=(problem.goal.position_m[0] + 0.01, problem.goal.position_m[1]),
+    )
+    moved = dataclasses.replace(problem, goal=goal)
+    warm = plan(moved, warm_start=fast)
+    cold = plan(_named(moved, "ipopt"))
+    assert "fallback_ipopt_s" not in warm.timings
+    assert warm.iterations <= 6
+    assert np.abs(warm.com_m - cold.com_m).max() < 1e-3
+
+
+def test_steep_ice_is_proven_infeasible_through_the_fallback() -> None:
+    """Past the precheck (which refuses it first in plan()), the NLP itself: fastip cannot
+    prove infeasibility, IPOPT's fallback does."""
+    problem = _named(load_problem(PROBLEMS / "infeasible" / "steep_ice.toml"), "fastip")
+    with pytest.raises(PlanInfeasible) as err:
+        solve(build_nlp(problem))
+    assert err.value.status in ("Infeasible_Problem_Detected", "Local_Infeasibility")
+
+
+def testfraction_to_boundary_keeps_the_given_share_of_each_distance() -> None:
+    dist = np.array([1.0, 0.5, 2.0])
+    step = np.array([-4.0, 1.0, -1.0])
+    alpha = fraction_to_boundary(dist, step, 0.99)
+    assert alpha == pytest.approx(0.99 / 4.0)
+    assert np.all(dist + alpha * step >= (1 - 0.99) * dist - 1e-15)
+    assert fraction_to_boundary(dist, np.abs(step), 0.99) == 1.0
+
+
+def _tiny(f_expr, x, g_expr, **numbers):  # type: ignore[no-untyped-def]
+    import casadi
+
+    from slipplan.planner.fastip import solve_fast
+
+    p = casadi.SX.sym("p", 0)
+    nlp = {"x": x, "p": p, "f": f_expr, "g": g_expr}
+    args = {"p": np.zeros(0), **{k: np.asarray(v, float) for k, v in numbers.items()}}
+    return solve_fast({}, nlp, args, max_iter=100, tol=1e-10, max_time_s=None, warm=False)
+
+
+def test_fastip_finds_a_projection_and_its_multipliers() -> None:
+    """min |x - (2, 1)|^2 s.t. x0 + x1 <= 1, x0 >= 0, and a fixed x2 = 3 that enters the
+    objective as x2 * x0: the minimiser of (x0 - 2)^2 + 3 x0 + (x1 - 1)^2 on the half plane
+    is (0.25, 0.75) with lam_g = 0.5 (the gradient (2 (x0 - 2) + 3, 2 (x1 - 1)) = (-0.5, -0.5)
+    balanced by lam_g (1, 1)); the fixed variable's multiplier balances d f / d x2 = x0."""
+    import casadi
+
+    x = casadi.SX.sym("x", 3)
+    f = (x[0] - 2) ** 2 + (x[1] - 1) ** 2 + x[2] * x[0]
+    r = _tiny(
+        f, x, x[0] + x[1], x0=[0.5, 0.0, 3.0], lbx=[0, -np.inf, 3], ubx=[np.inf, np.inf, 3],
+        lbg=[-np.inf], ubg=[1.0],
+    )  # fmt: skip
+    assert r.success
+    # stationarity: 2 (x0 - 2) + 3 + lam = 0 and 2 (x1 - 1) + lam = 0, x0 + x1 = 1
+    assert np.allclose(r.x, [0.25, 0.75, 3.0], atol=1e-7)
+    assert r.lam_g[0] == pytest.approx(0.5, abs=1e-7)
+    assert r.lam_x[2] == pytest.approx(-0.25, abs=1e-7)  # d f / d x2 = x0, balanced
+    assert abs(r.lam_x[0]) < 1e-7 and abs(r.lam_x[1]) < 1e-7
+
+
+def test_fastip_corrects_the_inertia_of_a_concave_objective() -> None:
+    """min -x^2 on [-1, 2] from 0.5: the Hessian is negative (regularised to descend); the
+    local minimiser reached is the upper bound, with multiplier -f'(2) = 4."""
+    import casadi
+
+    x = casadi.SX.sym("x", 1)
+    r = _tiny(-(x[0] ** 2), x, casadi.SX(0, 1), x0=[0.5], lbx=[-1], ubx=[2], lbg=[], ubg=[])
+    assert r.success
+    assert r.x[0] == pytest.approx(2.0, abs=1e-7)
+    assert r.lam_x[0] == pytest.approx(4.0, rel=1e-6)

@@ -23,7 +23,8 @@ import numpy as np
 
 from slipplan.errors import SlipplanError
 from slipplan.planner import build_nlp, solve
-from slipplan.planner.build import _CACHE, SWING_LIFT_M
+from slipplan.planner.build import SWING_LIFT_M
+from slipplan.planner.cache import default_cache
 from slipplan.planner.solve import get_solver
 from slipplan.problem import load_problem
 
@@ -67,7 +68,7 @@ def load(path: Path):  # type: ignore[no-untyped-def]
 def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
     problem = load(path)
     problem = dataclasses.replace(problem, solver=dataclasses.replace(problem.solver, name=solver))
-    _CACHE.clear()
+    default_cache().clear()
     start = time.perf_counter()
     nlp = build_nlp(problem)
     get_solver(nlp, warm=False)

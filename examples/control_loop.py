@@ -18,7 +18,9 @@ fourth fixed-horizon cycle does).
 A re-plan that is infeasible or fails (an IPOPT wall-time limit of ``MAX_TIME_S`` per solve
 is set) is never used: the loop reports the reason and stops re-planning, and the controller
 keeps following the previous plan, which is still valid. The first visit of each step count
-builds its NLP once (reported as build ms); later visits reuse it.
+builds its NLP and solver once (reported as build ms and solver ms); later visits reuse them
+from one explicit :class:`~slipplan.planner.cache.SolverCache`, which also keeps them on disk
+for the next run of the loop (``SolverCache(disk=False)`` does not).
 
     .venv/bin/python examples/control_loop.py [--cycles N] [--horizon shrinking|fixed]
         [--problem problems/X.toml]
@@ -37,6 +39,7 @@ import numpy as np
 
 from slipplan.errors import PlanInfeasible, SolverFailed
 from slipplan.planner import plan
+from slipplan.planner.cache import SolverCache
 from slipplan.planner.result import Plan
 from slipplan.problem import Problem, load_problem
 
@@ -92,13 +95,16 @@ def run_loop(
     *,
     cold: bool = True,
     horizon: str = "shrinking",
+    cache: SolverCache | None = None,
 ) -> list[dict[str, object]]:
     """Run up to ``cycles`` re-planning cycles after a first plan (``None``: until the walk's
     steps are used up or a re-plan is refused); one record per cycle. A refused re-plan ends
-    the loop with a record whose ``plan`` is ``None`` and whose ``refused`` says why."""
+    the loop with a record whose ``plan`` is ``None`` and whose ``refused`` says why. Every
+    plan takes its NLP and solver from ``cache`` (default: a new one with a disk layer)."""
+    cache = cache if cache is not None else SolverCache()
     solver = dataclasses.replace(problem.solver, max_time_s=MAX_TIME_S)
     problem = dataclasses.replace(problem, solver=solver)
-    previous = plan(problem)
+    previous = plan(problem, cache=cache)
     walk_steps = int(previous.problem.steps.count or len(previous.footholds) - 2)
     walk_left = walk_steps  # steps of the first plan's walk not walked yet (either horizon)
     records: list[dict[str, object]] = []
@@ -114,7 +120,7 @@ def run_loop(
         record: dict[str, object] = {"cycle": cycle + 1, "time_s": elapsed, "problem": measured}
         start = time.perf_counter()
         try:
-            current = plan(measured, warm_start=previous)
+            current = plan(measured, warm_start=previous, cache=cache)
         except (PlanInfeasible, SolverFailed) as error:
             record.update({"plan": None, "refused": str(error)})
             records.append(record)
@@ -125,6 +131,7 @@ def run_loop(
                 "refused": None,
                 "steps": steps_left,
                 "build_ms": 1e3 * current.timings["build_s"],
+                "solver_ms": 1e3 * current.timings["solver_create_s"],
                 "solve_ms": 1e3 * current.timings["solve_s"],
                 "wall_ms": 1e3 * (time.perf_counter() - start),
                 "iterations": current.iterations,
@@ -135,7 +142,7 @@ def run_loop(
         if cold:  # the comparison only: a cold solve that fails is noted, not fatal
             try:
                 cold_solver = dataclasses.replace(measured.solver, max_time_s=COLD_MAX_TIME_S)
-                reference = plan(dataclasses.replace(measured, solver=cold_solver))
+                reference = plan(dataclasses.replace(measured, solver=cold_solver), cache=cache)
                 record["cold_ms"] = 1e3 * reference.timings["solve_s"]
                 record["cold_iterations"] = reference.iterations
             except (PlanInfeasible, SolverFailed) as error:
@@ -159,13 +166,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     records = run_loop(load_problem(args.problem), args.cycles, horizon=args.horizon)
     print(
-        "cycle  t (s)  steps  build ms  solve ms  iter  cold ms  cold iter  goal dist (m)  max util"
+        "cycle  t (s)  steps  build ms  solver ms  solve ms  iter  cold ms  cold iter  "
+        "goal dist (m)  max util"
     )
     solved = [r for r in records if r["plan"] is not None]
     for r in solved:
         print(
             f"{r['cycle']:5d}  {r['time_s']:5.2f}  {r['steps']:5d}  {r['build_ms']:8.1f}  "
-            f"{r['solve_ms']:8.1f}  {r['iterations']:4d}  {r['cold_ms']:7.1f}  "
+            f"{r['solver_ms']:9.1f}  {r['solve_ms']:8.1f}  {r['iterations']:4d}  "
+            f"{r['cold_ms']:7.1f}  "
             f"{r['cold_iterations']:9d}  {r['goal_m']:13.4f}  {r['max_utilisation']:8.3f}"
         )
     for r in solved:

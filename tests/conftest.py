@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,10 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile("slipplan")
+
+# The suite (and the workers it spawns) leaves the user's on-disk solver cache alone; the
+# cache's own tests give SolverCache a temporary folder.
+os.environ.setdefault("SLIPPLAN_CACHE", "off")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED = REPO_ROOT.parent / "shared"

@@ -102,9 +102,9 @@ def test_dask_gives_the_local_engines_table_and_workers_keep_their_cache(
 
 
 def _cache_size() -> int:
-    from slipplan.planner.build import _CACHE
+    from slipplan.planner.cache import default_cache
 
-    return len(_CACHE)
+    return len(default_cache().memory)
 
 
 class _InterruptAfterFirstJob(io.StringIO):

@@ -59,6 +59,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help='also replay each job in MuJoCo (sim.json; summary column "simulation")',
     )
+    parser.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="workers build the planner's solvers afresh: neither read nor write the on-disk "
+        "solver cache (SLIPPLAN_CACHE_DIR, else ~/.cache/slipplan)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -81,6 +87,10 @@ def run(args: argparse.Namespace) -> int:
         jobs.extend(expand_sweep(sweep))
     for job in jobs:  # bad input fails here, before any worker starts (exit 2)
         job.load()
+    if args.no_cache:
+        from slipplan.planner.cache import disable_disk_cache
+
+        disable_disk_cache()
     summary = run_batch(
         jobs, args.out, workers=args.workers, force=args.force, simulate=args.simulate
     )

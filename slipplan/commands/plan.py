@@ -40,11 +40,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="NLP solver (default: the problem file's, else ipopt)",
     )
+    parser.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="build the planner's solver afresh: neither read nor write the on-disk solver "
+        "cache (SLIPPLAN_CACHE_DIR, else ~/.cache/slipplan)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``slipplan plan``."""
     import dataclasses
+
+    if args.no_cache:
+        from slipplan.planner.cache import disable_disk_cache
+
+        disable_disk_cache()
 
     from slipplan._io import check_output_folder, output_folder, save_figure
     from slipplan.planner import plan

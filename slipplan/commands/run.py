@@ -57,6 +57,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='also replay the joints in MuJoCo (sim.json, sim.png; needs "slipplan[sim]")',
     )  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    parser.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="build the planner's solver afresh: neither read nor write the on-disk solver "
+        "cache (SLIPPLAN_CACHE_DIR, else ~/.cache/slipplan)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -72,6 +78,10 @@ def run(args: argparse.Namespace) -> int:
     check_scalar("--rate-hz", args.rate_hz, MIN_RATE_HZ, MAX_RATE_HZ, unit="Hz")
     check_scalar("--clearance-m", args.clearance_m, 0.0, MAX_CLEARANCE_M, unit="m")
     check_output_folder("--out", args.out, force=args.force, replaceable=REPLACEABLE)
+    if args.no_cache:
+        from slipplan.planner.cache import disable_disk_cache
+
+        disable_disk_cache()
 
     def progress(stage: str, seconds: float) -> None:
         if not args.quiet:

@@ -2,11 +2,16 @@
 
 :func:`plan` is the user verb: it runs a precheck for obvious infeasibility, chooses the step
 count (the exact count, or the fewest steps up to the maximum that reach the goal), builds and
-solves the NLP, and returns a Plan re-checked by the foundation's classifier.
+solves the NLP, and returns a Plan re-checked by the foundation's classifier. Built NLPs and
+their solvers come from a :class:`~slipplan.planner.cache.SolverCache` (the process default
+unless one is passed); the Plan records which solver, which options and which cache level
+produced it (:attr:`Plan.solver`) and how long creating or loading the solver took
+(:attr:`Plan.timings`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -14,11 +19,13 @@ import numpy as np
 
 from slipplan.errors import ParameterError, PlanInfeasible
 from slipplan.limits import MAX_KNOTS, MAX_NLP_VARIABLES
-from slipplan.planner.build import _CACHE, Nlp, build_nlp
+from slipplan.planner.build import Nlp, build_nlp
+from slipplan.planner.cache import SolverCache, casadi_version, default_cache
 from slipplan.planner.guess import start_feet
-from slipplan.planner.result import Plan
+from slipplan.planner.result import Plan, SolverState
 from slipplan.planner.shift import shifted_state
-from slipplan.planner.solve import solve
+from slipplan.planner.solve import get_solver, solve, solver_options
+from slipplan.planner.structure import solver_key
 from slipplan.problem import Problem
 
 __all__ = [
@@ -72,18 +79,21 @@ def precheck(problem: Problem) -> None:
             )
 
 
-def check_plan_arguments(problem: Any, warm_start: Any = None) -> None:
+def check_plan_arguments(problem: Any, warm_start: Any = None, cache: Any = None) -> None:
     """The types :func:`plan` takes, checked first.
 
     Raises:
         ParameterError: ``problem`` is not a Problem (a path: load it with
-            :func:`slipplan.problem.load_problem`), or ``warm_start`` is not a Plan or None.
+            :func:`slipplan.problem.load_problem`), ``warm_start`` is not a Plan or None, or
+            ``cache`` is not a SolverCache or None.
     """
     if not isinstance(problem, Problem):
         hint = "load a problem file with slipplan.load_problem(path)"
         raise ParameterError("problem", problem, "a slipplan.Problem", hint=hint)
     if warm_start is not None and not isinstance(warm_start, Plan):
         raise ParameterError("warm_start", warm_start, "a slipplan.Plan or None")
+    if cache is not None and not isinstance(cache, SolverCache):
+        raise ParameterError("cache", cache, "a slipplan.planner.cache.SolverCache or None")
 
 
 def n_knots(problem: Problem, n_steps: int) -> int:
@@ -138,7 +148,40 @@ def _step_counts(problem: Problem) -> list[int]:
     return list(range(min(low, problem.steps.max_count or low), (problem.steps.max_count or 1) + 1))
 
 
-def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
+def solver_record(nlp: Nlp, warm: bool, cache: str) -> dict[str, Any]:
+    """What :attr:`Plan.solver` records: the solver's name, its options (as passed to
+    :func:`casadi.nlpsol`, without fatrop's per-row equality flags), the casadi version, whether
+    it was warm-started, and where the solver came from (``cache``: ``"memory"``, ``"disk"``,
+    ``"miss"`` (created, then stored on disk) or ``"disabled"`` (created, no disk layer))."""
+    opts = nlp.problem.solver
+    options = solver_options(opts.name, opts.max_iter, opts.tol, warm, None, opts.max_time_s)
+    options.pop("equality", None)
+    return {
+        "name": opts.name,
+        "options": options,
+        "warm_start": warm,
+        "casadi_version": casadi_version(),
+        "cache": cache,
+    }
+
+
+def _prepare_solver(nlp: Nlp, start: Plan | SolverState | None, cache: SolverCache) -> Any:
+    """Create or load the solver :func:`solve` will use (so that its cost is timed here);
+    ``None`` for a warm start of another structure (which :func:`solve` refuses)."""
+    state = start.solver_state if isinstance(start, Plan) else start
+    if start is not None and (state is None or state.key != nlp.structure.key):
+        return None
+    warm = start is not None
+    skey = solver_key(nlp.problem.solver, warm)
+    _, info = cache.solver(nlp.structure, skey, lambda: get_solver(nlp, warm))
+    info["cache_load_s"] += nlp.load_s
+    info["record"] = solver_record(nlp, warm, info["cache"])
+    return info
+
+
+def plan(
+    problem: Problem, *, warm_start: Plan | None = None, cache: SolverCache | None = None
+) -> Plan:
     """Plan COM and footsteps for ``problem``; the returned Plan has passed the re-check.
 
     With ``steps.count`` the plan takes exactly that many steps and may stop short of the goal:
@@ -152,9 +195,13 @@ def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
             receding-horizon loop, an earlier plan whose double-support knot the problem starts
             from (its start feet on that knot's footholds, the same step count): its solution
             shifted in time starts the solver (the first swing may be the other side).
+        cache: Where built NLPs and solvers are kept (default: the process's
+            :func:`~slipplan.planner.cache.default_cache`; ``SolverCache(disk=False)`` keeps
+            nothing on disk).
 
     Raises:
-        ParameterError: ``problem`` is not a Problem, a bad ``warm_start``, or an NLP larger
+        ParameterError: ``problem`` is not a Problem, a bad ``warm_start`` or ``cache``, or an
+            NLP larger
             than :data:`~slipplan.limits.MAX_KNOTS` / :data:`~slipplan.limits.MAX_NLP_VARIABLES`
             (checked before the build / the solve).
         PlanInfeasible: Precheck failure, a solver-proven infeasibility, or (with a maximum
@@ -162,13 +209,14 @@ def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
         SolverFailed: The solver stopped without a solution (its iteration or wall-time
             limit, ``[solver] max_iter`` / ``max_time_s``), or it failed the re-check.
     """
-    check_plan_arguments(problem, warm_start)
+    check_plan_arguments(problem, warm_start, cache)
+    cache = cache if cache is not None else default_cache()
     precheck(problem)
     counts = _step_counts(problem)
     check_size(problem, max(counts))
     best: Plan | None = None
     for n_steps in counts:
-        nlp = build_nlp(problem, n_steps)
+        nlp = build_nlp(problem, n_steps, cache=cache, warm=warm_start is not None)
         check_variables(nlp)
         warm = (
             warm_start
@@ -182,10 +230,16 @@ def plan(problem: Problem, *, warm_start: Plan | None = None) -> Plan:
         shifted = None
         if warm_start is not None and warm is None:
             # re-planning further along: the earlier plan shifted in time (see planner.shift)
-            shifted = shifted_state(warm_start, nlp, _CACHE)
+            shifted = shifted_state(warm_start, nlp, cache.memory)
             if shifted is None and len(counts) == 1:
                 warm = warm_start  # let solve() report the mismatch
-        result = solve(nlp, warm_start=shifted if shifted is not None else warm)
+        start = shifted if shifted is not None else warm
+        info = _prepare_solver(nlp, start, cache)
+        result = solve(nlp, warm_start=start)
+        if info is not None:
+            timings = dict(result.timings)
+            timings.update({k: v for k, v in info.items() if k.endswith("_s")})
+            result = dataclasses.replace(result, timings=timings, solver=info["record"])
         if problem.steps.count is not None:
             return result
         if result.goal_reached:

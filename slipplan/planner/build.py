@@ -6,8 +6,9 @@ constraints block by block (:mod:`slipplan.planner.sections`, the contact blocks
 :mod:`slipplan.planner.contact_model`) and the initial guess (:mod:`slipplan.planner.guess`).
 Every number of the problem enters either through the parameter vector ``p`` or through the
 bounds, so problems that share a structure (step count, knots, friction model, terrain,
-options) share one solver: it is built once and re-solved. The reusable physics are named
-:class:`casadi.Function` objects (:mod:`slipplan.planner.physics`).
+options) share one solver: it is built once and re-solved, kept by a
+:class:`~slipplan.planner.cache.SolverCache` (in memory, and on disk across processes). The
+reusable physics are named :class:`casadi.Function` objects (:mod:`slipplan.planner.physics`).
 
 Units and scalings: COM in m, velocities in m/s; forces as in
 :mod:`slipplan.planner.contact_model`; the objective's terms in
@@ -23,17 +24,16 @@ import casadi
 
 from slipplan.errors import ParameterError
 from slipplan.planner import sections
+from slipplan.planner.cache import SolverCache, default_cache
 from slipplan.planner.contact_model import contact_model
 from slipplan.planner.guess import initial_guess
 from slipplan.planner.layout import Constraints
 from slipplan.planner.schedule import make_schedule
-from slipplan.planner.structure import Nlp, Structure
+from slipplan.planner.structure import Nlp, Structure, solver_key
 from slipplan.planner.symbols import SWING_LIFT_M, make_symbols
 from slipplan.problem import Problem
 
 __all__ = ["SWING_LIFT_M", "Nlp", "build_nlp", "structure_key"]
-
-_CACHE: dict[tuple, Structure] = {}
 
 
 def _terrain_key(terrain: Any) -> Any:
@@ -61,15 +61,32 @@ def structure_key(problem: Problem, n_steps: int) -> tuple:
     )
 
 
-def build_nlp(problem: Problem, n_steps: int | None = None) -> Nlp:
-    """The NLP of ``problem`` (``n_steps`` overrides the problem's step count)."""
+def build_nlp(
+    problem: Problem,
+    n_steps: int | None = None,
+    *,
+    cache: SolverCache | None = None,
+    warm: bool = False,
+) -> Nlp:
+    """The NLP of ``problem`` (``n_steps`` overrides the problem's step count).
+
+    Args:
+        problem: The problem.
+        n_steps: The step count (default: the problem's exact or maximum count).
+        cache: Where built structures are kept (default: the process's
+            :func:`~slipplan.planner.cache.default_cache`).
+        warm: Whether a warm-started solver will be asked for (which disk file to read the
+            structure from first).
+    """
     start = time.perf_counter()
     steps = int(n_steps or problem.steps.count or problem.steps.max_count or 1)
     key = structure_key(problem, int(steps))
-    cached = key in _CACHE
-    if not cached:
-        _CACHE[key] = _build_structure(problem, int(steps), key)
-    structure = _CACHE[key]
+    cache = cache if cache is not None else default_cache()
+    skeys = (solver_key(problem.solver, warm), solver_key(problem.solver, not warm))
+    sched = make_schedule(steps, problem.steps.first_side, problem.timing)
+    structure, source, load_s = cache.structure(
+        key, lambda: _build_structure(problem, steps, key), skeys, sched
+    )
     numbers = initial_guess(problem, structure)
     lbg, ubg = structure.g.bounds(numbers.bounds)
     return Nlp(
@@ -83,7 +100,9 @@ def build_nlp(problem: Problem, n_steps: int | None = None) -> Nlp:
         p=numbers.p,
         foothold_mu=numbers.foothold_mu,
         build_s=time.perf_counter() - start,
-        cached=cached,
+        cached=source != "built",
+        cache=source,
+        load_s=load_s,
     )
 
 
@@ -108,7 +127,7 @@ def _build_structure(problem: Problem, n_steps: int, key: tuple) -> Structure:
         model.add_constraints(sym, g, k)
         sections.steps(sym, g, k)
     xv, pv, gv = sym.x.vector(), sym.p.vector(), g.vector()
-    nlp = {"x": xv, "p": pv, "f": objective, "g": gv}
+    nlp = casadi.Function("nlp", [xv, pv], [objective, gv], ["x", "p"], ["f", "g"])
     g_function = casadi.Function("constraints", [xv, pv], [gv], ["x", "p"], ["g"])
     outputs = sections.outputs(sym, model, acc)
     return Structure(

@@ -100,7 +100,10 @@ class Plan:
             the true mu under the foot; NaN out of contact.
         status: Solver return status.
         iterations: Solver iterations.
-        timings: ``build_s``, ``solve_s``, ``recheck_s`` (s).
+        timings: ``build_s`` (the NLP: symbolic build or cache read, plus numbers),
+            ``solver_create_s`` (creating the solver; 0 when cached), ``cache_load_s`` (reading
+            the structure and solver from the disk cache), ``cache_save_s`` (writing them),
+            ``solve_s``, ``recheck_s`` (s).
         residuals: Largest violation per constraint block at the solution.
         objective: Objective value.
         goal_error_m: Horizontal distance of the final COM from the goal (m). With an exact
@@ -115,6 +118,10 @@ class Plan:
             contact (dimensionless).
         model: The contact model it was planned with (``"leg_axis"``, ``"cone"``,
             ``"wrench"``).
+        solver: Which solver produced the plan: ``name``, ``options`` (as given to casadi's
+            ``nlpsol``), ``warm_start``, ``casadi_version`` and ``cache`` (``"memory"``,
+            ``"disk"``, ``"miss"`` or ``"disabled"``; see
+            :func:`slipplan.planner.api.solver_record`). Empty when unknown.
         problem: The problem (``None`` for a plan read from JSON whose file is gone).
         solver_state: Raw solution for warm starts (``None`` after JSON).
     """
@@ -137,6 +144,7 @@ class Plan:
     yaw_moment_nm: dict[str, np.ndarray] = field(default_factory=dict)
     required_mu: float = math.nan
     model: str = "leg_axis"
+    solver: dict[str, Any] = field(default_factory=dict)
     problem: Problem | None = field(default=None, compare=False, repr=False)
     solver_state: SolverState | None = field(default=None, compare=False, repr=False)
 
@@ -239,6 +247,7 @@ class Plan:
             "goal_error": self.goal_error_m,
             "goal_tolerance": self.goal_tolerance_m,
             "goal_reached": self.goal_reached,
+            "solver": self.solver,
         }
 
     def to_json(self, path: str | Path) -> Path:
@@ -350,5 +359,6 @@ class Plan:
             },
             required_mu=float(data.get("required_mu", math.nan)),
             model=str(data.get("model", "leg_axis")),
+            solver=dict(data.get("solver") or {}),
             problem=problem,
         )

@@ -18,6 +18,7 @@ from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
 from slipplan.planner.build import Nlp
 from slipplan.planner.recheck import assemble_plan
 from slipplan.planner.result import Plan, SolverState
+from slipplan.planner.structure import solver_key
 
 #: IPOPT statuses that mean "no feasible point exists" rather than "the solver gave up".
 INFEASIBLE_STATUSES = frozenset({"Infeasible_Problem_Detected", "Local_Infeasibility"})
@@ -94,7 +95,7 @@ def solver_options(
 def get_solver(nlp: Nlp, warm: bool) -> casadi.Function:
     """The cached solver of ``nlp``'s structure for its solver options."""
     opts = nlp.problem.solver
-    key = (opts.name, opts.max_iter, opts.tol, opts.max_time_s, warm)
+    key = solver_key(opts, warm)
     solvers = nlp.structure.solvers
     if key not in solvers:
         solvers[key] = casadi.nlpsol(

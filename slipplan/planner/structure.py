@@ -1,9 +1,11 @@
 """The NLP's data: :class:`Structure` (the symbolic NLP shared by every problem of one
-structure, cached with its solvers) and :class:`Nlp` (one problem's numbers on top of it)."""
+structure, cached with its solvers) and :class:`Nlp` (one problem's numbers on top of it), and
+:func:`solver_key` (which of a structure's solvers a problem's solver options select)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi
 import numpy as np
@@ -13,20 +15,40 @@ from slipplan.planner.schedule import Schedule
 from slipplan.problem import Problem
 
 
+def solver_key(options: Any, warm: bool) -> tuple:
+    """The key of the solver that ``options`` (a problem's ``solver`` section) select among a
+    structure's solvers, cold or ``warm``-started (:attr:`Structure.solvers`)."""
+    return (options.name, options.max_iter, options.tol, options.max_time_s, bool(warm))
+
+
 @dataclass
 class Structure:
-    """The symbolic NLP shared by every problem of one structure (cached, with its solvers)."""
+    """The NLP shared by every problem of one structure (cached, with its solvers).
+
+    Attributes:
+        key: What fixes the NLP (:func:`slipplan.planner.build.structure_key`).
+        schedule: The contact schedule.
+        x, p: Variable and parameter layouts (their symbols empty when read from disk).
+        g: The constraint blocks, labels and bounds (rows empty when read from disk).
+        nlp: ``nlp(x, p) -> (f, g)``, what :func:`casadi.nlpsol` takes.
+        outputs: ``plan_outputs(x, p)`` (:func:`slipplan.planner.sections.outputs`).
+        g_function: ``constraints(x, p) -> g``.
+        build_s: Time the symbolic build took (s; 0 when read from disk).
+        solvers: The solvers created or loaded so far, by :func:`solver_key`.
+        source: ``"built"`` or ``"disk"`` (read from the on-disk cache).
+    """
 
     key: tuple
     schedule: Schedule
     x: Layout
     p: Layout
     g: Constraints
-    nlp: dict[str, casadi.SX]
+    nlp: casadi.Function
     outputs: casadi.Function
     g_function: casadi.Function
     build_s: float
     solvers: dict[tuple, casadi.Function] = field(default_factory=dict)
+    source: str = "built"
 
 
 @dataclass(frozen=True)
@@ -41,7 +63,9 @@ class Nlp:
         p: Parameter values.
         foothold_mu: The (conservative) mu of each foothold used in the cone constraints.
         build_s: Time to build (s): the symbolic structure when it was not cached, plus numbers.
-        cached: Whether the structure came from the cache.
+        cached: Whether the structure came from the cache (memory or disk).
+        cache: Where the structure came from: ``"memory"``, ``"disk"`` or ``"built"``.
+        load_s: Time to read it from the disk cache (s; 0 otherwise).
     """
 
     problem: Problem
@@ -55,6 +79,8 @@ class Nlp:
     foothold_mu: np.ndarray
     build_s: float
     cached: bool
+    cache: str = "built"
+    load_s: float = 0.0
 
     @property
     def schedule(self) -> Schedule:

@@ -1,0 +1,206 @@
+"""The on-disk format of :class:`~slipplan.planner.cache.SolverCache` (internal): one file per
+(NLP structure, solver options), read back only when every check passes.
+
+A file is a first line naming the format, a JSON header line and three sections: the
+structure's skeleton (variable and parameter layouts, constraint blocks, labels and bounds,
+as JSON), the ``plan_outputs`` function and the solver (both casadi-serialized). The header
+holds the identity the file was written for (the structure key, the solver key, the casadi and
+slipplan versions and a fingerprint of the code that builds the NLP), each section's length
+and CRC-32, and a numeric self-check: the objective, a weighted sum of the constraints and of
+the outputs at a fixed test point. :func:`read` returns ``None`` for a file written for
+another identity (a miss) and raises :class:`CacheFileError` for a file that is truncated,
+corrupt or fails its self-check; casadi only ever sees sections whose CRC matched.
+:func:`write` writes a temporary file beside the target and renames it over the target, so a
+reader sees a whole file or none, whichever of several writers wins.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import casadi
+import numpy as np
+
+from slipplan.planner.layout import Constraints, Layout, Limit, Ref
+
+MAGIC = b"slipplan-solver-cache 1\n"
+#: Longest header line read (bytes): a foreign file cannot make the reader swallow it whole.
+MAX_HEADER_BYTES = 1 << 20
+#: Relative tolerance of the self-check (the same casadi evaluates the same graph).
+CHECK_RTOL = 1e-9
+SECTIONS = ("skeleton", "outputs", "solver")
+
+
+class CacheFileError(Exception):
+    """A cache file that cannot be trusted (truncated, corrupt, failed self-check)."""
+
+
+@dataclass
+class Loaded:
+    """What a cache file holds: the layouts, the constraint metadata, the functions."""
+
+    x: Layout
+    p: Layout
+    g: Constraints
+    outputs: casadi.Function
+    solver: casadi.Function
+
+
+def _layout_dict(layout: Layout) -> dict[str, Any]:
+    return {
+        "prefix": layout.prefix,
+        "shapes": {k: list(v) for k, v in layout.shapes.items()},
+        "where": {k: v.tolist() for k, v in layout.where.items()},
+        "order": [list(o) for o in layout.order] if layout.order is not None else None,
+        "size": layout.size,
+    }
+
+
+def _layout(data: dict[str, Any]) -> Layout:
+    shapes = {k: (int(v[0]), int(v[1])) for k, v in data["shapes"].items()}
+    where = {k: np.asarray(v, dtype=int).reshape(shapes[k]) for k, v in data["where"].items()}
+    order = [(str(n), int(c)) for n, c in data["order"]] if data["order"] is not None else None
+    return Layout(str(data["prefix"]), shapes, {}, where, order, int(data["size"]))
+
+
+def _bound(value: Any) -> Any:
+    return float(value) if isinstance(value, float) else [str(value.limit), int(value.entry)]
+
+
+def _unbound(value: Any) -> Any:
+    return float(value) if not isinstance(value, list) else Ref(Limit(value[0]), int(value[1]))
+
+
+def _skeleton(x: Layout, p: Layout, g: Constraints) -> bytes:
+    data = {
+        "x": _layout_dict(x),
+        "p": _layout_dict(p),
+        "g": {
+            "blocks": g.blocks,
+            "labels": g.labels,
+            "lower": [_bound(b) for b in g.lower],
+            "upper": [_bound(b) for b in g.upper],
+            "size": g.size,
+        },
+    }
+    return json.dumps(data).encode("utf-8")
+
+
+def _unskeleton(raw: bytes) -> tuple[Layout, Layout, Constraints]:
+    data = json.loads(raw.decode("utf-8"))
+    gd = data["g"]
+    g = Constraints(
+        rows=[],
+        blocks={str(k): [int(i) for i in v] for k, v in gd["blocks"].items()},
+        labels=[str(s) for s in gd["labels"]],
+        lower=[_unbound(b) for b in gd["lower"]],
+        upper=[_unbound(b) for b in gd["upper"]],
+        size=int(gd["size"]),
+    )
+    if not (len(g.labels) == len(g.lower) == len(g.upper) == g.size):
+        raise CacheFileError("the constraint metadata do not match in size")
+    return _layout(data["x"]), _layout(data["p"]), g
+
+
+def self_check(solver: casadi.Function, outputs: casadi.Function) -> list[float]:
+    """The objective, a weighted sum of the constraints and one of every output at a fixed
+    test point (dimensionless numbers that any change of the graph changes)."""
+    nx, np_ = solver.size1_in("x0"), solver.size1_in("p")
+    x = 0.5 + 0.1 * np.sin(np.arange(nx))
+    p = 0.5 + 0.1 * np.cos(np.arange(np_))
+    f = float(solver.get_function("nlp_f")(x, p))
+    g = np.asarray(solver.get_function("nlp_g")(x, p)).ravel()
+    w = np.cos(0.7 * np.arange(g.size))
+    values = [f, float(g @ w)]
+    for out in outputs.call([x, p]):
+        arr = np.asarray(out).ravel()
+        values.append(float(arr @ np.cos(0.3 * np.arange(arr.size))))
+    return values
+
+
+def write(path: Path, identity: dict[str, str], x: Layout, p: Layout, g: Constraints,
+          outputs: casadi.Function, solver: casadi.Function) -> None:  # fmt: skip
+    """Write a cache file atomically (temporary file in the same folder, then rename).
+
+    Raises:
+        OSError: The folder cannot be written.
+    """
+    sections = {
+        "skeleton": _skeleton(x, p, g),
+        "outputs": outputs.serialize().encode("latin-1"),
+        "solver": solver.serialize().encode("latin-1"),
+    }
+    header = {
+        "identity": identity,
+        "sections": [[name, len(sections[name]), zlib.crc32(sections[name])] for name in SECTIONS],
+        "check": self_check(solver, outputs),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(MAGIC)
+            fh.write(json.dumps(header).encode("utf-8") + b"\n")
+            for name in SECTIONS:
+                fh.write(sections[name])
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read(path: Path, identity: dict[str, str]) -> Loaded | None:
+    """Read a cache file written for ``identity``; ``None`` when it is missing or was written
+    for another identity (a foreign file).
+
+    Raises:
+        CacheFileError: The file is truncated or corrupt, or its functions fail the self-check.
+    """
+    try:
+        fh = path.open("rb")
+    except FileNotFoundError:
+        return None
+    with fh:
+        if fh.readline(len(MAGIC)) != MAGIC:
+            raise CacheFileError("not a slipplan solver-cache file")
+        line = fh.readline(MAX_HEADER_BYTES)
+        try:
+            header = json.loads(line.decode("utf-8"))
+            stored_identity = header["identity"]
+            spec = [(str(n), int(size), int(crc)) for n, size, crc in header["sections"]]
+            check = [float(v) for v in header["check"]]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise CacheFileError(f"unreadable header ({exc})") from exc
+        if stored_identity != identity:
+            return None
+        if [n for n, _, _ in spec] != list(SECTIONS):
+            raise CacheFileError("unexpected sections")
+        raw: dict[str, bytes] = {}
+        for name, size, crc in spec:
+            raw[name] = fh.read(size)
+            if len(raw[name]) != size:
+                raise CacheFileError(f"truncated in section {name!r}")
+            if zlib.crc32(raw[name]) != crc:
+                raise CacheFileError(f"checksum mismatch in section {name!r}")
+        if fh.read(1):
+            raise CacheFileError("trailing bytes after the last section")
+    try:
+        x, p, g = _unskeleton(raw["skeleton"])
+        outputs = casadi.Function.deserialize(raw["outputs"].decode("latin-1"))
+        solver = casadi.Function.deserialize(raw["solver"].decode("latin-1"))
+    except (RuntimeError, ValueError, KeyError, TypeError) as exc:
+        raise CacheFileError(f"cannot rebuild the functions ({exc})") from exc
+    if solver.size1_in("x0") != x.size or solver.size1_in("p") != p.size:
+        raise CacheFileError("the solver's sizes do not match the layouts")
+    if solver.size1_out("g") != g.size:
+        raise CacheFileError("the solver's constraint count does not match the metadata")
+    if not np.allclose(self_check(solver, outputs), check, rtol=CHECK_RTOL, atol=0.0,
+                       equal_nan=True):  # fmt: skip
+        raise CacheFileError("the numeric self-check failed")
+    return Loaded(x, p, g, outputs, solver)

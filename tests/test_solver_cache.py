@@ -1,0 +1,223 @@
+"""The solver cache: memory LRU, the on-disk layer verified on load, reproducible plans."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import pytest
+
+from slipplan.errors import ParameterError
+from slipplan.planner import build_nlp, plan
+from slipplan.planner.cache import SUFFIX, SolverCache, SolverCacheWarning
+from slipplan.planner.structure import solver_key
+from slipplan.problem import load_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+FLAT = ROOT / "problems" / "flat_wood.toml"
+#: What differs between two plans of the same problem: how long things took, and from where
+#: the solver came.
+VOLATILE = ("timings",)
+
+
+def small(count: int = 2):  # type: ignore[no-untyped-def]
+    """flat_wood with ``count`` steps (a quick NLP)."""
+    problem = load_problem(FLAT)
+    return dataclasses.replace(problem, steps=dataclasses.replace(problem.steps, count=count))
+
+
+def numbers(result) -> dict:  # type: ignore[no-untyped-def]
+    """plan.json's content without its timings and the solver's cache level."""
+    data = json.loads(json.dumps(result.to_dict()))
+    for key in VOLATILE:
+        data.pop(key)
+    data["solver"].pop("cache")
+    return data
+
+
+def files(folder: Path) -> list[Path]:
+    return sorted(folder.glob("*" + SUFFIX))
+
+
+@pytest.fixture(scope="module")
+def cold() -> dict:
+    """The 2-step plan built without any disk layer (today's path)."""
+    result = plan(small(), cache=SolverCache(disk=False))
+    assert result.solver["cache"] == "disabled"
+    return numbers(result)
+
+
+def test_disk_hit_gives_the_identical_plan(tmp_path: Path, cold: dict) -> None:
+    first = plan(small(), cache=SolverCache(directory=tmp_path, disk=True))
+    assert first.solver["cache"] == "miss" and first.timings["solver_create_s"] > 0
+    assert len(files(tmp_path)) == 1
+    fresh = SolverCache(directory=tmp_path, disk=True)  # a new process's cache: empty memory
+    again = plan(small(), cache=fresh)
+    assert again.solver["cache"] == "disk"
+    assert again.timings["solver_create_s"] == 0.0 and again.timings["cache_load_s"] > 0
+    assert numbers(first) == cold and numbers(again) == cold
+    third = plan(small(), cache=fresh)
+    assert third.solver["cache"] == "memory"
+
+
+def test_plan_json_records_solver_and_options(cold: dict) -> None:
+    record = cold["solver"]
+    assert record["name"] == "ipopt" and record["warm_start"] is False
+    assert record["options"]["ipopt"]["tol"] == small().solver.tol
+    assert record["options"]["ipopt"]["linear_solver"] == "mumps"
+    import casadi
+
+    assert record["casadi_version"] == casadi.__version__
+
+
+@pytest.mark.parametrize("damage", ["flip", "truncate", "garbage", "check"])
+def test_damaged_file_is_rebuilt_with_a_warning_and_the_same_plan(
+    tmp_path: Path, cold: dict, damage: str
+) -> None:
+    plan(small(), cache=SolverCache(directory=tmp_path, disk=True))
+    (path,) = files(tmp_path)
+    raw = path.read_bytes()
+    if damage == "flip":  # one byte inside the solver's section
+        i = len(raw) - 1000
+        path.write_bytes(raw[:i] + bytes([raw[i] ^ 0x01]) + raw[i + 1 :])
+    elif damage == "truncate":
+        path.write_bytes(raw[: len(raw) // 2])
+    elif damage == "garbage":
+        path.write_bytes(os.urandom(5000))
+    else:  # a header whose self-check numbers do not match the functions
+        magic, header, body = raw.split(b"\n", 2)
+        data = json.loads(header)
+        data["check"][0] = data["check"][0] * (1 + 1e-6) + 1e-3
+        path.write_bytes(magic + b"\n" + json.dumps(data).encode() + b"\n" + body)
+    with pytest.warns(SolverCacheWarning, match="unusable"):
+        result = plan(small(), cache=SolverCache(directory=tmp_path, disk=True))
+    assert result.solver["cache"] == "miss"
+    assert numbers(result) == cold
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the rewritten file reads back cleanly
+        again = plan(small(), cache=SolverCache(directory=tmp_path, disk=True))
+    assert again.solver["cache"] == "disk"
+
+
+def test_foreign_file_is_a_miss(tmp_path: Path) -> None:
+    """Another structure's file under this structure's name is not used (and replaced)."""
+    other = small(3)
+    plan(other, cache=SolverCache(directory=tmp_path, disk=True))
+    (foreign,) = files(tmp_path)
+    cache = SolverCache(directory=tmp_path, disk=True)
+    key = build_nlp(small(), cache=SolverCache(disk=False)).structure.key
+    target = cache.path(key, solver_key(small().solver, False))
+    assert target is not None and target != foreign
+    target.write_bytes(foreign.read_bytes())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = plan(small(), cache=cache)
+    assert result.solver["cache"] == "miss"
+    assert len(result.footholds) == 2 + 2
+
+
+def test_disabled_cache_writes_nothing(tmp_path: Path) -> None:
+    result = plan(small(), cache=SolverCache(directory=tmp_path, disk=False))
+    assert result.solver["cache"] == "disabled"
+    assert not tmp_path.exists() or not any(tmp_path.iterdir())
+
+
+def test_no_cache_option_writes_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from slipplan.cli import main
+    from slipplan.planner.cache import set_default_cache
+
+    cache_dir = tmp_path / "cache"
+    problem = tmp_path / "two.toml"
+    problem.write_text(FLAT.read_text().replace("count = 8", "count = 2"))
+    monkeypatch.setenv("SLIPPLAN_CACHE_DIR", str(cache_dir))
+    monkeypatch.setenv("SLIPPLAN_CACHE", "on")
+    set_default_cache(None)
+    try:
+        assert main(["plan", str(problem), "-o", str(tmp_path / "out"), "--no-cache"]) == 0
+        assert os.environ["SLIPPLAN_CACHE"] == "off"
+    finally:
+        set_default_cache(None)
+    assert not cache_dir.exists()
+    record = json.loads((tmp_path / "out" / "plan.json").read_text())["solver"]
+    assert record["cache"] == "disabled"
+
+
+def test_memory_layer_is_bounded_least_recently_used() -> None:
+    cache = SolverCache(1, disk=False)
+    a = build_nlp(small(1), cache=cache)
+    b = build_nlp(small(2), cache=cache)
+    assert list(cache.memory) == [b.structure.key]
+    assert build_nlp(small(1), cache=cache).cache == "built"
+    assert a.structure.key in cache.memory
+
+
+def test_disk_layer_keeps_its_size_bound(tmp_path: Path) -> None:
+    cache = SolverCache(directory=tmp_path, disk=True, max_disk_mb=1e-3)  # smaller than one file
+    plan(small(1), cache=cache)
+    plan(small(2), cache=cache)
+    (kept,) = files(tmp_path)  # the newest only
+    key = cache.memory[next(reversed(cache.memory))].key
+    assert kept == cache.path(key, solver_key(small(2).solver, False))
+
+
+@pytest.mark.parametrize("value", [0, -1, 1.5, True])
+def test_bad_memory_bound_is_refused(value: object) -> None:
+    with pytest.raises(ParameterError, match="max_entries"):
+        SolverCache(value)  # type: ignore[arg-type]
+
+
+_WRITER = """
+import sys
+from slipplan.planner import plan
+from slipplan.planner.cache import SolverCache
+from slipplan.problem import load_problem
+import dataclasses
+problem = load_problem(sys.argv[1])
+problem = dataclasses.replace(problem, steps=dataclasses.replace(problem.steps, count=2))
+result = plan(problem, cache=SolverCache(directory=sys.argv[2], disk=True))
+print(result.solver["cache"])
+"""
+
+
+def test_two_processes_writing_one_key_leave_a_valid_file(tmp_path: Path, cold: dict) -> None:
+    env = {**os.environ, "SLIPPLAN_CACHE": "on"}
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _WRITER, str(FLAT), str(tmp_path)],
+            stdout=subprocess.PIPE,
+            env=env,
+            text=True,
+        )
+        for _ in range(2)
+    ]
+    outs = [p.communicate(timeout=600)[0].strip() for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    assert set(outs) <= {"miss", "disk"}
+    assert len(files(tmp_path)) == 1
+    assert not list(tmp_path.glob("*.tmp"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = plan(small(), cache=SolverCache(directory=tmp_path, disk=True))
+    assert result.solver["cache"] == "disk" and numbers(result) == cold
+
+
+def test_cold_and_cached_processes_write_identical_plan_json(tmp_path: Path) -> None:
+    """The CLI in two fresh processes, the second from the first's disk cache."""
+    problem = tmp_path / "two.toml"
+    problem.write_text(FLAT.read_text().replace("count = 8", "count = 2"))
+    env = {**os.environ, "SLIPPLAN_CACHE": "on", "SLIPPLAN_CACHE_DIR": str(tmp_path / "c")}
+    plans = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        cmd = [sys.executable, "-m", "slipplan", "plan", str(problem), "-o", str(out)]
+        subprocess.run(cmd, env=env, check=True, capture_output=True, timeout=600)
+        plans.append(json.loads((out / "plan.json").read_text()))
+    assert [p["solver"].pop("cache") for p in plans] == ["miss", "disk"]
+    for p in plans:
+        p.pop("timings")
+    assert plans[0] == plans[1]

@@ -32,6 +32,10 @@ SUCCESS_STATUSES = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 FATROP_STATUSES = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
 
 
+#: IPOPT's nlpsol options that drop ``lam_p`` and the function that computes it.
+LEAN_NLPSOL = {"calc_lam_p": False, "no_nlp_grad": True}
+
+
 def status_name(raw: Any) -> str:
     """A readable solver status: IPOPT's names as they are, fatrop's codes by name."""
     if isinstance(raw, bool) or not isinstance(raw, int | np.integer):
@@ -48,7 +52,13 @@ def solver_options(
     max_time_s: float | None = None,
 ) -> dict[str, Any]:
     """The nlpsol options of a solver (``equality``: fatrop's equality rows; ``max_time_s``:
-    IPOPT's wall-clock limit in s)."""
+    IPOPT's wall-clock limit in s).
+
+    IPOPT goes without casadi's ``nlp_grad`` (the Lagrangian's gradient, used only for the
+    parameters' multipliers ``lam_p``, which nothing reads): it is 37 % of the 8-step flat
+    solver's graph; without it creating the solver takes half the time and its cache file is a
+    third smaller, with bit-identical solutions (``benchmarks/RESULTS.md``). casadi's fatrop
+    interface calls ``nlp_grad`` itself, so fatrop keeps it."""
     if name == "fatrop":
         fatrop: dict[str, Any] = {"print_level": 0, "max_iter": max_iter, "tol": tol}
         if warm:  # fatrop starts from x0, lam_g0 given by the caller; a small barrier
@@ -89,7 +99,7 @@ def solver_options(
                 "mu_init": 1e-6,
             }
         )
-    return {"expand": True, "print_time": False, "ipopt": ipopt}
+    return {"expand": True, "print_time": False, **LEAN_NLPSOL, "ipopt": ipopt}
 
 
 def get_solver(nlp: Nlp, warm: bool) -> casadi.Function:

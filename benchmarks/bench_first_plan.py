@@ -3,6 +3,7 @@ path (``--no-cache``: build the NLP and create the solver) against a warm on-dis
 interleaved in one run.
 
     .venv/bin/python benchmarks/bench_first_plan.py [--repeats 7] [--problem PATH]
+        [--baseline-src DIR]
 
 Each run is a new ``python -m slipplan plan`` subprocess (imports, problem file, NLP, solver,
 solve, re-check, plan.json and the three figures), timed from the parent. The cache lives in a
@@ -28,13 +29,13 @@ ROOT = Path(__file__).resolve().parents[1]
 TIMERS = ("build_s", "cache_load_s", "solver_create_s", "cache_save_s", "solve_s", "recheck_s")
 
 
-def run_plan(problem: Path, out: Path, env: dict[str, str], no_cache: bool) -> tuple[float, dict]:
+def run_plan(
+    problem: Path, out: Path, env: dict[str, str], flags: tuple[str, ...]
+) -> tuple[float, dict]:
     """Wall time (s) of one fresh ``slipplan plan`` process, and its plan.json."""
     cmd = [sys.executable, "-m", "slipplan", "plan", str(problem), "-o", str(out), "--force"]
-    if no_cache:
-        cmd.append("--no-cache")
     start = time.perf_counter()
-    subprocess.run(cmd, env=env, check=True, capture_output=True)
+    subprocess.run([*cmd, *flags], env=env, check=True, capture_output=True)
     wall = time.perf_counter() - start
     return wall, json.loads((out / "plan.json").read_text())
 
@@ -49,32 +50,48 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--problem", type=Path, default=ROOT / "problems" / "flat_wood.toml")
+    parser.add_argument(
+        "--baseline-src",
+        type=Path,
+        default=None,
+        help="a source tree of the code before the cache (e.g. `git archive` of main), run "
+        "with PYTHONPATH=it as one more mode",
+    )
     args = parser.parse_args()
+    modes: dict[str, tuple[tuple[str, ...], str | None]] = {}
+    if args.baseline_src is not None:
+        modes["before (baseline source)"] = ((), None)
+    modes["--no-cache"] = (("--no-cache",), "disabled")
+    modes["warm cache"] = ((), "disk")
+    modes["--no-figures --no-cache"] = (("--no-figures", "--no-cache"), "disabled")
+    modes["--no-figures, warm cache"] = (("--no-figures",), "disk")
     with tempfile.TemporaryDirectory(prefix="slipplan-bench-") as tmp:
         env = {**os.environ, "SLIPPLAN_CACHE": "on", "SLIPPLAN_CACHE_DIR": str(Path(tmp) / "c")}
+        base_env = {**env, "PYTHONPATH": str(args.baseline_src or "")}
         out = Path(tmp) / "out"
-        first, first_plan = run_plan(args.problem, out, env, no_cache=False)
+        first, first_plan = run_plan(args.problem, out, env, ())
         assert first_plan["solver"]["cache"] == "miss", first_plan["solver"]
-        walls: dict[str, list[float]] = {"today (--no-cache)": [], "warm cache": []}
-        timers: dict[str, dict[str, list[float]]] = {k: {t: [] for t in TIMERS} for k in walls}
+        walls: dict[str, list[float]] = {k: [] for k in modes}
+        timers: dict[str, dict[str, list[float]]] = {k: {t: [] for t in TIMERS} for k in modes}
         floors: dict[str, list[float]] = {"python -c pass": [], "import slipplan.commands.plan": []}
         plans: dict[str, dict] = {}
         for _ in range(args.repeats):
-            for mode in walls:
-                wall, data = run_plan(args.problem, out, env, no_cache=mode.startswith("today"))
-                expected = "disabled" if mode.startswith("today") else "disk"
-                assert data["solver"]["cache"] == expected, data["solver"]
+            for mode, (flags, expected) in modes.items():
+                wall, data = run_plan(args.problem, out, env if expected else base_env, flags)
+                if expected is not None:
+                    assert data["solver"]["cache"] == expected, data["solver"]
+                    data["solver"].pop("cache")
                 walls[mode].append(wall)
                 for t in TIMERS:
                     timers[mode][t].append(float(data["timings"].get(t, 0.0)))
                 data.pop("timings")
-                data["solver"].pop("cache")
+                data.pop("solver", None)
                 plans[mode] = data
             floors["python -c pass"].append(run_python("pass", env))
             floors["import slipplan.commands.plan"].append(
                 run_python("import slipplan.commands.plan", env)
             )
-        same = plans["today (--no-cache)"] == plans["warm cache"]
+        same = all(p == plans["--no-cache"] for p in plans.values())
     load = os.getloadavg()[0]
     print(f"problem: {args.problem.name}; {args.repeats} interleaved repeats (medians); "
           f"load average {load:.2f}")  # fmt: skip
@@ -87,11 +104,14 @@ def main() -> None:
         print(f"| {mode} | {statistics.median(values):.3f} | {cells} |")
     for name, values in floors.items():
         print(f"| {name} | {statistics.median(values):.3f} |" + " |" * len(TIMERS))
-    today = statistics.median(walls["today (--no-cache)"])
-    warm = statistics.median(walls["warm cache"])
-    verdict = "met" if warm <= 0.6 else "not met"
-    print(f"warm / today: {warm / today:.2f} ({today / warm:.1f}x faster); target warm <= 0.6 s: "
-          f"{verdict}; identical plan.json numbers: {same}")  # fmt: skip
+    reference = "before (baseline source)" if args.baseline_src else "--no-cache"
+    today = statistics.median(walls[reference])
+    for mode in ("warm cache", "--no-figures, warm cache"):
+        warm = statistics.median(walls[mode])
+        verdict = "met" if warm <= 0.6 else "not met"
+        print(f"{mode} / {reference}: {warm / today:.2f} ({today / warm:.1f}x faster); "
+              f"target <= 0.6 s: {verdict}")  # fmt: skip
+    print(f"identical plan.json numbers in every mode: {same}")
 
 
 if __name__ == "__main__":

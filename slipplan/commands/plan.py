@@ -17,9 +17,11 @@ angles in degrees there, everything else SI). OUT is a folder; it receives plan.
 com m, footholds with side/position/mu/normal/t_start/t_end, forces N, centres of pressure m
 and yaw moments N m per foot, required_mu = the largest |f_t| / f_n) and three PNG
 figures: side.png (terrain, footholds, COM height), top.png (footholds coloured by mu) and
-utilisation.png (friction utilisation per contact over time). They are moved into OUT only
+utilisation.png (friction utilisation per contact over time); --no-figures writes plan.json
+alone (and never imports matplotlib: the quickest first plan). They are moved into OUT only
 when all are written; an OUT that holds files is refused unless --force, which replaces it
-whole (only when it holds nothing but these files).
+whole (only when it holds nothing but these files). Built solvers are kept on disk (in
+SLIPPLAN_CACHE_DIR, else ~/.cache/slipplan) for the next run; --no-cache bypasses that.
 
 Exit status: 0 solved (and re-checked by the stick/slip classifier); 2 bad input, an
 infeasible problem, a solver failure or an output that cannot be written (one line saying why;
@@ -41,6 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="NLP solver (default: the problem file's, else ipopt)",
     )
     parser.add_argument(
+        "--no-figures", action="store_true", help="write plan.json only (no PNG figures)"
+    )
+    parser.add_argument(
         "--no-cache",
         action="store_true",
         help="build the planner's solver afresh: neither read nor write the on-disk solver "
@@ -59,7 +64,6 @@ def run(args: argparse.Namespace) -> int:
 
     from slipplan._io import check_output_folder, output_folder, save_figure
     from slipplan.planner import plan
-    from slipplan.plots.plan import all_figures
     from slipplan.problem import load_problem
 
     out = check_output_folder("--out", args.out, force=args.force, replaceable=OUTPUT_FILES)
@@ -71,8 +75,11 @@ def run(args: argparse.Namespace) -> int:
     with output_folder("--out", out, force=args.force, replaceable=OUTPUT_FILES) as tmp:
         result = plan(problem)
         result.to_json(tmp / "plan.json")
-        for stem, fig in all_figures(result).items():
-            save_figure(fig, tmp / f"{stem}.png")
+        if not args.no_figures:
+            from slipplan.plots.plan import all_figures  # matplotlib: only for the figures
+
+            for stem, fig in all_figures(result).items():
+                save_figure(fig, tmp / f"{stem}.png")
     steps = result.step_lengths_m()
     print(
         f"{problem.name}: {result.status} in {result.iterations} iterations "

@@ -9,8 +9,9 @@ Each run is a new ``python -m slipplan plan`` subprocess (imports, problem file,
 solve, re-check, plan.json and the three figures), timed from the parent. The cache lives in a
 temporary folder (``SLIPPLAN_CACHE_DIR``); one untimed run fills it first (its time, with the
 cache write, is reported as "first run"). Besides the wall times, the medians of the
-plan.json timers say where the time goes; ``python -c "import slipplan.commands.plan"`` and
-a bare interpreter are measured alongside as the start-up floor.
+plan.json timers say where the time goes; ``python -c "import slipplan.planner"`` and
+a bare interpreter are measured alongside as the start-up floor (numpy, casadi and the
+planner's modules).
 """
 
 from __future__ import annotations
@@ -35,14 +36,15 @@ def run_plan(
     """Wall time (s) of one fresh ``slipplan plan`` process, and its plan.json."""
     cmd = [sys.executable, "-m", "slipplan", "plan", str(problem), "-o", str(out), "--force"]
     start = time.perf_counter()
-    subprocess.run([*cmd, *flags], env=env, check=True, capture_output=True)
+    # run outside the checkout, so that PYTHONPATH (--baseline-src) decides which code runs
+    subprocess.run([*cmd, *flags], env=env, check=True, capture_output=True, cwd=out.parent)
     wall = time.perf_counter() - start
     return wall, json.loads((out / "plan.json").read_text())
 
 
 def run_python(code: str, env: dict[str, str]) -> float:
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", code], env=env, check=True)
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, cwd=tempfile.gettempdir())
     return time.perf_counter() - start
 
 
@@ -58,6 +60,7 @@ def main() -> None:
         "with PYTHONPATH=it as one more mode",
     )
     args = parser.parse_args()
+    args.problem = args.problem.resolve()
     modes: dict[str, tuple[tuple[str, ...], str | None]] = {}
     if args.baseline_src is not None:
         modes["before (baseline source)"] = ((), None)
@@ -73,7 +76,7 @@ def main() -> None:
         assert first_plan["solver"]["cache"] == "miss", first_plan["solver"]
         walls: dict[str, list[float]] = {k: [] for k in modes}
         timers: dict[str, dict[str, list[float]]] = {k: {t: [] for t in TIMERS} for k in modes}
-        floors: dict[str, list[float]] = {"python -c pass": [], "import slipplan.commands.plan": []}
+        floors: dict[str, list[float]] = {"python -c pass": [], "import slipplan.planner": []}
         plans: dict[str, dict] = {}
         for _ in range(args.repeats):
             for mode, (flags, expected) in modes.items():
@@ -88,9 +91,7 @@ def main() -> None:
                 data.pop("solver", None)
                 plans[mode] = data
             floors["python -c pass"].append(run_python("pass", env))
-            floors["import slipplan.commands.plan"].append(
-                run_python("import slipplan.commands.plan", env)
-            )
+            floors["import slipplan.planner"].append(run_python("import slipplan.planner", env))
         same = all(p == plans["--no-cache"] for p in plans.values())
     load = os.getloadavg()[0]
     print(f"problem: {args.problem.name}; {args.repeats} interleaved repeats (medians); "

@@ -51,8 +51,10 @@ def _command_modules() -> list[object]:
     return [importlib.import_module(f"slipplan.commands.{name}") for name in names]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every sub-command."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every sub-command (``only``: the arguments of that command
+    alone, the others listed by name and help; some commands' arguments import what their
+    defaults come from, which a plan does not need)."""
     parser = argparse.ArgumentParser(
         prog="slipplan",
         description="Friction-aware gait planning for the NAO humanoid robot.",
@@ -65,7 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
             help=module.HELP,  # type: ignore[attr-defined]
             description=module.HELP,  # type: ignore[attr-defined]
         )
-        module.add_arguments(command)  # type: ignore[attr-defined]
+        if only is None or only == module.NAME:  # type: ignore[attr-defined]
+            module.add_arguments(command)  # type: ignore[attr-defined]
         command.set_defaults(_run=module.run)  # type: ignore[attr-defined]
     return parser
 
@@ -74,8 +77,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (also usable from tests)."""
     from slipplan.errors import SlipplanError, Terminated
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(next((w for w in words if not w.startswith("-")), None))
+    args = parser.parse_args(words)
     if not getattr(args, "_run", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT

@@ -206,17 +206,31 @@ def test_two_processes_writing_one_key_leave_a_valid_file(tmp_path: Path, cold: 
     assert result.solver["cache"] == "disk" and numbers(result) == cold
 
 
+_NO_FIGURES = """
+import json, sys
+from slipplan.cli import main
+code = main(["plan", sys.argv[1], "-o", sys.argv[2], "--no-figures"])
+heavy = ("matplotlib", "placo", "pinocchio", "mujoco")
+print(json.dumps([code, [m for m in heavy if m in sys.modules]]))
+"""
+
+
 def test_cold_and_cached_processes_write_identical_plan_json(tmp_path: Path) -> None:
-    """The CLI in two fresh processes, the second from the first's disk cache."""
+    """The CLI in two fresh processes, the second from the first's disk cache and without
+    figures (then it imports neither matplotlib nor the robot model's libraries)."""
     problem = tmp_path / "two.toml"
     problem.write_text(FLAT.read_text().replace("count = 8", "count = 2"))
     env = {**os.environ, "SLIPPLAN_CACHE": "on", "SLIPPLAN_CACHE_DIR": str(tmp_path / "c")}
-    plans = []
-    for name in ("a", "b"):
-        out = tmp_path / name
-        cmd = [sys.executable, "-m", "slipplan", "plan", str(problem), "-o", str(out)]
-        subprocess.run(cmd, env=env, check=True, capture_output=True, timeout=600)
-        plans.append(json.loads((out / "plan.json").read_text()))
+    cmd = [sys.executable, "-m", "slipplan", "plan", str(problem), "-o", str(tmp_path / "a")]
+    subprocess.run(cmd, env=env, check=True, capture_output=True, timeout=600)
+    cmd = [sys.executable, "-c", _NO_FIGURES, str(problem), str(tmp_path / "b")]
+    done = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True, timeout=600)
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [0, []]
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == [
+        "plan.json", "side.png", "top.png", "utilisation.png"
+    ]  # fmt: skip
+    assert [p.name for p in (tmp_path / "b").iterdir()] == ["plan.json"]
+    plans = [json.loads((tmp_path / name / "plan.json").read_text()) for name in "ab"]
     assert [p["solver"].pop("cache") for p in plans] == ["miss", "disk"]
     for p in plans:
         p.pop("timings")

@@ -235,3 +235,24 @@ def test_cold_and_cached_processes_write_identical_plan_json(tmp_path: Path) -> 
     for p in plans:
         p.pop("timings")
     assert plans[0] == plans[1]
+
+
+def test_solver_with_other_options_on_a_disk_structure_matches_a_fresh_build(
+    tmp_path: Path,
+) -> None:
+    """A warm re-plan on a structure read from disk (only the cold solver saved) creates its
+    warm solver from the saved NLP function: the same numbers as in a process that built it."""
+    problem = small()
+    gx, gy = problem.goal.position_m
+    moved = dataclasses.replace(
+        problem, goal=dataclasses.replace(problem.goal, position_m=(gx + 0.01, gy))
+    )
+    built = SolverCache(disk=False)
+    again_built = plan(moved, warm_start=plan(problem, cache=built), cache=built)
+    plan(problem, cache=SolverCache(directory=tmp_path, disk=True))  # the cold solver only
+    read = SolverCache(directory=tmp_path, disk=True)
+    first = plan(problem, cache=read)
+    again_read = plan(moved, warm_start=first, cache=read)
+    assert first.solver["cache"] == "disk" and again_read.solver["cache"] == "miss"
+    assert again_read.solver["warm_start"] is True
+    assert numbers(again_read) == numbers(again_built)

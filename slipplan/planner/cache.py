@@ -145,6 +145,7 @@ class SolverCache:
         #: The structures in memory, least recently used first.
         self.memory: OrderedDict[tuple, Structure] = OrderedDict()
         self._from_disk: set[tuple[tuple, tuple]] = set()  # solvers read with their structure
+        self._nlp_text: dict[tuple, str] = {}  # serialized NLP functions of disk structures
 
     def __repr__(self) -> str:
         where = f"disk={str(self.directory)!r}" if self.disk else "disk=False"
@@ -154,6 +155,7 @@ class SolverCache:
         """Forget the structures in memory (the disk layer stays)."""
         self.memory.clear()
         self._from_disk.clear()
+        self._nlp_text.clear()
 
     def path(self, key: tuple, skey: tuple) -> Path | None:
         """The disk file of structure ``key`` with solver ``skey`` (``None``: not disk-able)."""
@@ -195,6 +197,7 @@ class SolverCache:
             )
             source, load_s = "disk", time.perf_counter() - start
             self._from_disk.add((key, skey))
+            self._nlp_text[key] = loaded.nlp_text
         else:
             structure, source, load_s = build(), "built", 0.0
         self._remember(structure)
@@ -206,6 +209,7 @@ class SolverCache:
         while len(self.memory) > self.max_entries:
             old, _ = self.memory.popitem(last=False)
             self._from_disk = {pair for pair in self._from_disk if pair[0] != old}
+            self._nlp_text.pop(old, None)
 
     # ------------------------------------------------------------------ solvers
     def solver(
@@ -228,6 +232,8 @@ class SolverCache:
             info.update(cache="disk", cache_load_s=time.perf_counter() - start)
             return loaded.solver, info
         start = time.perf_counter()
+        if structure.key in self._nlp_text:  # the NLP exactly as built (not the wrapper)
+            structure.nlp = casadi.Function.deserialize(self._nlp_text.pop(structure.key))
         solver = create()
         structure.solvers[skey] = solver
         info["solver_create_s"] = time.perf_counter() - start
@@ -265,7 +271,14 @@ class SolverCache:
         assert identity is not None  # path is not None
         try:
             cache_file.write(
-                path, identity, structure.x, structure.p, structure.g, structure.outputs, solver
+                path,
+                identity,
+                structure.x,
+                structure.p,
+                structure.g,
+                structure.outputs,
+                solver,
+                structure.nlp,
             )
             self._evict(keep=path)
         except (OSError, RuntimeError) as exc:
@@ -296,8 +309,9 @@ class SolverCache:
 
 
 def _nlp_function(solver: casadi.Function) -> casadi.Function:
-    """``nlp(x, p) -> (f, g)`` from a loaded solver's own functions (to create solvers with
-    other options on a structure read from disk)."""
+    """``nlp(x, p) -> (f, g)`` from a loaded solver's own functions: a structure read from
+    disk holds it until :meth:`SolverCache.solver` replaces it by the NLP function saved with
+    it (solvers created from this wrapper may differ from a fresh build's in the last digits)."""
     f, g = solver.get_function("nlp_f"), solver.get_function("nlp_g")
     x = casadi.MX.sym("x", f.size1_in(0))
     p = casadi.MX.sym("p", f.size1_in(1))

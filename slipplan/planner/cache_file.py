@@ -1,9 +1,11 @@
 """The on-disk format of :class:`~slipplan.planner.cache.SolverCache` (internal): one file per
 (NLP structure, solver options), read back only when every check passes.
 
-A file is a first line naming the format, a JSON header line and three sections: the
+A file is a first line naming the format, a JSON header line and four sections: the
 structure's skeleton (variable and parameter layouts, constraint blocks, labels and bounds,
-as JSON), the ``plan_outputs`` function and the solver (both casadi-serialized). The header
+as JSON), the ``plan_outputs`` function, the solver and the NLP function ``nlp(x, p) -> (f, g)``
+(casadi-serialized; the last is only deserialized when a solver with other options is created
+on the structure, so that it is created from exactly the graph a fresh build gives). The header
 holds the identity the file was written for (the structure key, the solver key, the casadi and
 slipplan versions and a fingerprint of the code that builds the NLP), each section's length
 and CRC-32, and a numeric self-check: the objective, a weighted sum of the constraints and of
@@ -34,7 +36,7 @@ MAGIC = b"slipplan-solver-cache 1\n"
 MAX_HEADER_BYTES = 1 << 20
 #: Relative tolerance of the self-check (the same casadi evaluates the same graph).
 CHECK_RTOL = 1e-9
-SECTIONS = ("skeleton", "outputs", "solver")
+SECTIONS = ("skeleton", "outputs", "solver", "nlp")
 
 
 class CacheFileError(Exception):
@@ -50,6 +52,7 @@ class Loaded:
     g: Constraints
     outputs: casadi.Function
     solver: casadi.Function
+    nlp_text: str
 
 
 def _layout_dict(layout: Layout) -> dict[str, Any]:
@@ -125,7 +128,8 @@ def self_check(solver: casadi.Function, outputs: casadi.Function) -> list[float]
 
 
 def write(path: Path, identity: dict[str, str], x: Layout, p: Layout, g: Constraints,
-          outputs: casadi.Function, solver: casadi.Function) -> None:  # fmt: skip
+          outputs: casadi.Function, solver: casadi.Function,
+          nlp: casadi.Function) -> None:  # fmt: skip
     """Write a cache file atomically (temporary file in the same folder, then rename).
 
     Raises:
@@ -135,6 +139,7 @@ def write(path: Path, identity: dict[str, str], x: Layout, p: Layout, g: Constra
         "skeleton": _skeleton(x, p, g),
         "outputs": outputs.serialize().encode("latin-1"),
         "solver": solver.serialize().encode("latin-1"),
+        "nlp": nlp.serialize().encode("latin-1"),
     }
     header = {
         "identity": identity,
@@ -203,4 +208,4 @@ def read(path: Path, identity: dict[str, str]) -> Loaded | None:
     if not np.allclose(self_check(solver, outputs), check, rtol=CHECK_RTOL, atol=0.0,
                        equal_nan=True):  # fmt: skip
         raise CacheFileError("the numeric self-check failed")
-    return Loaded(x, p, g, outputs, solver)
+    return Loaded(x, p, g, outputs, solver, raw["nlp"].decode("latin-1"))

@@ -53,12 +53,20 @@ def _stage_of_each_variable(layout) -> np.ndarray:  # type: ignore[no-untyped-de
     return stage
 
 
+def _symbolic(nlp: casadi.Function) -> tuple[casadi.SX, casadi.SX, casadi.SX]:
+    """x, f and g of a structure's ``nlp(x, p) -> (f, g)`` as SX expressions."""
+    x = casadi.SX.sym("x", nlp.sparsity_in(0))
+    p = casadi.SX.sym("p", nlp.sparsity_in(1))
+    f, g = nlp(x, p)
+    return x, f, g
+
+
 @pytest.mark.parametrize("model", ["leg_axis", "wrench"])
 def test_staged_lagrangian_hessian_has_no_entry_across_stages(model: str) -> None:
     problem = load_problem(PROBLEMS / "flat_wood.toml")
     problem = dataclasses.replace(problem, model=dataclasses.replace(problem.model, kind=model))
     structure = build_nlp(_with(problem, "fatrop"), 3).structure
-    x, f, g = (structure.nlp[k] for k in ("x", "f", "g"))
+    x, f, g = _symbolic(structure.nlp)
     lam = casadi.SX.sym("lam", g.numel())
     rows, cols = casadi.hessian(f + casadi.dot(lam, g), x)[0].sparsity().get_triplet()
     stage = _stage_of_each_variable(structure.x)
@@ -66,7 +74,8 @@ def test_staged_lagrangian_hessian_has_no_entry_across_stages(model: str) -> Non
     assert rows.size > 0 and np.count_nonzero(stage[rows] != stage[cols]) == 0
     # the compact layout couples the knots (the smoothness term): the check can fail
     compact = build_nlp(_with(problem, "ipopt"), 3).structure
-    hessian = casadi.hessian(compact.nlp["f"], compact.nlp["x"])[0].sparsity()
+    cx, cf, _ = _symbolic(compact.nlp)
+    hessian = casadi.hessian(cf, cx)[0].sparsity()
     r, c = (np.array(v) for v in hessian.get_triplet())
     force = compact.x.where["force"]
     assert np.any(np.isin(r, force[:, 10]) & np.isin(c, force[:, 11]))

@@ -289,7 +289,7 @@ def _start(
 
 def solve_fast(
     cache: dict[str, Any],
-    nlp_dict: dict[str, Any],
+    nlp_dict: casadi.Function | dict[str, Any],
     args: dict[str, Any],
     *,
     max_iter: int,
@@ -303,7 +303,7 @@ def solve_fast(
     Args:
         cache: Per-structure store: the casadi Functions and the KKT patterns (built on the
             first call, reused after; not counted in ``solve_s``).
-        nlp_dict: The structure's ``{"x", "p", "f", "g"}``.
+        nlp_dict: The structure's ``nlp(x, p) -> (f, g)`` function (or an ``{"x", "p", "f", "g"}`` dict).
         args: The numbers.
         max_iter: Iteration limit.
         tol: Scaled optimality and constraint-violation tolerance.

@@ -25,10 +25,19 @@ import scipy.sparse as sp
 DELTA_C = 1e-9
 
 
-def functions(nlp_dict: dict[str, Any]) -> tuple[casadi.Function, casadi.Function, Any]:
+def functions(
+    nlp: casadi.Function | dict[str, Any],
+) -> tuple[casadi.Function, casadi.Function, Any]:
     """``fg(x, p) -> (f, grad f, g)``, ``jac(x, p) -> J`` and ``hess(x, p, y) -> triu(W)``
-    (SX, generated once per structure)."""
-    x, p, f, g = (nlp_dict[k] for k in ("x", "p", "f", "g"))
+    (SX, generated once per structure) of ``nlp``: the structure's ``nlp(x, p) -> (f, g)``
+    function (as built or read from the solver cache) or an ``{"x", "p", "f", "g"}`` dict."""
+    if isinstance(nlp, casadi.Function):
+        fn = nlp if nlp.is_a("SXFunction") else nlp.expand()
+        x = casadi.SX.sym("x", fn.sparsity_in(0))
+        p = casadi.SX.sym("p", fn.sparsity_in(1))
+        f, g = fn(x, p)
+    else:
+        x, p, f, g = (nlp[k] for k in ("x", "p", "f", "g"))
     y = casadi.SX.sym("y", g.numel())
     fg = casadi.Function("fastip_fg", [x, p], [f, casadi.gradient(f, x), g])
     jac = casadi.Function("fastip_jac", [x, p], [casadi.jacobian(g, x)])

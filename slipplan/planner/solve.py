@@ -21,6 +21,7 @@ from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
 from slipplan.planner.build import Nlp
 from slipplan.planner.recheck import assemble_plan
 from slipplan.planner.result import Plan, SolverState
+from slipplan.planner.structure import solver_key
 
 #: IPOPT statuses that mean "no feasible point exists" rather than "the solver gave up".
 INFEASIBLE_STATUSES = frozenset({"Infeasible_Problem_Detected", "Local_Infeasibility"})
@@ -52,6 +53,9 @@ FASTIP_MAX_ITER = 100
 #: What fastip needs.
 FASTIP_HINT = "install its linear solver: pip install 'slipplan[fast]' (qdldl)"
 
+#: IPOPT's nlpsol options that drop ``lam_p`` and the function that computes it.
+LEAN_NLPSOL = {"calc_lam_p": False, "no_nlp_grad": True}
+
 
 def status_name(raw: Any) -> str:
     """A readable solver status: IPOPT's names as they are, fatrop's codes by name."""
@@ -69,7 +73,13 @@ def solver_options(
     max_time_s: float | None = None,
 ) -> dict[str, Any]:
     """The nlpsol options of a solver (``equality``: fatrop's equality rows; ``max_time_s``:
-    IPOPT's wall-clock limit in s)."""
+    IPOPT's wall-clock limit in s).
+
+    IPOPT goes without casadi's ``nlp_grad`` (the Lagrangian's gradient, used only for the
+    parameters' multipliers ``lam_p``, which nothing reads): it is 37 % of the 8-step flat
+    solver's graph; without it creating the solver takes half the time and its cache file is a
+    third smaller, with bit-identical solutions (``benchmarks/RESULTS.md``). casadi's fatrop
+    interface calls ``nlp_grad`` itself, so fatrop keeps it."""
     if name == "fatrop":
         fatrop: dict[str, Any] = {
             "print_level": 0,
@@ -114,7 +124,7 @@ def solver_options(
                 "mu_init": 1e-6,
             }
         )
-    return {"expand": True, "print_time": False, "ipopt": ipopt}
+    return {"expand": True, "print_time": False, **LEAN_NLPSOL, "ipopt": ipopt}
 
 
 def get_solver(nlp: Nlp, warm: bool, name: str | None = None) -> casadi.Function:
@@ -122,7 +132,9 @@ def get_solver(nlp: Nlp, warm: bool, name: str | None = None) -> casadi.Function
     the problem's solver: IPOPT as fastip's fallback)."""
     opts = nlp.problem.solver
     name = name or opts.name
-    key = (name, opts.max_iter, opts.tol, opts.max_time_s, warm)
+    if name == "fastip":  # fastip's own solver is not an nlpsol: this is its IPOPT fallback
+        name = "ipopt"
+    key = solver_key(opts, warm)
     solvers = nlp.structure.solvers
     if key not in solvers:
         solvers[key] = casadi.nlpsol(

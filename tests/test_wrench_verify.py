@@ -15,6 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from slipplan.model.sole_friction import torsion_bound_m
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.plots.verify import utilisation_figure
 from slipplan.robots import load_nao
@@ -208,24 +209,25 @@ def test_yaw_need_beyond_the_soles_torsion_is_carried_by_a_couple_or_slips() -> 
         max_size=6,
     )
 )
-def test_torsion_radius_bounds_every_pressure_with_that_cop(points) -> None:
+def test_torsion_bound_bounds_every_pressure_with_that_cop(points) -> None:
     """Any pressure on the sole (point loads anywhere on it) has a mean distance from its own
     CoP no larger than the radius there; the corners reach it (brute force over the one free
     corner weight)."""
     xy = np.array([p[:2] for p in points])
     w = np.array([p[2] for p in points])
     w /= w.sum()
-    cop = w @ xy
+    cop = np.clip(w @ xy, [-0.08, -0.044], [0.08, 0.044])  # on the edge to rounding
     mean = float(w @ np.hypot(*(xy - cop).T))
-    kappa = float(torsion_radius_m(cop[0], cop[1]))
+    kappa = float(torsion_bound_m(cop[0], cop[1], 0.08, 0.044))
     assert mean <= kappa + 1e-12
+    assert float(torsion_radius_m(cop[0], cop[1])) <= kappa + 1e-12  # the radius verify uses
     corners = np.array([[0.08, 0.044], [-0.08, -0.044], [0.08, -0.044], [-0.08, 0.044]])
     dist = np.hypot(*(corners - cop).T)
     u, v = cop[0] / 0.08, cop[1] / 0.044
     t = np.linspace(-0.25, 0.25, 100001)[:, None]
     base = np.array([(1 + u) * (1 + v), (1 - u) * (1 - v), (1 + u) * (1 - v), (1 - u) * (1 + v)])
     weights = base / 4 + t * np.array([1, 1, -1, -1])
-    ok = np.all(weights >= 0, axis=1)
+    ok = np.all(weights >= -1e-12, axis=1)
     np.testing.assert_allclose((weights[ok] @ corners), np.tile(cop, (ok.sum(), 1)), atol=1e-12)
     assert kappa == pytest.approx(float(np.max(weights[ok] @ dist)), abs=1e-6)
 
@@ -236,6 +238,8 @@ def test_torsion_radius_known_values() -> None:
     assert float(torsion_radius_m(0.0, -0.044)) == pytest.approx(0.08)  # middle of a side
     assert float(torsion_radius_m(0.08, 0.044)) == pytest.approx(0.0)  # a corner
     assert float(torsion_radius_m(0.09, 0.0)) == 0.0  # outside
+    # between them: the corners of the 2 (80 - 40) x 2 (44 - 22) mm rectangle about the CoP
+    assert float(torsion_radius_m(0.04, -0.022)) == pytest.approx(math.hypot(0.04, 0.022))
 
 
 def test_unequal_friction_moves_the_load_to_the_grippier_sole() -> None:

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slipplan.errors import ParameterError, PlanInfeasible
+from slipplan.model.sole_friction import disc_radius_m
 from slipplan.planner.contact_model import UNBOUNDED, contact_model
 from slipplan.planner.layout import Limit
 from slipplan.planner.symbols import WEIGHT_NAMES
@@ -255,7 +256,7 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
     pl.set(p, "com_height", h_nom)
     pl.set(p, "safety_factor", problem.model.safety_factor)
     pl.set(p, "durations", durations)
-    pl.set(p, "torsion_radius", problem.model.cop_margin_m)
+    pl.set(p, "torsion_radius", disc_radius_m(problem.model.cop_margin_m))
 
     lim = problem.limits
     bounds = {

@@ -32,6 +32,8 @@ from functools import cache
 
 import casadi
 
+from slipplan.model.sole_friction import soft_finger_rows
+
 
 @cache
 def dynamics_step() -> casadi.Function:
@@ -144,16 +146,16 @@ def wrench_moment() -> casadi.Function:
 def torsion_cone() -> casadi.Function:
     """``(f, n, mu, t) -> (f.n, linear rows (2), squared rows (2))``, all >= 0 exactly when
     ``|f_t| + |t| <= mu f_n`` (``t``: the yaw moment over the bound's radius, in the units of
-    ``f``)."""
+    ``f``): the soft-finger bound shared with the verification,
+    :func:`slipplan.model.sole_friction.soft_finger_rows`."""
     f, n = casadi.SX.sym("f", 3), casadi.SX.sym("n", 3)
     mu, t = casadi.SX.sym("mu"), casadi.SX.sym("t")
     along = casadi.dot(f, n)
-    tangential_sq = casadi.dot(f, f) - along**2
-    reach = casadi.vertcat(mu * along - t, mu * along + t)
+    reach, squared = soft_finger_rows(along, casadi.dot(f, f) - along**2, mu, t)
     return casadi.Function(
         "torsion_cone",
         [f, n, mu, t],
-        [along, reach, reach**2 - tangential_sq],
+        [along, casadi.vertcat(*reach), casadi.vertcat(*squared)],
         ["force", "normal", "mu", "torsion"],
         ["normal_part", "linear", "cone"],
     )

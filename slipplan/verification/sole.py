@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from slipplan.model import sole_friction
 from slipplan.robots.nao.params import (
     SOLE_CENTRE_X_M,
     SOLE_CENTRE_Y_OUT_M,
@@ -69,30 +70,10 @@ def torsion_radius_m(
     half_x_m: float = SOLE_LENGTH_M / 2,
     half_y_m: float = SOLE_WIDTH_M / 2,
 ) -> NDArray:
-    """The largest mean distance from the CoP of a pressure on a ``2 a x 2 b`` sole with its
-    centre of pressure at ``(x, y)`` from the sole centre (m), vectorised: ``mu f_n`` times it
-    is the largest yaw moment about the CoP that friction on the sole resists.
-
-    The mean distance is linear in the pressure, so its maximum over the distributions with
-    that CoP is at one on the four corners (as a rigid sole on a rigid floor may press, and as
-    the simulation's box contact does). With ``u = x / a``, ``v = y / b`` the corner weights are
-    ``(1 +- u)(1 +- v) / 4 +- t`` and the mean distance is linear in ``t``: the maximum is at
-    an end of the interval of ``t`` that keeps every weight non-negative. ``sqrt(a^2 + b^2)``
-    at the centre, ``b`` at the middle of an end edge, zero at a corner and outside the sole.
-    """
-    x = np.asarray(offset_x_m, dtype=float)
-    y = np.asarray(offset_y_m, dtype=float)
-    u, v = np.clip(x / half_x_m, -1.0, 1.0), np.clip(y / half_y_m, -1.0, 1.0)
-    base = ((1 + u) * (1 + v), (1 - u) * (1 - v), (1 + u) * (1 - v), (1 - u) * (1 + v))
-    corners = ((1, 1), (-1, -1), (1, -1), (-1, 1))
-    dist = [np.hypot(cx * half_x_m - x, cy * half_y_m - y) for cx, cy in corners]
-    mean = sum(w / 4 * d for w, d in zip(base, dist, strict=True))
-    slope = dist[0] + dist[1] - dist[2] - dist[3]  # d mean / d t
-    t_lo = np.maximum(-base[0], -base[1]) / 4
-    t_hi = np.minimum(base[2], base[3]) / 4
-    kappa = mean + np.maximum(slope * t_lo, slope * t_hi)
-    inside = (np.abs(x) <= half_x_m) & (np.abs(y) <= half_y_m)
-    return np.where(inside, np.maximum(kappa, 0.0), 0.0)
+    """NAO's sole's torsion radius at a CoP ``(x, y)`` from the sole centre (m), vectorised:
+    :func:`slipplan.model.sole_friction.torsion_radius_m` with the 160 x 88 mm sole
+    (``sqrt(80^2 + 44^2)`` mm at the centre, zero at a corner)."""
+    return sole_friction.torsion_radius_m(offset_x_m, offset_y_m, half_x_m, half_y_m)
 
 
 def sole_margin_m(local_xy_m: Any, side: int) -> NDArray:

@@ -241,6 +241,7 @@ def _wrench_report(
         mu,
         gap_tol_m=placement["gap_tol_m"],
         velocity_tol_mps=placement["velocity_tol_mps"],
+        mass_kg=robot.mass_kg,
     )
     dist = labels.distribution
     on = kin.contacts
@@ -249,7 +250,9 @@ def _wrench_report(
     height = np.maximum(dist.tip_tolerance_m / UNBALANCED_FRACTION, 0.0)
     unbalanced = ~flying & (
         (dist.residual_n > UNBALANCED_FRACTION * weight)
-        | (dist.moment_residual_nm > UNBALANCED_FRACTION * weight * height)
+        # a moment residual with the CoP beyond the soles is the pivoting moment, judged as
+        # tip (labels.tip_lift_m), not a wrench the contacts cannot explain
+        | ((dist.moment_residual_nm > UNBALANCED_FRACTION * weight * height) & ~dist.tip)
     )
     leg = np.linalg.norm(kin.com_m[:, None] - kin.sole_position_m, axis=-1)
     return VerificationReport(

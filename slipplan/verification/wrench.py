@@ -11,11 +11,13 @@ the program is::
     subject to  sum_s f_s = F,   sum_s (q_s - c) x f_s + tau_s n = M
                 q_s on sole s,   |tau_s| <= mu_s f_s,n kappa_s
 
-with ``kappa_s`` the torsional friction radius of the sole at its CoP: the largest mean
-distance from the CoP of a pressure on the sole with that CoP (the pressure at the corners,
-:func:`slipplan.verification.sole.torsion_radius_m`; zero at a corner). Friction is checked on
-the resultant and the yaw moment against its own bound, as two conditions (the contact wrench
-cone of Caron, Pham and Nakamura, ICRA 2015, couples them through corner forces).
+with ``kappa_s`` the torsion radius of the sole at its CoP
+(:func:`slipplan.verification.sole.torsion_radius_m`: equal loads at the corners of the largest
+rectangle centred on the CoP, ``sqrt((a - |x|)^2 + (b - |y|)^2)``; zero at a corner). A sole
+holds when the soft-finger bound the planner uses too holds,
+``|f_t| + |tau| / kappa <= mu f_n`` (:mod:`slipplan.model.sole_friction`: sufficient for a
+rigid sole, exact for pure sliding; the planner takes the smaller radius ``cop_margin_m``); it
+is reported per sole as ``friction_utilisation``.
 
 It is solved in closed form, all samples at once. With ``n`` the mean normal of the stance
 soles and the normal split ``lambda`` (share of ``F_n = F.n`` on the first sole):
@@ -25,22 +27,27 @@ soles and the normal split ``lambda`` (share of ``F_n = F.n`` on the first sole)
   split; linear in lambda). Both CoPs are put at the same offset ``delta(lambda)`` from their
   sole's centre, ``delta`` linear in lambda; each sole's four edge margins are linear in
   lambda, and lambda maximises the smallest of them (a one-dimensional max-min of linear
-  functions, exact over its breakpoints). **tip** when even that margin is negative by more
+  functions, exact over its breakpoints). ``tip`` when even that margin is negative by more
   than the noise floor: :data:`UNBALANCED_FRACTION` of the COM height (the 2 % rule applied
   to the moment: 2 % of the load acting at the COM height); the CoPs are then clamped to the
-  soles and the moment residual reported.
+  soles and the moment residual reported. That is the instant's condition; whether the
+  robot tips is decided over time from ``edge_excess_m``
+  (:func:`slipplan.verification.labels.tip_lift_m`: a CoP beyond an edge for a few
+  milliseconds only rocks the sole).
 * The forces are parallel: ``f_s = lambda_s F`` (tangential parts weighted by ``mu_s
   lambda_s`` when the soles' mu differ, with lambda moved towards the higher mu). For equal
   cones this is the unique optimum: the utilisation of the sum bounds that of the parts.
 * The moment about n that remains at the ZMP goes to the yaw moments, shared in proportion to
   each sole's capacity. Beyond the capacity, in double support, the soles add an internal
-  tangential couple (the smallest worst utilisation over its free component, by a golden
-  section search); that sample is then ``exact = False`` (an upper bound of the optimum). In
-  single support the distribution is unique: a yaw need beyond capacity slips.
+  tangential couple (the smallest worst utilisation over its free component, by a golden section
+  search; under the soft-finger bound such a sole slips); that sample is then ``exact = False``
+  (an upper bound of the optimum). In single support the distribution is unique: a yaw need
+  beyond capacity slips.
 
 Labels per stance foot: **stick** (a distribution exists inside the cones with the CoPs on the
-soles), **slip** (none inside the cones: utilisation or yaw utilisation at or above 1; or the
-joints make the sole slide), **tip** (none with the CoPs on the soles). The construction is
+soles), **slip** (none inside the cones: the soft-finger utilisation at or above 1; or the
+joints make the sole slide), **tip** (none with the CoPs on the soles for long enough to lift
+a sole edge, :mod:`slipplan.verification.labels`). The construction is
 exact (the global optimum) where the soles' normals agree, their headings agree (the common
 CoP offset), and the yaw need fits; elsewhere it is a feasible distribution, checked by its
 residuals. ``tests/test_wrench_verify.py`` compares it with a brute-force search.
@@ -53,6 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from slipplan.model.sole_friction import soft_finger_utilisation
 from slipplan.verification.sole import SOLE_CENTRE_M, SOLE_HALF_M, torsion_radius_m
 
 __all__ = ["UNBALANCED_FRACTION", "Distribution", "distribute"]
@@ -83,6 +91,15 @@ class Distribution:
         residual_n: ``|F - sum f_s|`` (T,), N (non-zero where F points out of the ground).
         moment_residual_nm: ``|M - sum moments|`` about the COM (T,), N m.
         tip_tolerance_m: The noise floor of the CoP margin at each sample (T,), m.
+        friction_utilisation: The soft-finger bound shared with the planner,
+            ``(|f_t| + |tau| / kappa) / (mu f_n)`` per sole
+            (:func:`slipplan.model.sole_friction.soft_finger_utilisation`; at or above 1 the
+            sole slips) (T, 2); NaN unloaded.
+        edge_excess_m: How far the combined CoP the motion needs lies beyond the soles
+            (T,), m: minus the largest smallest edge margin; negative inside, NaN where no
+            sole is pushed.
+        normal_force_n: Total normal force ``F . n`` (T,), N; 0 where no sole is pushed.
+        com_height_m: Height of the COM above the stance soles along their normal (T,), m.
     """
 
     force_n: NDArray
@@ -96,6 +113,10 @@ class Distribution:
     residual_n: NDArray
     moment_residual_nm: NDArray
     tip_tolerance_m: NDArray
+    friction_utilisation: NDArray
+    edge_excess_m: NDArray
+    normal_force_n: NDArray
+    com_height_m: NDArray
 
 
 def _unit(v: NDArray) -> NDArray:
@@ -155,6 +176,10 @@ def distribute(
         residual_n=np.where(on[:, 0] | on[:, 1], 0.0, np.sqrt(_dot(force_n, force_n))),
         moment_residual_nm=np.zeros(n_samples),
         tip_tolerance_m=np.zeros(n_samples),
+        friction_utilisation=nan2.copy(),
+        edge_excess_m=np.full(n_samples, np.nan),
+        normal_force_n=np.zeros(n_samples),
+        com_height_m=np.zeros(n_samples),
     )
     double = on[:, 0] & on[:, 1]
     single = np.flatnonzero(on[:, 0] ^ on[:, 1])
@@ -255,7 +280,10 @@ def _solve(
         yaw_u = np.abs(tau_req) / cap_tot
     if two:
         # beyond the capacity the feet add a couple; with all the load on one sole (at the
-        # share the margins chose) that sole alone twists: slip (an upper bound, not exact)
+        # share the margins chose) that sole alone twists: slip (an upper bound, not exact).
+        # Under the soft-finger bound a sole at its torsional capacity has no friction left
+        # for the couple: such a sample slips (a couple alone would need the soles more than
+        # twice the torsion radius apart, 180 mm for NAO's soles)
         couple = ~fits & pushed & (lam > 0.0) & (lam < 1.0)
         yaw_u = np.where(couple, 1.0, yaw_u)
         out.exact[rows[~fits & ~couple]] = False
@@ -286,6 +314,12 @@ def _solve(
     out.residual_n[rows] = np.sqrt(_dot(gap_f, gap_f))
     out.moment_residual_nm[rows] = np.sqrt(_dot(gap_m, gap_m))
     out.tip_tolerance_m[rows] = tol
+    out.friction_utilisation[index] = soft_finger_utilisation(
+        np.sqrt(_dot(tangent, tangent)), yaw, np.where(loaded, fn_own, 0.0), mu_s, kappa
+    )
+    out.edge_excess_m[rows] = np.where(pushed, -best, np.nan)
+    out.normal_force_n[rows] = np.where(pushed, f_n, 0.0)
+    out.com_height_m[rows] = h_com
 
 
 def _towards(alpha: NDArray, beta: NDArray, best: NDArray, mu_s: NDArray) -> NDArray:

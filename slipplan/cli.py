@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import signal
 import sys
@@ -32,6 +33,8 @@ EXIT_BAD_INPUT = 2
 #: 128 + the signal number, as a shell reports a process ended by SIGINT / SIGTERM.
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
+#: 128 + SIGPIPE: the reader of stdout went away (``slipplan verify ... | head``).
+EXIT_BROKEN_PIPE = 141
 
 #: Order in which commands are listed in ``--help``; discovered modules not listed come last.
 COMMAND_ORDER = ("run", "chart", "max_step", "plan", "ik", "verify", "simulate", "batch", "atlas")
@@ -88,6 +91,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SlipplanError as exc:
         print(f"slipplan {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # the reader closed the pipe (``| head``): nothing left to tell it; stdout goes to
+        # devnull so that the interpreter's final flush does not fail once more
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
     except OSError as exc:
         # the last line of defence: a file operation no slipplan module wrapped (every one
         # should raise OutputError or DataFileError); still one line, exit 2, no traceback

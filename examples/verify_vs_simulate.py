@@ -9,17 +9,18 @@ angles and ``slipplan.simulate`` replays the joints in MuJoCo (the control run a
 shared by the floors of one walk, gives the noise floor).
 
 Prints a Markdown table (verify's verdict and worst utilisation next to the simulation's
-verdict, slide, noise floor and force ratio) and the confusion counts; ``--figure`` draws
-them. ``--verify-model`` is passed to ``verify(model=...)`` (``leg_axis`` is today's model;
-any other needs a verify that accepts it). ``--sensitivity`` reruns every replay at two other
-servo gains, time steps and contact softnesses and reports which verdicts flip. Joints are
-cached in ``--cache`` (default ``out/verify_vs_simulate``) so a rerun with another verify model
-does not plan again.
+verdict, slide, noise floor and force ratio) and the confusion counts for each verify model
+(``--verify-model``, default both: ``leg_axis`` the paper's, ``wrench`` NAO's soles; every
+model judges the same replays); ``--figure PATH`` draws the counts of the first model into
+PATH and of each other into ``PATH`` with ``_<model>`` before the suffix. ``--sensitivity``
+reruns every replay at two other servo gains, time steps and contact softnesses, reports which
+simulation verdicts flip and marks those cases "at the threshold": the simulation does not put
+them clearly on one side, and agreement there is not counted. Joints are cached in
+``--cache`` (default ``out/verify_vs_simulate``) so a rerun does not plan again.
 
 Run headless::
 
-    python examples/verify_vs_simulate.py --figure docs/verify_vs_simulate.png
-    python examples/verify_vs_simulate.py --sensitivity
+    python examples/verify_vs_simulate.py --figure docs/verify_vs_simulate.png --sensitivity
     python examples/verify_vs_simulate.py --verify-model wrench
 """
 
@@ -82,8 +83,7 @@ class Row:
 
     walk: str
     mu: float
-    verify_verdict: str
-    verify_worst_utilisation: float
+    verdicts: dict[str, tuple[str, float]]  # model -> (verdict, worst utilisation)
     sim_verdict: str
     slide_m: float
     shift_m: float
@@ -96,10 +96,9 @@ class Row:
     torque_ratio_max: float
     com_error_max_m: float
 
-    @property
-    def verify_slips(self) -> bool:
+    def verify_slips(self, model: str) -> bool:
         """verify does not pass the walk (a foot slips, or tips under the wrench model)."""
-        return self.verify_verdict != "verified"
+        return self.verdicts[model][0] != "verified"
 
     @property
     def sim_slips(self) -> bool:
@@ -162,7 +161,9 @@ def _simulate(walk: Walk, mu: float, settings: ContactSettings, control: SimRepo
     return dataclasses.replace(report, control=control.metrics, control_mu=CONTROL_MU)
 
 
-def judge(walks: Sequence[Walk], settings: ContactSettings, verify_model: str) -> list[Row]:
+def judge(
+    walks: Sequence[Walk], settings: ContactSettings, verify_models: Sequence[str]
+) -> list[Row]:
     """Every walk on every floor, judged by verify and by the simulation."""
     rows = []
     for walk in walks:
@@ -170,15 +171,14 @@ def judge(walks: Sequence[Walk], settings: ContactSettings, verify_model: str) -
             walk.trajectory, CONTROL_MU, plan=walk.plan, control_mu=None, settings=settings
         )
         for mu in walk.mus:
-            v_verdict, v_util = _verify(walk, mu, verify_model)
+            verdicts = {model: _verify(walk, mu, model) for model in verify_models}
             sim = _simulate(walk, mu, settings, control)
             m = sim.metrics
             rows.append(
                 Row(
                     walk=walk.name,
                     mu=float(mu),
-                    verify_verdict=v_verdict,
-                    verify_worst_utilisation=v_util,
+                    verdicts=verdicts,
                     sim_verdict=sim.verdict,
                     slide_m=m.max_slide_m,
                     shift_m=m.max_shift_m,
@@ -192,12 +192,21 @@ def judge(walks: Sequence[Walk], settings: ContactSettings, verify_model: str) -
                     com_error_max_m=m.com_error_max_m,
                 )
             )
-            print(f"{walk.name} mu {mu:g}: verify {v_verdict}, simulation {sim.verdict}",
+            said = ", ".join(f"{m} {v[0]}" for m, v in verdicts.items())
+            print(f"{walk.name} mu {mu:g}: verify {said}, simulation {sim.verdict}",
                   file=sys.stderr)  # fmt: skip
     return rows
 
 
-def markdown_table(rows: Sequence[Row], verify_model: str) -> str:
+def _agree(row: Row, model: str, unclear: set[tuple[str, float]]) -> str:
+    if (row.walk, row.mu) in unclear:
+        return "at the threshold"
+    return "yes" if row.verify_slips(model) == row.sim_slips else "**no**"
+
+
+def markdown_table(
+    rows: Sequence[Row], verify_model: str, unclear: set[tuple[str, float]] = frozenset()
+) -> str:
     """The rows as a Markdown table (mm, ratios)."""
     lines = [
         f"| walk | mu | verify ({verify_model}) | worst utilisation | simulation | slide mm "
@@ -207,9 +216,10 @@ def markdown_table(rows: Sequence[Row], verify_model: str) -> str:
         "| --- |",
     ]
     for r in rows:
-        agree = "yes" if r.verify_slips == r.sim_slips else "**no**"
+        agree = _agree(r, verify_model, unclear)
+        verdict, util = r.verdicts[verify_model]
         lines.append(
-            f"| {r.walk} | {r.mu:g} | {r.verify_verdict} | {r.verify_worst_utilisation:.2f} | "
+            f"| {r.walk} | {r.mu:g} | {verdict} | {util:.2f} | "
             f"{r.sim_verdict} | {r.slide_m * 1e3:.2f} | {r.shift_m * 1e3:.2f} | "
             f"{r.noise_floor_m * 1e3:.2f} | "
             f"{r.excess_slide_m * 1e3:+.2f} | {r.ratio_single_p95:.3f} / "
@@ -220,12 +230,31 @@ def markdown_table(rows: Sequence[Row], verify_model: str) -> str:
     return "\n".join(lines)
 
 
-def confusion(rows: Sequence[Row]) -> np.ndarray:
+def compact_table(
+    rows: Sequence[Row], verify_model: str, unclear: set[tuple[str, float]] = frozenset()
+) -> str:
+    """The verdicts of one model beside the simulation's main figures."""
+    lines = [
+        f"| walk | mu | verify ({verify_model}) | worst utilisation | simulation "
+        "| beyond the noise floor mm | CoP within 5 mm of a sole edge | agree |",
+        "| --- | ---: | --- | ---: | --- | ---: | ---: | --- |",
+    ]
+    for r in rows:
+        verdict, util = r.verdicts[verify_model]
+        lines.append(
+            f"| {r.walk} | {r.mu:g} | {verdict} | {util:.2f} | {r.sim_verdict} | "
+            f"{r.excess_slide_m * 1e3:+.2f} | {100 * r.cop_near_edge_share:.1f} % | "
+            f"{_agree(r, verify_model, unclear)} |"
+        )
+    return "\n".join(lines)
+
+
+def confusion(rows: Sequence[Row], model: str) -> np.ndarray:
     """Counts [verify verified / slip or tip] x [simulation no slip / slips / falls]."""
     counts = np.zeros((2, 3), dtype=int)
     for r in rows:
         col = {"slips": 1, "falls": 2}.get(r.sim_verdict, 0)
-        counts[int(r.verify_slips), col] += 1
+        counts[int(r.verify_slips(model)), col] += 1
     return counts
 
 
@@ -248,11 +277,12 @@ def confusion_figure(counts: np.ndarray, verify_model: str):  # type: ignore[no-
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Build the labelled set, print the table and the counts; see the module docstring."""
+    """Build the labelled set, print the tables and the counts; see the module docstring."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--verify-model", default="leg_axis", help="verify(model=...)")
+    parser.add_argument("--verify-model", nargs="+", default=["leg_axis", "wrench"],
+                        help="verify(model=...), one or more")  # fmt: skip
     parser.add_argument("--cache", type=Path, default=Path("out/verify_vs_simulate"))
-    parser.add_argument("--figure", type=Path, help="write the confusion-count figure (PNG)")
+    parser.add_argument("--figure", type=Path, help="write the confusion-count figures (PNG)")
     parser.add_argument("--json", type=Path, help="write the rows as JSON")
     parser.add_argument(
         "--sensitivity", action="store_true",
@@ -260,33 +290,48 @@ def main(argv: Sequence[str] | None = None) -> int:
     )  # fmt: skip
     parser.add_argument("--walks", nargs="*", help="only these walks (names as in the table)")
     args = parser.parse_args(argv)
+    models = list(dict.fromkeys(args.verify_model))
     try:
         walks = _walks(args.cache, args.walks)
-        rows = judge(walks, SETTINGS["default"], args.verify_model)
-        print(markdown_table(rows, args.verify_model))
-        counts = confusion(rows)
-        print(f"\nconfusion [verify verified/slip or tip] x [simulation no slip/slips/falls]:"
-              f"\n{counts}")  # fmt: skip
-        if args.figure:
-            confusion_figure(counts, args.verify_model).savefig(args.figure, dpi=110)
+        rows = judge(walks, SETTINGS["default"], models)
         results = {"default": [dataclasses.asdict(r) for r in rows]}
+        unclear: set[tuple[str, float]] = set()
         if args.sensitivity:
-            print("\n| setting | verdicts that flip (walk, mu: default -> this) | largest "
-                  "change of the slide beyond the noise floor mm |")  # fmt: skip
-            print("| --- | --- | ---: |")
+            lines = [
+                "| setting | verdicts that flip (walk, mu: default -> this) | largest "
+                "change of the slide beyond the noise floor mm |",
+                "| --- | --- | ---: |",
+            ]
             for name, settings in SETTINGS.items():
                 if name == "default":
                     continue
-                other = judge(walks, settings, args.verify_model)
+                other = judge(walks, settings, models[:1])
                 results[name] = [dataclasses.asdict(r) for r in other]
+                flipped = [(a, b) for a, b in zip(rows, other, strict=True)
+                           if a.sim_slips != b.sim_slips]  # fmt: skip
+                unclear |= {(a.walk, a.mu) for a, _ in flipped}
                 flips = [
-                    f"{a.walk} {a.mu:g}: {a.sim_verdict} -> {b.sim_verdict}"
-                    for a, b in zip(rows, other, strict=True)
-                    if a.sim_slips != b.sim_slips
+                    f"{a.walk} {a.mu:g}: {a.sim_verdict} -> {b.sim_verdict} "
+                    f"({b.excess_slide_m * 1e3:+.2f} mm)"
+                    for a, b in flipped
                 ]
                 change = max(abs(a.excess_slide_m - b.excess_slide_m)
                              for a, b in zip(rows, other, strict=True))  # fmt: skip
-                print(f"| {name} | {'; '.join(flips) or 'none'} | {change * 1e3:.2f} |")
+                lines.append(f"| {name} | {'; '.join(flips) or 'none'} | {change * 1e3:.2f} |")
+            print("\n".join(lines) + "\n")
+        for k, model in enumerate(models):
+            table = markdown_table if k == 0 else compact_table
+            print(table(rows, model, unclear))
+            counts = confusion(rows, model)
+            clear = [r for r in rows if (r.walk, r.mu) not in unclear]
+            agree = sum(r.verify_slips(model) == r.sim_slips for r in clear)
+            print(f"\n{model}: agrees on {agree} of the {len(clear)} cases the simulation puts "
+                  f"clearly on one side ({len(rows)} in all); confusion [verify verified/slip "
+                  f"or tip] x [simulation no slip/slips/falls]:\n{counts}\n")  # fmt: skip
+            if args.figure:
+                path = args.figure if k == 0 else args.figure.with_name(
+                    f"{args.figure.stem}_{model}{args.figure.suffix}")  # fmt: skip
+                confusion_figure(counts, model).savefig(path, dpi=110)
         if args.json:
             args.json.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
     except SlipplanError as exc:

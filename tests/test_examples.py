@@ -69,8 +69,10 @@ def test_full_pipeline_example_writes_naoqi_json(tmp_path: Path) -> None:
 
 
 def test_verify_vs_simulate_example(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    # One walk of the labelled set (placo, 4 cm steps) on its three floors: on wood both
-    # judges agree that it holds; the table and the counts cover every floor.
+    # One walk of the labelled set (placo, 4 cm steps) on its three floors: on wood the
+    # simulation and both verify models agree that it holds (the wrench model called its
+    # lift-offs tip before tipping was judged over time); a table per model and the counts
+    # cover every floor.
     pytest.importorskip("mujoco")
     example = load("verify_vs_simulate")
     args = ["--walks", "placo 4cm", "--cache", str(tmp_path), "--json", str(tmp_path / "r.json")]
@@ -78,12 +80,13 @@ def test_verify_vs_simulate_example(tmp_path: Path, capsys: pytest.CaptureFixtur
     rows = json.loads((tmp_path / "r.json").read_text(encoding="utf-8"))["default"]
     assert [r["mu"] for r in rows] == [0.5, 0.25, 0.1]
     wood = rows[0]
-    assert wood["verify_verdict"] == "verified" and wood["sim_verdict"] != "slips"
+    assert wood["verdicts"]["leg_axis"][0] == "verified" and wood["sim_verdict"] != "slips"
+    assert wood["verdicts"]["wrench"][0] == "verified"
     assert wood["excess_slide_m"] < 1e-3
     # Less friction never makes the replay's sole slide less (beyond the noise floor).
     assert rows[2]["excess_slide_m"] > wood["excess_slide_m"]
     out = capsys.readouterr().out
-    assert out.count("| placo 4cm |") == 3
+    assert out.count("| placo 4cm |") == 6
     assert "confusion" in out
     with pytest.raises(SystemExit):
         example.main(["--verify-model"])

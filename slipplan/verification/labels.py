@@ -122,23 +122,22 @@ def tip_lift_m(times_s: NDArray, dist: Distribution, mass_kg: float) -> NDArray:
         accel = dist.normal_force_n * excess / (mass_kg * dist.com_height_m**2)
     accel = np.where(np.isfinite(accel) & (dist.com_height_m > 0.0), accel, np.nan)
     step = np.diff(times_s, append=2 * times_s[-1] - times_s[-2] if times_s.size > 1 else 0.0)
-    last = excess.size - 1
-    k = int(starts[0])
-    while k <= last:
-        if not excess[k] > 0.0:
-            k += 1
+    # the episodes are few and short: a plain loop over Python floats, from start to start
+    acc, dts, last = accel.tolist(), step.tolist(), excess.size - 1
+    k = -1
+    for first in starts.tolist():
+        if first <= k:  # inside the previous episode
             continue
-        first, theta, omega, peak = k, 0.0, 0.0, 0.0
-        while k <= last and not np.isnan(accel[k]):
-            omega += accel[k] * step[k]
-            theta += omega * step[k]
+        k, theta, omega, peak = first, 0.0, 0.0, 0.0
+        while k <= last and acc[k] == acc[k]:  # a NaN (no sole pushed) ends it
+            omega += acc[k] * dts[k]
+            theta += omega * dts[k]
             if theta <= 0.0:
                 break
             peak = max(peak, theta)
             k += 1
-        if k > last and (omega > 0.0 or accel[last] > 0.0):  # still pivoting at the end
-            held = accel[last]
+        if k > last and (omega > 0.0 or acc[last] > 0.0):  # still pivoting at the end
+            held = acc[last]
             peak = np.inf if not held < 0.0 else max(peak, theta + omega**2 / (-2.0 * held))
         out[first:k] = peak * SOLE_LENGTH_M
-        k += 1
     return out

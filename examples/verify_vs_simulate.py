@@ -161,12 +161,30 @@ def _simulate(walk: Walk, mu: float, settings: ContactSettings, control: SimRepo
     return dataclasses.replace(report, control=control.metrics, control_mu=CONTROL_MU)
 
 
+def _replays(path: Path | None) -> dict[str, dict[tuple[str, float], dict]]:
+    """The rows of an earlier ``--json`` output by setting and (walk, mu)."""
+    if path is None:
+        return {}
+    data = json.loads(path.read_text(encoding="utf-8"))
+    return {name: {(r["walk"], r["mu"]): r for r in rows} for name, rows in data.items()}
+
+
 def judge(
-    walks: Sequence[Walk], settings: ContactSettings, verify_models: Sequence[str]
+    walks: Sequence[Walk],
+    settings: ContactSettings,
+    verify_models: Sequence[str],
+    replays: dict[tuple[str, float], dict] | None = None,
 ) -> list[Row]:
-    """Every walk on every floor, judged by verify and by the simulation."""
+    """Every walk on every floor, judged by verify and by the simulation (or with the
+    simulation's figures of ``replays``, an earlier run's rows)."""
     rows = []
     for walk in walks:
+        if replays is not None:
+            for mu in walk.mus:
+                old = dict(replays[(walk.name, float(mu))])
+                old["verdicts"] = {m: _verify(walk, mu, m) for m in verify_models}
+                rows.append(Row(**old))
+            continue
         control = simulate(
             walk.trajectory, CONTROL_MU, plan=walk.plan, control_mu=None, settings=settings
         )
@@ -289,11 +307,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="rerun at two other servo gains, time steps and contact softnesses",
     )  # fmt: skip
     parser.add_argument("--walks", nargs="*", help="only these walks (names as in the table)")
+    parser.add_argument(
+        "--replays", type=Path,
+        help="take the simulation's figures from this earlier --json output (verify only)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     models = list(dict.fromkeys(args.verify_model))
     try:
         walks = _walks(args.cache, args.walks)
-        rows = judge(walks, SETTINGS["default"], models)
+        replays = _replays(args.replays)
+        rows = judge(walks, SETTINGS["default"], models, replays.get("default"))
         results = {"default": [dataclasses.asdict(r) for r in rows]}
         unclear: set[tuple[str, float]] = set()
         if args.sensitivity:
@@ -305,7 +328,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             for name, settings in SETTINGS.items():
                 if name == "default":
                     continue
-                other = judge(walks, settings, models[:1])
+                other = judge(walks, settings, models[:1], replays.get(name))
                 results[name] = [dataclasses.asdict(r) for r in other]
                 flipped = [(a, b) for a, b in zip(rows, other, strict=True)
                            if a.sim_slips != b.sim_slips]  # fmt: skip

@@ -14,6 +14,7 @@ from slipplan.model.sole_friction import (
     soft_finger_utilisation,
     torsion_bound_m,
     torsion_radius_m,
+    twist_radius_m,
 )
 from slipplan.planner.physics import torsion_cone
 
@@ -94,3 +95,35 @@ def test_every_wrench_on_the_bound_is_realised_by_tractions_inside_their_cones(
         soft_finger_utilisation(np.linalg.norm(f_t), tau, fn, mu, radius), 1.0, atol=1e-9
     )
     assert radius <= float(torsion_bound_m(x, y, A, B)) + 1e-12
+
+
+@settings(max_examples=25, deadline=None)
+@given(u=st.floats(-0.98, 0.98), v=st.floats(-0.98, 0.98))
+def test_twist_radius_against_brute_force_and_its_bounds(u, v) -> None:
+    """The exact twist radius ``max_t min_c sum w_i(t) |x_i - c|`` by brute force (a grid of
+    medians c, 1 mm, and of corner weights t): never above it (the value is certified from
+    below), within 3 % of it, between the cheap radius and the mean-distance bound."""
+    x, y = u * A, v * B
+    radius = float(twist_radius_m(x, y, A, B))
+    corners = np.array([[A, B], [-A, -B], [A, -B], [-A, B]])
+    base = np.array([(1 + u) * (1 + v), (1 - u) * (1 - v), (1 + u) * (1 - v), (1 - u) * (1 + v)])
+    t = np.linspace(max(-base[0], -base[1]) / 4, min(base[2], base[3]) / 4, 101)
+    w = np.maximum(base / 4 + t[:, None] * np.array([1, 1, -1, -1]), 0.0)  # (101, 4)
+    gx, gy = np.meshgrid(np.linspace(-A, A, 161), np.linspace(-B, B, 89))
+    grid = np.concatenate([np.stack([gx.ravel(), gy.ravel()], 1), corners])
+    dist = np.linalg.norm(grid[:, None] - corners[None], axis=2)  # (G, 4)
+    brute_upper = float(np.max(np.min(w @ dist.T, axis=1)))  # a grid c overestimates the min
+    assert radius <= brute_upper + 1e-9
+    assert radius >= 0.97 * brute_upper - 5e-4  # 1 mm grid, 101 weights
+    assert float(torsion_radius_m(x, y, A, B)) - 1e-12 <= radius
+    assert radius <= float(torsion_bound_m(x, y, A, B)) + 1e-12
+
+
+def test_twist_radius_known_values() -> None:
+    """Symmetric CoPs: the centre (equal corner loads, median at the centre) and the middles
+    of the edges, where the cheap radius is already exact; a sample of the flat_wood plan's
+    single support (CoP 53 mm behind the sole centre) gains a third over the cheap radius."""
+    r = twist_radius_m([0.0, A, 0.0], [0.0, 0.0, B], A, B)
+    np.testing.assert_allclose(r, [np.hypot(A, B), B, A], rtol=1e-6)
+    back = float(twist_radius_m(-0.053, -0.004, A, B))
+    assert 0.062 < back < 0.064 and back > 1.25 * float(torsion_radius_m(-0.053, -0.004, A, B))

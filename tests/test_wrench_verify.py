@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from slipplan.model.sole_friction import torsion_bound_m
+from slipplan.model.sole_friction import torsion_bound_m, twist_radius_m
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.plots.verify import utilisation_figure
 from slipplan.robots import load_nao
@@ -356,3 +356,25 @@ def test_pipeline_verifies_with_the_plans_model() -> None:
     for kind, model in (("leg_axis", "leg_axis"), ("cone", "wrench")):
         changed = dataclasses.replace(problem, model=dataclasses.replace(problem.model, kind=kind))
         assert verification_model(changed) == model
+
+
+def test_a_yaw_need_beyond_the_cheap_radius_uses_the_exact_twist_radius() -> None:
+    """One sole, the COM above a point 53 mm behind the sole centre (as in flat_wood's single
+    support, where the swing leg needs a yaw moment): 90 % of the exact twist capacity
+    holds (friction utilisation 0.9), although it is 117 % of the cheap radius's."""
+    fz, mu = 50.0, 0.25
+    poses = _pose(0.0, 0.05, 0.0)[None].repeat(2, axis=0)
+    centre = np.array([SOLE_BOX_M[0][0] + 0.08, SOLE_BOX_M[0][2] + 0.044])
+    spot = centre + np.array([-0.053, -0.004])
+    com = np.array([spot[0], spot[1] + 0.05, 0.25])
+    exact = float(twist_radius_m(-0.053, -0.004, 0.08, 0.044))
+    cheap = float(torsion_radius_m(-0.053, -0.004))
+    need = 0.9 * mu * fz * exact
+    dist = distribute(
+        np.array([[0, 0, fz]]), np.array([[0, 0, need]]), com[None], poses[None],
+        np.array([[[0, 0, 1.0]] * 2]), np.array([[mu, mu]]), np.array([[True, False]]),
+    )  # fmt: skip
+    assert need / (mu * fz * cheap) > 1.15
+    np.testing.assert_allclose(dist.friction_utilisation[0, 0], 0.9, rtol=1e-9)
+    np.testing.assert_allclose(dist.yaw_moment_nm[0, 0], need, rtol=1e-9)
+    assert dist.moment_residual_nm[0] < 1e-9 and not dist.tip[0]

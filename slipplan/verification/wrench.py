@@ -60,7 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from slipplan.model.sole_friction import soft_finger_utilisation
+from slipplan.model.sole_friction import soft_finger_utilisation, twist_radius_m
 from slipplan.verification.sole import SOLE_CENTRE_M, SOLE_HALF_M, torsion_radius_m
 
 __all__ = ["UNBALANCED_FRACTION", "Distribution", "distribute"]
@@ -269,7 +269,7 @@ def _solve(
     # the yaw moment left at the CoPs, and the soles' torsional capacities
     arm = cop - c[:, None]
     tau_req = _dot(m_tot, nbar) - np.sum(_dot(_cross(arm, forces), nbar[:, None]), axis=1)
-    kappa = torsion_radius_m(local_c[..., 0], local_c[..., 1])
+    kappa = _radius(local_c, tau_req, forces, nbar, mu_s, shares * f_n[:, None], pushed)
     cap = mu_s * shares * f_n[:, None] * kappa  # (R, slots)
     cap_tot = np.sum(cap, axis=1)
     fits = np.abs(tau_req) <= cap_tot
@@ -278,6 +278,8 @@ def _solve(
                        np.sign(tau_req)[:, None] * cap)  # fmt: skip
         yaw = np.where(np.isfinite(yaw), yaw, 0.0)
         yaw_u = np.abs(tau_req) / cap_tot
+        need = np.where(np.isfinite(yaw_u)[:, None], tau_req[:, None] * cap / cap_tot[:, None], 0.0)
+    couple = np.zeros(rows.size, dtype=bool)
     if two:
         # beyond the capacity the feet add a couple; with all the load on one sole (at the
         # share the margins chose) that sole alone twists: slip (an upper bound, not exact).
@@ -314,12 +316,40 @@ def _solve(
     out.residual_n[rows] = np.sqrt(_dot(gap_f, gap_f))
     out.moment_residual_nm[rows] = np.sqrt(_dot(gap_m, gap_m))
     out.tip_tolerance_m[rows] = tol
+    # the soft-finger bound shared with the planner: the yaw each sole needs (beyond the
+    # capacity in single support: all of it), or what it carries beside a couple
+    need = np.where((fits | couple)[:, None], yaw, need)
     out.friction_utilisation[index] = soft_finger_utilisation(
-        np.sqrt(_dot(tangent, tangent)), yaw, np.where(loaded, fn_own, 0.0), mu_s, kappa
+        np.sqrt(_dot(tangent, tangent)), need, np.where(loaded, fn_own, 0.0), mu_s, kappa
     )
     out.edge_excess_m[rows] = np.where(pushed, -best, np.nan)
     out.normal_force_n[rows] = np.where(pushed, f_n, 0.0)
     out.com_height_m[rows] = h_com
+
+
+def _radius(
+    local: NDArray,
+    tau_req: NDArray,
+    forces: NDArray,
+    nbar: NDArray,
+    mu_s: NDArray,
+    normal: NDArray,
+    pushed: NDArray,
+) -> NDArray:
+    """Each sole's torsion radius (R, slots): the cheap one
+    (:func:`slipplan.verification.sole.torsion_radius_m`) and, on the samples where with it
+    the soft-finger bound would fail (a yaw need, shared in proportion to the capacities, on
+    top of the tangential force), the exact one
+    (:func:`slipplan.model.sole_friction.twist_radius_m`)."""
+    kappa = torsion_radius_m(local[..., 0], local[..., 1])
+    tang = forces - _dot(forces, nbar[:, None])[..., None] * nbar[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slide = np.sqrt(_dot(tang, tang)) / (mu_s * normal)
+        twist = np.abs(tau_req) / np.sum(mu_s * normal * kappa, axis=1)
+        short = pushed & (tau_req != 0.0) & np.any(slide + twist[:, None] >= 1.0, axis=1)
+    if np.any(short):
+        kappa[short] = twist_radius_m(local[short][..., 0], local[short][..., 1], *SOLE_HALF_M)
+    return kappa
 
 
 def _towards(alpha: NDArray, beta: NDArray, best: NDArray, mu_s: NDArray) -> NDArray:

@@ -162,10 +162,11 @@ def centroidal_wrench_from_bodies(
     )
 
 
-#: Samples per block of :func:`centroidal_wrench_from_bodies` (arrays of 3 x 25 bodies x 514
-#: samples: 308 kB; 512 took 3.6-3.8 ms on the 1001-sample bench walk, 256 4.3-4.9 ms, one
-#: block of all samples 5.7 ms).
-_BLOCK = 512
+#: Samples per block of :func:`centroidal_wrench_from_bodies` (arrays of 3 x 25 bodies x 258
+#: samples: 155 kB). 512 is faster in a block of calls (3.6-3.8 ms against 4.3-4.9 ms on the
+#: 1001-sample bench walk) but its temporaries take about 900 minor page faults per call
+#: right after the IK, and the verification then took 46 ms against 38 ms.
+_BLOCK = 256
 
 
 def _block_momentum(

@@ -16,6 +16,7 @@ Run headless (about 3 minutes on two cores)::
 
     python examples/friction_aware.py
     python examples/friction_aware.py --mu 0.25 0.1 --torque-limits
+    python examples/friction_aware.py --mu 0.05 --no-placo --max-time-s 300
 """
 
 from __future__ import annotations
@@ -88,7 +89,9 @@ def _judge(
     return str(report.verdict), float(report.max_utilisation), sim
 
 
-def slipplan_rows(mus: Sequence[float], torque_limits: bool) -> list[Row]:
+def slipplan_rows(
+    mus: Sequence[float], torque_limits: bool, max_time_s: float | None = None
+) -> list[Row]:
     """slipplan's wrench plan of ``flat_wood`` at each mu, judged by verify and the replay."""
     from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan
@@ -102,6 +105,9 @@ def slipplan_rows(mus: Sequence[float], torque_limits: bool) -> list[Row]:
             friction=dataclasses.replace(base.friction, default_mu=float(mu)),
             model=dataclasses.replace(base.model, kind="wrench"),
         )
+        if max_time_s is not None:
+            solver = dataclasses.replace(problem.solver, max_time_s=float(max_time_s))
+            problem = dataclasses.replace(problem, solver=solver)
         try:
             result = plan(problem)
             trajectory = to_joints(targets_from_plan(result, terrain=problem.terrain))
@@ -181,11 +187,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="replay with the servos clamped to the URDF effort limits",
     )  # fmt: skip
     parser.add_argument("--no-slipplan", action="store_true", help="placo's walks only")
+    parser.add_argument("--no-placo", action="store_true", help="slipplan's plans only")
+    parser.add_argument("--max-time-s", type=float, help="wall-time limit of each plan's solve")
     parser.add_argument("--json", type=Path, help="write the rows as JSON")
     args = parser.parse_args(argv)
     try:
-        rows = [] if args.no_slipplan else slipplan_rows(args.mu, args.torque_limits)
-        rows += placo_rows(args.mu, args.torque_limits)
+        rows = [] if args.no_slipplan else slipplan_rows(args.mu, args.torque_limits,
+                                                         args.max_time_s)  # fmt: skip
+        rows += [] if args.no_placo else placo_rows(args.mu, args.torque_limits)
     except SlipplanError as exc:
         print(f"friction_aware: error: {exc}", file=sys.stderr)
         return 2

@@ -18,21 +18,19 @@ from typing import Any
 
 from slipplan.errors import DataFileError, ParameterError
 from slipplan.model.robot import RobotParams
+from slipplan.problem.solver_options import SOLVERS, SolverOptions, Weights
 from slipplan.problem.spec import (
     FRICTION_MODELS,
     SIDES,
-    SOLVERS,
     FrictionModel,
     Goal,
     Problem,
-    SolverOptions,
     Stance,
-    StepLimits,
     Steps,
     TerrainSpec,
     Timing,
-    Weights,
 )
+from slipplan.problem.step_limits import StepLimits
 from slipplan.problem.toml_reader import Reader
 from slipplan.terrain import Flat, FrictionMap, FrictionPatch, HeightMap, Plane, Terrain
 from slipplan.terrain import Steps as StepsTerrain
@@ -324,8 +322,7 @@ def _goal(r: Reader, tbl: Any, start: Stance, terrain: Any) -> Goal:
             "from the start feet's midpoint)",
         )
     if distance is not None:
-        mid_x = 0.5 * (start.left_m[0] + start.right_m[0])
-        mid_y = 0.5 * (start.left_m[1] + start.right_m[1])
+        mid_x, mid_y = start.midpoint_m
         position = (mid_x + distance, mid_y)
     key = "goal.position_m" if distance is None else "goal.distance_m"
     _inside(r, terrain, key, position)  # type: ignore[arg-type]

@@ -3,7 +3,7 @@ planner and the verification share.
 
 A sole pressing with the normal force ``f_n`` at its centre of pressure (CoP) exerts a
 tangential force ``f_t`` and a yaw moment ``tau`` about the normal at the CoP. The bound is the
-soft-finger condition
+soft-finger condition::
 
     |f_t| + |tau| / r <= mu f_n                    (r: a torsion radius of the sole at the CoP)
 

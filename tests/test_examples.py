@@ -92,3 +92,19 @@ def test_verify_vs_simulate_example(tmp_path: Path, capsys: pytest.CaptureFixtur
         example.main(["--verify-model"])
     assert example.main(["--walks", "placo 4cm", "--cache", str(tmp_path),
                          "--verify-model", "nonsense"]) == 2  # fmt: skip
+
+
+def test_friction_aware_example(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # placo's two walks on wood: verify (wrench) passes both and the replay holds (within the
+    # 1 mm threshold beyond its control run); one table row per walk, slipplan left out
+    pytest.importorskip("mujoco")
+    example = load("friction_aware")
+    out_json = tmp_path / "rows.json"
+    assert example.main(["--no-slipplan", "--mu", "0.5", "--json", str(out_json)]) == 0
+    rows = json.loads(out_json.read_text(encoding="utf-8"))
+    assert [r["walk"] for r in rows] == ["placo 4cm", "placo 8cm"]
+    for r in rows:
+        assert r["verify_verdict"] == "verified" and r["sim_verdict"] not in ("slips", "falls")
+        assert r["excess_slide_m"] < 1e-3
+    out = capsys.readouterr().out
+    assert out.count("| 0.5 | placo") == 2

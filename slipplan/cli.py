@@ -33,7 +33,7 @@ EXIT_BAD_INPUT = 2
 #: 128 + the signal number, as a shell reports a process ended by SIGINT / SIGTERM.
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
-#: 128 + SIGPIPE: the reader of stdout went away (``slipplan verify ... | head``).
+#: 128 + SIGPIPE: the reader of stdout went away (a pipe into ``head``, say).
 EXIT_BROKEN_PIPE = 141
 
 #: Order in which commands are listed in ``--help``; discovered modules not listed come last.

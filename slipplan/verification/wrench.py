@@ -281,11 +281,9 @@ def _solve(
         need = np.where(np.isfinite(yaw_u)[:, None], tau_req[:, None] * cap / cap_tot[:, None], 0.0)
     couple = np.zeros(rows.size, dtype=bool)
     if two:
-        # beyond the capacity the feet add a couple; with all the load on one sole (at the
-        # share the margins chose) that sole alone twists: slip (an upper bound, not exact).
-        # Under the soft-finger bound a sole at its torsional capacity has no friction left
-        # for the couple: such a sample slips (a couple alone would need the soles more than
-        # twice the torsion radius apart, 180 mm for NAO's soles)
+        # beyond the capacity the feet add a couple (an upper bound, not exact; under the
+        # soft-finger bound a sole at its capacity has no friction left for it: slip); with
+        # all the load on one sole (at the share the margins chose) that sole alone twists
         couple = ~fits & pushed & (lam > 0.0) & (lam < 1.0)
         yaw_u = np.where(couple, 1.0, yaw_u)
         out.exact[rows[~fits & ~couple]] = False
@@ -336,11 +334,9 @@ def _radius(
     normal: NDArray,
     pushed: NDArray,
 ) -> NDArray:
-    """Each sole's torsion radius (R, slots): the cheap one
-    (:func:`slipplan.verification.sole.torsion_radius_m`) and, on the samples where with it
-    the soft-finger bound would fail (a yaw need, shared in proportion to the capacities, on
-    top of the tangential force), the exact one
-    (:func:`slipplan.model.sole_friction.twist_radius_m`)."""
+    """Each sole's torsion radius (R, slots): the cheap one, and the exact one
+    (:func:`~slipplan.model.sole_friction.twist_radius_m`) where the cheap one fails the
+    soft-finger bound (the yaw need shared in proportion to the capacities)."""
     kappa = torsion_radius_m(local[..., 0], local[..., 1])
     tang = forces - _dot(forces, nbar[:, None])[..., None] * nbar[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from postures import nao, standing
 
+from slipplan.model.sole_friction import torsion_bound_m, twist_radius_m
 from slipplan.plots.verify import utilisation_figure
 from slipplan.robots.nao.posture import stance_posture
 from slipplan.verification.centroidal import centroidal_wrench
@@ -198,24 +199,25 @@ def test_yaw_need_beyond_the_soles_torsion_is_carried_by_a_couple_or_slips() -> 
         max_size=6,
     )
 )
-def test_torsion_radius_bounds_every_pressure_with_that_cop(points) -> None:
+def test_torsion_bound_bounds_every_pressure_with_that_cop(points) -> None:
     """Any pressure on the sole (point loads anywhere on it) has a mean distance from its own
     CoP no larger than the radius there; the corners reach it (brute force over the one free
     corner weight)."""
     xy = np.array([p[:2] for p in points])
     w = np.array([p[2] for p in points])
     w /= w.sum()
-    cop = w @ xy
+    cop = np.clip(w @ xy, [-0.08, -0.044], [0.08, 0.044])  # on the edge to rounding
     mean = float(w @ np.hypot(*(xy - cop).T))
-    kappa = float(torsion_radius_m(cop[0], cop[1]))
+    kappa = float(torsion_bound_m(cop[0], cop[1], 0.08, 0.044))
     assert mean <= kappa + 1e-12
+    assert float(torsion_radius_m(cop[0], cop[1])) <= kappa + 1e-12  # the radius verify uses
     corners = np.array([[0.08, 0.044], [-0.08, -0.044], [0.08, -0.044], [-0.08, 0.044]])
     dist = np.hypot(*(corners - cop).T)
     u, v = cop[0] / 0.08, cop[1] / 0.044
     t = np.linspace(-0.25, 0.25, 100001)[:, None]
     base = np.array([(1 + u) * (1 + v), (1 - u) * (1 - v), (1 + u) * (1 - v), (1 - u) * (1 + v)])
     weights = base / 4 + t * np.array([1, 1, -1, -1])
-    ok = np.all(weights >= 0, axis=1)
+    ok = np.all(weights >= -1e-12, axis=1)
     np.testing.assert_allclose((weights[ok] @ corners), np.tile(cop, (ok.sum(), 1)), atol=1e-12)
     assert kappa == pytest.approx(float(np.max(weights[ok] @ dist)), abs=1e-6)
 
@@ -226,6 +228,8 @@ def test_torsion_radius_known_values() -> None:
     assert float(torsion_radius_m(0.0, -0.044)) == pytest.approx(0.08)  # middle of a side
     assert float(torsion_radius_m(0.08, 0.044)) == pytest.approx(0.0)  # a corner
     assert float(torsion_radius_m(0.09, 0.0)) == 0.0  # outside
+    # between them: the corners of the 2 (80 - 40) x 2 (44 - 22) mm rectangle about the CoP
+    assert float(torsion_radius_m(0.04, -0.022)) == pytest.approx(math.hypot(0.04, 0.022))
 
 
 def test_unequal_friction_moves_the_load_to_the_grippier_sole() -> None:
@@ -342,3 +346,25 @@ def test_pipeline_verifies_with_the_plans_model() -> None:
     for kind, model in (("leg_axis", "leg_axis"), ("cone", "wrench")):
         changed = dataclasses.replace(problem, model=dataclasses.replace(problem.model, kind=kind))
         assert verification_model(changed) == model
+
+
+def test_a_yaw_need_beyond_the_cheap_radius_uses_the_exact_twist_radius() -> None:
+    """One sole, the COM above a point 53 mm behind the sole centre (as in flat_wood's single
+    support, where the swing leg needs a yaw moment): 90 % of the exact twist capacity
+    holds (friction utilisation 0.9), although it is 117 % of the cheap radius's."""
+    fz, mu = 50.0, 0.25
+    poses = _pose(0.0, 0.05, 0.0)[None].repeat(2, axis=0)
+    centre = np.array([SOLE_BOX_M[0][0] + 0.08, SOLE_BOX_M[0][2] + 0.044])
+    spot = centre + np.array([-0.053, -0.004])
+    com = np.array([spot[0], spot[1] + 0.05, 0.25])
+    exact = float(twist_radius_m(-0.053, -0.004, 0.08, 0.044))
+    cheap = float(torsion_radius_m(-0.053, -0.004))
+    need = 0.9 * mu * fz * exact
+    dist = distribute(
+        np.array([[0, 0, fz]]), np.array([[0, 0, need]]), com[None], poses[None],
+        np.array([[[0, 0, 1.0]] * 2]), np.array([[mu, mu]]), np.array([[True, False]]),
+    )  # fmt: skip
+    assert need / (mu * fz * cheap) > 1.15
+    np.testing.assert_allclose(dist.friction_utilisation[0, 0], 0.9, rtol=1e-9)
+    np.testing.assert_allclose(dist.yaw_moment_nm[0, 0], need, rtol=1e-9)
+    assert dist.moment_residual_nm[0] < 1e-9 and not dist.tip[0]

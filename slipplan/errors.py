@@ -83,12 +83,27 @@ class PlanInfeasible(SlipplanError):
         status: Solver return status (or ``"precheck"`` when detected before solving).
         block: Name of the constraint block that is violated (e.g. ``"friction_cone"``).
         detail: Human-readable explanation.
+        blocks: The blocks an elastic re-solve had to relax to find a plan, largest slack
+            first (``block`` is the first; empty when not diagnosed, see
+            :mod:`slipplan.planner.diagnose`).
+        slack: Per block of ``blocks``, how far its rows had to be relaxed (the largest row
+            slack, in the block's dimensionless row units).
     """
 
-    def __init__(self, status: str, block: str, detail: str) -> None:
+    def __init__(
+        self,
+        status: str,
+        block: str,
+        detail: str,
+        *,
+        blocks: tuple[str, ...] = (),
+        slack: dict[str, float] | None = None,
+    ) -> None:
         self.status = status
         self.block = block
         self.detail = detail
+        self.blocks = tuple(blocks)
+        self.slack = dict(slack or {})
         super().__init__(f"infeasible ({status}): constraint block '{block}': {detail}")
 
 

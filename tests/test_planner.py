@@ -51,6 +51,7 @@ BLOCKS = (
     "step_limits",
     "terrain_contact",
     "foothold_regions",
+    "final_stance",
 )
 
 

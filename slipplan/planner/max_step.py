@@ -26,6 +26,7 @@ import numpy as np
 
 from slipplan.errors import ParameterError, SlipplanError
 from slipplan.model.robot import RobotParams
+from slipplan.planner.diagnose import no_diagnosis
 from slipplan.planner.result import Plan
 from slipplan.problem import FrictionModel, Goal, Problem, SolverOptions, Stance, Steps, Timing
 from slipplan.terrain import Flat, FrictionMap, Plane
@@ -127,7 +128,8 @@ def plan_walk(problem: Problem, xs: np.ndarray) -> Plan:
 
 def _walkable(problem: Problem, xs: np.ndarray) -> Plan | None:
     try:
-        return plan_walk(problem, xs)
+        with no_diagnosis():  # a bisection expects infeasible trials: no elastic re-solve
+            return plan_walk(problem, xs)
     except SlipplanError:
         return None
 

@@ -116,8 +116,9 @@ def leg_length(sym: Symbols, g: Constraints, k: int) -> None:
 
 
 def steps(sym: Symbols, g: Constraints, k: int) -> None:
-    """Blocks ``step_limits``, ``terrain_contact`` and ``foothold_regions`` of the steps
-    landing at knot ``k + 1`` (relative to the other foot at knot ``k``)."""
+    """Blocks ``step_limits``, ``terrain_contact``, ``foothold_regions`` (and, for the last
+    step, ``final_stance``) of the steps landing at knot ``k + 1`` (relative to the other foot
+    at knot ``k``)."""
     footholds, height = sym.v["footholds"], sym.problem.terrain.height_function()
     for side, j in sym.landing_sides(k + 1).items():
         d = footholds[:, j] - sym.foot(k, 1 - side)
@@ -132,6 +133,16 @@ def steps(sym: Symbols, g: Constraints, k: int) -> None:
         y_lo, y_hi = Ref(Limit.REGION_Y_LO, j), Ref(Limit.REGION_Y_HI, j)
         g.add("foothold_regions", footholds[0, j], label + " x", x_lo, x_hi)
         g.add("foothold_regions", footholds[1, j], label + " y", y_lo, y_hi)
+        if j == sym.sched.n_steps - 1:
+            final_stance(sym, g, j, d)
+
+
+def final_stance(sym: Symbols, g: Constraints, j: int, d: Any) -> None:
+    """Block ``final_stance``: the last step (``j``) lands beside the other foot, level with
+    it along x (``d``: its foothold less the other foot, m), so every walk ends with the feet
+    side by side."""
+    label = f"step {j + 1} ({sym.sched.step_sides[j]}) beside the other foot"
+    g.add("final_stance", d[0], label, 0.0, 0.0)
 
 
 def outputs(sym: Symbols, model: LegAxis, acc: list[Any]) -> casadi.Function:

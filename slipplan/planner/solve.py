@@ -14,8 +14,9 @@ from typing import Any
 import casadi
 import numpy as np
 
-from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
+from slipplan.errors import ParameterError, SolverFailed
 from slipplan.planner.build import Nlp
+from slipplan.planner.diagnose import infeasible
 from slipplan.planner.recheck import assemble_plan
 from slipplan.planner.result import Plan, SolverState
 
@@ -200,7 +201,9 @@ def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
     if not (stats.get("success") or status in SUCCESS_STATUSES):
         block, detail = _worst_block(worst)
         if status in INFEASIBLE_STATUSES:
-            raise PlanInfeasible(status, block, detail + f" after {iterations} iterations")
+            raise infeasible(  # the block an elastic re-solve relaxes (planner.diagnose)
+                nlp, status, block, detail + f" after {iterations} iterations"
+            )
         raise SolverFailed(status, block, detail + _limit_hit(nlp, status, iterations, solve_s))
     state = SolverState(
         nlp.structure.key,

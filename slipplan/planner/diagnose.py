@@ -1,0 +1,277 @@
+"""Why a problem is infeasible: an elastic re-solve that names the constraint blocks whose
+slack is needed (:func:`diagnose`; :func:`infeasible` is the hook
+:func:`slipplan.planner.solve.solve` calls when the solver proves infeasibility).
+
+When IPOPT proves a problem (locally) infeasible, its last iterate is wherever its
+restoration phase stopped minimising the total violation, and the block violated most there
+is usually ``dynamics`` (its rows are the cheapest to violate, a few mm/s per knot), which
+says nothing about the cause. The elastic problem asks instead which *limits* must give:
+
+* every row ``i`` of the relaxable blocks gets two slacks ``s_lo, s_hi >= 0`` (only on the
+  finite sides of its bounds): ``lbg <= g_i(x) + s_lo - s_hi <= ubg``;
+* one bound ``t_b >= 0`` per block on its rows' slacks (``s <= t_b``): how far that block's
+  limits must move, whatever its row count (a sum over rows would favour the blocks with
+  few rows, e.g. ``boundary``'s start velocity over hundreds of friction cones);
+* the objective is the L1 norm of those bounds, ``sum_b w_b t_b`` with one weight per block
+  (:data:`BLOCK_WEIGHTS`, 1 unless listed: every row is already dimensionless, see
+  :mod:`slipplan.planner.contact_model`), plus :data:`REGULARISATION` times the plan's own
+  objective (so that the elastic plan is the plan's, not any point); an L1 penalty is exact,
+  so a block that need not give keeps zero slack;
+* the laws of the model stay hard (:data:`HARD_BLOCKS`: ``dynamics``, ``moment``,
+  ``terrain_contact``): relaxing them is an external push or a floating foot, which would
+  explain every infeasibility and so diagnose none. Variable bounds (speeds, CoP boxes,
+  ``rho <= mu / safety``) stay hard too.
+
+The blocks whose slack bound exceeds :data:`SLACK_TOL` are ranked by it (the L1 optimum
+may also spread a little slack over blocks whose rows are cheap to violate); the diagnosis
+is the shortest
+prefix of that ranking whose relaxation alone (every other row hard) solves: relaxing those
+blocks, and only them, makes the problem feasible. Both solves are IPOPT
+(whatever solver the plan used: the slacks break fatrop's stage structure) and share one
+wall-time budget (:func:`budget_s`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import math
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi
+import numpy as np
+
+from slipplan.errors import PlanInfeasible
+from slipplan.planner.structure import Nlp
+
+__all__ = [
+    "HARD_BLOCKS",
+    "Diagnosis",
+    "budget_s",
+    "diagnose",
+    "infeasible",
+    "no_diagnosis",
+]
+
+#: Blocks that are the laws of the model, never relaxed.
+HARD_BLOCKS = frozenset({"dynamics", "moment", "terrain_contact"})
+#: Per-block weights of the L1 slack penalty (1 for every other block).
+BLOCK_WEIGHTS: dict[str, float] = {}
+#: Weight of the plan's own objective in the elastic objective (dimensionless).
+REGULARISATION = 1e-6
+#: A block whose largest row slack (dimensionless rows) exceeds this is needed (the
+#: regularisation alone buys about 1e-7 on a feasible problem; steep ice needs 0.19 in
+#: ``friction_cone``).
+SLACK_TOL = 1e-4
+#: Wall time of the whole diagnosis when the problem's solver has no limit (s).
+DEFAULT_BUDGET_S = 60.0
+#: IPOPT iterations per elastic solve.
+MAX_ITER = 1000
+#: IPOPT statuses of a solved elastic problem.
+_SOLVED = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
+
+_ENABLED: contextvars.ContextVar[bool] = contextvars.ContextVar("diagnose", default=True)
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """What an elastic re-solve says about an infeasible NLP.
+
+    Attributes:
+        blocks: The blocks whose slack is needed, largest total slack first (empty when the
+            problem needs none or the elastic solve did not converge).
+        slack: Largest row slack per relaxed block of the last elastic solve (dimensionless
+            rows; with :attr:`confirmed`, the solve that relaxed :attr:`blocks` alone).
+        worst: Per needed block, its largest row slack and that row's label.
+        confirmed: Whether the NLP with only :attr:`blocks` relaxed solved (relaxing them
+            alone makes the problem feasible).
+        status: IPOPT's status of the all-blocks elastic solve and of the confirmation.
+        solve_s: Wall time of the diagnosis (s).
+    """
+
+    blocks: tuple[str, ...]
+    slack: dict[str, float] = field(default_factory=dict)
+    worst: dict[str, tuple[float, str]] = field(default_factory=dict)
+    confirmed: bool = False
+    status: str = ""
+    solve_s: float = 0.0
+
+    def summary(self) -> str:
+        """One line: the blocks and whether relaxing them alone was confirmed."""
+        if not self.blocks:
+            return f"the elastic re-solve was inconclusive ({self.status})"
+        names = " + ".join(self.blocks)
+        where = "; ".join(
+            f"{b}: largest slack {self.worst[b][0]:.3g} at {self.worst[b][1]}" for b in self.blocks
+        )
+        verdict = (
+            f"relaxing only {names} makes it feasible"
+            if self.confirmed
+            else f"{names} need slack (relaxing only them did not solve)"
+        )
+        return f"{verdict} (elastic re-solve, {self.solve_s:.1f} s: {where})"
+
+
+@contextlib.contextmanager
+def no_diagnosis() -> Iterator[None]:
+    """Within this context an infeasible solve raises at once, without the elastic re-solve
+    (for searches that expect infeasible trials, e.g. :mod:`slipplan.planner.max_step`)."""
+    token = _ENABLED.set(False)
+    try:
+        yield
+    finally:
+        _ENABLED.reset(token)
+
+
+def budget_s(nlp: Nlp) -> float:
+    """The diagnosis' wall time (s): the problem's ``[solver] max_time_s``, or
+    :data:`DEFAULT_BUDGET_S` without one."""
+    limit = nlp.problem.solver.max_time_s
+    return float(limit) if limit is not None else DEFAULT_BUDGET_S
+
+
+def _elastic_solve(
+    nlp: Nlp, relax: list[str], max_time_s: float
+) -> tuple[str, dict[str, float], dict[str, tuple[float, str]]]:
+    """Solve ``nlp`` with the rows of ``relax`` elastic; IPOPT's status, the largest row
+    slack per relaxed block and that row (slack, label)."""
+    structure = nlp.structure
+    blocks = structure.g.block_indices()
+    rows = np.concatenate([blocks[b] for b in relax]).astype(int)
+    owner = np.concatenate([np.full(blocks[b].size, i) for i, b in enumerate(relax)])
+    m, ng = rows.size, int(np.size(nlp.lbg))
+    x, p, f, g = (structure.nlp[k] for k in ("x", "p", "f", "g"))
+    s_lo, s_hi = casadi.SX.sym("s_lo", m), casadi.SX.sym("s_hi", m)
+    place = casadi.DM(casadi.Sparsity.triplet(ng, m, rows.tolist(), list(range(m))), 1.0)
+    weights = np.array([BLOCK_WEIGHTS.get(b, 1.0) for b in relax])
+    # one bound t_b per block on its rows' slacks: the penalty is how far each block's limits
+    # move, whatever its row count
+    nb = len(relax)
+    top = casadi.SX.sym("t", nb)
+    spread = casadi.DM(casadi.Sparsity.triplet(m, nb, list(range(m)), owner.tolist()), 1.0)
+    problem = {
+        "x": casadi.vertcat(x, s_lo, s_hi, top),
+        "p": p,
+        "f": casadi.dot(casadi.DM(weights), top) + REGULARISATION * f,
+        "g": casadi.vertcat(
+            g + casadi.mtimes(place, s_lo - s_hi),
+            s_lo - casadi.mtimes(spread, top),
+            s_hi - casadi.mtimes(spread, top),
+        ),
+    }
+    ipopt: dict[str, Any] = {
+        "print_level": 0,
+        "sb": "yes",
+        "max_iter": MAX_ITER,
+        "tol": nlp.problem.solver.tol,
+        "linear_solver": "mumps",
+        "mu_strategy": "adaptive",
+        "max_wall_time": max(max_time_s, 1e-3),
+    }
+    options: dict[str, Any] = {"expand": True, "print_time": False, "ipopt": ipopt}
+    solver = casadi.nlpsol("slipplan_elastic", "ipopt", problem, options)
+    g0 = np.asarray(structure.g_function(nlp.x0, nlp.p)).ravel()[rows]
+    lo, hi = nlp.lbg[rows], nlp.ubg[rows]
+    # start from the guess with the relaxed rows satisfied by their slacks
+    lo_free, hi_free = np.isfinite(lo), np.isfinite(hi)
+    s_lo0 = np.where(lo_free, np.maximum(lo - g0, 0.0), 0.0)
+    s_hi0 = np.where(hi_free, np.maximum(g0 - hi, 0.0), 0.0)
+    t0 = np.array([np.max(np.maximum(s_lo0, s_hi0)[owner == i]) for i in range(nb)])
+    free_lo, free_hi = np.where(lo_free, math.inf, 0.0), np.where(hi_free, math.inf, 0.0)
+    result = solver(
+        x0=np.concatenate([nlp.x0, s_lo0, s_hi0, t0]),
+        lbx=np.concatenate([nlp.lbx, np.zeros(2 * m + nb)]),
+        ubx=np.concatenate([nlp.ubx, free_lo, free_hi, np.full(nb, math.inf)]),
+        lbg=np.concatenate([nlp.lbg, np.full(2 * m, -math.inf)]),
+        ubg=np.concatenate([nlp.ubg, np.zeros(2 * m)]),
+        p=nlp.p,
+    )
+    status = str(solver.stats().get("return_status", "unknown"))
+    sol = np.asarray(result["x"]).ravel()
+    n = int(np.size(nlp.x0))
+    # (clipped at zero: IPOPT relaxes the bounds by about 1e-8)
+    slack = np.maximum(sol[n : n + m], 0.0) + np.maximum(sol[n + m : n + 2 * m], 0.0)
+    labels = structure.g.labels
+    totals: dict[str, float] = {}
+    worst: dict[str, tuple[float, str]] = {}
+    for i, b in enumerate(relax):
+        mine = owner == i
+        totals[b] = float(slack[mine].max())
+        j = int(np.flatnonzero(mine)[np.argmax(slack[mine])])
+        worst[b] = (float(slack[j]), labels[int(rows[j])])
+    return status, totals, worst
+
+
+def diagnose(nlp: Nlp, *, max_time_s: float | None = None) -> Diagnosis:
+    """The blocks of ``nlp`` whose slack an elastic re-solve needs (see the module).
+
+    Args:
+        nlp: An NLP the solver found infeasible.
+        max_time_s: Wall time of both elastic solves together (s); default :func:`budget_s`.
+
+    Returns:
+        The diagnosis (``blocks`` empty when the elastic solve did not converge in time).
+    """
+    start = time.perf_counter()
+    budget = budget_s(nlp) if max_time_s is None else float(max_time_s)
+    names = [b for b in nlp.structure.g.names if b not in HARD_BLOCKS]
+    status, slack, worst = _elastic_solve(nlp, names, budget)
+    if status not in _SOLVED:
+        return Diagnosis((), slack, {}, False, status, time.perf_counter() - start)
+    ranked = sorted((b for b in names if slack[b] > SLACK_TOL), key=lambda b: -slack[b])
+    if not ranked:
+        return Diagnosis((), slack, {}, False, status + " (no slack needed)", 0.0)
+    # The L1 optimum spreads some slack over blocks whose rows are cheap; the diagnosis is the
+    # shortest prefix of the ranking whose relaxation alone solves.
+    for count in range(1, len(ranked) + 1):
+        left = budget - (time.perf_counter() - start)
+        if left <= 0:
+            break
+        subset = ranked[:count]
+        confirm, alone, where = _elastic_solve(nlp, subset, left)
+        if confirm in _SOLVED:
+            return Diagnosis(
+                tuple(subset),
+                alone,
+                {b: where[b] for b in subset},
+                True,
+                f"{status}; relaxing only {' + '.join(subset)}: {confirm}",
+                time.perf_counter() - start,
+            )
+    return Diagnosis(
+        tuple(ranked),
+        slack,
+        {b: worst[b] for b in ranked},
+        False,
+        f"{status}; no prefix of the ranking confirmed in time",
+        time.perf_counter() - start,
+    )
+
+
+def infeasible(nlp: Nlp, status: str, block: str, detail: str) -> PlanInfeasible:
+    """The :class:`~slipplan.errors.PlanInfeasible` of a solver-proven infeasibility:
+    diagnosed by :func:`diagnose` (its first block named, all of them in ``blocks``), or as
+    the solver's last iterate says when the diagnosis is off (:func:`no_diagnosis`) or
+    inconclusive.
+
+    Args:
+        nlp: The infeasible NLP.
+        status: The solver's status.
+        block, detail: The block violated most at the solver's last iterate, and where.
+    """
+    if not _ENABLED.get():
+        return PlanInfeasible(status, block, detail)
+    found = diagnose(nlp)
+    last = f"the solver's last iterate violated {block!r}: {detail}"
+    if not found.blocks:
+        return PlanInfeasible(status, block, f"{detail}; {found.summary()}")
+    return PlanInfeasible(
+        status,
+        found.blocks[0],
+        f"{found.summary()}; {last}",
+        blocks=found.blocks,
+        slack={b: found.slack[b] for b in found.blocks},
+    )

@@ -4,11 +4,13 @@ uses, until no walk is left.
 
 The slope's normal tilts every friction cone by 10 degrees, so on ice (arctan 0.25 = 14 deg) a
 foot has only 4 degrees of lean left before it slips, while on carpet it has 32. What it
-prints (6 steps to 0.25 m up the slope): the steps are about as long on carpet (mu 0.9,
-longest 76.9 mm) as on wood (0.5, 77.3 mm), because NAO's step limits and the goal set them,
-not friction; what changes is the friction they use, 0.54 of the cone on carpet and 0.95 on
-wood (the planned limit 1 / safety factor 1.05); on ice (0.25) the planner finds no walk and
-says so ("no plan: infeasible ...").
+prints (7 steps to 0.25 m up the slope, NAO's default contact model): the steps are as long
+on carpet (mu 0.9, longest 64.3 mm) as on wood (0.5, 64.2 mm), because the goal and the step
+count set them, not friction; what changes is the friction they use, 0.50 of the cone on
+carpet and 0.91 on wood (the planned limit is 1 / safety factor 1.05); on ice (0.25) the
+planner finds no walk and says which block binds ("no plan: infeasible ...: constraint block
+'friction_cone': relaxing only friction_cone makes it feasible ...", about 20 s of elastic
+re-solve, see slipplan.planner.diagnose).
 
 Run headless::
 

@@ -135,13 +135,15 @@ def test_animation_file_has_one_frame_per_sample_and_the_cli_guards(default_run)
     # run(animate=True) (the CLI's run --animate) wrote walk.gif: real time at 12.5 frames/s
     assert result.outputs["walk.gif"] == out / "walk.gif" and "animate" in result.timings_s
     with Image.open(out / "walk.gif") as im:
-        assert im.n_frames == frame_samples(result.trajectory.times_s, 12.5, 150).size == 49
+        assert (
+            im.n_frames == frame_samples(result.trajectory.times_s, 12.5, 150).size == 60
+        )  # 4.7 s: 58.75 -> 59 steps
     assert main(["run", "-o", str(out), "--animate", "--quiet"]) == 2  # walk.gif exists
     gif = out / "short.gif"
     animate_walk(result.trajectory, result.report, result.plan, gif, max_frames=6)
     with Image.open(gif) as im:
         assert im.n_frames == 6
-        assert im.info["duration"] == pytest.approx(1000 * 3.8 / 5, abs=10)  # real time
+        assert im.info["duration"] == pytest.approx(1000 * 4.7 / 5, abs=10)  # real time
     # A second frame differs from the first: the robot moves.
     anim_frames = []
     with Image.open(gif) as im:

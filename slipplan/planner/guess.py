@@ -272,8 +272,25 @@ def initial_guess(problem: Problem, structure: Structure) -> Numbers:
         Limit.REGION_X_HI: boxes[:, 1],
         Limit.REGION_Y_LO: boxes[:, 2],
         Limit.REGION_Y_HI: boxes[:, 3],
+        **final_stance_bounds(problem),
     }
     return Numbers(x0, lbx, ubx, p, bounds, mu)
+
+
+def final_stance_bounds(problem: Problem) -> dict[Limit, np.ndarray]:
+    """Where the last step may land along x relative to the other foot (m): level with it
+    (the feet side by side), but on terrain with bounded foothold regions (stair treads),
+    where each step's tread is fixed by the guess, within the step limits: ending side by
+    side there made the leg-axis walk of ``stairs_2cm`` (whose first and last steps stay in
+    place) land the second foot 12 cm ahead of the first on the top tread, a 25 cm swing past
+    NAO's swing reach."""
+    bounded = any(
+        math.isfinite(box.x_min_m) or math.isfinite(box.x_max_m)
+        for box in problem.terrain.foothold_regions()
+    )
+    lim = problem.limits
+    lo, hi = (-lim.length_back_m, lim.length_max_m) if bounded else (0.0, 0.0)
+    return {Limit.FINAL_X_LO: np.array([lo]), Limit.FINAL_X_HI: np.array([hi])}
 
 
 def _kind(kind: str) -> str:

@@ -99,6 +99,8 @@ class Limit(StrEnum):
     REGION_X_HI = "region_x_hi"
     REGION_Y_LO = "region_y_lo"
     REGION_Y_HI = "region_y_hi"
+    FINAL_X_LO = "final_x_lo"
+    FINAL_X_HI = "final_x_hi"
 
 
 class Ref(NamedTuple):

@@ -140,9 +140,9 @@ def steps(sym: Symbols, g: Constraints, k: int) -> None:
 def final_stance(sym: Symbols, g: Constraints, j: int, d: Any) -> None:
     """Block ``final_stance``: the last step (``j``) lands beside the other foot, level with
     it along x (``d``: its foothold less the other foot, m), so every walk ends with the feet
-    side by side."""
+    side by side (bounds from :func:`slipplan.planner.guess.final_stance_bounds`)."""
     label = f"step {j + 1} ({sym.sched.step_sides[j]}) beside the other foot"
-    g.add("final_stance", d[0], label, 0.0, 0.0)
+    g.add("final_stance", d[0], label, Ref(Limit.FINAL_X_LO), Ref(Limit.FINAL_X_HI))
 
 
 def outputs(sym: Symbols, model: LegAxis, acc: list[Any]) -> casadi.Function:

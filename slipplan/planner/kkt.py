@@ -21,6 +21,8 @@ import casadi
 import numpy as np
 import scipy.sparse as sp
 
+from slipplan.planner.structure import symbolic
+
 #: Regularisation of the equality rows' diagonal block (keeps the LDL^T pivots nonzero).
 DELTA_C = 1e-9
 
@@ -32,10 +34,7 @@ def functions(
     (SX, generated once per structure) of ``nlp``: the structure's ``nlp(x, p) -> (f, g)``
     function (as built or read from the solver cache) or an ``{"x", "p", "f", "g"}`` dict."""
     if isinstance(nlp, casadi.Function):
-        fn = nlp if nlp.is_a("SXFunction") else nlp.expand()
-        x = casadi.SX.sym("x", fn.sparsity_in(0))
-        p = casadi.SX.sym("p", fn.sparsity_in(1))
-        f, g = fn(x, p)
+        x, p, f, g = symbolic(nlp)
     else:
         x, p, f, g = (nlp[k] for k in ("x", "p", "f", "g"))
     y = casadi.SX.sym("y", g.numel())

@@ -128,9 +128,9 @@ def leg_length(sym: Symbols, g: Constraints, k: int) -> None:
 
 
 def steps(sym: Symbols, g: Constraints, k: int) -> None:
-    """Blocks ``step_limits``, ``terrain_contact`` and ``foothold_regions`` of the steps
-    landing at knot ``k + 1`` (relative to the other foot at knot ``k``; the foothold seen as
-    the swing's target, the same variable staged or not)."""
+    """Blocks ``step_limits``, ``terrain_contact``, ``foothold_regions`` (and, for the last
+    step, ``final_stance``) of the steps landing at knot ``k + 1`` (relative to the other foot
+    at knot ``k``; the foothold seen as the swing's target, the same variable staged or not)."""
     height = sym.problem.terrain.height_function()
     for side, j in sym.landing_sides(k + 1).items():
         foothold = sym.target(k, side)
@@ -146,6 +146,16 @@ def steps(sym: Symbols, g: Constraints, k: int) -> None:
         y_lo, y_hi = Ref(Limit.REGION_Y_LO, j), Ref(Limit.REGION_Y_HI, j)
         g.add("foothold_regions", foothold[0], label + " x", x_lo, x_hi)
         g.add("foothold_regions", foothold[1], label + " y", y_lo, y_hi)
+        if j == sym.sched.n_steps - 1:
+            final_stance(sym, g, j, d)
+
+
+def final_stance(sym: Symbols, g: Constraints, j: int, d: Any) -> None:
+    """Block ``final_stance``: the last step (``j``) lands beside the other foot, level with
+    it along x (``d``: its foothold less the other foot, m), so every walk ends with the feet
+    side by side (bounds from :func:`slipplan.planner.guess.final_stance_bounds`)."""
+    label = f"step {j + 1} ({sym.sched.step_sides[j]}) beside the other foot"
+    g.add("final_stance", d[0], label, Ref(Limit.FINAL_X_LO), Ref(Limit.FINAL_X_HI))
 
 
 def outputs(sym: Symbols, model: LegAxis, acc: list[Any]) -> casadi.Function:

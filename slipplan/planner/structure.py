@@ -21,6 +21,16 @@ def solver_key(options: Any, warm: bool) -> tuple:
     return (options.name, options.max_iter, options.tol, options.max_time_s, bool(warm))
 
 
+def symbolic(nlp: casadi.Function) -> tuple[casadi.SX, casadi.SX, casadi.SX, casadi.SX]:
+    """``x, p, f, g`` as SX expressions of a structure's ``nlp(x, p) -> (f, g)`` (as built or
+    read from the solver cache): for solvers and diagnoses that derive their own functions."""
+    fn = nlp if nlp.is_a("SXFunction") else nlp.expand()
+    x = casadi.SX.sym("x", fn.sparsity_in(0))
+    p = casadi.SX.sym("p", fn.sparsity_in(1))
+    f, g = fn(x, p)
+    return x, p, f, g
+
+
 @dataclass
 class Structure:
     """The NLP shared by every problem of one structure (cached, with its solvers).

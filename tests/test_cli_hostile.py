@@ -83,6 +83,8 @@ CASES = {
         ["--surface", "ice"],
         ["--leg-min-mm", "300"],
         ["--mu", "0.1", "--slope-deg", "30"],
+        ["--robot", "nao", "--mu", "0.3", "--time-budget-s", "0"],
+        ["--robot", "nao", "--mu", "0.3", "--time-budget-s", "nan"],
     ],
     "plan": [
         [WOOD, "-o", f"{UNWRITABLE}/p"],

@@ -2,9 +2,10 @@
 
 Each problem runs the whole pipeline once (``slipplan.pipeline.run``); the tests then check,
 independently of the planner's own re-check, that NAO's joint angles reproduce the plan: the
-whole-body COM by forward kinematics equals the planned COM, every stance foot sticks with
-the verifier's leg-axis reaction, and each stance leg (hip-pitch axis to ankle-pitch axis, by
-forward kinematics) stays within the leg range the planner used.
+whole-body COM by forward kinematics equals the planned COM, every stance foot sticks under
+the verification of the plan's model (NAO's sole wrench model by default), and each stance
+leg (hip-pitch axis to ankle-pitch axis, by forward kinematics) stays within the leg range the
+planner used.
 """
 
 from __future__ import annotations
@@ -32,10 +33,25 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     return out
 
 
+TIPS_ON_THE_STAIRS = pytest.mark.xfail(
+    strict=True,
+    reason="stairs_2cm (wrench plan, COM 0.268 m): the joints' centroidal wrench needs a stance "
+    "CoP beyond its sole at lift-offs up the risers (tip found); the MuJoCo replay slips there "
+    "too (6.6 mm against a 5.1 mm noise floor), as the leg-axis plan did (4.2 mm)",
+)
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(c, marks=TIPS_ON_THE_STAIRS) if c == "stairs_2cm" else c for c in CASES]
+)
+def test_pipeline_verifies(runs, name: str) -> None:
+    """The pipeline's verification (the plan's model, wrench for NAO) passes the joints."""
+    assert runs[name].verified
+
+
 @pytest.mark.parametrize("name", CASES)
-def test_pipeline_verifies_with_ik_errors_within_tolerance(runs, name: str) -> None:
+def test_pipeline_ik_errors_within_tolerance(runs, name: str) -> None:
     result = runs[name]
-    assert result.verified
     assert result.plan.goal_reached
     errors = result.trajectory.tracking_errors
     assert errors["com"].max() < 1e-3

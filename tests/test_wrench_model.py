@@ -165,11 +165,11 @@ def test_torsion_cone_rejects_too_much_yaw() -> None:
 
 
 def test_model_defaults_follow_the_robot() -> None:
-    """Both robots default to the paper's leg-axis model (NAO's wrench model is opt-in until
-    the replay confirms its plans); wrench needs soles."""
+    """NAO (soles of an area) defaults to the wrench model, the paper's point-leg robot to its
+    leg-axis model; wrench needs soles."""
     nao = Problem(terrain=Flat(), friction=FrictionMap(0.5), robot=RobotParams.nao())
     paper = Problem(terrain=Flat(), friction=FrictionMap(0.5), robot=RobotParams.paper())
-    assert nao.model.kind == "leg_axis" and paper.model.kind == "leg_axis"
+    assert nao.model.kind == "wrench" and paper.model.kind == "leg_axis"
     wrench = Problem(terrain=Flat(), friction=FrictionMap(0.5), model=FrictionModel("wrench"))
     assert wrench.model.kind == "wrench"
     assert RobotParams.nao().sole_box_m("left") == pytest.approx((-0.06, 0.1, -0.0406, 0.0474))
@@ -194,6 +194,8 @@ def test_problem_file_reads_the_model(tmp_path) -> None:
     path = tmp_path / "p.toml"
     base = "[goal]\ndistance_m = 0.1\n[steps]\ncount = 2\n[friction]\nmu = 0.3\n"
     path.write_text(base + "[model]\ncop_margin_m = 0.01\n", encoding="utf-8")
+    assert load_problem(path).model.kind == "wrench"  # NAO's default
+    path.write_text(base + '[model]\nfriction = "leg_axis"\n', encoding="utf-8")
     assert load_problem(path).model.kind == "leg_axis"
     path.write_text(base + '[model]\nfriction = "wrench"\ncop_margin_m = 0.01\n', encoding="utf-8")
     problem = load_problem(path)

@@ -206,6 +206,24 @@ def test_max_step_nao_agrees_with_the_planner(nao_step) -> None:
             plan_walk(above, xs)
 
 
+def test_max_step_nao_stops_at_its_time_budget(capsys: pytest.CaptureFixture[str]) -> None:
+    """A budget too small for the first solve stops the search before an answer: no plan, the
+    step limit as the shortest step not shown to walk, binding "time budget", within the
+    budget plus the one NLP build the solver's wall-time limit does not cover; the CLI says so
+    and exits 1."""
+    from slipplan.cli import main
+
+    result = max_walk_step(0.1, 5.0, time_budget_s=2.5)
+    assert not result.complete and result.binding == "time budget"
+    assert result.plan is None and result.step_m == 0.0
+    assert result.failed_m == pytest.approx(0.08)
+    assert 1 <= result.solves <= 2 and result.wall_s < 2.5 + 30.0
+    code = main(["max-step", "--robot", "nao", "--mu", "0.1", "--slope-deg", "5",
+                 "--time-budget-s", "2.5"])  # fmt: skip
+    out = capsys.readouterr().out
+    assert code == 1 and "stopped by the time budget" in out and "no step walked yet" in out
+
+
 def test_wrench_and_leg_axis_structures_differ() -> None:
     wood = as_wrench(load_problem(PROBLEMS / "flat_wood.toml"))
     paper = dataclasses.replace(wood, model=dataclasses.replace(wood.model, kind="leg_axis"))

@@ -19,9 +19,15 @@ standing on two point feet (--leg-min-mm, --leg-max-mm, --policy apply). --robot
 planner with NAO's flat soles (the wrench contact model): the largest forward step (horizontal,
 mm) of a walk from rest of three equal steps and one that closes, found by bisection to 1 mm
 between 0 and NAO's step limit (80 mm, NAOqi's MaxStepX), and which limit binds just above it
-(friction, leg reach, CoP, step limit). It runs the planner about ten times (seconds).
+(friction, leg reach, CoP, step limit). It runs the planner about ten times (seconds to
+minutes); --time-budget-s bounds the whole command's wall time (default 300 s, shared by the
+surfaces of a table): a search that runs out of it stops, prints "search stopped by the time
+budget" with the longest step found walkable and the shortest found not walkable, and the
+command exits 1.
 
-Exit status: 0 ok; 2 bad input or no safe step (slope at or beyond the friction angle).
+Exit status: 0 ok; 1 a --robot nao search stopped by its time budget (the answer printed is
+a bracket, not the maximum); 2 bad input or no safe step (slope at or beyond the friction
+angle).
 """
 
 
@@ -62,6 +68,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="paper",
         help="paper: closed forms for the paper's point-leg robot; nao: the planner with "
         "NAO's soles [paper]",
+    )
+    parser.add_argument(
+        "--time-budget-s",
+        type=float,
+        default=None,
+        metavar="S",
+        help="--robot nao: wall-time budget of the whole command, s (> 0) [300]",
     )
     parser.add_argument("--json", action="store_true", help="print JSON (SI units)")
     parser.add_argument(
@@ -116,23 +129,29 @@ def run(args: argparse.Namespace) -> int:
 def _run_nao(args: argparse.Namespace, slope_deg: float) -> int:
     import json
     import math
+    import time
     from typing import Any
 
     from slipplan._validate import check_scalar
     from slipplan.errors import NoSafeStep
     from slipplan.model.safestep import SURFACES
-    from slipplan.planner.max_step import max_walk_step
+    from slipplan.planner.max_step import TIME_BUDGET_S, max_walk_step
 
+    budget = TIME_BUDGET_S if args.time_budget_s is None else args.time_budget_s
+    check_scalar("--time-budget-s", budget, 0.0, None, low_inclusive=False, unit="s")
+    deadline = time.monotonic() + budget
     if args.mu is not None:
         surfaces = {"surface": check_scalar("--mu", args.mu, 0.0, None, low_inclusive=False)}
     else:
         surfaces = _parse_surfaces(args.surface) if args.surface else dict(SURFACES)
     rows: list[dict[str, Any]] = []
-    for name, mu in surfaces.items():
+    for mu in surfaces.values():
         check_scalar("--surface", mu, 0.0, None, low_inclusive=False)
         if math.degrees(math.atan(mu)) <= slope_deg:
             raise NoSafeStep(mu, math.radians(slope_deg), "the slope is at or beyond atan(mu)")
-        result = max_walk_step(mu, slope_deg, args.direction)
+    for i, (name, mu) in enumerate(surfaces.items()):
+        share = max(deadline - time.monotonic(), 1e-3) / (len(surfaces) - i)
+        result = max_walk_step(mu, slope_deg, args.direction, time_budget_s=share)
         rows.append(
             {
                 "surface": name,
@@ -144,12 +163,27 @@ def _run_nao(args: argparse.Namespace, slope_deg: float) -> int:
                 "failed_m": result.failed_m,
                 "binding": result.binding,
                 "required_mu": result.plan.required_mu if result.plan is not None else None,
+                "complete": result.complete,
+                "plan_found": result.plan is not None,
+                "solves": result.solves,
+                "wall_s": result.wall_s,
+                "budget_s": result.budget_s,
             }
         )
+    status = 0 if all(r["complete"] for r in rows) else 1
     if args.json:
         print(json.dumps(rows[0] if args.mu is not None else rows, indent=2))
-        return 0
+        return status
     for r in rows:
+        if not r["complete"]:
+            walks = f"{1e3 * r['step_m']:.1f} mm walks" if r["plan_found"] else "no step walked yet"
+            print(
+                f"NAO, mu {r['mu']:g} on a {slope_deg:g} deg slope ({r['direction']}): search "
+                f"stopped by the time budget ({r['budget_s']:.0f} s, {r['solves']} solves in "
+                f"{r['wall_s']:.0f} s): {walks}, {1e3 * r['failed_m']:.1f} mm not shown to "
+                "walk; the maximum is between them (raise --time-budget-s for the answer)"
+            )
+            continue
         above = (
             f"{1e3 * r['failed_m']:.1f} mm does not plan"
             if r["failed_m"] is not None
@@ -157,9 +191,10 @@ def _run_nao(args: argparse.Namespace, slope_deg: float) -> int:
         )
         print(
             f"NAO, mu {r['mu']:g} on a {slope_deg:g} deg slope ({r['direction']}): max walking "
-            f"step {1e3 * r['step_m']:.1f} mm forward ({above}); binding: {r['binding']}"
+            f"step {1e3 * r['step_m']:.1f} mm forward ({above}); binding: {r['binding']} "
+            f"({r['solves']} solves, {r['wall_s']:.0f} s)"
         )
-    return 0
+    return status
 
 
 def _from_atlas(args: argparse.Namespace) -> int:

@@ -14,17 +14,24 @@ at the answer is returned, and the limit that binds just above it is found by re
 limit at a time and re-planning there: ``friction`` (mu x 100), ``leg reach`` (leg length
 range and sideways tilt), ``CoP`` (the CoP margin 0 and a sole twice as large) or ``step
 limit`` (the answer is the step limit itself).
+
+The whole search has a wall-time budget (``time_budget_s``, default :data:`TIME_BUDGET_S`):
+each solve's own wall-time limit is cut to what is left of it, and when it is spent the search
+stops and says so (:attr:`WalkStep.complete` false, binding ``"time budget"``): ``step_m`` is
+then the longest step found walkable so far and ``failed_m`` the shortest found not walkable
+(or the step limit when none was), never a guess between them.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from slipplan.errors import ParameterError, SlipplanError
+from slipplan.errors import ParameterError, SlipplanError, SolverFailed
 from slipplan.model.robot import RobotParams
 from slipplan.planner.result import Plan
 from slipplan.problem import FrictionModel, Goal, Problem, SolverOptions, Stance, Steps, Timing
@@ -38,7 +45,12 @@ WALK_STEPS = 4
 WALK_MAX_ITER = 100
 #: Default bisection resolution (m).
 RESOLUTION_M = 0.001
-BINDINGS = ("friction", "leg reach", "CoP", "step limit", "combined")
+#: Default wall-time budget of a whole :func:`max_walk_step` search (s): about ten solves of
+#: 5-30 s each on a loaded machine; an infeasible walk may take a solve's whole time limit.
+TIME_BUDGET_S = 300.0
+#: A search with less than this much of its budget left (s) does not start another solve.
+MIN_SOLVE_S = 2.0
+BINDINGS = ("friction", "leg reach", "CoP", "step limit", "combined", "time budget")
 
 
 @dataclass(frozen=True)
@@ -55,6 +67,10 @@ class WalkStep:
         binding: Which limit binds just above ``step_m`` (one of :data:`BINDINGS`).
         plan: The plan of the walk at ``step_m`` (``None`` when ``step_m`` is 0).
         solves: Number of planner runs.
+        complete: Whether the search finished within its time budget (false: ``binding`` is
+            ``"time budget"`` and the answer lies between ``step_m`` and ``failed_m``).
+        wall_s: Wall time of the whole search (s).
+        budget_s: Its wall-time budget (s).
     """
 
     mu: float
@@ -65,6 +81,9 @@ class WalkStep:
     binding: str
     plan: Plan | None
     solves: int
+    complete: bool = True
+    wall_s: float = 0.0
+    budget_s: float = TIME_BUDGET_S
 
 
 def step_walk(
@@ -107,9 +126,14 @@ def step_walk(
     return problem, xs
 
 
-def plan_walk(problem: Problem, xs: np.ndarray) -> Plan:
+class _OutOfTime(Exception):
+    """The search's time budget ran out (internal)."""
+
+
+def plan_walk(problem: Problem, xs: np.ndarray, deadline: float | None = None) -> Plan:
     """Plan ``problem`` with each step's foothold x fixed at ``xs`` (m); the plan passed the
-    planner's re-check.
+    planner's re-check. With a ``deadline`` (``time.monotonic()``, s) the solve's wall-time
+    limit is cut to what is left after the NLP is built (internal: :func:`max_walk_step`).
 
     Raises:
         PlanInfeasible, SolverFailed: As :func:`slipplan.planner.solve`.
@@ -118,6 +142,14 @@ def plan_walk(problem: Problem, xs: np.ndarray) -> Plan:
 
     precheck(problem)
     nlp = build_nlp(problem)
+    if deadline is not None:
+        left = deadline - time.monotonic()
+        if left < MIN_SOLVE_S:
+            raise _OutOfTime
+        limit = problem.solver.max_time_s
+        if limit is None or left < limit:
+            solver = dataclasses.replace(problem.solver, max_time_s=left)
+            nlp = dataclasses.replace(nlp, problem=dataclasses.replace(problem, solver=solver))
     layout = nlp.structure.x
     lbx, ubx, x0 = nlp.lbx.copy(), nlp.ubx.copy(), nlp.x0.copy()
     rows = layout.where["footholds"][0]  # the x row of every step
@@ -125,9 +157,18 @@ def plan_walk(problem: Problem, xs: np.ndarray) -> Plan:
     return solve(dataclasses.replace(nlp, lbx=lbx, ubx=ubx, x0=x0))
 
 
-def _walkable(problem: Problem, xs: np.ndarray) -> Plan | None:
+def _walkable(problem: Problem, xs: np.ndarray, deadline: float | None = None) -> Plan | None:
+    """The walk's plan, ``None`` when it does not plan; raises :class:`_OutOfTime` when the
+    budget ending at ``deadline`` (``time.monotonic()``, s) is spent before or during the solve."""
+    from slipplan.planner.solve import TIME_LIMIT_STATUSES
+
     try:
-        return plan_walk(problem, xs)
+        return plan_walk(problem, xs, deadline)
+    except SolverFailed as exc:
+        timed_out = exc.status in TIME_LIMIT_STATUSES
+        if timed_out and deadline is not None and deadline - time.monotonic() < MIN_SOLVE_S:
+            raise _OutOfTime from None
+        return None
     except SlipplanError:
         return None
 
@@ -164,6 +205,7 @@ def max_walk_step(
     robot: RobotParams | None = None,
     model: FrictionModel | None = None,
     resolution_m: float = RESOLUTION_M,
+    time_budget_s: float = TIME_BUDGET_S,
 ) -> WalkStep:
     """The largest step walkable by the planner on ``mu`` and the slope (module docstring).
 
@@ -174,42 +216,56 @@ def max_walk_step(
         robot: The robot (default NAO); its step limit is NAO's ``limits.length_max_m``.
         model: The contact model (default: the robot's, the wrench model for NAO).
         resolution_m: Bisection resolution (m, > 0).
+        time_budget_s: Wall-time budget of the whole search (s, > 0; module docstring).
 
     Raises:
         ParameterError: Bad input.
     """
     if not (math.isfinite(resolution_m) and resolution_m > 0):
         raise ParameterError("resolution_m", resolution_m, "a finite value > 0 (m)")
+    if not (math.isfinite(time_budget_s) and time_budget_s > 0):
+        raise ParameterError("time_budget_s", time_budget_s, "a finite value > 0 (s)")
+    start = time.monotonic()
+    deadline = start + time_budget_s
     probe, _ = step_walk(resolution_m, mu, slope_deg, direction, robot, model)
     high = probe.limits.length_max_m
-    solves = 0
-
-    def attempt(step: float) -> tuple[Plan | None, Problem, np.ndarray]:
-        nonlocal solves
-        solves += 1
-        problem, xs = step_walk(step, mu, slope_deg, direction, robot, model)
-        return _walkable(problem, xs), problem, xs
-
-    best, _, _ = attempt(high)
     slope = math.radians(slope_deg)
-    if best is not None:
-        return WalkStep(mu, slope, direction, high, None, "step limit", best, solves)
+    solves = 0
     low, failed, best = 0.0, high, None
-    while failed - low > resolution_m:
-        mid = 0.5 * (low + failed)
-        plan, _, _ = attempt(mid)
-        if plan is None:
-            failed = mid
-        else:
-            low, best = mid, plan
-    problem, xs = step_walk(failed, mu, slope_deg, direction, robot, model)  # to relax
-    binding = "combined"
-    for name, relaxed in _relaxed(problem).items():
+
+    def result(binding: str, failed_m: float | None, complete: bool = True) -> WalkStep:
+        wall = time.monotonic() - start
+        return WalkStep(
+            mu, slope, direction, low, failed_m, binding, best, solves, complete, wall,
+            time_budget_s,
+        )  # fmt: skip
+
+    def attempt(step: float) -> Plan | None:
+        nonlocal solves
+        problem, xs = step_walk(step, mu, slope_deg, direction, robot, model)
         solves += 1
-        if _walkable(relaxed, xs) is not None:
-            binding = name
-            break
-    return WalkStep(mu, slope, direction, low, failed, binding, best, solves)
+        return _walkable(problem, xs, deadline)
+
+    try:
+        best = attempt(high)
+        if best is not None:
+            low = high
+            return result("step limit", None)
+        while failed - low > resolution_m:
+            mid = 0.5 * (low + failed)
+            plan = attempt(mid)
+            if plan is None:
+                failed = mid
+            else:
+                low, best = mid, plan
+        problem, xs = step_walk(failed, mu, slope_deg, direction, robot, model)  # to relax
+        for name, relaxed in _relaxed(problem).items():
+            solves += 1
+            if _walkable(relaxed, xs, deadline) is not None:
+                return result(name, failed)
+    except _OutOfTime:
+        return result("time budget", failed, complete=False)
+    return result("combined", failed)
 
 
 def min_walk_mu(

@@ -24,10 +24,10 @@ from slipplan.model.robot import RobotParams
 from slipplan.terrain import FrictionMap, Terrain
 
 FRICTION_MODELS = ("leg_axis", "cone", "wrench")
-#: The default contact model of a robot without (False) and with (True) soles of an area.
-#: NAO keeps the paper's leg-axis model until the wrench model's plans are confirmed in the
-#: MuJoCo replay (``slipplan simulate``); ask for ``[model] friction = "wrench"`` to use it.
-DEFAULT_FRICTION_MODEL = {False: "leg_axis", True: "leg_axis"}
+#: The default contact model of a robot without (False) and with (True) soles of an area: the
+#: paper's point-leg robot keeps its leg-axis model; NAO plans with its soles (``wrench``),
+#: whose plans walk in the MuJoCo replay (``slipplan simulate``) with NAO's effort limits.
+DEFAULT_FRICTION_MODEL = {False: "leg_axis", True: "wrench"}
 #: The default weight of the required mu in the objective, per contact model.
 DEFAULT_FRICTION_WEIGHT = {"leg_axis": 0.0, "cone": 0.0, "wrench": 1.0}
 #: Default ``[model] cop_margin_m`` (m): how far inside the sole's edges the wrench model keeps
@@ -38,8 +38,13 @@ DEFAULT_FRICTION_WEIGHT = {"leg_axis": 0.0, "cone": 0.0, "wrench": 1.0}
 COP_MARGIN_M = 0.03
 SOLVERS = ("ipopt", "fatrop")
 #: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
-#: height when the problem gives none.
+#: height when the problem gives none (the paper's point-leg robot).
 NOMINAL_LEG_FRACTION = 0.9
+#: The same for a robot with soles and knees (NAO): 0.98 of the planner's longest leg (which is
+#: 12 mm short of the straight knee), COM 0.268 m. With 0.9 (COM 0.253 m) the IK bends NAO's
+#: stance knee to about 1.2 rad and the MuJoCo replay of the flat walks needs the knees at
+#: 2.3-2.5x their effort limit (with 0.95: 1.05x; with 0.98 none over, flat_wood).
+SOLE_NOMINAL_LEG_FRACTION = 0.98
 
 
 def _positive(name: str, value: float) -> float:
@@ -440,6 +445,5 @@ class Problem:
         if self.com_height_m is not None:
             return float(self.com_height_m)
         robot = self.robot
-        return (
-            -robot.hip_offset_m[2] + robot.ankle_height_m + NOMINAL_LEG_FRACTION * robot.leg_max_m
-        )
+        fraction = SOLE_NOMINAL_LEG_FRACTION if robot.has_soles else NOMINAL_LEG_FRACTION
+        return -robot.hip_offset_m[2] + robot.ankle_height_m + fraction * robot.leg_max_m

@@ -37,14 +37,22 @@ def test_python_api_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 
 def test_planning_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # The "Planning: problem files" snippet defines every name it uses and runs as written;
-    # the shifted warm start of the receding-horizon re-plan needs few iterations.
+    # the shifted warm start of the receding-horizon re-plan needs fewer iterations than a cold
+    # solve of the same re-plan (flat_wood under NAO's wrench default: 27 against 30).
     (block,) = re.findall(r"```python\n(.*?)```", _section("Planning: problem files"), flags=re.S)
     (tmp_path / "problems").symlink_to(ROOT / "problems")
     monkeypatch.chdir(tmp_path)
     names: dict[str, object] = {}
     exec(compile(block, "README.md", "exec"), names)
     assert (tmp_path / "plan.json").is_file()
-    assert names["nxt"].iterations < names["result"].iterations  # type: ignore[attr-defined]
+    import dataclasses
+
+    from slipplan.planner import plan
+
+    replan = dataclasses.replace(
+        names["problem"], start=names["measured"], steps=names["steps_left"]
+    )  # type: ignore[type-var]
+    assert names["nxt"].iterations < plan(replan).iterations  # type: ignore[attr-defined]
 
 
 def test_readme_starts_with_exactly_two_setup_commands() -> None:

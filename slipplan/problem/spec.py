@@ -41,13 +41,14 @@ DEFAULT_FRICTION_WEIGHT = {"leg_axis": 0.0, "cone": 0.0, "wrench": 1.0}
 #: 20 mm; with 30 mm the smallest margin left is 13 mm).
 COP_MARGIN_M = 0.03
 #: The nominal leg (hip to ankle), as a fraction of the longest leg, that sets the nominal COM
-#: height when the problem gives none (the paper's point-leg robot).
+#: height when the problem gives none (the leg-axis and cone models: the paper's robot, and
+#: NAO planned with the paper's model, whose plans raise the COM on slippery floors).
 NOMINAL_LEG_FRACTION = 0.9
-#: The same for a robot with soles and knees (NAO): 0.98 of the planner's longest leg (which is
-#: 12 mm short of the straight knee), COM 0.268 m. With 0.9 (COM 0.253 m) the IK bends NAO's
-#: stance knee to about 1.2 rad and the MuJoCo replay of the flat walks needs the knees at
-#: 2.3-2.5x their effort limit (with 0.95: 1.05x; with 0.98 none over, flat_wood).
-SOLE_NOMINAL_LEG_FRACTION = 0.98
+#: The same under the wrench model (NAO's soles, its default): 0.98 of the planner's longest
+#: leg (which is 12 mm short of the straight knee), COM 0.268 m for NAO. With 0.9 (COM 0.253 m)
+#: the IK bends NAO's stance knee to about 1.2 rad and the MuJoCo replay of the flat walks
+#: needs the knees at 2.3-2.5x their effort limit (with 0.95: 1.05x; with 0.98 none over).
+WRENCH_NOMINAL_LEG_FRACTION = 0.98
 
 
 @dataclass(frozen=True)
@@ -313,5 +314,6 @@ class Problem:
         if self.com_height_m is not None:
             return float(self.com_height_m)
         robot = self.robot
-        fraction = SOLE_NOMINAL_LEG_FRACTION if robot.has_soles else NOMINAL_LEG_FRACTION
+        wrench = self.model.kind == "wrench"
+        fraction = WRENCH_NOMINAL_LEG_FRACTION if wrench else NOMINAL_LEG_FRACTION
         return -robot.hip_offset_m[2] + robot.ankle_height_m + fraction * robot.leg_max_m

@@ -135,13 +135,20 @@ class PlanRow:
 def plan_rows(
     mus: Sequence[float], problem_path: Path = PLAN_PROBLEM, *, model: str = "leg_axis"
 ) -> list[PlanRow]:
-    """slipplan's plan for each mu, turned into joints and verified (``model``) like placo's
-    walks."""
+    """slipplan's plan for each mu, planned and verified with ``model`` (as the pipeline
+    verifies a plan with its own model), turned into joints like placo's walks."""
     from slipplan.motion.targets import targets_from_plan
     from slipplan.planner import plan
     from slipplan.problem import load_problem
 
     base = load_problem(problem_path)
+    if base.model.kind != model:  # NAO plans with its soles by default: ask for the model
+        weights = dataclasses.replace(base.solver.weights, friction=None)  # its default
+        base = dataclasses.replace(
+            base,
+            model=dataclasses.replace(base.model, kind=model),
+            solver=dataclasses.replace(base.solver, weights=weights),
+        )
     out = []
     for mu in mus:
         problem = dataclasses.replace(

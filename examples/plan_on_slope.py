@@ -4,11 +4,13 @@ uses, until no walk is left.
 
 The slope's normal tilts every friction cone by 10 degrees, so on ice (arctan 0.25 = 14 deg) a
 foot has only 4 degrees of lean left before it slips, while on carpet it has 32. What it
-prints (6 steps to 0.25 m up the slope): the steps are about as long on carpet (mu 0.9,
-longest 76.9 mm) as on wood (0.5, 77.3 mm), because NAO's step limits and the goal set them,
-not friction; what changes is the friction they use, 0.54 of the cone on carpet and 0.95 on
-wood (the planned limit 1 / safety factor 1.05); on ice (0.25) the planner finds no walk and
-says so ("no plan: infeasible ...").
+prints (6 steps to 0.25 m up the slope, NAO's default wrench model): the same walk on carpet
+(mu 0.9), wood (0.5) and ice (0.25), longest step 72.5 mm, mean COM 267 mm over the feet: with
+its soles NAO needs mu 0.183 here (tan 10 deg = 0.176 is the static minimum) and the planner
+minimises that, so the walk does not change with mu while mu / 1.05 stays above it, and the
+share of the cone it uses is 0.183 / mu: 0.20 on carpet, 0.37 on wood, 0.73 on ice. Under the
+paper's leg-axis model (``[model] friction = "leg_axis"``) the walk used 0.54 of the cone on
+carpet and 0.95 on wood, and on ice the planner found none ("no plan: infeasible ...").
 
 Run headless::
 

@@ -51,12 +51,12 @@ def test_plan_on_slope_example(capsys: pytest.CaptureFixture[str]) -> None:
     assert len(rows) == 2
     utilisation = [float(r.split("|")[4]) for r in rows]
     assert all(0.0 < u < 1.0 for u in utilisation)
-    # What its docstring says it prints: about the same steps on both surfaces (the step
-    # limits and the goal set them), more of the friction used on the lower mu, up to the
-    # planned limit 1 / 1.05.
+    # What its docstring says it prints: the same steps on both surfaces (the step limits, the
+    # goal and the least required mu set them, not the surface), so the share of the cone used
+    # scales as 1 / mu, within the planned limit 1 / 1.05.
     longest = [float(r.split("|")[2]) for r in rows]
     assert abs(longest[0] - longest[1]) < 2.0
-    assert utilisation[1] > utilisation[0] + 0.2
+    assert utilisation[1] == pytest.approx(utilisation[0] * 0.9 / 0.5, rel=0.02)
     assert utilisation[1] <= 1.0 / 1.05 + 1e-3
 
 

@@ -231,11 +231,15 @@ def test_a_slope_walk_checked_as_level_ground_is_not_verified(
     main(["verify", joints, "--mu", "0.9"])
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "tilted" in err[0]
-    # with its own terrain it is verified by both models, and there is no warning
+    # with its own terrain the model it was planned with (NAO's wrench default) verifies it
+    # with no warning; the leg-axis model cannot balance a walk whose CoPs leave the sole
+    # points on its own terrain either, and says that it does not match
     problem = str(PROBLEMS / "slope_up_10deg.toml")
-    for model in ("leg_axis", "wrench"):
-        assert main(["verify", joints, "--problem", problem, "--model", model]) == 0
+    assert main(["verify", joints, "--problem", problem, "--model", "wrench"]) == 0
     assert capsys.readouterr().err == ""
+    assert main(["verify", joints, "--problem", problem, "--model", "leg_axis"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not match the surface or the leg_axis model" in err[0]
 
 
 def test_a_level_walk_gets_no_warning(

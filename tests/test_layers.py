@@ -181,10 +181,10 @@ def test_the_walker_sees_imports_inside_functions_and_finds_circles(tmp_path: Pa
     assert find_cycle(found) is None and upward_imports(found) == []
 
 
-#: Folders whose modules the README's layout table lists one by one (``planner/`` is left out
-#: while its restructuring is under way; ``commands/`` is "one module per command").
-MAPPED = ("model", "problem", "motion", "verification", "verification/simulate", "plots",
-          "batch", "atlas")  # fmt: skip
+#: Folders whose modules the README's layout table lists one by one (``commands/`` is "one
+#: module per command").
+MAPPED = ("model", "problem", "planner", "motion", "verification", "verification/simulate",
+          "plots", "batch", "atlas")  # fmt: skip
 #: A module may hold about this many lines (the style rule: one concept per module).
 MAX_MODULE_LINES = 420
 
@@ -209,7 +209,6 @@ def test_no_module_is_much_over_400_lines() -> None:
     long = {
         str(path.relative_to(PACKAGE.parent)): count
         for path in sorted(PACKAGE.rglob("*.py"))
-        if "planner" not in path.parts  # under restructuring by other work this session
-        and (count := len(path.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES
+        if (count := len(path.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES
     }
     assert not long, f"modules over {MAX_MODULE_LINES} lines (split along concept lines): {long}"

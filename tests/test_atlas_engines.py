@@ -28,7 +28,10 @@ PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 #: Columns that differ between runs of the same job (times, where it ran).
 VARYING = {"build_s", "solve_s", "wall_s", "worker", "resumed"}
 #: Four cheap jobs: 2 cells x 2 step lengths, four steps on level ground.
-TINY = "mu = [0.3, 0.9]\nslope_deg = [0.0]\nsteps = [4]\nstep_length_m = [0.04, 0.08]\n"
+#: 4 and 6 cm steps: with 8 cm and four steps the walk ends with an 8 cm step beside the other foot
+#: (final_stance) that verify labels tip and the MuJoCo replay confirms (it falls at 3.5 s, at mu 2
+#: too), so the longer cell would hold no verified gait
+TINY = "mu = [0.3, 0.9]\nslope_deg = [0.0]\nsteps = [4]\nstep_length_m = [0.04, 0.06]\n"
 
 
 def write_spec(folder: Path, text: str) -> Path:
@@ -150,9 +153,9 @@ def test_ctrl_c_cancels_the_cluster_work_and_a_rerun_resumes_then_an_edit_recomp
     edited = run_atlas(spec, out, engine=DaskEngine(client), progress=False)
     assert {r.name: r.resumed for r in edited.rows} == {
         "mu0.30_slope+0_steps4_len0.040": True,
-        "mu0.30_slope+0_steps4_len0.080": True,
+        "mu0.30_slope+0_steps4_len0.060": True,
         "mu0.80_slope+0_steps4_len0.040": False,
-        "mu0.80_slope+0_steps4_len0.080": False,
+        "mu0.80_slope+0_steps4_len0.060": False,
     }
     assert [c["mu"] for c in edited.cells] == [0.3, 0.8]
 

@@ -12,8 +12,9 @@ The horizon shrinks: each re-plan takes the steps that remain of the walk (the f
 step count minus the steps walked), so the shifted previous solution covers the whole new
 horizon. ``--horizon fixed`` keeps the first plan's step count instead (a receding horizon):
 its last step lies beyond the previous plan and starts from the default guess, and near the
-goal it squeezes all steps into the last centimetres, where IPOPT stalls (on ``flat_wood`` the
-fourth fixed-horizon cycle does).
+goal it squeezes all steps into the last centimetres: on ``flat_wood`` all six fixed-horizon
+cycles solve, but warm-started they take 32-60 IPOPT iterations against 28-33 cold, slower
+than a cold solve (the shrinking horizon: 37 in the first re-plan, then 9-27).
 
 A re-plan that is infeasible or fails (an IPOPT wall-time limit of ``MAX_TIME_S`` per solve
 is set) is never used: the loop reports the reason and stops re-planning, and the controller

@@ -3,14 +3,17 @@ hard constraint, and compare surfaces: the lower mu, the more of the friction th
 uses, until no walk is left.
 
 The slope's normal tilts every friction cone by 10 degrees, so on ice (arctan 0.25 = 14 deg) a
-foot has only 4 degrees of lean left before it slips, while on carpet it has 32. What it
-prints (6 steps to 0.25 m up the slope, NAO's default wrench model): the same walk on carpet
-(mu 0.9), wood (0.5) and ice (0.25), longest step 72.5 mm, mean COM 267 mm over the feet: with
-its soles NAO needs mu 0.183 here (tan 10 deg = 0.176 is the static minimum) and the planner
-minimises that, so the walk does not change with mu while mu / 1.05 stays above it, and the
-share of the cone it uses is 0.183 / mu: 0.20 on carpet, 0.37 on wood, 0.73 on ice. Under the
-paper's leg-axis model (``[model] friction = "leg_axis"``) the walk used 0.54 of the cone on
-carpet and 0.95 on wood, and on ice the planner found none ("no plan: infeasible ...").
+foot has only 4 degrees of lean left before it slips, while on carpet it has 32. What it prints
+(7 steps to 0.25 m up the slope, the last one beside the other foot, NAO's default wrench
+model): the same walk on carpet (mu 0.9), wood (0.5) and ice (0.25), longest step 39.7 mm (foot
+to foot), mean COM 267 mm over the feet. With its soles this even walk needs mu 0.215-0.218
+(tan 10 deg = 0.176 is the static minimum; ``slope_up_10deg.toml`` sets the required-mu weight
+to 0; with the default weight 1 the planner steps 17 mm back first and lengthens the steps to
+up to 67 mm to need 0.182), below mu / 1.05 on all three, so the share of the cone it uses is
+about 0.218 / mu: 0.24 on carpet, 0.43 on wood, 0.86 on ice. Under the paper's leg-axis model
+(``[model] friction = "leg_axis"``, COM 253 mm, longest step 64 mm) the walk uses 0.50 of the
+cone on carpet and 0.91 on wood, and on ice the planner finds none ("no plan: infeasible ...
+relaxing only friction_cone makes it feasible").
 
 Run headless::
 

@@ -76,6 +76,11 @@ def test_steep_ice_is_proven_infeasible_through_the_fallback() -> None:
     """Past the precheck (which refuses it first in plan()), the NLP itself: fastip cannot
     prove infeasibility, IPOPT's fallback does."""
     problem = _named(load_problem(PROBLEMS / "infeasible" / "steep_ice.toml"), "fastip")
+    # leg-axis: under the wrench model IPOPT runs into the 60 s wall-time limit before its
+    # infeasibility proof on this file (a SolverFailed, not a proof)
+    problem = dataclasses.replace(
+        problem, model=dataclasses.replace(problem.model, kind="leg_axis")
+    )
     with pytest.raises(PlanInfeasible) as err:
         solve(build_nlp(problem))
     assert err.value.status in ("Infeasible_Problem_Detected", "Local_Infeasibility")

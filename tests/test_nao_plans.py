@@ -33,20 +33,21 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     return out
 
 
-TIPS_ON_THE_STAIRS = pytest.mark.xfail(
-    strict=True,
-    reason="stairs_2cm (wrench plan, COM 0.268 m): the joints' centroidal wrench needs a stance "
-    "CoP beyond its sole at lift-offs up the risers (tip found); the MuJoCo replay slips there "
-    "too (6.6 mm against a 5.1 mm noise floor), as the leg-axis plan did (4.2 mm)",
-)
-
-
-@pytest.mark.parametrize(
-    "name", [pytest.param(c, marks=TIPS_ON_THE_STAIRS) if c == "stairs_2cm" else c for c in CASES]
-)
+@pytest.mark.parametrize("name", [c for c in CASES if c != "stairs_2cm"])
 def test_pipeline_verifies(runs, name: str) -> None:
     """The pipeline's verification (the plan's model, wrench for NAO) passes the joints."""
     assert runs[name].verified
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="a known false negative of verify (issue 10): the stairs walk's joints verify "
+    "(tip judged over time: the stance CoP leaves the sole at lift-offs up the risers for "
+    "20-40 ms, which the pivot model calls rocking), but the MuJoCo replay with NAO's effort "
+    "limits slips (3.4 mm beyond a 4.9 mm noise floor; its mu-2 control run stumbles too)",
+)
+def test_the_stairs_walk_that_slips_in_the_replay_is_not_verified(runs) -> None:
+    assert not runs["stairs_2cm"].verified
 
 
 @pytest.mark.parametrize("name", CASES)

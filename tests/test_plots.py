@@ -88,7 +88,10 @@ def test_the_verification_figure_uses_the_same_colours_and_names_the_problem(
 
 def test_side_view_spans_the_walk_and_marks_start_and_goal(planned, figures) -> None:
     ax = figures["side"].axes[0]
-    xs = np.concatenate([planned.com_m[:, 0], [f.position_m[0] for f in planned.footholds]])
+    goal_x = planned.problem.goal.position_m[0]  # the walk ends at it, within its tolerance
+    xs = np.concatenate(
+        [planned.com_m[:, 0], [f.position_m[0] for f in planned.footholds], [goal_x]]
+    )
     lo, hi = ax.get_xlim()
     assert lo == pytest.approx(xs.min() - 0.05) and hi == pytest.approx(xs.max() + 0.05)
     labels = {line.get_label() for line in ax.get_lines()}

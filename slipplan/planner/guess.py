@@ -290,9 +290,10 @@ def final_stance_bounds(problem: Problem) -> dict[Limit, np.ndarray]:
     side there made the leg-axis walk of ``stairs_2cm`` (whose first and last steps stay in
     place) land the second foot 12 cm ahead of the first on the top tread, a 25 cm swing past
     NAO's swing reach."""
-    bounded = any(
-        math.isfinite(box.x_min_m) or math.isfinite(box.x_max_m)
-        for box in problem.terrain.foothold_regions()
+    regions = problem.terrain.foothold_regions()
+    # treads: more than one region (a height map's single region is only its domain)
+    bounded = len(regions) > 1 and any(
+        math.isfinite(box.x_min_m) or math.isfinite(box.x_max_m) for box in regions
     )
     lim = problem.limits
     lo, hi = (-lim.length_back_m, lim.length_max_m) if bounded else (0.0, 0.0)

@@ -122,12 +122,14 @@ def test_staged_layout_is_the_compact_nlp_under_ipopt() -> None:
     ids=lambda p: p.stem,
 )
 def test_fatrop_reaches_the_ipopt_optimum(path: Path) -> None:
-    # under the paper's leg-axis model; under NAO's wrench default fatrop reaches its
-    # iteration limit (300) on mixed_ice_patch, slope_down_10deg and stairs_2cm (issue 14)
+    # under the paper's leg-axis model (flat_wet, which has no leg-axis plan at mu 0.1, under
+    # the wrench model it asks for); under NAO's wrench default fatrop reaches its iteration
+    # limit (300) on mixed_ice_patch, slope_down_10deg and stairs_2cm (issue 14)
     problem = load_problem(path)
-    problem = dataclasses.replace(
-        problem, model=dataclasses.replace(problem.model, kind="leg_axis")
-    )
+    if path.stem != "flat_wet":
+        problem = dataclasses.replace(
+            problem, model=dataclasses.replace(problem.model, kind="leg_axis")
+        )
     reference = plan(_with(problem, "ipopt"))
     staged = plan(_with(problem, "fatrop"))
     assert staged.status == "Solve_Succeeded"

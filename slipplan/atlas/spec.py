@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from slipplan.batch import SWEEP_KEYS, Job, apply_overrides
-from slipplan.batch.jobs import goal_heading_rad
+from slipplan.batch.jobs import goal_heading_rad, shortest_decimal
 from slipplan.errors import ParameterError, ProblemFileError
 from slipplan.problem import Problem
 
@@ -140,19 +140,10 @@ def job_name(values: Mapping[str, float | int]) -> str:
             parts.append(f"{short}{int(value)}")
         elif key in ("slope_deg", "stair_height_m"):
             sign = "-" if value < 0 else "+"
-            parts.append(f"{short}{sign}{_fmt(abs(float(value)), decimals)}")
+            parts.append(f"{short}{sign}{shortest_decimal(abs(float(value)), decimals)}")
         else:
-            parts.append(f"{short}{_fmt(float(value), decimals)}")
+            parts.append(f"{short}{shortest_decimal(float(value), decimals)}")
     return "_".join(parts)
-
-
-def _fmt(value: float, decimals: int) -> str:
-    """Shortest text with at least ``decimals`` decimals that reads back as ``value``."""
-    for digits in range(decimals, 10):
-        text = f"{value:.{digits}f}"
-        if float(text) == value:
-            return text
-    return repr(value)
 
 
 def load_atlas_spec(path: str | os.PathLike[str]) -> AtlasSpec:

@@ -187,8 +187,9 @@ def _sweep_values(path: Path, key: str, values: Any) -> list[float | int]:
     return out
 
 
-def _fmt(value: float, decimals: int) -> str:
-    """Shortest decimal text with at least ``decimals`` decimals that reads back as ``value``."""
+def shortest_decimal(value: float, decimals: int) -> str:
+    """Shortest decimal text with at least ``decimals`` decimals that reads back as ``value``
+    (the job names of batch sweeps and atlas cells)."""
     for digits in range(decimals, 10):
         text = f"{value:.{digits}f}"
         if float(text) == value:
@@ -199,10 +200,10 @@ def _fmt(value: float, decimals: int) -> str:
 def _sweep_name(overrides: Mapping[str, float | int]) -> str:
     parts = []
     if "mu" in overrides:
-        parts.append(f"mu{_fmt(float(overrides['mu']), 2)}")
+        parts.append(f"mu{shortest_decimal(float(overrides['mu']), 2)}")
     if "slope_deg" in overrides:
         slope = float(overrides["slope_deg"])
-        parts.append(f"slope{'-' if slope < 0 else '+'}{_fmt(abs(slope), 0)}")
+        parts.append(f"slope{'-' if slope < 0 else '+'}{shortest_decimal(abs(slope), 0)}")
     if "steps" in overrides:
         parts.append(f"steps{int(overrides['steps'])}")
     return "_".join(parts)

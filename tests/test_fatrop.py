@@ -20,6 +20,7 @@ import pytest
 from slipplan.errors import ParameterError
 from slipplan.planner import build_nlp, plan
 from slipplan.planner.solve import solver_options
+from slipplan.planner.structure import symbolic
 from slipplan.problem import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -53,20 +54,12 @@ def _stage_of_each_variable(layout) -> np.ndarray:  # type: ignore[no-untyped-de
     return stage
 
 
-def _symbolic(nlp: casadi.Function) -> tuple[casadi.SX, casadi.SX, casadi.SX]:
-    """x, f and g of a structure's ``nlp(x, p) -> (f, g)`` as SX expressions."""
-    x = casadi.SX.sym("x", nlp.sparsity_in(0))
-    p = casadi.SX.sym("p", nlp.sparsity_in(1))
-    f, g = nlp(x, p)
-    return x, f, g
-
-
 @pytest.mark.parametrize("model", ["leg_axis", "wrench"])
 def test_staged_lagrangian_hessian_has_no_entry_across_stages(model: str) -> None:
     problem = load_problem(PROBLEMS / "flat_wood.toml")
     problem = dataclasses.replace(problem, model=dataclasses.replace(problem.model, kind=model))
     structure = build_nlp(_with(problem, "fatrop"), 3).structure
-    x, f, g = _symbolic(structure.nlp)
+    x, _, f, g = symbolic(structure.nlp)
     lam = casadi.SX.sym("lam", g.numel())
     rows, cols = casadi.hessian(f + casadi.dot(lam, g), x)[0].sparsity().get_triplet()
     stage = _stage_of_each_variable(structure.x)
@@ -74,7 +67,7 @@ def test_staged_lagrangian_hessian_has_no_entry_across_stages(model: str) -> Non
     assert rows.size > 0 and np.count_nonzero(stage[rows] != stage[cols]) == 0
     # the compact layout couples the knots (the smoothness term): the check can fail
     compact = build_nlp(_with(problem, "ipopt"), 3).structure
-    cx, cf, _ = _symbolic(compact.nlp)
+    cx, _, cf, _ = symbolic(compact.nlp)
     hessian = casadi.hessian(cf, cx)[0].sparsity()
     r, c = (np.array(v) for v in hessian.get_triplet())
     force = compact.x.where["force"]

@@ -4,6 +4,7 @@ are refused, forces balance the weight, and a missing extra is one line."""
 from __future__ import annotations
 
 import importlib.util
+import json
 from functools import cache
 
 import numpy as np
@@ -221,3 +222,61 @@ def test_torque_limits_clamp_every_servo_to_its_effort() -> None:
     report = simulate(_standing(0.3), 0.5, control_mu=None, torque_limits=True)
     assert max(report.metrics.torque_ratio.values()) <= 1.0 + 1e-9
     assert report.metrics.torque_over_s == 0.0
+
+
+_STEPS_PROBLEM = """\
+name = "platform_ahead"
+[terrain]
+kind = "steps"
+edges_x_m = [0.5]
+heights_m = [0.0, 0.02]
+[friction]
+mu = 0.7
+[start]
+left_m = [0.0, 0.05]
+right_m = [0.0, -0.05]
+[goal]
+distance_m = 0.3
+[steps]
+count = 2
+"""
+
+
+def _standing_folder(tmp_path, problem_file, foot_z_m=0.0):
+    """A run folder: 0.3 s of standing (joints.csv) and a plan.json naming ``problem_file``."""
+    from slipplan.planner.result import Foothold, Plan
+    from slipplan.problem import load_problem
+
+    if not (tmp_path / "joints.csv").exists():
+        _standing(0.3).to_csv(tmp_path / "joints.csv")
+    times = np.array([0.0, 0.3])
+    feet = tuple(
+        Foothold(side, (0.0, y, foot_z_m), 0.7, (0.0, 0.0, 1.0), 0.0, 0.3)
+        for side, y in (("left", 0.05), ("right", -0.05))
+    )
+    still = np.tile([0.0, 0.0, 0.25 + foot_z_m], (2, 1))
+    half = {s: np.tile([0.0, 0.0, 0.5 * 5.3 * G], (2, 1)) for s in ("left", "right")}
+    plan = Plan(
+        times_s=times, com_m=still, com_vel_mps=0 * still, com_acc_mps2=0 * still,
+        footholds=feet, forces_n=half, utilisation={s: np.zeros(2) for s in half},
+        status="Solve_Succeeded", iterations=0, timings={}, residuals={},
+        problem=load_problem(problem_file),
+    )  # fmt: skip
+    plan.to_json(tmp_path / "plan.json")
+    return tmp_path
+
+
+def test_simulate_without_a_floor_replays_on_the_plans_own_problem(tmp_path, capsys) -> None:
+    problem_file = tmp_path / "platform_ahead.toml"
+    problem_file.write_text(_STEPS_PROBLEM, encoding="utf-8")
+    (tmp_path / "run").mkdir()
+    folder = _standing_folder(tmp_path / "run", problem_file)
+    assert main(["simulate", str(folder)]) == 0
+    sim = json.loads((folder / "sim.json").read_text(encoding="utf-8"))
+    assert sim["surface"] == "platform_ahead"  # the problem's stairs, not "flat, mu 0.7"
+    # Its problem file gone, a plan whose footholds are off level ground asks for --problem.
+    _standing_folder(folder, problem_file, foot_z_m=0.02)
+    problem_file.unlink()
+    assert main(["simulate", str(folder), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert "--problem" in err and len(err.strip().splitlines()) == 1

@@ -10,13 +10,17 @@ if TYPE_CHECKING:
     from slipplan.verification.simulate import SimReport
 
 NAME = "simulate"
+#: How far from z = 0 and from a vertical normal a foothold may be and count as level (m, -).
+_LEVEL_TOL_M = 1e-6
 HELP = "replay an output folder's joints.csv in MuJoCo (physics ground truth: walks/slips/falls)"
 
 _EPILOG = """\
 OUT is a folder written by `slipplan run` (or any folder with a joints.csv; plan.json, when
 present, gives the COM to track and the first stance foothold). The floor is --mu (level
 ground) or --problem (terrain and friction patches of a TOML problem file); with neither, the
-folder's plan.json gives the mu of its footholds (level ground). NAO (the package's URDF,
+problem file that plan.json names (its problem_file: the stairs, slope or height map the plan
+was made for); if that file is gone, the mu of plan.json's footholds on level ground, refused
+when the footholds are not on level ground at z = 0 (then give --problem). NAO (the package's URDF,
 free-floating, 160 x 88 mm sole boxes) stands in the first posture, settles for 0.5 s, the PD
 servos track the joints at 1 kHz, and the last posture is held for 0.5 s. The same joints are
 replayed on a floor of --control-mu to measure the noise floor: a stance phase slips when its
@@ -100,7 +104,20 @@ def simulate_folder(
         surface = load_problem(problem)
     elif mu is not None:
         surface = mu
+    elif plan is not None and plan.problem is not None:
+        surface = plan.problem  # the terrain and friction the plan was made for
     elif plan is not None:
+        level = all(
+            abs(f.position_m[2]) <= _LEVEL_TOL_M and abs(f.normal[2] - 1.0) <= _LEVEL_TOL_M
+            for f in plan.footholds
+        )
+        if not level:
+            raise ParameterError(
+                "--problem",
+                None,
+                "the problem file: plan.json's footholds are not on level ground and its "
+                "problem_file is gone",
+            )
         surface = min(f.mu for f in plan.footholds)
     else:
         raise ParameterError("--mu / --problem", None, "a floor: --mu MU or --problem TOML")

@@ -280,3 +280,27 @@ def test_simulate_without_a_floor_replays_on_the_plans_own_problem(tmp_path, cap
     assert main(["simulate", str(folder), "--force"]) == 2
     err = capsys.readouterr().err
     assert "--problem" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("coupled", [True, False])
+def test_hip_yaw_pitch_joints_are_one_motor_when_coupled(coupled) -> None:
+    """NAO's two HipYawPitch joints share one motor: coupled, the right joint follows the left
+    through the equality constraint (equal angles, no torque of its own, the left servo
+    carrying both); uncoupled, each servo holds its own joint."""
+    trajectory = _standing(0.3, LHipYawPitch=-0.1, RHipYawPitch=-0.1)
+    settings = ContactSettings(couple_hip_yaw_pitch=coupled)
+    sim = build_model(Flat(0.0), FrictionMap(0.7), settings=settings)
+    r = replay(sim, trajectory, Flat(0.0))
+    left, right = (r.joint_names.index(n) for n in ("LHipYawPitch", "RHipYawPitch"))
+    assert sim.model.neq == (1 if coupled else 0)
+    q_left = -0.1 - r.joint_error_rad[:, left]
+    q_right = -0.1 - r.joint_error_rad[:, right]
+    assert np.max(np.abs(q_left - q_right)) < 1e-3
+    torque_right = np.abs(r.torque_nm[:, right]).max()
+    if coupled:
+        assert torque_right == 0.0
+        assert np.abs(r.torque_nm[:, left]).max() > 0.05  # the left motor drives both joints
+    else:
+        assert torque_right > 0.05
+    with pytest.raises(ParameterError, match="couple_hip_yaw_pitch"):
+        ContactSettings(couple_hip_yaw_pitch=1)  # type: ignore[arg-type]

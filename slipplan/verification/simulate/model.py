@@ -7,7 +7,10 @@ Choices (each one deliberate; the README's "Physics ground truth" section gives 
   fingers are massless in the URDF). Every joint gets ``armature_kgm2`` of reflected rotor
   inertia (the URDF has none; NAO's 17 mm motors behind 130-200:1 gears give about 1e-3 to
   4e-3 kg m^2) and a little viscous damping.
-* **Servos.** One ``general`` actuator per joint: ``tau = kp (q_ref - q) + kd (qd_ref - qd)``,
+* **Servos.** One ``general`` actuator per joint (``LHipYawPitch`` and ``RHipYawPitch`` are one
+  motor on NAO: with ``couple_hip_yaw_pitch`` an equality constraint ties the two joints and
+  only the left actuator drives them, the right one passive, within one motor's effort):
+  ``tau = kp (q_ref - q) + kd (qd_ref - qd)``,
   a PD with velocity feed-forward, written as ``gain * ctrl + bias`` with
   ``ctrl = q_ref + (kd / kp) qd_ref`` so that the damping term is integrated implicitly
   (``implicitfast``). With ``torque_limits`` the actuator force is clamped to the URDF effort.
@@ -45,6 +48,8 @@ __all__ = ["SOLE_HALF_SIZE_M", "ContactSettings", "SimModel", "build_model"]
 
 #: Half length and half width of a NAO sole box (m).
 SOLE_HALF_SIZE_M = (0.08, 0.044)
+#: NAO's two hip yaw-pitch joints, driven by one motor (the left servo drives, the right follows).
+HIP_YAW_PITCH = ("LHipYawPitch", "RHipYawPitch")
 #: Joints held fixed (NAO's hands: opening fractions, massless fingers in the URDF).
 LOCKED_JOINTS = ("LHand", "RHand")
 #: Floor friction that the robot's own geoms never override (they take part in no contact).
@@ -65,6 +70,8 @@ class ContactSettings:
         armature_kgm2: Reflected rotor inertia added to every joint (kg m^2).
         joint_damping_nms: Viscous joint damping (N m s / rad).
         impratio: Ratio of frictional to normal constraint impedance.
+        couple_hip_yaw_pitch: Tie ``RHipYawPitch`` to ``LHipYawPitch`` (NAO's one motor: an
+            equality constraint, the left servo driving both) instead of two servos.
     """
 
     timestep_s: float = 1e-3
@@ -74,6 +81,7 @@ class ContactSettings:
     armature_kgm2: float = 2e-3
     joint_damping_nms: float = 0.01
     impratio: float = 100.0
+    couple_hip_yaw_pitch: bool = False
 
     def __post_init__(self) -> None:
         limits = {
@@ -91,6 +99,8 @@ class ContactSettings:
                 isinstance(value, int | float) and math.isfinite(value) and low <= value <= high
             ):
                 raise ParameterError(name, value, f"[{low:g}, {high:g}]")
+        if not isinstance(self.couple_hip_yaw_pitch, bool):
+            raise ParameterError("couple_hip_yaw_pitch", self.couple_hip_yaw_pitch, "True or False")
         if self.solref_timeconst_s < 2.0 * self.timestep_s:
             raise ParameterError(
                 "solref_timeconst_s",
@@ -114,6 +124,9 @@ class SimModel:
         pair_ids: Per sole, the ids of its contact pairs (one per floor geom).
         friction: The friction map (anything with ``mu(x, y)``).
         variable_friction: Whether the map has patches (the pairs are updated per step).
+        settings: The settings it was built with.
+        driven: Per actuator, whether it is a servo (False: the passive twin of a coupled
+            joint, moved by the equality constraint).
     """
 
     model: Any
@@ -127,13 +140,14 @@ class SimModel:
     friction: Any
     variable_friction: bool
     settings: ContactSettings
+    driven: NDArray
 
     def set_servos(self, kp_nm_per_rad: float, kd_nms_per_rad: float) -> None:
-        """Servo gains of every actuator."""
-        m = self.model
-        m.actuator_gainprm[:, 0] = kp_nm_per_rad
-        m.actuator_biasprm[:, 1] = -kp_nm_per_rad
-        m.actuator_biasprm[:, 2] = -kd_nms_per_rad
+        """Servo gains of every driven actuator."""
+        m, on = self.model, self.driven
+        m.actuator_gainprm[on, 0] = kp_nm_per_rad
+        m.actuator_biasprm[on, 1] = -kp_nm_per_rad
+        m.actuator_biasprm[on, 2] = -kd_nms_per_rad
 
     def sole_mu(self, data: MjData) -> tuple[float, float]:
         """mu of the friction map under each sole: the lowest at its centre and corners."""
@@ -279,11 +293,19 @@ def build_model(
         if joint.get("type") == "revolute" and limit is not None:
             effort[str(joint.get("name"))] = float(limit.get("effort", "nan"))
     names = tuple(n for n in NAOQI_JOINT_NAMES if n in effort and n not in LOCKED_JOINTS)
-    for name in names:
+    coupled = settings.couple_hip_yaw_pitch and all(n in names for n in HIP_YAW_PITCH)
+    if coupled:
+        # NAO's hip yaw-pitch joints are one motor: RHipYawPitch = LHipYawPitch
+        tie = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name="hip_yaw_pitch")
+        tie.name1, tie.name2 = HIP_YAW_PITCH[1], HIP_YAW_PITCH[0]
+        tie.data[0:5] = [0.0, 1.0, 0.0, 0.0, 0.0]
+        tie.solref = [2.0 * settings.timestep_s, 1.0]  # as stiff as the integrator allows
+    driven = np.array([not (coupled and n == HIP_YAW_PITCH[1]) for n in names])
+    for name, drives in zip(names, driven, strict=True):
         j = spec.joint(name)
         j.armature = settings.armature_kgm2
         j.damping = [settings.joint_damping_nms, 0.0, 0.0]
-        kp, kd = settings.kp_nm_per_rad, settings.kd_nms_per_rad
+        kp, kd = (settings.kp_nm_per_rad, settings.kd_nms_per_rad) if drives else (0.0, 0.0)
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
@@ -330,4 +352,5 @@ def build_model(
         friction=friction,
         variable_friction=bool(patches),
         settings=settings,
+        driven=driven,
     )

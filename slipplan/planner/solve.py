@@ -30,10 +30,18 @@ INFEASIBLE_STATUSES = frozenset({"Infeasible_Problem_Detected", "Local_Infeasibi
 SUCCESS_STATUSES = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
 
 
-#: fatrop's integer return codes (through CasADi) as IPOPT's status names, so that both
-#: solvers print and record the same words (0: converged; 1: the iteration limit, seen with
-#: ``max_iter`` 3 on flat_wood).
-FATROP_STATUSES = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
+#: fatrop's return flags (``stats()["fatrop"]["return_flag"]``, fatrop's
+#: ``IpSolverReturnFlag``) as IPOPT's status names, so that both solvers print and record the
+#: same words. casadi's own ``return_status`` is only 0 (success) or 1 (anything else: the
+#: iteration limit, a failed line search or restoration, ...).
+FATROP_STATUSES = {
+    0: "Solve_Succeeded",
+    1: "Maximum_Iterations_Exceeded",
+    2: "Solved_To_Acceptable_Level",
+    3: "Local_Infeasibility",
+    4: "Restoration_Failed",
+    5: "Error_In_Step_Computation",
+}
 
 
 #: fatrop's ``tol`` as a fraction of ``[solver] tol``: fatrop's stopping test is looser than
@@ -42,6 +50,18 @@ FATROP_STATUSES = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
 #: tenth it lands within 0.5 mm of IPOPT's plan (a hundredth: the wrench problem flat_wet
 #: ends in fatrop's error code 1 after 78 iterations; issue 14).
 FATROP_TOL_FACTOR = 1e-1
+
+#: fatrop's barrier schedule (its only one is IPOPT's monotone rule,
+#: ``mu <- max(min(0.2 mu, mu^power), tol / 11)``; IPOPT here runs ``adaptive``). With
+#: fatrop's defaults (``mu_init`` 0.1, power 1.5) three wrench problems failed (issue 14):
+#: on slope_down_10deg the barrier fell from 2e-6 to its floor 9e-9 in one step, after which
+#: fatrop's Riccati factorisation called the KKT matrix indefinite (inertia correction
+#: growing from 1 to 1e26, the line search stalling 0.07 % above the optimum) where IPOPT on
+#: the same staged NLP, with the same monotone barrier sequence, needed no correction; on
+#: mixed_ice_patch and stairs_2cm the start at 0.1 ended far from the optimum or in a failed
+#: line search. A gentler decrease (power 1.2) and a start at 1e-3 converge on every shipped
+#: problem under both models (``benchmarks/bench_fatrop.py``).
+FATROP_BARRIER = {"mu_init": 1e-3, "mu_superlinear_decrease_power": 1.2}
 
 
 #: fastip's ``tol`` as a fraction of ``[solver] tol``: at the same ``tol`` it stopped 0.9 %
@@ -59,10 +79,19 @@ LEAN_NLPSOL = {"calc_lam_p": False, "no_nlp_grad": True}
 
 
 def status_name(raw: Any) -> str:
-    """A readable solver status: IPOPT's names as they are, fatrop's codes by name."""
+    """A readable solver status: IPOPT's names as they are, fatrop's flags by name."""
     if isinstance(raw, bool) or not isinstance(raw, int | np.integer):
         return str(raw)
     return FATROP_STATUSES.get(int(raw), f"Fatrop_Error_{int(raw)}")
+
+
+def solver_status(stats: dict[str, Any]) -> str:
+    """The status of a finished nlpsol call from its ``stats()``: fatrop's own return flag
+    where it has one (casadi's code 1 covers every failure), else the solver's status."""
+    fatrop = stats.get("fatrop")
+    if isinstance(fatrop, dict) and "return_flag" in fatrop:
+        return status_name(int(fatrop["return_flag"]))
+    return status_name(stats.get("return_status", stats.get("success")))
 
 
 def solver_options(
@@ -86,6 +115,7 @@ def solver_options(
             "print_level": 0,
             "max_iter": max_iter,
             "tol": tol * FATROP_TOL_FACTOR,
+            **FATROP_BARRIER,
         }
         if warm:  # fatrop starts from x0, lam_g0 given by the caller; a small barrier
             fatrop.update({"mu_init": 1e-5, "bound_push": 1e-8, "bound_frac": 1e-8})
@@ -242,7 +272,7 @@ def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
     result = solver(**args)
     solve_s = time.perf_counter() - start
     stats = solver.stats()
-    status = status_name(stats.get("return_status", stats.get("success")))
+    status = solver_status(stats)
     iterations = int(stats.get("iter_count", -1))
     x = np.asarray(result["x"]).ravel()
     residuals, worst = block_residuals(nlp, x)

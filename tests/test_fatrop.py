@@ -4,7 +4,8 @@ casadi's fatrop interface keeps only the stage-diagonal blocks of the Lagrangian
 the staged layout therefore has to put every objective term and constraint row of knot ``k``
 on stage ``k``'s variables. Checked here: the structure (no Hessian entry across stages, the
 same path rows at the same knots as the compact layout), and the optimum (IPOPT on the compact
-layout and fatrop on the staged one land on the same plan on every shipped feasible problem).
+layout and fatrop on the staged one land on the same plan on every shipped feasible problem,
+under the model it asks for and under the paper's leg-axis model).
 """
 
 from __future__ import annotations
@@ -109,30 +110,41 @@ def test_staged_layout_is_the_compact_nlp_under_ipopt() -> None:
     assert float(result["f"]) == pytest.approx(compact.objective, rel=1e-4)
 
 
-@pytest.mark.parametrize(
-    "path",
-    [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p for p in FEASIBLE],
-    ids=lambda p: p.stem,
-)
-def test_fatrop_reaches_the_ipopt_optimum(path: Path) -> None:
-    # under the paper's leg-axis model (flat_wet, which has no leg-axis plan at mu 0.1, under
-    # the wrench model it asks for); under NAO's wrench default fatrop reaches its iteration
-    # limit (300) on mixed_ice_patch, slope_down_10deg and stairs_2cm (issue 14)
+def _cases() -> list:  # type: ignore[type-arg]
+    """Every shipped feasible problem under the model it asks for (NAO's wrench default),
+    and under the paper's leg-axis model where a leg-axis plan exists (flat_wet has none at
+    mu 0.1)."""
+    cases = []
+    for path in FEASIBLE:
+        for model in (None, "leg_axis"):
+            if model == "leg_axis" and path.stem == "flat_wet":
+                continue
+            slow = path.stem in SLOW or (model == "leg_axis" and path.stem != "flat_wood")
+            marks = [pytest.mark.slow] if slow else []
+            cases.append(
+                pytest.param(path, model, marks=marks, id=f"{path.stem}-{model or 'as_shipped'}")
+            )
+    return cases
+
+
+@pytest.mark.parametrize(("path", "model"), _cases())
+def test_fatrop_reaches_the_ipopt_optimum(path: Path, model: str | None) -> None:
+    # Before fatrop's barrier schedule (solve.FATROP_BARRIER), mixed_ice_patch,
+    # slope_down_10deg and stairs_2cm failed here under the wrench default (issue 14).
     problem = load_problem(path)
-    if path.stem != "flat_wet":
-        problem = dataclasses.replace(
-            problem, model=dataclasses.replace(problem.model, kind="leg_axis")
-        )
+    if model is not None:
+        problem = dataclasses.replace(problem, model=dataclasses.replace(problem.model, kind=model))
     reference = plan(_with(problem, "ipopt"))
     staged = plan(_with(problem, "fatrop"))
     assert staged.status == "Solve_Succeeded"
     assert max(staged.residuals.values()) < 1e-6
-    # fatrop stops at a tenth of IPOPT's tolerance (solve.FATROP_TOL_FACTOR); the optimum is
-    # shallow along the walk: 0.1-0.5 mm apart on most files, 4.6 mm on the stairs
-    assert staged.objective == pytest.approx(reference.objective, rel=2e-3)
-    assert np.abs(staged.com_m - reference.com_m).max() < 5e-3
+    # measured (benchmarks/bench_fatrop.py, 0.04 s knots): objective within 8e-5 of IPOPT's,
+    # COM within 0.5 mm, footholds within 1 mm; IPOPT's own monotone and adaptive barriers
+    # end 2e-4 apart on slope_down_10deg at tol 1e-6: the optimum is shallow along the walk
+    assert staged.objective == pytest.approx(reference.objective, rel=5e-4)
+    assert np.abs(staged.com_m - reference.com_m).max() < 2e-3
     feet = np.array([f.position_m for f in staged.footholds])
-    assert np.abs(feet - [f.position_m for f in reference.footholds]).max() < 5e-3
+    assert np.abs(feet - [f.position_m for f in reference.footholds]).max() < 3e-3
 
 
 def test_fatrop_refuses_free_timing() -> None:

@@ -11,8 +11,10 @@ with the goal moved 1 cm from the first plan (its primal-dual solution). Times a
 solver's own (``Plan.timings["solve_s"]``, fastip's fallback included when it runs), medians of
 ``--repeats``; "fallback" says whether IPOPT had to finish the solve. Plan quality: the goal
 error, the largest friction utilisation the re-check finds (the margin is one minus it), the
-objective. The plain-Opti baseline is ``bench_planner.plain_opti`` on flat_wood (same NLP,
-MX symbols, default IPOPT options).
+objective. The plain-Opti baseline is ``bench_planner.plain_opti`` on flat_wood, written for
+the paper's leg-axis model (MX symbols, default IPOPT options); the like-for-like ratio is
+against flat_wood under leg-axis (extra rows, same run); the shipped flat_wood plans with
+NAO's wrench default, a larger NLP the plain-Opti script does not write.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import statistics
 from pathlib import Path
 
 import casadi
-from bench_planner import plain_opti
+from bench_planner import leg_axis, plain_opti
 
 from slipplan.planner import build_nlp, solve
 from slipplan.planner.solve import get_solver
@@ -43,8 +45,10 @@ def _moved(problem):  # type: ignore[no-untyped-def]
     )
 
 
-def bench(path: Path, solver: str, repeats: int) -> dict[str, object]:
+def bench(path: Path, solver: str, repeats: int, legaxis: bool = False) -> dict[str, object]:
     problem = _named(load_problem(path), solver)
+    if legaxis:
+        problem = leg_axis(problem)
     nlp = build_nlp(problem)
     if solver == "fastip":
         solve(nlp)  # generates its Functions and KKT pattern (once per structure)
@@ -57,7 +61,7 @@ def bench(path: Path, solver: str, repeats: int) -> dict[str, object]:
         get_solver(moved, warm=True)
     warm = [solve(moved, warm_start=first) for _ in range(repeats)]
     return {
-        "problem": path.stem,
+        "problem": path.stem + (" (leg-axis)" if legaxis else ""),
         "solver": solver,
         "knots": nlp.schedule.n_intervals + 1,
         "cold_ms": 1e3 * statistics.median(p.timings["solve_s"] for p in cold),
@@ -86,30 +90,33 @@ def main() -> None:
     )
     print("| --- | --- | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: |")
     rows = []
-    for name in args.problems:
-        for solver in args.solvers:
-            r = bench(PROBLEMS / f"{name}.toml", solver, args.repeats)
-            rows.append(r)
-            print(
-                f"| {r['problem']} | {solver} | {r['knots']} | {r['cold_ms']:.1f} | "
-                f"{r['cold_iter']} | {r['warm_ms']:.1f} | {r['warm_iter']} | "
-                f"{r['fallback']} / {r['warm_fallback']} | {r['goal_mm']:.2f} | "
-                f"{r['util']:.4f} | {r['objective']:.6g} |",
-                flush=True,
-            )
+    jobs = [(name, solver, False) for name in args.problems for solver in args.solvers]
+    if not args.no_opti:  # the like-for-like NLP of the plain-Opti baseline
+        jobs += [("flat_wood", s, True) for s in args.solvers if s in ("ipopt", "fastip")]
+    for name, solver, legaxis in jobs:
+        r = bench(PROBLEMS / f"{name}.toml", solver, args.repeats, legaxis)
+        rows.append(r)
+        print(
+            f"| {r['problem']} | {solver} | {r['knots']} | {r['cold_ms']:.1f} | "
+            f"{r['cold_iter']} | {r['warm_ms']:.1f} | {r['warm_iter']} | "
+            f"{r['fallback']} / {r['warm_fallback']} | {r['goal_mm']:.2f} | "
+            f"{r['util']:.4f} | {r['objective']:.6g} |",
+            flush=True,
+        )
     if args.no_opti:
         return
     opti = plain_opti(PROBLEMS / "flat_wood.toml", args.repeats)
     print(
-        f"| flat_wood (plain Opti, MX) | ipopt | | {opti['cold_ms']:.1f} "
+        f"| flat_wood (leg-axis, plain Opti, MX) | ipopt | | {opti['cold_ms']:.1f} "
         f"(first {opti['first_ms']:.0f}) | {opti['cold_iter']} | | | | | | "
-        f"{opti['objective']:.6g} |"
+        f"{opti['objective']:.6g} |\n"
     )
     for r in rows:
-        if r["problem"] == "flat_wood":
+        if str(r["problem"]).startswith("flat_wood"):
+            same = "same NLP" if "leg-axis" in str(r["problem"]) else "not the same NLP"
             print(
-                f"flat_wood {r['solver']}: {opti['cold_ms'] / r['cold_ms']:.1f}x the plain Opti "
-                f"baseline cold, {opti['cold_ms'] / r['warm_ms']:.1f}x warm"
+                f"{r['problem']} {r['solver']}: {opti['cold_ms'] / r['cold_ms']:.1f}x the plain "
+                f"Opti baseline cold, {opti['cold_ms'] / r['warm_ms']:.1f}x warm ({same})"
             )
 
 

@@ -1,8 +1,8 @@
 """Planner benchmark: solve time and iterations of every shipped problem, cold and warm, with
-IPOPT and fatrop, against a plain ``casadi.Opti`` + IPOPT formulation (MX symbols, default
-options) of the same flat problem, measured in the same run.
+IPOPT and fatrop (or fastip), against a plain ``casadi.Opti`` + IPOPT formulation (MX symbols,
+default options) of the flat problem under the leg-axis model, measured in the same run.
 
-    .venv/bin/python benchmarks/bench_planner.py [--repeats 7] [--solvers ipopt fatrop]
+    .venv/bin/python benchmarks/bench_planner.py [--repeats 7] [--solvers ipopt fatrop fastip]
         [--knot-dt 0.04] [--problems flat_carpet flat_wood]
 
 "cold" = a solve from the default initial guess with the solver already built (the build is
@@ -25,7 +25,8 @@ from slipplan.errors import SlipplanError
 from slipplan.planner import build_nlp, solve
 from slipplan.planner.build import SWING_LIFT_M
 from slipplan.planner.cache import default_cache
-from slipplan.planner.solve import get_solver
+from slipplan.planner.fastip import prepare
+from slipplan.planner.solve import fast_cache, get_solver
 from slipplan.problem import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -65,13 +66,20 @@ def load(path: Path):  # type: ignore[no-untyped-def]
     )
 
 
+def leg_axis(problem):  # type: ignore[no-untyped-def]
+    """``problem`` under the paper's leg-axis model (the NLP :func:`plain_opti` writes)."""
+    return dataclasses.replace(problem, model=dataclasses.replace(problem.model, kind="leg_axis"))
+
+
 def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
     problem = load(path)
     problem = dataclasses.replace(problem, solver=dataclasses.replace(problem.solver, name=solver))
     default_cache().clear()
     start = time.perf_counter()
     nlp = build_nlp(problem)
-    get_solver(nlp, warm=False)
+    get_solver(nlp, warm=False)  # fastip: its IPOPT fallback
+    if solver == "fastip":  # and its own casadi Functions
+        prepare(fast_cache(nlp), nlp.structure.nlp)
     build_ms = 1e3 * (time.perf_counter() - start)
     row: dict[str, object] = {
         "problem": path.stem,
@@ -105,8 +113,9 @@ def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
 
 
 def plain_opti(path: Path, repeats: int) -> dict[str, object]:
-    """The same leg-axis NLP written plainly with casadi.Opti (MX, default IPOPT options)."""
-    problem = load(path)
+    """The problem's leg-axis NLP (its model switched to ``leg_axis``, whatever the file or the
+    default says) written plainly with casadi.Opti (MX, default IPOPT options)."""
+    problem = leg_axis(load(path))
     nlp = build_nlp(problem)
     sched, xl, pl = nlp.schedule, nlp.structure.x, nlp.structure.p
     par = {name: pl.get(nlp.p, name) for name in pl.shapes}

@@ -11,7 +11,7 @@ import pytest
 
 from slipplan.errors import PlanInfeasible
 from slipplan.planner import build_nlp, plan, solve
-from slipplan.planner.fastip import fraction_to_boundary
+from slipplan.planner.barrier import fraction_to_boundary
 from slipplan.problem import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -137,3 +137,116 @@ def test_fastip_corrects_the_inertia_of_a_concave_objective() -> None:
     assert r.success
     assert r.x[0] == pytest.approx(2.0, abs=1e-7)
     assert r.lam_x[0] == pytest.approx(4.0, rel=1e-6)
+
+
+@pytest.fixture(scope="module")
+def wood_functions():  # type: ignore[no-untyped-def]
+    """fastip's Functions and KKT pattern of flat_wood's structure, at a point off the
+    initial guess (x0 moved by a seeded perturbation) with seeded multipliers."""
+    from slipplan.planner.kkt import Evaluator, functions, make_kkt
+
+    nlp = build_nlp(_named(load_problem(PROBLEMS / "flat_wood.toml"), "fastip"))
+    funcs = functions(nlp.structure.nlp)
+    rng = np.random.default_rng(7)
+    x = np.asarray(nlp.x0, float) + 1e-2 * rng.standard_normal(nlp.x0.size)
+    y = rng.standard_normal(nlp.lbg.size)
+    ev = Evaluator(funcs, nlp.p, nlp.x0.size, nlp.lbg.size)
+    return nlp, funcs, ev, make_kkt(funcs, nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg), x, y, rng
+
+
+def _full(rows, cols, data, shape):  # type: ignore[no-untyped-def]
+    import scipy.sparse as sp
+
+    return sp.csc_matrix((data, (rows, cols)), shape=shape)
+
+
+def test_fastip_derivatives_match_finite_differences(wood_functions) -> None:  # type: ignore[no-untyped-def]
+    """grad f, J and the Lagrangian Hessian W (from its upper triangle) against central
+    differences of f, g and grad L = grad f + J'y along seeded directions."""
+    from slipplan.planner.kkt import _triplets
+
+    nlp, funcs, ev, _, x, y, rng = wood_functions
+    nx, ng = x.size, nlp.lbg.size
+    f0, grad, _ = ev.fg(x)
+    j_data, h_data = (a.copy() for a in ev.jh(x, y))
+    jac = _full(*_triplets(funcs[1].sparsity_out(0)), j_data, (ng, nx))
+    h_rows, h_cols = _triplets(funcs[1].sparsity_out(1))
+    upper = _full(h_rows, h_cols, h_data, (nx, nx))
+    w = upper + upper.T - _full(h_rows, h_cols, h_data * (h_rows == h_cols), (nx, nx))
+
+    def grad_lagrangian(z: np.ndarray) -> np.ndarray:
+        _, g_z, _ = ev.fg(z)
+        j_z = _full(*_triplets(funcs[1].sparsity_out(0)), ev.jh(z, y)[0].copy(), (ng, nx))
+        return g_z + j_z.T @ y
+
+    eps = 1e-6
+    for _ in range(3):
+        d = rng.standard_normal(nx)
+        (fp, _, gp), (fm, _, gm) = ev.fg(x + eps * d), ev.fg(x - eps * d)
+        assert (fp - fm) / (2 * eps) == pytest.approx(grad @ d, rel=1e-5, abs=1e-9)
+        np.testing.assert_allclose((gp - gm) / (2 * eps), jac @ d, rtol=1e-5, atol=1e-6)
+        fd_w = (grad_lagrangian(x + eps * d) - grad_lagrangian(x - eps * d)) / (2 * eps)
+        np.testing.assert_allclose(fd_w, w @ d, rtol=1e-4, atol=1e-5)
+    assert np.isfinite(f0)
+
+
+def test_fastip_kkt_matrix_curvature_and_step_solve_the_condensed_system(wood_functions) -> None:  # type: ignore[no-untyped-def]
+    """The assembled KKT matrix is [W + D_x, J'; J, -D] on the free variables and bounded
+    rows (built here independently from casadi's full J and W), its factor solves it, and
+    the curvature the inertia-free test uses is u'(W + D_x)u."""
+    nlp, funcs, ev, K, x, y, rng = wood_functions
+    import scipy.sparse as sp
+
+    from slipplan.planner.kkt import _triplets
+
+    nx, ng = x.size, nlp.lbg.size
+    j_data, h_data = (a.copy() for a in ev.jh(x, y))
+    jac = _full(*_triplets(funcs[1].sparsity_out(0)), j_data, (ng, nx)).tocsr()
+    h_rows, h_cols = _triplets(funcs[1].sparsity_out(1))
+    upper = _full(h_rows, h_cols, h_data, (nx, nx))
+    w = (upper + upper.T - sp.diags(upper.diagonal())).tocsc()
+    w_free = w[K.free][:, K.free]
+    j_free = jac[K.rows][:, K.free]
+    d_x = rng.uniform(0.5, 2.0, K.n)
+    d_c = -rng.uniform(0.5, 2.0, K.m)
+    expected = sp.bmat([[w_free + sp.diags(d_x), j_free.T], [j_free, sp.diags(d_c)]]).toarray()
+    K.jf.data[:] = j_data[K.j_sel]
+    upper_k = K.matrix(h_data[K.h_sel], np.concatenate([d_x, d_c])).toarray()
+    got = upper_k + np.triu(upper_k, 1).T
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+    assert np.allclose(np.tril(upper_k, -1), 0.0)
+    u = rng.standard_normal(K.n)
+    assert K.curvature(h_data[K.h_sel], d_x, u) == pytest.approx(
+        u @ (w_free @ u) + (d_x * u) @ u, rel=1e-10
+    )
+    assert K.refactor(K.matrix(h_data[K.h_sel], np.concatenate([d_x, d_c])))
+    rhs = rng.standard_normal(K.n + K.m)
+    residual = expected @ K.solve(rhs) - rhs
+    assert np.abs(residual).max() < 1e-6 * max(1.0, np.abs(expected).max())
+
+
+def test_a_fastip_fallback_is_recorded_in_plan_json(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """When fastip fails, IPOPT finishes and plan.json says so: the solver is fastip with its
+    IPOPT fallback options, the timings carry fastip's attempt and IPOPT's solve."""
+    import json
+
+    import slipplan.planner.fastip as fastip
+
+    real = fastip.solve_fast
+
+    def failing(*args, **kwargs):  # type: ignore[no-untyped-def]
+        result = real(*args, **{**kwargs, "max_iter": 1})
+        assert not result.success  # one iteration cannot solve flat_wood
+        return result
+
+    monkeypatch.setattr(fastip, "solve_fast", failing)
+    problem = _named(load_problem(PROBLEMS / "flat_wood.toml"), "fastip")
+    fell_back = plan(problem)
+    data = json.loads(fell_back.to_json(tmp_path / "plan.json").read_text())
+    assert data["solver"]["name"] == "fastip"
+    assert data["solver"]["options"]["fallback_ipopt"]["ipopt"]["linear_solver"] == "mumps"
+    assert data["timings"]["fastip_s"] > 0 and data["timings"]["fallback_ipopt_s"] > 0
+    assert data["status"] == "Solve_Succeeded"  # IPOPT's
+    monkeypatch.undo()
+    itself = plan(problem)
+    assert "fallback_ipopt_s" not in itself.timings and itself.iterations > 1

@@ -13,12 +13,16 @@ The method (Nocedal & Wright, ch. 19; Waechter & Biegler 2006 for the safeguards
   finite bound of ``v = (x, s)``;
 * the Newton step of the perturbed KKT conditions in the condensed system of
   :mod:`slipplan.planner.kkt`, factored by qdldl (AMD once per structure, numeric
-  refactorisation per iteration); inertia correction: ``delta`` grows until the factor has
-  ``n`` positive and ``m`` negative pivots, so that the step descends;
+  refactorisation per iteration); a warm start's step first on the unregularised factor
+  with its curvature tested instead of the factor's inertia (Chiang & Zavala 2016: reading
+  qdldl's pivots costs a third of a factorisation); otherwise, or where the test fails,
+  IPOPT's inertia correction: ``delta`` grows until the factor has ``n`` positive and ``m``
+  negative pivots, so that the step descends;
 * the barrier parameter by Mehrotra's predictor-corrector rule (an affine step, the centring
-  ``sigma = (mu_aff / mu)^3`` and the second-order complementarity correction); where its
-  line search fails, IPOPT's monotone rule from there on (``mu`` fixed until the barrier
-  problem is solved to ``10 mu``, then ``mu <- min(0.2 mu, mu^1.5)``);
+  ``sigma = (mu_aff / mu)^3`` and the second-order complementarity correction), kept at least
+  :data:`MU_SAFEGUARD` of the infeasibility; where its line search fails, IPOPT's monotone rule
+  from there on (``mu`` fixed until the barrier problem is solved to ``10 mu``, then
+  ``mu <- min(0.2 mu, mu^1.5)``; :mod:`slipplan.planner.barrier`);
 * fraction-to-the-boundary limits (``tau = max(0.99, 1 - mu)``) and a backtracking line
   search with IPOPT's acceptance test (sufficient decrease of the infeasibility ``|c|_1`` or
   of the barrier objective; an Armijo step on the barrier objective where nearly feasible);
@@ -37,6 +41,13 @@ from typing import Any
 
 import numpy as np
 
+from slipplan.planner.barrier import (
+    Bounds,
+    Point,
+    fraction_to_boundary,
+    inf_norm,
+    monotone_mu,
+)
 from slipplan.planner.kkt import DELTA_C, Evaluator, Kkt, functions, make_kkt
 
 #: Share of a bound's range the starting point keeps from it (IPOPT's bound_push and
@@ -54,6 +65,16 @@ ARMIJO, BACKTRACK, MAX_BACKTRACKS = 1e-4, 0.5, 12
 GAMMA_THETA, GAMMA_PHI, S_PHI, S_THETA = 1e-5, 1e-8, 2.3, 1.1
 #: Bound-multiplier safeguard (IPOPT's kappa_sigma).
 KAPPA_SIGMA = 1e10
+#: Mehrotra's barrier parameter is kept at least this share of the smaller of the average
+#: complementarity and the larger scaled dual / primal error: unguarded, the rule drove ``mu``
+#: to 1e-7 while the iterate was still far from feasible, which then crept along the bounds
+#: (flat_wood: 38 iterations unguarded, 23 with 0.1; 0.01-1 gave 23-76, see RESULTS.md).
+MU_SAFEGUARD = 0.1
+#: Least curvature of a step per squared length that the inertia-free test accepts. The test
+#: stands in for the inertia check on warm starts only: near a local minimum the inertia is
+#: right unregularised and the test only confirms it; from cold starts, steps that merely
+#: passed it led rough and slope_down_10deg to stall into the IPOPT fallback (measured).
+CURVATURE_MIN = 1e-8
 
 
 @dataclass
@@ -70,63 +91,10 @@ class FastResult:
     solve_s: float
 
 
-def fraction_to_boundary(dist: np.ndarray, step: np.ndarray, tau: float) -> float:
-    """Largest ``alpha`` in (0, 1] with ``dist + alpha step >= (1 - tau) dist``."""
-    shrinking = step < 0
-    if not shrinking.any():
-        return 1.0
-    return float(min(1.0, np.min(-tau * dist[shrinking] / step[shrinking])))
-
-
-class _Bounds:
-    """The finite bounds of ``v = (x_free, s)``: distances ``v - lo`` and ``hi - v``."""
-
-    def __init__(self, lo: np.ndarray, hi: np.ndarray) -> None:
-        self.lo, self.hi = lo, hi
-        self.has_lo = np.flatnonzero(np.isfinite(lo))
-        self.has_hi = np.flatnonzero(np.isfinite(hi))
-
-    def dist(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return v[self.has_lo] - self.lo[self.has_lo], self.hi[self.has_hi] - v[self.has_hi]
-
-    def push(self, v: np.ndarray, push: float) -> np.ndarray:
-        """``v`` moved inside its bounds by IPOPT's bound_push / bound_frac rule."""
-        lo_f, hi_f = np.isfinite(self.lo), np.isfinite(self.hi)
-        span = np.where(lo_f & hi_f, self.hi - self.lo, np.inf)
-        p_lo = push * np.minimum(np.maximum(1.0, np.abs(np.where(lo_f, self.lo, 0.0))), span)
-        p_hi = push * np.minimum(np.maximum(1.0, np.abs(np.where(hi_f, self.hi, 0.0))), span)
-        out = np.maximum(v, np.where(lo_f, self.lo + p_lo, -np.inf))
-        return np.minimum(out, np.where(hi_f, self.hi - p_hi, np.inf))
-
-    def signed(self, z_lo: np.ndarray, z_hi: np.ndarray, size: int) -> np.ndarray:
-        """``z_hi - z_lo`` on ``v`` (casadi's sign convention of bound multipliers)."""
-        out = np.zeros(size)
-        out[self.has_lo] -= z_lo
-        out[self.has_hi] += z_hi
-        return out
-
-
-@dataclass
-class _Point:
-    """One primal-dual iterate: ``v = (x_free, s)``, the full ``x``, ``f``, ``grad f``, ``g``
-    (bounded rows), the multipliers ``y`` and the bound multipliers with their distances."""
-
-    v: np.ndarray
-    x: np.ndarray
-    f: float
-    grad: np.ndarray
-    g: np.ndarray
-    y: np.ndarray
-    z_lo: np.ndarray
-    z_hi: np.ndarray
-    d_lo: np.ndarray
-    d_hi: np.ndarray
-
-
 class _Solver:
     """The iteration of :func:`solve_fast` on one KKT pattern."""
 
-    def __init__(self, K: Kkt, ev: Evaluator, lbg: np.ndarray, bounds: _Bounds) -> None:
+    def __init__(self, K: Kkt, ev: Evaluator, lbg: np.ndarray, bounds: Bounds) -> None:
         self.K, self.ev, self.bounds = K, ev, bounds
         self.s_fixed = np.where(np.isin(np.arange(K.m), K.ineq), 0.0, lbg)
 
@@ -134,34 +102,49 @@ class _Solver:
         f, grad, g = self.ev.fg(x)
         return f, grad, g[self.K.rows]
 
-    def residual(self, pt: _Point) -> np.ndarray:
+    def residual(self, pt: Point) -> np.ndarray:
         """``c = g(x) - s`` (``s`` the slack, or the equality's value)."""
         s = self.s_fixed.copy()
         s[self.K.ineq] = pt.v[self.K.n :]
         return pt.g - s
 
-    def error(self, pt: _Point, c: np.ndarray) -> tuple[float, float, float]:
+    def error(self, pt: Point, c: np.ndarray) -> tuple[float, float, float]:
         """IPOPT's scaled dual infeasibility, the constraint violation, the complementarity."""
         K, n = self.K, self.K.n
         z_v = self.bounds.signed(pt.z_lo, pt.z_hi, pt.v.size)
-        r_x = pt.grad[K.free] + K.jf.T @ pt.y + z_v[:n]
+        r_x = pt.grad[K.free] + K.jt @ pt.y + z_v[:n]
         r_s = -pt.y[K.ineq] + z_v[n:]
         z_sum, z_count = pt.z_lo.sum() + pt.z_hi.sum(), pt.z_lo.size + pt.z_hi.size
         s_d = max(100.0, (np.abs(pt.y).sum() + z_sum) / max(1, K.m + z_count)) / 100.0
         s_c = max(100.0, z_sum / max(1, z_count)) / 100.0
         compl = np.concatenate([pt.d_lo * pt.z_lo, pt.d_hi * pt.z_hi])
-        dual = max(_inf_norm(r_x), _inf_norm(r_s)) / s_d
-        return dual, _inf_norm(c), (float(compl.max()) if compl.size else 0.0) / s_c
+        dual = max(inf_norm(r_x), inf_norm(r_s)) / s_d
+        return dual, inf_norm(c), (float(compl.max()) if compl.size else 0.0) / s_c
 
-    def factor(self, pt: _Point, sigma: np.ndarray) -> bool:
-        """Assemble and factor the KKT matrix at ``pt``, regularised until its inertia is
-        right; ``False`` when no regularisation up to :data:`DELTA_MAX` gives it."""
+    def _bottom(self, sigma: np.ndarray) -> np.ndarray:
+        bottom = np.full(self.K.m, -DELTA_C)
+        bottom[self.K.ineq] = -1.0 / sigma[self.K.n :]
+        return bottom
+
+    def factor_unchecked(self, h: np.ndarray, sigma: np.ndarray) -> bool:
+        """Factor the KKT matrix unregularised, its inertia unchecked (the step's curvature
+        is tested instead: :meth:`curvature_ok`)."""
         K = self.K
-        y_all = np.zeros(self.ev.y.size)
-        y_all[K.rows] = pt.y
-        h = self.ev.hess(pt.x, y_all)[K.h_sel]
-        bottom = np.full(K.m, -DELTA_C)
-        bottom[K.ineq] = -1.0 / sigma[K.n :]
+        return K.refactor(K.matrix(h, np.concatenate([sigma[: K.n], self._bottom(sigma)])))
+
+    def curvature_ok(self, h: np.ndarray, sigma: np.ndarray, dv: np.ndarray) -> bool:
+        """The inertia-free test (Chiang & Zavala 2016): the step ``dv`` has positive
+        curvature ``dv' (W + Sigma) dv >= CURVATURE_MIN |dv|^2`` in ``v = (x, s)``."""
+        n = self.K.n
+        curv = self.K.curvature(h, sigma[:n], dv[:n]) + float((sigma[n:] * dv[n:] ** 2).sum())
+        return bool(np.isfinite(curv) and curv >= CURVATURE_MIN * float((dv * dv).sum()))
+
+    def factor(self, h: np.ndarray, sigma: np.ndarray) -> bool:
+        """Assemble and factor the KKT matrix with the Hessian nonzeros ``h`` (selected) and the
+        barrier diagonal ``sigma``, regularised until its inertia is right; ``False`` when no
+        regularisation up to :data:`DELTA_MAX` gives it."""
+        K = self.K
+        bottom = self._bottom(sigma)
         delta = 0.0
         while delta <= DELTA_MAX:
             if K.inertia_ok(K.matrix(h, np.concatenate([sigma[: K.n] + delta, bottom]))):
@@ -174,13 +157,13 @@ class _Solver:
         return False
 
     def direction(
-        self, pt: _Point, c: np.ndarray, sigma: np.ndarray, mu_lo: np.ndarray, mu_hi: np.ndarray
+        self, pt: Point, c: np.ndarray, sigma: np.ndarray, mu_lo: np.ndarray, mu_hi: np.ndarray
     ) -> tuple[np.ndarray, ...]:
         """The Newton step ``(dv, dy, dz_lo, dz_hi)`` for complementarity targets ``mu_lo``,
         ``mu_hi`` (one per bound)."""
         K, b, n = self.K, self.bounds, self.K.n
         barrier = b.signed(mu_lo / pt.d_lo, mu_hi / pt.d_hi, pt.v.size)
-        rhs_x = -(pt.grad[K.free] + K.jf.T @ pt.y + barrier[:n])
+        rhs_x = -(pt.grad[K.free] + K.jt @ pt.y + barrier[:n])
         rs_mu = -pt.y[K.ineq] + barrier[n:]
         rhs_c = -c.copy()
         rhs_c[K.ineq] -= rs_mu / sigma[n:]
@@ -191,7 +174,7 @@ class _Solver:
         dz_hi = mu_hi / pt.d_hi - pt.z_hi + pt.z_hi / pt.d_hi * dv[b.has_hi]
         return dv, dy, dz_lo, dz_hi
 
-    def step_limits(self, pt: _Point, step: tuple[np.ndarray, ...], tau: float) -> tuple:
+    def step_limits(self, pt: Point, step: tuple[np.ndarray, ...], tau: float) -> tuple:
         dv, _, dz_lo, dz_hi = step
         dv_lo, dv_hi = dv[self.bounds.has_lo], -dv[self.bounds.has_hi]
         a_p = min(
@@ -202,8 +185,12 @@ class _Solver:
         )
         return a_p, a_d, dv_lo, dv_hi
 
-    def mehrotra(self, pt: _Point, c: np.ndarray, sigma: np.ndarray, tol: float) -> tuple:
-        """The corrected step and its barrier parameter."""
+    def mehrotra(
+        self, pt: Point, c: np.ndarray, sigma: np.ndarray, tol: float, errors: tuple
+    ) -> tuple:
+        """The corrected step and its barrier parameter (at least :data:`MU_SAFEGUARD` times
+        the smaller of the average complementarity and the larger of the scaled dual and
+        primal errors ``errors``)."""
         affine = self.direction(pt, c, sigma, np.zeros(pt.z_lo.size), np.zeros(pt.z_hi.size))
         a_p, a_d, dv_lo, dv_hi = self.step_limits(pt, affine, 1.0)
         _, _, dz_lo, dz_hi = affine
@@ -216,13 +203,13 @@ class _Solver:
         )
         mu_now = float(compl.mean()) if compl.size else 0.0
         centring = min(1.0, (float(after.mean()) / mu_now) ** 3) if mu_now > 0 else 0.0
-        mu = max(centring * mu_now, tol / 10.0)
+        mu = max(centring * mu_now, tol / 10.0, MU_SAFEGUARD * min(mu_now, max(errors[:2])))
         step = self.direction(pt, c, sigma, mu - dv_lo * dz_lo, mu - dv_hi * dz_hi)
         return step, mu
 
     def line_search(
-        self, pt: _Point, c: np.ndarray, step: tuple, mu: float, theta_lim: tuple[float, float]
-    ) -> _Point | None:
+        self, pt: Point, c: np.ndarray, step: tuple, mu: float, theta_lim: tuple[float, float]
+    ) -> Point | None:
         """The accepted trial point along ``step`` (``None``: no acceptable step length)."""
         K, b, n = self.K, self.bounds, self.K.n
         dv, dy, dz_lo, dz_hi = step
@@ -233,7 +220,7 @@ class _Solver:
         phi = pt.f - mu * (np.log(pt.d_lo).sum() + np.log(pt.d_hi).sum())
         grad_v = np.concatenate([pt.grad[K.free], np.zeros(pt.v.size - n)])
         grad_v += b.signed(mu / pt.d_lo, mu / pt.d_hi, pt.v.size)
-        slope = float(grad_v @ dv)
+        slope = float((grad_v * dv).sum())  # not a (threaded) BLAS dot
         switching_base = theta <= theta_min and slope < 0
         alpha = a_max
         for _ in range(MAX_BACKTRACKS):
@@ -242,7 +229,7 @@ class _Solver:
             x[K.free] = v[:n]
             f, grad, g = self.evaluate(x)
             d_lo, d_hi = b.dist(v)
-            trial = _Point(v, x, f, grad, g, pt.y, pt.z_lo, pt.z_hi, d_lo, d_hi)
+            trial = Point(v, x, f, grad, g, pt.y, pt.z_lo, pt.z_hi, d_lo, d_hi)
             theta_t = float(np.abs(self.residual(trial)).sum())
             phi_t = f - mu * (np.log(d_lo).sum() + np.log(d_hi).sum())
             if np.isfinite(phi_t) and theta_t <= theta_max:
@@ -265,7 +252,7 @@ class _Solver:
 
 def _start(
     solver: _Solver, args: dict[str, Any], lbx: np.ndarray, ubx: np.ndarray, warm: bool
-) -> _Point:
+) -> Point:
     """The starting point: ``x0`` inside its bounds, the slacks at ``g(x0)`` inside theirs;
     cold: zero multipliers and unit bound multipliers (IPOPT's), warm: the given ones, each
     bound multiplier at least ``WARM_MU`` over its distance."""
@@ -284,7 +271,18 @@ def _start(
         z_hi = np.maximum(np.maximum(z_v[b.has_hi], 0.0), WARM_MU / d_hi)
     else:
         y, z_lo, z_hi = np.zeros(K.m), np.ones(d_lo.size), np.ones(d_hi.size)
-    return _Point(v, x, f, grad, g, y, z_lo, z_hi, d_lo, d_hi)
+    return Point(v, x, f, grad, g, y, z_lo, z_hi, d_lo, d_hi)
+
+
+def prepare(cache: dict[str, Any], nlp_dict: Any) -> tuple[Any, Any]:
+    """fastip's casadi Functions of a structure (:func:`slipplan.planner.kkt.functions`),
+    generated into ``cache`` on the first call (a few seconds at 371 knots), reused after.
+
+    A caller may put its own Functions with the same signatures (e.g. compiled ones) into
+    ``cache["functions"]`` before the first solve."""
+    if "functions" not in cache:
+        cache["functions"] = functions(nlp_dict)
+    return cache["functions"]
 
 
 def solve_fast(
@@ -311,23 +309,22 @@ def solve_fast(
         max_time_s: Wall-time limit (s), or ``None``.
         warm: Start from ``x0``, ``lam_x0``, ``lam_g0`` with a small barrier.
     """
-    if "functions" not in cache:
-        cache["functions"] = functions(nlp_dict)
+    funcs = prepare(cache, nlp_dict)
     lbx, ubx = np.asarray(args["lbx"], float), np.asarray(args["ubx"], float)
     lbg, ubg = np.asarray(args["lbg"], float), np.asarray(args["ubg"], float)
     bounded = np.isfinite(lbg) | np.isfinite(ubg)
     mask = (lbx >= ubx).tobytes() + (lbg == ubg).tobytes() + bounded.tobytes()
     patterns = cache.setdefault("kkt", {})
     if mask not in patterns:
-        patterns[mask] = make_kkt(cache["functions"], lbx, ubx, lbg, ubg)
+        patterns[mask] = make_kkt(funcs, lbx, ubx, lbg, ubg)
     K: Kkt = patterns[mask]
     start = time.perf_counter()
     if "evaluator" not in cache:
-        cache["evaluator"] = Evaluator(cache["functions"], args["p"], lbx.size, lbg.size)
+        cache["evaluator"] = Evaluator(funcs, args["p"], lbx.size, lbg.size)
     ev: Evaluator = cache["evaluator"]
     ev.p[:] = np.asarray(args["p"], float)
     lo, hi = lbg[K.rows], ubg[K.rows]
-    bounds = _Bounds(
+    bounds = Bounds(
         np.concatenate([lbx[K.free], lo[K.ineq]]), np.concatenate([ubx[K.free], hi[K.ineq]])
     )
     solver = _Solver(K, ev, lo, bounds)
@@ -337,7 +334,8 @@ def solve_fast(
     theta0 = float(np.abs(solver.residual(pt)).sum())
     theta_lim = (1e4 * max(1.0, theta0), 1e-4 * max(1.0, theta0))
     for it in range(max_iter + 1):
-        K.jf.data[:] = ev.jac(pt.x)[K.j_sel]
+        jac, hess = ev.jh(pt.x, _row_multipliers(K, pt, lbg.size))
+        K.jf.data[:] = jac[K.j_sel]
         c = solver.residual(pt)
         errors = solver.error(pt, c)
         if max(errors) <= tol:
@@ -352,15 +350,17 @@ def solve_fast(
             status = "Maximum_WallTime_Exceeded"
             break
         sigma = bounds.signed(-pt.z_lo / pt.d_lo, pt.z_hi / pt.d_hi, pt.v.size)
-        if not solver.factor(pt, sigma):
-            status = "Error_In_Step_Computation"
-            break
-        if mu_fixed is None:
-            step, mu = solver.mehrotra(pt, c, sigma, tol)
-        else:
-            mu_fixed = _monotone_mu(mu_fixed, errors, pt, tol)
-            ones = np.full(pt.z_lo.size, mu_fixed), np.full(pt.z_hi.size, mu_fixed)
-            step, mu = solver.direction(pt, c, sigma, *ones), mu_fixed
+        h = hess[K.h_sel]
+        if mu_fixed is not None:
+            mu_fixed = monotone_mu(mu_fixed, errors, pt, tol)
+        step, mu = None, 0.0
+        if warm and solver.factor_unchecked(h, sigma):  # (see CURVATURE_MIN)
+            step, mu = _step(solver, pt, c, sigma, tol, errors, mu_fixed)
+        if step is None or not solver.curvature_ok(h, sigma, step[0]):
+            if not solver.factor(h, sigma):  # regularised until its inertia is right
+                status = "Error_In_Step_Computation"
+                break
+            step, mu = _step(solver, pt, c, sigma, tol, errors, mu_fixed)
         trial = solver.line_search(pt, c, step, mu, theta_lim)
         if trial is None and mu_fixed is None:
             # Mehrotra's barrier stalled: IPOPT's monotone (Fiacco-McCormick) mode from here
@@ -383,23 +383,30 @@ def solve_fast(
     )
 
 
-def _monotone_mu(mu: float, errors: tuple[float, float, float], pt: _Point, tol: float) -> float:
-    """IPOPT's monotone update: ``mu <- max(tol / 10, min(0.2 mu, mu^1.5))`` once the barrier
-    problem's error (dual and primal infeasibility, complementarity about ``mu``) is within
-    ``10 mu``."""
-    compl = np.concatenate([pt.d_lo * pt.z_lo, pt.d_hi * pt.z_hi]) - mu
-    if max(errors[0], errors[1], _inf_norm(compl)) <= 10.0 * mu:
-        return max(tol / 10.0, min(0.2 * mu, mu**1.5))
-    return mu
+def _step(
+    solver: _Solver,
+    pt: Point,
+    c: np.ndarray,
+    sigma: np.ndarray,
+    tol: float,
+    errors: tuple[float, float, float],
+    mu_fixed: float | None,
+) -> tuple[tuple[np.ndarray, ...], float]:
+    """The step on the current factor and its barrier parameter: Mehrotra's, or the monotone
+    mode's ``mu_fixed``."""
+    if mu_fixed is None:
+        return solver.mehrotra(pt, c, sigma, tol, errors)
+    ones = np.full(pt.z_lo.size, mu_fixed), np.full(pt.z_hi.size, mu_fixed)
+    return solver.direction(pt, c, sigma, *ones), mu_fixed
 
 
-def _row_multipliers(K: Kkt, pt: _Point, ng: int) -> np.ndarray:
+def _row_multipliers(K: Kkt, pt: Point, ng: int) -> np.ndarray:
     lam_g = np.zeros(ng)
     lam_g[K.rows] = pt.y
     return lam_g
 
 
-def _bound_multipliers(solver: _Solver, pt: _Point, nx: int) -> np.ndarray:
+def _bound_multipliers(solver: _Solver, pt: Point, nx: int) -> np.ndarray:
     """casadi's ``lam_x``: ``z_hi - z_lo`` on the free variables; on the fixed ones the
     multiplier that balances the Lagrangian's gradient."""
     K = solver.K
@@ -408,10 +415,6 @@ def _bound_multipliers(solver: _Solver, pt: _Point, nx: int) -> np.ndarray:
     if K.fixed.size:
         y_all = _row_multipliers(K, pt, solver.ev.y.size)
         jac = np.zeros(nx)
-        np.add.at(jac, K.j_cols, solver.ev.jac(pt.x) * y_all[K.j_rows])
+        np.add.at(jac, K.j_cols, solver.ev.jh(pt.x, y_all)[0] * y_all[K.j_rows])
         lam_x[K.fixed] = -(pt.grad + jac)[K.fixed]
     return lam_x
-
-
-def _inf_norm(a: np.ndarray) -> float:
-    return float(np.abs(a).max()) if a.size else 0.0

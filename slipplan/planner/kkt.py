@@ -14,7 +14,7 @@ Hessian on inequality rows and :data:`DELTA_C` on equality rows.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import casadi
@@ -27,21 +27,26 @@ from slipplan.planner.structure import symbolic
 DELTA_C = 1e-9
 
 
-def functions(
-    nlp: casadi.Function | dict[str, Any],
-) -> tuple[casadi.Function, casadi.Function, Any]:
-    """``fg(x, p) -> (f, grad f, g)``, ``jac(x, p) -> J`` and ``hess(x, p, y) -> triu(W)``
-    (SX, generated once per structure) of ``nlp``: the structure's ``nlp(x, p) -> (f, g)``
-    function (as built or read from the solver cache) or an ``{"x", "p", "f", "g"}`` dict."""
+def functions(nlp: casadi.Function | dict[str, Any]) -> tuple[casadi.Function, casadi.Function]:
+    """fastip's two casadi Functions of ``nlp`` (SX, generated once per structure):
+
+    * ``fastip_fg(x, p) -> (f, grad f, g)``, evaluated at every trial point;
+    * ``fastip_jh(x, p, y) -> (J, triu W)``, the constraint Jacobian and the upper triangle of
+      the Lagrangian Hessian (``W`` of ``f + y.g``) in one call (their common subexpressions
+      once), evaluated once per iteration.
+
+    ``nlp`` is the structure's ``nlp(x, p) -> (f, g)`` function (as built or read from the
+    solver cache) or an ``{"x", "p", "f", "g"}`` dict. Any Functions with these signatures and
+    output sparsities (e.g. compiled ones, :func:`casadi.external`) can stand in for them."""
     if isinstance(nlp, casadi.Function):
         x, p, f, g = symbolic(nlp)
     else:
         x, p, f, g = (nlp[k] for k in ("x", "p", "f", "g"))
     y = casadi.SX.sym("y", g.numel())
     fg = casadi.Function("fastip_fg", [x, p], [f, casadi.gradient(f, x), g])
-    jac = casadi.Function("fastip_jac", [x, p], [casadi.jacobian(g, x)])
     w = casadi.triu(casadi.hessian(f + casadi.dot(y, g), x)[0])
-    return fg, jac, casadi.Function("fastip_hess", [x, p, y], [w])
+    jh = casadi.Function("fastip_jh", [x, p, y], [casadi.jacobian(g, x), w])
+    return fg, jh
 
 
 def _triplets(sparsity: casadi.Sparsity) -> tuple[np.ndarray, np.ndarray]:
@@ -61,9 +66,11 @@ class Kkt:
         n, m: Free variables, bounded rows.
         j_sel: The Jacobian's nonzeros in free columns and bounded rows (CSC order of ``jf``).
         jf: ``J`` on the free columns and bounded rows (its data rewritten per iteration).
+        jt: ``jf.T``, a CSR view sharing ``jf``'s data (no transpose built per product).
         h_sel: The Hessian's nonzeros in free rows and columns.
         k_index: Where each entry of ``(h, J^T, diagonal)`` lands in the KKT data.
         pattern: The KKT matrix's CSC pattern (upper triangle).
+        h_r, h_c: The selected Hessian nonzeros' rows and columns among the free variables.
     """
 
     free: np.ndarray
@@ -80,31 +87,59 @@ class Kkt:
     h_sel: np.ndarray
     k_index: np.ndarray
     pattern: sp.csc_matrix
+    h_r: np.ndarray
+    h_c: np.ndarray
+    jt: sp.csr_matrix = field(init=False)
+    h_weight: np.ndarray = field(init=False)
     factor: Any = None
     delta_last: float = 0.0
 
+    def __post_init__(self) -> None:
+        self.jt = self.jf.T
+        self.h_weight = np.where(self.h_r == self.h_c, 1.0, 2.0)
+
     def matrix(self, h: np.ndarray, diagonal: np.ndarray) -> sp.csc_matrix:
         """The KKT matrix with Hessian nonzeros ``h`` (selected), the current ``jf`` and the
-        diagonal ``(n + m,)`` added."""
-        data = np.bincount(
+        diagonal ``(n + m,)`` added: :attr:`pattern` with its data rewritten in place."""
+        self.pattern.data[:] = np.bincount(
             self.k_index,
             weights=np.concatenate([h, self.jf.data, diagonal]),
             minlength=self.pattern.nnz,
         )
-        return sp.csc_matrix((data, self.pattern.indices, self.pattern.indptr), self.pattern.shape)
+        return self.pattern
 
-    def inertia_ok(self, matrix: sp.csc_matrix) -> bool:
-        """Factor ``matrix`` (AMD ordering on the first call, numeric refactorisation after)
-        and check its inertia: ``n`` positive and ``m`` negative pivots."""
+    def refactor(self, matrix: sp.csc_matrix) -> bool:
+        """Factor ``matrix`` (AMD ordering on the first call, numeric refactorisation after);
+        ``False`` on a zero pivot."""
         import qdldl
 
-        if self.factor is None:
-            self.factor = qdldl.Solver(matrix, upper=True)
-        else:
-            self.factor.update(matrix, upper=True)
+        try:
+            if self.factor is None:
+                self.factor = qdldl.Solver(matrix, upper=True)
+            else:
+                self.factor.update(matrix, upper=True)
+        except (ValueError, RuntimeError):
+            self.factor = None
+            return False
+        return True
+
+    def inertia_ok(self, matrix: sp.csc_matrix) -> bool:
+        """Factor ``matrix`` and check its inertia: ``n`` positive and ``m`` negative pivots
+        (reading the pivots costs about a third of the factorisation: qdldl hands them over
+        only with a copy of ``L``)."""
+        if not self.refactor(matrix):
+            return False
         pivots = self.factor.factors()[1]
         return bool(
             np.count_nonzero(pivots > 0) == self.n and np.count_nonzero(pivots < 0) == self.m
+        )
+
+    def curvature(self, h: np.ndarray, diagonal: np.ndarray, u: np.ndarray) -> float:
+        """``u' (W + diag(diagonal)) u`` for the selected Hessian nonzeros ``h`` (upper
+        triangle, free variables) and ``u`` on the free variables."""
+        # sums, not np.dot: a threaded BLAS dot of this length is 100x slower on a busy machine
+        return float(
+            (h * self.h_weight * u[self.h_r] * u[self.h_c]).sum() + (diagonal * u * u).sum()
         )
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
@@ -117,7 +152,7 @@ def make_kkt(
 ) -> Kkt:
     """The KKT pattern of ``funcs`` for these bounds (which variables are fixed, which rows
     are equalities or bound nothing)."""
-    _, jac, hess = funcs
+    _, jh = funcs
     nx = lbx.size
     free, fixed = np.flatnonzero(lbx < ubx), np.flatnonzero(lbx >= ubx)
     rows = np.flatnonzero(np.isfinite(lbg) | np.isfinite(ubg))
@@ -126,15 +161,16 @@ def make_kkt(
     n, m = free.size, rows.size
     where, row_where = np.full(nx, -1), np.full(lbg.size, -1)
     where[free], row_where[rows] = np.arange(n), np.arange(m)
-    j_rows, j_cols = _triplets(jac.sparsity_out(0))
+    j_rows, j_cols = _triplets(jh.sparsity_out(0))
     j_sel = np.flatnonzero((where[j_cols] >= 0) & (row_where[j_rows] >= 0))
     jr, jc = row_where[j_rows[j_sel]], where[j_cols[j_sel]]
     jf = sp.csc_matrix((np.zeros(j_sel.size), (jr, jc)), shape=(m, n))
     jf.sort_indices()  # casadi's column-major order with sorted rows: the order of j_sel
-    h_rows, h_cols = _triplets(hess.sparsity_out(0))
+    h_rows, h_cols = _triplets(jh.sparsity_out(1))
     h_sel = np.flatnonzero((where[h_rows] >= 0) & (where[h_cols] >= 0))
-    rows_k = np.concatenate([where[h_rows[h_sel]], jc, np.arange(n + m)])
-    cols_k = np.concatenate([where[h_cols[h_sel]], n + jr, np.arange(n + m)])
+    h_r, h_c = where[h_rows[h_sel]], where[h_cols[h_sel]]
+    rows_k = np.concatenate([h_r, jc, np.arange(n + m)])
+    cols_k = np.concatenate([h_c, n + jr, np.arange(n + m)])
     unique, k_index = np.unique(cols_k * (n + m) + rows_k, return_inverse=True)
     u_cols, u_rows = np.divmod(unique, n + m)
     indptr = np.concatenate([[0], np.cumsum(np.bincount(u_cols, minlength=n + m))])
@@ -142,23 +178,23 @@ def make_kkt(
         (np.ones(unique.size), u_rows.astype(np.int32), indptr), shape=(n + m, n + m)
     )
     return Kkt(
-        free, fixed, rows, eq, ineq, n, m, j_rows, j_cols, j_sel, jf, h_sel, k_index, pattern
-    )
+        free, fixed, rows, eq, ineq, n, m, j_rows, j_cols, j_sel, jf, h_sel, k_index, pattern,
+        h_r, h_c,
+    )  # fmt: skip
 
 
 class Evaluator:
     """The casadi Functions evaluated into preallocated arrays (no DM conversions)."""
 
     def __init__(self, funcs: tuple, p: np.ndarray, nx: int, ng: int) -> None:
-        fg, jac, hess = funcs
+        fg, jh = funcs
         self.p = np.ascontiguousarray(p, dtype=float)
         self.x, self.y = np.zeros(nx), np.zeros(ng)
         self.f, self.grad, self.g = np.zeros(1), np.zeros(nx), np.zeros(ng)
-        self.j = np.zeros(jac.sparsity_out(0).nnz())
-        self.h = np.zeros(hess.sparsity_out(0).nnz())
+        self.j = np.zeros(jh.sparsity_out(0).nnz())
+        self.h = np.zeros(jh.sparsity_out(1).nnz())
         self._fg = self._bind(fg, [self.x, self.p], [self.f, self.grad, self.g])
-        self._jac = self._bind(jac, [self.x, self.p], [self.j])
-        self._hess = self._bind(hess, [self.x, self.p, self.y], [self.h])
+        self._jh = self._bind(jh, [self.x, self.p, self.y], [self.j, self.h])
 
     @staticmethod
     def _bind(fn: casadi.Function, ins: list[np.ndarray], outs: list[np.ndarray]) -> Any:
@@ -173,20 +209,15 @@ class Evaluator:
         return buf, trigger
 
     def fg(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """Objective, its gradient and the constraints at ``x``."""
+        """Objective, its gradient and the constraints at ``x`` (copies)."""
         self.x[:] = x
         self._fg[1]()
         return float(self.f[0]), self.grad.copy(), self.g.copy()
 
-    def jac(self, x: np.ndarray) -> np.ndarray:
-        """The Jacobian's nonzeros at ``x``."""
-        self.x[:] = x
-        self._jac[1]()
-        return self.j.copy()
-
-    def hess(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """The Lagrangian Hessian's upper-triangle nonzeros at ``x``, multipliers ``y``."""
+    def jh(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The Jacobian's and the Lagrangian Hessian's upper-triangle nonzeros at ``x``,
+        multipliers ``y`` (views of the buffers, valid until the next call)."""
         self.x[:] = x
         self.y[:] = y
-        self._hess[1]()
-        return self.h.copy()
+        self._jh[1]()
+        return self.j, self.h

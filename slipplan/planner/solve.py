@@ -50,7 +50,7 @@ FATROP_TOL_FACTOR = 1e-1
 FASTIP_TOL_FACTOR = 1e-2
 #: fastip's own iteration limit (at most ``[solver] max_iter``): a solve that needs more has
 #: stalled (IPOPT needs 18-35 iterations on the shipped problems) and IPOPT takes over.
-FASTIP_MAX_ITER = 100
+FASTIP_MAX_ITER = 150
 #: What fastip needs.
 FASTIP_HINT = "install its linear solver: pip install 'slipplan[fast]' (qdldl)"
 
@@ -274,13 +274,20 @@ def solve(nlp: Nlp, warm_start: Plan | SolverState | None = None) -> Plan:
     )
 
 
+def fast_cache(nlp: Nlp) -> dict[str, Any]:
+    """The fastip solver's per-structure store (its casadi Functions, KKT patterns and
+    evaluation buffers: :func:`slipplan.planner.fastip.solve_fast`), kept with the structure's
+    solvers."""
+    return nlp.structure.solvers.setdefault(("fastip",), {})  # type: ignore[arg-type, return-value]
+
+
 def _fast_plan(
     nlp: Nlp, args: dict[str, Any], warm: bool, timings: dict[str, float]
 ) -> Plan | None:
     """The plan of the fastip solver, or ``None`` (and ``timings["fastip_s"]``) when it fails,
     stalls or its solution fails the re-check: the caller then runs IPOPT."""
     opts = nlp.problem.solver
-    cache: Any = nlp.structure.solvers.setdefault(("fastip",), {})  # type: ignore[arg-type]
+    cache = fast_cache(nlp)
     try:
         from slipplan.planner.fastip import solve_fast  # needs qdldl and scipy (the extra)
 

@@ -12,9 +12,9 @@ solver's own (``Plan.timings["solve_s"]``, fastip's fallback included when it ru
 ``--repeats``; "fallback" says whether IPOPT had to finish the solve. Plan quality: the goal
 error, the largest friction utilisation the re-check finds (the margin is one minus it), the
 objective. The plain-Opti baseline is ``bench_planner.plain_opti`` on flat_wood, written for
-the paper's leg-axis model (MX symbols, default IPOPT options); the like-for-like ratio is
-against flat_wood under leg-axis (extra rows, same run); the shipped flat_wood plans with
-NAO's wrench default, a larger NLP the plain-Opti script does not write.
+the paper's leg-axis model (MX symbols, default IPOPT options; without the blocks added since,
+so not exactly today's NLP): the ratios are given for flat_wood as shipped (NAO's wrench
+default) and under leg-axis (extra rows, same run).
 """
 
 from __future__ import annotations
@@ -113,7 +113,7 @@ def main() -> None:
     )
     for r in rows:
         if str(r["problem"]).startswith("flat_wood"):
-            same = "same NLP" if "leg-axis" in str(r["problem"]) else "not the same NLP"
+            same = "the script's model" if "leg-axis" in str(r["problem"]) else "as shipped"
             print(
                 f"{r['problem']} {r['solver']}: {opti['cold_ms'] / r['cold_ms']:.1f}x the plain "
                 f"Opti baseline cold, {opti['cold_ms'] / r['warm_ms']:.1f}x warm ({same})"

@@ -17,6 +17,9 @@ from slipplan.problem import load_problem
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 FEASIBLE = sorted(PROBLEMS.glob("*.toml"))  # the infeasible one is in problems/infeasible/
 SLOW = {"mixed_ice_patch", "rough", "stairs_2cm", "flat_wet"}
+#: Problems fastip may leave to its IPOPT fallback: the two whose constraints are still being
+#: reshaped for the replay (issue 10); it solves every shipped problem itself today.
+MAY_FALL_BACK = {"rough", "stairs_2cm"}
 
 
 def _named(problem, solver: str):  # type: ignore[no-untyped-def]
@@ -41,6 +44,8 @@ def test_fastip_reaches_the_ipopt_optimum_or_falls_back(path: Path) -> None:
     assert fast.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert max(fast.residuals.values()) < 1e-6  # and it passed the re-check (plan() raises)
     assert fast.goal_error_m == pytest.approx(reference.goal_error_m, abs=2e-3)
+    if path.stem not in MAY_FALL_BACK:
+        assert "fallback_ipopt_s" not in fast.timings  # fastip solved it itself
     if "fallback_ipopt_s" in fast.timings:  # IPOPT's own plan, said so in the timings
         assert np.allclose(fast.com_m, reference.com_m, atol=1e-6)
         return

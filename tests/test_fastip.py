@@ -214,12 +214,12 @@ def test_fastip_kkt_matrix_curvature_and_step_solve_the_condensed_system(wood_fu
     j_free = jac[K.rows][:, K.free]
     d_x = rng.uniform(0.5, 2.0, K.n)
     d_c = -rng.uniform(0.5, 2.0, K.m)
-    expected = sp.bmat([[w_free + sp.diags(d_x), j_free.T], [j_free, sp.diags(d_c)]]).toarray()
+    expected = sp.bmat([[w_free + sp.diags(d_x), j_free.T], [j_free, sp.diags(d_c)]]).tocsc()
     K.jf.data[:] = j_data[K.j_sel]
-    upper_k = K.matrix(h_data[K.h_sel], np.concatenate([d_x, d_c])).toarray()
-    got = upper_k + np.triu(upper_k, 1).T
-    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
-    assert np.allclose(np.tril(upper_k, -1), 0.0)
+    upper_k = K.matrix(h_data[K.h_sel], np.concatenate([d_x, d_c])).copy()
+    assert sp.tril(upper_k, -1).nnz == 0  # the upper triangle only
+    got = upper_k + sp.triu(upper_k, 1).T
+    assert abs(got - expected).max() <= 1e-12 * abs(expected).max()
     u = rng.standard_normal(K.n)
     assert K.curvature(h_data[K.h_sel], d_x, u) == pytest.approx(
         u @ (w_free @ u) + (d_x * u) @ u, rel=1e-10
@@ -227,7 +227,7 @@ def test_fastip_kkt_matrix_curvature_and_step_solve_the_condensed_system(wood_fu
     assert K.refactor(K.matrix(h_data[K.h_sel], np.concatenate([d_x, d_c])))
     rhs = rng.standard_normal(K.n + K.m)
     residual = expected @ K.solve(rhs) - rhs
-    assert np.abs(residual).max() < 1e-6 * max(1.0, np.abs(expected).max())
+    assert np.abs(residual).max() < 1e-6 * max(1.0, abs(expected).max())
 
 
 def test_a_fastip_fallback_is_recorded_in_plan_json(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]

@@ -11,6 +11,7 @@ variables.
 from __future__ import annotations
 
 __all__ = [
+    "DEFAULT_DIAGNOSE_TIME_S",
     "DEFAULT_IK_TIME_S",
     "DEFAULT_SOLVE_TIME_S",
     "MAX_CLEARANCE_M",
@@ -40,6 +41,14 @@ MIN_KNOT_DT_S = 0.005
 #: Default wall-clock limit of one NLP solve (s), ``[solver] max_time_s``; ``"none"`` in a
 #: problem file (``None`` in Python) lifts it. The shipped problems solve in under 15 s.
 DEFAULT_SOLVE_TIME_S = 60.0
+
+#: Default wall-clock limit of the elastic diagnosis of one infeasible solve (s),
+#: ``[solver] diagnose_time_s`` (:mod:`slipplan.planner.diagnose`: its build and both of its
+#: re-solves, on top of the solve that proved the problem infeasible). Steep ice under the
+#: leg-axis model is diagnosed in about 16 s here under load 5 (the elastic build 4.7 s, its two
+#: re-solves 5.0 and 6.5 s); a diagnosis that runs out of it reports the
+#: solver's last iterate instead.
+DEFAULT_DIAGNOSE_TIME_S = 30.0
 
 #: Most samples of one whole-body IK run (about 20 minutes of walking at 100 Hz).
 MAX_IK_SAMPLES = 120_000

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import importlib
 import importlib.util
 import io
 import json
@@ -105,6 +106,12 @@ def planner_job(problem: object, out_dir: Path, *, force: bool = False, progress
         outputs={"plan": path},
         plan=result,
     )
+
+
+def refused_job(problem: object, out_dir: Path, *, force: bool = False, progress: object = None):
+    """An infeasible job that says whether its process would diagnose an infeasibility."""
+    on = importlib.import_module("slipplan.planner.diagnose")._ENABLED.get()
+    raise PlanInfeasible("Infeasible_Problem_Detected", "dynamics", f"diagnosis on: {on}")
 
 
 def write_problem(folder: Path, name: str, **values: object) -> Path:
@@ -696,3 +703,17 @@ def test_a_killed_batchs_temporaries_are_removed_by_the_next_run(tmp_path: Path)
     assert not stale.exists()
     assert mine.read_text() == "mine"
     assert not (out / ".batch.lock").exists()
+
+
+def test_no_diagnose_runs_every_job_without_the_elastic_diagnosis(tmp_path: Path) -> None:
+    """``run_batch(diagnose=False)`` (``--no-diagnose``) turns the diagnosis off in the
+    workers; by default it stays on; the outcome is infeasible either way."""
+    problem = write_problem(tmp_path, "p", mu=0.5, slope_deg=0.0)
+    jobs = [Job.from_file(problem)]
+    for diagnose, out in ((True, "on"), (False, "off")):
+        summary = run_batch(
+            jobs, tmp_path / out, workers=1, job_fn=refused_job, progress=False, diagnose=diagnose
+        )
+        (record,) = summary.records
+        assert record.outcome is Outcome.INFEASIBLE
+        assert record.reason.endswith(f"diagnosis on: {diagnose}"), record.reason

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from slipplan.errors import PlanInfeasible
+from slipplan.limits import DEFAULT_DIAGNOSE_TIME_S
 from slipplan.planner import build_nlp, solve
 from slipplan.planner.diagnose import HARD_BLOCKS, SLACK_TOL, diagnose, no_diagnosis
 from slipplan.problem import load_problem
@@ -27,10 +28,10 @@ STEEP_ICE = Path(__file__).resolve().parents[1] / "problems" / "infeasible" / "s
 def steep_ice(mu: float | None = None):  # type: ignore[no-untyped-def]
     problem = load_problem(STEEP_ICE)
     weights = dataclasses.replace(problem.solver.weights, friction=None)
+    # a diagnosis budget that a loaded machine cannot exhaust: these tests judge its answer
+    solver = dataclasses.replace(problem.solver, weights=weights, diagnose_time_s=600.0)
     problem = dataclasses.replace(
-        problem,
-        model=dataclasses.replace(problem.model, kind="leg_axis"),
-        solver=dataclasses.replace(problem.solver, weights=weights),
+        problem, model=dataclasses.replace(problem.model, kind="leg_axis"), solver=solver
     )
     return problem if mu is None else dataclasses.replace(problem, friction=FrictionMap(mu))
 
@@ -82,3 +83,76 @@ def test_a_feasible_problem_needs_no_slack() -> None:
     diagnosis = diagnose(build_nlp(steep_ice(mu=1.0)), max_time_s=60.0)
     assert diagnosis.blocks == ()
     assert all(value <= SLACK_TOL for value in diagnosis.slack.values())
+
+
+# --- the diagnosis' own time budget and its opt-out -----------------------------------------------
+
+
+def test_a_spent_budget_starts_no_elastic_solve_and_the_infeasibility_is_still_raised() -> None:
+    """A budget shorter than the elastic build: no re-solve runs, the diagnosis says it ran
+    out of ``solver.diagnose_time_s``, and the solve still raises PlanInfeasible naming the
+    solver's last iterate."""
+    problem = steep_ice()
+    solver = dataclasses.replace(problem.solver, diagnose_time_s=1e-6)
+    nlp = build_nlp(dataclasses.replace(problem, solver=solver))
+    found = diagnose(nlp)
+    assert found.blocks == () and not found.confirmed
+    assert "diagnose_time_s = 1e-06 s" in found.status
+    with pytest.raises(PlanInfeasible) as err:
+        solve(nlp)
+    assert err.value.blocks == () and err.value.block == "dynamics"
+    assert "inconclusive" in str(err.value) and "diagnose_time_s" in str(err.value)
+
+
+def test_the_deadline_stops_an_elastic_solve_at_its_first_iteration() -> None:
+    """A deadline already passed stops IPOPT through the iteration callback (one built
+    solver serves solves of any budget), reported as the wall-time limit."""
+    import time
+
+    from slipplan.planner.diagnose import _Elastic
+
+    nlp = build_nlp(steep_ice())
+    elastic = _Elastic(nlp, ["friction_cone", "step_limits"])
+    status, _, _ = elastic.solve(["friction_cone"], time.perf_counter())
+    assert status == "Maximum_WallTime_Exceeded"
+    assert elastic.solver.stats()["iter_count"] == 0
+    # the same solver, given time, confirms friction alone (as the separate build does)
+    status, slack, _ = elastic.solve(["friction_cone"], time.perf_counter() + 60.0)
+    assert status == "Solve_Succeeded" and slack["friction_cone"] > 0
+    assert set(slack) == {"friction_cone"}
+
+
+def test_diagnose_false_in_the_problem_skips_the_diagnosis(tmp_path: Path) -> None:
+    text = STEEP_ICE.read_text(encoding="utf-8") + "\n[solver]\ndiagnose = false\n"
+    path = tmp_path / "steep_ice.toml"
+    path.write_text(text, encoding="utf-8")
+    problem = load_problem(path)
+    assert problem.solver.diagnose is False
+    assert load_problem(STEEP_ICE).solver.diagnose is True
+    assert load_problem(STEEP_ICE).solver.diagnose_time_s == DEFAULT_DIAGNOSE_TIME_S == 30.0
+    weights = dataclasses.replace(problem.solver.weights, friction=None)
+    leg_axis = dataclasses.replace(
+        problem,
+        model=dataclasses.replace(problem.model, kind="leg_axis"),
+        solver=dataclasses.replace(problem.solver, weights=weights),
+    )
+    with pytest.raises(PlanInfeasible) as err:
+        solve(build_nlp(leg_axis))
+    assert err.value.blocks == () and "elastic" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("line", "key"),
+    [
+        ("diagnose = 1", "solver.diagnose"),
+        ("diagnose_time_s = 0", "solver.diagnose_time_s"),
+        ("diagnose_time_s = -3.0", "solver.diagnose_time_s"),
+    ],
+)
+def test_bad_diagnosis_settings_are_refused(tmp_path: Path, line: str, key: str) -> None:
+    from slipplan.errors import SlipplanError
+
+    path = tmp_path / "p.toml"
+    path.write_text(STEEP_ICE.read_text(encoding="utf-8") + f"\n[solver]\n{line}\n")
+    with pytest.raises(SlipplanError, match=key.replace(".", r"\.")):
+        load_problem(path)

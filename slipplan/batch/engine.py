@@ -31,7 +31,7 @@ from slipplan.batch.report import (
     write_atomic,
     write_summary,
 )
-from slipplan.batch.worker import RunLike, read_done, run_job, worker_init
+from slipplan.batch.worker import RunLike, read_done, run_job, undiagnosed, worker_init
 from slipplan.errors import OutputError, ParameterError
 
 _MANIFEST = "batch.json"
@@ -55,6 +55,7 @@ def run_batch(
     force: bool = False,
     progress: bool | TextIO = True,
     simulate: bool = False,
+    diagnose: bool = True,
 ) -> BatchSummary:
     """Run jobs in parallel worker processes, one folder each, and write the summary table.
 
@@ -74,6 +75,10 @@ def run_batch(
             not a terminal); False: silent; or a text stream to write to.
         simulate: Run the default pipeline with ``simulate=True`` (MuJoCo replay; the summary's
             ``simulation`` column); a job finished earlier without a simulation runs again.
+        diagnose: False: an infeasible job is reported at once, without the elastic
+            diagnosis of :mod:`slipplan.planner.diagnose` (whatever its ``[solver]
+            diagnose``): its reason names the block the solver's last iterate violated most.
+            The outcome is the same either way, so a resumed job is not re-run for it.
 
     Raises:
         OutputExists: ``out_dir`` holds files of something else than a batch, without ``force``.
@@ -106,6 +111,8 @@ def run_batch(
 
         require_mujoco()
         job_fn = partial(pipeline_run, simulate=True)
+    if not diagnose:
+        job_fn = partial(undiagnosed, job_fn)
     out = Path(out_dir)
     with output_folder_lock(out, manifest=_MANIFEST, force=force, what="batch"):
         return _run_locked(jobs, out, job_fn, force, workers, progress, simulate)

@@ -176,6 +176,21 @@ def _execute(
     return record
 
 
+def undiagnosed(job_fn: Callable[..., RunLike] | None, *args: Any, **kwargs: Any) -> RunLike:
+    """``job_fn(*args, **kwargs)`` (default :func:`slipplan.pipeline.run`) without the
+    elastic infeasibility diagnosis (:func:`slipplan.planner.diagnose.no_diagnosis`): what
+    ``run_batch(..., diagnose=False)`` runs in its workers (picklable as a ``partial``)."""
+    from slipplan.planner.diagnose import no_diagnosis
+
+    run = job_fn
+    if run is None:
+        from slipplan.pipeline import run as pipeline_run
+
+        run = pipeline_run
+    with no_diagnosis():
+        return run(*args, **kwargs)
+
+
 def run_verdict(result: RunLike) -> tuple[Outcome, str]:
     """The outcome of a pipeline run that returned (a :class:`~slipplan.pipeline.RunResult` or
     alike) and its reason: verified (``""``), slipped (why) or failed (an unexpected status).

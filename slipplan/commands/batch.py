@@ -60,6 +60,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='also replay each job in MuJoCo (sim.json; summary column "simulation")',
     )
     parser.add_argument(
+        "--no-diagnose",
+        action="store_true",
+        help="report an infeasible job at once, without the elastic re-solve that names the "
+        "blocks that must give (it may add up to [solver] diagnose_time_s, default 30 s, per "
+        "infeasible job)",
+    )
+    parser.add_argument(
         "--no-cache",
         action="store_true",
         help="workers build the planner's solvers afresh: neither read nor write the on-disk "
@@ -92,7 +99,12 @@ def run(args: argparse.Namespace) -> int:
 
         disable_disk_cache()
     summary = run_batch(
-        jobs, args.out, workers=args.workers, force=args.force, simulate=args.simulate
+        jobs,
+        args.out,
+        workers=args.workers,
+        force=args.force,
+        simulate=args.simulate,
+        diagnose=not args.no_diagnose,
     )
     counts = ", ".join(f"{n} {o}" for o, n in summary.counts.items() if n)
     print(f"{len(summary.records)} jobs: {counts}; summary: {summary.summary_md}")

@@ -28,7 +28,15 @@ is the shortest
 prefix of that ranking whose relaxation alone (every other row hard) solves: relaxing those
 blocks, and only them, makes the problem feasible. Both solves are IPOPT
 (whatever solver the plan used: the slacks break fatrop's stage structure) and share one
-wall-time budget (:func:`budget_s`).
+wall-time budget of their own (:func:`budget_s`: ``[solver] diagnose_time_s``, default
+:data:`~slipplan.limits.DEFAULT_DIAGNOSE_TIME_S` = 30 s), which counts their build too: a
+solve runs until the budget's deadline (IPOPT's iteration callback stops it), none starts
+once it is spent, and the elastic NLP is built once for both. The build itself cannot be
+interrupted (4.7 s for steep ice's 2 264 variables under load 5 here): a budget shorter
+than it ends the diagnosis right after it, so the diagnosis adds at most
+``max(budget, build)`` to an infeasible solve. ``[solver] diagnose = false`` (or
+:func:`no_diagnosis` around the solve) skips it: the infeasibility is raised at once, naming
+the solver's last iterate.
 """
 
 from __future__ import annotations
@@ -66,8 +74,8 @@ REGULARISATION = 1e-6
 #: regularisation alone buys about 1e-7 on a feasible problem; steep ice needs 0.19 in
 #: ``friction_cone``).
 SLACK_TOL = 1e-4
-#: Wall time of the whole diagnosis when the problem's solver has no limit (s).
-DEFAULT_BUDGET_S = 60.0
+#: A diagnosis with less than this much of its budget left (s) starts no further solve.
+MIN_SOLVE_S = 0.05
 #: IPOPT iterations per elastic solve.
 MAX_ITER = 1000
 #: IPOPT statuses of a solved elastic problem.
@@ -127,82 +135,142 @@ def no_diagnosis() -> Iterator[None]:
 
 
 def budget_s(nlp: Nlp) -> float:
-    """The diagnosis' wall time (s): the problem's ``[solver] max_time_s``, or
-    :data:`DEFAULT_BUDGET_S` without one."""
-    limit = nlp.problem.solver.max_time_s
-    return float(limit) if limit is not None else DEFAULT_BUDGET_S
+    """The diagnosis' wall time (s): the problem's ``[solver] diagnose_time_s``."""
+    return float(nlp.problem.solver.diagnose_time_s)
+
+
+class _Deadline(casadi.Callback):  # type: ignore[misc]
+    """IPOPT's iteration callback: stops the solve once ``time.perf_counter()`` passes
+    :attr:`at` (s), so that one built solver serves solves of different budgets."""
+
+    def __init__(self, nx: int, ng: int, np_: int) -> None:
+        casadi.Callback.__init__(self)
+        self.at = math.inf
+        self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "lam_p": np_, "f": 1}
+        self.construct("slipplan_elastic_deadline", {})
+
+    def get_n_in(self) -> int:
+        return int(casadi.nlpsol_n_out())
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return str(casadi.nlpsol_out(i))
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> casadi.Sparsity:
+        size = self._sizes.get(str(casadi.nlpsol_out(i)), 0)
+        return casadi.Sparsity.dense(size) if size else casadi.Sparsity(0, 0)
+
+    def eval(self, arg: Any) -> list[int]:
+        return [int(time.perf_counter() > self.at)]
+
+
+class _Elastic:
+    """The elastic NLP of ``nlp`` with every block of ``names`` relaxable, built once; each
+    :meth:`solve` relaxes a subset (the other blocks' slacks fixed at zero, i.e. hard)."""
+
+    def __init__(self, nlp: Nlp, names: list[str]) -> None:
+        self.nlp, self.names = nlp, names
+        structure = nlp.structure
+        blocks = structure.g.block_indices()
+        self.rows = np.concatenate([blocks[b] for b in names]).astype(int)
+        self.owner = np.concatenate([np.full(blocks[b].size, i) for i, b in enumerate(names)])
+        m, ng, nb = self.rows.size, int(np.size(nlp.lbg)), len(names)
+        x, p, f, g = symbolic(structure.nlp)
+        s_lo, s_hi = casadi.SX.sym("s_lo", m), casadi.SX.sym("s_hi", m)
+        place = casadi.DM(casadi.Sparsity.triplet(ng, m, self.rows.tolist(), list(range(m))), 1.0)
+        weights = np.array([BLOCK_WEIGHTS.get(b, 1.0) for b in names])
+        # one bound t_b per block on its rows' slacks: the penalty is how far each block's
+        # limits move, whatever its row count
+        top = casadi.SX.sym("t", nb)
+        spread = casadi.DM(casadi.Sparsity.triplet(m, nb, list(range(m)), self.owner.tolist()), 1.0)
+        problem = {
+            "x": casadi.vertcat(x, s_lo, s_hi, top),
+            "p": p,
+            "f": casadi.dot(casadi.DM(weights), top) + REGULARISATION * f,
+            "g": casadi.vertcat(
+                g + casadi.mtimes(place, s_lo - s_hi),
+                s_lo - casadi.mtimes(spread, top),
+                s_hi - casadi.mtimes(spread, top),
+            ),
+        }
+        n = int(np.size(nlp.x0))
+        self.deadline = _Deadline(n + 2 * m + nb, ng + 2 * m, int(np.size(nlp.p)))
+        ipopt: dict[str, Any] = {
+            "print_level": 0,
+            "sb": "yes",
+            "max_iter": MAX_ITER,
+            "tol": nlp.problem.solver.tol,
+            "linear_solver": "mumps",
+            "mu_strategy": "adaptive",
+        }
+        options: dict[str, Any] = {
+            "expand": True,
+            "print_time": False,
+            "ipopt": ipopt,
+            "iteration_callback": self.deadline,
+        }
+        self.solver = casadi.nlpsol("slipplan_elastic", "ipopt", problem, options)
+
+    def solve(
+        self, relax: list[str], deadline: float
+    ) -> tuple[str, dict[str, float], dict[str, tuple[float, str]]]:
+        """Solve with the blocks of ``relax`` elastic until ``deadline``
+        (``time.perf_counter()``, s); IPOPT's status (``"Maximum_WallTime_Exceeded"`` when
+        the deadline stopped it), the largest row slack per relaxed block and that row
+        (slack, label)."""
+        nlp, rows, owner = self.nlp, self.rows, self.owner
+        m, nb = rows.size, len(self.names)
+        on = np.array([b in relax for b in self.names])
+        active = on[owner]
+        g0 = np.asarray(nlp.structure.g_function(nlp.x0, nlp.p)).ravel()[rows]
+        lo, hi = nlp.lbg[rows], nlp.ubg[rows]
+        # start from the guess with the relaxed rows satisfied by their slacks
+        lo_free, hi_free = np.isfinite(lo) & active, np.isfinite(hi) & active
+        s_lo0 = np.where(lo_free, np.maximum(lo - g0, 0.0), 0.0)
+        s_hi0 = np.where(hi_free, np.maximum(g0 - hi, 0.0), 0.0)
+        t0 = np.array([np.max(np.maximum(s_lo0, s_hi0)[owner == i]) for i in range(nb)])
+        free_lo, free_hi = np.where(lo_free, math.inf, 0.0), np.where(hi_free, math.inf, 0.0)
+        self.deadline.at = deadline
+        result = self.solver(
+            x0=np.concatenate([nlp.x0, s_lo0, s_hi0, t0]),
+            lbx=np.concatenate([nlp.lbx, np.zeros(2 * m + nb)]),
+            ubx=np.concatenate([nlp.ubx, free_lo, free_hi, np.where(on, math.inf, 0.0)]),
+            lbg=np.concatenate([nlp.lbg, np.full(2 * m, -math.inf)]),
+            ubg=np.concatenate([nlp.ubg, np.zeros(2 * m)]),
+            p=nlp.p,
+        )
+        status = str(self.solver.stats().get("return_status", "unknown"))
+        if status == "User_Requested_Stop":
+            status = "Maximum_WallTime_Exceeded"
+        sol = np.asarray(result["x"]).ravel()
+        n = int(np.size(nlp.x0))
+        # (clipped at zero: IPOPT relaxes the bounds by about 1e-8)
+        slack = np.maximum(sol[n : n + m], 0.0) + np.maximum(sol[n + m : n + 2 * m], 0.0)
+        labels = nlp.structure.g.labels
+        totals: dict[str, float] = {}
+        worst: dict[str, tuple[float, str]] = {}
+        for i, b in enumerate(self.names):
+            if not on[i]:
+                continue
+            mine = owner == i
+            totals[b] = float(slack[mine].max())
+            j = int(np.flatnonzero(mine)[np.argmax(slack[mine])])
+            worst[b] = (float(slack[j]), labels[int(rows[j])])
+        return status, totals, worst
 
 
 def _elastic_solve(
     nlp: Nlp, relax: list[str], max_time_s: float
 ) -> tuple[str, dict[str, float], dict[str, tuple[float, str]]]:
-    """Solve ``nlp`` with the rows of ``relax`` elastic; IPOPT's status, the largest row
-    slack per relaxed block and that row (slack, label)."""
-    structure = nlp.structure
-    blocks = structure.g.block_indices()
-    rows = np.concatenate([blocks[b] for b in relax]).astype(int)
-    owner = np.concatenate([np.full(blocks[b].size, i) for i, b in enumerate(relax)])
-    m, ng = rows.size, int(np.size(nlp.lbg))
-    x, p, f, g = symbolic(structure.nlp)
-    s_lo, s_hi = casadi.SX.sym("s_lo", m), casadi.SX.sym("s_hi", m)
-    place = casadi.DM(casadi.Sparsity.triplet(ng, m, rows.tolist(), list(range(m))), 1.0)
-    weights = np.array([BLOCK_WEIGHTS.get(b, 1.0) for b in relax])
-    # one bound t_b per block on its rows' slacks: the penalty is how far each block's limits
-    # move, whatever its row count
-    nb = len(relax)
-    top = casadi.SX.sym("t", nb)
-    spread = casadi.DM(casadi.Sparsity.triplet(m, nb, list(range(m)), owner.tolist()), 1.0)
-    problem = {
-        "x": casadi.vertcat(x, s_lo, s_hi, top),
-        "p": p,
-        "f": casadi.dot(casadi.DM(weights), top) + REGULARISATION * f,
-        "g": casadi.vertcat(
-            g + casadi.mtimes(place, s_lo - s_hi),
-            s_lo - casadi.mtimes(spread, top),
-            s_hi - casadi.mtimes(spread, top),
-        ),
-    }
-    ipopt: dict[str, Any] = {
-        "print_level": 0,
-        "sb": "yes",
-        "max_iter": MAX_ITER,
-        "tol": nlp.problem.solver.tol,
-        "linear_solver": "mumps",
-        "mu_strategy": "adaptive",
-        "max_wall_time": max(max_time_s, 1e-3),
-    }
-    options: dict[str, Any] = {"expand": True, "print_time": False, "ipopt": ipopt}
-    solver = casadi.nlpsol("slipplan_elastic", "ipopt", problem, options)
-    g0 = np.asarray(structure.g_function(nlp.x0, nlp.p)).ravel()[rows]
-    lo, hi = nlp.lbg[rows], nlp.ubg[rows]
-    # start from the guess with the relaxed rows satisfied by their slacks
-    lo_free, hi_free = np.isfinite(lo), np.isfinite(hi)
-    s_lo0 = np.where(lo_free, np.maximum(lo - g0, 0.0), 0.0)
-    s_hi0 = np.where(hi_free, np.maximum(g0 - hi, 0.0), 0.0)
-    t0 = np.array([np.max(np.maximum(s_lo0, s_hi0)[owner == i]) for i in range(nb)])
-    free_lo, free_hi = np.where(lo_free, math.inf, 0.0), np.where(hi_free, math.inf, 0.0)
-    result = solver(
-        x0=np.concatenate([nlp.x0, s_lo0, s_hi0, t0]),
-        lbx=np.concatenate([nlp.lbx, np.zeros(2 * m + nb)]),
-        ubx=np.concatenate([nlp.ubx, free_lo, free_hi, np.full(nb, math.inf)]),
-        lbg=np.concatenate([nlp.lbg, np.full(2 * m, -math.inf)]),
-        ubg=np.concatenate([nlp.ubg, np.zeros(2 * m)]),
-        p=nlp.p,
-    )
-    status = str(solver.stats().get("return_status", "unknown"))
-    sol = np.asarray(result["x"]).ravel()
-    n = int(np.size(nlp.x0))
-    # (clipped at zero: IPOPT relaxes the bounds by about 1e-8)
-    slack = np.maximum(sol[n : n + m], 0.0) + np.maximum(sol[n + m : n + 2 * m], 0.0)
-    labels = structure.g.labels
-    totals: dict[str, float] = {}
-    worst: dict[str, tuple[float, str]] = {}
-    for i, b in enumerate(relax):
-        mine = owner == i
-        totals[b] = float(slack[mine].max())
-        j = int(np.flatnonzero(mine)[np.argmax(slack[mine])])
-        worst[b] = (float(slack[j]), labels[int(rows[j])])
-    return status, totals, worst
+    """Build and solve the elastic NLP with only ``relax`` elastic, within ``max_time_s`` (s,
+    from the end of the build); see :meth:`_Elastic.solve`."""
+    elastic = _Elastic(nlp, relax)
+    return elastic.solve(relax, time.perf_counter() + max_time_s)
 
 
 def diagnose(nlp: Nlp, *, max_time_s: float | None = None) -> Diagnosis:
@@ -217,21 +285,31 @@ def diagnose(nlp: Nlp, *, max_time_s: float | None = None) -> Diagnosis:
     """
     start = time.perf_counter()
     budget = budget_s(nlp) if max_time_s is None else float(max_time_s)
+    deadline = start + budget
     names = [b for b in nlp.structure.g.names if b not in HARD_BLOCKS]
-    status, slack, worst = _elastic_solve(nlp, names, budget)
+
+    def spent() -> float:
+        return time.perf_counter() - start
+
+    elastic = _Elastic(nlp, names)
+    if deadline - time.perf_counter() < MIN_SOLVE_S:
+        why = f"out of time after the elastic build (solver.diagnose_time_s = {budget:g} s)"
+        return Diagnosis((), {}, {}, False, why, spent())
+    status, slack, worst = elastic.solve(names, deadline)
     if status not in _SOLVED:
-        return Diagnosis((), slack, {}, False, status, time.perf_counter() - start)
+        if status == "Maximum_WallTime_Exceeded":
+            status += f" (diagnosis budget solver.diagnose_time_s = {budget:g} s)"
+        return Diagnosis((), slack, {}, False, status, spent())
     ranked = sorted((b for b in names if slack[b] > SLACK_TOL), key=lambda b: -slack[b])
     if not ranked:
-        return Diagnosis((), slack, {}, False, status + " (no slack needed)", 0.0)
+        return Diagnosis((), slack, {}, False, status + " (no slack needed)", spent())
     # The L1 optimum spreads some slack over blocks whose rows are cheap; the diagnosis is the
     # shortest prefix of the ranking whose relaxation alone solves.
     for count in range(1, len(ranked) + 1):
-        left = budget - (time.perf_counter() - start)
-        if left <= 0:
+        if deadline - time.perf_counter() < MIN_SOLVE_S:
             break
         subset = ranked[:count]
-        confirm, alone, where = _elastic_solve(nlp, subset, left)
+        confirm, alone, where = elastic.solve(subset, deadline)
         if confirm in _SOLVED:
             return Diagnosis(
                 tuple(subset),
@@ -239,15 +317,15 @@ def diagnose(nlp: Nlp, *, max_time_s: float | None = None) -> Diagnosis:
                 {b: where[b] for b in subset},
                 True,
                 f"{status}; relaxing only {' + '.join(subset)}: {confirm}",
-                time.perf_counter() - start,
+                spent(),
             )
     return Diagnosis(
         tuple(ranked),
         slack,
         {b: worst[b] for b in ranked},
         False,
-        f"{status}; no prefix of the ranking confirmed in time",
-        time.perf_counter() - start,
+        f"{status}; no prefix of the ranking confirmed within {budget:g} s",
+        spent(),
     )
 
 
@@ -262,7 +340,7 @@ def infeasible(nlp: Nlp, status: str, block: str, detail: str) -> PlanInfeasible
         status: The solver's status.
         block, detail: The block violated most at the solver's last iterate, and where.
     """
-    if not _ENABLED.get():
+    if not (_ENABLED.get() and nlp.problem.solver.diagnose):
         return PlanInfeasible(status, block, detail)
     found = diagnose(nlp)
     last = f"the solver's last iterate violated {block!r}: {detail}"

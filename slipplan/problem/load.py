@@ -362,6 +362,8 @@ def _solver(r: Reader, tbl: Any) -> SolverOptions:
             maximise_margin=r.flag(tbl, "maximise_margin", "solver", False),
             foothold_search_m=r.num(tbl, "foothold_search_m", "solver", default.foothold_search_m),
             max_time_s=_max_time(r, tbl, default.max_time_s),
+            diagnose=r.flag(tbl, "diagnose", "solver", default.diagnose),
+            diagnose_time_s=r.num(tbl, "diagnose_time_s", "solver", default.diagnose_time_s),
         ),
     )
 

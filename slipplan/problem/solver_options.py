@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from slipplan._validate import check_positive
 from slipplan.errors import ParameterError
-from slipplan.limits import DEFAULT_SOLVE_TIME_S
+from slipplan.limits import DEFAULT_DIAGNOSE_TIME_S, DEFAULT_SOLVE_TIME_S
 
 SOLVERS = ("ipopt", "fatrop", "fastip")
 
@@ -63,6 +63,15 @@ class SolverOptions:
             it raises ``SolverFailed`` naming the limit. fatrop has no time limit: with it the
             default becomes ``None`` (its solves are bounded by ``max_iter``) and any other
             value is refused.
+        diagnose: Whether a solver-proven infeasibility is diagnosed by the elastic re-solve
+            of :mod:`slipplan.planner.diagnose` (``PlanInfeasible.blocks`` names the blocks
+            that must give); ``False`` raises at once, naming the block the solver's last
+            iterate violated most (an atlas turns it off unless its spec asks for it, and
+            ``slipplan batch --no-diagnose`` for every job).
+        diagnose_time_s: Wall-clock limit of that diagnosis (s, > 0): its build and both of
+            its re-solves, on top of the solve itself; default
+            :data:`~slipplan.limits.DEFAULT_DIAGNOSE_TIME_S` (30 s). A diagnosis that runs out
+            of it is reported as inconclusive, with the solver's last iterate.
     """
 
     name: str = "ipopt"
@@ -72,6 +81,8 @@ class SolverOptions:
     maximise_margin: bool = False
     foothold_search_m: float = 0.05
     max_time_s: float | None = DEFAULT_SOLVE_TIME_S
+    diagnose: bool = True
+    diagnose_time_s: float = DEFAULT_DIAGNOSE_TIME_S
 
     def __post_init__(self) -> None:
         if self.name not in SOLVERS:
@@ -81,6 +92,9 @@ class SolverOptions:
         if not (math.isfinite(self.tol) and 0 < self.tol <= 0.1):
             raise ParameterError("solver.tol", self.tol, "a value in (0, 0.1]")
         check_positive("solver.foothold_search_m", self.foothold_search_m)
+        if not isinstance(self.diagnose, bool):
+            raise ParameterError("solver.diagnose", self.diagnose, "true or false")
+        check_positive("solver.diagnose_time_s", self.diagnose_time_s)
         if self.name == "fatrop" and self.max_time_s == DEFAULT_SOLVE_TIME_S:
             object.__setattr__(self, "max_time_s", None)  # fatrop: max_iter bounds the solve
         if self.max_time_s is not None:

@@ -80,12 +80,23 @@ def test_spec_jobs_are_the_product_of_cells_and_candidates_in_key_order(tmp_path
         ("mu = [0.5]\nsteps = [0]\n", "steps[0]"),
         ("mu = [0.5]\nstep_length_m = [0.5]\n", "step_length_m[0]"),
         ("mu = []\n", "mu"),
+        ("mu = [0.5]\ndiagnose = 'yes'\n", "diagnose"),
     ],
 )
 def test_bad_specs_name_the_key(tmp_path, text, key):
     with pytest.raises(ProblemFileError) as info:
         load_atlas_spec(write_spec(tmp_path, text))
     assert info.value.key == key
+
+
+def test_atlas_jobs_skip_the_infeasibility_diagnosis_unless_the_spec_asks(tmp_path):
+    """The base problem diagnoses by default; an atlas job's problem does not, unless the spec
+    says ``diagnose = true`` (no atlas column uses the diagnosis' blocks)."""
+    assert load_problem(PROBLEMS / "flat_wood.toml").solver.diagnose is True
+    (job,) = load_atlas_spec(write_spec(tmp_path, "mu = [0.5]\n")).jobs()
+    assert job.load().solver.diagnose is False
+    (job,) = load_atlas_spec(write_spec(tmp_path, "mu = [0.5]\ndiagnose = true\n")).jobs()
+    assert job.load().solver.diagnose is True and job.load().friction.default_mu == 0.5
 
 
 def test_a_spec_without_a_base_file_is_refused(tmp_path):
@@ -96,13 +107,20 @@ def test_a_spec_without_a_base_file_is_refused(tmp_path):
 
 
 # ------------------------------------------------------ values on a problem
-def test_step_length_sets_the_limit_and_a_goal_beyond_reach_along_the_walk():
+def test_step_length_sets_the_limit_and_the_goal_where_the_longest_walk_ends():
     base = load_problem(PROBLEMS / "flat_wood.toml")
     problem = apply_atlas_overrides(base, {"steps": 5, "step_length_m": 0.07})
     assert problem.limits.length_max_m == 0.07
     assert problem.steps.count == 5
-    # start midpoint (0, 0), goal 0.4 m ahead along +x: the new goal is 5 x 0.07 m along +x
-    assert problem.goal.position_m == pytest.approx((0.35, 0.0))
+    # start midpoint (0, 0), walking along +x: four steps 0.07 m ahead of the other foot put
+    # the feet at 0.07, 0.14, 0.21, 0.28 m and the fifth closes beside the fourth, so the
+    # feet's midpoint ends 4 x 0.07 m ahead
+    assert problem.goal.position_m == pytest.approx((0.28, 0.0))
+    # on treads the last step may land a step ahead of the other foot (final_stance): the
+    # midpoint ends half a step further, from the stairs' start midpoint (-0.16, 0)
+    stairs = load_problem(PROBLEMS / "stairs_2cm.toml")
+    problem = apply_atlas_overrides(stairs, {"steps": 4, "step_length_m": 0.06})
+    assert problem.goal.position_m == pytest.approx((-0.16 + 3.5 * 0.06, 0.0))
     assert base.limits.length_max_m == 0.08  # the base is unchanged
 
 

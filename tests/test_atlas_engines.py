@@ -28,9 +28,8 @@ PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 #: Columns that differ between runs of the same job (times, where it ran).
 VARYING = {"build_s", "solve_s", "wall_s", "worker", "resumed"}
 #: Four cheap jobs: 2 cells x 2 step lengths, four steps on level ground.
-#: 4 and 6 cm steps: with 8 cm and four steps the walk ends with an 8 cm step beside the other foot
-#: (final_stance) that verify labels tip and the MuJoCo replay confirms (it falls at 3.5 s, at mu 2
-#: too), so the longer cell would hold no verified gait
+#: 4 and 6 cm steps, the cheapest; four 8 cm steps verify too since the goal is where the feet
+#: end (test_four_8cm_steps_end_standing_and_verify)
 TINY = "mu = [0.3, 0.9]\nslope_deg = [0.0]\nsteps = [4]\nstep_length_m = [0.04, 0.06]\n"
 
 
@@ -250,3 +249,28 @@ def test_the_local_engine_reruns_the_job_of_a_killed_worker_in_a_new_pool(tmp_pa
     assert row.outcome is Outcome.VERIFIED
     assert row.worker != f"{socket.gethostname()}:{workers[0].pid}"
     assert engine.restarts == 1
+
+
+def test_four_8cm_steps_end_standing_and_verify(tmp_path):
+    """Four steps of at most 8 cm on mu 0.5: with the goal beyond reach (the atlas's goal until
+    2026-12-17) the plan ended with the COM 69 mm ahead of the ankles, verify said tip and the
+    MuJoCo replay fell, at mu 2 too. With the goal where the feet end (3 x 8 cm ahead) the
+    COM ends within 2 cm of the feet's midpoint and the walk verifies (its replay walks,
+    README "Safe-gait atlas")."""
+    from slipplan.atlas import load_atlas_spec
+    from slipplan.atlas.job import run_atlas_job
+
+    spec = load_atlas_spec(
+        write_spec(tmp_path, "mu = [0.5]\nsteps = [4]\nstep_length_m = [0.08]\n")
+    )
+    (job,) = spec.jobs()
+    problem = job.load()
+    assert problem.goal.position_m == pytest.approx((0.24, 0.0))
+    result = run_atlas_job(job.name, problem)
+    assert result.outcome is Outcome.VERIFIED, result.reason
+    assert 0.07 <= result.metrics["longest_step_m"] <= 0.08 + 1e-6
+    import json
+
+    plan = json.loads(result.files["plan.json"])
+    feet_x = [f["position"][0] for f in plan["footholds"][-2:]]
+    assert abs(plan["com"][-1][0] - sum(feet_x) / 2) < 0.02

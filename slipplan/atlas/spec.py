@@ -10,11 +10,18 @@ An atlas spec (TOML) is written like a sweep file (:func:`slipplan.batch.expand_
     steps = [4]                      # gait
     step_length_m = [0.06, 0.08]     # gait
     single_support_s = [0.7]         # gait
+    diagnose = false                 # the default
 
 Surface keys (:data:`SURFACE_KEYS`) make the cells, gait keys (:data:`GAIT_KEYS`) the
 candidates tried in every cell; the jobs are their cartesian product, in key order (outermost
 first) and file order within a list, named from the values, e.g.
 ``mu0.50_slope+10_steps4_len0.080``.
+
+``diagnose`` (default false) decides whether an infeasible job runs the elastic diagnosis of
+:mod:`slipplan.planner.diagnose` (up to ``[solver] diagnose_time_s`` each, whatever the base
+problem's ``[solver] diagnose``): no atlas column depends on it (an infeasible job's reason
+then names the block the solver's last iterate violated most, the diagnosis' blocks with
+``diagnose = true``), so an atlas skips it unless its spec asks.
 """
 
 from __future__ import annotations
@@ -72,9 +79,11 @@ class AtlasJob(Job):
     """
 
     cell: tuple[tuple[str, float], ...] = ()
+    diagnose: bool = False
 
     def load(self) -> Problem:
-        """The problem: the base file with the surface and gait values applied.
+        """The problem: the base file with the surface and gait values applied, and
+        ``[solver] diagnose`` set to :attr:`diagnose`.
 
         Raises:
             ProblemFileError: The base file is bad.
@@ -82,7 +91,9 @@ class AtlasJob(Job):
         """
         from slipplan.problem import load_problem
 
-        return apply_atlas_overrides(load_problem(self.problem_path), dict(self.overrides))
+        problem = apply_atlas_overrides(load_problem(self.problem_path), dict(self.overrides))
+        solver = dataclasses.replace(problem.solver, diagnose=self.diagnose)
+        return dataclasses.replace(problem, solver=solver)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +106,7 @@ class AtlasSpec:
         criterion: One of :data:`CRITERIA`.
         surface: ``(key, values)`` per surface key given, in :data:`SURFACE_KEYS` order.
         gait: ``(key, values)`` per gait key given, in :data:`GAIT_KEYS` order.
+        diagnose: Whether infeasible jobs are diagnosed (the module docstring).
     """
 
     path: Path
@@ -102,6 +114,7 @@ class AtlasSpec:
     criterion: str
     surface: tuple[tuple[str, tuple[float, ...]], ...]
     gait: tuple[tuple[str, tuple[float | int, ...]], ...]
+    diagnose: bool = False
 
     def cells(self) -> list[dict[str, float]]:
         """The surface cells, in product order."""
@@ -115,7 +128,11 @@ class AtlasSpec:
                 values = {**cell, **gait}
                 out.append(
                     AtlasJob(
-                        job_name(values), self.base, tuple(values.items()), tuple(cell.items())
+                        job_name(values),
+                        self.base,
+                        tuple(values.items()),
+                        tuple(cell.items()),
+                        self.diagnose,
                     )
                 )
         return out
@@ -163,7 +180,7 @@ def load_atlas_spec(path: str | os.PathLike[str]) -> AtlasSpec:
         raise ProblemFileError(where, "", f"cannot read the atlas spec: {exc.strerror}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(where, "", f"invalid TOML: {exc}") from exc
-    known = ("base", "criterion", *SURFACE_KEYS, *GAIT_KEYS)
+    known = ("base", "criterion", "diagnose", *SURFACE_KEYS, *GAIT_KEYS)
     for key in data:
         if key not in known:
             raise ProblemFileError(where, key, f"unknown key (valid keys: {', '.join(known)})")
@@ -176,6 +193,9 @@ def load_atlas_spec(path: str | os.PathLike[str]) -> AtlasSpec:
     criterion = data.get("criterion", "longest_step")
     if criterion not in CRITERIA:
         raise ProblemFileError(where, "criterion", f"{criterion!r}: expected one of {CRITERIA}")
+    diagnose = data.get("diagnose", False)
+    if not isinstance(diagnose, bool):
+        raise ProblemFileError(where, "diagnose", f"{diagnose!r}: expected true or false")
     if "mu" not in data:
         raise ProblemFileError(where, "mu", "required: a list of friction coefficients")
     if "slope_deg" in data and "stair_height_m" in data:
@@ -185,7 +205,7 @@ def load_atlas_spec(path: str | os.PathLike[str]) -> AtlasSpec:
         (key, tuple(_values(where, key, data[key]))) for key in SURFACE_KEYS if key in data
     )
     gait = tuple((key, tuple(_values(where, key, data[key]))) for key in GAIT_KEYS if key in data)
-    spec = AtlasSpec(spec_path, base_path, str(criterion), surface, gait)  # type: ignore[arg-type]
+    spec = AtlasSpec(spec_path, base_path, str(criterion), surface, gait, diagnose)  # type: ignore[arg-type]
     return spec
 
 
@@ -221,9 +241,15 @@ def apply_atlas_overrides(problem: Problem, overrides: Mapping[str, float | int]
     * ``stair_height_m``: every riser of a ``steps`` base terrain becomes this height (m),
       keeping its direction; the treads and edges stay.
     * ``step_length_m``: the longest forward step allowed (``limits.length_max_m``, m), and the
-      goal moves to ``steps x step_length_m`` from the start midpoint along the base's walking
-      direction, beyond what the steps can reach, so the planner walks as far as that step
-      length allows (the longest step, the distance and the speed are measured on the plan).
+      goal moves along the base's walking direction to where the feet stand at the end of
+      the longest walk those steps allow: every step ``step_length_m`` ahead of the other
+      foot and the last one closing beside it (``final_stance``), ``(steps - 1) x
+      step_length_m`` from the start midpoint (``(steps - 1/2) x step_length_m`` on treads,
+      where the last step may land a step ahead). A goal beyond that reach made the plan end
+      leaning its COM over the toes (69 mm ahead of the ankles, the CoP on the sole's margin
+      for the whole last single support): four 8 cm steps then needed NAO's ankle-pitch,
+      knee and hip-pitch servos at their effort limits and the replay fell, at mu 2 too.
+      (The longest step, the distance and the speed are measured on the plan.)
     * ``single_support_s``, ``double_support_s``: the phase durations (s); a free timing's
       bounds are widened to hold them.
 
@@ -243,7 +269,8 @@ def apply_atlas_overrides(problem: Problem, overrides: Mapping[str, float | int]
         count = steps.count if steps.count is not None else (steps.max_count or 0)
         mid_x, mid_y = problem.start.midpoint_m
         heading = goal_heading_rad(problem)
-        reach = int(count) * length
+        limits = dataclasses.replace(problem.limits, length_max_m=length)
+        reach = reach_m(dataclasses.replace(problem, limits=limits), int(count), length)
         goal = (mid_x + reach * math.cos(heading), mid_y + reach * math.sin(heading))
         changes["goal"] = dataclasses.replace(problem.goal, position_m=goal)
         changes["limits"] = dataclasses.replace(problem.limits, length_max_m=length)
@@ -264,6 +291,17 @@ def apply_atlas_overrides(problem: Problem, overrides: Mapping[str, float | int]
         base_name = problem.name.split(" (")[0]
         changes["name"] = f"{base_name} ({text})"
     return dataclasses.replace(problem, **changes)
+
+
+def reach_m(problem: Problem, steps: int, length_m: float) -> float:
+    """How far ahead of the start midpoint the feet's midpoint is after ``steps`` steps,
+    each ``length_m`` ahead of the other foot, the last one landing as far ahead as
+    ``final_stance`` allows (level with the other foot, or up to a step ahead on treads) (m)."""
+    from slipplan.planner.guess import final_stance_bounds
+    from slipplan.planner.layout import Limit
+
+    last_ahead = float(final_stance_bounds(problem)[Limit.FINAL_X_HI][0])
+    return (steps - 1) * length_m + 0.5 * last_ahead
 
 
 def _stairs(problem: Any, height_m: float) -> dict[str, Any]:

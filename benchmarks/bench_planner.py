@@ -65,8 +65,23 @@ def load(path: Path):  # type: ignore[no-untyped-def]
     )
 
 
-def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
+def leg_axis(problem):  # type: ignore[no-untyped-def]
+    """``problem`` under the paper's leg-axis model with its objective (no friction term): the
+    NLP that :func:`plain_opti` writes plainly."""
+    weights = dataclasses.replace(problem.solver.weights, friction=None)
+    return dataclasses.replace(
+        problem,
+        model=dataclasses.replace(problem.model, kind="leg_axis"),
+        solver=dataclasses.replace(problem.solver, weights=weights),
+    )
+
+
+def bench_problem(
+    path: Path, solver: str, repeats: int, model: str | None = None
+) -> dict[str, object]:
     problem = load(path)
+    if model == "leg_axis":
+        problem = leg_axis(problem)
     problem = dataclasses.replace(problem, solver=dataclasses.replace(problem.solver, name=solver))
     default_cache().clear()
     start = time.perf_counter()
@@ -74,7 +89,7 @@ def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
     get_solver(nlp, warm=False)
     build_ms = 1e3 * (time.perf_counter() - start)
     row: dict[str, object] = {
-        "problem": path.stem,
+        "problem": path.stem + (f" ({model})" if model else ""),
         "solver": solver,
         "build_ms": build_ms,
         "knots": nlp.schedule.n_intervals + 1,
@@ -100,13 +115,14 @@ def bench_problem(path: Path, solver: str, repeats: int) -> dict[str, object]:
         warm_ms=warm_ms,
         warm_wall=warm_wall,
         warm_iter=warm.iterations,  # type: ignore[attr-defined]
+        objective=first.objective,  # type: ignore[attr-defined]
     )
     return row
 
 
 def plain_opti(path: Path, repeats: int) -> dict[str, object]:
     """The same leg-axis NLP written plainly with casadi.Opti (MX, default IPOPT options)."""
-    problem = load(path)
+    problem = leg_axis(load(path))
     nlp = build_nlp(problem)
     sched, xl, pl = nlp.schedule, nlp.structure.x, nlp.structure.p
     par = {name: pl.get(nlp.p, name) for name in pl.shapes}
@@ -179,6 +195,8 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
             opti.bounded(lim.width_min_m, d[1] if side == 0 else -d[1], lim.width_max_m)
         )
         opti.subject_to(steps[2, j] == 0.0)
+        if j == n_steps - 1:  # final_stance (level ground): the feet end side by side
+            opti.subject_to(d[0] == 0.0)
     if robot.com_speed_max_mps is not None:
         speed = np.asarray(robot.com_speed_max_mps)
         for i in range(3):
@@ -225,7 +243,6 @@ def main() -> None:
         "| cold / warm ms incl. re-check |"
     )
     print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
-    flat_cold = None
     for solver in args.solvers:
         for path in paths:
             r = bench_problem(path, solver, args.repeats)
@@ -235,24 +252,30 @@ def main() -> None:
                     f"failed: {r['error'][:80]} | | | |"
                 )
                 continue
-            if path.stem == "flat_carpet" and solver == "ipopt":
-                flat_cold = r["cold_ms"]
             print(
                 f"| {r['problem']} | {solver} | {r['knots']} | {r['build_ms']:.0f} | "
                 f"{r['cold_ms']:.1f} | {r['cold_iter']} | {r['warm_ms']:.1f} | "
                 f"{r['warm_iter']} | {r['cold_wall']:.1f} / {r['warm_wall']:.1f} |"
             )
+    # the baseline is the leg-axis NLP: slipplan's leg-axis solve of it, in the same run
+    ours = bench_problem(PROBLEMS / "flat_carpet.toml", "ipopt", args.repeats, "leg_axis")
+    print(
+        f"| {ours['problem']} | ipopt | {ours['knots']} | {ours['build_ms']:.0f} | "
+        f"{ours['cold_ms']:.1f} | {ours['cold_iter']} | {ours['warm_ms']:.1f} | "
+        f"{ours['warm_iter']} | {ours['cold_wall']:.1f} / {ours['warm_wall']:.1f} |"
+    )
     plain = plain_opti(PROBLEMS / "flat_carpet.toml", max(3, args.repeats // 2))
     print(
         f"| {plain['problem']} | ipopt | | {plain['first_ms']:.0f} (first solve) | "
         f"{plain['cold_ms']:.1f} | {plain['cold_iter']} | | | |"
     )
-    if flat_cold:
-        print(
-            f"\nspeed-up of the cached SX formulation over plain Opti (flat_carpet, IPOPT, cold "
-            f"solver call): {plain['cold_ms'] / flat_cold:.1f}x on repeated solves, "
-            f"{plain['first_ms'] / flat_cold:.1f}x against Opti's first solve (which builds)"
-        )
+    flat_cold = float(ours["cold_ms"])  # type: ignore[arg-type]
+    print(
+        f"\nspeed-up of the cached SX formulation over plain Opti (flat_carpet, leg-axis, IPOPT, "
+        f"cold solver call): {plain['cold_ms'] / flat_cold:.1f}x on repeated solves, "
+        f"{plain['first_ms'] / flat_cold:.1f}x against Opti's first solve (which builds); "
+        f"objectives {plain['objective']:.6g} (Opti) and {ours['objective']:.6g}"
+    )
 
 
 if __name__ == "__main__":

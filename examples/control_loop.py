@@ -103,7 +103,9 @@ def run_loop(
     the loop with a record whose ``plan`` is ``None`` and whose ``refused`` says why. Every
     plan takes its NLP and solver from ``cache`` (default: a new one with a disk layer)."""
     cache = cache if cache is not None else SolverCache()
-    solver = dataclasses.replace(problem.solver, max_time_s=MAX_TIME_S)
+    # a refused re-plan keeps the previous plan at once: no elastic diagnosis of why (up to
+    # [solver] diagnose_time_s on top of the solve)
+    solver = dataclasses.replace(problem.solver, max_time_s=MAX_TIME_S, diagnose=False)
     problem = dataclasses.replace(problem, solver=solver)
     previous = plan(problem, cache=cache)
     walk_steps = int(previous.problem.steps.count or len(previous.footholds) - 2)

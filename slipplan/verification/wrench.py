@@ -61,6 +61,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan.model.sole_friction import soft_finger_utilisation, twist_radius_m
+from slipplan.verification.corner_wrench import judge_soles
+from slipplan.verification.share import add_couple, max_min, towards
 from slipplan.verification.sole import SOLE_CENTRE_M, SOLE_HALF_M, torsion_radius_m
 
 __all__ = ["UNBALANCED_FRACTION", "Distribution", "distribute"]
@@ -71,7 +73,6 @@ __all__ = ["UNBALANCED_FRACTION", "Distribution", "distribute"]
 #: wiggle of an IK that tracks the COM within 1 mm already reads as 0.1 m/s^2, 1 % of g, so
 #: the threshold sits above that noise floor (planned, tracked walks stay below 1 %).
 UNBALANCED_FRACTION = 0.02
-_GOLDEN_STEPS = 48
 
 
 @dataclass(frozen=True)
@@ -236,7 +237,7 @@ def _solve(
     alpha = np.concatenate([half - p0, half + p0], axis=1)
     beta = np.concatenate([-p1, p1], axis=1)
     if two:
-        lam, best = _max_min(alpha, beta)
+        lam, best = max_min(alpha, beta)
     else:  # one sole: the whole load on it
         lam, best = np.ones(rows.size), np.min(alpha + beta, axis=1)
     h_com = -(lam * height[:, 0] + (1.0 - lam) * height[:, -1])
@@ -247,7 +248,7 @@ def _solve(
     if two:
         uneven = np.abs(mu_s[:, 0] - mu_s[:, 1]) > 1e-12
         if np.any(uneven):  # the share towards the higher mu, at no worse margin
-            lam = np.where(uneven, _towards(alpha, beta, best, mu_s), lam)
+            lam = np.where(uneven, towards(alpha, beta, best, mu_s), lam)
             shares = np.stack([lam, 1.0 - lam], axis=1)
             cap_w = mu_s * shares
             weights = np.where(
@@ -290,7 +291,7 @@ def _solve(
         if np.any(couple):
             limit = mu_s[couple] * shares[couple] * f_n[couple, None]
             need = tau_req[couple] - np.sum(yaw[couple], axis=1)
-            forces[couple] = _couple(forces[couple], cop[couple], nbar[couple], limit, need)
+            forces[couple] = add_couple(forces[couple], cop[couple], nbar[couple], limit, need)
             out.exact[rows[couple]] = False
     # each sole's utilisation with its own normal
     fn_own = _dot(forces, nrm_s)
@@ -320,6 +321,18 @@ def _solve(
     out.friction_utilisation[index] = soft_finger_utilisation(
         np.sqrt(_dot(tangent, tangent)), need, np.where(loaded, fn_own, 0.0), mu_s, kappa
     )
+    # where that bound fails with the ZMP on the soles, the exact test: corner forces
+    soft = out.friction_utilisation[index]
+    with np.errstate(invalid="ignore"):
+        flagged = pushed & (best >= 0.0) & np.any(soft >= 1.0, axis=1) & np.all(util < 1.0, 1)
+    if two:  # one plane: one normal (the heights are checked by the test)
+        flagged &= _dot(nrm_s[:, 0], nrm_s[:, 1]) >= 1.0 - 1e-9
+    if np.any(flagged):
+        frame = (nbar, axis_x, axis_y)
+        judged, corner = judge_soles(flagged, frame, ctr, c, (f_tot, m_tot), mu_s, SOLE_HALF_M)
+        out.friction_utilisation[index] = np.where(
+            judged[:, None] & loaded, np.minimum(soft, corner), soft
+        )
     out.edge_excess_m[rows] = np.where(pushed, -best, np.nan)
     out.normal_force_n[rows] = np.where(pushed, f_n, 0.0)
     out.com_height_m[rows] = h_com
@@ -346,74 +359,3 @@ def _radius(
     if np.any(short):
         kappa[short] = twist_radius_m(local[short][..., 0], local[short][..., 1], *SOLE_HALF_M)
     return kappa
-
-
-def _towards(alpha: NDArray, beta: NDArray, best: NDArray, mu_s: NDArray) -> NDArray:
-    """The share of the first sole at the end of the interval where the smallest margin is
-    no worse than ``min(best, 0)``, towards the sole of the higher mu."""
-    level = np.minimum(best, 0.0)[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bound = (level - alpha) / beta
-    lo = np.clip(np.max(np.where(beta > 0, bound, -np.inf), axis=1), 0.0, 1.0)
-    hi = np.clip(np.min(np.where(beta < 0, bound, np.inf), axis=1), 0.0, 1.0)
-    return np.where(mu_s[:, 0] > mu_s[:, 1], hi, lo)
-
-
-def _max_min(alpha: NDArray, beta: NDArray) -> tuple[NDArray, NDArray]:
-    """``argmax`` and ``max`` over ``lam`` in [0, 1] of ``min_j alpha_j + beta_j lam`` (rows
-    of (S, L)): the optimum of a concave piecewise-linear function is at an end or at the
-    crossing of two of its lines."""
-    j, k = np.triu_indices(alpha.shape[1], 1)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        cross = (alpha[:, k] - alpha[:, j]) / (beta[:, j] - beta[:, k])
-    cross = np.where(np.isfinite(cross), cross, 0.0)
-    ends = np.zeros((alpha.shape[0], 2))
-    ends[:, 1] = 1.0
-    cand = np.clip(np.concatenate([ends, cross], axis=1), 0.0, 1.0)
-    values = alpha[:, :1] + beta[:, :1] * cand
-    for line in range(1, alpha.shape[1]):
-        np.minimum(values, alpha[:, line, None] + beta[:, line, None] * cand, out=values)
-    pick = np.argmax(values, axis=1)
-    rows = np.arange(alpha.shape[0])
-    return cand[rows, pick], values[rows, pick]
-
-
-def _couple(forces: NDArray, cop: NDArray, nbar: NDArray, limit: NDArray, need: NDArray) -> NDArray:
-    """Add the internal tangential couple ``+-g`` that supplies the yaw moment ``need`` about
-    the normal: ``g = need / |d| p + s d_hat`` (``d`` the CoP separation, ``p = n x d_hat``),
-    ``s`` minimising the worse of the two utilisations ``|f_t,s +- g| / limit_s`` (convex in
-    ``s``; golden section search)."""
-    d = cop[:, 0] - cop[:, 1]
-    d = d - _dot(d, nbar)[:, None] * nbar
-    dist = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
-    d_hat = d / dist[:, None]
-    perp = _cross(nbar, d_hat)
-    tang = forces - _dot(forces, nbar[:, None])[..., None] * nbar[:, None]
-    base = (need / dist)[:, None] * perp
-
-    def worst(s: NDArray) -> NDArray:
-        g = base + s[:, None] * d_hat
-        ua = np.linalg.norm(tang[:, 0] + g, axis=1) / limit[:, 0]
-        ub = np.linalg.norm(tang[:, 1] - g, axis=1) / limit[:, 1]
-        return np.maximum(ua, ub)
-
-    span = np.linalg.norm(tang[:, 0], axis=1) + np.linalg.norm(tang[:, 1], axis=1)
-    a, b = -span - 1e-9, span + 1e-9
-    ratio = (np.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = b - ratio * (b - a), a + ratio * (b - a)
-    f1, f2 = worst(x1), worst(x2)
-    for _ in range(_GOLDEN_STEPS):
-        left = f1 < f2
-        b = np.where(left, x2, b)
-        a = np.where(left, a, x1)
-        x2n = np.where(left, x1, a + ratio * (b - a))
-        x1n = np.where(left, b - ratio * (b - a), x2)
-        x1, x2 = x1n, x2n
-        new = worst(np.where(left, x1, x2))
-        f1, f2 = np.where(left, new, f2), np.where(left, f1, new)
-    s = 0.5 * (a + b)
-    g = base + s[:, None] * d_hat
-    out = forces.copy()
-    out[:, 0] += g
-    out[:, 1] -= g
-    return out

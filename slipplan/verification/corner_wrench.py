@@ -42,6 +42,10 @@ from numpy.typing import NDArray
 
 __all__ = ["FACETS", "CornerForces", "corner_utilisation", "rectangle_corners_m"]
 
+#: A utilisation below this is judged zero without a solve (and bounds the LP's lambda).
+_NEGLIGIBLE = 1e-9
+#: HiGHS's time limit per sample (s).
+_MAX_TIME_S = 1.0
 #: Sides of the polygon that replaces each corner's friction disc (1 - cos(pi / 32) = 0.48 %).
 FACETS = 32
 
@@ -97,7 +101,11 @@ def _solver(c: int) -> Any:
     a, _ = _rows(c)
     pattern = a.copy()
     pattern[1:6, :] = 1.0  # the balance rows' entries change per sample
-    options = {"print_time": False, "highs": {"output_flag": False, "log_to_console": False}}
+    options: dict[str, Any] = {
+        "print_time": False,
+        "error_on_fail": False,  # a failed solve is judged as no distribution found
+        "highs": {"output_flag": False, "log_to_console": False, "time_limit": _MAX_TIME_S},
+    }
     return ca.conic("corner_wrench", "highs", {"a": ca.DM(pattern).sparsity()}, options)
 
 
@@ -155,21 +163,22 @@ def corner_utilisation(
         # lambda is bounded by the sliding and the twisting limits of the polygons' sum
         slide = np.hypot(*t_n) / np.max(mu[k])
         twist = abs(tau_n) / (np.max(mu[k]) * np.max(np.hypot(r[:, 0], r[:, 1])))
-        if not max(slide, twist) > 0.0:  # no tangential force, no yaw moment
+        if not max(slide, twist) > _NEGLIGIBLE:  # no tangential force, no yaw moment
             out.utilisation[k] = out.lower_bound[k] = out.residual[k] = 0.0
             continue
         a = base.copy()
         a[1, :c], a[2, :c] = r[:, 0], r[:, 1]
         a[3, c : 3 * c : 2], a[4, c + 1 : 3 * c : 2] = mu[k], mu[k]
         a[5, c : 3 * c : 2], a[5, c + 1 : 3 * c : 2] = -r[:, 1] * mu[k], r[:, 0] * mu[k]
-        a[3:6, -1] = [-t_n[0], -t_n[1], -tau_n]
-        ubx = np.concatenate([np.full(3 * c, np.inf), [1.0 / (cos_facet * max(slide, twist))]])
+        scale = max(slide, twist)  # the LP sees the wrench at that scale: lambda <= 1 / cos
+        a[3:6, -1] = [-t_n[0] / scale, -t_n[1] / scale, -tau_n / scale]
+        ubx = np.concatenate([np.full(3 * c, np.inf), [1.0 / cos_facet]])
         sol = solver(a=ca.DM(a), g=gradient, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
         if not solver.stats()["success"]:
             continue
         x = np.asarray(sol["x"], dtype=float).ravel()
-        lam = x[-1]
-        if not lam > 0.0:
+        lam = x[-1] / scale  # for the wrench asked for
+        if not x[-1] > _NEGLIGIBLE:
             continue
         n_i = np.maximum(x[:c], 0.0)
         # into the polygons' circumscribed discs (HiGHS's rows hold to its tolerance, which

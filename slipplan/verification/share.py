@@ -18,7 +18,8 @@ def _dot(a: NDArray, b: NDArray) -> NDArray:
 
 
 def _cross(a: NDArray, b: NDArray) -> NDArray:
-    return np.cross(*np.broadcast_arrays(a, b))
+    a, b = np.broadcast_arrays(a, b)
+    return np.cross(a, b)
 
 
 def towards(alpha: NDArray, beta: NDArray, best: NDArray, mu_s: NDArray) -> NDArray:
@@ -51,7 +52,9 @@ def max_min(alpha: NDArray, beta: NDArray) -> tuple[NDArray, NDArray]:
     return cand[rows, pick], values[rows, pick]
 
 
-def add_couple(forces: NDArray, cop: NDArray, nbar: NDArray, limit: NDArray, need: NDArray) -> NDArray:
+def add_couple(
+    forces: NDArray, cop: NDArray, nbar: NDArray, limit: NDArray, need: NDArray
+) -> NDArray:
     """Add the internal tangential couple ``+-g`` that supplies the yaw moment ``need`` about
     the normal: ``g = need / |d| p + s d_hat`` (``d`` the CoP separation, ``p = n x d_hat``),
     ``s`` minimising the worse of the two utilisations ``|f_t,s +- g| / limit_s`` (convex in

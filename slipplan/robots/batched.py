@@ -19,20 +19,19 @@ __all__ = ["BatchedForwardKinematics", "BodyKinematics"]
 
 @dataclass(frozen=True)
 class BodyKinematics:
-    """Poses of the massive bodies and the joint axes in the root frame, stacked arrays the
-    forward kinematics writes into (bodies in the order of ``BatchedForwardKinematics.bodies``,
-    joints in that of ``.joints``).
+    """Poses of the massive bodies and the joint axes in the root frame, as the forward
+    kinematics' own (3, T) arrays (no copies; bodies in the order of
+    ``BatchedForwardKinematics.bodies``, joints in that of ``.joints``).
 
     Attributes:
-        centre_m: Each body's COM (K, 3, T), m.
-        rotation: Each body's rotation (K, 3, 3, T): ``rotation[k, m, i]`` component i of
-            column m.
-        axes: Each joint's axis (J, 3, T), unit vectors.
+        centre_m: Each body's COM, (3, T) arrays, m.
+        rotation: Each body's rotation as its three columns, (3, T) arrays each.
+        axes: Each joint's axis, (3, T) arrays of unit vectors.
     """
 
-    centre_m: NDArray
-    rotation: NDArray
-    axes: NDArray
+    centre_m: tuple[NDArray, ...]
+    rotation: tuple[tuple[NDArray, NDArray, NDArray], ...]
+    axes: tuple[NDArray, ...]
 
 
 _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
@@ -83,10 +82,6 @@ class BatchedForwardKinematics:
         #: Joints carrying mass (pinocchio joint ids, the root first), their masses (K,) and
         #: rotational inertias about their COM in the joint frame (K, 3, 3), kg and kg m^2.
         self.bodies = [1] + [j for j, item in enumerate(self.joints, 2) if item[-1] > 0.0]
-        self._slot = {j: k for k, j in enumerate(self.bodies) if j > 1}
-        #: with_bodies' arrays, reused by the next call of the same length (2-3 MB that would
-        #: otherwise be fresh pages, about 1,100 minor page faults, on every call)
-        self._buffers: tuple[NDArray, NDArray, NDArray] | None = None
         self.body_mass = np.array([float(model.inertias[j].mass) for j in self.bodies])
         self.body_inertia = np.array([np.array(model.inertias[j].inertia) for j in self.bodies])
         #: chain[k, i]: joint i (order of :attr:`joints`) moves body k (K, J); the q columns
@@ -117,55 +112,30 @@ class BatchedForwardKinematics:
 
     def with_bodies(self, q: NDArray) -> tuple[NDArray, NDArray, BodyKinematics]:
         """:meth:`__call__` and the :class:`BodyKinematics` of the same pass."""
-        n = q.shape[0]
-        if self._buffers is None or self._buffers[0].shape[-1] != n:
-            k_bodies = len(self.bodies)
-            self._buffers = (
-                np.empty((k_bodies, 3, 3, n)),
-                np.empty((k_bodies, 3, n)),
-                np.empty((len(self.joints), 3, n)),
-            )
-        stacks, axes = self._buffers[:2], self._buffers[2]
-        com, soles, cols, _ = self._tree(q, stacks)
-        for j, (item, axis) in enumerate(zip(self.joints, self._axes, strict=True)):
-            axes[j] = cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis)
-        return com, soles, BodyKinematics(stacks[1], stacks[0], axes)
+        com, soles, cols, centres = self._tree(q)
+        centre = tuple(centres[joint] for joint in self.bodies)
+        rotation = tuple(tuple(cols[joint]) for joint in self.bodies)
+        axes = tuple(
+            cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis)
+            for j, (item, axis) in enumerate(zip(self.joints, self._axes, strict=True))
+        )
+        return com, soles, BodyKinematics(centre, rotation, axes)
 
-    def _tree(
-        self, q: NDArray, stacks: tuple[NDArray, NDArray] | None = None
-    ) -> tuple[NDArray, NDArray, dict, dict]:
+    def _tree(self, q: NDArray) -> tuple[NDArray, NDArray, dict, dict]:
         """COM, frame poses, every joint's rotation columns and each massive body's COM, as
-        (3, T) arrays; with ``stacks`` (rotations (K, 3, 3, T), centres (K, 3, T)) the bodies'
-        columns and centres are written there and returned as views of them."""
+        (3, T) arrays."""
         n = q.shape[0]
-        slot = self._slot if stacks is not None else {}
-        if stacks is None:
-            eye = [np.repeat(e[:, None], n, axis=1) for e in np.eye(3)]  # columns, (3, T)
-            centres = {1: np.repeat(self.root_lever[:, None], n, axis=1)}
-        else:
-            stacks[0][0] = np.eye(3)[:, :, None]
-            eye = list(stacks[0][0])
-            stacks[1][0] = self.root_lever[:, None]
-            centres = {1: stacks[1][0]}
+        eye = [np.repeat(e[:, None], n, axis=1) for e in np.eye(3)]  # columns, (3, T) each
         cols: dict[int, list[NDArray]] = {1: eye}
         pos: dict[int, NDArray] = {1: np.zeros((3, n))}
         com = np.repeat((self.root_mass * self.root_lever)[:, None], n, axis=1)
+        centres = {1: np.repeat(self.root_lever[:, None], n, axis=1)}
         angles = np.ascontiguousarray(q[:, [item[0] for item in self.joints]].T)
         cosines, sines = np.cos(angles), np.sin(angles)
         for j, (_, parent, axis_id, k1, offset, lever, mass) in enumerate(self.joints, 2):
             c_par, p_par = cols[parent], pos[parent]
             cq, sq = cosines[j - 2], sines[j - 2]
-            k = slot.get(j)
-            if axis_id >= 0 and k is not None:  # the same, written into the body's stack
-                a, b = (axis_id + 1) % 3, (axis_id + 2) % 3
-                rotation = stacks[0][k]  # type: ignore[index]
-                rotation[axis_id] = c_par[axis_id]
-                np.multiply(cq, c_par[a], out=rotation[a])
-                rotation[a] += sq * c_par[b]
-                np.multiply(cq, c_par[b], out=rotation[b])
-                rotation[b] -= sq * c_par[a]
-                new = list(rotation)
-            elif axis_id >= 0:  # R @ rot_axis(q): the two other columns turn
+            if axis_id >= 0:  # R @ rot_axis(q): the two other columns turn
                 a, b = (axis_id + 1) % 3, (axis_id + 2) % 3
                 new = list(c_par)
                 new[a] = cq * c_par[a] + sq * c_par[b]
@@ -181,20 +151,11 @@ class BatchedForwardKinematics:
                     )
                     for m in range(3)
                 ]
+            cols[j] = new
             pos[j] = p_par + _combine(c_par, offset)
-            if k is not None:  # a body's columns (Rodrigues: copied) and centre in the stacks
-                rotation = stacks[0][k]  # type: ignore[index]
-                if axis_id < 0:
-                    for m in range(3):
-                        rotation[m] = new[m]
-                    new = list(rotation)
-                centre = stacks[1][k]  # type: ignore[index]
-                centres[j] = np.add(pos[j], _combine(new, lever), out=centre)
-                com += mass * centres[j]
-            elif mass > 0.0:
+            if mass > 0.0:
                 centres[j] = pos[j] + _combine(new, lever)
                 com += mass * centres[j]
-            cols[j] = new
         soles = np.zeros((n, len(self.frames), 4, 4))
         for f, (joint, placement) in enumerate(self.frames):
             c = cols[joint]

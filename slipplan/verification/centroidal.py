@@ -195,7 +195,7 @@ def _block_momentum(
     mass = batched.body_mass
     total = float(np.sum(mass))
     rt, pt = np.ascontiguousarray(rt_all[..., a:b]), torso_pose[a:b, :3, 3].T
-    y = bodies.centre_m[..., a:b]  # (K, 3, m), torso frame (a view)
+    y = np.array([c[:, a:b] for c in bodies.centre_m])  # (K, 3, m), torso frame
     world = np.einsum("ijt,kjt->kit", rt, y)
     world += pt
     vel = _block_rates(world, lo, hi, a, slope, n)  # (K, 3, hi - lo)
@@ -209,13 +209,15 @@ def _block_momentum(
         orbit[i] = mass @ (inner[:, j] * vel[:, k] - inner[:, k] * vel[:, j])
         orbit[i] -= total * (com[j] * com_vel[k] - com[k] * com_vel[j])
     # each body's angular velocity (torso frame): the joint rates along the tree
-    spin_axes = bodies.axes[..., lo:hi] * rates[:, None, lo:hi]  # (J, 3, m)
+    spin_axes = np.array([axis[:, lo:hi] for axis in bodies.axes])  # (J, 3, m)
+    spin_axes *= rates[:, None, lo:hi]
     joint_w = np.empty((len(batched.joints) + 2, 3, width))  # by pinocchio joint id
     joint_w[1] = w_torso[:, lo:hi]
     for child, parent in _levels(batched):
         joint_w[child] = joint_w[parent] + spin_axes[child - 2]
     w = joint_w[batched.bodies]  # (K, 3, m)
-    r = bodies.rotation[..., lo:hi]  # r[k, m, i]: component i of column m (a view)
+    r = np.array([col[:, lo:hi] for cols in bodies.rotation for col in cols])
+    r = r.reshape(k_bodies, 3, 3, width)  # r[k, m, i]: component i of column m
     u = np.einsum("kmit,kit->kmt", r, w)  # R'^T w, body frames
     v = np.einsum("kcd,kdt->kct", batched.body_inertia, u)  # I R'^T w
     spin_t = np.einsum("kmit,kmt->it", r, v)  # sum_k R' I R'^T w, torso frame

@@ -5,7 +5,8 @@ distribute`) and the soles' kinematics: a foot declared in contact is **separati
 is more than ``gap_tol_m`` above the terrain or carries no normal force; **slip** when the
 joints make it slide (speed above ``velocity_tol_mps``, whatever its force), or its force
 leaves the friction cone (utilisation at or above 1) or its yaw moment the sole's torsional
-capacity (the soft-finger bound of :mod:`slipplan.model.sole_friction`); **tip** when the
+capacity (the soft-finger bound of :mod:`slipplan.model.sole_friction`, and where that
+fails the exact corner test of :mod:`slipplan.verification.corner_wrench`); **tip** when the
 centre of pressure the motion needs lies beyond the soles long enough to lift a sole edge off
 the floor by more than ``gap_tol_m`` (:func:`tip_lift_m`); otherwise **stick**. The decision
 for the first three is that of the paper's classifier

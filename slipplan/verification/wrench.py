@@ -17,7 +17,10 @@ rectangle centred on the CoP, ``sqrt((a - |x|)^2 + (b - |y|)^2)``; zero at a cor
 holds when the soft-finger bound the planner uses too holds,
 ``|f_t| + |tau| / kappa <= mu f_n`` (:mod:`slipplan.model.sole_friction`: sufficient for a
 rigid sole, exact for pure sliding; the planner takes the smaller radius ``cop_margin_m``); it
-is reported per sole as ``friction_utilisation``.
+is reported per sole as ``friction_utilisation``. Where it fails with the ZMP on the soles,
+the exact test of :mod:`slipplan.verification.corner_wrench` (the sole's wrench as corner
+forces in their cones; soles in one plane pool their corners) replaces it: that sample's
+``friction_utilisation`` is then each sole's largest corner utilisation.
 
 It is solved in closed form, all samples at once. With ``n`` the mean normal of the stance
 soles and the normal split ``lambda`` (share of ``F_n = F.n`` on the first sole):
@@ -45,9 +48,10 @@ soles and the normal split ``lambda`` (share of ``F_n = F.n`` on the first sole)
   beyond capacity slips.
 
 Labels per stance foot: **stick** (a distribution exists inside the cones with the CoPs on the
-soles), **slip** (none inside the cones: the soft-finger utilisation at or above 1; or the
-joints make the sole slide), **tip** (none with the CoPs on the soles for long enough to lift
-a sole edge, :mod:`slipplan.verification.labels`). The construction is
+soles), **slip** (none inside the cones: the soft-finger utilisation at or above 1 and the
+corner test's too; or the joints make the sole slide), **tip** (none with the CoPs on the
+soles for long enough to lift a sole edge, :mod:`slipplan.verification.labels`). The
+construction is
 exact (the global optimum) where the soles' normals agree, their headings agree (the common
 CoP offset), and the yaw need fits; elsewhere it is a feasible distribution, checked by its
 residuals. ``tests/test_wrench_verify.py`` compares it with a brute-force search.

@@ -40,7 +40,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FACETS", "CornerForces", "corner_utilisation", "rectangle_corners_m"]
+__all__ = [
+    "COPLANAR_M",
+    "FACETS",
+    "CornerForces",
+    "corner_utilisation",
+    "judge_soles",
+    "rectangle_corners_m",
+]
 
 #: A utilisation below this is judged zero without a solve (and bounds the LP's lambda).
 _NEGLIGIBLE = 1e-9

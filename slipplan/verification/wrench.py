@@ -99,7 +99,9 @@ class Distribution:
         friction_utilisation: The soft-finger bound shared with the planner,
             ``(|f_t| + |tau| / kappa) / (mu f_n)`` per sole
             (:func:`slipplan.model.sole_friction.soft_finger_utilisation`; at or above 1 the
-            sole slips) (T, 2); NaN unloaded.
+            sole slips) (T, 2); NaN unloaded. Where that bound fails with the ZMP on the soles
+            (in one plane): each sole's largest corner utilisation of the exact test
+            (:func:`slipplan.verification.corner_wrench.judge_soles`), when smaller.
         edge_excess_m: How far the combined CoP the motion needs lies beyond the soles
             (T,), m: minus the largest smallest edge margin; negative inside, NaN where no
             sole is pushed.

@@ -8,7 +8,7 @@ interleaved in one run.
 Each run is a new ``python -m slipplan plan`` subprocess (imports, problem file, NLP, solver,
 solve, re-check, plan.json and the three figures), timed from the parent. The cache lives in a
 temporary folder (``SLIPPLAN_CACHE_DIR``); one untimed run fills it first (its time, with the
-cache write, is reported as "first run"). Besides the wall times, the medians of the
+cache write and the compile of its library, is reported as "first run"). Besides the wall times, the medians of the
 plan.json timers say where the time goes; ``python -c "import slipplan.planner"`` and
 a bare interpreter are measured alongside as the start-up floor (numpy, casadi and the
 planner's modules).
@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -27,18 +28,29 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TIMERS = ("build_s", "cache_load_s", "solver_create_s", "cache_save_s", "solve_s", "recheck_s")
+TIMERS = ("build_s", "cache_load_s", "solver_create_s", "solve_s", "recheck_s")
+
+
+_cpu: list[float] = []  # CPU time (user + system, s) of each run_plan process, in order
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def run_plan(
     problem: Path, out: Path, env: dict[str, str], flags: tuple[str, ...]
 ) -> tuple[float, dict]:
-    """Wall time (s) of one fresh ``slipplan plan`` process, and its plan.json."""
+    """Wall time (s) of one fresh ``slipplan plan`` process, and its plan.json (its CPU time
+    is appended to ``_cpu``)."""
     cmd = [sys.executable, "-m", "slipplan", "plan", str(problem), "-o", str(out), "--force"]
+    cpu = _children_cpu()
     start = time.perf_counter()
     # run outside the checkout, so that PYTHONPATH (--baseline-src) decides which code runs
     subprocess.run([*cmd, *flags], env=env, check=True, capture_output=True, cwd=out.parent)
     wall = time.perf_counter() - start
+    _cpu.append(_children_cpu() - cpu)
     return wall, json.loads((out / "plan.json").read_text())
 
 
@@ -63,7 +75,7 @@ def main() -> None:
     args.problem = args.problem.resolve()
     modes: dict[str, tuple[tuple[str, ...], str | None]] = {}
     if args.baseline_src is not None:
-        modes["before (baseline source)"] = ((), None)
+        modes["baseline source, its warm cache"] = ((), None)
     modes["--no-cache"] = (("--no-cache",), "disabled")
     modes["warm cache"] = ((), "disk")
     modes["--no-figures --no-cache"] = (("--no-figures", "--no-cache"), "disabled")
@@ -74,7 +86,10 @@ def main() -> None:
         out = Path(tmp) / "out"
         first, first_plan = run_plan(args.problem, out, env, ())
         assert first_plan["solver"]["cache"] == "miss", first_plan["solver"]
+        if args.baseline_src is not None:  # fill the baseline's own cache file (untimed)
+            run_plan(args.problem, out, base_env, ())
         walls: dict[str, list[float]] = {k: [] for k in modes}
+        cpus: dict[str, list[float]] = {k: [] for k in modes}
         timers: dict[str, dict[str, list[float]]] = {k: {t: [] for t in TIMERS} for k in modes}
         floors: dict[str, list[float]] = {"python -c pass": [], "import slipplan.planner": []}
         plans: dict[str, dict] = {}
@@ -84,7 +99,9 @@ def main() -> None:
                 if expected is not None:
                     assert data["solver"]["cache"] == expected, data["solver"]
                     data["solver"].pop("cache")
+                    data["solver"].pop("compiled", None)
                 walls[mode].append(wall)
+                cpus[mode].append(_cpu[-1])
                 for t in TIMERS:
                     timers[mode][t].append(float(data["timings"].get(t, 0.0)))
                 data.pop("timings")
@@ -96,22 +113,27 @@ def main() -> None:
     load = os.getloadavg()[0]
     print(f"problem: {args.problem.name}; {args.repeats} interleaved repeats (medians); "
           f"load average {load:.2f}")  # fmt: skip
-    print(f"first run (fills the cache, includes writing it): {first:.3f} s "
-          f"(cache_save_s {first_plan['timings']['cache_save_s']:.3f} s)")  # fmt: skip
-    print("| mode | wall s | " + " | ".join(TIMERS) + " |")
-    print("| --- | ---: |" + " ---: |" * len(TIMERS))
+    saved = first_plan["timings"]
+    print(f"first run (fills the cache, includes writing and compiling it): {first:.3f} s "
+          f"(cache_save_s {saved['cache_save_s']:.3f} s, cache_compile_s "
+          f"{saved.get('cache_compile_s', 0.0):.3f} s)")  # fmt: skip
+    print(f"first run's CPU time (user + system): {_cpu[0]:.3f} s")
+    print("| mode | wall s | CPU s | " + " | ".join(TIMERS) + " |")
+    print("| --- | ---: | ---: |" + " ---: |" * len(TIMERS))
     for mode, values in walls.items():
         cells = " | ".join(f"{statistics.median(timers[mode][t]):.3f}" for t in TIMERS)
-        print(f"| {mode} | {statistics.median(values):.3f} | {cells} |")
+        cpu = statistics.median(cpus[mode])
+        print(f"| {mode} | {statistics.median(values):.3f} | {cpu:.3f} | {cells} |")
     for name, values in floors.items():
-        print(f"| {name} | {statistics.median(values):.3f} |" + " |" * len(TIMERS))
-    reference = "before (baseline source)" if args.baseline_src else "--no-cache"
+        print(f"| {name} | {statistics.median(values):.3f} | |" + " |" * len(TIMERS))
+    reference = "baseline source, its warm cache" if args.baseline_src else "--no-cache"
     today = statistics.median(walls[reference])
     for mode in ("warm cache", "--no-figures, warm cache"):
         warm = statistics.median(walls[mode])
         verdict = "met" if warm <= 0.6 else "not met"
+        cpu = statistics.median(cpus[mode])
         print(f"{mode} / {reference}: {warm / today:.2f} ({today / warm:.1f}x faster); "
-              f"target <= 0.6 s: {verdict}")  # fmt: skip
+              f"target <= 0.6 s: {verdict} (wall {warm:.3f} s, CPU {cpu:.3f} s)")  # fmt: skip
     print(f"identical plan.json numbers in every mode: {same}")
 
 

@@ -22,6 +22,7 @@ import pkgutil
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -87,6 +88,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
     previous = _catch_sigterm()
+    shown = warnings.showwarning
+    warnings.showwarning = _warning_line(args.command)
     try:
         return int(args._run(args))
     except Terminated:
@@ -114,8 +117,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"slipplan {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
+        warnings.showwarning = shown
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _warning_line(command: str) -> Any:
+    """A :func:`warnings.showwarning` that prints ``slipplan CMD: warning: ...`` on one line
+    (Python's own shows the file, the line number and the source line on a second line)."""
+
+    def show(message: Any, category: Any, filename: str, lineno: int, *rest: Any) -> None:
+        print(f"slipplan {command}: warning: {_one_line(message)}", file=sys.stderr)
+
+    return show
 
 
 def _catch_sigterm() -> Any:

@@ -21,6 +21,8 @@ settings.load_profile("slipplan")
 # The suite (and the workers it spawns) leaves the user's on-disk solver cache alone; the
 # cache's own tests give SolverCache a temporary folder.
 os.environ.setdefault("SLIPPLAN_CACHE", "off")
+# nor compiles solver libraries (minutes each): the compiled-library tests ask for it.
+os.environ.setdefault("SLIPPLAN_CACHE_COMPILE", "off")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED = REPO_ROOT.parent / "shared"

@@ -37,6 +37,7 @@ def numbers(result) -> dict:  # type: ignore[no-untyped-def]
     for key in VOLATILE:
         data.pop(key)
     data["solver"].pop("cache")
+    data["solver"].pop("compiled")
     return data
 
 
@@ -232,6 +233,7 @@ def test_cold_and_cached_processes_write_identical_plan_json(tmp_path: Path) -> 
     assert [p.name for p in (tmp_path / "b").iterdir()] == ["plan.json"]
     plans = [json.loads((tmp_path / name / "plan.json").read_text()) for name in "ab"]
     assert [p["solver"].pop("cache") for p in plans] == ["miss", "disk"]
+    assert [p["solver"].pop("compiled") for p in plans] == [False, False]  # compiling is off
     for p in plans:
         p.pop("timings")
     assert plans[0] == plans[1]

@@ -197,10 +197,15 @@ def _prepare_solver(nlp: Nlp, start: Plan | SolverState | None, cache: SolverCac
         }
         info["record"] = solver_record(nlp, warm, info["cache"])
         return info
-    skey = solver_key(nlp.problem.solver, warm)
-    _, info = cache.solver(nlp.structure, skey, lambda: get_solver(nlp, warm))
+    opts = nlp.problem.solver
+    skey = solver_key(opts, warm)
+    options = None
+    if opts.name == "ipopt":  # what get_solver passes nlpsol: a compiled library can serve it
+        options = solver_options("ipopt", opts.max_iter, opts.tol, warm, None, opts.max_time_s)
+    _, info = cache.solver(nlp.structure, skey, lambda: get_solver(nlp, warm), options)
     info["cache_load_s"] += nlp.load_s
     info["record"] = solver_record(nlp, warm, info["cache"])
+    info["record"]["compiled"] = bool(info.pop("compiled", False))
     return info
 
 

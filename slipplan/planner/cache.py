@@ -1,25 +1,23 @@
 """One explicit cache of built NLPs and their solvers: :class:`SolverCache`.
 
-Building the NLP of a structure (:func:`slipplan.planner.build.structure_key`: step count,
-knots, contact model, terrain, options) and creating its solver take most of a first plan;
-everything else of a problem enters through parameters and bounds, so problems of one
-structure share both. A :class:`SolverCache` keeps them at two levels:
-
-* in memory, the ``max_entries`` structures used last (least recently used evicted);
-* optionally on disk, one file per (structure, solver options): the layouts, the constraint
-  metadata, the ``plan_outputs`` function and the solver itself (casadi's serialization),
-  keyed by everything that changes the NLP: the structure key, the solver and its options,
-  the casadi and slipplan versions and a fingerprint of the code that builds the NLP
-  (:mod:`slipplan.planner.cache_file`). A file is verified when read (identity, lengths,
-  CRC-32, a numeric self-check); a corrupt or truncated one is rebuilt with a
-  :class:`SolverCacheWarning`, a foreign one is a miss. Files are written atomically; the
-  folder is kept under ``max_disk_mb`` by removing the least recently used files.
+Building the NLP of a structure (:func:`slipplan.planner.build.structure_key`) and creating
+its solver take most of a first plan; problems of one structure share both. A
+:class:`SolverCache` keeps them in memory (the ``max_entries`` used last) and optionally on
+disk: one file per (structure, solver options) with the layouts, the constraint metadata,
+``plan_outputs`` and the serialized solver (:mod:`slipplan.planner.cache_file`), keyed by the
+structure, the solver options, the casadi and slipplan versions and a fingerprint of the code
+that builds the NLP; and, with a C compiler, one compiled library of the IPOPT functions per
+structure (:mod:`slipplan.planner.compiled`), from which a solver is made in milliseconds.
+Everything is verified when read (identity, lengths, checksums, numeric self-checks): a
+corrupt file is rebuilt with a :class:`SolverCacheWarning`, a foreign one is a miss. Files are
+written atomically; the folder is kept under ``max_disk_mb`` (least recently used go first).
 
 The folder is ``$SLIPPLAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/slipplan``, else
 ``~/.cache/slipplan``. The process default (:func:`default_cache`, used by :func:`plan` and
 by batch and atlas workers, which inherit the environment) keeps a disk layer unless
-``SLIPPLAN_CACHE=off`` (what ``--no-cache`` sets); ``SLIPPLAN_CACHE_MAX_MB`` bounds it.
-Terrains without a value-like ``repr`` are cached in memory only.
+``SLIPPLAN_CACHE=off`` (what ``--no-cache`` sets) and compiles unless
+``SLIPPLAN_CACHE_COMPILE=off``; ``SLIPPLAN_CACHE_MAX_MB`` bounds it. Terrains without a
+value-like ``repr`` are cached in memory only.
 """
 
 from __future__ import annotations
@@ -39,7 +37,7 @@ import casadi
 
 from slipplan._version import __version__
 from slipplan.errors import ParameterError
-from slipplan.planner import cache_file
+from slipplan.planner import cache_file, compiled
 from slipplan.planner.structure import Structure
 
 __all__ = [
@@ -59,6 +57,9 @@ DEFAULT_MAX_ENTRIES = 32
 #: Size bound of the disk layer by default (MB; a solver of the 8-step flat problem is ~45 MB).
 DEFAULT_MAX_DISK_MB = 1024.0
 SUFFIX = ".slipplan-solver"
+#: The compiled library of a structure and its manifest (identity, SHA-256, check values).
+LIBRARY_SUFFIX = ".slipplan-lib.so"
+MANIFEST_SUFFIX = ".slipplan-lib.json"
 #: Sub-packages whose code builds the NLP: any change of theirs changes the disk keys.
 _CODE_PACKAGES = ("planner", "terrain", "problem", "model")
 
@@ -121,6 +122,9 @@ class SolverCache:
         directory: The disk layer's folder (default :func:`cache_directory`).
         max_disk_mb: Size bound of the folder (MB): beyond it the least recently used files
             are removed after a write.
+        compile: Whether a created IPOPT solver's functions are also compiled into a shared
+            library on disk (:mod:`slipplan.planner.compiled`; default: yes when a C compiler
+            is found, unless the environment says ``SLIPPLAN_CACHE_COMPILE=off``).
 
     Raises:
         ParameterError: ``max_entries`` < 1 or ``max_disk_mb`` <= 0.
@@ -133,6 +137,7 @@ class SolverCache:
         disk: bool | None = None,
         directory: str | Path | None = None,
         max_disk_mb: float = DEFAULT_MAX_DISK_MB,
+        compile: bool | None = None,
     ) -> None:
         if isinstance(max_entries, bool) or not isinstance(max_entries, int) or max_entries < 1:
             raise ParameterError("max_entries", max_entries, "an integer >= 1")
@@ -145,7 +150,10 @@ class SolverCache:
         #: The structures in memory, least recently used first.
         self.memory: OrderedDict[tuple, Structure] = OrderedDict()
         self._from_disk: set[tuple[tuple, tuple]] = set()  # solvers read with their structure
-        self._nlp_text: dict[tuple, str] = {}  # serialized NLP functions of disk structures
+        self.compile = _compile_enabled() if compile is None else bool(compile)
+        self.compile_timeout_s = compiled.COMPILE_TIMEOUT_S
+        self._libraries: dict[tuple, dict[str, Any]] = {}  # compiled functions by structure
+        self._compiled: set[tuple[tuple, tuple]] = set()  # solvers made from a library
 
     def __repr__(self) -> str:
         where = f"disk={str(self.directory)!r}" if self.disk else "disk=False"
@@ -155,7 +163,8 @@ class SolverCache:
         """Forget the structures in memory (the disk layer stays)."""
         self.memory.clear()
         self._from_disk.clear()
-        self._nlp_text.clear()
+        self._libraries.clear()
+        self._compiled.clear()
 
     def path(self, key: tuple, skey: tuple) -> Path | None:
         """The disk file of structure ``key`` with solver ``skey`` (``None``: not disk-able)."""
@@ -171,33 +180,48 @@ class SolverCache:
     ) -> tuple[Structure, str, float]:
         """The structure of ``key``: from memory, else from the disk file of the first solver
         key of ``skeys`` that has one, else ``build()``. Returns it, where it came from
-        (``"memory"``, ``"disk"``, ``"built"``) and the disk load time (s)."""
+        (``"memory"``, ``"disk"``, ``"built"``) and the disk load time (s). With a compiled
+        library of the structure (:mod:`slipplan.planner.compiled`) the file's serialized
+        solver is skipped: :meth:`solver` makes it from the library."""
         if key in self.memory:
             self.memory.move_to_end(key)
             return self.memory[key], "memory", 0.0
         start = time.perf_counter()
+        library = self._library(key)
         loaded, skey = None, skeys[0]
         for skey in skeys:
-            loaded = self._load(key, skey)
+            loaded = self._load(key, skey, solver=library is None)
             if loaded is not None:
                 break
         if loaded is not None:
+            text = loaded.nlp_text
+            if library is not None:
+                x = casadi.MX.sym("x", library["nlp"].size1_in(0))
+                p = casadi.MX.sym("p", library["nlp"].size1_in(1))
+                g_function = casadi.Function(
+                    "constraints", [x, p], [library["nlp"](x, p)[1]], ["x", "p"], ["g"]
+                )
+                solvers: dict[tuple, Any] = {}
+                self._libraries[key] = library
+            else:
+                assert loaded.solver is not None  # read with its solver
+                g_function = loaded.solver.get_function("nlp_g")
+                solvers = {skey: loaded.solver}
+                self._from_disk.add((key, skey))
             structure = Structure(
                 key,
                 schedule,
                 loaded.x,
                 loaded.p,
                 loaded.g,
-                _nlp_function(loaded.solver),
+                lambda: casadi.Function.deserialize(text),  # the NLP exactly as built
                 loaded.outputs,
-                loaded.solver.get_function("nlp_g"),
+                g_function,
                 0.0,
-                {skey: loaded.solver},
+                solvers,
                 "disk",
             )
             source, load_s = "disk", time.perf_counter() - start
-            self._from_disk.add((key, skey))
-            self._nlp_text[key] = loaded.nlp_text
         else:
             structure, source, load_s = build(), "built", 0.0
         self._remember(structure)
@@ -209,57 +233,112 @@ class SolverCache:
         while len(self.memory) > self.max_entries:
             old, _ = self.memory.popitem(last=False)
             self._from_disk = {pair for pair in self._from_disk if pair[0] != old}
-            self._nlp_text.pop(old, None)
+            self._libraries.pop(old, None)
 
     # ------------------------------------------------------------------ solvers
     def solver(
-        self, structure: Structure, skey: tuple, create: Callable[[], casadi.Function]
+        self,
+        structure: Structure,
+        skey: tuple,
+        create: Callable[[], casadi.Function],
+        options: dict[str, Any] | None = None,
     ) -> tuple[casadi.Function, dict[str, Any]]:
-        """The solver ``skey`` of ``structure``: in memory, else from disk, else ``create()``
-        (then written to disk). Returns it and what happened: ``cache`` (``"memory"``,
-        ``"disk"``, ``"miss"`` or ``"disabled"``), ``solver_create_s``, ``cache_load_s`` and
-        ``cache_save_s`` (s)."""
-        info: dict[str, Any] = {"solver_create_s": 0.0, "cache_load_s": 0.0, "cache_save_s": 0.0}
+        """The solver ``skey`` of ``structure``: in memory, else from the structure's compiled
+        library (IPOPT with the nlpsol ``options``), else from disk, else ``create()`` (then
+        written to disk and, for IPOPT with ``options``, compiled). Returns it and what
+        happened: ``cache`` (``"memory"``, ``"disk"``, ``"miss"`` or ``"disabled"``),
+        ``compiled`` (whether it evaluates the compiled library), ``solver_create_s``,
+        ``cache_load_s``, ``cache_save_s`` and ``cache_compile_s`` (s)."""
+        info: dict[str, Any] = {
+            "solver_create_s": 0.0,
+            "cache_load_s": 0.0,
+            "cache_save_s": 0.0,
+            "cache_compile_s": 0.0,
+        }
+        ipopt = options is not None and skey[0] == "ipopt"
         if skey in structure.solvers:
             read = (structure.key, skey) in self._from_disk
             self._from_disk.discard((structure.key, skey))
             info["cache"] = "disk" if read else "memory"
+            info["compiled"] = (structure.key, skey) in self._compiled
             return structure.solvers[skey], info
         start = time.perf_counter()
+        library = self._libraries.get(structure.key) if ipopt else None
+        if library is not None and options is not None:
+            solver = compiled.library_solver("slipplan_ipopt", library, options)
+            structure.solvers[skey] = solver
+            self._compiled.add((structure.key, skey))
+            info.update(cache="disk", compiled=True, cache_load_s=time.perf_counter() - start)
+            return solver, info
         loaded = self._load(structure.key, skey)
-        if loaded is not None and loaded.solver.size1_in("x0") == structure.x.size:
+        if loaded is not None and loaded.solver is not None:
             structure.solvers[skey] = loaded.solver
-            info.update(cache="disk", cache_load_s=time.perf_counter() - start)
+            info.update(cache="disk", compiled=False, cache_load_s=time.perf_counter() - start)
             return loaded.solver, info
         start = time.perf_counter()
-        if structure.key in self._nlp_text:  # the NLP exactly as built (not the wrapper)
-            structure.nlp = casadi.Function.deserialize(self._nlp_text.pop(structure.key))
         solver = create()
         structure.solvers[skey] = solver
         info["solver_create_s"] = time.perf_counter() - start
         path = self.path(structure.key, skey) if self.disk else None
         info["cache"] = "miss" if path is not None else "disabled"
+        info["compiled"] = False
         if path is not None:
             start = time.perf_counter()
             self._save(path, structure, skey, solver)
             info["cache_save_s"] = time.perf_counter() - start
+            if ipopt and self.compile and structure.key not in self._libraries:
+                info["cache_compile_s"] = self._compile(structure, solver)
         return solver, info
 
+    # ------------------------------------------------------------------ compiled libraries
+    def library_paths(self, key: tuple) -> tuple[Path, Path] | None:
+        """The compiled library of structure ``key`` and its manifest (``None``: not
+        disk-able)."""
+        identity = _library_identity(key)
+        if identity is None:
+            return None
+        name = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:32]
+        return self.directory / (name + LIBRARY_SUFFIX), self.directory / (name + MANIFEST_SUFFIX)
+
+    def _library(self, key: tuple) -> dict[str, Any] | None:
+        """The verified compiled functions of structure ``key``, or ``None`` (none, or one
+        that fails its checks: then removed with a :class:`SolverCacheWarning`)."""
+        paths = self.library_paths(key) if self.disk else None
+        if paths is None:
+            return None
+        try:
+            return compiled.read_library(*paths, _library_identity(key))
+        except compiled.CompileError as exc:
+            _warn(f"compiled solver library {paths[0]} is unusable ({exc}); removed")
+            return None
+
+    def _compile(self, structure: Structure, solver: casadi.Function) -> float:
+        """Compile ``structure``'s functions next to its cache file; returns the time (s)."""
+        paths = self.library_paths(structure.key)
+        if paths is None or compiled.compiler() is None:
+            return 0.0
+        start = time.perf_counter()
+        functions = compiled.solver_functions(structure.nlp, solver)
+        try:
+            self._libraries[structure.key] = compiled.write_library(
+                functions, *paths, _library_identity(structure.key), self.compile_timeout_s
+            )
+        except compiled.CompileError as exc:
+            _warn(f"cannot compile the solver library {paths[0]} ({exc}); using the "
+                  "serialized solver")  # fmt: skip
+        return time.perf_counter() - start
+
     # ------------------------------------------------------------------ disk
-    def _load(self, key: tuple, skey: tuple) -> cache_file.Loaded | None:
+    def _load(self, key: tuple, skey: tuple, solver: bool = True) -> cache_file.Loaded | None:
         path = self.path(key, skey) if self.disk else None
         if path is None:
             return None
         identity = _disk_identity(key, skey)
         assert identity is not None  # path is not None
         try:
-            loaded = cache_file.read(path, identity)
+            loaded = cache_file.read(path, identity, solver=solver)
         except (cache_file.CacheFileError, OSError) as exc:
-            warnings.warn(
-                f"solver cache file {path} is unusable ({exc}); rebuilding it",
-                SolverCacheWarning,
-                stacklevel=4,
-            )
+            _warn(f"solver cache file {path} is unusable ({exc}); rebuilding it")
             return None
         if loaded is not None:
             with contextlib.suppress(OSError):
@@ -280,42 +359,29 @@ class SolverCache:
                 solver,
                 structure.nlp,
             )
-            self._evict(keep=path)
+            cache_file.evict(self.directory, self.max_disk_mb * 1e6, keep=path)
         except (OSError, RuntimeError) as exc:
-            warnings.warn(
-                f"cannot write the solver cache file {path} ({exc})",
-                SolverCacheWarning,
-                stacklevel=4,
-            )
-
-    def _evict(self, keep: Path) -> None:
-        """Remove the least recently used files beyond :attr:`max_disk_mb` (not ``keep``)."""
-        files = []
-        for entry in self.directory.glob("*" + SUFFIX):
-            try:
-                stat = entry.stat()
-            except OSError:
-                continue
-            files.append((stat.st_mtime, stat.st_size, entry))
-        total = sum(size for _, size, _ in files)
-        limit = self.max_disk_mb * 1e6
-        for _, size, entry in sorted(files, key=lambda f: f[0]):
-            if total <= limit:
-                break
-            if entry == keep:
-                continue
-            entry.unlink(missing_ok=True)
-            total -= size
+            _warn(f"cannot write the solver cache file {path} ({exc})")
 
 
-def _nlp_function(solver: casadi.Function) -> casadi.Function:
-    """``nlp(x, p) -> (f, g)`` from a loaded solver's own functions: a structure read from
-    disk holds it until :meth:`SolverCache.solver` replaces it by the NLP function saved with
-    it (solvers created from this wrapper may differ from a fresh build's in the last digits)."""
-    f, g = solver.get_function("nlp_f"), solver.get_function("nlp_g")
-    x = casadi.MX.sym("x", f.size1_in(0))
-    p = casadi.MX.sym("p", f.size1_in(1))
-    return casadi.Function("nlp", [x, p], [f(x, p), g(x, p)], ["x", "p"], ["f", "g"])
+def _library_identity(key: tuple) -> dict[str, str] | None:
+    """What a compiled library must have been built for (all of the disk identity but the
+    solver options: one library serves the cold and the warm solver)."""
+    identity = _disk_identity(key, ())
+    if identity is not None:
+        identity.pop("solver")
+    return identity
+
+
+def _warn(message: str) -> None:
+    """One :class:`SolverCacheWarning` (shown by the CLI as one line)."""
+    warnings.warn(message, SolverCacheWarning, stacklevel=5)
+
+
+def _compile_enabled() -> bool:
+    """Whether the environment leaves compiling on (``SLIPPLAN_CACHE_COMPILE`` not ``off``)."""
+    value = os.environ.get("SLIPPLAN_CACHE_COMPILE", "").strip().lower()
+    return value not in ("off", "0", "no", "false")
 
 
 def _disk_enabled() -> bool:

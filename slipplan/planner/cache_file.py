@@ -51,8 +51,9 @@ class Loaded:
     p: Layout
     g: Constraints
     outputs: casadi.Function
-    solver: casadi.Function
+    solver: casadi.Function | None
     nlp_text: str
+    check: list[float]
 
 
 def _layout_dict(layout: Layout) -> dict[str, Any]:
@@ -160,9 +161,11 @@ def write(path: Path, identity: dict[str, str], x: Layout, p: Layout, g: Constra
         raise
 
 
-def read(path: Path, identity: dict[str, str]) -> Loaded | None:
+def read(path: Path, identity: dict[str, str], *, solver: bool = True) -> Loaded | None:
     """Read a cache file written for ``identity``; ``None`` when it is missing or was written
-    for another identity (a foreign file).
+    for another identity (a foreign file). Without ``solver`` the solver section is skipped
+    unread (the caller makes the solver from a compiled library and self-checks it against
+    :attr:`Loaded.check`).
 
     Raises:
         CacheFileError: The file is truncated or corrupt, or its functions fail the self-check.
@@ -188,19 +191,36 @@ def read(path: Path, identity: dict[str, str]) -> Loaded | None:
             raise CacheFileError("unexpected sections")
         raw: dict[str, bytes] = {}
         for name, size, crc in spec:
+            if name == "solver" and not solver:
+                fh.seek(size, os.SEEK_CUR)
+                raw[name] = b""
+                continue
             raw[name] = fh.read(size)
             if len(raw[name]) != size:
                 raise CacheFileError(f"truncated in section {name!r}")
             if zlib.crc32(raw[name]) != crc:
                 raise CacheFileError(f"checksum mismatch in section {name!r}")
-        if fh.read(1):
-            raise CacheFileError("trailing bytes after the last section")
+        if fh.read(1) or fh.tell() != path.stat().st_size:
+            raise CacheFileError("trailing bytes or a truncated file")
     try:
         x, p, g = _unskeleton(raw["skeleton"])
         outputs = casadi.Function.deserialize(raw["outputs"].decode("latin-1"))
-        solver = casadi.Function.deserialize(raw["solver"].decode("latin-1"))
+        made = casadi.Function.deserialize(raw["solver"].decode("latin-1")) if solver else None
     except (RuntimeError, ValueError, KeyError, TypeError) as exc:
         raise CacheFileError(f"cannot rebuild the functions ({exc})") from exc
+    if made is not None:
+        verify(made, outputs, x, p, g, check)
+    return Loaded(x, p, g, outputs, made, raw["nlp"].decode("latin-1"), check)
+
+
+def verify(solver: casadi.Function, outputs: casadi.Function, x: Layout, p: Layout,
+           g: Constraints, check: list[float]) -> None:  # fmt: skip
+    """Check a solver (read from the file or made from a compiled library) against the
+    layouts and the file's numeric self-check.
+
+    Raises:
+        CacheFileError: Sizes or values differ.
+    """
     if solver.size1_in("x0") != x.size or solver.size1_in("p") != p.size:
         raise CacheFileError("the solver's sizes do not match the layouts")
     if solver.size1_out("g") != g.size:
@@ -208,4 +228,25 @@ def read(path: Path, identity: dict[str, str]) -> Loaded | None:
     if not np.allclose(self_check(solver, outputs), check, rtol=CHECK_RTOL, atol=0.0,
                        equal_nan=True):  # fmt: skip
         raise CacheFileError("the numeric self-check failed")
-    return Loaded(x, p, g, outputs, solver, raw["nlp"].decode("latin-1"))
+
+
+def evict(directory: Path, limit_bytes: float, keep: Path) -> None:
+    """Remove the least recently used cache files (solvers, libraries, manifests) of
+    ``directory`` while they take more than ``limit_bytes`` (never ``keep``)."""
+    files = []
+    for entry in directory.glob("*.slipplan-*"):
+        if entry.name.endswith(".tmp"):
+            continue
+        try:
+            stat = entry.stat()
+        except OSError:
+            continue
+        files.append((stat.st_mtime, stat.st_size, entry))
+    total = sum(size for _, size, _ in files)
+    for _, size, entry in sorted(files, key=lambda f: f[0]):
+        if total <= limit_bytes:
+            break
+        if entry == keep:
+            continue
+        entry.unlink(missing_ok=True)
+        total -= size

@@ -4,6 +4,7 @@ structure, cached with its solvers) and :class:`Nlp` (one problem's numbers on t
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,7 +41,8 @@ class Structure:
         schedule: The contact schedule.
         x, p: Variable and parameter layouts (their symbols empty when read from disk).
         g: The constraint blocks, labels and bounds (rows empty when read from disk).
-        nlp: ``nlp(x, p) -> (f, g)``, what :func:`casadi.nlpsol` takes.
+        nlp: ``nlp(x, p) -> (f, g)``, what :func:`casadi.nlpsol` takes (read from the disk
+            cache only when first asked for: a solver from the cache does not need it).
         outputs: ``plan_outputs(x, p)`` (:func:`slipplan.planner.sections.outputs`).
         g_function: ``constraints(x, p) -> g``.
         build_s: Time the symbolic build took (s; 0 when read from disk).
@@ -53,12 +55,23 @@ class Structure:
     x: Layout
     p: Layout
     g: Constraints
-    nlp: casadi.Function
+    _nlp: casadi.Function | Callable[[], casadi.Function]
     outputs: casadi.Function
     g_function: casadi.Function
     build_s: float
     solvers: dict[tuple, casadi.Function] = field(default_factory=dict)
     source: str = "built"
+
+    @property
+    def nlp(self) -> casadi.Function:
+        """``nlp(x, p) -> (f, g)`` (deserialized on first use when read from disk)."""
+        if not isinstance(self._nlp, casadi.Function):
+            self._nlp = self._nlp()
+        return self._nlp
+
+    @nlp.setter
+    def nlp(self, value: casadi.Function) -> None:
+        self._nlp = value
 
 
 @dataclass(frozen=True)

@@ -8,10 +8,10 @@ interleaved in one run.
 Each run is a new ``python -m slipplan plan`` subprocess (imports, problem file, NLP, solver,
 solve, re-check, plan.json and the three figures), timed from the parent. The cache lives in a
 temporary folder (``SLIPPLAN_CACHE_DIR``); one untimed run fills it first (its time, with the
-cache write and the compile of its library, is reported as "first run"). Besides the wall times, the medians of the
-plan.json timers say where the time goes; ``python -c "import slipplan.planner"`` and
-a bare interpreter are measured alongside as the start-up floor (numpy, casadi and the
-planner's modules).
+cache write and the compile of its library, is reported as "first run"). Besides the wall and
+CPU times, the medians of the plan.json timers say where the time goes;
+``python -c "import slipplan.planner"`` and a bare interpreter are measured alongside as the
+start-up floor (numpy, casadi and the planner's modules).
 """
 
 from __future__ import annotations

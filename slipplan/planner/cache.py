@@ -58,8 +58,7 @@ DEFAULT_MAX_ENTRIES = 32
 DEFAULT_MAX_DISK_MB = 1024.0
 SUFFIX = ".slipplan-solver"
 #: The compiled library of a structure and its manifest (identity, SHA-256, check values).
-LIBRARY_SUFFIX = ".slipplan-lib.so"
-MANIFEST_SUFFIX = ".slipplan-lib.json"
+LIBRARY_SUFFIX, MANIFEST_SUFFIX = ".slipplan-lib.so", ".slipplan-lib.json"
 #: Sub-packages whose code builds the NLP: any change of theirs changes the disk keys.
 _CODE_PACKAGES = ("planner", "terrain", "problem", "model")
 
@@ -249,12 +248,8 @@ class SolverCache:
         happened: ``cache`` (``"memory"``, ``"disk"``, ``"miss"`` or ``"disabled"``),
         ``compiled`` (whether it evaluates the compiled library), ``solver_create_s``,
         ``cache_load_s``, ``cache_save_s`` and ``cache_compile_s`` (s)."""
-        info: dict[str, Any] = {
-            "solver_create_s": 0.0,
-            "cache_load_s": 0.0,
-            "cache_save_s": 0.0,
-            "cache_compile_s": 0.0,
-        }
+        timers = ("solver_create_s", "cache_load_s", "cache_save_s", "cache_compile_s")
+        info: dict[str, Any] = dict.fromkeys(timers, 0.0)
         ipopt = options is not None and skey[0] == "ipopt"
         if skey in structure.solvers:
             read = (structure.key, skey) in self._from_disk

@@ -258,3 +258,31 @@ def test_solver_with_other_options_on_a_disk_structure_matches_a_fresh_build(
     assert first.solver["cache"] == "disk" and again_read.solver["cache"] == "miss"
     assert again_read.solver["warm_start"] is True
     assert numbers(again_read) == numbers(again_built)
+
+
+def test_cli_prints_a_damaged_cache_warning_on_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from slipplan.cli import main
+    from slipplan.planner.cache import set_default_cache
+
+    problem = tmp_path / "two.toml"
+    problem.write_text(FLAT.read_text().replace("count = 8", "count = 2"))
+    monkeypatch.setenv("SLIPPLAN_CACHE_DIR", str(tmp_path / "c"))
+    monkeypatch.setenv("SLIPPLAN_CACHE", "on")
+    set_default_cache(None)
+    try:
+        args = ["plan", str(problem), "-o", str(tmp_path / "out"), "--no-figures", "--force"]
+        assert main(args) == 0
+        (path,) = files(tmp_path / "c")
+        path.write_bytes(path.read_bytes()[:5000])  # truncated
+        set_default_cache(None)  # a new process's cache
+        capsys.readouterr()
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            assert main(args) == 0
+    finally:
+        set_default_cache(None)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("slipplan plan: warning: solver cache file")
+    assert "unusable" in lines[0] and "rebuilding" in lines[0]

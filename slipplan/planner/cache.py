@@ -334,6 +334,8 @@ class SolverCache:
             loaded = cache_file.read(path, identity, solver=solver)
         except (cache_file.CacheFileError, OSError) as exc:
             _warn(f"solver cache file {path} is unusable ({exc}); rebuilding it")
+            with contextlib.suppress(OSError):
+                path.unlink()  # read once: the rebuild writes it anew
             return None
         if loaded is not None:
             with contextlib.suppress(OSError):

@@ -81,7 +81,12 @@ def main() -> None:
     modes["--no-figures --no-cache"] = (("--no-figures", "--no-cache"), "disabled")
     modes["--no-figures, warm cache"] = (("--no-figures",), "disk")
     with tempfile.TemporaryDirectory(prefix="slipplan-bench-") as tmp:
-        env = {**os.environ, "SLIPPLAN_CACHE": "on", "SLIPPLAN_CACHE_DIR": str(Path(tmp) / "c")}
+        env = {
+            **os.environ,
+            "SLIPPLAN_CACHE": "on",
+            "SLIPPLAN_CACHE_COMPILE": os.environ.get("SLIPPLAN_CACHE_COMPILE", "on"),
+            "SLIPPLAN_CACHE_DIR": str(Path(tmp) / "c"),
+        }
         base_env = {**env, "PYTHONPATH": str(args.baseline_src or "")}
         out = Path(tmp) / "out"
         first, first_plan = run_plan(args.problem, out, env, ())

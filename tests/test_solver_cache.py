@@ -286,3 +286,16 @@ def test_cli_prints_a_damaged_cache_warning_on_one_line(
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("slipplan plan: warning: solver cache file")
     assert "unusable" in lines[0] and "rebuilding" in lines[0]
+
+
+@pytest.mark.parametrize(
+    ("value", "compiles"), [(None, False), ("on", True), ("off", False), ("1", True)]
+)
+def test_compiling_is_opt_in(monkeypatch, tmp_path, value, compiles):
+    """The compile takes minutes once per structure, so a default cache never starts it;
+    ``SLIPPLAN_CACHE_COMPILE=on`` asks for it."""
+    if value is None:
+        monkeypatch.delenv("SLIPPLAN_CACHE_COMPILE", raising=False)
+    else:
+        monkeypatch.setenv("SLIPPLAN_CACHE_COMPILE", value)
+    assert SolverCache(directory=tmp_path, disk=True).compile is compiles

@@ -15,9 +15,10 @@ written atomically; the folder is kept under ``max_disk_mb`` (least recently use
 The folder is ``$SLIPPLAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/slipplan``, else
 ``~/.cache/slipplan``. The process default (:func:`default_cache`, used by :func:`plan` and
 by batch and atlas workers, which inherit the environment) keeps a disk layer unless
-``SLIPPLAN_CACHE=off`` (what ``--no-cache`` sets) and compiles unless
-``SLIPPLAN_CACHE_COMPILE=off``; ``SLIPPLAN_CACHE_MAX_MB`` bounds it. Terrains without a
-value-like ``repr`` are cached in memory only.
+``SLIPPLAN_CACHE=off`` (what ``--no-cache`` sets) and compiles only when
+``SLIPPLAN_CACHE_COMPILE=on`` (the compile takes minutes, once per structure);
+``SLIPPLAN_CACHE_MAX_MB`` bounds it. Terrains without a value-like ``repr`` are cached in
+memory only.
 """
 
 from __future__ import annotations
@@ -122,8 +123,8 @@ class SolverCache:
         max_disk_mb: Size bound of the folder (MB): beyond it the least recently used files
             are removed after a write.
         compile: Whether a created IPOPT solver's functions are also compiled into a shared
-            library on disk (:mod:`slipplan.planner.compiled`; default: yes when a C compiler
-            is found, unless the environment says ``SLIPPLAN_CACHE_COMPILE=off``).
+            library on disk (:mod:`slipplan.planner.compiled`; default: no, unless the
+            environment says ``SLIPPLAN_CACHE_COMPILE=on`` and a C compiler is found).
 
     Raises:
         ParameterError: ``max_entries`` < 1 or ``max_disk_mb`` <= 0.
@@ -376,9 +377,9 @@ def _warn(message: str) -> None:
 
 
 def _compile_enabled() -> bool:
-    """Whether the environment leaves compiling on (``SLIPPLAN_CACHE_COMPILE`` not ``off``)."""
+    """Whether the environment opts in to compiling (``SLIPPLAN_CACHE_COMPILE=on``)."""
     value = os.environ.get("SLIPPLAN_CACHE_COMPILE", "").strip().lower()
-    return value not in ("off", "0", "no", "false")
+    return value in ("on", "1", "yes", "true")
 
 
 def _disk_enabled() -> bool:

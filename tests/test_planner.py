@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
 from pathlib import Path
 
@@ -318,6 +319,28 @@ def test_json_round_trip(plans, tmp_path: Path) -> None:
         assert np.array_equal(back.utilisation[side], p.utilisation[side], equal_nan=True)
     assert (back.status, back.iterations, back.residuals) == (p.status, p.iterations, p.residuals)
     assert back.problem is not None and back.problem.name == p.problem.name
+
+
+def test_a_problem_file_that_no_longer_gives_the_footholds_is_not_the_plans_problem(
+    plans, tmp_path: Path
+) -> None:
+    """A sweep job (batch, atlas) plans its base file with another mu or slope, and a file can
+    be edited afterwards: plan.json's problem_file then must not stand for the plan's floor
+    (``simulate`` would replay the walk on the wrong one)."""
+    p = plans["mixed_ice_patch"]
+    data = json.loads(p.to_json(tmp_path / "plan.json").read_text())
+    source = Path(data["problem_file"])
+    assert Plan.from_json(tmp_path / "plan.json").problem is not None
+    text = source.read_text()
+    assert "mu = 0.9\n" in text and "mu = 0.25\n" in text
+    for name, edited in (
+        ("carpet.toml", text.replace("mu = 0.9\n", "mu = 0.8\n")),  # the floor's mu edited
+        ("ice.toml", text.replace("mu = 0.25\n", "mu = 0.3\n")),  # the patch's mu swept
+    ):
+        (tmp_path / name).write_text(edited)
+        data["problem_file"] = str(tmp_path / name)
+        (tmp_path / "plan.json").write_text(json.dumps(data))
+        assert Plan.from_json(tmp_path / "plan.json").problem is None, name
 
 
 def test_structure_is_cached_and_blocks_partition_the_constraints() -> None:

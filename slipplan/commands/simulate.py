@@ -19,13 +19,15 @@ OUT is a folder written by `slipplan run` (or any folder with a joints.csv; plan
 present, gives the COM to track and the first stance foothold). The floor is --mu (level
 ground) or --problem (terrain and friction patches of a TOML problem file); with neither, the
 problem file that plan.json names (its problem_file: the stairs, slope or height map the plan
-was made for); if that file is gone, the mu of plan.json's footholds on level ground, refused
-when the footholds are not on level ground at z = 0 (then give --problem). NAO (the package's URDF,
-free-floating, 160 x 88 mm sole boxes) stands in the first posture, settles for 0.5 s, the PD
-servos track the joints at 1 kHz, and the last posture is held for 0.5 s. The same joints are
-replayed on a floor of --control-mu to measure the noise floor: a stance phase slips when its
-sole slides more than 1 mm beyond the control run's slide of that phase. The robot falls when
-its trunk tilts more than 30 deg or its COM sinks below 70 % of its settled height.
+was made for); if that file is gone or no longer gives the plan's footholds (edited, or a batch
+or atlas job that changed its mu or slope), the mu of plan.json's footholds on level ground,
+refused when the footholds are not on level ground at z = 0 (then give --problem). NAO (the
+package's URDF, free-floating, 160 x 88 mm sole boxes) stands in the first posture, settles for
+0.5 s, the PD servos track the joints at 1 kHz, and the last posture is held for 0.5 s. The
+same joints are replayed on a floor of --control-mu to measure the noise floor: a stance phase
+slips when its sole slides more than 1 mm beyond the control run's slide of that phase. The
+robot falls when its trunk tilts more than 30 deg or its COM sinks below 70 % of its settled
+height.
 
 Writes OUT/sim.json (figures and thresholds, SI units) and OUT/sim.png, and prints one line.
 Exit status: 0 walks; 1 slips, falls or needs more than the effort limits (--torque-limits
@@ -116,7 +118,7 @@ def simulate_folder(
                 "--problem",
                 None,
                 "the problem file: plan.json's footholds are not on level ground and its "
-                "problem_file is gone",
+                "problem_file is gone or no longer gives them (a batch or atlas job's floor)",
             )
         surface = min(f.mu for f in plan.footholds)
     else:

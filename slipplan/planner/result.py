@@ -333,6 +333,8 @@ class Plan:
             from slipplan.problem import load_problem
 
             problem = load_problem(source)
+            if not _describes(problem, footholds):
+                problem = None  # edited since, or a batch/atlas job derived from it
         util = {
             side: np.array([math.nan if u is None else float(u) for u in data["utilisation"][side]])
             for side in SIDES
@@ -362,3 +364,29 @@ class Plan:
             solver=dict(data.get("solver") or {}),
             problem=problem,
         )
+
+
+def _describes(problem: Problem, footholds: tuple[Foothold, ...]) -> bool:
+    """Whether ``problem``'s terrain and friction give every foothold's height, normal and mu.
+
+    A plan's ``problem_file`` names the file it was loaded from; a batch or atlas job changes
+    that problem's mu, slope or steps before planning, and a file can be edited afterwards, so
+    a file that no longer gives the plan's own footholds does not describe the plan.
+    """
+    if not footholds:
+        return True
+    x = np.array([f.position_m[0] for f in footholds])
+    y = np.array([f.position_m[1] for f in footholds])
+    z = np.array([f.position_m[2] for f in footholds])
+    normals = np.array([f.normal for f in footholds])
+    mus = np.array([f.mu for f in footholds])
+    return bool(
+        np.allclose(problem.terrain.height(x, y), z, rtol=0.0, atol=_MATCH_TOL)
+        and np.allclose(
+            np.asarray(problem.terrain.normal(x, y)), normals, rtol=0.0, atol=_MATCH_TOL
+        )
+        and np.allclose(problem.friction.mu(x, y), mus, rtol=_MATCH_TOL, atol=0.0)
+    )
+
+
+_MATCH_TOL = 1e-6  # m, unit-normal components, relative mu: far below any terrain feature

@@ -304,3 +304,59 @@ def test_hip_yaw_pitch_joints_are_one_motor_when_coupled(coupled) -> None:
         assert torque_right > 0.05
     with pytest.raises(ParameterError, match="couple_hip_yaw_pitch"):
         ContactSettings(couple_hip_yaw_pitch=1)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    "rear_m", [-0.04, -0.02, 0.01], ids=["heel-4cm-over", "heel-2cm-over", "whole"]
+)
+def test_a_tilted_sole_on_a_tread_keeps_every_corner_of_its_overlap(rear_m) -> None:
+    """Brute force over small tilts: a sole on a 2 cm tread, its rear ``rear_m`` from the
+    tread's edge (negative: the heel over the drop), tilted by up to 3 mrad and pressed in so
+    that every point of its overlap with the tread is 0.1-0.8 mm deep, touches the tread at
+    both ends of that overlap and on both sides, so that its contacts carry a moment either
+    way (MuJoCo's box-box collider reported one point for about half of these tilts, and a
+    replayed foot on the stairs rocked on it)."""
+    import mujoco
+
+    edge, top = 0.12, 0.02
+    sim = build_model(Steps([edge, 0.36], [0.0, top, 0.04]), FrictionMap(0.9))
+    m, data = sim.model, mujoco.MjData(sim.model)
+    geom = sim.sole_geom[0]
+    data.qpos[:] = 0.0
+    data.qpos[3] = 1.0
+    mujoco.mj_kinematics(m, data)
+    centre0, rot0 = data.geom_xpos[geom].copy(), data.geom_xmat[geom].reshape(3, 3).copy()
+    hx, hy, hz = m.geom_size[geom]
+    centre_xy = np.array([edge + rear_m + hx, 0.05])
+    checked = 0
+    for pitch in (-3e-3, -1e-3, 0.0, 1e-3, 3e-3):
+        for roll in (-2e-3, 0.0, 2e-3):
+            c, s = np.cos(pitch), np.sin(pitch)
+            tilt = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+            c, s = np.cos(roll), np.sin(roll)
+            tilt = tilt @ np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+            rot = tilt @ rot0
+            # the sole's bottom face, sampled along both long edges, relative to its centre
+            bottom = np.array(
+                [rot @ [u, v, -hz] for u in np.linspace(-hx, hx, 81) for v in (-hy, hy)]
+            )
+            on = centre_xy[0] + bottom[:, 0] >= edge  # the overlap with the tread
+            z_centre = top - 1e-4 - bottom[on, 2].max()
+            assert top - (z_centre + bottom[on, 2].min()) <= 8e-4
+            data.qpos[0:3] = np.array([*centre_xy, z_centre]) - tilt @ centre0
+            mujoco.mju_mat2Quat(data.qpos[3:7], tilt.ravel())
+            mujoco.mj_forward(m, data)
+            mine = np.array(
+                [
+                    data.contact[k].pos
+                    for k in range(data.ncon)
+                    if geom in (data.contact[k].geom1, data.contact[k].geom2)
+                ]
+            )
+            assert len(mine) >= 3, (pitch, roll, len(mine))
+            overlap_x = centre_xy[0] + bottom[on, 0]
+            assert mine[:, 0].min() <= overlap_x.min() + 2e-3
+            assert mine[:, 0].max() >= overlap_x.max() - 2e-3
+            assert np.ptp(mine[:, 1]) >= 2.0 * hy - 4e-3
+            checked += 1
+    assert checked == 15

@@ -21,7 +21,8 @@ Choices (each one deliberate; the README's "Physics ground truth" section gives 
   is the mu of the friction map under that sole, updated every control step
   (:meth:`SimModel.update_friction`): MuJoCo has one friction per geom, so a pair per sole is
   what lets the two feet stand on different patches of one floor.
-* **Floor.** ``Flat`` and ``Plane``: a plane geom; ``Steps``: one box per tread;
+* **Floor.** ``Flat`` and ``Plane``: a plane geom; ``Steps``: one box per tread, as a convex
+  mesh (:func:`_box_mesh_geom`: the box-box collider loses contact points);
   ``HeightMap``: an ``hfield`` on the map's nodes.
 """
 
@@ -187,6 +188,24 @@ def _robot_xml(urdf_text: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+def _box_mesh_geom(spec: Any, mujoco: Any, name: str, half_m: tuple[float, ...]) -> Any:
+    """A world geom ``name``: a box of half extents ``half_m`` (m) as a convex mesh.
+
+    Not a ``box`` geom: MuJoCo's box-box collider drops to one contact point when a sole over a
+    tread tilts by a milliradian (all four corners of the overlap 0.3-0.7 mm deep), so a sole
+    standing on a stair rocks on a point; a sole box meets a mesh through the convex collider
+    with multi-contact, which keeps every corner of the overlap.
+    """
+    hx, hy, hz = half_m
+    mesh = spec.add_mesh(name=f"{name}_mesh")
+    mesh.uservert = [
+        c for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1) for c in (sx * hx, sy * hy, sz * hz)
+    ]
+    g = spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, name=name)
+    g.meshname = mesh.name
+    return g
+
+
 def _floor(spec: Any, mujoco: Any, terrain: Any) -> list[Any]:
     """Add the terrain's geoms to the world body; returns them."""
     from slipplan.terrain import Flat, HeightMap, Plane, Steps
@@ -220,8 +239,8 @@ def _floor(spec: Any, mujoco: Any, terrain: Any) -> list[Any]:
         bounds = [x_lo, *edges.tolist(), x_hi]
         bottom = float(heights.min()) - 0.5
         for i, z in enumerate(heights.tolist()):
-            g = world.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, name=f"tread{i}")
-            g.size = [0.5 * (bounds[i + 1] - bounds[i]), y_half, 0.5 * (z - bottom)]
+            half = (0.5 * (bounds[i + 1] - bounds[i]), y_half, 0.5 * (z - bottom))
+            g = _box_mesh_geom(spec, mujoco, f"tread{i}", half)
             g.pos = [0.5 * (bounds[i] + bounds[i + 1]), y_mid, 0.5 * (z + bottom)]
             geoms.append(g)
     elif isinstance(terrain, HeightMap):

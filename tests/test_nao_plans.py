@@ -33,21 +33,41 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     return out
 
 
-@pytest.mark.parametrize("name", [c for c in CASES if c != "stairs_2cm"])
+@pytest.mark.parametrize("name", CASES)
 def test_pipeline_verifies(runs, name: str) -> None:
     """The pipeline's verification (the plan's model, wrench for NAO) passes the joints."""
     assert runs[name].verified
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a known false negative of verify (issue 10): the stairs walk's joints verify "
-    "(tip judged over time: the stance CoP leaves the sole at lift-offs up the risers for "
-    "20-40 ms, which the pivot model calls rocking), but the MuJoCo replay with NAO's effort "
-    "limits slips (3.4 mm beyond a 4.9 mm noise floor; its mu-2 control run stumbles too)",
-)
-def test_the_stairs_walk_that_slips_in_the_replay_is_not_verified(runs) -> None:
-    assert not runs["stairs_2cm"].verified
+def test_the_stairs_walk_walks_in_the_replay_as_verify_says(runs) -> None:
+    """Physics agrees with verify on the stairs: the joints replayed in MuJoCo on the stairs
+    with NAO's effort limits neither fall nor slide beyond the noise floor of the mu-2 control
+    run (until the treads were convex meshes, MuJoCo's box-box contact rocked the foot on one
+    point over the first edge and it 'slid' 5.4 mm)."""
+    pytest.importorskip("mujoco")
+    from slipplan.verification.simulate import simulate
+
+    result = runs["stairs_2cm"]
+    sim = simulate(result.trajectory, result.problem, plan=result.plan, torque_limits=True)
+    assert sim.verdict == "walks", sim.summary()
+    assert sim.metrics.fell_at_s is None and sim.control.fell_at_s is None
+    assert sim.metrics.max_tilt_rad < 0.1
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_no_leg_joint_of_the_ik_runs_at_its_velocity_limit(runs, name: str) -> None:
+    """The swing timing leaves every leg joint room under its URDF velocity limit, so the IK
+    never has to clip one (a swing timed at 98 % of a hip's limit by the closed-form leg drove
+    the stairs' IK into it: 6.4 rad/s at two lift-offs, a 0.11 kg m^2/s roll momentum swing
+    that put the joints' CoP 108 mm off the sole)."""
+    from slipplan.robots.nao.params import JOINTS
+
+    traj = runs[name].trajectory
+    limits = {j.name: j.velocity_radps for j in JOINTS}
+    speeds = np.abs(np.diff(traj.positions_rad, axis=0)) / np.diff(traj.times_s)[:, None]
+    for j, joint in enumerate(traj.joint_names):
+        if joint[1:4] in ("Hip", "Kne", "Ank"):
+            assert speeds[:, j].max() < 0.97 * limits[joint], joint
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -111,9 +131,11 @@ def test_stance_legs_by_forward_kinematics_stay_in_the_planners_range(runs, name
 
 OVERREACHES_ON_THE_STAIRS = pytest.mark.xfail(
     strict=True,
-    reason="stairs_2cm under the wrench model's 0.268 m COM: a swing leg reaches 198.6 mm, "
-    "past the planner's 190.9 mm + 6 mm slack the swing timing keeps to (NAO's straight leg "
-    "is 202.9 mm; the IK tracks it); the stairs walk does not walk in the replay either",
+    reason="stairs_2cm under the wrench model's 0.268 m COM: the right leg reaches 198.6 mm "
+    "0.26 s after it lifts off the middle tread, past the planner's 190.9 mm + 6 mm slack the "
+    "swing timing keeps to (NAO's straight leg is 202.9 mm; the IK tracks it, and the walk "
+    "walks in the replay): the timing's hip is the COM plus a constant offset, which the "
+    "trailing leg's mass moves by about 10 mm",
 )
 
 
@@ -176,17 +198,7 @@ def test_every_swing_sole_clears_the_terrain_with_the_true_sole_rectangle(runs, 
         assert gap[above].min() >= -1e-9
 
 
-TIPS_UNDER_WRENCH = pytest.mark.xfail(
-    strict=True,
-    reason="stairs_2cm: at two lift-offs the IK swings a hip at its 6.4 rad/s limit; the roll "
-    "angular momentum rises and falls by 0.11 kg m^2/s in 60 ms (pinocchio agrees), a 4.7 N m "
-    "moment that needs the stance CoP 49 mm beyond its sole edge for 20-40 ms",
-)
-
-
-@pytest.mark.parametrize(
-    "name", [pytest.param(c, marks=TIPS_UNDER_WRENCH) if c == "stairs_2cm" else c for c in CASES]
-)
+@pytest.mark.parametrize("name", CASES)
 def test_joints_also_verify_under_the_wrench_model(runs, name: str) -> None:
     """The same joints judged with NAO's sole wrench cones (the centroidal wrench from the
     joints, distributed over the soles): no foot slips or tips, the CoPs stay on the soles

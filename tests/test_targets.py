@@ -498,3 +498,72 @@ def test_an_edge_crossed_between_the_raise_probes_is_cleared_too(start_x):
     gap = _sole_gaps(poses[moved], terrain)
     assert moved.sum() > 1000
     assert gap.min() >= clearance - 1e-9
+
+
+def test_when_the_symmetric_timing_fails_the_swing_takes_the_candidate_with_the_most_room():
+    """Brute force over :func:`timing_candidates` on the first left crossing of ``stairs_2cm``
+    (a 16 cm step up a 2 cm riser in 0.9 s, the hip on that plan's COM path): the symmetric
+    timing runs a leg joint past its velocity limit, and :func:`choose_timing` returns the
+    candidate whose smaller room (the ankle's margin inside the reach, or SPEED_ROOM_M per
+    unit of velocity room) is the largest, not the first that fits (which runs a joint at 98 %
+    of its limit: the IK then hit it)."""
+    import functools
+
+    from slipplan.model.robot import RobotParams
+    from slipplan.motion.swing import NAO_FOOTPRINT_M, footprint_points, swing_poses
+    from slipplan.motion.swing_timing import (
+        SPEED_ROOM_M,
+        SWING_REACH_SLACK_M,
+        LegReach,
+        choose_timing,
+        timing_candidates,
+    )
+    from slipplan.terrain import Steps
+
+    nao = RobotParams.nao()
+    # the plan's COM (x, y) every 0.1 s of the swing (m), at 0.267 m
+    com_x = [0.0025, 0.0066, 0.0098, 0.0123, 0.0150, 0.0186, 0.0242, 0.0326, 0.0438, 0.0566]
+    com_y = [
+        -0.0246,
+        -0.0346,
+        -0.0397,
+        -0.0422,
+        -0.0436,
+        -0.0446,
+        -0.0445,
+        -0.0417,
+        -0.0344,
+        -0.0218,
+    ]
+    n = 91
+    times, knots = np.linspace(0.0, 0.9, n), np.linspace(0.0, 0.9, 10)
+    com = np.column_stack([np.interp(times, knots, com_x), np.interp(times, knots, com_y)])
+    hips = np.column_stack([com, np.full(n, 0.267)]) + nao.hip_offsets()[0]
+    longest = nao.leg_max_m + SWING_REACH_SLACK_M
+    reach = LegReach(hips, nao.leg_min_m, longest, nao.ankle_height_m, "left", times)
+    start, end = np.eye(4), np.eye(4)
+    start[:3, 3], end[:3, 3] = (-0.019, 0.04, 0.0), (0.14, 0.04, 0.02)
+    rows = np.arange(1, n - 1)
+    terrain = Steps([0.12], [0.0, 0.02], edge_margin_m=0.01)
+    make = functools.partial(
+        swing_poses,
+        start,
+        end,
+        times[rows] / 0.9,
+        terrain.height,
+        0.02,
+        footprint_points(NAO_FOOTPRINT_M),
+    )
+    progress = hips[rows, 0]
+    candidates = timing_candidates(0.25)
+    trials = [make(t, progress) for t in candidates]
+    margins = np.array([reach.margin_m(p, rows) for p in trials])
+    speeds = np.array([reach.speed_ratio(p, rows) for p in trials])
+    assert speeds[0] > 1.0
+    rooms = np.minimum(margins, SPEED_ROOM_M * (1.0 - speeds))
+    best = int(np.argmax(rooms))
+    chosen = choose_timing(make, reach, rows, start, end, 0.25)
+    np.testing.assert_array_equal(chosen, trials[best])
+    assert speeds[best] < 0.8
+    fits = np.flatnonzero((margins >= 0.003) & (speeds <= 1.0))
+    assert speeds[fits[0]] > 0.95

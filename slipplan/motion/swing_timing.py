@@ -6,8 +6,9 @@ symmetric timing (lift-off and touch-down each over a fixed share of the swing, 
 quintic in time) ignores the body: on a long step it can put the swinging ankle ahead of
 where the leg reaches before the hip has come forward, or leave it behind after the hip has
 gone. :func:`choose_timing` keeps the symmetric timing when the ankle stays within
-:class:`LegReach` and otherwise tries earlier lift-off ends, later touch-down starts and a
-travel that follows the hip's progress (:func:`timing_candidates`).
+:class:`LegReach` and otherwise takes, among earlier lift-off ends, later touch-down starts and
+travels that follow the hip's progress (:func:`timing_candidates`), the one with the most room
+in the leg's reach and in its joints' velocity limits.
 Units: m, s (phases are shares of a swing's duration).
 """
 
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 from slipplan.robots.nao.params import link_m
 
 __all__ = [
-    "REACH_MARGIN_M",
+    "SPEED_ROOM_M",
     "SWING_REACH_SLACK_M",
     "LegReach",
     "SwingTiming",
@@ -31,9 +32,12 @@ __all__ = [
     "timing_candidates",
 ]
 
-#: How far inside the leg's reach (m) a timing other than the symmetric one must keep the
-#: ankle to be taken without looking further.
-REACH_MARGIN_M = 0.003
+#: What a leg joint's velocity room is worth against the ankle's room inside the leg's reach
+#: (m per unit of speed ratio): a joint 10 % under its velocity limit counts like an ankle 1 mm
+#: inside the reach. The closed-form leg of :mod:`slipplan.motion.leg_reach` ignores how the
+#: trunk and the COM move, so a swing it puts at 98 % of a joint's limit drives the whole-body
+#: IK into that limit (measured on ``stairs_2cm``: a hip at 6.4 rad/s at two lift-offs).
+SPEED_ROOM_M = 0.01
 #: How far (m) a swinging ankle may pass the planner's longest leg (``leg_max_m``, NAO's
 #: straight leg less a 12 mm IK margin): half that margin. A swing lifts off and touches down
 #: with zero velocity, so when the planner ends a stance with the leg at its longest and the
@@ -177,9 +181,11 @@ def choose_timing(
     """Sole poses (n, 4, 4) of one swing on the timing that suits the leg.
 
     The symmetric timing of ``vertical_fraction`` when it keeps the ankle within ``reach``
-    and the joints within their velocity limits; else the first of :func:`timing_candidates`
-    that keeps the ankle :data:`REACH_MARGIN_M` inside and the joints within their limits;
-    else the one that comes closest (the whole-body IK then has the last word).
+    and the joints within their velocity limits; else the one of :func:`timing_candidates`
+    with the most room, the smaller of the ankle's margin inside the reach and
+    :data:`SPEED_ROOM_M` times the fastest joint's room under its velocity limit (1 - speed
+    ratio); the first such on a tie. If none has room, the one that comes closest (the
+    whole-body IK then has the last word).
 
     Args:
         make: ``make(timing, hip_progress)`` -> the swing's sole poses at the sample ``rows``.
@@ -198,10 +204,9 @@ def choose_timing(
         trial = make(timing, progress)
         margin = reach.margin_m(trial, rows)
         speed = reach.speed_ratio(trial, rows)
-        if speed <= 1.0 and (margin >= REACH_MARGIN_M or (k == 0 and margin >= 0.0)):
+        if k == 0 and speed <= 1.0 and margin >= 0.0:
             return trial
-        # A joint 10 % over its velocity limit counts like an ankle 1 mm out of reach.
-        score = min(margin, 0.01 * (1.0 - speed))
+        score = min(margin, SPEED_ROOM_M * (1.0 - speed))
         if score > best_score:
             best, best_score = trial, score
     return best

@@ -239,8 +239,8 @@ def _floor(spec: Any, mujoco: Any, terrain: Any) -> list[Any]:
         bounds = [x_lo, *edges.tolist(), x_hi]
         bottom = float(heights.min()) - 0.5
         for i, z in enumerate(heights.tolist()):
-            half = (0.5 * (bounds[i + 1] - bounds[i]), y_half, 0.5 * (z - bottom))
-            g = _box_mesh_geom(spec, mujoco, f"tread{i}", half)
+            extent = (0.5 * (bounds[i + 1] - bounds[i]), y_half, 0.5 * (z - bottom))
+            g = _box_mesh_geom(spec, mujoco, f"tread{i}", extent)
             g.pos = [0.5 * (bounds[i] + bounds[i + 1]), y_mid, 0.5 * (z + bottom)]
             geoms.append(g)
     elif isinstance(terrain, HeightMap):

@@ -94,6 +94,31 @@ def test_verify_vs_simulate_example(tmp_path: Path, capsys: pytest.CaptureFixtur
                          "--verify-model", "nonsense"]) == 2  # fmt: skip
 
 
+def test_wrench_vs_replay_example(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The atlas job verify passes but the replay slips (mu 0.25, 10 degrees up), four steps:
+    # in single support, where the split is unique, the ground force the joints need agrees
+    # with the replay's on average; in double support the control replay's trailing foot
+    # keeps the slope's tangential load, as position control predicts and the friction-optimal
+    # split verify takes does not.
+    pytest.importorskip("mujoco")
+    example = load("wrench_vs_replay")
+    assert example.main(["--out", str(tmp_path / "job"), "--steps", "4"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    single = [r.split("|") for r in lines if r.startswith(("| left |", "| right |"))]
+    assert len(single) == 2
+    for row in single:
+        verify_mean, replay_mean = (float(row[k].split("/")[0]) for k in (2, 3))
+        assert abs(verify_mean - replay_mean) < 0.02
+    cells = [[c.strip() for c in r.split("|")] for r in lines if r.startswith("|")]
+    double = [c for c in cells if len(c) == 7 and c[2] in ("left", "right")]
+    assert len(double) >= 3
+    for row in double:
+        measured, optimal, position = (float(c) for c in row[3:6])
+        assert abs(position - measured) < abs(optimal - measured)
+        assert optimal < position  # the trailing foot keeps more than its friction-optimal share
+    assert example.main(["--out", str(tmp_path / "bad"), "--mu", "-1"]) == 2
+
+
 def test_friction_aware_example(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # placo's two walks on wood: verify (wrench) passes both and the replay holds (within the
     # 1 mm threshold beyond its control run); one table row per walk, slipplan left out

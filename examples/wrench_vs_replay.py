@@ -12,9 +12,10 @@ sample, so that a disagreement of their verdicts can be traced to where it start
 * **double support**, per phase: the tangential force of the *trailing* foot (the one that
   was in single support before the touch-down) as measured in the control replay (mu 2: no
   slip relieves it), as verify splits it (friction-optimal: parallel forces), and as a
-  position-controlled robot splits it (joint references that hold both soles still cannot
-  move tangential load between them: each sole keeps the tangential force it had at the
-  touch-down, and a change of the total is shared equally);
+  position-controlled model splits it (joint references that hold both soles still, legs of
+  equal stiffness, the body's motion ignored: each sole keeps the tangential force it had at
+  the touch-down, and a change of the total is shared equally; up a slope the control replay
+  measures more than that on the trailing foot, down a slope between the two splits);
 * **slides**: how far the stance soles slide in the replay on the walk's floor beyond the
   control run, summed over the windows around the touch-downs, around the lift-offs and in the
   rest of the stance (mm).
@@ -61,8 +62,9 @@ def _runs(flags: NDArray) -> list[NDArray]:
 
 def _position_controlled(total_t: NDArray, before: NDArray, trailing: int) -> NDArray:
     """Tangential forces (m, 2, 3) of a double support under joint references that hold both
-    soles still: the trailing sole keeps its touch-down force ``before`` (3,), the change of
-    the total ``total_t`` (m, 3) is shared equally (equal leg stiffnesses)."""
+    soles still (a model: equal leg stiffnesses, the body's motion ignored): the trailing sole
+    keeps its touch-down force ``before`` (3,), the change of the total ``total_t`` (m, 3) is
+    shared equally."""
     out = np.empty((total_t.shape[0], 2, 3))
     change = total_t - before
     out[:, trailing] = before + 0.5 * change

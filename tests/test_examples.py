@@ -98,8 +98,8 @@ def test_wrench_vs_replay_example(tmp_path: Path, capsys: pytest.CaptureFixture[
     # The atlas job verify passes but the replay slips (mu 0.25, 10 degrees up), four steps:
     # in single support, where the split is unique, the ground force the joints need agrees
     # with the replay's on average; in double support the control replay's trailing foot
-    # keeps the slope's tangential load, as position control predicts and the friction-optimal
-    # split verify takes does not.
+    # keeps the slope's tangential load, nearer the position-controlled model than the
+    # friction-optimal split verify takes (up this slope; down one it lies between them).
     pytest.importorskip("mujoco")
     example = load("wrench_vs_replay")
     assert example.main(["--out", str(tmp_path / "job"), "--steps", "4"]) == 0

@@ -119,6 +119,39 @@ def test_wrench_vs_replay_example(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert example.main(["--out", str(tmp_path / "bad"), "--mu", "-1"]) == 2
 
 
+def test_landing_profiles_example(capsys: pytest.CaptureFixture[str]) -> None:
+    # flat_wood's swinging soles land early on their toe's outer corner (the PD servos give
+    # way under the stance load); the landing tilt puts the first contact nearer the sole's
+    # middle (NAO's sole centre: x 20 mm, y +-3.4 mm), and verify still verifies the joints
+    pytest.importorskip("mujoco")
+    example = load("landing_profiles")
+    assert example.main([]) == 0
+    out = capsys.readouterr().out
+    assert out.count("verify: verified; replay: walks") == 2
+    blocks = out.split("LandingTilt(")
+    assert len(blocks) == 2
+
+    def first_contacts(block: str) -> list[tuple[float, float, float]]:
+        rows = []
+        for line in block.splitlines():
+            if "touch-down" in line:
+                early = float(line.split("touch-down")[1].split("ms")[0])
+                x, y = (float(v) for v in line.split("(")[1].split(")")[0].split(","))
+                rows.append((early, x, y))
+        return rows
+
+    plain, tilted = first_contacts(blocks[0]), first_contacts(blocks[1])
+    assert len(plain) == len(tilted) >= 6
+    assert all(early > 20.0 for early, _, _ in plain)  # early: the sole sags below its reference
+    assert sum(x >= 95.0 and abs(y) >= 40.0 for _, x, y in plain) >= len(plain) - 1  # toe corner
+
+    def corner_distance(rows: list[tuple[float, float, float]]) -> float:
+        return float(sum(abs(x - 20.0) / 80.0 + abs(abs(y) - 3.4) / 44.0 for _, x, y in rows))
+
+    assert corner_distance(tilted) < 0.6 * corner_distance(plain)
+    assert example.main(["--toe-up-mrad", "100"]) == 2
+
+
 def test_friction_aware_example(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # placo's two walks on wood: verify (wrench) passes both and the replay holds (within the
     # 1 mm threshold beyond its control run); one table row per walk, slipplan left out

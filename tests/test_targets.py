@@ -567,3 +567,52 @@ def test_when_the_symmetric_timing_fails_the_swing_takes_the_candidate_with_the_
     assert speeds[best] < 0.8
     fits = np.flatnonzero((margins >= 0.003) & (speeds <= 1.0))
     assert speeds[fits[0]] > 0.95
+
+
+def test_landing_tilt_lifts_toe_and_outer_edge_at_touch_down_and_is_gone_after_settling():
+    from slipplan.motion.swing import LandingTilt
+
+    terrain = Bumps((0.0, 0.0), [])
+    times, com, spans = _walk_on(terrain, [0.06, 0.1, 0.06], 0.4, 0.2)
+    plain = targets_from_footholds(times, com, spans, terrain=terrain, rate_hz=1000.0)
+    tilt = LandingTilt(toe_up_rad=0.004, outer_edge_up_rad=0.006, settle_s=0.05)
+    tilted = targets_from_footholds(
+        times, com, spans, terrain=terrain, rate_hz=1000.0, landing=tilt
+    )
+    t = plain.times_s
+    np.testing.assert_array_equal(tilted.contacts, plain.contacts)
+    for side, outward in (("left", 1.0), ("right", -1.0)):
+        a, b = plain.sole(side), tilted.sole(side)
+        # A rotation about the sole frame's origin: positions are those of the plain track.
+        np.testing.assert_allclose(b[:, :3, 3], a[:, :3, 3], atol=1e-15)
+        rel = np.einsum("tji,tjk->tik", a[:, :3, :3], b[:, :3, :3])
+        vec = log_so3(rel)
+        starts = [s.t_start_s for s in spans if s.side == side and s.t_start_s > 0.0]
+        for td in starts:
+            k = int(np.argmin(np.abs(t - td)))
+            # At the touch-down (level ground): the toe 0.1 m ahead is 0.1 sin(4 mrad) up,
+            # the outer edge 0.05 m out is 0.05 sin(6 mrad) cos(4 mrad) up (R = Ry Rx).
+            toe = b[k, :3, :3] @ (0.1, 0.0, 0.0)
+            edge = b[k, :3, :3] @ (0.0, outward * 0.05, 0.0)
+            assert toe[2] == pytest.approx(0.1 * np.sin(0.004), rel=1e-9)
+            assert edge[2] == pytest.approx(0.05 * np.sin(0.006) * np.cos(0.004), rel=1e-9)
+            after = (t >= td + 0.05 - 1e-9) & plain.contacts[:, 0 if side == "left" else 1]
+            after &= t < td + 0.2
+            np.testing.assert_allclose(vec[after], 0.0, atol=1e-12)
+        # The angle moves no faster than the settling quintic's steepest slope (15/8 of the
+        # tilt per settle_s): no jump at a touch-down or a lift-off.
+        angle = np.linalg.norm(vec, axis=1)
+        steepest = 15.0 / 8.0 * np.hypot(0.004, 0.006) / 0.05 * 1e-3
+        assert np.max(np.abs(np.diff(angle))) <= steepest * (1.0 + 1e-6)
+        first = plain.contacts[:, 0 if side == "left" else 1] & (t < min(starts) - 0.4)
+        np.testing.assert_allclose(angle[first], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("toe_up_rad", 0.2), ("outer_edge_up_rad", np.nan), ("settle_s", 0.0)]
+)
+def test_landing_tilt_rejects_bad_values_by_name(field, value):
+    from slipplan.motion.swing import LandingTilt
+
+    with pytest.raises(ParameterError, match=field):
+        LandingTilt(**{field: value})

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import itertools
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -23,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from slipplan._validate import as_float_array
 from slipplan.errors import ParameterError
 from slipplan.geometry import SIDES, surface_frame
-from slipplan.motion.swing_timing import SwingTiming, choose_timing
+from slipplan.motion.swing_timing import SwingTiming, choose_timing, smoothstep
 from slipplan.robots.nao.params import (
     SOLE_CENTRE_X_M,
     SOLE_CENTRE_Y_OUT_M,
@@ -45,6 +46,60 @@ NAO_FOOTPRINT_M = (
     SOLE_CENTRE_Y_OUT_M - SOLE_WIDTH_M / 2,
     SOLE_CENTRE_Y_OUT_M + SOLE_WIDTH_M / 2,
 )
+
+
+@dataclass(frozen=True)
+class LandingTilt:
+    """A tilt of a swinging sole's reference that a position-servoed leg needs to land flat.
+
+    Under load the PD servos of the stance leg give way, and the swinging sole comes down
+    rotated from its reference (in the MuJoCo replay of NAO, toe and outer edge first, see the
+    README's ``slipplan simulate`` section). This tilt rotates the reference the other way:
+    it grows from zero over the first half of each swing, is held to the touch-down and
+    returns to zero over ``settle_s`` of the stance that follows (quintic blends, so poses,
+    velocities and accelerations stay continuous). The rotation is about the sole frame's
+    origin, so the foothold position is unchanged.
+
+    Attributes:
+        toe_up_rad: Rotation about the sole's y axis that lifts its toe (rad).
+        outer_edge_up_rad: Rotation about the sole's x axis that lifts its outer edge (rad;
+            +y for the left sole, -y for the right).
+        settle_s: Time after the touch-down over which the tilt returns to zero (s, > 0).
+    """
+
+    toe_up_rad: float = 0.0
+    outer_edge_up_rad: float = 0.0
+    settle_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("toe_up_rad", "outer_edge_up_rad"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and abs(value) <= 0.05):
+                raise ParameterError(name, value, "a tilt within [-0.05, 0.05] rad")
+        if not (np.isfinite(self.settle_s) and 0.0 < self.settle_s <= 1.0):
+            raise ParameterError("settle_s", self.settle_s, "(0, 1] s")
+
+    def weights(self, spans: Sequence[tuple], times: NDArray) -> NDArray:
+        """Share (T,) of the tilt at ``times`` for one side's contact spans (as
+        :func:`side_spans` gives them)."""
+        w = np.zeros(times.size)
+        for (_, ta, _, _), (tb, _, _, _) in itertools.pairwise(spans):
+            rise = (times > ta) & (times <= tb)
+            w[rise] = np.maximum(w[rise], smoothstep((times[rise] - ta) / (0.5 * (tb - ta))))
+            after = (times > tb) & (times < tb + self.settle_s)
+            w[after] = np.maximum(w[after], 1.0 - smoothstep((times[after] - tb) / self.settle_s))
+        return w
+
+    def apply(self, poses: NDArray, spans: Sequence[tuple], side: str, times: NDArray) -> NDArray:
+        """``poses`` (T, 4, 4) of ``side`` with the tilt applied (a new array)."""
+        w = self.weights(spans, times)
+        outward = 1.0 if side == "left" else -1.0
+        rpy = np.zeros((times.size, 3))
+        rpy[:, 0] = outward * self.outer_edge_up_rad * w
+        rpy[:, 1] = -self.toe_up_rad * w
+        out = poses.copy()
+        out[:, :3, :3] = poses[:, :3, :3] @ rpy_to_matrix(rpy)
+        return out
 
 
 def rpy_to_matrix(rpy_rad: ArrayLike) -> NDArray:
@@ -277,14 +332,15 @@ def side_spans(footholds: Sequence[Any], side: str, yaw: float) -> list[tuple]:
 
 
 def sole_track(  # type: ignore[no-untyped-def]
-    spans, side, times, height, clearance, footprint, frac, reach=None
+    spans, side, times, height, clearance, footprint, frac, reach=None, landing=None
 ) -> tuple[NDArray, NDArray]:
     """Sole poses (T, 4, 4) and contact flags (T,) of one side at ``times`` from its spans;
     ``footprint`` (k, 3): the sole's clearance points in its frame (see :func:`swing_poses`).
 
     Without ``reach`` every swing has the symmetric timing of the vertical fraction ``frac``;
     with a :class:`~slipplan.motion.swing_timing.LegReach`, the timing
-    :func:`~slipplan.motion.swing_timing.choose_timing` picks.
+    :func:`~slipplan.motion.swing_timing.choose_timing` picks. ``landing``: a
+    :class:`LandingTilt` applied to the poses, or ``None``.
 
     Raises:
         ParameterError: Footholds that do not cover the first and last times.
@@ -314,4 +370,6 @@ def sole_track(  # type: ignore[no-untyped-def]
             poses[inside] = make(SwingTiming.symmetric(frac), None)
         else:
             poses[inside] = choose_timing(make, reach, np.flatnonzero(inside), pa, pb, frac)
+    if landing is not None:
+        poses = landing.apply(poses, spans, side, times)
     return poses, contact

@@ -13,6 +13,9 @@ swing-foot trajectories between the footholds of each foot:
   (:func:`slipplan.motion.swing.swing_raise_m`);
 * with a ``robot``, each swing's timing keeps the swinging ankle within the leg's reach from
   the hip (:func:`slipplan.motion.swing_timing.choose_timing`);
+* with a ``landing`` tilt (:class:`slipplan.motion.swing.LandingTilt`), each swinging sole's
+  reference is rotated toe- and outer-edge-up before its touch-down and back at the start of
+  the stance (off by default);
 * every phase is a quintic blend with zero velocity and acceleration at its ends, so positions,
   velocities and accelerations are continuous;
 * on the ground the sole frame is the foothold: origin at its position, z axis along the
@@ -38,6 +41,7 @@ from slipplan.geometry import SIDES
 from slipplan.model.robot import RobotParams
 from slipplan.motion.swing import (
     NAO_FOOTPRINT_M,
+    LandingTilt,
     exp_so3,
     footprint_points,
     log_so3,
@@ -221,6 +225,7 @@ def targets_from_footholds(
     yaw_rad: float = 0.0,
     trunk_rpy_rad: ArrayLike | None = None,
     robot: RobotParams | None = None,
+    landing: LandingTilt | None = None,
 ) -> GaitTargets:
     """Targets sampled at ``rate_hz`` from a COM trajectory and footholds.
 
@@ -250,6 +255,10 @@ def targets_from_footholds(
             and a travel that follows the hip where the symmetric timing of
             ``vertical_fraction`` would not (:func:`slipplan.motion.swing_timing.choose_timing`).
             ``None``: the symmetric timing.
+        landing: A :class:`slipplan.motion.swing.LandingTilt` tilting each swinging sole's
+            reference before its touch-down and back over the start of the stance; ``None``
+            (default): the sole stays parallel to its foothold (measured in the replay: the
+            README's ``slipplan simulate`` section, "Landing").
 
     Raises:
         ParameterError: Bad shapes or values, overlapping footholds, a foot with no foothold at
@@ -292,7 +301,9 @@ def targets_from_footholds(
         if robot is not None and hips is not None:
             longest = robot.leg_max_m + SWING_REACH_SLACK_M
             reach = LegReach(hips[s], robot.leg_min_m, longest, robot.ankle_height_m, side, times)
-        pose, contact = sole_track(spans, side, times, height, clearance, points[side], frac, reach)
+        pose, contact = sole_track(
+            spans, side, times, height, clearance, points[side], frac, reach, landing
+        )
         poses.append(pose)
         contacts.append(contact)
     return GaitTargets(times, com, poses[0], poses[1], rpy, np.stack(contacts, axis=1))

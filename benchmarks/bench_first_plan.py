@@ -6,9 +6,11 @@ interleaved in one run.
         [--baseline-src DIR]
 
 Each run is a new ``python -m slipplan plan`` subprocess (imports, problem file, NLP, solver,
-solve, re-check, plan.json and the three figures), timed from the parent. The cache lives in a
-temporary folder (``SLIPPLAN_CACHE_DIR``); one untimed run fills it first (its time, with the
-cache write and the compile of its library, is reported as "first run"). Besides the wall and
+solve, re-check and plan.json; with ``--figures`` the three figures too), timed from the
+parent. The baseline source runs as given (a source from before ``--figures`` drew the
+figures by default). The cache lives in a temporary folder (``SLIPPLAN_CACHE_DIR``); one
+untimed run fills it first (its time, with the cache write and the compile of its library,
+if ``SLIPPLAN_CACHE_COMPILE`` is on, is reported as "first run"). Besides the wall and
 CPU times, the medians of the plan.json timers say where the time goes;
 ``python -c "import slipplan.planner"`` and a bare interpreter are measured alongside as the
 start-up floor (numpy, casadi and the planner's modules).
@@ -78,8 +80,8 @@ def main() -> None:
         modes["baseline source, its warm cache"] = ((), None)
     modes["--no-cache"] = (("--no-cache",), "disabled")
     modes["warm cache"] = ((), "disk")
-    modes["--no-figures --no-cache"] = (("--no-figures", "--no-cache"), "disabled")
-    modes["--no-figures, warm cache"] = (("--no-figures",), "disk")
+    modes["--figures --no-cache"] = (("--figures", "--no-cache"), "disabled")
+    modes["--figures, warm cache"] = (("--figures",), "disk")
     with tempfile.TemporaryDirectory(prefix="slipplan-bench-") as tmp:
         env = {
             **os.environ,
@@ -133,7 +135,7 @@ def main() -> None:
         print(f"| {name} | {statistics.median(values):.3f} | |" + " |" * len(TIMERS))
     reference = "baseline source, its warm cache" if args.baseline_src else "--no-cache"
     today = statistics.median(walls[reference])
-    for mode in ("warm cache", "--no-figures, warm cache"):
+    for mode in ("warm cache", "--figures, warm cache"):
         warm = statistics.median(walls[mode])
         verdict = "met" if warm <= 0.6 else "not met"
         cpu = statistics.median(cpus[mode])

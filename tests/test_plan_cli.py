@@ -18,8 +18,32 @@ PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 @pytest.fixture(scope="module")
 def solved(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("plan") / "wood"
-    assert main(["plan", str(PROBLEMS / "flat_wood.toml"), "-o", str(out)]) == 0
+    assert main(["plan", str(PROBLEMS / "flat_wood.toml"), "-o", str(out), "--figures"]) == 0
     return out
+
+
+def test_plan_writes_plan_json_alone_by_default_without_matplotlib(tmp_path: Path) -> None:
+    """The default writes plan.json only, and the process never imports matplotlib."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "wood"
+    code = (
+        "import sys; from slipplan.cli import main; "
+        "rc = main(['plan', sys.argv[1], '-o', sys.argv[2]]); "
+        "print(rc, 'matplotlib' in sys.modules)"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(PROBLEMS / "flat_wood.toml"), str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert done.stdout.splitlines()[-1].split() == ["0", "False"], done.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["plan.json"]
+    with pytest.raises(SystemExit) as exc:  # argparse: the two are exclusive
+        main(["plan", str(PROBLEMS / "flat_wood.toml"), "-o", str(out), "--figures", "--no-figures"])
+    assert exc.value.code == 2
 
 
 def test_plan_writes_plan_json_and_three_figures(solved: Path) -> None:
@@ -52,6 +76,8 @@ def test_existing_outputs_are_never_overwritten_without_force(
     assert {n: (solved / n).read_bytes() for n in OUTPUT_FILES} == before
     assert main(["plan", str(PROBLEMS / "flat_ice.toml"), "-o", str(solved), "--force"]) == 0
     assert json.loads((solved / "plan.json").read_text())["footholds"][0]["mu"] == 0.25
+    # --force replaces OUT whole: no figure of the earlier plan is left beside the new plan.json
+    assert sorted(p.name for p in solved.iterdir()) == ["plan.json"]
 
 
 def test_infeasible_problem_exits_2_with_one_line(

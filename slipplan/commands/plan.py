@@ -1,4 +1,4 @@
-"""``slipplan plan``: a TOML problem file -> plan.json and its figures."""
+"""``slipplan plan``: a TOML problem file -> plan.json (and its figures with ``--figures``)."""
 
 from __future__ import annotations
 
@@ -15,16 +15,17 @@ _EPILOG = """\
 PROBLEM is a TOML problem file (format in the README, section "Planning: problem files";
 angles in degrees there, everything else SI). OUT is a folder; it receives plan.json (times s,
 com m, footholds with side/position/mu/normal/t_start/t_end, forces N, centres of pressure m
-and yaw moments N m per foot, required_mu = the largest |f_t| / f_n) and three PNG
-figures: side.png (terrain, footholds, COM height), top.png (footholds coloured by mu) and
-utilisation.png (friction utilisation per contact over time); --no-figures writes plan.json
-alone (and never imports matplotlib: the quickest first plan). They are moved into OUT only
-when all are written; an OUT that holds files is refused unless --force, which replaces it
-whole (only when it holds nothing but these files). Built solvers are kept on disk (in
-SLIPPLAN_CACHE_DIR, else ~/.cache/slipplan) for the next run; with SLIPPLAN_CACHE_COMPILE=on
-and a C compiler (CC, else cc or gcc) the first run of a structure also compiles its IPOPT
-functions into a library there (minutes, once): later runs make the solver from it in
-milliseconds. --no-cache bypasses the cache.
+and yaw moments N m per foot, required_mu = the largest |f_t| / f_n). With --figures it also
+receives three PNG figures: side.png (terrain, footholds, COM height), top.png (footholds
+coloured by mu) and utilisation.png (friction utilisation per contact over time). By default
+plan.json alone is written and matplotlib is never imported: drawing the figures costs more
+CPU than a cached plan itself (benchmarks/RESULTS.md); `slipplan run` always draws them.
+Files are moved into OUT only when all are written; an OUT that holds files is refused unless
+--force, which replaces it whole (only when it holds nothing but these files). Built solvers
+are kept on disk (in SLIPPLAN_CACHE_DIR, else ~/.cache/slipplan) for the next run; with
+SLIPPLAN_CACHE_COMPILE=on and a C compiler (CC, else cc or gcc) the first run of a structure
+also compiles its IPOPT functions into a library there (minutes, once): later runs make the
+solver from it in milliseconds. --no-cache bypasses the cache.
 
 Exit status: 0 solved (and re-checked by the stick/slip classifier); 2 bad input, an
 infeasible problem, a solver failure or an output that cannot be written (one line saying why;
@@ -45,8 +46,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="NLP solver (default: the problem file's, else ipopt)",
     )
-    parser.add_argument(
-        "--no-figures", action="store_true", help="write plan.json only (no PNG figures)"
+    figures = parser.add_mutually_exclusive_group()
+    figures.add_argument(
+        "--figures",
+        action="store_true",
+        help="also write side.png, top.png and utilisation.png (imports matplotlib)",
+    )
+    figures.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="write plan.json only (the default; kept for scripts written before --figures)",
     )
     parser.add_argument(
         "--no-cache",
@@ -78,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     with output_folder("--out", out, force=args.force, replaceable=OUTPUT_FILES) as tmp:
         result = plan(problem)
         result.to_json(tmp / "plan.json")
-        if not args.no_figures:
+        if args.figures:
             from slipplan.plots.plan import all_figures  # matplotlib: only for the figures
 
             for stem, fig in all_figures(result).items():

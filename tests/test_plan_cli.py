@@ -42,7 +42,7 @@ def test_plan_writes_plan_json_alone_by_default_without_matplotlib(tmp_path: Pat
     assert done.stdout.splitlines()[-1].split() == ["0", "False"], done.stderr
     assert sorted(p.name for p in out.iterdir()) == ["plan.json"]
     with pytest.raises(SystemExit) as exc:  # argparse: the two are exclusive
-        main(["plan", str(PROBLEMS / "flat_wood.toml"), "-o", str(out), "--figures", "--no-figures"])
+        main(["plan", str(PROBLEMS / "flat_wood.toml"), "-o", str(out), "--figures", "--no-fig"])
     assert exc.value.code == 2
 
 

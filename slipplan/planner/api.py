@@ -25,13 +25,15 @@ from slipplan.planner.guess import start_feet
 from slipplan.planner.result import Plan, SolverState
 from slipplan.planner.shift import shifted_state
 from slipplan.planner.solve import (
+    FASTIP_HINT,
     FASTIP_MAX_ITER,
     FASTIP_TOL_FACTOR,
+    fast_cache,
     get_solver,
     solve,
     solver_options,
 )
-from slipplan.planner.structure import solver_key
+from slipplan.planner.structure import FASTIP_FUNCTIONS_KEY, solver_key
 from slipplan.problem import Problem
 
 __all__ = [
@@ -179,32 +181,41 @@ def solver_record(nlp: Nlp, warm: bool, cache: str) -> dict[str, Any]:
     }
 
 
-def _prepare_solver(nlp: Nlp, start: Plan | SolverState | None, cache: SolverCache) -> Any:
-    """Create or load the solver :func:`solve` will use (so that its cost is timed here);
-    ``None`` for a warm start of another structure (which :func:`solve` refuses)."""
+def _fastip_functions(nlp: Nlp) -> tuple[Any, ...]:
+    """fastip's Functions of ``nlp``'s structure (:func:`slipplan.planner.kkt.functions`)."""
+    try:
+        from slipplan.planner.kkt import functions  # needs scipy (the fast extra)
+    except ImportError as exc:
+        hint = FASTIP_HINT
+        raise ParameterError("solver.name", "fastip", "'ipopt' or 'fatrop'", hint=hint) from exc
+    return functions(nlp.structure.nlp)
+
+
+def _prepare_solver(
+    nlp: Nlp, start: Plan | SolverState | None, cache: SolverCache
+) -> dict[str, Any] | None:
+    """Create or load the solver :func:`solve` will use (so that its cost is timed here):
+    :meth:`SolverCache.solver`'s timers and the plan's solver record (``"record"``); ``None``
+    for a warm start of another structure (which :func:`solve` refuses). fastip's Functions
+    come from the cache like a solver (its IPOPT fallback is created only if it runs)."""
     state = start.solver_state if isinstance(start, Plan) else start
     if start is not None and (state is None or state.key != nlp.structure.key):
         return None
     warm = start is not None
-    if nlp.problem.solver.name == "fastip":
-        # fastip builds its own functions from the structure's NLP; its IPOPT fallback is
-        # created only if it runs (and kept in memory, not on disk)
-        info: dict[str, Any] = {
-            "solver_create_s": 0.0,
-            "cache_load_s": nlp.load_s,
-            "cache_save_s": 0.0,
-            "cache": "not used",
-        }
-        info["record"] = solver_record(nlp, warm, info["cache"])
-        return info
     opts = nlp.problem.solver
-    skey = solver_key(opts, warm)
-    options = None
-    if opts.name == "ipopt":  # what get_solver passes nlpsol: a compiled library can serve it
-        options = solver_options("ipopt", opts.max_iter, opts.tol, warm, None, opts.max_time_s)
-    _, info = cache.solver(nlp.structure, skey, lambda: get_solver(nlp, warm), options)
+    if opts.name == "fastip":
+        made, info = cache.solver(
+            nlp.structure, FASTIP_FUNCTIONS_KEY, lambda: _fastip_functions(nlp)
+        )
+        fast_cache(nlp)["functions"] = made
+    else:
+        options = None
+        if opts.name == "ipopt":  # what get_solver passes nlpsol: a compiled library serves it
+            options = solver_options("ipopt", opts.max_iter, opts.tol, warm, None, opts.max_time_s)
+        skey = solver_key(opts, warm)
+        _, info = cache.solver(nlp.structure, skey, lambda: get_solver(nlp, warm), options)
     info["cache_load_s"] += nlp.load_s
-    info["record"] = solver_record(nlp, warm, info["cache"])
+    info["record"] = solver_record(nlp, warm, info.pop("cache"))
     info["record"]["compiled"] = bool(info.pop("compiled", False))
     return info
 

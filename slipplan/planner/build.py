@@ -29,7 +29,7 @@ from slipplan.planner.contact_model import contact_model
 from slipplan.planner.guess import initial_guess
 from slipplan.planner.layout import Constraints
 from slipplan.planner.schedule import make_schedule
-from slipplan.planner.structure import Nlp, Structure, solver_key
+from slipplan.planner.structure import Nlp, Structure, disk_keys
 from slipplan.planner.symbols import SWING_LIFT_M, make_symbols
 from slipplan.problem import Problem
 
@@ -82,7 +82,7 @@ def build_nlp(
     steps = int(n_steps or problem.steps.count or problem.steps.max_count or 1)
     key = structure_key(problem, int(steps))
     cache = cache if cache is not None else default_cache()
-    skeys = (solver_key(problem.solver, warm), solver_key(problem.solver, not warm))
+    skeys = disk_keys(problem.solver, warm)
     sched = make_schedule(steps, problem.steps.first_side, problem.timing)
     structure, source, load_s = cache.structure(
         key, lambda: _build_structure(problem, steps, key), skeys, sched

@@ -17,8 +17,7 @@ The folder is ``$SLIPPLAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/slipplan``, else
 by batch and atlas workers, which inherit the environment) keeps a disk layer unless
 ``SLIPPLAN_CACHE=off`` (what ``--no-cache`` sets) and compiles only when
 ``SLIPPLAN_CACHE_COMPILE=on`` (the compile takes minutes, once per structure);
-``SLIPPLAN_CACHE_MAX_MB`` bounds it. Terrains without a value-like ``repr`` are cached in
-memory only.
+``SLIPPLAN_CACHE_MAX_MB`` bounds it. Terrains without a value-like ``repr``: memory only.
 """
 
 from __future__ import annotations
@@ -161,10 +160,8 @@ class SolverCache:
 
     def clear(self) -> None:
         """Forget the structures in memory (the disk layer stays)."""
-        self.memory.clear()
-        self._from_disk.clear()
-        self._libraries.clear()
-        self._compiled.clear()
+        for held in (self.memory, self._from_disk, self._libraries, self._compiled):
+            held.clear()
 
     def path(self, key: tuple, skey: tuple) -> Path | None:
         """The disk file of structure ``key`` with solver ``skey`` (``None``: not disk-able)."""
@@ -205,7 +202,7 @@ class SolverCache:
                 self._libraries[key] = library
             else:
                 assert loaded.solver is not None  # read with its solver
-                g_function = loaded.solver.get_function("nlp_g")
+                g_function = cache_file.constraint_function(loaded.solver)
                 solvers = {skey: loaded.solver}
                 self._from_disk.add((key, skey))
             structure = Structure(
@@ -240,12 +237,13 @@ class SolverCache:
         self,
         structure: Structure,
         skey: tuple,
-        create: Callable[[], casadi.Function],
+        create: Callable[[], cache_file.Solver],
         options: dict[str, Any] | None = None,
-    ) -> tuple[casadi.Function, dict[str, Any]]:
-        """The solver ``skey`` of ``structure``: in memory, else from the structure's compiled
-        library (IPOPT with the nlpsol ``options``), else from disk, else ``create()`` (then
-        written to disk and, for IPOPT with ``options``, compiled). Returns it and what
+    ) -> tuple[cache_file.Solver, dict[str, Any]]:
+        """The solver ``skey`` of ``structure`` (an nlpsol Function, or fastip's Functions):
+        in memory, else from the structure's compiled library (IPOPT with the nlpsol
+        ``options``), else from disk, else ``create()`` (then written to disk and, for IPOPT
+        with ``options``, compiled). Returns it and what
         happened: ``cache`` (``"memory"``, ``"disk"``, ``"miss"`` or ``"disabled"``),
         ``compiled`` (whether it evaluates the compiled library), ``solver_create_s``,
         ``cache_load_s``, ``cache_save_s`` and ``cache_compile_s`` (s)."""
@@ -283,6 +281,7 @@ class SolverCache:
             self._save(path, structure, skey, solver)
             info["cache_save_s"] = time.perf_counter() - start
             if ipopt and self.compile and structure.key not in self._libraries:
+                assert isinstance(solver, casadi.Function)  # IPOPT's nlpsol
                 info["cache_compile_s"] = self._compile(structure, solver)
         return solver, info
 

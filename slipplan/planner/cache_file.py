@@ -5,8 +5,10 @@ A file is a first line naming the format, a JSON header line and four sections: 
 structure's skeleton (variable and parameter layouts, constraint blocks, labels and bounds,
 as JSON), the ``plan_outputs`` function, the solver and the NLP function ``nlp(x, p) -> (f, g)``
 (casadi-serialized; the last is only deserialized when a solver with other options is created
-on the structure, so that it is created from exactly the graph a fresh build gives). The header
-holds the identity the file was written for (the structure key, the solver key, the casadi and
+on the structure, so that it is created from exactly the graph a fresh build gives). The
+solver is an nlpsol Function (IPOPT, fatrop) or fastip's Functions ``(fastip_fg, fastip_jh)``
+(:func:`slipplan.planner.kkt.functions`, packed together; header ``kind``). The header holds
+the identity the file was written for (the structure key, the solver key, the casadi and
 slipplan versions and a fingerprint of the code that builds the NLP), each section's length
 and CRC-32, and a numeric self-check: the objective, a weighted sum of the constraints and of
 the outputs at a fixed test point. :func:`read` returns ``None`` for a file written for
@@ -31,12 +33,17 @@ import numpy as np
 
 from slipplan.planner.layout import Constraints, Layout, Limit, Ref
 
-MAGIC = b"slipplan-solver-cache 1\n"
+MAGIC = b"slipplan-solver-cache 2\n"
 #: Longest header line read (bytes): a foreign file cannot make the reader swallow it whole.
 MAX_HEADER_BYTES = 1 << 20
 #: Relative tolerance of the self-check (the same casadi evaluates the same graph).
 CHECK_RTOL = 1e-9
 SECTIONS = ("skeleton", "outputs", "solver", "nlp")
+#: What the solver section holds: one nlpsol Function, or fastip's packed Functions.
+KINDS = ("nlpsol", "functions")
+
+#: A solver as the cache keeps it: an nlpsol Function, or fastip's ``(fg, jh)`` Functions.
+Solver = casadi.Function | tuple[casadi.Function, ...]
 
 
 class CacheFileError(Exception):
@@ -51,7 +58,7 @@ class Loaded:
     p: Layout
     g: Constraints
     outputs: casadi.Function
-    solver: casadi.Function | None
+    solver: Solver | None
     nlp_text: str
     check: list[float]
 
@@ -112,24 +119,69 @@ def _unskeleton(raw: bytes) -> tuple[Layout, Layout, Constraints]:
     return _layout(data["x"]), _layout(data["p"]), g
 
 
-def self_check(solver: casadi.Function, outputs: casadi.Function) -> list[float]:
+def sizes(solver: Solver) -> tuple[int, int, int]:
+    """The variable, parameter and constraint counts of a solver of either kind."""
+    if isinstance(solver, tuple):  # fastip_fg(x, p) -> (f, grad f, g)
+        return solver[0].size1_in(0), solver[0].size1_in(1), solver[0].size1_out(2)
+    return solver.size1_in("x0"), solver.size1_in("p"), solver.size1_out("g")
+
+
+def constraint_function(solver: Solver) -> casadi.Function:
+    """``constraints(x, p) -> g`` of a solver of either kind."""
+    if not isinstance(solver, tuple):
+        return solver.get_function("nlp_g")
+    nx, np_, _ = sizes(solver)
+    x, p = casadi.MX.sym("x", nx), casadi.MX.sym("p", np_)
+    return casadi.Function("constraints", [x, p], [solver[0](x, p)[2]], ["x", "p"], ["g"])
+
+
+def _objective_constraints(solver: Solver, x: np.ndarray, p: np.ndarray) -> tuple[Any, Any]:
+    if isinstance(solver, tuple):
+        f, _, g = solver[0](x, p)
+        return f, g
+    return solver.get_function("nlp_f")(x, p), solver.get_function("nlp_g")(x, p)
+
+
+def self_check(solver: Solver, outputs: casadi.Function) -> list[float]:
     """The objective, a weighted sum of the constraints and one of every output at a fixed
-    test point (dimensionless numbers that any change of the graph changes)."""
-    nx, np_ = solver.size1_in("x0"), solver.size1_in("p")
+    test point (dimensionless numbers that any change of the graph changes); for fastip's
+    Functions also a weighted sum of the Jacobian's and the Hessian's nonzeros there."""
+    nx, np_, _ = sizes(solver)
     x = 0.5 + 0.1 * np.sin(np.arange(nx))
     p = 0.5 + 0.1 * np.cos(np.arange(np_))
-    f = float(solver.get_function("nlp_f")(x, p))
-    g = np.asarray(solver.get_function("nlp_g")(x, p)).ravel()
+    f_value, g_value = _objective_constraints(solver, x, p)
+    f = float(f_value)
+    g = np.asarray(g_value).ravel()
     w = np.cos(0.7 * np.arange(g.size))
     values = [f, float(g @ w)]
-    for out in outputs.call([x, p]):
-        arr = np.asarray(out).ravel()
+    arrays = [np.asarray(out).ravel() for out in outputs.call([x, p])]
+    if isinstance(solver, tuple):  # the Jacobian's and the Hessian's nonzeros
+        arrays += [np.asarray(out.nonzeros()) for out in solver[1].call([x, p, w])]
+    for arr in arrays:
         values.append(float(arr @ np.cos(0.3 * np.arange(arr.size))))
     return values
 
 
+def _serialize(solver: Solver) -> bytes:
+    if not isinstance(solver, tuple):
+        return solver.serialize().encode("latin-1")
+    packer = casadi.StringSerializer()
+    packer.pack(list(solver))
+    return packer.encode().encode("latin-1")
+
+
+def _deserialize(raw: bytes, kind: str) -> Solver:
+    text = raw.decode("latin-1")
+    if kind == "nlpsol":
+        return casadi.Function.deserialize(text)
+    functions = casadi.StringDeserializer(text).unpack()
+    if not isinstance(functions, list) or len(functions) != 2:
+        raise CacheFileError("the solver section does not hold fastip's two Functions")
+    return tuple(functions)
+
+
 def write(path: Path, identity: dict[str, str], x: Layout, p: Layout, g: Constraints,
-          outputs: casadi.Function, solver: casadi.Function,
+          outputs: casadi.Function, solver: Solver,
           nlp: casadi.Function) -> None:  # fmt: skip
     """Write a cache file atomically (temporary file in the same folder, then rename).
 
@@ -139,11 +191,12 @@ def write(path: Path, identity: dict[str, str], x: Layout, p: Layout, g: Constra
     sections = {
         "skeleton": _skeleton(x, p, g),
         "outputs": outputs.serialize().encode("latin-1"),
-        "solver": solver.serialize().encode("latin-1"),
+        "solver": _serialize(solver),
         "nlp": nlp.serialize().encode("latin-1"),
     }
     header = {
         "identity": identity,
+        "kind": KINDS[isinstance(solver, tuple)],
         "sections": [[name, len(sections[name]), zlib.crc32(sections[name])] for name in SECTIONS],
         "check": self_check(solver, outputs),
     }
@@ -183,12 +236,13 @@ def read(path: Path, identity: dict[str, str], *, solver: bool = True) -> Loaded
             stored_identity = header["identity"]
             spec = [(str(n), int(size), int(crc)) for n, size, crc in header["sections"]]
             check = [float(v) for v in header["check"]]
+            kind = str(header["kind"])
         except (ValueError, KeyError, TypeError) as exc:
             raise CacheFileError(f"unreadable header ({exc})") from exc
         if stored_identity != identity:
             return None
-        if [n for n, _, _ in spec] != list(SECTIONS):
-            raise CacheFileError("unexpected sections")
+        if [n for n, _, _ in spec] != list(SECTIONS) or kind not in KINDS:
+            raise CacheFileError("unexpected sections or solver kind")
         raw: dict[str, bytes] = {}
         for name, size, crc in spec:
             if name == "solver" and not solver:
@@ -205,7 +259,7 @@ def read(path: Path, identity: dict[str, str], *, solver: bool = True) -> Loaded
     try:
         x, p, g = _unskeleton(raw["skeleton"])
         outputs = casadi.Function.deserialize(raw["outputs"].decode("latin-1"))
-        made = casadi.Function.deserialize(raw["solver"].decode("latin-1")) if solver else None
+        made = _deserialize(raw["solver"], kind) if solver else None
     except (RuntimeError, ValueError, KeyError, TypeError) as exc:
         raise CacheFileError(f"cannot rebuild the functions ({exc})") from exc
     if made is not None:
@@ -213,7 +267,7 @@ def read(path: Path, identity: dict[str, str], *, solver: bool = True) -> Loaded
     return Loaded(x, p, g, outputs, made, raw["nlp"].decode("latin-1"), check)
 
 
-def verify(solver: casadi.Function, outputs: casadi.Function, x: Layout, p: Layout,
+def verify(solver: Solver, outputs: casadi.Function, x: Layout, p: Layout,
            g: Constraints, check: list[float]) -> None:  # fmt: skip
     """Check a solver (read from the file or made from a compiled library) against the
     layouts and the file's numeric self-check.
@@ -221,9 +275,10 @@ def verify(solver: casadi.Function, outputs: casadi.Function, x: Layout, p: Layo
     Raises:
         CacheFileError: Sizes or values differ.
     """
-    if solver.size1_in("x0") != x.size or solver.size1_in("p") != p.size:
+    nx, np_, ng = sizes(solver)
+    if nx != x.size or np_ != p.size:
         raise CacheFileError("the solver's sizes do not match the layouts")
-    if solver.size1_out("g") != g.size:
+    if ng != g.size:
         raise CacheFileError("the solver's constraint count does not match the metadata")
     if not np.allclose(self_check(solver, outputs), check, rtol=CHECK_RTOL, atol=0.0,
                        equal_nan=True):  # fmt: skip

@@ -323,7 +323,7 @@ def _fast_plan(
 
         result = solve_fast(
             cache,
-            nlp.structure.nlp,
+            nlp.structure.nlp if "functions" not in cache else None,  # no NLP read if cached
             args,
             max_iter=min(opts.max_iter, FASTIP_MAX_ITER),
             tol=opts.tol * FASTIP_TOL_FACTOR,

@@ -15,11 +15,23 @@ from slipplan.planner.layout import Constraints, Layout
 from slipplan.planner.schedule import Schedule
 from slipplan.problem import Problem
 
+#: The key of fastip's casadi Functions among a structure's solvers (one pair serves every
+#: fastip option set, cold and warm; fastip's IPOPT fallback has its :func:`solver_key`).
+FASTIP_FUNCTIONS_KEY = ("fastip", "functions")
+
 
 def solver_key(options: Any, warm: bool) -> tuple:
     """The key of the solver that ``options`` (a problem's ``solver`` section) select among a
     structure's solvers, cold or ``warm``-started (:attr:`Structure.solvers`)."""
     return (options.name, options.max_iter, options.tol, options.max_time_s, bool(warm))
+
+
+def disk_keys(options: Any, warm: bool) -> tuple[tuple, ...]:
+    """The solver keys whose disk files can give a structure to a problem with these solver
+    ``options``, the most useful first (fastip: its Functions' file)."""
+    if options.name == "fastip":
+        return (FASTIP_FUNCTIONS_KEY,)
+    return (solver_key(options, warm), solver_key(options, not warm))
 
 
 def symbolic(nlp: casadi.Function) -> tuple[casadi.SX, casadi.SX, casadi.SX, casadi.SX]:
@@ -46,7 +58,9 @@ class Structure:
         outputs: ``plan_outputs(x, p)`` (:func:`slipplan.planner.sections.outputs`).
         g_function: ``constraints(x, p) -> g``.
         build_s: Time the symbolic build took (s; 0 when read from disk).
-        solvers: The solvers created or loaded so far, by :func:`solver_key`.
+        solvers: The solvers created or loaded so far, by :func:`solver_key` (nlpsol
+            Functions; fastip's Functions under :data:`FASTIP_FUNCTIONS_KEY`, its per-structure
+            store under ``("fastip",)``).
         source: ``"built"`` or ``"disk"`` (read from the on-disk cache).
     """
 
@@ -59,7 +73,7 @@ class Structure:
     outputs: casadi.Function
     g_function: casadi.Function
     build_s: float
-    solvers: dict[tuple, casadi.Function] = field(default_factory=dict)
+    solvers: dict[tuple, Any] = field(default_factory=dict)
     source: str = "built"
 
     @property

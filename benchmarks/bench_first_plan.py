@@ -73,6 +73,11 @@ def main() -> None:
         help="a source tree of the code before the cache (e.g. `git archive` of main), run "
         "with PYTHONPATH=it as one more mode",
     )
+    parser.add_argument(
+        "--fastip",
+        action="store_true",
+        help="two more modes: --solver fastip with --no-cache and with its Functions cached",
+    )
     args = parser.parse_args()
     args.problem = args.problem.resolve()
     modes: dict[str, tuple[tuple[str, ...], str | None]] = {}
@@ -82,6 +87,9 @@ def main() -> None:
     modes["warm cache"] = ((), "disk")
     modes["--figures --no-cache"] = (("--figures", "--no-cache"), "disabled")
     modes["--figures, warm cache"] = (("--figures",), "disk")
+    if args.fastip:
+        modes["--solver fastip --no-cache"] = (("--solver", "fastip", "--no-cache"), "disabled")
+        modes["--solver fastip, warm cache"] = (("--solver", "fastip"), "disk")
     with tempfile.TemporaryDirectory(prefix="slipplan-bench-") as tmp:
         env = {
             **os.environ,
@@ -89,12 +97,18 @@ def main() -> None:
             "SLIPPLAN_CACHE_COMPILE": os.environ.get("SLIPPLAN_CACHE_COMPILE", "on"),
             "SLIPPLAN_CACHE_DIR": str(Path(tmp) / "c"),
         }
+        # after the first run on a machine Python's bytecode cache exists (an installed
+        # package ships it): a PYTHONDONTWRITEBYTECODE environment would recompile every
+        # module in every process
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
         base_env = {**env, "PYTHONPATH": str(args.baseline_src or "")}
         out = Path(tmp) / "out"
         first, first_plan = run_plan(args.problem, out, env, ())
         assert first_plan["solver"]["cache"] == "miss", first_plan["solver"]
         if args.baseline_src is not None:  # fill the baseline's own cache file (untimed)
             run_plan(args.problem, out, base_env, ())
+        if args.fastip:  # fill fastip's file (untimed)
+            run_plan(args.problem, out, env, ("--solver", "fastip"))
         walls: dict[str, list[float]] = {k: [] for k in modes}
         cpus: dict[str, list[float]] = {k: [] for k in modes}
         timers: dict[str, dict[str, list[float]]] = {k: {t: [] for t in TIMERS} for k in modes}
@@ -116,7 +130,10 @@ def main() -> None:
                 plans[mode] = data
             floors["python -c pass"].append(run_python("pass", env))
             floors["import slipplan.planner"].append(run_python("import slipplan.planner", env))
-        same = all(p == plans["--no-cache"] for p in plans.values())
+        same = all(p == plans["--no-cache"] for m, p in plans.items() if "fastip" not in m)
+        same_fast = plans.get("--solver fastip --no-cache") == plans.get(
+            "--solver fastip, warm cache"
+        )
     load = os.getloadavg()[0]
     print(f"problem: {args.problem.name}; {args.repeats} interleaved repeats (medians); "
           f"load average {load:.2f}")  # fmt: skip
@@ -135,13 +152,17 @@ def main() -> None:
         print(f"| {name} | {statistics.median(values):.3f} | |" + " |" * len(TIMERS))
     reference = "baseline source, its warm cache" if args.baseline_src else "--no-cache"
     today = statistics.median(walls[reference])
-    for mode in ("warm cache", "--figures, warm cache"):
+    for mode in ("warm cache", "--figures, warm cache", "--solver fastip, warm cache"):
+        if mode not in walls:
+            continue
         warm = statistics.median(walls[mode])
         verdict = "met" if warm <= 0.6 else "not met"
         cpu = statistics.median(cpus[mode])
         print(f"{mode} / {reference}: {warm / today:.2f} ({today / warm:.1f}x faster); "
               f"target <= 0.6 s: {verdict} (wall {warm:.3f} s, CPU {cpu:.3f} s)")  # fmt: skip
-    print(f"identical plan.json numbers in every mode: {same}")
+    print(f"identical plan.json numbers in every IPOPT mode: {same}")
+    if args.fastip:
+        print(f"identical plan.json numbers in both fastip modes: {same_fast}")
 
 
 if __name__ == "__main__":

@@ -217,13 +217,14 @@ print(json.dumps([code, [m for m in heavy if m in sys.modules]]))
 
 
 def test_cold_and_cached_processes_write_identical_plan_json(tmp_path: Path) -> None:
-    """The CLI in two fresh processes, the second from the first's disk cache and without
-    figures (then it imports neither matplotlib nor the robot model's libraries)."""
+    """The CLI in two fresh processes, the first with figures, the second from the first's
+    disk cache and without (then it imports neither matplotlib nor the robot model's
+    libraries)."""
     problem = tmp_path / "two.toml"
     problem.write_text(FLAT.read_text().replace("count = 8", "count = 2"))
     env = {**os.environ, "SLIPPLAN_CACHE": "on", "SLIPPLAN_CACHE_DIR": str(tmp_path / "c")}
     cmd = [sys.executable, "-m", "slipplan", "plan", str(problem), "-o", str(tmp_path / "a")]
-    subprocess.run(cmd, env=env, check=True, capture_output=True, timeout=600)
+    subprocess.run([*cmd, "--figures"], env=env, check=True, capture_output=True, timeout=600)
     cmd = [sys.executable, "-c", _NO_FIGURES, str(problem), str(tmp_path / "b")]
     done = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True, timeout=600)
     assert json.loads(done.stdout.strip().splitlines()[-1]) == [0, []]
@@ -299,3 +300,46 @@ def test_compiling_is_opt_in(monkeypatch, tmp_path, value, compiles):
     else:
         monkeypatch.setenv("SLIPPLAN_CACHE_COMPILE", value)
     assert SolverCache(directory=tmp_path, disk=True).compile is compiles
+
+
+def fastip(problem):  # type: ignore[no-untyped-def]
+    return dataclasses.replace(problem, solver=dataclasses.replace(problem.solver, name="fastip"))
+
+
+def test_fastip_functions_are_read_from_disk_with_the_identical_plan(tmp_path: Path) -> None:
+    """fastip's Functions go through the disk layer: written once, read by a new process's
+    cache (which then never deserializes the NLP), and the plan is identical to a build's."""
+    pytest.importorskip("qdldl")
+    built = plan(fastip(small()), cache=SolverCache(disk=False))
+    assert built.solver["cache"] == "disabled" and built.timings["solver_create_s"] > 0
+    first = plan(fastip(small()), cache=SolverCache(directory=tmp_path, disk=True))
+    assert first.solver["cache"] == "miss" and len(files(tmp_path)) == 1
+    fresh = SolverCache(directory=tmp_path, disk=True)
+    again = plan(fastip(small()), cache=fresh)
+    assert again.solver["cache"] == "disk" and again.timings["solver_create_s"] == 0.0
+    assert "fallback_ipopt_s" not in again.timings  # fastip itself solved it
+    (structure,) = fresh.memory.values()
+    assert not isinstance(structure._nlp, type(structure.outputs))  # the NLP was never read
+    assert numbers(first) == numbers(built) and numbers(again) == numbers(built)
+    # an IPOPT plan of the same structure is another file (its own solver), the same optimum
+    ipopt = plan(small(), cache=fresh)
+    assert ipopt.solver["cache"] == "miss" and len(files(tmp_path)) == 2
+    for a, b in zip(ipopt.footholds, again.footholds, strict=True):
+        assert a.position_m == pytest.approx(b.position_m, abs=1e-5)
+
+
+def test_fastip_file_failing_its_jacobian_hessian_check_is_rebuilt(tmp_path: Path) -> None:
+    """The self-check of fastip's Functions covers the Jacobian and the Hessian: a header whose
+    last check value (the Hessian's) is off makes the file unusable, and it is rebuilt."""
+    pytest.importorskip("qdldl")
+    first = plan(fastip(small()), cache=SolverCache(directory=tmp_path, disk=True))
+    (path,) = files(tmp_path)
+    magic, header, body = path.read_bytes().split(b"\n", 2)
+    data = json.loads(header)
+    assert data["kind"] == "functions"
+    data["check"][-1] = data["check"][-1] * (1 + 1e-6) + 1e-3
+    path.write_bytes(magic + b"\n" + json.dumps(data).encode() + b"\n" + body)
+    with pytest.warns(SolverCacheWarning, match="self-check"):
+        result = plan(fastip(small()), cache=SolverCache(directory=tmp_path, disk=True))
+    assert result.solver["cache"] == "miss"
+    assert numbers(result) == numbers(first)

@@ -343,3 +343,36 @@ def test_fastip_file_failing_its_jacobian_hessian_check_is_rebuilt(tmp_path: Pat
         result = plan(fastip(small()), cache=SolverCache(directory=tmp_path, disk=True))
     assert result.solver["cache"] == "miss"
     assert numbers(result) == numbers(first)
+
+
+def test_fastip_functions_compiled_give_the_identical_plan(tmp_path: Path) -> None:
+    """With compiling on, fastip's Functions are compiled into their own library: a new
+    process's cache makes them from it (``compiled`` true), without the file's serialized
+    Functions, and the plan is the symbolic one bit for bit; a damaged library is removed
+    with a warning and the serialized Functions are used."""
+    pytest.importorskip("qdldl")
+    from slipplan.planner import compiled as comp
+
+    if comp.compiler() is None:
+        pytest.skip("no C compiler")
+    problem = fastip(small(1))
+    built = plan(problem, cache=SolverCache(disk=False))
+    first = plan(problem, cache=SolverCache(directory=tmp_path, disk=True, compile=True))
+    assert first.solver["cache"] == "miss" and first.timings["cache_compile_s"] > 0
+    fresh = SolverCache(directory=tmp_path, disk=True, compile=True)
+    again = plan(problem, cache=fresh)
+    assert again.solver["cache"] == "disk" and again.solver["compiled"] is True
+    (structure,) = fresh.memory.values()
+    fg, jh = structure.solvers[("fastip", "functions")]
+    assert fg.is_a("External") and jh.is_a("External")
+    assert numbers(first) == numbers(built) and numbers(again) == numbers(built)
+    copy = tmp_path / "copy"  # damaged in a copy: this process has the library loaded
+    copy.mkdir()
+    for entry in tmp_path.glob("*.slipplan-*"):
+        (copy / entry.name).write_bytes(entry.read_bytes())
+    (library,) = copy.glob("*.slipplan-lib.so")
+    library.write_bytes(library.read_bytes()[:-64] + bytes(64))
+    with pytest.warns(SolverCacheWarning, match="unusable"):
+        damaged = plan(problem, cache=SolverCache(directory=copy, disk=True))
+    assert damaged.solver["cache"] == "disk" and damaged.solver["compiled"] is False
+    assert numbers(damaged) == numbers(built) and not library.exists()

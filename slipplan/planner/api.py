@@ -20,7 +20,8 @@ import numpy as np
 from slipplan.errors import ParameterError, PlanInfeasible
 from slipplan.limits import MAX_KNOTS, MAX_NLP_VARIABLES
 from slipplan.planner.build import Nlp, build_nlp
-from slipplan.planner.cache import SolverCache, casadi_version, default_cache
+from slipplan.planner.cache import SolverCache, default_cache
+from slipplan.planner.cache_file import casadi_version
 from slipplan.planner.guess import start_feet
 from slipplan.planner.result import Plan, SolverState
 from slipplan.planner.shift import shifted_state

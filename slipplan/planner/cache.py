@@ -35,10 +35,10 @@ from typing import Any
 
 import casadi
 
-from slipplan._version import __version__
 from slipplan.errors import ParameterError
 from slipplan.planner import cache_file, compiled
-from slipplan.planner.structure import Structure
+from slipplan.planner.cache_file import cache_directory
+from slipplan.planner.structure import FASTIP_FUNCTIONS_KEY, Structure
 
 __all__ = [
     "DEFAULT_MAX_DISK_MB",
@@ -59,56 +59,10 @@ DEFAULT_MAX_DISK_MB = 1024.0
 SUFFIX = ".slipplan-solver"
 #: The compiled library of a structure and its manifest (identity, SHA-256, check values).
 LIBRARY_SUFFIX, MANIFEST_SUFFIX = ".slipplan-lib.so", ".slipplan-lib.json"
-#: Sub-packages whose code builds the NLP: any change of theirs changes the disk keys.
-_CODE_PACKAGES = ("planner", "terrain", "problem", "model")
-
-_fingerprint: str | None = None
 
 
 class SolverCacheWarning(UserWarning):
     """A cache file could not be used or written; the solver is built instead."""
-
-
-def cache_directory() -> Path:
-    """The disk layer's folder: ``$SLIPPLAN_CACHE_DIR``, ``$XDG_CACHE_HOME/slipplan`` or
-    ``~/.cache/slipplan``."""
-    if os.environ.get("SLIPPLAN_CACHE_DIR"):
-        return Path(os.environ["SLIPPLAN_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "slipplan"
-
-
-def code_fingerprint() -> str:
-    """A hash of the source of the modules that build the NLP (a changed build is a miss)."""
-    global _fingerprint
-    if _fingerprint is None:
-        root = Path(__file__).resolve().parents[1]
-        digest = hashlib.sha256()
-        for package in _CODE_PACKAGES:
-            for path in sorted((root / package).rglob("*.py")):
-                digest.update(path.relative_to(root).as_posix().encode())
-                digest.update(path.read_bytes())
-        _fingerprint = digest.hexdigest()[:16]
-    return _fingerprint
-
-
-def casadi_version() -> str:
-    """The casadi version (its module attribute, which the stubs do not declare)."""
-    return str(getattr(casadi, "__version__", "unknown"))
-
-
-def _disk_identity(key: tuple, skey: tuple) -> dict[str, str] | None:
-    """What a disk file must have been written for; ``None`` when ``key`` is not value-like
-    (a terrain keyed by identity)."""
-    if not all(isinstance(k, str | int | float | bool | type(None)) for k in key):
-        return None
-    return {
-        "structure": repr(key),
-        "solver": repr(skey),
-        "casadi": casadi_version(),
-        "slipplan": __version__,
-        "code": code_fingerprint(),
-    }
 
 
 class SolverCache:
@@ -165,7 +119,7 @@ class SolverCache:
 
     def path(self, key: tuple, skey: tuple) -> Path | None:
         """The disk file of structure ``key`` with solver ``skey`` (``None``: not disk-able)."""
-        identity = _disk_identity(key, skey)
+        identity = cache_file.disk_identity(key, skey)
         if identity is None:
             return None
         name = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:32]
@@ -184,7 +138,8 @@ class SolverCache:
             self.memory.move_to_end(key)
             return self.memory[key], "memory", 0.0
         start = time.perf_counter()
-        library = self._library(key)
+        kind = "fastip" if skeys[0] == FASTIP_FUNCTIONS_KEY else "ipopt"
+        library = self._library(key, kind)
         loaded, skey = None, skeys[0]
         for skey in skeys:
             loaded = self._load(key, skey, solver=library is None)
@@ -192,13 +147,19 @@ class SolverCache:
                 break
         if loaded is not None:
             text = loaded.nlp_text
-            if library is not None:
+            solvers: dict[tuple, Any] = {}
+            if library is not None and kind == "fastip":  # fastip's Functions, compiled
+                made = tuple(library[name] for name in compiled.FASTIP_FUNCTIONS)
+                g_function = cache_file.constraint_function(made)
+                solvers = {skey: made}
+                self._from_disk.add((key, skey))
+                self._compiled.add((key, skey))
+            elif library is not None:
                 x = casadi.MX.sym("x", library["nlp"].size1_in(0))
                 p = casadi.MX.sym("p", library["nlp"].size1_in(1))
                 g_function = casadi.Function(
                     "constraints", [x, p], [library["nlp"](x, p)[1]], ["x", "p"], ["g"]
                 )
-                solvers: dict[tuple, Any] = {}
                 self._libraries[key] = library
             else:
                 assert loaded.solver is not None  # read with its solver
@@ -250,6 +211,7 @@ class SolverCache:
         timers = ("solver_create_s", "cache_load_s", "cache_save_s", "cache_compile_s")
         info: dict[str, Any] = dict.fromkeys(timers, 0.0)
         ipopt = options is not None and skey[0] == "ipopt"
+        compiles = self.compile and (ipopt or skey == FASTIP_FUNCTIONS_KEY)
         if skey in structure.solvers:
             read = (structure.key, skey) in self._from_disk
             self._from_disk.discard((structure.key, skey))
@@ -280,47 +242,54 @@ class SolverCache:
             start = time.perf_counter()
             self._save(path, structure, skey, solver)
             info["cache_save_s"] = time.perf_counter() - start
-            if ipopt and self.compile and structure.key not in self._libraries:
-                assert isinstance(solver, casadi.Function)  # IPOPT's nlpsol
+            if compiles and structure.key not in self._libraries:
                 info["cache_compile_s"] = self._compile(structure, solver)
         return solver, info
 
     # ------------------------------------------------------------------ compiled libraries
-    def library_paths(self, key: tuple) -> tuple[Path, Path] | None:
-        """The compiled library of structure ``key`` and its manifest (``None``: not
-        disk-able)."""
-        identity = _library_identity(key)
+    def library_paths(self, key: tuple, kind: str = "ipopt") -> tuple[Path, Path] | None:
+        """The compiled library of structure ``key`` (``kind`` ``"ipopt"``: IPOPT's functions,
+        ``"fastip"``: fastip's) and its manifest (``None``: not disk-able)."""
+        identity = cache_file.library_identity(key, kind)
         if identity is None:
             return None
         name = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:32]
         return self.directory / (name + LIBRARY_SUFFIX), self.directory / (name + MANIFEST_SUFFIX)
 
-    def _library(self, key: tuple) -> dict[str, Any] | None:
+    def _library(self, key: tuple, kind: str = "ipopt") -> dict[str, Any] | None:
         """The verified compiled functions of structure ``key``, or ``None`` (none, or one
         that fails its checks: then removed with a :class:`SolverCacheWarning`)."""
-        paths = self.library_paths(key) if self.disk else None
+        paths = self.library_paths(key, kind) if self.disk else None
         if paths is None:
             return None
+        names = compiled.FASTIP_FUNCTIONS if kind == "fastip" else compiled.FUNCTIONS
         try:
-            return compiled.read_library(*paths, _library_identity(key))
+            return compiled.read_library(*paths, cache_file.library_identity(key, kind), names)
         except compiled.CompileError as exc:
             _warn(f"compiled solver library {paths[0]} is unusable ({exc}); removed")
             return None
 
-    def _compile(self, structure: Structure, solver: casadi.Function) -> float:
-        """Compile ``structure``'s functions next to its cache file; returns the time (s)."""
-        paths = self.library_paths(structure.key)
+    def _compile(self, structure: Structure, solver: cache_file.Solver) -> float:
+        """Compile ``structure``'s functions next to its cache file (IPOPT's, or fastip's
+        ``solver`` Functions); returns the time (s)."""
+        kind = "fastip" if isinstance(solver, tuple) else "ipopt"
+        paths = self.library_paths(structure.key, kind)
         if paths is None or compiled.compiler() is None:
             return 0.0
         start = time.perf_counter()
-        functions = compiled.solver_functions(structure.nlp, solver)
+        if isinstance(solver, tuple):
+            functions = dict(zip(compiled.FASTIP_FUNCTIONS, solver, strict=True))
+        else:
+            functions = compiled.solver_functions(structure.nlp, solver)
+        identity = cache_file.library_identity(structure.key, kind)
         try:
-            self._libraries[structure.key] = compiled.write_library(
-                functions, *paths, _library_identity(structure.key), self.compile_timeout_s
-            )
+            built = compiled.write_library(functions, *paths, identity, self.compile_timeout_s)
         except compiled.CompileError as exc:
             _warn(f"cannot compile the solver library {paths[0]} ({exc}); using the "
                   "serialized solver")  # fmt: skip
+        else:
+            if kind == "ipopt":
+                self._libraries[structure.key] = built
         return time.perf_counter() - start
 
     # ------------------------------------------------------------------ disk
@@ -328,7 +297,7 @@ class SolverCache:
         path = self.path(key, skey) if self.disk else None
         if path is None:
             return None
-        identity = _disk_identity(key, skey)
+        identity = cache_file.disk_identity(key, skey)
         assert identity is not None  # path is not None
         try:
             loaded = cache_file.read(path, identity, solver=solver)
@@ -343,7 +312,7 @@ class SolverCache:
         return loaded
 
     def _save(self, path: Path, structure: Structure, skey: tuple, solver: Any) -> None:
-        identity = _disk_identity(structure.key, skey)
+        identity = cache_file.disk_identity(structure.key, skey)
         assert identity is not None  # path is not None
         try:
             cache_file.write(
@@ -359,15 +328,6 @@ class SolverCache:
             cache_file.evict(self.directory, self.max_disk_mb * 1e6, keep=path)
         except (OSError, RuntimeError) as exc:
             _warn(f"cannot write the solver cache file {path} ({exc})")
-
-
-def _library_identity(key: tuple) -> dict[str, str] | None:
-    """What a compiled library must have been built for (all of the disk identity but the
-    solver options: one library serves the cold and the warm solver)."""
-    identity = _disk_identity(key, ())
-    if identity is not None:
-        identity.pop("solver")
-    return identity
 
 
 def _warn(message: str) -> None:

@@ -20,6 +20,7 @@ reader sees a whole file or none, whichever of several writers wins.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -31,6 +32,7 @@ from typing import Any
 import casadi
 import numpy as np
 
+from slipplan._version import __version__
 from slipplan.planner.layout import Constraints, Layout, Limit, Ref
 
 MAGIC = b"slipplan-solver-cache 2\n"
@@ -44,6 +46,66 @@ KINDS = ("nlpsol", "functions")
 
 #: A solver as the cache keeps it: an nlpsol Function, or fastip's ``(fg, jh)`` Functions.
 Solver = casadi.Function | tuple[casadi.Function, ...]
+
+
+#: Sub-packages whose code builds the NLP: any change of theirs changes the disk keys.
+_CODE_PACKAGES = ("planner", "terrain", "problem", "model")
+
+_fingerprint: str | None = None
+
+
+def cache_directory() -> Path:
+    """The disk layer's folder: ``$SLIPPLAN_CACHE_DIR``, ``$XDG_CACHE_HOME/slipplan`` or
+    ``~/.cache/slipplan``."""
+    if os.environ.get("SLIPPLAN_CACHE_DIR"):
+        return Path(os.environ["SLIPPLAN_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "slipplan"
+
+
+def code_fingerprint() -> str:
+    """A hash of the source of the modules that build the NLP (a changed build is a miss)."""
+    global _fingerprint
+    if _fingerprint is None:
+        root = Path(__file__).resolve().parents[1]
+        digest = hashlib.sha256()
+        for package in _CODE_PACKAGES:
+            for path in sorted((root / package).rglob("*.py")):
+                digest.update(path.relative_to(root).as_posix().encode())
+                digest.update(path.read_bytes())
+        _fingerprint = digest.hexdigest()[:16]
+    return _fingerprint
+
+
+def casadi_version() -> str:
+    """The casadi version (its module attribute, which the stubs do not declare)."""
+    return str(getattr(casadi, "__version__", "unknown"))
+
+
+def disk_identity(key: tuple, skey: tuple) -> dict[str, str] | None:
+    """What a disk file must have been written for; ``None`` when ``key`` is not value-like
+    (a terrain keyed by identity)."""
+    if not all(isinstance(k, str | int | float | bool | type(None)) for k in key):
+        return None
+    return {
+        "structure": repr(key),
+        "solver": repr(skey),
+        "casadi": casadi_version(),
+        "slipplan": __version__,
+        "code": code_fingerprint(),
+    }
+
+
+def library_identity(key: tuple, kind: str = "ipopt") -> dict[str, str] | None:
+    """What a compiled library of ``kind`` (``"ipopt"``: IPOPT's functions; ``"fastip"``:
+    fastip's) must have been built for: all of the disk identity but the solver options (one
+    library serves the cold and the warm solver, every fastip option set)."""
+    identity = disk_identity(key, ())
+    if identity is not None:
+        identity.pop("solver")
+        if kind != "ipopt":
+            identity["functions"] = kind
+    return identity
 
 
 class CacheFileError(Exception):

@@ -11,7 +11,8 @@ compiled functions round exactly as casadi's virtual machine does (same solution
 bit). :func:`library_solver` hands them to :func:`casadi.nlpsol` (its ``grad_f``, ``jac_g``
 and ``hess_lag`` options). :func:`check_values` is the numeric self-check a library must pass
 against the symbolic functions before it is used. Without a C compiler (``$CC``, else ``cc``
-or ``gcc`` on ``PATH``) nothing is compiled and the serialized solver is used.
+or ``gcc`` on ``PATH``) nothing is compiled and the serialized solver is used. fastip's two
+Functions (:data:`FASTIP_FUNCTIONS`) are compiled the same way into a library of their own.
 """
 
 from __future__ import annotations
@@ -30,8 +31,10 @@ from typing import Any
 import casadi
 import numpy as np
 
-#: The functions a library holds: the NLP, and the solver's derivatives of it.
+#: The functions an IPOPT library holds: the NLP, and the solver's derivatives of it.
 FUNCTIONS = ("nlp", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+#: The functions a fastip library holds (:func:`slipplan.planner.kkt.functions`).
+FASTIP_FUNCTIONS = ("fastip_fg", "fastip_jh")
 #: Compiler flags: unoptimised (a 400k-instruction function takes minutes and GBs at -O1),
 #: without contraction into fused multiply-adds (the virtual machine's rounding).
 CFLAGS = ("-O0", "-fPIC", "-shared", "-ffp-contract=off")
@@ -76,7 +79,7 @@ def compile_library(
         source = Path(tmp) / "slipplan_nlp.c"
         try:
             generator = casadi.CodeGenerator(source.name, {"with_header": False})
-            for name in FUNCTIONS:
+            for name in functions:
                 generator.add(functions[name])
             generator.generate(tmp + os.sep)
         except RuntimeError as exc:
@@ -101,14 +104,15 @@ def compile_library(
         return time.perf_counter() - start
 
 
-def load_library(path: Path) -> dict[str, Any]:
-    """The functions of :data:`FUNCTIONS` from the library at ``path``.
+def load_library(path: Path, names: tuple[str, ...] = FUNCTIONS) -> dict[str, Any]:
+    """The functions ``names`` (IPOPT's :data:`FUNCTIONS` by default) from the library at
+    ``path``.
 
     Raises:
         CompileError: The library cannot be loaded or lacks a function.
     """
     try:
-        return {name: casadi.external(name, str(path)) for name in FUNCTIONS}
+        return {name: casadi.external(name, str(path)) for name in names}
     except RuntimeError as exc:
         raise CompileError(f"cannot load {path.name} ({str(exc).splitlines()[-1]})") from exc
 
@@ -126,17 +130,19 @@ def library_solver(name: str, functions: dict[str, Any], options: dict[str, Any]
 
 
 def check_values(functions: dict[str, Any]) -> list[float]:
-    """Weighted sums of every output of every function of :data:`FUNCTIONS` at a fixed test
-    point (dimensionless; equal for the symbolic and the compiled functions)."""
-    nlp = functions["nlp"]
-    nx, np_, ng = nlp.size1_in(0), nlp.size1_in(1), nlp.size1_out(1)
-    x = 0.5 + 0.1 * np.sin(np.arange(nx))
-    p = 0.5 + 0.1 * np.cos(np.arange(np_))
-    lam = 0.3 + 0.1 * np.sin(0.5 * np.arange(ng))
+    """Weighted sums of every output of every function of ``functions`` (IPOPT's
+    :data:`FUNCTIONS` or fastip's :data:`FASTIP_FUNCTIONS`) at a fixed test point
+    (dimensionless; equal for the symbolic and the compiled functions). Every function takes
+    ``(x, p)``, then the constraints' multipliers, after an objective factor of 1 when it
+    takes four inputs (``nlp_hess_l``)."""
+    first = next(iter(functions.values()))
+    x = 0.5 + 0.1 * np.sin(np.arange(first.size1_in(0)))
+    p = 0.5 + 0.1 * np.cos(np.arange(first.size1_in(1)))
     values: list[float] = []
-    for name in FUNCTIONS:
-        fn = functions[name]
-        args = [x, p, 1.0, lam] if name == "nlp_hess_l" else [x, p]
+    for fn in functions.values():
+        n_in = fn.n_in()
+        lam = 0.3 + 0.1 * np.sin(0.5 * np.arange(fn.size1_in(n_in - 1)))
+        args = [x, p, *([1.0] if n_in == 4 else []), *([lam] if n_in >= 3 else [])]
         for out in fn.call(args):
             arr = np.asarray(casadi.DM(out).nonzeros(), dtype=float)
             values.append(float(arr @ np.cos(0.3 * np.arange(arr.size))))
@@ -168,7 +174,7 @@ def write_library(
     try:
         compile_library(functions, library, timeout_s)
         check = check_values(functions)
-        built = load_library(library)
+        built = load_library(library, tuple(functions))
         if not np.allclose(check_values(built), check, rtol=CHECK_RTOL, atol=0.0):
             raise CompileError("the compiled values differ from the symbolic ones")
         data = {"identity": identity, "sha256": _sha256(library), "check": check}
@@ -181,8 +187,10 @@ def write_library(
     return built
 
 
-def read_library(library: Path, manifest: Path, identity: Any) -> dict[str, Any] | None:
-    """The compiled functions in ``library`` when its ``manifest`` was written for
+def read_library(
+    library: Path, manifest: Path, identity: Any, names: tuple[str, ...] = FUNCTIONS
+) -> dict[str, Any] | None:
+    """The compiled functions ``names`` in ``library`` when its ``manifest`` was written for
     ``identity``, its SHA-256 matches and its values match the manifest's; ``None`` when there
     is no library or it was built for another identity (a miss).
 
@@ -197,7 +205,7 @@ def read_library(library: Path, manifest: Path, identity: Any) -> dict[str, Any]
             return None
         if _sha256(library) != data["sha256"]:
             raise CompileError("its SHA-256 does not match the manifest")
-        functions = load_library(library)
+        functions = load_library(library, names)
         if not np.allclose(check_values(functions), data["check"], rtol=CHECK_RTOL, atol=0.0):
             raise CompileError("its values differ from the symbolic functions'")
     except (OSError, ValueError, KeyError, TypeError, CompileError) as exc:

@@ -7,11 +7,12 @@ interleaved in one run.
 
 Each run is a new ``python -m slipplan plan`` subprocess (imports, problem file, NLP, solver,
 solve, re-check and plan.json; with ``--figures`` the three figures too), timed from the
-parent. The baseline source runs as given (a source from before ``--figures`` drew the
-figures by default). The cache lives in a temporary folder (``SLIPPLAN_CACHE_DIR``); one
-untimed run fills it first (its time, with the cache write and the compile of its library,
-if ``SLIPPLAN_CACHE_COMPILE`` is on, is reported as "first run"). Besides the wall and
-CPU times, the medians of the plan.json timers say where the time goes;
+parent. The baseline source runs as given, with its defaults (a source from before
+``--figures`` drew the figures by default; its compiled library stays off). The cache lives
+in a temporary folder (``SLIPPLAN_CACHE_DIR``); one untimed run fills it first (its time,
+with the cache write and the compile of its library, if ``SLIPPLAN_CACHE_COMPILE`` is on, is
+reported as "first run"; ``--fastip``: one more for fastip's). Besides the wall and CPU
+times, the medians of the plan.json timers say where the time goes;
 ``python -c "import slipplan.planner"`` and a bare interpreter are measured alongside as the
 start-up floor (numpy, casadi and the planner's modules).
 """
@@ -101,7 +102,9 @@ def main() -> None:
         # package ships it): a PYTHONDONTWRITEBYTECODE environment would recompile every
         # module in every process
         env.pop("PYTHONDONTWRITEBYTECODE", None)
-        base_env = {**env, "PYTHONPATH": str(args.baseline_src or "")}
+        # the baseline as a user ran it: its defaults (no compiled library)
+        base_env = {**env, "PYTHONPATH": str(args.baseline_src or ""),
+                    "SLIPPLAN_CACHE_COMPILE": "off"}  # fmt: skip
         out = Path(tmp) / "out"
         first, first_plan = run_plan(args.problem, out, env, ())
         assert first_plan["solver"]["cache"] == "miss", first_plan["solver"]

@@ -24,8 +24,8 @@ Files are moved into OUT only when all are written; an OUT that holds files is r
 --force, which replaces it whole (only when it holds nothing but these files). Built solvers
 are kept on disk (in SLIPPLAN_CACHE_DIR, else ~/.cache/slipplan) for the next run; with
 SLIPPLAN_CACHE_COMPILE=on and a C compiler (CC, else cc or gcc) the first run of a structure
-also compiles its IPOPT functions into a library there (minutes, once): later runs make the
-solver from it in milliseconds. --no-cache bypasses the cache.
+also compiles its IPOPT (or fastip) functions into a library there (minutes, once): later
+runs make the solver from it in milliseconds. --no-cache bypasses the cache.
 
 Exit status: 0 solved (and re-checked by the stick/slip classifier); 2 bad input, an
 infeasible problem, a solver failure or an output that cannot be written (one line saying why;

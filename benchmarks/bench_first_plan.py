@@ -110,8 +110,9 @@ def main() -> None:
         assert first_plan["solver"]["cache"] == "miss", first_plan["solver"]
         if args.baseline_src is not None:  # fill the baseline's own cache file (untimed)
             run_plan(args.problem, out, base_env, ())
-        if args.fastip:  # fill fastip's file (untimed)
-            run_plan(args.problem, out, env, ("--solver", "fastip"))
+        fast_first: dict = {}
+        if args.fastip:  # fill fastip's file (untimed in the table; reported below)
+            _, fast_first = run_plan(args.problem, out, env, ("--solver", "fastip"))
         walls: dict[str, list[float]] = {k: [] for k in modes}
         cpus: dict[str, list[float]] = {k: [] for k in modes}
         timers: dict[str, dict[str, list[float]]] = {k: {t: [] for t in TIMERS} for k in modes}
@@ -145,6 +146,11 @@ def main() -> None:
           f"(cache_save_s {saved['cache_save_s']:.3f} s, cache_compile_s "
           f"{saved.get('cache_compile_s', 0.0):.3f} s)")  # fmt: skip
     print(f"first run's CPU time (user + system): {_cpu[0]:.3f} s")
+    if fast_first:
+        saved = fast_first["timings"]
+        print(f"fastip's first run: CPU {_cpu[2 if args.baseline_src else 1]:.3f} s, "
+              f"cache_save_s {saved['cache_save_s']:.3f} s, cache_compile_s "
+              f"{saved.get('cache_compile_s', 0.0):.3f} s")  # fmt: skip
     print("| mode | wall s | CPU s | " + " | ".join(TIMERS) + " |")
     print("| --- | ---: | ---: |" + " ---: |" * len(TIMERS))
     for mode, values in walls.items():

@@ -18,8 +18,8 @@ com m, footholds with side/position/mu/normal/t_start/t_end, forces N, centres o
 and yaw moments N m per foot, required_mu = the largest |f_t| / f_n). With --figures it also
 receives three PNG figures: side.png (terrain, footholds, COM height), top.png (footholds
 coloured by mu) and utilisation.png (friction utilisation per contact over time). By default
-plan.json alone is written and matplotlib is never imported: drawing the figures costs more
-CPU than a cached plan itself (benchmarks/RESULTS.md); `slipplan run` always draws them.
+plan.json alone is written and matplotlib is never imported: drawing the figures adds about
+two thirds to a cached plan's CPU time (benchmarks/RESULTS.md); `slipplan run` draws them.
 Files are moved into OUT only when all are written; an OUT that holds files is refused unless
 --force, which replaces it whole (only when it holds nothing but these files). Built solvers
 are kept on disk (in SLIPPLAN_CACHE_DIR, else ~/.cache/slipplan) for the next run; with

@@ -33,7 +33,7 @@ def test_planner_rows_and_verify_utilisation_are_one_condition(f, tau, mu, radiu
     at most 1, for the same radius."""
     force = np.array(f)
     along, linear, cone = torsion_cone()(force, [0, 0, 1.0], mu, tau / radius)
-    rows = np.concatenate([np.ravel(linear), np.ravel(cone)])
+    rows = np.concatenate([linear.full().ravel(), cone.full().ravel()])  # DM -> numpy
     u = soft_finger_utilisation(np.hypot(f[0], f[1]), tau, f[2], mu, radius)
     if abs(float(u) - 1.0) > 1e-9:
         assert bool(np.all(rows >= 0.0)) == (float(u) <= 1.0)

@@ -99,6 +99,23 @@ def test_atlas_jobs_skip_the_infeasibility_diagnosis_unless_the_spec_asks(tmp_pa
     assert job.load().solver.diagnose is True and job.load().friction.default_mu == 0.5
 
 
+def test_the_atlas_plans_its_jobs_problems_read_back_from_their_own_files(tmp_path):
+    """What the driver ships to the workers is each job's problem read back from the text of
+    its folder's problem.toml: the spec's values, ``diagnose`` as the spec says, the source
+    the file's place in the job folder."""
+    from slipplan.atlas.runner import _load_all
+
+    spec = "mu = [0.4]\nslope_deg = [-5.0]\nstep_length_m = [0.05]\nsteps = [3]\n"
+    (job,) = load_atlas_spec(write_spec(tmp_path, spec)).jobs()
+    out = tmp_path / "out"
+    ((problem, text),) = _load_all([job], out).values()
+    assert problem.source == (out / "jobs" / job.name / "problem.toml").resolve()
+    assert problem.solver.diagnose is False  # the spec's default, not the base's true
+    assert problem.friction.default_mu == 0.4 and problem.limits.length_max_m == 0.05
+    assert problem.terrain.height(0.3, 0.0) == pytest.approx(-0.3 * math.tan(math.radians(5)))
+    assert 'name = "flat_wood (' in text and "diagnose = false" in text
+
+
 def test_a_spec_without_a_base_file_is_refused(tmp_path):
     path = tmp_path / "spec.toml"
     path.write_text('base = "nowhere.toml"\nmu = [0.5]\n', encoding="utf-8")

@@ -218,6 +218,36 @@ def test_cli_on_a_finished_atlas_recomputes_nothing_and_reports_the_cells(local_
     assert len(csv_lines) == 3 and csv_lines[0].startswith('"mu","slope_deg","criterion"')
 
 
+def test_each_job_folder_holds_the_problem_it_planned_and_plan_json_names_it(local_result):
+    """A job plans its base file with other values; its folder's problem.toml is that
+    problem (mu, step limit, goal, no diagnosis), and plan.json's problem_file names it, so
+    ``Plan.from_json`` (and ``slipplan simulate JOBDIR``) finds the plan's own floor."""
+    import json
+
+    from slipplan.planner.result import Plan
+    from slipplan.problem import load_problem
+
+    base = load_problem(PROBLEMS / "flat_wood.toml")
+    for folder in sorted(local_result.out_dir.glob("jobs/*")):
+        derived = folder / "problem.toml"
+        done = json.loads((folder / "done.json").read_text(encoding="utf-8"))
+        assert done["outputs"]["problem.toml"] == "problem.toml"
+        problem = load_problem(derived)
+        plan_json = json.loads((folder / "plan.json").read_text(encoding="utf-8"))
+        assert plan_json["problem_file"] == str(derived.resolve())
+        plan = Plan.from_json(folder / "plan.json")
+        assert plan.problem is not None and plan.problem.source == derived.resolve()
+        mu = float(folder.name.split("_")[0].removeprefix("mu"))
+        assert problem.friction.default_mu == mu != base.friction.default_mu  # 0.3, 0.9
+        assert {f.mu for f in plan.footholds} == {mu}
+        length = float(folder.name.split("_len")[1])
+        assert problem.limits.length_max_m == length
+        assert problem.steps.count == 4 and problem.solver.diagnose is False
+        # the goal where four steps of that length end: (4 - 1) x length ahead
+        assert problem.goal.position_m == pytest.approx((3 * length, 0.0), abs=1e-12)
+        assert problem.goal != base.goal and problem.limits != base.limits
+
+
 def test_the_local_engine_reruns_the_job_of_a_killed_worker_in_a_new_pool(tmp_path, monkeypatch):
     import psutil
 

@@ -22,13 +22,17 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 import tomllib
 import uuid
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from slipplan.batch import Job, Outcome, apply_overrides, expand_sweep, run_batch
 from slipplan.errors import (
@@ -87,6 +91,45 @@ def standing_job(problem: Path, out_dir: Path, *, force: bool = False, progress:
         status="verified" if verified else "slipped",
         timings_s=timings,
         outputs={"result": result},
+    )
+
+
+def standing_plan_job(
+    problem: object, out_dir: Path, *, force: bool = False, progress: object = None
+):
+    """NAO standing still for 0.3 s at the problem's start stance on its terrain: plan.json
+    (the start footholds, each carrying half the weight) and joints.csv, what
+    ``slipplan simulate`` replays."""
+    from postures import standing
+
+    from slipplan.planner.result import Foothold, Plan
+
+    feet, soles = [], []
+    for side, (x, y) in (("left", problem.start.left_m), ("right", problem.start.right_m)):
+        z = float(problem.terrain.height(x, y))
+        normal = tuple(float(v) for v in problem.terrain.normal(x, y))
+        mu = float(problem.friction.mu(x, y))
+        feet.append(Foothold(side, (x, y, z), mu, normal, 0.0, 0.3))  # type: ignore[arg-type]
+        soles.append([x, y, 0.0])
+    com = [0.0, 0.0, 0.25]
+    still = [[0.0, 0.0, 0.25 + feet[0].position_m[2]]] * 2
+    half = [[0.0, 0.0, 0.5 * 5.3 * G_MPS2]] * 2
+    plan = Plan(
+        times_s=np.array([0.0, 0.3]), com_m=np.array(still), com_vel_mps=np.zeros((2, 3)),
+        com_acc_mps2=np.zeros((2, 3)), footholds=tuple(feet),
+        forces_n={"left": np.array(half), "right": np.array(half)},
+        utilisation={"left": np.zeros(2), "right": np.zeros(2)}, status="Solve_Succeeded",
+        iterations=0, timings={}, residuals={}, problem=problem,
+    )  # fmt: skip
+    out_dir.mkdir(parents=True, exist_ok=force)
+    plan.to_json(out_dir / "plan.json")
+    standing(soles[0], soles[1], com, n=31).to_csv(out_dir / "joints.csv")
+    return SimpleNamespace(
+        verified=True,
+        status="verified",
+        timings_s={"plan": 0.0},
+        outputs={"plan": out_dir / "plan.json", "joints": out_dir / "joints.csv"},
+        plan=plan,
     )
 
 
@@ -473,6 +516,117 @@ def test_a_sweep_runs_the_planner_with_its_overrides(tmp_path: Path) -> None:
         x, _, z = foothold["position"]
         assert z == pytest.approx(grade * x, abs=1e-6)  # on the swept plane
         assert foothold["mu"] == pytest.approx(0.9)
+    # Each job folder holds the problem it planned, and plan.json names it (not the base).
+    from slipplan.planner.result import Plan
+    from slipplan.problem import load_problem
+
+    for job in jobs:
+        derived = out / job.name / "problem.toml"
+        assert derived.is_file(), job.name  # the infeasible job's too
+        problem = load_problem(derived)
+        mu = dict(job.overrides)["mu"]
+        assert problem.friction.default_mu == mu and problem.steps.count == 4
+        normal = problem.terrain.normal(0.3, 0.0)
+        assert math.degrees(math.acos(normal[2])) == pytest.approx(10.0, abs=1e-9)
+        assert normal[0] < 0  # rising along +x, towards the goal
+        assert problem.goal == load_problem(base).goal  # the base's goal kept
+    done = out / "mu0.90_slope+10_steps4"
+    plan_json = json.loads((done / "plan.json").read_text())
+    assert plan_json["problem_file"] == str((done / "problem.toml").resolve())
+    replanned = Plan.from_json(done / "plan.json")
+    assert replanned.problem is not None and replanned.problem.name.startswith("flat_wood (")
+
+
+def test_simulate_replays_a_sloped_sweep_job_on_its_slope_without_problem(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``slipplan simulate JOBDIR`` takes the floor from the job's own problem.toml: a
+    5-degree sweep job of flat wood replays on that plane (before, plan.json named the base
+    file, which does not give the job's footholds, and simulate asked for --problem)."""
+    pytest.importorskip("mujoco")
+    from slipplan.cli import main
+    from slipplan.planner.result import Plan
+
+    base = REPO / "problems" / "flat_wood.toml"
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{base}"\nslope_deg = [5]\n')
+    out = tmp_path / "out"
+    run_batch(expand_sweep(sweep), out, workers=1, job_fn=standing_plan_job, progress=False)
+    job = out / "slope+5"
+    assert Plan.from_json(job / "plan.json").problem is not None
+    assert main(["simulate", str(job)]) == 0, capsys.readouterr().err
+    sim = json.loads((job / "sim.json").read_text(encoding="utf-8"))
+    assert sim["surface"] == "flat_wood (slope_deg=5)"
+    # The same plan naming the base file: its footholds are off level ground, so the replay
+    # cannot guess the floor and asks for it.
+    data = json.loads((job / "plan.json").read_text(encoding="utf-8"))
+    data["problem_file"] = str(base)
+    (job / "plan.json").write_text(json.dumps(data), encoding="utf-8")
+    assert main(["simulate", str(job), "--force"]) == 2
+    assert "--problem" in capsys.readouterr().err
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    mu=st.floats(0.05, 2.0),
+    slope_deg=st.floats(-45.0, 45.0),
+    steps=st.integers(1, 20),
+    base=st.sampled_from(["flat_wood", "mixed_ice_patch", "slope_down_10deg"]),
+)
+def test_a_jobs_problem_file_reads_back_as_the_job_it_describes(mu, slope_deg, steps, base):
+    """The derived problem.toml, read by the ordinary loader, gives the job's mu (the base's
+    patches kept), the plane of its slope (closed form: the angle, rising towards the goal
+    for + and away for -, through the start midpoint's height) and its step count."""
+    from slipplan.batch.derived import derived_problem
+    from slipplan.problem import load_problem
+
+    path = REPO / "problems" / f"{base}.toml"
+    job = Job("j", path, {"mu": mu, "slope_deg": slope_deg, "steps": steps})
+    _, text = derived_problem(job.load(), path, Path("job") / "problem.toml")
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "problem.toml").write_text(text, encoding="utf-8")
+        read = load_problem(Path(tmp) / "problem.toml")
+    original = load_problem(path)
+    assert read.friction.default_mu == mu and read.friction.patches == original.friction.patches
+    assert (read.steps.count, read.steps.max_count) == (steps, None)
+    assert read.start == original.start and read.goal == original.goal
+    mid_x, mid_y = original.start.midpoint_m
+    z_mid = float(original.terrain.height(mid_x, mid_y))
+    ahead = original.goal.position_m[0] - mid_x  # every shipped goal lies along +x
+    rise = float(read.terrain.height(mid_x + ahead, mid_y)) - z_mid
+    assert rise == pytest.approx(ahead * math.tan(math.radians(slope_deg)), abs=1e-12)
+    assert float(read.terrain.height(mid_x, mid_y + 0.3)) == pytest.approx(z_mid, abs=1e-12)
+
+
+def test_a_height_map_jobs_problem_file_names_its_grid_wherever_the_folder_is() -> None:
+    from slipplan.batch.derived import derived_problem
+    from slipplan.problem import load_problem
+
+    path = REPO / "problems" / "rough.toml"
+    problem, text = derived_problem(
+        Job("j", path, {"mu": 0.3}).load(), path, Path("anywhere") / "problem.toml"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "problem.toml").write_text(text, encoding="utf-8")
+        read = load_problem(Path(tmp) / "problem.toml")
+    base = load_problem(path)
+    x, y = np.meshgrid(np.linspace(0.0, 0.6, 13), np.linspace(-0.2, 0.2, 9))
+    assert np.array_equal(read.terrain.height(x, y), base.terrain.height(x, y))
+    assert read.friction.default_mu == 0.3 == problem.friction.default_mu
+
+
+def test_a_sweep_value_no_problem_file_holds_is_refused_before_any_job(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from slipplan.cli import main
+
+    base = REPO / "problems" / "flat_wood.toml"
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{base}"\nslope_deg = [70]\n')  # problem files: [0, 60] deg
+    assert main(["batch", "--sweep", str(sweep), "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "slope_deg" in err and "60" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
 
 
 def test_the_summary_says_whether_each_plan_reached_its_goal(tmp_path: Path) -> None:

@@ -17,6 +17,7 @@ whose values or base changed.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -27,9 +28,10 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from slipplan._io import remove_stale_temporaries, temporary_path
 from slipplan.atlas.job import JobResult, run_atlas_job
-from slipplan.atlas.spec import AtlasJob, AtlasSpec, apply_atlas_overrides, load_atlas_spec
+from slipplan.atlas.spec import AtlasJob, AtlasSpec, load_atlas_spec
 from slipplan.atlas.table import AtlasResult, JobRow, write_tables
 from slipplan.batch import Outcome
+from slipplan.batch.derived import DERIVED_FILE, derived_problem
 from slipplan.batch.lock import output_folder_lock
 from slipplan.errors import ParameterError
 
@@ -84,9 +86,9 @@ def run_atlas(
     names = [job.name for job in jobs]
     if len(set(names)) != len(names):
         raise ParameterError("jobs", sorted({n for n in names if names.count(n) > 1}), "unique")
-    problems = _load_all(jobs)  # bad values fail here, before any work
-    engine = make_engine("local") if engine is None else engine
     out = Path(out_dir)
+    problems = _load_all(jobs, out)  # bad values fail here, before any work
+    engine = make_engine("local") if engine is None else engine
     stream = (sys.stderr if progress is True else progress) or None
     # a scheduler that cannot be reached: no folder
     with engine, output_folder_lock(out, manifest=MANIFEST, force=force, what="atlas"):
@@ -114,8 +116,10 @@ def run_atlas(
         return write_tables(out, spec, jobs, rows)
 
 
-def _load_all(jobs: Sequence[AtlasJob]) -> dict[str, Any]:
-    """Every job's problem; each base file is read once (a job's values make a copy)."""
+def _load_all(jobs: Sequence[AtlasJob], out: Path) -> dict[str, tuple[Any, str]]:
+    """Every job's problem, read back from its own problem file's text
+    (:func:`~slipplan.batch.derived.derived_problem`, its source the file's place in the job's
+    folder), and that text; each base file is read once (a job's values make a copy)."""
     from slipplan.problem import load_problem
 
     bases: dict[Path, Any] = {}
@@ -123,14 +127,17 @@ def _load_all(jobs: Sequence[AtlasJob]) -> dict[str, Any]:
     for job in jobs:
         if job.problem_path not in bases:
             bases[job.problem_path] = load_problem(job.problem_path)
-        problems[job.name] = apply_atlas_overrides(bases[job.problem_path], dict(job.overrides))
+        final = out / JOBS_DIR / job.name / DERIVED_FILE
+        problems[job.name] = derived_problem(
+            job.derive(bases[job.problem_path]), job.problem_path, final
+        )
     return problems
 
 
 def _run(
     engine: Any,
     todo: Sequence[AtlasJob],
-    problems: dict[str, Any],
+    problems: dict[str, tuple[Any, str]],
     job_fn: Any,
     out: Path,
     rows: dict[str, JobRow],
@@ -139,7 +146,7 @@ def _run(
 ) -> None:
     by_name = {job.name: job for job in todo}
     fingerprints = {job.name: job.fingerprint() for job in todo}  # the input when submitted
-    calls = [(job.name, run_atlas_job, (job.name, problems[job.name], job_fn)) for job in todo]
+    calls = [(job.name, run_atlas_job, (job.name, problems[job.name][0], job_fn)) for job in todo]
     futures = engine.submit_all(calls)
     pending = dict(futures)
     try:
@@ -147,6 +154,12 @@ def _run(
             name = pending.pop(future)
             job = by_name[name]
             if isinstance(result, JobResult):
+                derived = {DERIVED_FILE: problems[name][1].encode("utf-8")}
+                result = dataclasses.replace(
+                    result,
+                    files={**result.files, **derived},
+                    outputs={**result.outputs, DERIVED_FILE: DERIVED_FILE},
+                )
                 row = _write_job(out, job, fingerprints[name], result)
             else:
                 why = f"lost: {type(result).__name__}: {' '.join(str(result).split())}"

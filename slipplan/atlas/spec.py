@@ -91,7 +91,15 @@ class AtlasJob(Job):
         """
         from slipplan.problem import load_problem
 
-        problem = apply_atlas_overrides(load_problem(self.problem_path), dict(self.overrides))
+        return self.derive(load_problem(self.problem_path))
+
+    def derive(self, base: Problem) -> Problem:
+        """:meth:`load` from the base problem already loaded (the base is unchanged).
+
+        Raises:
+            ParameterError: A value does not fit the base problem.
+        """
+        problem = apply_atlas_overrides(base, dict(self.overrides))
         solver = dataclasses.replace(problem.solver, diagnose=self.diagnose)
         return dataclasses.replace(problem, solver=solver)
 

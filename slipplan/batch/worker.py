@@ -20,6 +20,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Protocol
 
+from slipplan.batch.derived import DERIVED_FILE, derived_problem
 from slipplan.batch.jobs import Job
 from slipplan.batch.report import JobRecord, Outcome, one_line, write_atomic
 from slipplan.errors import PlanInfeasible, SlipplanError
@@ -117,12 +118,15 @@ def _execute(
         shutil.rmtree(job_dir)
     goal_error: float | None = None
     goal_reached: bool | None = None
+    derived = ""
     try:
         if job_fn is None:
             from slipplan.pipeline import run as pipeline_run
 
             job_fn = pipeline_run
-        problem = job.load() if job.overrides else job.problem_path
+        problem: Any = job.problem_path
+        if job.overrides:  # its own problem file: plan.json names one that gives the plan
+            problem, derived = derived_problem(job.load(), job.problem_path, job_dir / DERIVED_FILE)
         # progress(stage, seconds) is called in this process: it keeps the stage times of a
         # job that fails half-way, for the summary
         result = job_fn(problem, job_dir, force=force, progress=partial(stage_time, timings))
@@ -139,6 +143,10 @@ def _execute(
             reason = f"goal NOT reached: final COM {goal_error * 1e3:.1f} mm from it"
     except SlipplanError as exc:
         outcome, error_type, reason = error_verdict(exc)
+    if derived:  # beside the pipeline's files, or alone when the job raised
+        job_dir.mkdir(parents=True, exist_ok=True)
+        write_atomic(job_dir / DERIVED_FILE, derived)
+        outputs[DERIVED_FILE] = DERIVED_FILE
     wall_s = time.perf_counter() - start
     record = JobRecord(
         job.name,

@@ -92,8 +92,12 @@ def run(args: argparse.Namespace) -> int:
         jobs.append(Job.from_file(name))
     for sweep in args.sweep:
         jobs.extend(expand_sweep(sweep))
+    from slipplan.batch.derived import DERIVED_FILE, derived_problem
+
     for job in jobs:  # bad input fails here, before any worker starts (exit 2)
-        job.load()
+        problem = job.load()
+        if job.overrides:  # a sweep job's values must fit a problem file of its own
+            derived_problem(problem, job.problem_path, Path(args.out) / job.name / DERIVED_FILE)
     if args.no_cache:
         from slipplan.planner.cache import disable_disk_cache
 

@@ -19,15 +19,17 @@ OUT is a folder written by `slipplan run` (or any folder with a joints.csv; plan
 present, gives the COM to track and the first stance foothold). The floor is --mu (level
 ground) or --problem (terrain and friction patches of a TOML problem file); with neither, the
 problem file that plan.json names (its problem_file: the stairs, slope or height map the plan
-was made for); if that file is gone or no longer gives the plan's footholds (edited, or a batch
-or atlas job that changed its mu or slope), the mu of plan.json's footholds on level ground,
+was made for; a batch or atlas job folder's problem.toml); if that file is gone or no longer
+gives the plan's footholds (edited since), the mu of plan.json's footholds on level ground,
 refused when the footholds are not on level ground at z = 0 (then give --problem). NAO (the
 package's URDF, free-floating, 160 x 88 mm sole boxes) stands in the first posture, settles for
 0.5 s, the PD servos track the joints at 1 kHz, and the last posture is held for 0.5 s. The
 same joints are replayed on a floor of --control-mu to measure the noise floor: a stance phase
 slips when its sole slides more than 1 mm beyond the control run's slide of that phase. The
 robot falls when its trunk tilts more than 30 deg or its COM sinks below 70 % of its settled
-height.
+height. NAO's LHipYawPitch and RHipYawPitch are one motor; the replay drives them as two
+servos tracking the same angle unless --couple-hip-yaw-pitch ties them (an equality
+constraint, the left servo driving both within one motor's effort limit).
 
 Writes OUT/sim.json (figures and thresholds, SI units) and OUT/sim.png, and prints one line.
 Exit status: 0 walks; 1 slips, falls or needs more than the effort limits (--torque-limits
@@ -52,6 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--control-mu", type=float, default=2.0,
         help="friction of the noise-floor control run (default 2)",
     )  # fmt: skip
+    parser.add_argument(
+        "--couple-hip-yaw-pitch", action="store_true",
+        help="replay LHipYawPitch and RHipYawPitch as NAO's one motor (an equality "
+        "constraint, the left servo driving both) instead of two servos (default)",
+    )  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
@@ -74,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
         problem=args.problem,
         torque_limits=args.torque_limits == "urdf",
         control_mu=args.control_mu,
+        couple_hip_yaw_pitch=args.couple_hip_yaw_pitch,
     )
     report.to_json(targets[0], force=args.force)
     from slipplan.plots.simulate import report_figure
@@ -90,12 +98,15 @@ def simulate_folder(
     problem: str | Path | None = None,
     torque_limits: bool = False,
     control_mu: float | None = 2.0,
+    couple_hip_yaw_pitch: bool = False,
 ) -> SimReport:
-    """Simulate ``out/joints.csv`` on the surface chosen like the command line does."""
+    """Simulate ``out/joints.csv`` on the surface chosen like the command line does
+    (``couple_hip_yaw_pitch``: :attr:`ContactSettings.couple_hip_yaw_pitch
+    <slipplan.verification.simulate.ContactSettings.couple_hip_yaw_pitch>`)."""
     from slipplan.errors import ParameterError
     from slipplan.motion.trajectory import JointTrajectory
     from slipplan.planner.result import Plan
-    from slipplan.verification.simulate import simulate
+    from slipplan.verification.simulate import ContactSettings, simulate
 
     trajectory = JointTrajectory.from_csv(out / "joints.csv")
     plan = Plan.from_json(out / "plan.json") if (out / "plan.json").is_file() else None
@@ -123,6 +134,12 @@ def simulate_folder(
         surface = min(f.mu for f in plan.footholds)
     else:
         raise ParameterError("--mu / --problem", None, "a floor: --mu MU or --problem TOML")
+    settings = ContactSettings(couple_hip_yaw_pitch=couple_hip_yaw_pitch)
     return simulate(
-        trajectory, surface, plan=plan, torque_limits=torque_limits, control_mu=control_mu
+        trajectory,
+        surface,
+        plan=plan,
+        torque_limits=torque_limits,
+        control_mu=control_mu,
+        settings=settings,
     )

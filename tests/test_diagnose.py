@@ -113,13 +113,31 @@ def test_the_deadline_stops_an_elastic_solve_at_its_first_iteration() -> None:
 
     nlp = build_nlp(steep_ice())
     elastic = _Elastic(nlp, ["friction_cone", "step_limits"])
-    status, _, _ = elastic.solve(["friction_cone"], time.perf_counter())
+    status, _, _ = elastic.solve(nlp, ["friction_cone"], time.perf_counter())
     assert status == "Maximum_WallTime_Exceeded"
     assert elastic.solver.stats()["iter_count"] == 0
     # the same solver, given time, confirms friction alone (as the separate build does)
-    status, slack, _ = elastic.solve(["friction_cone"], time.perf_counter() + 60.0)
+    status, slack, _ = elastic.solve(nlp, ["friction_cone"], time.perf_counter() + 60.0)
     assert status == "Solve_Succeeded" and slack["friction_cone"] > 0
     assert set(slack) == {"friction_cone"}
+
+
+def test_the_elastic_build_is_kept_with_its_structure_for_the_next_infeasible_problem() -> None:
+    """A second infeasible problem of the same structure (ice of mu 0.2 instead of 0.25 on
+    the same slope) is diagnosed with the elastic NLP built for the first, and the answer is
+    still the physics' (friction, confirmed alone); another block list builds its own."""
+    from slipplan.planner.diagnose import _elastic
+
+    first = build_nlp(steep_ice())
+    names = [b for b in first.structure.g.names if b not in HARD_BLOCKS]
+    built = _elastic(first, names)
+    second = build_nlp(steep_ice(mu=0.2))
+    assert second.structure is first.structure  # mu is a number, not structure
+    assert _elastic(second, names) is built
+    found = diagnose(second, max_time_s=600.0)
+    assert _elastic(second, names) is built  # the diagnosis used it, built nothing new
+    assert found.blocks == ("friction_cone",) and found.confirmed
+    assert _elastic(second, names[:1]) is not built
 
 
 def test_diagnose_false_in_the_problem_skips_the_diagnosis(tmp_path: Path) -> None:

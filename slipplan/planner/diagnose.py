@@ -31,10 +31,12 @@ blocks, and only them, makes the problem feasible. Both solves are IPOPT
 wall-time budget of their own (:func:`budget_s`: ``[solver] diagnose_time_s``, default
 :data:`~slipplan.limits.DEFAULT_DIAGNOSE_TIME_S` = 30 s), which counts their build too: a
 solve runs until the budget's deadline (IPOPT's iteration callback stops it), none starts
-once it is spent, and the elastic NLP is built once for both. The build itself cannot be
-interrupted (4.7 s for steep ice's 2 264 variables under load 5 here): a budget shorter
-than it ends the diagnosis right after it, so the diagnosis adds at most
-``max(budget, build)`` to an infeasible solve. ``[solver] diagnose = false`` (or
+once it is spent, and the elastic NLP is built once for both, and once per structure: it is
+kept with the structure (:func:`_elastic`), so the next infeasible problem of that structure
+(another mu, slope or goal: a batch sweep's or a max-step search's trials) pays no build.
+The build itself cannot be interrupted (4.7 s for steep ice's 2 264 variables under load 5
+here): a budget shorter than it ends the diagnosis right after it, so the diagnosis adds at
+most ``max(budget, build)`` to an infeasible solve. ``[solver] diagnose = false`` (or
 :func:`no_diagnosis` around the solve) skips it: the infeasibility is raised at once, naming
 the solver's last iterate.
 """
@@ -170,11 +172,13 @@ class _Deadline(casadi.Callback):  # type: ignore[misc]
 
 
 class _Elastic:
-    """The elastic NLP of ``nlp`` with every block of ``names`` relaxable, built once; each
-    :meth:`solve` relaxes a subset (the other blocks' slacks fixed at zero, i.e. hard)."""
+    """The elastic NLP of ``nlp``'s structure with every block of ``names`` relaxable, built
+    once (:func:`_elastic`: once per structure, block list and tolerance); each :meth:`solve`
+    takes one problem's numbers and relaxes a subset of the blocks (the other blocks' slacks
+    fixed at zero, i.e. hard)."""
 
     def __init__(self, nlp: Nlp, names: list[str]) -> None:
-        self.nlp, self.names = nlp, names
+        self.names = names
         structure = nlp.structure
         blocks = structure.g.block_indices()
         self.rows = np.concatenate([blocks[b] for b in names]).astype(int)
@@ -217,13 +221,13 @@ class _Elastic:
         self.solver = casadi.nlpsol("slipplan_elastic", "ipopt", problem, options)
 
     def solve(
-        self, relax: list[str], deadline: float
+        self, nlp: Nlp, relax: list[str], deadline: float
     ) -> tuple[str, dict[str, float], dict[str, tuple[float, str]]]:
-        """Solve with the blocks of ``relax`` elastic until ``deadline``
-        (``time.perf_counter()``, s); IPOPT's status (``"Maximum_WallTime_Exceeded"`` when
-        the deadline stopped it), the largest row slack per relaxed block and that row
-        (slack, label)."""
-        nlp, rows, owner = self.nlp, self.rows, self.owner
+        """Solve ``nlp`` (of the structure this was built for) with the blocks of ``relax``
+        elastic until ``deadline`` (``time.perf_counter()``, s); IPOPT's status
+        (``"Maximum_WallTime_Exceeded"`` when the deadline stopped it), the largest row slack
+        per relaxed block and that row (slack, label)."""
+        rows, owner = self.rows, self.owner
         m, nb = rows.size, len(self.names)
         on = np.array([b in relax for b in self.names])
         active = on[owner]
@@ -264,13 +268,29 @@ class _Elastic:
         return status, totals, worst
 
 
+def _elastic(nlp: Nlp, names: list[str]) -> _Elastic:
+    """The elastic NLP of ``nlp``'s structure with ``names`` relaxable: built on first use
+    and kept with the structure (in its ``solvers``, so it lives as long as the structure in
+    the solver cache's memory), so a later infeasible problem of the same structure (another
+    mu, goal or slope) is diagnosed without a new build."""
+    store: dict[tuple, _Elastic] = nlp.structure.solvers.setdefault(  # type: ignore[assignment]
+        ("elastic",),
+        {},  # type: ignore[arg-type]
+    )
+    key = (tuple(names), float(nlp.problem.solver.tol))
+    if key not in store:
+        store[key] = _Elastic(nlp, names)
+    return store[key]
+
+
 def _elastic_solve(
     nlp: Nlp, relax: list[str], max_time_s: float
 ) -> tuple[str, dict[str, float], dict[str, tuple[float, str]]]:
-    """Build and solve the elastic NLP with only ``relax`` elastic, within ``max_time_s`` (s,
-    from the end of the build); see :meth:`_Elastic.solve`."""
-    elastic = _Elastic(nlp, relax)
-    return elastic.solve(relax, time.perf_counter() + max_time_s)
+    """Solve the elastic NLP with only ``relax`` elastic (built, or taken from the
+    structure), within ``max_time_s`` (s, from the end of the build); see
+    :meth:`_Elastic.solve`."""
+    elastic = _elastic(nlp, relax)
+    return elastic.solve(nlp, relax, time.perf_counter() + max_time_s)
 
 
 def diagnose(nlp: Nlp, *, max_time_s: float | None = None) -> Diagnosis:
@@ -291,11 +311,11 @@ def diagnose(nlp: Nlp, *, max_time_s: float | None = None) -> Diagnosis:
     def spent() -> float:
         return time.perf_counter() - start
 
-    elastic = _Elastic(nlp, names)
+    elastic = _elastic(nlp, names)
     if deadline - time.perf_counter() < MIN_SOLVE_S:
         why = f"out of time after the elastic build (solver.diagnose_time_s = {budget:g} s)"
         return Diagnosis((), {}, {}, False, why, spent())
-    status, slack, worst = elastic.solve(names, deadline)
+    status, slack, worst = elastic.solve(nlp, names, deadline)
     if status not in _SOLVED:
         if status == "Maximum_WallTime_Exceeded":
             status += f" (diagnosis budget solver.diagnose_time_s = {budget:g} s)"
@@ -309,7 +329,7 @@ def diagnose(nlp: Nlp, *, max_time_s: float | None = None) -> Diagnosis:
         if deadline - time.perf_counter() < MIN_SOLVE_S:
             break
         subset = ranked[:count]
-        confirm, alone, where = elastic.solve(subset, deadline)
+        confirm, alone, where = elastic.solve(nlp, subset, deadline)
         if confirm in _SOLVED:
             return Diagnosis(
                 tuple(subset),

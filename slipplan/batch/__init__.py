@@ -13,7 +13,10 @@ Resuming: a finished job writes ``done.json`` into its folder, atomically and la
 outcome and a fingerprint of its input (the problem file's SHA-256 and the overrides). Running
 the same batch again skips every job whose marker is present, matches its input and lists
 outputs that all exist, and re-runs the others (an earlier run's folder of a job that runs
-again is removed first, so no stale file survives beside the new ones).
+again is removed first, so no stale file survives beside the new ones). A job with overrides
+plans the problem read back from its own problem file, ``<job>/problem.toml``
+(:func:`~slipplan.batch.derived.derived_problem`), which ``plan.json``'s ``problem_file``
+names: the job folder says which floor its plan was made for.
 Only deterministic outcomes get a marker: verified, slipped and every
 :class:`~slipplan.errors.SlipplanError`. An unexpected exception (a bug, a full disk) is
 recorded in the summary and in ``<job>/error.txt`` but gets no marker, so a resume retries it.
@@ -34,11 +37,13 @@ not finished by then is reported ``interrupted``, without a marker, and the batc
 running it again resumes them.
 
 Module layout: :mod:`slipplan.batch.jobs` (jobs, sweep files, overrides),
-:mod:`slipplan.batch.engine` (the folder, the worker pool, resume), :mod:`slipplan.batch.worker`
+:mod:`slipplan.batch.derived` (a job's own problem file), :mod:`slipplan.batch.engine` (the
+folder, the worker pool, resume), :mod:`slipplan.batch.worker`
 (one job in a worker, its verdict and done marker), :mod:`slipplan.batch.lock` (the folder lock,
 shared with the atlas) and :mod:`slipplan.batch.report` (records, summary table, progress bar).
 """
 
+from slipplan.batch.derived import DERIVED_FILE, derived_problem
 from slipplan.batch.engine import (
     BatchSummary,
     JobRecord,
@@ -49,6 +54,7 @@ from slipplan.batch.engine import (
 from slipplan.batch.jobs import SWEEP_KEYS, Job, apply_overrides, expand_sweep
 
 __all__ = [
+    "DERIVED_FILE",
     "SWEEP_KEYS",
     "BatchSummary",
     "Job",
@@ -56,6 +62,7 @@ __all__ = [
     "Outcome",
     "apply_overrides",
     "default_workers",
+    "derived_problem",
     "expand_sweep",
     "run_batch",
 ]

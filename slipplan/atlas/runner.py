@@ -3,7 +3,8 @@
 The driver is the only process that writes into the atlas folder ``OUT``::
 
     OUT/atlas.json            the manifest: spec, criterion, jobs
-    OUT/jobs/<job>/           one job's outputs (plan.json, joints.csv, ...) and done.json
+    OUT/jobs/<job>/           one job's outputs (plan.json, joints.csv, ...), problem.toml
+                              (the problem it planned, which plan.json names) and done.json
     OUT/atlas.parquet/.csv    one row per surface cell: its best verified gait
     OUT/jobs.parquet/.csv     one row per job
     OUT/atlas.png             maps of the best step length and its required mu

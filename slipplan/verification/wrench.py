@@ -296,8 +296,8 @@ def _solve(
         out.exact[rows[~fits & ~couple]] = False
         if np.any(couple):
             limit = mu_s[couple] * shares[couple] * f_n[couple, None]
-            need = tau_req[couple] - np.sum(yaw[couple], axis=1)
-            forces[couple] = add_couple(forces[couple], cop[couple], nbar[couple], limit, need)
+            beyond = tau_req[couple] - np.sum(yaw[couple], axis=1)
+            forces[couple] = add_couple(forces[couple], cop[couple], nbar[couple], limit, beyond)
             out.exact[rows[couple]] = False
     # each sole's utilisation with its own normal
     fn_own = _dot(forces, nrm_s)

@@ -23,15 +23,23 @@ class BodyKinematics:
     kinematics' own (3, T) arrays (no copies; bodies in the order of
     ``BatchedForwardKinematics.bodies``, joints in that of ``.joints``).
 
+    A body that does not move relative to the root (every joint from the root to it keeps
+    its angle at all samples: ``still``) has (3, 1) arrays, the same numbers at every sample;
+    the arrays of a moving body and the axes of a moving joint are (3, T).
+
     Attributes:
-        centre_m: Each body's COM, (3, T) arrays, m.
-        rotation: Each body's rotation as its three columns, (3, T) arrays each.
-        axes: Each joint's axis, (3, T) arrays of unit vectors.
+        centre_m: Each body's COM, (3, T) or (3, 1) arrays, m.
+        rotation: Each body's rotation as its three columns, (3, T) or (3, 1) arrays each.
+        axes: Each joint's axis, (3, T) or (3, 1) arrays of unit vectors.
+        still: Per body, whether it is still relative to the root (K,) bool.
+        still_joints: Per joint, whether it and its ancestors keep their angles (J,) bool.
     """
 
     centre_m: tuple[NDArray, ...]
     rotation: tuple[tuple[NDArray, NDArray, NDArray], ...]
     axes: tuple[NDArray, ...]
+    still: NDArray
+    still_joints: NDArray
 
 
 _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
@@ -107,34 +115,54 @@ class BatchedForwardKinematics:
 
     def __call__(self, q: NDArray) -> tuple[NDArray, NDArray]:
         """COM (T, 3) and frame poses (T, F, 4, 4) in the root frame for configurations q."""
-        com, soles, _, _ = self._tree(q)
+        com, soles, _, _, _ = self._tree(q)
         return com, soles
 
     def with_bodies(self, q: NDArray) -> tuple[NDArray, NDArray, BodyKinematics]:
         """:meth:`__call__` and the :class:`BodyKinematics` of the same pass."""
-        com, soles, cols, centres = self._tree(q)
-        centre = tuple(centres[joint] for joint in self.bodies)
-        rotation = tuple(tuple(cols[joint]) for joint in self.bodies)
+        com, soles, cols, centres, still = self._tree(q)
+        n = q.shape[0]
+
+        def full(x: NDArray, keep: bool) -> NDArray:  # a moving body's (3, 1) part: a view
+            return x if keep or x.shape[1] == n else np.broadcast_to(x, (3, n))
+
+        body_still = np.array([still[joint] for joint in self.bodies], dtype=bool)
+        centre = tuple(full(centres[j], still[j]) for j in self.bodies)
+        rotation = tuple(
+            (full(cols[j][0], still[j]), full(cols[j][1], still[j]), full(cols[j][2], still[j]))
+            for j in self.bodies
+        )
         axes = tuple(
-            cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis)
+            full(cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis), still[j + 2])
             for j, (item, axis) in enumerate(zip(self.joints, self._axes, strict=True))
         )
-        return com, soles, BodyKinematics(centre, rotation, axes)
+        joints_still = np.array([still[j] for j in range(2, len(self.joints) + 2)], dtype=bool)
+        return com, soles, BodyKinematics(centre, rotation, axes, body_still, joints_still)
 
-    def _tree(self, q: NDArray) -> tuple[NDArray, NDArray, dict, dict]:
+    def _tree(self, q: NDArray) -> tuple[NDArray, NDArray, dict, dict, dict]:
         """COM, frame poses, every joint's rotation columns and each massive body's COM, as
-        (3, T) arrays."""
+        (3, T) arrays, and which joints are still relative to the root (their arrays and
+        those of their bodies are (3, 1): computed once, broadcast where they meet moving
+        ones; the same numbers as at every sample)."""
         n = q.shape[0]
-        eye = [np.repeat(e[:, None], n, axis=1) for e in np.eye(3)]  # columns, (3, T) each
+        eye = [e[:, None].copy() for e in np.eye(3)]  # columns, (3, 1) each: the root
         cols: dict[int, list[NDArray]] = {1: eye}
-        pos: dict[int, NDArray] = {1: np.zeros((3, n))}
+        pos: dict[int, NDArray] = {1: np.zeros((3, 1))}
         com = np.repeat((self.root_mass * self.root_lever)[:, None], n, axis=1)
-        centres = {1: np.repeat(self.root_lever[:, None], n, axis=1)}
-        angles = np.ascontiguousarray(q[:, [item[0] for item in self.joints]].T)
-        cosines, sines = np.cos(angles), np.sin(angles)
+        centres = {1: self.root_lever[:, None].copy()}
+        angles = q[:, self.q_columns]  # (T, J)
+        constant = np.all(angles == angles[:1], axis=0).tolist()
+        still = {1: True}
+        for j, item in enumerate(self.joints, 2):  # still: this joint and its ancestors
+            still[j] = still[item[1]] and constant[j - 2]
+        moving = [j for j in range(len(self.joints)) if not still[j + 2]]
+        cosines, sines = np.cos(angles[:1].T), np.sin(angles[:1].T)  # (J, 1)
+        if moving:
+            rows = np.ascontiguousarray(angles[:, moving].T)
+            trig = dict(zip(moving, zip(np.cos(rows), np.sin(rows), strict=True), strict=True))
         for j, (_, parent, axis_id, k1, offset, lever, mass) in enumerate(self.joints, 2):
             c_par, p_par = cols[parent], pos[parent]
-            cq, sq = cosines[j - 2], sines[j - 2]
+            cq, sq = (cosines[j - 2], sines[j - 2]) if still[j] else trig[j - 2]
             if axis_id >= 0:  # R @ rot_axis(q): the two other columns turn
                 a, b = (axis_id + 1) % 3, (axis_id + 2) % 3
                 new = list(c_par)
@@ -163,7 +191,7 @@ class BatchedForwardKinematics:
                 soles[:, f, :3, m] = _combine(c, placement[:3, m]).T
             soles[:, f, :3, 3] = (pos[joint] + _combine(c, placement[:3, 3])).T
             soles[:, f, 3, 3] = 1.0
-        return (com / self.total_mass).T, soles, cols, centres
+        return (com / self.total_mass).T, soles, cols, centres, still
 
 
 def _cross_matrix(v: NDArray) -> NDArray:
@@ -177,5 +205,8 @@ def _combine(columns: list[NDArray], weights: NDArray) -> NDArray:
         return np.zeros_like(columns[0])
     out = terms[0]
     for term in terms[1:]:
-        out += term
+        if out.shape == term.shape or term.shape[1] == 1:
+            out += term
+        else:  # a still (3, 1) column and a moving (3, T) one
+            out = out + term
     return out

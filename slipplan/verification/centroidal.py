@@ -123,9 +123,12 @@ def centroidal_wrench_from_bodies(
 ) -> CentroidalWrench:
     """:func:`centroidal_wrench` from the bodies of ``batched.with_bodies(q)`` (T >= 3).
 
-    The momentum is computed in blocks of :data:`_BLOCK` samples (with one sample of overlap
-    for the differences, the same stencils as over the whole trajectory), so that every
-    temporary array stays small: cache-resident and reused by the allocator.
+    The bodies still relative to the torso (``bodies.still``: NAO's arms and head where the
+    IK holds them) move as one rigid body with it: their sums are taken from their constant
+    mass moments (:func:`_rigid_sums`, the same sums by linearity of the differences). The
+    moving bodies' momentum is computed in blocks of :data:`_BLOCK` samples (with one sample
+    of overlap for the differences, the same stencils as over the whole trajectory), so that
+    every temporary array stays small: cache-resident and reused by the allocator.
     """
     n = times_s.size
     slope, curvature = stencil_weights(times_s)
@@ -135,7 +138,11 @@ def centroidal_wrench_from_bodies(
     for i in range(3):
         a, b = (i + 1) % 3, (i + 2) % 3  # w_i = (hat[b, a] - hat[a, b]) / 2
         w_torso[i] = 0.5 * np.sum(rt_all[:, b] * rt_dot[:, a] - rt_all[:, a] * rt_dot[:, b], 0)
-    rates = apply_stencil(np.ascontiguousarray(q[:, batched.q_columns].T), slope)
+    moving_joints = np.flatnonzero(~bodies.still_joints)
+    rates = apply_stencil(np.ascontiguousarray(q[:, batched.q_columns[moving_joints]].T), slope)
+    total = float(np.sum(batched.body_mass))
+    rigid = _rigid_sums(torso_pose, rt_all, rt_dot, w_torso, bodies, batched, slope)
+    moving = _Moving(bodies, batched, moving_joints, rates, total)
     com = np.empty((3, n))
     com_vel = np.empty((3, n))
     momentum = np.empty((3, n))
@@ -143,13 +150,12 @@ def centroidal_wrench_from_bodies(
         hi = min(n, lo + _BLOCK)
         if n - hi < 2:  # no block shorter than two samples at the end
             hi = n
-        _block_momentum(lo, hi, times_s, torso_pose, rt_all, w_torso, rates, bodies,
-                        batched, slope, com, com_vel, momentum)  # fmt: skip
+        _block_momentum(lo, hi, times_s, torso_pose, rt_all, w_torso, moving, rigid, slope,
+                        com, com_vel, momentum)  # fmt: skip
         if hi == n:
             break
     moment = apply_stencil(momentum, slope)
     com_acc = apply_stencil(com, curvature)
-    total = float(np.sum(batched.body_mass))
     force = total * com_acc
     force[2] += total * gravity_mps2
     return CentroidalWrench(
@@ -169,6 +175,86 @@ def centroidal_wrench_from_bodies(
 _BLOCK = 256
 
 
+def _rigid_sums(
+    torso_pose: NDArray,
+    rt_all: NDArray,
+    rt_dot: NDArray,
+    w_torso: NDArray,
+    bodies: BodyKinematics,
+    batched: BatchedForwardKinematics,
+    slope: tuple[NDArray, NDArray, NDArray],
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """The still bodies' ``sum m_k c_k``, ``sum m_k c_k'``, ``sum m_k c_k x c_k'`` and spin
+    ``sum R_k I_k R_k^T w_k`` (world frame, (3, T) each).
+
+    With ``c_k = R_t y_k + p_t`` (``y_k`` constant in the torso frame) the differences are
+    ``c_k' = R_t' y_k + p_t'`` (the stencil is linear), so the sums need only the mass
+    moments ``m``, ``Y = sum m_k y_k``, ``S = sum m_k y_k y_k^T``:
+    ``sum m_k c_k x c_k' = eps : (R_t S R_t'^T) + R_t Y x p_t' + p_t x R_t' Y + m p_t x p_t'``;
+    their angular velocity is the torso's, so the spin is ``R_t (sum R'_k I_k R'_k^T) w_t``.
+    """
+    still = np.flatnonzero(bodies.still)
+    mass = batched.body_mass[still]
+    y = np.array([bodies.centre_m[k][:, 0] for k in still])  # (C, 3), torso frame
+    r = np.array([[col[:, 0] for col in bodies.rotation[k]] for k in still])  # r[k, m, i]
+    first = mass @ y
+    second = np.einsum("k,ki,kj->ij", mass, y, y)
+    inertia = np.einsum("kmi,kmn,knj->ij", r, batched.body_inertia[still], r)
+    pt = np.ascontiguousarray(torso_pose[:, :3, 3].T)
+    pt_dot = apply_stencil(pt, slope)
+    ry = np.tensordot(first, rt_all, axes=([0], [1]))  # R_t Y, (3, T)
+    ry_dot = np.tensordot(first, rt_dot, axes=([0], [1]))
+    m_c = float(np.sum(mass))
+    com_sum = m_c * pt + ry
+    vel_sum = m_c * pt_dot + ry_dot
+    rs = np.tensordot(second, rt_all, axes=([0], [1]))  # rs[j, b] = (R_t S)[b, j]
+    cross = _cross3(ry, pt_dot) + _cross3(pt, ry_dot) + m_c * _cross3(pt, pt_dot)
+    for i in range(3):  # + eps : (R_t S R_t'^T)
+        j, k = (i + 1) % 3, (i + 2) % 3
+        cross[i] += np.sum(rs[:, j] * rt_dot[k] - rs[:, k] * rt_dot[j], axis=0)
+    w = np.tensordot(inertia, w_torso, axes=([1], [0]))
+    spin = np.sum(rt_all * w[None], axis=1)  # R_t (sum R'_k I_k R'_k^T) w_t
+    return com_sum, vel_sum, cross, spin
+
+
+def _cross3(a: NDArray, b: NDArray) -> NDArray:
+    """Cross products of (3, T) rows."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+class _Moving:
+    """The moving bodies (those not still relative to the torso) and their joints."""
+
+    def __init__(
+        self,
+        bodies: BodyKinematics,
+        batched: BatchedForwardKinematics,
+        joints: NDArray,
+        rates: NDArray,
+        total: float,
+    ) -> None:
+        self.index = np.flatnonzero(~bodies.still)
+        self.mass = batched.body_mass[self.index]
+        self.inertia = batched.body_inertia[self.index]
+        self.centre = [bodies.centre_m[k] for k in self.index]
+        self.rotation = [col for k in self.index for col in bodies.rotation[k]]
+        self.axes = [bodies.axes[j] for j in joints]
+        self.rates = rates  # (J_moving, T)
+        self.total = total
+        self.n_joints = len(batched.joints)
+        self.body_joints = np.array(batched.bodies, dtype=np.intp)[self.index]
+        # pinocchio ids of the still joints (their angular velocity is the torso's) and the
+        # moving ones by depth, with their parents and rows in ``axes``
+        row = {int(j) + 2: r for r, j in enumerate(joints)}
+        self.still_ids = np.flatnonzero(bodies.still_joints) + 2
+        self.levels = []
+        for child, parent in _levels(batched):
+            keep = [r for r, c in enumerate(child.tolist()) if c in row]
+            if keep:
+                ids = child[keep]
+                self.levels.append((ids, parent[keep], np.array([row[c] for c in ids.tolist()])))
+
+
 def _block_momentum(
     lo: int,
     hi: int,
@@ -176,55 +262,55 @@ def _block_momentum(
     torso_pose: NDArray,
     rt_all: NDArray,
     w_torso: NDArray,
-    rates: NDArray,
-    bodies: BodyKinematics,
-    batched: BatchedForwardKinematics,
+    moving: _Moving,
+    rigid: tuple[NDArray, NDArray, NDArray, NDArray],
     slope: tuple[NDArray, NDArray, NDArray],
     com_out: NDArray,
     com_vel_out: NDArray,
     momentum_out: NDArray,
 ) -> None:
-    """COM, COM velocity and L_G of samples [lo, hi) into the output arrays (3, T); the
-    bodies' arrays are (K, 3, samples)."""
+    """COM, COM velocity and L_G of samples [lo, hi) into the output arrays (3, T): the
+    moving bodies' arrays are (K, 3, samples), the still ones' sums ``rigid`` are added."""
     n = times_s.size
     a, b = max(lo - 1, 0), min(hi + 1, n)  # the block with its neighbours
     if hi == n:
         a = min(a, n - 3)  # the last sample's stencil reaches two back
     if lo == 0:
         b = max(b, 3)
-    mass = batched.body_mass
-    total = float(np.sum(mass))
+    mass, total, width = moving.mass, moving.total, hi - lo
+    com_sum, vel_sum, cross_sum, spin_still = (part[:, lo:hi] for part in rigid)
     rt, pt = np.ascontiguousarray(rt_all[..., a:b]), torso_pose[a:b, :3, 3].T
-    y = np.array([c[:, a:b] for c in bodies.centre_m])  # (K, 3, m), torso frame
+    k_bodies = mass.size
+    y = np.array([c[:, a:b] for c in moving.centre]).reshape(k_bodies, 3, b - a)
     world = np.einsum("ijt,kjt->kit", rt, y)
     world += pt
     vel = _block_rates(world, lo, hi, a, slope, n)  # (K, 3, hi - lo)
     inner = world[..., lo - a : hi - a]
-    k_bodies, width = y.shape[0], hi - lo
-    com = (mass @ inner.reshape(k_bodies, 3 * width)).reshape(3, width) / total
-    com_vel = (mass @ vel.reshape(k_bodies, 3 * width)).reshape(3, width) / total
+    com = ((mass @ inner.reshape(k_bodies, 3 * width)).reshape(3, width) + com_sum) / total
+    com_vel = ((mass @ vel.reshape(k_bodies, 3 * width)).reshape(3, width) + vel_sum) / total
     orbit = np.empty((3, width))
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
-        orbit[i] = mass @ (inner[:, j] * vel[:, k] - inner[:, k] * vel[:, j])
+        orbit[i] = mass @ (inner[:, j] * vel[:, k] - inner[:, k] * vel[:, j]) + cross_sum[i]
         orbit[i] -= total * (com[j] * com_vel[k] - com[k] * com_vel[j])
     # each body's angular velocity (torso frame): the joint rates along the tree
-    spin_axes = np.array([axis[:, lo:hi] for axis in bodies.axes])  # (J, 3, m)
-    spin_axes *= rates[:, None, lo:hi]
-    joint_w = np.empty((len(batched.joints) + 2, 3, width))  # by pinocchio joint id
+    spin_axes = np.array([axis[:, lo:hi] for axis in moving.axes]).reshape(-1, 3, width)
+    spin_axes *= moving.rates[:, None, lo:hi]
+    joint_w = np.empty((moving.n_joints + 2, 3, width))  # by pinocchio joint id
     joint_w[1] = w_torso[:, lo:hi]
-    for child, parent in _levels(batched):
-        joint_w[child] = joint_w[parent] + spin_axes[child - 2]
-    w = joint_w[batched.bodies]  # (K, 3, m)
-    r = np.array([col[:, lo:hi] for cols in bodies.rotation for col in cols])
+    joint_w[moving.still_ids] = w_torso[:, lo:hi]
+    for child, parent, rows in moving.levels:
+        joint_w[child] = joint_w[parent] + spin_axes[rows]
+    w = joint_w[moving.body_joints]  # (K, 3, m)
+    r = np.array([col[:, lo:hi] for col in moving.rotation])
     r = r.reshape(k_bodies, 3, 3, width)  # r[k, m, i]: component i of column m
     u = np.einsum("kmit,kit->kmt", r, w)  # R'^T w, body frames
-    v = np.einsum("kcd,kdt->kct", batched.body_inertia, u)  # I R'^T w
+    v = np.einsum("kcd,kdt->kct", moving.inertia, u)  # I R'^T w
     spin_t = np.einsum("kmit,kmt->it", r, v)  # sum_k R' I R'^T w, torso frame
     spin = np.einsum("ijt,jt->it", rt[..., lo - a : hi - a], spin_t)
     com_out[:, lo:hi] = com
     com_vel_out[:, lo:hi] = com_vel
-    momentum_out[:, lo:hi] = orbit + spin
+    momentum_out[:, lo:hi] = orbit + spin + spin_still
 
 
 _LEVELS: dict[int, tuple[BatchedForwardKinematics, list[tuple[NDArray, NDArray]]]] = {}

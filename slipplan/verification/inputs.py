@@ -104,23 +104,41 @@ def check_trajectory(
             )
     if joint_limit_tol_rad is None:
         return
-    lower, upper = nao.joint_limits()
-    limits = dict(zip(nao.joint_names, zip(lower, upper, strict=True), strict=True))
+    columns, lower, upper = _limits(nao, names)
     positions = np.asarray(trajectory.positions_rad, dtype=float)
     tol = float(joint_limit_tol_rad)
-    for j, name in enumerate(names):
-        if name not in limits or name.endswith("Hand"):
-            continue
-        lo, hi = limits[name]
-        outside = (positions[:, j] < lo - tol) | (positions[:, j] > hi + tol)
-        if np.any(outside):
-            k = int(np.argmax(outside))
-            raise ParameterError(
-                f"joint {name}",
-                f"{positions[k, j]:.4g} rad at t = {times[k]:.3f} s",
-                f"its URDF limits [{lo:.3f}, {hi:.3f}] rad within {tol:g} rad",
-                hint="NAO cannot take that posture",
-            )
+    # one pass over the checked columns; the first joint (in column order) found outside
+    # its limits, at its first sample outside, is the one reported
+    checked = positions[:, columns]
+    outside = (checked < lower - tol) | (checked > upper + tol)
+    bad = np.flatnonzero(np.any(outside, axis=0))
+    if bad.size:
+        c = int(bad[0])
+        j, k = int(columns[c]), int(np.argmax(outside[:, c]))
+        raise ParameterError(
+            f"joint {names[j]}",
+            f"{positions[k, j]:.4g} rad at t = {times[k]:.3f} s",
+            f"its URDF limits [{lower[c]:.3f}, {upper[c]:.3f}] rad within {tol:g} rad",
+            hint="NAO cannot take that posture",
+        )
+
+
+_LAST_LIMITS: list[tuple[Any, tuple[str, ...], tuple[NDArray, NDArray, NDArray]]] = []
+
+
+def _limits(nao: NaoModel, names: tuple[str, ...]) -> tuple[NDArray, NDArray, NDArray]:
+    """The trajectory's columns whose joints have checked limits (not the hands), and those
+    limits (rad); kept for the last model and joint names."""
+    if not _LAST_LIMITS or _LAST_LIMITS[0][0] is not nao or _LAST_LIMITS[0][1] != names:
+        lower, upper = nao.joint_limits()
+        limits = dict(zip(nao.joint_names, zip(lower, upper, strict=True), strict=True))
+        columns = [
+            j for j, name in enumerate(names) if name in limits and not name.endswith("Hand")
+        ]
+        low = np.array([limits[names[j]][0] for j in columns], dtype=float)
+        high = np.array([limits[names[j]][1] for j in columns], dtype=float)
+        _LAST_LIMITS[:] = [(nao, tuple(names), (np.array(columns, dtype=np.intp), low, high))]
+    return _LAST_LIMITS[0][2]
 
 
 def sole_tilt_rad(sole_relative: NDArray, contacts: NDArray | None = None) -> float:

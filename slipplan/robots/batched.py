@@ -133,7 +133,9 @@ class BatchedForwardKinematics:
             for j in self.bodies
         )
         axes = tuple(
-            full(cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis), still[j + 2])
+            full(
+                cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis), still[j + 2]
+            )
             for j, (item, axis) in enumerate(zip(self.joints, self._axes, strict=True))
         )
         joints_still = np.array([still[j] for j in range(2, len(self.joints) + 2)], dtype=bool)

@@ -219,7 +219,9 @@ def _rigid_sums(
 
 def _cross3(a: NDArray, b: NDArray) -> NDArray:
     """Cross products of (3, T) rows."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 class _Moving:

@@ -172,7 +172,7 @@ def centroidal_wrench_from_bodies(
 #: samples: 155 kB). 512 is faster in a block of calls (3.6-3.8 ms against 4.3-4.9 ms on the
 #: 1001-sample bench walk) but its temporaries take about 900 minor page faults per call
 #: right after the IK, and the verification then took 46 ms against 38 ms.
-_BLOCK = 256
+_BLOCK = 1024
 
 
 def _rigid_sums(

@@ -93,7 +93,11 @@ def check_trajectory(
         )
     times = np.asarray(trajectory.times_s, dtype=float)
     if times.size >= 2:
-        dt = float(np.median(np.diff(times)))
+        steps = np.diff(times)
+        # every spacing in range puts the median there too (the median only when one is not)
+        low, high = float(np.min(steps)), float(np.max(steps))
+        inside = low >= MIN_SAMPLE_DT_S and high <= MAX_SAMPLE_DT_S
+        dt = float(steps[0]) if inside else float(np.median(steps))
         if not MIN_SAMPLE_DT_S <= dt <= MAX_SAMPLE_DT_S:
             raise ParameterError(
                 "times_s",

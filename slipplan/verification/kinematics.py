@@ -227,6 +227,23 @@ def _gaps(terrain: TerrainLike, points: NDArray) -> tuple[NDArray, NDArray]:
     return (points[..., 2] - h) * n[..., 2], n
 
 
+_LAST_ANCHOR: list[tuple[tuple[float, float, float, float], NDArray]] = []
+
+
+def _anchor_pose(terrain: TerrainLike, x: float, y: float, yaw: float) -> NDArray:
+    """World pose (4, 4) of the first anchor sole: at (x, y) on the terrain, z along its
+    normal, heading ``yaw`` (rad); on level ground kept for the last height, place and yaw."""
+    key = (terrain.z_m, x, y, yaw) if isinstance(terrain, Flat) else None
+    if key is not None and _LAST_ANCHOR and _LAST_ANCHOR[0][0] == key:
+        return _LAST_ANCHOR[0][1].copy()
+    pose = np.eye(4)
+    pose[:3, :3] = surface_frame(np.asarray(terrain.normal(x, y)).ravel(), yaw)
+    pose[:3, 3] = (x, y, float(np.asarray(terrain.height(x, y))))
+    if key is not None:
+        _LAST_ANCHOR[:] = [(key, pose.copy())]
+    return pose
+
+
 def _invert(poses: NDArray) -> NDArray:
     inv = np.zeros_like(poses)
     rot_t = np.swapaxes(poses[..., :3, :3], -1, -2)
@@ -283,11 +300,7 @@ def trajectory_kinematics(
     com_rel, sole_rel = relative_kinematics(trajectory, nao) if relative is None else relative
     times = trajectory.times_s
     first = first_anchor(given)
-    start = np.array([xy[0], xy[1], 0.0])
-    start[2] = float(np.asarray(terrain.height(xy[0], xy[1])))
-    world_anchor = np.eye(4)
-    world_anchor[:3, :3] = surface_frame(np.asarray(terrain.normal(xy[0], xy[1])).ravel(), yaw)
-    world_anchor[:3, 3] = start
+    world_anchor = _anchor_pose(terrain, float(xy[0]), float(xy[1]), yaw)
 
     if given is not None:
         anchor, torso = _place_given(given, sole_rel, world_anchor, first)

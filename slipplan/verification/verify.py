@@ -156,13 +156,6 @@ def verify(
     bad = ~(np.isfinite(mu) & (mu > 0.0))
     if np.any(bad):
         raise ParameterError("surface mu", float(mu[bad].flat[0]), "finite mu > 0 everywhere")
-    # One pass over both feet of every sample, one array per coordinate: the feet in contact
-    # carry the robot (both: two-leg least squares; one: that leg alone), the others nothing.
-    on = kin.contacts
-    com, acc = kin.com_m, kin.com_acc_mps2
-    ax, ay, az = acc[:, 0] + 0.0, acc[:, 1] + 0.0, acc[:, 2] + robot.gravity_mps2  # a + g
-    load = (robot.mass_kg * ax, robot.mass_kg * ay, robot.mass_kg * az)
-    nrm = _unit_xyz(kin.normal)
     for name, value in (("normal", kin.normal), ("gap_m", kin.gap_m)):  # from the terrain
         if not np.all(np.isfinite(value)):
             found = float(value[~np.isfinite(value)][0])
@@ -171,6 +164,13 @@ def verify(
         return _wrench_report(
             trajectory, kin, wrench, mu, robot, nao, ground.description, placement
         )
+    # One pass over both feet of every sample, one array per coordinate: the feet in contact
+    # carry the robot (both: two-leg least squares; one: that leg alone), the others nothing.
+    on = kin.contacts
+    com, acc = kin.com_m, kin.com_acc_mps2
+    ax, ay, az = acc[:, 0] + 0.0, acc[:, 1] + 0.0, acc[:, 2] + robot.gravity_mps2  # a + g
+    load = (robot.mass_kg * ax, robot.mass_kg * ay, robot.mass_kg * az)
+    nrm = _unit_xyz(kin.normal)
     legs = leg_axis(
         tuple(com[:, i, None] - soles[..., i] for i in range(3)), nrm, mu, load, support=on
     )

@@ -170,15 +170,10 @@ class BatchedForwardKinematics:
                 new = list(c_par)
                 new[a] = cq * c_par[a] + sq * c_par[b]
                 new[b] = cq * c_par[b] - sq * c_par[a]
-            else:  # Rodrigues: R (I + s K + (1 - c) K^2), column by column
-                k2 = k1 @ k1
+            else:  # Rodrigues: R M with M = I + s K + (1 - c) K^2, (3, 3, T)
+                turn = _EYE[:, :, None] + k1[:, :, None] * sq + (k1 @ k1)[:, :, None] * (1.0 - cq)
                 new = [
-                    c_par[m]
-                    + sum(
-                        (sq * k1[r, m] + (1.0 - cq) * k2[r, m]) * c_par[r]
-                        for r in range(3)
-                        if k1[r, m] != 0.0 or k2[r, m] != 0.0
-                    )
+                    c_par[0] * turn[0, m] + c_par[1] * turn[1, m] + c_par[2] * turn[2, m]
                     for m in range(3)
                 ]
             cols[j] = new
@@ -194,6 +189,9 @@ class BatchedForwardKinematics:
             soles[:, f, :3, 3] = (pos[joint] + _combine(c, placement[:3, 3])).T
             soles[:, f, 3, 3] = 1.0
         return (com / self.total_mass).T, soles, cols, centres, still
+
+
+_EYE = np.eye(3)
 
 
 def _cross_matrix(v: NDArray) -> NDArray:

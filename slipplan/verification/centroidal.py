@@ -245,16 +245,28 @@ class _Moving:
         self.total = total
         self.n_joints = len(batched.joints)
         self.body_joints = np.array(batched.bodies, dtype=np.intp)[self.index]
-        # pinocchio ids of the still joints (their angular velocity is the torso's) and the
-        # moving ones by depth, with their parents and rows in ``axes``
-        row = {int(j) + 2: r for r, j in enumerate(joints)}
         self.still_ids = np.flatnonzero(bodies.still_joints) + 2
-        self.levels = []
-        for child, parent in _levels(batched):
-            keep = [r for r, c in enumerate(child.tolist()) if c in row]
-            if keep:
-                ids = child[keep]
-                self.levels.append((ids, parent[keep], np.array([row[c] for c in ids.tolist()])))
+        self.levels = _moving_levels(batched, bodies.still_joints)
+
+
+_MOVING_LEVELS: list[tuple[BatchedForwardKinematics, bytes, list[Any]]] = []
+
+
+def _moving_levels(batched: BatchedForwardKinematics, still_joints: NDArray) -> list[Any]:
+    """The moving joints by depth (pinocchio ids), with their parents' ids and their rows
+    among the moving joints (kept for the last model and still pattern)."""
+    key = still_joints.tobytes()
+    if _MOVING_LEVELS and _MOVING_LEVELS[0][0] is batched and _MOVING_LEVELS[0][1] == key:
+        return _MOVING_LEVELS[0][2]
+    row = {int(j) + 2: r for r, j in enumerate(np.flatnonzero(~still_joints))}
+    levels = []
+    for child, parent in _levels(batched):
+        keep = [r for r, c in enumerate(child.tolist()) if c in row]
+        if keep:
+            ids = child[keep]
+            levels.append((ids, parent[keep], np.array([row[c] for c in ids.tolist()])))
+    _MOVING_LEVELS[:] = [(batched, key, levels)]
+    return levels
 
 
 def _block_momentum(

@@ -41,9 +41,25 @@ def derivative(values: ArrayLike, times_s: ArrayLike, order: int = 1) -> NDArray
     return apply_stencil(rows, stencil_weights(t)[order - 1]).T.reshape(y.shape)
 
 
+_LAST_WEIGHTS: list[tuple[NDArray, tuple[tuple[NDArray, NDArray, NDArray], ...]]] = []
+
+
 def stencil_weights(t: NDArray) -> tuple[tuple[NDArray, NDArray, NDArray], ...]:
     """Lagrange weights (T,) of the stencil (t_a, t_b, t_c) of each sample (T >= 3), for the
-    first and the second derivative."""
+    first and the second derivative (kept for the last time grid, compared by value; the
+    weights are read-only)."""
+    last = _LAST_WEIGHTS[0] if _LAST_WEIGHTS else None
+    if last is not None and last[0].shape == t.shape and np.array_equal(last[0], t):
+        return last[1]
+    weights = _weights(t)
+    for group in weights:
+        for w in group:
+            w.setflags(write=False)
+    _LAST_WEIGHTS[:] = [(np.array(t, dtype=float), weights)]
+    return weights
+
+
+def _weights(t: NDArray) -> tuple[tuple[NDArray, NDArray, NDArray], ...]:
     n = t.size
     a = np.clip(np.arange(n) - 1, 0, n - 3)
     ta, tb, tc = t[a], t[a + 1], t[a + 2]

@@ -13,7 +13,12 @@ medians over the repeats (wall clock, ``time.perf_counter``):
   faults it takes, and with the default model (``nao=None``, loaded once per process);
 * its parts: relative forward kinematics (batched numpy) against the same quantities from one
   pinocchio call per sample (the baseline the batching replaces), the world placement, and the
-  centroidal wrench (batched) against pinocchio's ``computeCentroidalMomentum`` per sample.
+  centroidal wrench (batched) against pinocchio's ``computeCentroidalMomentum`` per sample;
+* the same walk with every joint moving: slipplan's IK holds the arms and head still, which the
+  verification exploits (those bodies are placed once and summed as one rigid body with the
+  torso); nudging every joint by 1e-13 rad at the last sample takes that away, so this row is
+  the cost of a trajectory that moves all 26 joints (the IK / verification ratio is given for
+  it too).
 
 Run: ``python benchmarks/bench_verify.py --repeats 15``.
 """
@@ -21,6 +26,7 @@ Run: ``python benchmarks/bench_verify.py --repeats 15``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import resource
 import statistics
@@ -87,6 +93,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     targets = benchmark_walk()
     trajectory = to_joints(targets)
     bare = JointTrajectory(trajectory.times_s, trajectory.joint_names, trajectory.positions_rad)
+    nudged = trajectory.positions_rad.copy()
+    nudged[-1] += 1e-13  # no joint still: every body through the moving-body path
+    moving = dataclasses.replace(trajectory, positions_rad=nudged)
     n = trajectory.n_samples
     nao = load_nao()
     batched = batched_kinematics(nao)
@@ -102,6 +111,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         ("verify wrench, IK contacts", timed(lambda: verify(trajectory, 0.5, nao=nao))),
         ("verify wrench, default model (nao=None)", timed(lambda: verify(trajectory, 0.5))),
         ("verify wrench, inferred contacts", timed(lambda: verify(bare, 0.5, nao=nao))),
+        (
+            "verify wrench, every joint moving",
+            timed(lambda: verify(moving, 0.5, nao=nao)),
+        ),
         (
             "verify leg_axis, IK contacts",
             timed(lambda: verify(trajectory, 0.5, nao=nao, model="leg_axis")),
@@ -145,8 +158,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     # minor page faults counted around each verification (fresh heap pages after placo).
     # The same ratios in CPU time of this process (time.process_time), which a loaded machine
     # disturbs less than the wall clock.
-    ratios: dict[str, list[float]] = {"wrench": [], "leg_axis": []}
-    cpu_ratios: dict[str, list[float]] = {"wrench": [], "leg_axis": []}
+    variants = {"wrench": trajectory, "leg_axis": trajectory, "wrench, every joint moving": moving}
+    ratios: dict[str, list[float]] = {name: [] for name in variants}
+    cpu_ratios: dict[str, list[float]] = {name: [] for name in variants}
     after_ik, faults = [], []
     for _ in range(args.repeats):
         for model in ratios:
@@ -155,7 +169,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             ik, ik_cpu = time.perf_counter() - start, time.process_time() - cpu
             before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
             start, cpu = time.perf_counter(), time.process_time()
-            verify(trajectory, 0.5, nao=nao, model=model)
+            verify(variants[model], 0.5, nao=nao, model=model.split(",")[0])
             ver, ver_cpu = time.perf_counter() - start, time.process_time() - cpu
             cpu_ratios[model].append(ik_cpu / max(ver_cpu, 1e-9))
             if model == "wrench":
@@ -187,7 +201,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"verify (wrench) right after to_joints: {statistics.median(after_ik) * 1e3:.2f} ms "
           f"(median), {statistics.median(faults):.0f} minor page faults per call; "
           f"in a block: {statistics.median(block_faults):.0f}")  # fmt: skip
-    for model, target in (("wrench", 5.0), ("leg_axis", 10.0)):
+    for model, target in (("wrench", 5.0), ("leg_axis", 10.0), ("wrench, every joint moving", 5.0)):
         ratio = statistics.median(ratios[model])
         print(f"verification ({model}) speed-up over to_joints (median of {args.repeats} "
               f"interleaved pairs): {ratio:.1f}x, range {min(ratios[model]):.1f}-"

@@ -168,11 +168,12 @@ def centroidal_wrench_from_bodies(
     )
 
 
-#: Samples per block of :func:`centroidal_wrench_from_bodies` (arrays of 3 x 25 bodies x 258
-#: samples: 155 kB). 512 is faster in a block of calls (3.6-3.8 ms against 4.3-4.9 ms on the
-#: 1001-sample bench walk) but its temporaries take about 900 minor page faults per call
-#: right after the IK, and the verification then took 46 ms against 38 ms.
-_BLOCK = 1024
+#: Samples per block of :func:`centroidal_wrench_from_bodies` (arrays of 3 x 12 moving bodies
+#: x 514 samples on NAO's legs: 148 kB). Measured on the 1001-sample bench walk (CPU time,
+#: medians of 15): 256 and 512 take no minor page faults, 512 is about 5 % faster; 1024 (one
+#: block) takes about 1,180 minor page faults per call on its fresh temporaries and is 15-20 %
+#: slower.
+_BLOCK = 512
 
 
 def _rigid_sums(

@@ -126,7 +126,7 @@ def centroidal_wrench_from_bodies(
     The bodies still relative to the torso (``bodies.still``: NAO's arms and head where the
     IK holds them) move as one rigid body with it: their sums are taken from their constant
     mass moments (:func:`_rigid_sums`, the same sums by linearity of the differences). The
-    moving bodies' momentum is computed in blocks of :data:`_BLOCK` samples (with one sample
+    moving bodies' momentum is computed in blocks (:data:`_BLOCK_BODY_SAMPLES`) (with one sample
     of overlap for the differences, the same stencils as over the whole trajectory), so that
     every temporary array stays small: cache-resident and reused by the allocator.
     """
@@ -146,8 +146,9 @@ def centroidal_wrench_from_bodies(
     com = np.empty((3, n))
     com_vel = np.empty((3, n))
     momentum = np.empty((3, n))
-    for lo in range(0, n, _BLOCK):
-        hi = min(n, lo + _BLOCK)
+    block = max(16, _BLOCK_BODY_SAMPLES // max(moving.mass.size, 1))
+    for lo in range(0, n, block):
+        hi = min(n, lo + block)
         if n - hi < 2:  # no block shorter than two samples at the end
             hi = n
         _block_momentum(lo, hi, times_s, torso_pose, rt_all, w_torso, moving, rigid, slope,
@@ -168,12 +169,13 @@ def centroidal_wrench_from_bodies(
     )
 
 
-#: Samples per block of :func:`centroidal_wrench_from_bodies` (arrays of 3 x 12 moving bodies
-#: x 514 samples on NAO's legs: 148 kB). Measured on the 1001-sample bench walk (CPU time,
-#: medians of 15): 256 and 512 take no minor page faults, 512 is about 5 % faster; 1024 (one
-#: block) takes about 1,180 minor page faults per call on its fresh temporaries and is 15-20 %
+#: Body-samples per block of :func:`centroidal_wrench_from_bodies`: a block holds
+#: ``_BLOCK_BODY_SAMPLES // K`` samples of the K moving bodies (arrays of about 150 kB: 512
+#: samples of NAO's 12 leg bodies, 256 of all 25). Measured on the 1001-sample bench walk (CPU
+#: time, medians of 15): up to that size no minor page faults; twice that (one block of the
+#: legs) took about 1,180 minor page faults per call on its fresh temporaries and was 15-20 %
 #: slower.
-_BLOCK = 512
+_BLOCK_BODY_SAMPLES = 6400
 
 
 def _rigid_sums(

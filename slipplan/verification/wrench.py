@@ -131,7 +131,8 @@ def _unit(v: NDArray) -> NDArray:
 
 
 def _dot(a: NDArray, b: NDArray) -> NDArray:
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+    p = a * b  # the same sum, in the same order, as a[..., 0] * b[..., 0] + ...
+    return p[..., 0] + p[..., 1] + p[..., 2]
 
 
 def _cross(a: NDArray, b: NDArray) -> NDArray:

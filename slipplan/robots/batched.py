@@ -7,6 +7,7 @@ operations per joint for all samples instead of one pinocchio call per sample.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -108,6 +109,7 @@ class BatchedForwardKinematics:
             else None
             for j, item in enumerate(self.joints, 2)
         ]
+        self._last_still: tuple[Any, tuple[Any, ...]] | None = None
         self.frames = []
         for name in frames:
             frame = model.frames[nao.frame_id(name)]
@@ -144,43 +146,26 @@ class BatchedForwardKinematics:
     def _tree(self, q: NDArray) -> tuple[NDArray, NDArray, dict, dict, dict]:
         """COM, frame poses, every joint's rotation columns and each massive body's COM, as
         (3, T) arrays, and which joints are still relative to the root (their arrays and
-        those of their bodies are (3, 1): computed once, broadcast where they meet moving
-        ones; the same numbers as at every sample)."""
+        those of their bodies are (3, 1), read-only: computed once for the last still
+        configuration, :meth:`_still_part`, and broadcast where they meet moving ones)."""
         n = q.shape[0]
-        eye = [e[:, None].copy() for e in np.eye(3)]  # columns, (3, 1) each: the root
-        cols: dict[int, list[NDArray]] = {1: eye}
-        pos: dict[int, NDArray] = {1: np.zeros((3, 1))}
-        com = np.repeat((self.root_mass * self.root_lever)[:, None], n, axis=1)
-        centres = {1: self.root_lever[:, None].copy()}
         angles = q[:, self.q_columns]  # (T, J)
         constant = np.all(angles == angles[:1], axis=0).tolist()
         still = {1: True}
         for j, item in enumerate(self.joints, 2):  # still: this joint and its ancestors
             still[j] = still[item[1]] and constant[j - 2]
+        fixed = self._still_part(still, angles[0])
+        cols, pos, centres = dict(fixed[0]), dict(fixed[1]), dict(fixed[2])
+        com = np.repeat(fixed[3], n, axis=1)
         moving = [j for j in range(len(self.joints)) if not still[j + 2]]
-        cosines, sines = np.cos(angles[:1].T), np.sin(angles[:1].T)  # (J, 1)
         if moving:
             rows = np.ascontiguousarray(angles[:, moving].T)
-            trig = dict(zip(moving, zip(np.cos(rows), np.sin(rows), strict=True), strict=True))
-        for j, (_, parent, axis_id, k1, offset, lever, mass) in enumerate(self.joints, 2):
-            c_par, p_par = cols[parent], pos[parent]
-            cq, sq = (cosines[j - 2], sines[j - 2]) if still[j] else trig[j - 2]
-            if axis_id >= 0:  # R @ rot_axis(q): the two other columns turn
-                a, b = (axis_id + 1) % 3, (axis_id + 2) % 3
-                new = list(c_par)
-                new[a] = cq * c_par[a] + sq * c_par[b]
-                new[b] = cq * c_par[b] - sq * c_par[a]
-            else:  # Rodrigues: R M with M = I + s K + (1 - c) K^2, (3, 3, T)
-                turn = _EYE[:, :, None] + k1[:, :, None] * sq + (k1 @ k1)[:, :, None] * (1.0 - cq)
-                new = [
-                    c_par[0] * turn[0, m] + c_par[1] * turn[1, m] + c_par[2] * turn[2, m]
-                    for m in range(3)
-                ]
-            cols[j] = new
-            pos[j] = p_par + _combine(c_par, offset)
-            if mass > 0.0:
-                centres[j] = pos[j] + _combine(new, lever)
-                com += mass * centres[j]
+            cosines, sines = np.cos(rows), np.sin(rows)
+            for r, j in enumerate(moving):
+                self._joint(j + 2, cosines[r], sines[r], cols, pos, centres)
+                mass = self.joints[j][-1]
+                if mass > 0.0:
+                    com += mass * centres[j + 2]
         soles = np.zeros((n, len(self.frames), 4, 4))
         for f, (joint, placement) in enumerate(self.frames):
             c = cols[joint]
@@ -189,6 +174,55 @@ class BatchedForwardKinematics:
             soles[:, f, :3, 3] = (pos[joint] + _combine(c, placement[:3, 3])).T
             soles[:, f, 3, 3] = 1.0
         return (com / self.total_mass).T, soles, cols, centres, still
+
+    def _still_part(self, still: dict[int, bool], angles: NDArray) -> tuple[Any, ...]:
+        """Rotation columns, origins and body COMs (3, 1) of the root and the still joints,
+        and their mass-weighted COM sum (3, 1), for the joint angles ``angles`` (J,) (rad);
+        kept for the last still joints and angles (the IK holds NAO's arms and head the same
+        way in every walk)."""
+        ids = [j for j in range(2, len(self.joints) + 2) if still[j]]
+        values = angles[[j - 2 for j in ids]]
+        key = (tuple(ids), values.tobytes())
+        if self._last_still is not None and self._last_still[0] == key:
+            return self._last_still[1]
+        cols: dict[int, list[NDArray]] = {1: [e[:, None].copy() for e in np.eye(3)]}
+        pos: dict[int, NDArray] = {1: np.zeros((3, 1))}
+        centres = {1: self.root_lever[:, None].copy()}
+        com = (self.root_mass * self.root_lever)[:, None]
+        cosines, sines = np.cos(values)[:, None], np.sin(values)[:, None]
+        for r, j in enumerate(ids):
+            self._joint(j, cosines[r], sines[r], cols, pos, centres)
+            mass = self.joints[j - 2][-1]
+            if mass > 0.0:
+                com = com + mass * centres[j]
+        for array in [*pos.values(), *centres.values(), *(c for v in cols.values() for c in v)]:
+            array.setflags(write=False)
+        part = (cols, pos, centres, com)
+        self._last_still = (key, part)
+        return part
+
+    def _joint(
+        self, j: int, cq: NDArray, sq: NDArray, cols: dict, pos: dict, centres: dict
+    ) -> None:
+        """Joint ``j``'s rotation columns, origin and body COM (pinocchio id ``j``) from its
+        parent's, with ``cos q`` and ``sin q`` (T,) or (1,), into the dicts."""
+        _, parent, axis_id, k1, offset, lever, mass = self.joints[j - 2]
+        c_par, p_par = cols[parent], pos[parent]
+        if axis_id >= 0:  # R @ rot_axis(q): the two other columns turn
+            a, b = (axis_id + 1) % 3, (axis_id + 2) % 3
+            new = list(c_par)
+            new[a] = cq * c_par[a] + sq * c_par[b]
+            new[b] = cq * c_par[b] - sq * c_par[a]
+        else:  # Rodrigues: R M with M = I + s K + (1 - c) K^2, (3, 3, T)
+            turn = _EYE[:, :, None] + k1[:, :, None] * sq + (k1 @ k1)[:, :, None] * (1.0 - cq)
+            new = [
+                c_par[0] * turn[0, m] + c_par[1] * turn[1, m] + c_par[2] * turn[2, m]
+                for m in range(3)
+            ]
+        cols[j] = new
+        pos[j] = p_par + _combine(c_par, offset)
+        if mass > 0.0:
+            centres[j] = pos[j] + _combine(new, lever)
 
 
 _EYE = np.eye(3)

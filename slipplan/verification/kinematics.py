@@ -307,7 +307,9 @@ def trajectory_kinematics(
     else:
         anchor, torso = _place_inferred(terrain, sole_rel, world_anchor)
 
-    sole_world = torso[:, None] @ sole_rel
+    # both soles as one (4, 8) product per sample (one matmul of (T, 4, 4) by (T, 4, 8))
+    wide = sole_rel.transpose(0, 2, 1, 3).reshape(n, 4, 4 * sole_rel.shape[1])
+    sole_world = np.ascontiguousarray((torso @ wide).reshape(n, 4, -1, 4).transpose(0, 2, 1, 3))
     com = np.einsum("sij,sj->si", torso[:, :3, :3], com_rel) + torso[:, :3, 3]
     # One difference pass for the COM and both soles (same stencil), one row per coordinate.
     rows = np.empty((9, n))

@@ -131,7 +131,8 @@ def _unit(v: NDArray) -> NDArray:
 
 
 def _dot(a: NDArray, b: NDArray) -> NDArray:
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+    p = a * b  # the same sum, in the same order, as a[..., 0] * b[..., 0] + ...
+    return p[..., 0] + p[..., 1] + p[..., 2]
 
 
 def _cross(a: NDArray, b: NDArray) -> NDArray:
@@ -296,8 +297,8 @@ def _solve(
         out.exact[rows[~fits & ~couple]] = False
         if np.any(couple):
             limit = mu_s[couple] * shares[couple] * f_n[couple, None]
-            need = tau_req[couple] - np.sum(yaw[couple], axis=1)
-            forces[couple] = add_couple(forces[couple], cop[couple], nbar[couple], limit, need)
+            beyond = tau_req[couple] - np.sum(yaw[couple], axis=1)
+            forces[couple] = add_couple(forces[couple], cop[couple], nbar[couple], limit, beyond)
             out.exact[rows[couple]] = False
     # each sole's utilisation with its own normal
     fn_own = _dot(forces, nrm_s)

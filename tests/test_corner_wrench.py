@@ -156,6 +156,39 @@ def test_two_soles_in_one_plane_share_the_load() -> None:
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
 
+def _random_wrenches(seed: int, samples: int = 60):
+    """Two soles side by side (C = 8) with CoPs, forces and yaw moments near their limits."""
+    rng = np.random.default_rng(seed)
+    soles = rectangle_corners_m(A, B)
+    side = np.array([0.0, 0.05])  # m, each sole 5 cm off the middle
+    corners = np.concatenate([soles + side, soles - side])
+    offsets = corners[None] - rng.uniform(-0.06, 0.06, (samples, 2))[:, None]
+    normal = rng.uniform(50.0, 100.0, samples)
+    tangential = rng.normal(0.0, 1.0, (samples, 2)) * normal[:, None] * 0.04
+    yaw = rng.normal(0.0, 1.0, samples) * normal * 0.003
+    return offsets, np.full((samples, 8), 0.06), normal, tangential, yaw
+
+
+def test_a_sample_is_judged_alone_whatever_was_solved_before(monkeypatch) -> None:
+    """HiGHS keeps its basis and its run-time clock between solves of one solver: the same
+    samples judged again after other solves (more HiGHS time than its limit), or in another
+    order, get the same corner forces and verdicts."""
+    import slipplan.verification.corner_wrench as cw
+
+    monkeypatch.setattr(cw, "_MAX_TIME_S", 0.05)
+    first = corner_utilisation(*_random_wrenches(1))
+    assert np.isfinite(first.utilisation).all()
+    assert (first.utilisation > 1.0).any() and (first.utilisation <= 1.0).any()
+    for seed in (2, 3, 4):  # about 0.2 s of HiGHS each, four times its limit
+        corner_utilisation(*_random_wrenches(seed))
+    again = corner_utilisation(*_random_wrenches(1))
+    order = np.random.default_rng(5).permutation(60)
+    shuffled = corner_utilisation(*(np.asarray(x)[order] for x in _random_wrenches(1)))
+    for other, index in ((again, slice(None)), (shuffled, np.argsort(order))):
+        np.testing.assert_array_equal(other.utilisation[index], first.utilisation)
+        np.testing.assert_array_equal(other.normal_n[index], first.normal_n)
+
+
 @pytest.mark.slow
 def test_flat_wet_verdict_agrees_with_the_replay(tmp_path) -> None:
     """flat_wet (mu 0.1): its joints verify (the first lift-off needs about 0.91 of the exact

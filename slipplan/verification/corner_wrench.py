@@ -101,19 +101,32 @@ def _rows(c: int) -> tuple[NDArray, NDArray]:
 
 
 @cache
-def _solver(c: int) -> Any:
-    """HiGHS on the LP of :func:`_rows` (the sparsity of every sample's matrix)."""
+def _pattern(c: int) -> Any:
+    """The sparsity of every sample's LP matrix of :func:`_rows` (casadi)."""
     import casadi as ca
 
     a, _ = _rows(c)
     pattern = a.copy()
     pattern[1:6, :] = 1.0  # the balance rows' entries change per sample
+    return ca.DM(pattern).sparsity()
+
+
+def _solver(c: int) -> Any:
+    """A fresh HiGHS on the LP of :func:`_rows` (about 0.5 ms to make).
+
+    Made per sample, never reused: a casadi ``conic`` keeps one HiGHS instance, whose basis
+    and run-time clock carry over between solves, so a reused solver made a sample's corner
+    forces depend on the samples solved before it and, once the process had spent
+    ``_MAX_TIME_S`` in HiGHS, failed every later solve (every such sample judged a slip).
+    """
+    import casadi as ca
+
     options: dict[str, Any] = {
         "print_time": False,
         "error_on_fail": False,  # a failed solve is judged as no distribution found
         "highs": {"output_flag": False, "log_to_console": False, "time_limit": _MAX_TIME_S},
     }
-    return ca.conic("corner_wrench", "highs", {"a": ca.DM(pattern).sparsity()}, options)
+    return ca.conic("corner_wrench", "highs", {"a": _pattern(c)}, options)
 
 
 def corner_utilisation(
@@ -153,7 +166,6 @@ def corner_utilisation(
     )
     if not k_rows:
         return out
-    solver = _solver(c)
     base, _ = _rows(c)
     cos_facet = np.cos(np.pi / FACETS)
     gradient = np.zeros(3 * c + 1)
@@ -180,6 +192,7 @@ def corner_utilisation(
         scale = max(slide, twist)  # the LP sees the wrench at that scale: lambda <= 1 / cos
         a[3:6, -1] = [-t_n[0] / scale, -t_n[1] / scale, -tau_n / scale]
         ubx = np.concatenate([np.full(3 * c, np.inf), [1.0 / cos_facet]])
+        solver = _solver(c)
         sol = solver(a=ca.DM(a), g=gradient, lba=lba, uba=uba, lbx=lbx, ubx=ubx)
         if not solver.stats()["success"]:
             continue

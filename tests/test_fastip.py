@@ -77,6 +77,23 @@ def test_fastip_warm_start_converges_in_a_few_iterations(wood) -> None:  # type:
     assert np.abs(warm.com_m - cold.com_m).max() < 1e-3
 
 
+def test_a_fastip_solve_leaves_other_problems_of_its_structure_alone() -> None:
+    """fastip keeps one evaluation buffer per structure: solving a problem with another goal
+    (same structure) must not write its numbers into the first problem's NLP, whose cold
+    re-solve then gives the first plan again (it once aliased the first NLP's ``p``)."""
+    problem = _named(load_problem(PROBLEMS / "flat_wood.toml"), "fastip")
+    nlp = build_nlp(problem)
+    p_before = np.array(nlp.p, dtype=float)
+    first = solve(nlp)
+    x, y = problem.goal.position_m
+    goal = dataclasses.replace(problem.goal, position_m=(x + 0.02, y))
+    other = solve(build_nlp(dataclasses.replace(problem, goal=goal)))
+    assert abs(other.com_m[-1, 0] - first.com_m[-1, 0]) > 5e-3  # a different plan
+    np.testing.assert_array_equal(np.asarray(nlp.p, dtype=float), p_before)
+    again = solve(nlp)
+    np.testing.assert_allclose(again.com_m, first.com_m, atol=1e-9)
+
+
 def test_steep_ice_is_proven_infeasible_through_the_fallback() -> None:
     """Past the precheck (which refuses it first in plan()), the NLP itself: fastip cannot
     prove infeasibility, IPOPT's fallback does."""
@@ -216,7 +233,7 @@ def test_fastip_kkt_matrix_curvature_and_step_solve_the_condensed_system(wood_fu
     d_c = -rng.uniform(0.5, 2.0, K.m)
     expected = sp.bmat([[w_free + sp.diags(d_x), j_free.T], [j_free, sp.diags(d_c)]]).tocsc()
     K.jf.data[:] = j_data[K.j_sel]
-    upper_k = K.matrix(h_data[K.h_sel], np.concatenate([d_x, d_c])).copy()
+    upper_k = K.matrix(h_data[K.h_sel], d_x, d_c).copy()
     assert sp.tril(upper_k, -1).nnz == 0  # the upper triangle only
     got = upper_k + sp.triu(upper_k, 1).T
     assert abs(got - expected).max() <= 1e-12 * abs(expected).max()
@@ -224,7 +241,7 @@ def test_fastip_kkt_matrix_curvature_and_step_solve_the_condensed_system(wood_fu
     assert K.curvature(h_data[K.h_sel], d_x, u) == pytest.approx(
         u @ (w_free @ u) + (d_x * u) @ u, rel=1e-10
     )
-    assert K.refactor(K.matrix(h_data[K.h_sel], np.concatenate([d_x, d_c])))
+    assert K.refactor(K.matrix(h_data[K.h_sel], d_x, d_c))
     rhs = rng.standard_normal(K.n + K.m)
     residual = expected @ K.solve(rhs) - rhs
     assert np.abs(residual).max() < 1e-6 * max(1.0, abs(expected).max())

@@ -96,7 +96,11 @@ class _Solver:
 
     def __init__(self, K: Kkt, ev: Evaluator, lbg: np.ndarray, bounds: Bounds) -> None:
         self.K, self.ev, self.bounds = K, ev, bounds
-        self.s_fixed = np.where(np.isin(np.arange(K.m), K.ineq), 0.0, lbg)
+        self.s_fixed = lbg.copy()
+        self.s_fixed[K.ineq] = 0.0
+        self.bottom = np.full(K.m, -DELTA_C)
+        #: ``grad f + J'y`` on the free variables at the iterate (one product per iteration)
+        self.base = np.zeros(K.n)
 
     def evaluate(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         f, grad, g = self.ev.fg(x)
@@ -104,33 +108,33 @@ class _Solver:
 
     def residual(self, pt: Point) -> np.ndarray:
         """``c = g(x) - s`` (``s`` the slack, or the equality's value)."""
-        s = self.s_fixed.copy()
-        s[self.K.ineq] = pt.v[self.K.n :]
-        return pt.g - s
+        c = pt.g - self.s_fixed
+        c[self.K.ineq] -= pt.v[self.K.n :]
+        return c
 
     def error(self, pt: Point, c: np.ndarray) -> tuple[float, float, float]:
-        """IPOPT's scaled dual infeasibility, the constraint violation, the complementarity."""
+        """IPOPT's scaled dual infeasibility, the constraint violation, the complementarity
+        (and :attr:`base` at ``pt``)."""
         K, n = self.K, self.K.n
-        z_v = self.bounds.signed(pt.z_lo, pt.z_hi, pt.v.size)
-        r_x = pt.grad[K.free] + K.jt @ pt.y + z_v[:n]
-        r_s = -pt.y[K.ineq] + z_v[n:]
-        z_sum, z_count = pt.z_lo.sum() + pt.z_hi.sum(), pt.z_lo.size + pt.z_hi.size
-        s_d = max(100.0, (np.abs(pt.y).sum() + z_sum) / max(1, K.m + z_count)) / 100.0
+        self.base = pt.grad[K.free] + K.jt @ pt.y
+        z_v = self.bounds.signed(pt.z)
+        r_x = self.base + z_v[:n]
+        r_s = z_v[n:] - pt.y[K.ineq]
+        z_sum, z_count = float(pt.z.sum()), pt.z.size
+        s_d = max(100.0, (float(np.abs(pt.y).sum()) + z_sum) / max(1, K.m + z_count)) / 100.0
         s_c = max(100.0, z_sum / max(1, z_count)) / 100.0
-        compl = np.concatenate([pt.d_lo * pt.z_lo, pt.d_hi * pt.z_hi])
         dual = max(inf_norm(r_x), inf_norm(r_s)) / s_d
-        return dual, inf_norm(c), (float(compl.max()) if compl.size else 0.0) / s_c
+        return dual, inf_norm(c), inf_norm(pt.complementarity()) / s_c
 
     def _bottom(self, sigma: np.ndarray) -> np.ndarray:
-        bottom = np.full(self.K.m, -DELTA_C)
-        bottom[self.K.ineq] = -1.0 / sigma[self.K.n :]
-        return bottom
+        self.bottom[self.K.ineq] = -1.0 / sigma[self.K.n :]
+        return self.bottom
 
     def factor_unchecked(self, h: np.ndarray, sigma: np.ndarray) -> bool:
         """Factor the KKT matrix unregularised, its inertia unchecked (the step's curvature
         is tested instead: :meth:`curvature_ok`)."""
         K = self.K
-        return K.refactor(K.matrix(h, np.concatenate([sigma[: K.n], self._bottom(sigma)])))
+        return K.refactor(K.matrix(h, sigma[: K.n], self._bottom(sigma)))
 
     def curvature_ok(self, h: np.ndarray, sigma: np.ndarray, dv: np.ndarray) -> bool:
         """The inertia-free test (Chiang & Zavala 2016): the step ``dv`` has positive
@@ -147,7 +151,7 @@ class _Solver:
         bottom = self._bottom(sigma)
         delta = 0.0
         while delta <= DELTA_MAX:
-            if K.inertia_ok(K.matrix(h, np.concatenate([sigma[: K.n] + delta, bottom]))):
+            if K.inertia_ok(K.matrix(h, sigma[: K.n] + delta, bottom)):
                 K.delta_last = delta
                 return True
             if delta == 0.0:
@@ -157,33 +161,29 @@ class _Solver:
         return False
 
     def direction(
-        self, pt: Point, c: np.ndarray, sigma: np.ndarray, mu_lo: np.ndarray, mu_hi: np.ndarray
+        self, pt: Point, c: np.ndarray, sigma: np.ndarray, target: np.ndarray
     ) -> tuple[np.ndarray, ...]:
-        """The Newton step ``(dv, dy, dz_lo, dz_hi)`` for complementarity targets ``mu_lo``,
-        ``mu_hi`` (one per bound)."""
+        """The Newton step ``(dv, dy, dz)`` for the complementarity targets ``target`` (one
+        per bound) on the current factor, with the distances' rates ``dd`` along ``dv``."""
         K, b, n = self.K, self.bounds, self.K.n
-        barrier = b.signed(mu_lo / pt.d_lo, mu_hi / pt.d_hi, pt.v.size)
-        rhs_x = -(pt.grad[K.free] + K.jt @ pt.y + barrier[:n])
-        rs_mu = -pt.y[K.ineq] + barrier[n:]
-        rhs_c = -c.copy()
+        mu_d = target / pt.d
+        barrier = b.signed(mu_d)
+        rs_mu = barrier[n:] - pt.y[K.ineq]
+        rhs_c = -c
         rhs_c[K.ineq] -= rs_mu / sigma[n:]
-        sol = K.solve(np.concatenate([rhs_x, rhs_c]))
+        sol = K.solve(np.concatenate([-(self.base + barrier[:n]), rhs_c]))
         dy = sol[n:]
         dv = np.concatenate([sol[:n], (dy[K.ineq] - rs_mu) / sigma[n:]])
-        dz_lo = mu_lo / pt.d_lo - pt.z_lo - pt.z_lo / pt.d_lo * dv[b.has_lo]
-        dz_hi = mu_hi / pt.d_hi - pt.z_hi + pt.z_hi / pt.d_hi * dv[b.has_hi]
-        return dv, dy, dz_lo, dz_hi
+        dd = b.rate(dv)
+        dz = mu_d - pt.z - pt.z / pt.d * dd
+        return dv, dy, dz, dd
 
-    def step_limits(self, pt: Point, step: tuple[np.ndarray, ...], tau: float) -> tuple:
-        dv, _, dz_lo, dz_hi = step
-        dv_lo, dv_hi = dv[self.bounds.has_lo], -dv[self.bounds.has_hi]
-        a_p = min(
-            fraction_to_boundary(pt.d_lo, dv_lo, tau), fraction_to_boundary(pt.d_hi, dv_hi, tau)
-        )
-        a_d = min(
-            fraction_to_boundary(pt.z_lo, dz_lo, tau), fraction_to_boundary(pt.z_hi, dz_hi, tau)
-        )
-        return a_p, a_d, dv_lo, dv_hi
+    @staticmethod
+    def step_limits(pt: Point, step: tuple[np.ndarray, ...], tau: float) -> tuple[float, float]:
+        """The largest primal and dual step lengths that keep ``1 - tau`` of each distance and
+        multiplier."""
+        _, _, dz, dd = step
+        return fraction_to_boundary(pt.d, dd, tau), fraction_to_boundary(pt.z, dz, tau)
 
     def mehrotra(
         self, pt: Point, c: np.ndarray, sigma: np.ndarray, tol: float, errors: tuple
@@ -191,36 +191,28 @@ class _Solver:
         """The corrected step and its barrier parameter (at least :data:`MU_SAFEGUARD` times
         the smaller of the average complementarity and the larger of the scaled dual and
         primal errors ``errors``)."""
-        affine = self.direction(pt, c, sigma, np.zeros(pt.z_lo.size), np.zeros(pt.z_hi.size))
-        a_p, a_d, dv_lo, dv_hi = self.step_limits(pt, affine, 1.0)
-        _, _, dz_lo, dz_hi = affine
-        compl = np.concatenate([pt.d_lo * pt.z_lo, pt.d_hi * pt.z_hi])
-        after = np.concatenate(
-            [
-                (pt.d_lo + a_p * dv_lo) * (pt.z_lo + a_d * dz_lo),
-                (pt.d_hi + a_p * dv_hi) * (pt.z_hi + a_d * dz_hi),
-            ]
-        )
-        mu_now = float(compl.mean()) if compl.size else 0.0
-        centring = min(1.0, (float(after.mean()) / mu_now) ** 3) if mu_now > 0 else 0.0
+        affine = self.direction(pt, c, sigma, np.zeros(pt.z.size))
+        a_p, a_d = self.step_limits(pt, affine, 1.0)
+        _, _, dz, dd = affine
+        mu_now = float(pt.complementarity().mean()) if pt.z.size else 0.0
+        after = float(((pt.d + a_p * dd) * (pt.z + a_d * dz)).mean()) if pt.z.size else 0.0
+        centring = min(1.0, (after / mu_now) ** 3) if mu_now > 0 else 0.0
         mu = max(centring * mu_now, tol / 10.0, MU_SAFEGUARD * min(mu_now, max(errors[:2])))
-        step = self.direction(pt, c, sigma, mu - dv_lo * dz_lo, mu - dv_hi * dz_hi)
-        return step, mu
+        return self.direction(pt, c, sigma, mu - dd * dz), mu
 
     def line_search(
         self, pt: Point, c: np.ndarray, step: tuple, mu: float, theta_lim: tuple[float, float]
     ) -> Point | None:
         """The accepted trial point along ``step`` (``None``: no acceptable step length)."""
         K, b, n = self.K, self.bounds, self.K.n
-        dv, dy, dz_lo, dz_hi = step
+        dv, dy, dz, dd = step
         tau = max(0.99, 1.0 - mu)
-        a_max, a_z, _, _ = self.step_limits(pt, step, tau)
+        a_max, a_z = self.step_limits(pt, step, tau)
         theta_max, theta_min = theta_lim
         theta = float(np.abs(c).sum())
-        phi = pt.f - mu * (np.log(pt.d_lo).sum() + np.log(pt.d_hi).sum())
-        grad_v = np.concatenate([pt.grad[K.free], np.zeros(pt.v.size - n)])
-        grad_v += b.signed(mu / pt.d_lo, mu / pt.d_hi, pt.v.size)
-        slope = float((grad_v * dv).sum())  # not a (threaded) BLAS dot
+        phi = pt.f - mu * float(np.log(pt.d).sum())
+        # the barrier objective's slope along dv (sums, not a threaded BLAS dot)
+        slope = float((pt.grad[K.free] * dv[:n]).sum()) - mu * float((dd / pt.d).sum())
         switching_base = theta <= theta_min and slope < 0
         alpha = a_max
         for _ in range(MAX_BACKTRACKS):
@@ -228,10 +220,10 @@ class _Solver:
             x = pt.x.copy()
             x[K.free] = v[:n]
             f, grad, g = self.evaluate(x)
-            d_lo, d_hi = b.dist(v)
-            trial = Point(v, x, f, grad, g, pt.y, pt.z_lo, pt.z_hi, d_lo, d_hi)
+            d = b.dist(v)
+            trial = Point(v, x, f, grad, g, pt.y, pt.z, d)
             theta_t = float(np.abs(self.residual(trial)).sum())
-            phi_t = f - mu * (np.log(d_lo).sum() + np.log(d_hi).sum())
+            phi_t = f - mu * float(np.log(d).sum())
             if np.isfinite(phi_t) and theta_t <= theta_max:
                 if switching_base and alpha * (-slope) ** S_PHI > theta**S_THETA:
                     ok = phi_t <= phi + ARMIJO * alpha * slope
@@ -239,12 +231,8 @@ class _Solver:
                     ok = theta_t <= (1 - GAMMA_THETA) * theta or phi_t <= phi - GAMMA_PHI * theta
                 if ok:
                     trial.y = pt.y + a_z * dy
-                    trial.z_lo = np.clip(
-                        pt.z_lo + a_z * dz_lo, mu / (KAPPA_SIGMA * d_lo), KAPPA_SIGMA * mu / d_lo
-                    )
-                    trial.z_hi = np.clip(
-                        pt.z_hi + a_z * dz_hi, mu / (KAPPA_SIGMA * d_hi), KAPPA_SIGMA * mu / d_hi
-                    )
+                    mu_d = mu / d
+                    trial.z = np.clip(pt.z + a_z * dz, mu_d / KAPPA_SIGMA, KAPPA_SIGMA * mu_d)
                     return trial
             alpha *= BACKTRACK
         return None
@@ -263,15 +251,14 @@ def _start(
     v = b.push(np.concatenate([x[K.free], g[K.ineq]]), WARM_BOUND_PUSH if warm else BOUND_PUSH)
     x[K.free] = v[: K.n]
     f, grad, g = solver.evaluate(x)
-    d_lo, d_hi = b.dist(v)
+    d = b.dist(v)
     if warm and "lam_g0" in args:
         y = np.asarray(args["lam_g0"], float).ravel()[K.rows].copy()
         z_v = np.concatenate([np.asarray(args["lam_x0"], float).ravel()[K.free], y[K.ineq]])
-        z_lo = np.maximum(np.maximum(-z_v[b.has_lo], 0.0), WARM_MU / d_lo)
-        z_hi = np.maximum(np.maximum(z_v[b.has_hi], 0.0), WARM_MU / d_hi)
+        z = np.maximum(np.maximum(-b.sign * z_v[b.index], 0.0), WARM_MU / d)
     else:
-        y, z_lo, z_hi = np.zeros(K.m), np.ones(d_lo.size), np.ones(d_hi.size)
-    return Point(v, x, f, grad, g, y, z_lo, z_hi, d_lo, d_hi)
+        y, z = np.zeros(K.m), np.ones(d.size)
+    return Point(v, x, f, grad, g, y, z, d)
 
 
 def prepare(cache: dict[str, Any], nlp_dict: Any) -> tuple[Any, Any]:
@@ -349,7 +336,7 @@ def solve_fast(
         if max_time_s is not None and time.perf_counter() - start > max_time_s:
             status = "Maximum_WallTime_Exceeded"
             break
-        sigma = bounds.signed(-pt.z_lo / pt.d_lo, pt.z_hi / pt.d_hi, pt.v.size)
+        sigma = bounds.total(pt.z / pt.d)
         h = hess[K.h_sel]
         if mu_fixed is not None:
             mu_fixed = monotone_mu(mu_fixed, errors, pt, tol)
@@ -364,7 +351,7 @@ def solve_fast(
         trial = solver.line_search(pt, c, step, mu, theta_lim)
         if trial is None and mu_fixed is None:
             # Mehrotra's barrier stalled: IPOPT's monotone (Fiacco-McCormick) mode from here
-            compl = np.concatenate([pt.d_lo * pt.z_lo, pt.d_hi * pt.z_hi])
+            compl = pt.complementarity()
             mu_fixed = max(float(compl.mean()) if compl.size else tol, tol / 10.0)
             continue
         if trial is None:
@@ -376,7 +363,7 @@ def solve_fast(
         status,
         it,
         pt.x,
-        _bound_multipliers(solver, pt, lbx.size),
+        _bound_multipliers(solver, pt, lbx.size, jac),
         _row_multipliers(K, pt, lbg.size),
         pt.f,
         time.perf_counter() - start,
@@ -396,8 +383,7 @@ def _step(
     mode's ``mu_fixed``."""
     if mu_fixed is None:
         return solver.mehrotra(pt, c, sigma, tol, errors)
-    ones = np.full(pt.z_lo.size, mu_fixed), np.full(pt.z_hi.size, mu_fixed)
-    return solver.direction(pt, c, sigma, *ones), mu_fixed
+    return solver.direction(pt, c, sigma, np.full(pt.z.size, mu_fixed)), mu_fixed
 
 
 def _row_multipliers(K: Kkt, pt: Point, ng: int) -> np.ndarray:
@@ -406,15 +392,15 @@ def _row_multipliers(K: Kkt, pt: Point, ng: int) -> np.ndarray:
     return lam_g
 
 
-def _bound_multipliers(solver: _Solver, pt: Point, nx: int) -> np.ndarray:
+def _bound_multipliers(solver: _Solver, pt: Point, nx: int, jac: np.ndarray) -> np.ndarray:
     """casadi's ``lam_x``: ``z_hi - z_lo`` on the free variables; on the fixed ones the
-    multiplier that balances the Lagrangian's gradient."""
+    multiplier that balances the Lagrangian's gradient (``jac``: the Jacobian's nonzeros at
+    ``pt``, the loop's last evaluation)."""
     K = solver.K
     lam_x = np.zeros(nx)
-    lam_x[K.free] = solver.bounds.signed(pt.z_lo, pt.z_hi, pt.v.size)[: K.n]
+    lam_x[K.free] = solver.bounds.signed(pt.z)[: K.n]
     if K.fixed.size:
         y_all = _row_multipliers(K, pt, solver.ev.y.size)
-        jac = np.zeros(nx)
-        np.add.at(jac, K.j_cols, solver.ev.jh(pt.x, y_all)[0] * y_all[K.j_rows])
-        lam_x[K.fixed] = -(pt.grad + jac)[K.fixed]
+        jty = np.bincount(K.j_cols, weights=jac * y_all[K.j_rows], minlength=nx)
+        lam_x[K.fixed] = -(pt.grad + jty)[K.fixed]
     return lam_x

@@ -68,7 +68,8 @@ class Kkt:
         jf: ``J`` on the free columns and bounded rows (its data rewritten per iteration).
         jt: ``jf.T``, a CSR view sharing ``jf``'s data (no transpose built per product).
         h_sel: The Hessian's nonzeros in free rows and columns.
-        k_index: Where each entry of ``(h, J^T, diagonal)`` lands in the KKT data.
+        k_index: Where each entry of ``(h, J^T, diagonal)`` lands in the KKT data (the
+            Hessian's and the Jacobian's each at a place of its own, the diagonal's added).
         pattern: The KKT matrix's CSC pattern (upper triangle).
         h_r, h_c: The selected Hessian nonzeros' rows and columns among the free variables.
     """
@@ -98,14 +99,16 @@ class Kkt:
         self.jt = self.jf.T
         self.h_weight = np.where(self.h_r == self.h_c, 1.0, 2.0)
 
-    def matrix(self, h: np.ndarray, diagonal: np.ndarray) -> sp.csc_matrix:
+    def matrix(self, h: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> sp.csc_matrix:
         """The KKT matrix with Hessian nonzeros ``h`` (selected), the current ``jf`` and the
-        diagonal ``(n + m,)`` added: :attr:`pattern` with its data rewritten in place."""
-        self.pattern.data[:] = np.bincount(
-            self.k_index,
-            weights=np.concatenate([h, self.jf.data, diagonal]),
-            minlength=self.pattern.nnz,
-        )
+        diagonal ``(top (n,), bottom (m,))`` added: :attr:`pattern` with its data rewritten in
+        place."""
+        data, nh, nj = self.pattern.data, self.h_sel.size, self.j_sel.size
+        data.fill(0.0)
+        data[self.k_index[:nh]] = h
+        data[self.k_index[nh : nh + nj]] = self.jf.data
+        data[self.k_index[nh + nj : nh + nj + self.n]] += top
+        data[self.k_index[nh + nj + self.n :]] += bottom
         return self.pattern
 
     def refactor(self, matrix: sp.csc_matrix) -> bool:
@@ -188,7 +191,7 @@ class Evaluator:
 
     def __init__(self, funcs: tuple, p: np.ndarray, nx: int, ng: int) -> None:
         fg, jh = funcs
-        self.p = np.ascontiguousarray(p, dtype=float)
+        self.p = np.array(p, dtype=float)  # a copy: solves write their p into it
         self.x, self.y = np.zeros(nx), np.zeros(ng)
         self.f, self.grad, self.g = np.zeros(1), np.zeros(nx), np.zeros(ng)
         self.j = np.zeros(jh.sparsity_out(0).nnz())

@@ -73,7 +73,7 @@ def test_fastip_warm_start_converges_in_a_few_iterations(wood) -> None:  # type:
     warm = plan(moved, warm_start=fast)
     cold = plan(_named(moved, "ipopt"))
     assert "fallback_ipopt_s" not in warm.timings
-    assert warm.iterations <= 6
+    assert warm.iterations <= 4  # 3 at fastip's tol (a tenth of IPOPT's)
     assert np.abs(warm.com_m - cold.com_m).max() < 1e-3
 
 

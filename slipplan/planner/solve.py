@@ -64,10 +64,12 @@ FATROP_TOL_FACTOR = 1e-1
 FATROP_BARRIER = {"mu_init": 1e-3, "mu_superlinear_decrease_power": 1.2}
 
 
-#: fastip's ``tol`` as a fraction of ``[solver] tol``: at the same ``tol`` it stopped 0.9 %
-#: above IPOPT's optimum on flat_wood (5 mm in the COM); at a hundredth it reaches it (1e-5 m)
-#: in about 8 more iterations.
-FASTIP_TOL_FACTOR = 1e-2
+#: fastip's ``tol`` as a fraction of ``[solver] tol``: at the same ``tol`` its objective
+#: stopped up to 0.2 % above IPOPT's (slope_up_10deg; its largest utilisation 0.003 higher);
+#: at a tenth it is within 0.007 % of IPOPT's on every shipped problem, the same goal error,
+#: the largest utilisation within 0.0004 and the COM within 0.24 mm, and a warm re-solve takes
+#: 3-5 iterations instead of 5-7 at a hundredth (benchmarks/RESULTS.md, 2026-12-17 third run).
+FASTIP_TOL_FACTOR = 1e-1
 #: fastip's own iteration limit (at most ``[solver] max_iter``): a solve that needs more has
 #: stalled (IPOPT needs 18-35 iterations on the shipped problems) and IPOPT takes over.
 FASTIP_MAX_ITER = 150

@@ -125,6 +125,23 @@ def bench_problem(
 
 def plain_opti(path: Path, repeats: int) -> dict[str, object]:
     """The same leg-axis NLP written plainly with casadi.Opti (MX, default IPOPT options)."""
+    opti, cost = plain_opti_problem(path)
+    start = time.perf_counter()
+    opti.solve()
+    first_ms = 1e3 * (time.perf_counter() - start)
+    ms, sol = median_ms(opti.solve, repeats)
+    return {
+        "first_ms": first_ms,
+        "problem": path.stem + " (plain Opti, MX)",
+        "solver": "ipopt",
+        "cold_ms": ms,
+        "cold_iter": sol.stats()["iter_count"],
+        "objective": float(sol.value(cost)),
+    }
+
+
+def plain_opti_problem(path: Path) -> tuple[casadi.Opti, casadi.MX]:
+    """The plain-Opti baseline's ``Opti`` (solver set, not yet solved) and its objective."""
     problem = leg_axis(load(path))
     nlp = build_nlp(problem)
     sched, xl, pl = nlp.schedule, nlp.structure.x, nlp.structure.p
@@ -213,18 +230,7 @@ def plain_opti(path: Path, repeats: int) -> dict[str, object]:
     for sym, name in ((com, "com"), (vel, "vel"), (w, "force"), (steps, "footholds")):
         opti.set_initial(sym, xl.get(nlp.x0, name))
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
-    start = time.perf_counter()
-    opti.solve()
-    first_ms = 1e3 * (time.perf_counter() - start)
-    ms, sol = median_ms(opti.solve, repeats)
-    return {
-        "first_ms": first_ms,
-        "problem": path.stem + " (plain Opti, MX)",
-        "solver": "ipopt",
-        "cold_ms": ms,
-        "cold_iter": sol.stats()["iter_count"],
-        "objective": float(sol.value(cost)),
-    }
+    return opti, cost
 
 
 def main() -> None:

@@ -8,10 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from slipplan.errors import PlanInfeasible
 from slipplan.planner import build_nlp, plan, solve
-from slipplan.planner.barrier import fraction_to_boundary
+from slipplan.planner.barrier import Bounds, fraction_to_boundary
 from slipplan.problem import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -115,6 +117,34 @@ def testfraction_to_boundary_keeps_the_given_share_of_each_distance() -> None:
     assert alpha == pytest.approx(0.99 / 4.0)
     assert np.all(dist + alpha * step >= (1 - 0.99) * dist - 1e-15)
     assert fraction_to_boundary(dist, np.abs(step), 0.99) == 1.0
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12))
+def test_the_flat_bound_list_is_the_per_side_arithmetic(seed: int, size: int) -> None:
+    """Bounds keeps the lower and upper bounds of ``v`` as one list: its distances, their
+    rates along a step, the signed multipliers (casadi's ``z_hi - z_lo``) and the barrier
+    diagonal equal the two-sided formulas written out per entry, and a distance moves
+    linearly with its rate."""
+    rng = np.random.default_rng(seed)
+    lo = np.where(rng.random(size) < 0.3, -np.inf, rng.uniform(-2, -0.2, size))
+    hi = np.where(rng.random(size) < 0.3, np.inf, rng.uniform(0.5, 2, size))
+    v, dv = rng.uniform(-0.1, 0.4, size), rng.standard_normal(size)
+    b = Bounds(lo, hi)
+    low, high = np.flatnonzero(np.isfinite(lo)), np.flatnonzero(np.isfinite(hi))
+    d = b.dist(v)
+    np.testing.assert_allclose(d, np.concatenate([v[low] - lo[low], hi[high] - v[high]]))
+    assert np.all(d > 0)
+    np.testing.assert_allclose(b.dist(v + 0.3 * dv), d + 0.3 * b.rate(dv), atol=1e-12)
+    z = rng.uniform(0.1, 3.0, d.size)
+    expected = np.zeros(size)
+    for k, i in enumerate(low):
+        expected[i] -= z[k]
+    for k, i in enumerate(high):
+        expected[i] += z[low.size + k]
+    np.testing.assert_allclose(b.signed(z), expected, atol=1e-12)
+    sigma = np.zeros(size)
+    np.add.at(sigma, np.concatenate([low, high]), z / d)
+    np.testing.assert_allclose(b.total(z / d), sigma, rtol=1e-12)
 
 
 def _tiny(f_expr, x, g_expr, **numbers):  # type: ignore[no-untyped-def]

@@ -75,8 +75,28 @@ def test_fastip_warm_start_converges_in_a_few_iterations(wood) -> None:  # type:
     warm = plan(moved, warm_start=fast)
     cold = plan(_named(moved, "ipopt"))
     assert "fallback_ipopt_s" not in warm.timings
-    assert warm.iterations <= 4  # 3 at fastip's tol (a tenth of IPOPT's)
+    assert warm.iterations <= 4  # 4 at fastip's tol (5 when all three errors stopped at 1e-8)
     assert np.abs(warm.com_m - cold.com_m).max() < 1e-3
+
+
+def test_fastip_meets_ipopt_where_the_objective_is_small() -> None:
+    """flat_wood under the paper's leg-axis model (objective 3.8e-4, no friction term): the
+    complementarity gap fastip stops at is the objective's distance from the optimum, so it
+    must stop at a gap small against the objective; at a tenth of IPOPT's tol for all three
+    errors the plan was 2.7 mm from IPOPT's (objective +0.08 %), at a hundredth for the
+    complementarity 0.4 mm."""
+    problem = load_problem(PROBLEMS / "flat_wood.toml")
+    weights = dataclasses.replace(problem.solver.weights, friction=None)
+    problem = dataclasses.replace(
+        problem,
+        model=dataclasses.replace(problem.model, kind="leg_axis"),
+        solver=dataclasses.replace(problem.solver, weights=weights),
+    )
+    reference = solve(build_nlp(_named(problem, "ipopt")))
+    fast = solve(build_nlp(_named(problem, "fastip")))
+    assert "fallback_ipopt_s" not in fast.timings
+    assert fast.objective == pytest.approx(reference.objective, rel=5e-4)
+    assert np.abs(fast.com_m - reference.com_m).max() < 1e-3
 
 
 def test_a_fastip_solve_leaves_other_problems_of_its_structure_alone() -> None:

@@ -26,8 +26,8 @@ The method (Nocedal & Wright, ch. 19; Waechter & Biegler 2006 for the safeguards
 * fraction-to-the-boundary limits (``tau = max(0.99, 1 - mu)``) and a backtracking line
   search with IPOPT's acceptance test (sufficient decrease of the infeasibility ``|c|_1`` or
   of the barrier objective; an Armijo step on the barrier objective where nearly feasible);
-* convergence by IPOPT's scaled optimality error (dual infeasibility, constraint violation
-  and complementarity within ``tol``).
+* convergence by IPOPT's scaled optimality error (dual infeasibility and constraint
+  violation within ``tol``, complementarity within :data:`COMPL_SHARE` of it).
 
 It never proves infeasibility: a failure returns ``success=False`` with the reason, and the
 caller runs IPOPT (restoration phase, infeasibility detection).
@@ -75,6 +75,12 @@ MU_SAFEGUARD = 0.1
 #: right unregularised and the test only confirms it; from cold starts, steps that merely
 #: passed it led rough and slope_down_10deg to stall into the IPOPT fallback (measured).
 CURVATURE_MIN = 1e-8
+#: The complementarity's tolerance (and the barrier parameter's floor, a tenth of it) as a
+#: share of ``tol``: the objective's distance from the optimum is about the complementarity
+#: gap, so where the objective is small (flat_wood under leg-axis, 3.8e-4) the gap left at
+#: ``tol`` moved the plan 2.7 mm (objective +0.08 %); at a tenth, 0.4 mm (+0.005 %, as with
+#: the whole test at a tenth), while the dual and primal errors stop at ``tol``.
+COMPL_SHARE = 0.1
 
 
 @dataclass
@@ -317,6 +323,7 @@ def solve_fast(
     solver = _Solver(K, ev, lo, bounds)
     pt = _start(solver, args, lbx, ubx, warm)
     status, it = "Maximum_Iterations_Exceeded", 0
+    tol_c = COMPL_SHARE * tol  # the complementarity's (and the barrier floor's) tolerance
     mu_fixed: float | None = None  # the monotone mode's barrier parameter, once in it
     theta0 = float(np.abs(solver.residual(pt)).sum())
     theta_lim = (1e4 * max(1.0, theta0), 1e-4 * max(1.0, theta0))
@@ -325,7 +332,7 @@ def solve_fast(
         K.jf.data[:] = jac[K.j_sel]
         c = solver.residual(pt)
         errors = solver.error(pt, c)
-        if max(errors) <= tol:
+        if errors[0] <= tol and errors[1] <= tol and errors[2] <= tol_c:
             status = "Solve_Succeeded"
             break
         if not np.all(np.isfinite(errors)):
@@ -339,20 +346,20 @@ def solve_fast(
         sigma = bounds.total(pt.z / pt.d)
         h = hess[K.h_sel]
         if mu_fixed is not None:
-            mu_fixed = monotone_mu(mu_fixed, errors, pt, tol)
+            mu_fixed = monotone_mu(mu_fixed, errors, pt, tol_c)
         step, mu = None, 0.0
         if warm and solver.factor_unchecked(h, sigma):  # (see CURVATURE_MIN)
-            step, mu = _step(solver, pt, c, sigma, tol, errors, mu_fixed)
+            step, mu = _step(solver, pt, c, sigma, tol_c, errors, mu_fixed)
         if step is None or not solver.curvature_ok(h, sigma, step[0]):
             if not solver.factor(h, sigma):  # regularised until its inertia is right
                 status = "Error_In_Step_Computation"
                 break
-            step, mu = _step(solver, pt, c, sigma, tol, errors, mu_fixed)
+            step, mu = _step(solver, pt, c, sigma, tol_c, errors, mu_fixed)
         trial = solver.line_search(pt, c, step, mu, theta_lim)
         if trial is None and mu_fixed is None:
             # Mehrotra's barrier stalled: IPOPT's monotone (Fiacco-McCormick) mode from here
             compl = pt.complementarity()
-            mu_fixed = max(float(compl.mean()) if compl.size else tol, tol / 10.0)
+            mu_fixed = max(float(compl.mean()) if compl.size else tol_c, tol_c / 10.0)
             continue
         if trial is None:
             status = "Restoration_Needed"  # IPOPT's restoration phase takes over

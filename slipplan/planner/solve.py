@@ -64,11 +64,11 @@ FATROP_TOL_FACTOR = 1e-1
 FATROP_BARRIER = {"mu_init": 1e-3, "mu_superlinear_decrease_power": 1.2}
 
 
-#: fastip's ``tol`` as a fraction of ``[solver] tol``: at the same ``tol`` its objective
-#: stopped up to 0.2 % above IPOPT's (slope_up_10deg; its largest utilisation 0.003 higher);
-#: at a tenth it is within 0.007 % of IPOPT's on every shipped problem, the same goal error,
-#: the largest utilisation within 0.0004 and the COM within 0.24 mm, and a warm re-solve takes
-#: 3-5 iterations instead of 5-7 at a hundredth (benchmarks/RESULTS.md, 2026-12-17 third run).
+#: fastip's ``tol`` as a fraction of ``[solver] tol`` (its complementarity stops at a tenth
+#: of that, ``fastip.COMPL_SHARE``): at IPOPT's own ``tol`` its objective stopped up to 0.2 %
+#: above IPOPT's optimum; with a hundredth for all three errors a warm re-solve of flat_wood
+#: took 5 iterations, with a tenth for the dual and primal errors 4, at the same plan
+#: (benchmarks/RESULTS.md, 2026-12-17 third run).
 FASTIP_TOL_FACTOR = 1e-1
 #: fastip's own iteration limit (at most ``[solver] max_iter``): a solve that needs more has
 #: stalled (IPOPT needs 18-35 iterations on the shipped problems) and IPOPT takes over.

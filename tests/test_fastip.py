@@ -316,6 +316,8 @@ def test_a_fastip_fallback_is_recorded_in_plan_json(tmp_path: Path, monkeypatch)
     fell_back = plan(problem)
     data = json.loads(fell_back.to_json(tmp_path / "plan.json").read_text())
     assert data["solver"]["name"] == "fastip"
+    assert data["solver"]["options"]["tol"] == pytest.approx(1e-7)  # a tenth of IPOPT's 1e-6
+    assert data["solver"]["options"]["compl_tol"] == pytest.approx(1e-8)
     assert data["solver"]["options"]["fallback_ipopt"]["ipopt"]["linear_solver"] == "mumps"
     assert data["timings"]["fastip_s"] > 0 and data["timings"]["fallback_ipopt_s"] > 0
     assert data["status"] == "Solve_Succeeded"  # IPOPT's

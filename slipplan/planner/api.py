@@ -25,6 +25,7 @@ from slipplan.planner.guess import start_feet
 from slipplan.planner.result import Plan, SolverState
 from slipplan.planner.shift import shifted_state
 from slipplan.planner.solve import (
+    FASTIP_COMPL_FACTOR,
     FASTIP_MAX_ITER,
     FASTIP_TOL_FACTOR,
     get_solver,
@@ -166,6 +167,7 @@ def solver_record(nlp: Nlp, warm: bool, cache: str) -> dict[str, Any]:
     if opts.name == "fastip":
         options = {
             "tol": opts.tol * FASTIP_TOL_FACTOR,
+            "compl_tol": opts.tol * FASTIP_COMPL_FACTOR,
             "max_iter": min(opts.max_iter, FASTIP_MAX_ITER),
             "max_time_s": opts.max_time_s,
             "fallback_ipopt": options,

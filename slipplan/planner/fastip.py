@@ -27,7 +27,7 @@ The method (Nocedal & Wright, ch. 19; Waechter & Biegler 2006 for the safeguards
   search with IPOPT's acceptance test (sufficient decrease of the infeasibility ``|c|_1`` or
   of the barrier objective; an Armijo step on the barrier objective where nearly feasible);
 * convergence by IPOPT's scaled optimality error (dual infeasibility and constraint
-  violation within ``tol``, complementarity within :data:`COMPL_SHARE` of it).
+  violation within ``tol``, complementarity within ``compl_tol``).
 
 It never proves infeasibility: a failure returns ``success=False`` with the reason, and the
 caller runs IPOPT (restoration phase, infeasibility detection).
@@ -75,12 +75,6 @@ MU_SAFEGUARD = 0.1
 #: right unregularised and the test only confirms it; from cold starts, steps that merely
 #: passed it led rough and slope_down_10deg to stall into the IPOPT fallback (measured).
 CURVATURE_MIN = 1e-8
-#: The complementarity's tolerance (and the barrier parameter's floor, a tenth of it) as a
-#: share of ``tol``: the objective's distance from the optimum is about the complementarity
-#: gap, so where the objective is small (flat_wood under leg-axis, 3.8e-4) the gap left at
-#: ``tol`` moved the plan 2.7 mm (objective +0.08 %); at a tenth, 0.4 mm (+0.005 %, as with
-#: the whole test at a tenth), while the dual and primal errors stop at ``tol``.
-COMPL_SHARE = 0.1
 
 
 @dataclass
@@ -287,6 +281,7 @@ def solve_fast(
     tol: float,
     max_time_s: float | None,
     warm: bool,
+    compl_tol: float | None = None,
 ) -> FastResult:
     """Solve the NLP ``nlp_dict`` for the numbers ``args`` (casadi's nlpsol arguments x0,
     lbx, ubx, lbg, ubg, p and, warm, lam_x0 and lam_g0).
@@ -298,9 +293,12 @@ def solve_fast(
             ``{"x", "p", "f", "g"}`` dict).
         args: The numbers.
         max_iter: Iteration limit.
-        tol: Scaled optimality and constraint-violation tolerance.
+        tol: Scaled dual-infeasibility and constraint-violation tolerance.
         max_time_s: Wall-time limit (s), or ``None``.
         warm: Start from ``x0``, ``lam_x0``, ``lam_g0`` with a small barrier.
+        compl_tol: Scaled complementarity tolerance (default ``tol``), a tenth of it the
+            barrier parameter's floor: the objective's distance from the optimum is about the
+            complementarity gap.
     """
     funcs = prepare(cache, nlp_dict)
     lbx, ubx = np.asarray(args["lbx"], float), np.asarray(args["ubx"], float)
@@ -323,7 +321,7 @@ def solve_fast(
     solver = _Solver(K, ev, lo, bounds)
     pt = _start(solver, args, lbx, ubx, warm)
     status, it = "Maximum_Iterations_Exceeded", 0
-    tol_c = COMPL_SHARE * tol  # the complementarity's (and the barrier floor's) tolerance
+    tol_c = tol if compl_tol is None else compl_tol
     mu_fixed: float | None = None  # the monotone mode's barrier parameter, once in it
     theta0 = float(np.abs(solver.residual(pt)).sum())
     theta_lim = (1e4 * max(1.0, theta0), 1e-4 * max(1.0, theta0))

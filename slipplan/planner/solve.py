@@ -64,12 +64,16 @@ FATROP_TOL_FACTOR = 1e-1
 FATROP_BARRIER = {"mu_init": 1e-3, "mu_superlinear_decrease_power": 1.2}
 
 
-#: fastip's ``tol`` as a fraction of ``[solver] tol`` (its complementarity stops at a tenth
-#: of that, ``fastip.COMPL_SHARE``): at IPOPT's own ``tol`` its objective stopped up to 0.2 %
-#: above IPOPT's optimum; with a hundredth for all three errors a warm re-solve of flat_wood
-#: took 5 iterations, with a tenth for the dual and primal errors 4, at the same plan
-#: (benchmarks/RESULTS.md, 2026-12-17 third run).
+#: fastip's ``tol`` (its dual and primal errors) as a fraction of ``[solver] tol``: at
+#: IPOPT's own ``tol`` its objective stopped up to 0.2 % above IPOPT's optimum.
 FASTIP_TOL_FACTOR = 1e-1
+#: fastip's complementarity tolerance as a fraction of ``[solver] tol``. The objective's
+#: distance from the optimum is about the complementarity gap, so where the objective is small
+#: (flat_wood under leg-axis, 3.8e-4) the gap left at a tenth moved the plan 2.7 mm from
+#: IPOPT's (objective +0.08 %); at a hundredth 0.4 mm (+0.005 %). A hundredth for all three
+#: errors gives the same plans, with 5 iterations for a warm flat_wood re-solve instead of 4
+#: (benchmarks/RESULTS.md, 2026-12-17 third run).
+FASTIP_COMPL_FACTOR = 1e-2
 #: fastip's own iteration limit (at most ``[solver] max_iter``): a solve that needs more has
 #: stalled (IPOPT needs 18-35 iterations on the shipped problems) and IPOPT takes over.
 FASTIP_MAX_ITER = 150
@@ -329,6 +333,7 @@ def _fast_plan(
             args,
             max_iter=min(opts.max_iter, FASTIP_MAX_ITER),
             tol=opts.tol * FASTIP_TOL_FACTOR,
+            compl_tol=opts.tol * FASTIP_COMPL_FACTOR,
             max_time_s=opts.max_time_s,
             warm=warm,
         )

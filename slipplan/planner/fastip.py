@@ -163,8 +163,9 @@ class _Solver:
     def direction(
         self, pt: Point, c: np.ndarray, sigma: np.ndarray, target: np.ndarray
     ) -> tuple[np.ndarray, ...]:
-        """The Newton step ``(dv, dy, dz)`` for the complementarity targets ``target`` (one
-        per bound) on the current factor, with the distances' rates ``dd`` along ``dv``."""
+        """The Newton step ``(dv, dy, dz, dd)`` for the complementarity targets ``target`` (one
+        per bound) on the current factor: ``dd`` is each bound distance's rate along ``dv``
+        (uses :attr:`base`, set by :meth:`error` at ``pt``)."""
         K, b, n = self.K, self.bounds, self.K.n
         mu_d = target / pt.d
         barrier = b.signed(mu_d)

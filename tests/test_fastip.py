@@ -8,10 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from slipplan.errors import PlanInfeasible
 from slipplan.planner import build_nlp, plan, solve
-from slipplan.planner.barrier import fraction_to_boundary
+from slipplan.planner.barrier import Bounds, fraction_to_boundary
 from slipplan.problem import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -73,8 +75,45 @@ def test_fastip_warm_start_converges_in_a_few_iterations(wood) -> None:  # type:
     warm = plan(moved, warm_start=fast)
     cold = plan(_named(moved, "ipopt"))
     assert "fallback_ipopt_s" not in warm.timings
-    assert warm.iterations <= 6
+    assert warm.iterations <= 4  # 4 at fastip's tol (5 when all three errors stopped at 1e-8)
     assert np.abs(warm.com_m - cold.com_m).max() < 1e-3
+
+
+def test_fastip_meets_ipopt_where_the_objective_is_small() -> None:
+    """flat_wood under the paper's leg-axis model (objective 3.8e-4, no friction term): the
+    complementarity gap fastip stops at is the objective's distance from the optimum, so it
+    must stop at a gap small against the objective; at a tenth of IPOPT's tol for all three
+    errors the plan was 2.7 mm from IPOPT's (objective +0.08 %), at a hundredth for the
+    complementarity 0.4 mm."""
+    problem = load_problem(PROBLEMS / "flat_wood.toml")
+    weights = dataclasses.replace(problem.solver.weights, friction=None)
+    problem = dataclasses.replace(
+        problem,
+        model=dataclasses.replace(problem.model, kind="leg_axis"),
+        solver=dataclasses.replace(problem.solver, weights=weights),
+    )
+    reference = solve(build_nlp(_named(problem, "ipopt")))
+    fast = solve(build_nlp(_named(problem, "fastip")))
+    assert "fallback_ipopt_s" not in fast.timings
+    assert fast.objective == pytest.approx(reference.objective, rel=5e-4)
+    assert np.abs(fast.com_m - reference.com_m).max() < 1e-3
+
+
+def test_a_fastip_solve_leaves_other_problems_of_its_structure_alone() -> None:
+    """fastip keeps one evaluation buffer per structure: solving a problem with another goal
+    (same structure) must not write its numbers into the first problem's NLP, whose cold
+    re-solve then gives the first plan again (it once aliased the first NLP's ``p``)."""
+    problem = _named(load_problem(PROBLEMS / "flat_wood.toml"), "fastip")
+    nlp = build_nlp(problem)
+    p_before = np.array(nlp.p, dtype=float)
+    first = solve(nlp)
+    x, y = problem.goal.position_m
+    goal = dataclasses.replace(problem.goal, position_m=(x + 0.02, y))
+    other = solve(build_nlp(dataclasses.replace(problem, goal=goal)))
+    assert abs(other.com_m[-1, 0] - first.com_m[-1, 0]) > 5e-3  # a different plan
+    np.testing.assert_array_equal(np.asarray(nlp.p, dtype=float), p_before)
+    again = solve(nlp)
+    np.testing.assert_allclose(again.com_m, first.com_m, atol=1e-9)
 
 
 def test_steep_ice_is_proven_infeasible_through_the_fallback() -> None:
@@ -98,6 +137,34 @@ def testfraction_to_boundary_keeps_the_given_share_of_each_distance() -> None:
     assert alpha == pytest.approx(0.99 / 4.0)
     assert np.all(dist + alpha * step >= (1 - 0.99) * dist - 1e-15)
     assert fraction_to_boundary(dist, np.abs(step), 0.99) == 1.0
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12))
+def test_the_flat_bound_list_is_the_per_side_arithmetic(seed: int, size: int) -> None:
+    """Bounds keeps the lower and upper bounds of ``v`` as one list: its distances, their
+    rates along a step, the signed multipliers (casadi's ``z_hi - z_lo``) and the barrier
+    diagonal equal the two-sided formulas written out per entry, and a distance moves
+    linearly with its rate."""
+    rng = np.random.default_rng(seed)
+    lo = np.where(rng.random(size) < 0.3, -np.inf, rng.uniform(-2, -0.2, size))
+    hi = np.where(rng.random(size) < 0.3, np.inf, rng.uniform(0.5, 2, size))
+    v, dv = rng.uniform(-0.1, 0.4, size), rng.standard_normal(size)
+    b = Bounds(lo, hi)
+    low, high = np.flatnonzero(np.isfinite(lo)), np.flatnonzero(np.isfinite(hi))
+    d = b.dist(v)
+    np.testing.assert_allclose(d, np.concatenate([v[low] - lo[low], hi[high] - v[high]]))
+    assert np.all(d > 0)
+    np.testing.assert_allclose(b.dist(v + 0.3 * dv), d + 0.3 * b.rate(dv), atol=1e-12)
+    z = rng.uniform(0.1, 3.0, d.size)
+    expected = np.zeros(size)
+    for k, i in enumerate(low):
+        expected[i] -= z[k]
+    for k, i in enumerate(high):
+        expected[i] += z[low.size + k]
+    np.testing.assert_allclose(b.signed(z), expected, atol=1e-12)
+    sigma = np.zeros(size)
+    np.add.at(sigma, np.concatenate([low, high]), z / d)
+    np.testing.assert_allclose(b.total(z / d), sigma, rtol=1e-12)
 
 
 def _tiny(f_expr, x, g_expr, **numbers):  # type: ignore[no-untyped-def]
@@ -216,7 +283,7 @@ def test_fastip_kkt_matrix_curvature_and_step_solve_the_condensed_system(wood_fu
     d_c = -rng.uniform(0.5, 2.0, K.m)
     expected = sp.bmat([[w_free + sp.diags(d_x), j_free.T], [j_free, sp.diags(d_c)]]).tocsc()
     K.jf.data[:] = j_data[K.j_sel]
-    upper_k = K.matrix(h_data[K.h_sel], np.concatenate([d_x, d_c])).copy()
+    upper_k = K.matrix(h_data[K.h_sel], d_x, d_c).copy()
     assert sp.tril(upper_k, -1).nnz == 0  # the upper triangle only
     got = upper_k + sp.triu(upper_k, 1).T
     assert abs(got - expected).max() <= 1e-12 * abs(expected).max()
@@ -224,7 +291,7 @@ def test_fastip_kkt_matrix_curvature_and_step_solve_the_condensed_system(wood_fu
     assert K.curvature(h_data[K.h_sel], d_x, u) == pytest.approx(
         u @ (w_free @ u) + (d_x * u) @ u, rel=1e-10
     )
-    assert K.refactor(K.matrix(h_data[K.h_sel], np.concatenate([d_x, d_c])))
+    assert K.refactor(K.matrix(h_data[K.h_sel], d_x, d_c))
     rhs = rng.standard_normal(K.n + K.m)
     residual = expected @ K.solve(rhs) - rhs
     assert np.abs(residual).max() < 1e-6 * max(1.0, abs(expected).max())
@@ -249,6 +316,8 @@ def test_a_fastip_fallback_is_recorded_in_plan_json(tmp_path: Path, monkeypatch)
     fell_back = plan(problem)
     data = json.loads(fell_back.to_json(tmp_path / "plan.json").read_text())
     assert data["solver"]["name"] == "fastip"
+    assert data["solver"]["options"]["tol"] == pytest.approx(1e-7)  # a tenth of IPOPT's 1e-6
+    assert data["solver"]["options"]["compl_tol"] == pytest.approx(1e-8)
     assert data["solver"]["options"]["fallback_ipopt"]["ipopt"]["linear_solver"] == "mumps"
     assert data["timings"]["fastip_s"] > 0 and data["timings"]["fallback_ipopt_s"] > 0
     assert data["status"] == "Solve_Succeeded"  # IPOPT's

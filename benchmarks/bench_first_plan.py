@@ -6,10 +6,13 @@ interleaved in one run.
         [--baseline-src DIR]
 
 Each run is a new ``python -m slipplan plan`` subprocess (imports, problem file, NLP, solver,
-solve, re-check, plan.json and the three figures), timed from the parent. The cache lives in a
-temporary folder (``SLIPPLAN_CACHE_DIR``); one untimed run fills it first (its time, with the
-cache write and the compile of its library, is reported as "first run"). Besides the wall and
-CPU times, the medians of the plan.json timers say where the time goes;
+solve, re-check and plan.json; with ``--figures`` the three figures too), timed from the
+parent. The baseline source runs as given, with its defaults (a source from before
+``--figures`` drew the figures by default; its compiled library stays off). The cache lives
+in a temporary folder (``SLIPPLAN_CACHE_DIR``); one untimed run fills it first (its time,
+with the cache write and the compile of its library, if ``SLIPPLAN_CACHE_COMPILE`` is on, is
+reported as "first run"; ``--fastip``: one more for fastip's). Besides the wall and CPU
+times, the medians of the plan.json timers say where the time goes;
 ``python -c "import slipplan.planner"`` and a bare interpreter are measured alongside as the
 start-up floor (numpy, casadi and the planner's modules).
 """
@@ -71,6 +74,11 @@ def main() -> None:
         help="a source tree of the code before the cache (e.g. `git archive` of main), run "
         "with PYTHONPATH=it as one more mode",
     )
+    parser.add_argument(
+        "--fastip",
+        action="store_true",
+        help="two more modes: --solver fastip with --no-cache and with its Functions cached",
+    )
     args = parser.parse_args()
     args.problem = args.problem.resolve()
     modes: dict[str, tuple[tuple[str, ...], str | None]] = {}
@@ -78,8 +86,11 @@ def main() -> None:
         modes["baseline source, its warm cache"] = ((), None)
     modes["--no-cache"] = (("--no-cache",), "disabled")
     modes["warm cache"] = ((), "disk")
-    modes["--no-figures --no-cache"] = (("--no-figures", "--no-cache"), "disabled")
-    modes["--no-figures, warm cache"] = (("--no-figures",), "disk")
+    modes["--figures --no-cache"] = (("--figures", "--no-cache"), "disabled")
+    modes["--figures, warm cache"] = (("--figures",), "disk")
+    if args.fastip:
+        modes["--solver fastip --no-cache"] = (("--solver", "fastip", "--no-cache"), "disabled")
+        modes["--solver fastip, warm cache"] = (("--solver", "fastip"), "disk")
     with tempfile.TemporaryDirectory(prefix="slipplan-bench-") as tmp:
         env = {
             **os.environ,
@@ -87,12 +98,21 @@ def main() -> None:
             "SLIPPLAN_CACHE_COMPILE": os.environ.get("SLIPPLAN_CACHE_COMPILE", "on"),
             "SLIPPLAN_CACHE_DIR": str(Path(tmp) / "c"),
         }
-        base_env = {**env, "PYTHONPATH": str(args.baseline_src or "")}
+        # after the first run on a machine Python's bytecode cache exists (an installed
+        # package ships it): a PYTHONDONTWRITEBYTECODE environment would recompile every
+        # module in every process
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        # the baseline as a user ran it: its defaults (no compiled library)
+        base_env = {**env, "PYTHONPATH": str(args.baseline_src or ""),
+                    "SLIPPLAN_CACHE_COMPILE": "off"}  # fmt: skip
         out = Path(tmp) / "out"
         first, first_plan = run_plan(args.problem, out, env, ())
         assert first_plan["solver"]["cache"] == "miss", first_plan["solver"]
         if args.baseline_src is not None:  # fill the baseline's own cache file (untimed)
             run_plan(args.problem, out, base_env, ())
+        fast_first: dict = {}
+        if args.fastip:  # fill fastip's file (untimed in the table; reported below)
+            _, fast_first = run_plan(args.problem, out, env, ("--solver", "fastip"))
         walls: dict[str, list[float]] = {k: [] for k in modes}
         cpus: dict[str, list[float]] = {k: [] for k in modes}
         timers: dict[str, dict[str, list[float]]] = {k: {t: [] for t in TIMERS} for k in modes}
@@ -114,7 +134,10 @@ def main() -> None:
                 plans[mode] = data
             floors["python -c pass"].append(run_python("pass", env))
             floors["import slipplan.planner"].append(run_python("import slipplan.planner", env))
-        same = all(p == plans["--no-cache"] for p in plans.values())
+        same = all(p == plans["--no-cache"] for m, p in plans.items() if "fastip" not in m)
+        same_fast = plans.get("--solver fastip --no-cache") == plans.get(
+            "--solver fastip, warm cache"
+        )
     load = os.getloadavg()[0]
     print(f"problem: {args.problem.name}; {args.repeats} interleaved repeats (medians); "
           f"load average {load:.2f}")  # fmt: skip
@@ -123,6 +146,11 @@ def main() -> None:
           f"(cache_save_s {saved['cache_save_s']:.3f} s, cache_compile_s "
           f"{saved.get('cache_compile_s', 0.0):.3f} s)")  # fmt: skip
     print(f"first run's CPU time (user + system): {_cpu[0]:.3f} s")
+    if fast_first:
+        saved = fast_first["timings"]
+        print(f"fastip's first run: CPU {_cpu[2 if args.baseline_src else 1]:.3f} s, "
+              f"cache_save_s {saved['cache_save_s']:.3f} s, cache_compile_s "
+              f"{saved.get('cache_compile_s', 0.0):.3f} s")  # fmt: skip
     print("| mode | wall s | CPU s | " + " | ".join(TIMERS) + " |")
     print("| --- | ---: | ---: |" + " ---: |" * len(TIMERS))
     for mode, values in walls.items():
@@ -133,13 +161,17 @@ def main() -> None:
         print(f"| {name} | {statistics.median(values):.3f} | |" + " |" * len(TIMERS))
     reference = "baseline source, its warm cache" if args.baseline_src else "--no-cache"
     today = statistics.median(walls[reference])
-    for mode in ("warm cache", "--no-figures, warm cache"):
+    for mode in ("warm cache", "--figures, warm cache", "--solver fastip, warm cache"):
+        if mode not in walls:
+            continue
         warm = statistics.median(walls[mode])
         verdict = "met" if warm <= 0.6 else "not met"
         cpu = statistics.median(cpus[mode])
         print(f"{mode} / {reference}: {warm / today:.2f} ({today / warm:.1f}x faster); "
               f"target <= 0.6 s: {verdict} (wall {warm:.3f} s, CPU {cpu:.3f} s)")  # fmt: skip
-    print(f"identical plan.json numbers in every mode: {same}")
+    print(f"identical plan.json numbers in every IPOPT mode: {same}")
+    if args.fastip:
+        print(f"identical plan.json numbers in both fastip modes: {same_fast}")
 
 
 if __name__ == "__main__":

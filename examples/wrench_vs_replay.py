@@ -72,6 +72,30 @@ def _position_controlled(total_t: NDArray, before: NDArray, trailing: int) -> ND
     return out
 
 
+def trailing_ratios(report) -> list[tuple[float, int, NDArray, NDArray, NDArray]]:  # type: ignore[no-untyped-def]
+    """Per double support after a single support: its start (s), the trailing foot (0 left, 1
+    right), the samples after the impact window, and the trailing foot's ``|f_t| / f_n`` under
+    verify's split and under the position-controlled split at those samples."""
+    on, normal, force = report.contacts, report.normal, report.force_n
+    out = []
+    for run in _runs(on.all(axis=1)):
+        if run[0] == 0:
+            continue
+        before = run[0] - 1
+        trailing = 0 if on[before, 0] else 1
+        total = _tangential(force[run].sum(axis=1), normal[run, 0])
+        split = _position_controlled(
+            total, _tangential(force[before].sum(axis=0), normal[before, 0]), trailing
+        )
+        fn = np.sum(force[run, trailing] * normal[run, trailing], axis=-1)
+        keep = (report.times_s[run] - report.times_s[run[0]] > IMPACT_S) & (fn > 0.0)
+        ft = np.linalg.norm(_tangential(force[run, trailing], normal[run, trailing]), axis=-1)
+        pc = np.linalg.norm(split[:, trailing], axis=-1)
+        out.append((float(report.times_s[run[0]]), trailing, run[keep],
+                    ft[keep] / fn[keep], pc[keep] / fn[keep]))  # fmt: skip
+    return out
+
+
 def _replay(job: Path, problem, mu: float, torque_limits: bool):  # type: ignore[no-untyped-def]
     from slipplan.motion.trajectory import JointTrajectory
     from slipplan.planner.result import Plan
@@ -177,6 +201,30 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
         ]
         row = " | ".join(f"{c[keep].mean():.1f}" for c in cells)
         lines.append(f"| {t[run[0]]:.2f} | {('left', 'right')[trailing]} | {row} |")
+    lines += _header(
+        "double support from s",
+        "trailing foot \\|f_t\\|/f_n: control replay (median)",
+        "verify's split (largest)",
+        "position-controlled split (largest)",
+        "control replay minus that split: forward / sideways N",
+    )
+    for start, trailing, rows, ratio, pc in trailing_ratios(report):
+        f = control[rows, trailing]
+        fn = np.sum(f * normal[rows, trailing], axis=-1)
+        measured = np.linalg.norm(_tangential(f, normal[rows, trailing]), axis=-1)
+        median = np.nanmedian(np.divide(measured, fn, out=np.full(fn.shape, np.nan), where=fn > 0))
+        run = next(r for r in _runs(on.all(axis=1)) if r[0] > 0 and t[r[0]] == start)
+        before = run[0] - 1
+        total = _tangential(report.force_n[run].sum(axis=1), normal[run, 0])
+        split = _position_controlled(
+            total, _tangential(report.force_n[before].sum(axis=0), normal[before, 0]), trailing
+        )[np.isin(run, rows), trailing]
+        excess = np.mean(_tangential(f, normal[rows, trailing]) - split, axis=0)
+        forward = _tangential(np.array([1.0, 0.0, 0.0]), normal[rows[0], trailing])
+        forward /= np.linalg.norm(forward)
+        side = np.cross(normal[rows[0], trailing], forward)
+        lines.append(f"| {start:.2f} | {median:.2f} | {ratio.max():.2f} | {pc.max():.2f} | "
+                     f"{excess @ forward:+.1f} / {excess @ side:+.1f} |")  # fmt: skip
     lines += _header(
         "replay slides beyond the control run, mm", "touch-downs", "lift-offs", "rest of the stance"
     )

@@ -15,7 +15,11 @@ sample, so that a disagreement of their verdicts can be traced to where it start
   position-controlled model splits it (joint references that hold both soles still, legs of
   equal stiffness, the body's motion ignored: each sole keeps the tangential force it had at
   the touch-down, and a change of the total is shared equally; up a slope the control replay
-  measures more than that on the trailing foot, down a slope between the two splits);
+  measures more than that on the trailing foot, down a slope between the two splits); then
+  the trailing foot's force ratio under each split and in the control replay, and its forward
+  force in the control replay beside the servo-compliance split's
+  (:mod:`slipplan.verification.compliance`: legs as springs from their Jacobians and one
+  servo stiffness, the landing sole unloaded at the touch-down);
 * **slides**: how far the stance soles slide in the replay on the walk's floor beyond the
   control run, summed over the windows around the touch-downs, around the lift-offs and in the
   rest of the stance (mm).
@@ -94,6 +98,20 @@ def trailing_ratios(report) -> list[tuple[float, int, NDArray, NDArray, NDArray]
         out.append((float(report.times_s[run[0]]), trailing, run[keep],
                     ft[keep] / fn[keep], pc[keep] / fn[keep]))  # fmt: skip
     return out
+
+
+def _servo_forces(trajectory, problem, anchor_xy_m) -> NDArray:  # type: ignore[no-untyped-def]
+    """The soles' forces under :func:`slipplan.verification.compliance.compliance_split`
+    (T, 2, 3), N; NaN outside the double supports it splits."""
+    from slipplan.verification.centroidal import placed_wrench
+    from slipplan.verification.compliance import compliance_split
+    from slipplan.verification.kinematics import configurations, default_nao
+
+    nao = default_nao()
+    kin, wrench = placed_wrench(trajectory, nao, terrain=problem.terrain, anchor_xy_m=anchor_xy_m)
+    q = configurations(trajectory, nao)
+    return compliance_split(nao, q, kin.torso_pose, kin.com_m, wrench.force_n,
+                            wrench.moment_nm, kin.contacts)  # fmt: skip
 
 
 def _replay(job: Path, problem, mu: float, torque_limits: bool):  # type: ignore[no-untyped-def]
@@ -207,7 +225,9 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
         "verify's split (largest)",
         "position-controlled split (largest)",
         "control replay minus that split: forward / sideways N",
+        "forward N: control replay / servo-compliance split",
     )
+    servo = _servo_forces(trajectory, problem, anchor[:2])
     for start, trailing, rows, ratio, pc in trailing_ratios(report):
         f = control[rows, trailing]
         fn = np.sum(f * normal[rows, trailing], axis=-1)
@@ -223,8 +243,12 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
         forward = _tangential(np.array([1.0, 0.0, 0.0]), normal[rows[0], trailing])
         forward /= np.linalg.norm(forward)
         side = np.cross(normal[rows[0], trailing], forward)
+        ahead = (np.mean(_tangential(f, normal[rows, trailing]), axis=0) @ forward,
+                 np.mean(_tangential(servo[rows, trailing], normal[rows, trailing]), axis=0)
+                 @ forward)  # fmt: skip
         lines.append(f"| {start:.2f} | {median:.2f} | {ratio.max():.2f} | {pc.max():.2f} | "
-                     f"{excess @ forward:+.1f} / {excess @ side:+.1f} |")  # fmt: skip
+                     f"{excess @ forward:+.1f} / {excess @ side:+.1f} | "
+                     f"{ahead[0]:+.1f} / {ahead[1]:+.1f} |")  # fmt: skip
     lines += _header(
         "replay slides beyond the control run, mm", "touch-downs", "lift-offs", "rest of the stance"
     )

@@ -116,6 +116,35 @@ def test_wrench_vs_replay_example(tmp_path: Path, capsys: pytest.CaptureFixture[
         measured, optimal, position = (float(c) for c in row[3:6])
         assert abs(position - measured) < abs(optimal - measured)
         assert optimal < position  # the trailing foot keeps more than its friction-optimal share
+    # the trailing foot's force ratio: the control replay's above verify's split, which is
+    # below the plan's mu (0.187 here), and the position-controlled split above both
+    ratios = [c for c in cells if len(c) == 8 and "/" in c[5]]
+    assert len(ratios) == len(double)
+    for row in ratios:
+        measured, optimal, position = (float(c) for c in row[2:5])
+        assert optimal < 0.2 < measured < position
+    # the servo-compliance split's forward force on the trailing foot is the control
+    # replay's within 2 N in the double supports between the first and the last step
+    ahead = [[float(x) for x in row[6].split("/")] for row in ratios[1:-1]]
+    assert ahead and all(abs(a - b) < 2.0 and a > 5.0 for a, b in ahead)
+    # verify passes the walk; with the servo-compliance split of the double supports it
+    # finds the trailing foot's slip that the replay shows
+    from slipplan.atlas.spec import apply_atlas_overrides
+    from slipplan.motion.trajectory import JointTrajectory
+    from slipplan.planner.result import Plan
+    from slipplan.problem import load_problem
+    from slipplan.verification.anchor import verification_anchor_m
+    from slipplan.verification.verify import verify
+
+    overrides = {"mu": 0.25, "slope_deg": 10.0, "steps": 4, "step_length_m": 0.09}
+    problem = apply_atlas_overrides(load_problem(example.ROOT / "problems/flat_wood.toml"),
+                                    overrides)  # fmt: skip
+    joints = JointTrajectory.from_csv(tmp_path / "job" / "joints.csv")
+    anchor = verification_anchor_m(Plan.from_json(tmp_path / "job" / "plan.json"), joints.contacts)
+    surface = (problem.terrain, problem.friction)
+    assert verify(joints, surface, anchor_xy_m=anchor[:2]).verdict == "verified"
+    servo = verify(joints, surface, anchor_xy_m=anchor[:2], double_support="compliance")
+    assert servo.verdict == "slip found"
     assert example.main(["--out", str(tmp_path / "bad"), "--mu", "-1"]) == 2
 
 

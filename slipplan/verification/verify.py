@@ -52,19 +52,30 @@ from slipplan.verification.kinematics import (
     GAP_TOL_M,
     VELOCITY_TOL_MPS,
     batched_kinematics,
+    configurations,
     default_nao,
     trajectory_kinematics,
 )
 from slipplan.verification.labels import wrench_labels
 from slipplan.verification.report import VerificationReport, WorstContact
-from slipplan.verification.sole import sole_margin_m
+from slipplan.verification.sole import FootLabel, sole_margin_m
 from slipplan.verification.surface import FrictionLike, Surface, TerrainLike
 from slipplan.verification.wrench import UNBALANCED_FRACTION
 
-__all__ = ["MODELS", "UNBALANCED_FRACTION", "VerificationReport", "WorstContact", "verify"]
+__all__ = [
+    "DOUBLE_SUPPORT",
+    "MODELS",
+    "UNBALANCED_FRACTION",
+    "VerificationReport",
+    "WorstContact",
+    "verify",
+]
 
 #: The verification models: NAO's sole wrench cones (the default) and the paper's leg axis.
 MODELS = ("wrench", "leg_axis")
+#: How the wrench model splits a double support: the friction-optimal split (the default),
+#: or also the servo-compliance split's trailing sole (:mod:`slipplan.verification.compliance`).
+DOUBLE_SUPPORT = ("friction_optimal", "compliance")
 
 
 def _unit_xyz(normal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -97,6 +108,7 @@ def verify(
     velocity_tol_mps: float = VELOCITY_TOL_MPS,
     model: str = "wrench",
     joint_limit_tol_rad: float | None = JOINT_LIMIT_TOLERANCE_RAD,
+    double_support: str = "friction_optimal",
 ) -> VerificationReport:
     """Verify a joint trajectory against slipping, from its joint angles alone.
 
@@ -120,6 +132,11 @@ def verify(
         model: ``"wrench"`` (soles with area, the default) or ``"leg_axis"`` (the paper's).
         joint_limit_tol_rad: How far past its URDF limits a joint may be (rad); ``None``
             lifts the check (analytic postures beyond NAO's range).
+        double_support: Wrench model: ``"friction_optimal"`` (the default) judges a double
+            support by the split that loads the cones least; ``"compliance"`` also requires
+            the trailing sole's force under the position-controlled legs' split inside its
+            cone (:func:`slipplan.verification.compliance.trailing_utilisation`; measured
+            against the MuJoCo replay in the README, "Where verify and the replay part").
 
     Returns:
         A :class:`VerificationReport`.
@@ -132,6 +149,8 @@ def verify(
     """
     if model not in MODELS:
         raise ParameterError("model", model, "'wrench' or 'leg_axis'")
+    if double_support not in DOUBLE_SUPPORT:
+        raise ParameterError("double_support", double_support, "'friction_optimal' or 'compliance'")
     ground = Surface.of(surface)
     terrain, friction = ground.terrain, ground.friction
     nao = default_nao() if nao is None else nao
@@ -168,8 +187,13 @@ def verify(
             found = float(value[~np.isfinite(value)][0])
             raise ParameterError(name, found, "finite values (no NaN or infinity)")
     if model == "wrench":
-        return _wrench_report(
+        report = _wrench_report(
             trajectory, kin, wrench, mu, robot, nao, ground.description, placement
+        )
+        return (
+            report
+            if double_support == "friction_optimal"
+            else _servo_split(report, trajectory, kin, wrench, nao)
         )
     legs = leg_axis(
         tuple(com[:, i, None] - soles[..., i] for i in range(3)), nrm, mu, load, support=on
@@ -210,6 +234,28 @@ def verify(
         surface=ground.description,
         cop_m=soles,
         cop_margin_m=np.where(on, _origin_margin(kin.sole_pose), np.nan),
+    )
+
+
+def _servo_split(
+    report: VerificationReport, trajectory: JointTrajectory, kin: Any, wrench: Any, nao: NaoModel
+) -> VerificationReport:
+    """``report`` with the compliance split's trailing-sole utilisation where it is the
+    larger, and such a sole slipping where that utilisation reaches 1."""
+    from slipplan.verification.compliance import trailing_utilisation
+
+    servo = trailing_utilisation(
+        nao, configurations(trajectory, nao), kin.torso_pose, kin.com_m, wrench.force_n,
+        wrench.moment_nm, kin.contacts, kin.normal, report.mu,
+    )  # fmt: skip
+    worse = np.isfinite(servo) & ~(servo <= report.utilisation)
+    slips = worse & (servo >= 1.0) & (report.state == FootLabel.STICK)
+    angle = np.arctan(report.mu) - np.arctan(servo * report.mu)
+    return dataclasses.replace(
+        report,
+        utilisation=np.where(worse, servo, report.utilisation),
+        angle_margin_rad=np.where(worse, angle, report.angle_margin_rad),
+        state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
     )
 
 

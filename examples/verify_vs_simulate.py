@@ -22,6 +22,10 @@ Run headless::
 
     python examples/verify_vs_simulate.py --figure docs/verify_vs_simulate.png --sensitivity
     python examples/verify_vs_simulate.py --verify-model wrench
+    python examples/verify_vs_simulate.py --verify-model wrench --double-support compliance
+
+``--double-support compliance`` judges with the wrench model's servo-compliance split of the
+double supports (:mod:`slipplan.verification.compliance`).
 """
 
 from __future__ import annotations
@@ -140,8 +144,12 @@ def _walks(cache: Path, only: Sequence[str] | None = None) -> list[Walk]:
     return out
 
 
-def _verify(walk: Walk, mu: float, model: str) -> tuple[str, float]:
+def _verify(
+    walk: Walk, mu: float, model: str, double_support: str = "friction_optimal"
+) -> tuple[str, float]:
     kwargs = {}
+    if double_support != "friction_optimal":
+        kwargs["double_support"] = double_support
     if "model" in inspect.signature(verify).parameters:
         kwargs["model"] = model
     elif model != "leg_axis":
@@ -174,22 +182,24 @@ def judge(
     settings: ContactSettings,
     verify_models: Sequence[str],
     replays: dict[tuple[str, float], dict] | None = None,
+    double_support: str = "friction_optimal",
 ) -> list[Row]:
-    """Every walk on every floor, judged by verify and by the simulation (or with the
-    simulation's figures of ``replays``, an earlier run's rows)."""
+    """Every walk on every floor, judged by verify (its wrench model's ``double_support``)
+    and by the simulation (or with the simulation's figures of ``replays``, an earlier run's
+    rows)."""
     rows = []
     for walk in walks:
         if replays is not None:
             for mu in walk.mus:
                 old = dict(replays[(walk.name, float(mu))])
-                old["verdicts"] = {m: _verify(walk, mu, m) for m in verify_models}
+                old["verdicts"] = {m: _verify(walk, mu, m, double_support) for m in verify_models}
                 rows.append(Row(**old))
             continue
         control = simulate(
             walk.trajectory, CONTROL_MU, plan=walk.plan, control_mu=None, settings=settings
         )
         for mu in walk.mus:
-            verdicts = {model: _verify(walk, mu, model) for model in verify_models}
+            verdicts = {model: _verify(walk, mu, model, double_support) for model in verify_models}
             sim = _simulate(walk, mu, settings, control)
             m = sim.metrics
             rows.append(
@@ -308,6 +318,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )  # fmt: skip
     parser.add_argument("--walks", nargs="*", help="only these walks (names as in the table)")
     parser.add_argument(
+        "--double-support", choices=("friction_optimal", "compliance"),
+        default="friction_optimal", help="verify(double_support=...) of the wrench model",
+    )  # fmt: skip
+    parser.add_argument(
         "--replays", type=Path,
         help="take the simulation's figures from this earlier --json output (verify only)",
     )  # fmt: skip
@@ -316,7 +330,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         walks = _walks(args.cache, args.walks)
         replays = _replays(args.replays)
-        rows = judge(walks, SETTINGS["default"], models, replays.get("default"))
+        rows = judge(
+            walks, SETTINGS["default"], models, replays.get("default"), args.double_support
+        )
         results = {"default": [dataclasses.asdict(r) for r in rows]}
         unclear: set[tuple[str, float]] = set()
         if args.sensitivity:

@@ -161,8 +161,11 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
     t, on, normal = report.times_s, report.contacts, report.normal
     idx = np.clip(np.searchsorted(runs[mu].times_s, t - 1e-9), 0, runs[mu].times_s.size - 1)
     weight = float(np.linalg.norm(np.sum(report.force_n[0], axis=0)))
+    servo = verify(trajectory, (problem.terrain, problem.friction), anchor_xy_m=anchor[:2],
+                   double_support="compliance")  # fmt: skip
     lines = [f"job {job.name}: verify {report.verdict}, worst utilisation "
-             f"{np.nanmax(report.utilisation):.2f} at mu {mu:g}"]  # fmt: skip
+             f"{np.nanmax(report.utilisation):.2f} at mu {mu:g}; with double_support="
+             f"'compliance': {servo.verdict}, {servo.max_utilisation:.2f}"]  # fmt: skip
     single = on.sum(axis=1) == 1
     for label, where in (("single support", single), ("double support", on.all(axis=1))):
         diff = np.linalg.norm(
@@ -227,7 +230,7 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
         "control replay minus that split: forward / sideways N",
         "forward N: control replay / servo-compliance split",
     )
-    servo = _servo_forces(trajectory, problem, anchor[:2])
+    forces = _servo_forces(trajectory, problem, anchor[:2])
     for start, trailing, rows, ratio, pc in trailing_ratios(report):
         f = control[rows, trailing]
         fn = np.sum(f * normal[rows, trailing], axis=-1)
@@ -244,7 +247,7 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
         forward /= np.linalg.norm(forward)
         side = np.cross(normal[rows[0], trailing], forward)
         ahead = (np.mean(_tangential(f, normal[rows, trailing]), axis=0) @ forward,
-                 np.mean(_tangential(servo[rows, trailing], normal[rows, trailing]), axis=0)
+                 np.mean(_tangential(forces[rows, trailing], normal[rows, trailing]), axis=0)
                  @ forward)  # fmt: skip
         lines.append(f"| {start:.2f} | {median:.2f} | {ratio.max():.2f} | {pc.max():.2f} | "
                      f"{excess @ forward:+.1f} / {excess @ side:+.1f} | "

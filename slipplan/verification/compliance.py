@@ -23,9 +23,10 @@ stiffness and by what they hold at the touch-down. This module is that model:
 What it neglects: the soft contact's own compliance, the servos' damping and the impact of
 the landing (it is a static split of the wrench the joints need), the soles' unilateral
 contact (a sole the model pulls is not judged) and where on the sole the force acts. On the
-slope jobs of ``examples/wrench_vs_replay.py`` its trailing-foot forces follow the MuJoCo
-replay's (about 11 N forward up a 10-degree slope, 5-7 N backward down it, 2 N forward on
-level ground), where the friction-optimal split gives the slope's share of the total only.
+slope jobs of ``examples/wrench_vs_replay.py`` its trailing foot's forward force follows the
+MuJoCo replay's (10-11.5 N up a 10-degree slope, 5-6 N backward down it, 2.5 N forward on
+level ground), where the friction-optimal split gives the slope's share of the total only;
+its normal split does not (README, "Where verify and the replay part").
 """
 
 from __future__ import annotations

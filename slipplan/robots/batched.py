@@ -7,6 +7,7 @@ operations per joint for all samples instead of one pinocchio call per sample.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,15 +24,23 @@ class BodyKinematics:
     kinematics' own (3, T) arrays (no copies; bodies in the order of
     ``BatchedForwardKinematics.bodies``, joints in that of ``.joints``).
 
+    A body that does not move relative to the root (every joint from the root to it keeps
+    its angle at all samples: ``still``) has (3, 1) arrays, the same numbers at every sample;
+    the arrays of a moving body and the axes of a moving joint are (3, T).
+
     Attributes:
-        centre_m: Each body's COM, (3, T) arrays, m.
-        rotation: Each body's rotation as its three columns, (3, T) arrays each.
-        axes: Each joint's axis, (3, T) arrays of unit vectors.
+        centre_m: Each body's COM, (3, T) or (3, 1) arrays, m.
+        rotation: Each body's rotation as its three columns, (3, T) or (3, 1) arrays each.
+        axes: Each joint's axis, (3, T) or (3, 1) arrays of unit vectors.
+        still: Per body, whether it is still relative to the root (K,) bool.
+        still_joints: Per joint, whether it and its ancestors keep their angles (J,) bool.
     """
 
     centre_m: tuple[NDArray, ...]
     rotation: tuple[tuple[NDArray, NDArray, NDArray], ...]
     axes: tuple[NDArray, ...]
+    still: NDArray
+    still_joints: NDArray
 
 
 _AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
@@ -100,6 +109,7 @@ class BatchedForwardKinematics:
             else None
             for j, item in enumerate(self.joints, 2)
         ]
+        self._last_still: tuple[Any, tuple[Any, ...]] | None = None
         self.frames = []
         for name in frames:
             frame = model.frames[nao.frame_id(name)]
@@ -107,55 +117,55 @@ class BatchedForwardKinematics:
 
     def __call__(self, q: NDArray) -> tuple[NDArray, NDArray]:
         """COM (T, 3) and frame poses (T, F, 4, 4) in the root frame for configurations q."""
-        com, soles, _, _ = self._tree(q)
+        com, soles, _, _, _ = self._tree(q)
         return com, soles
 
     def with_bodies(self, q: NDArray) -> tuple[NDArray, NDArray, BodyKinematics]:
         """:meth:`__call__` and the :class:`BodyKinematics` of the same pass."""
-        com, soles, cols, centres = self._tree(q)
-        centre = tuple(centres[joint] for joint in self.bodies)
-        rotation = tuple(tuple(cols[joint]) for joint in self.bodies)
+        com, soles, cols, centres, still = self._tree(q)
+        n = q.shape[0]
+
+        def full(x: NDArray, keep: bool) -> NDArray:  # a moving body's (3, 1) part: a view
+            return x if keep or x.shape[1] == n else np.broadcast_to(x, (3, n))
+
+        body_still = np.array([still[joint] for joint in self.bodies], dtype=bool)
+        centre = tuple(full(centres[j], still[j]) for j in self.bodies)
+        rotation = tuple(
+            (full(cols[j][0], still[j]), full(cols[j][1], still[j]), full(cols[j][2], still[j]))
+            for j in self.bodies
+        )
         axes = tuple(
-            cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis)
+            full(
+                cols[j + 2][item[2]] if axis is None else _combine(cols[j + 2], axis), still[j + 2]
+            )
             for j, (item, axis) in enumerate(zip(self.joints, self._axes, strict=True))
         )
-        return com, soles, BodyKinematics(centre, rotation, axes)
+        joints_still = np.array([still[j] for j in range(2, len(self.joints) + 2)], dtype=bool)
+        return com, soles, BodyKinematics(centre, rotation, axes, body_still, joints_still)
 
-    def _tree(self, q: NDArray) -> tuple[NDArray, NDArray, dict, dict]:
+    def _tree(self, q: NDArray) -> tuple[NDArray, NDArray, dict, dict, dict]:
         """COM, frame poses, every joint's rotation columns and each massive body's COM, as
-        (3, T) arrays."""
+        (3, T) arrays, and which joints are still relative to the root (their arrays and
+        those of their bodies are (3, 1), read-only: computed once for the last still
+        configuration, :meth:`_still_part`, and broadcast where they meet moving ones)."""
         n = q.shape[0]
-        eye = [np.repeat(e[:, None], n, axis=1) for e in np.eye(3)]  # columns, (3, T) each
-        cols: dict[int, list[NDArray]] = {1: eye}
-        pos: dict[int, NDArray] = {1: np.zeros((3, n))}
-        com = np.repeat((self.root_mass * self.root_lever)[:, None], n, axis=1)
-        centres = {1: np.repeat(self.root_lever[:, None], n, axis=1)}
-        angles = np.ascontiguousarray(q[:, [item[0] for item in self.joints]].T)
-        cosines, sines = np.cos(angles), np.sin(angles)
-        for j, (_, parent, axis_id, k1, offset, lever, mass) in enumerate(self.joints, 2):
-            c_par, p_par = cols[parent], pos[parent]
-            cq, sq = cosines[j - 2], sines[j - 2]
-            if axis_id >= 0:  # R @ rot_axis(q): the two other columns turn
-                a, b = (axis_id + 1) % 3, (axis_id + 2) % 3
-                new = list(c_par)
-                new[a] = cq * c_par[a] + sq * c_par[b]
-                new[b] = cq * c_par[b] - sq * c_par[a]
-            else:  # Rodrigues: R (I + s K + (1 - c) K^2), column by column
-                k2 = k1 @ k1
-                new = [
-                    c_par[m]
-                    + sum(
-                        (sq * k1[r, m] + (1.0 - cq) * k2[r, m]) * c_par[r]
-                        for r in range(3)
-                        if k1[r, m] != 0.0 or k2[r, m] != 0.0
-                    )
-                    for m in range(3)
-                ]
-            cols[j] = new
-            pos[j] = p_par + _combine(c_par, offset)
-            if mass > 0.0:
-                centres[j] = pos[j] + _combine(new, lever)
-                com += mass * centres[j]
+        angles = q[:, self.q_columns]  # (T, J)
+        constant = np.all(angles == angles[:1], axis=0).tolist()
+        still = {1: True}
+        for j, item in enumerate(self.joints, 2):  # still: this joint and its ancestors
+            still[j] = still[item[1]] and constant[j - 2]
+        fixed = self._still_part(still, angles[0])
+        cols, pos, centres = dict(fixed[0]), dict(fixed[1]), dict(fixed[2])
+        com = np.repeat(fixed[3], n, axis=1)
+        moving = [j for j in range(len(self.joints)) if not still[j + 2]]
+        if moving:
+            rows = np.ascontiguousarray(angles[:, moving].T)
+            cosines, sines = np.cos(rows), np.sin(rows)
+            for r, j in enumerate(moving):
+                self._joint(j + 2, cosines[r], sines[r], cols, pos, centres)
+                mass = self.joints[j][-1]
+                if mass > 0.0:
+                    com += mass * centres[j + 2]
         soles = np.zeros((n, len(self.frames), 4, 4))
         for f, (joint, placement) in enumerate(self.frames):
             c = cols[joint]
@@ -163,7 +173,59 @@ class BatchedForwardKinematics:
                 soles[:, f, :3, m] = _combine(c, placement[:3, m]).T
             soles[:, f, :3, 3] = (pos[joint] + _combine(c, placement[:3, 3])).T
             soles[:, f, 3, 3] = 1.0
-        return (com / self.total_mass).T, soles, cols, centres
+        return (com / self.total_mass).T, soles, cols, centres, still
+
+    def _still_part(self, still: dict[int, bool], angles: NDArray) -> tuple[Any, ...]:
+        """Rotation columns, origins and body COMs (3, 1) of the root and the still joints,
+        and their mass-weighted COM sum (3, 1), for the joint angles ``angles`` (J,) (rad);
+        kept for the last still joints and angles (the IK holds NAO's arms and head the same
+        way in every walk)."""
+        ids = [j for j in range(2, len(self.joints) + 2) if still[j]]
+        values = angles[[j - 2 for j in ids]]
+        key = (tuple(ids), values.tobytes())
+        if self._last_still is not None and self._last_still[0] == key:
+            return self._last_still[1]
+        cols: dict[int, list[NDArray]] = {1: [e[:, None].copy() for e in np.eye(3)]}
+        pos: dict[int, NDArray] = {1: np.zeros((3, 1))}
+        centres = {1: self.root_lever[:, None].copy()}
+        com = (self.root_mass * self.root_lever)[:, None]
+        cosines, sines = np.cos(values)[:, None], np.sin(values)[:, None]
+        for r, j in enumerate(ids):
+            self._joint(j, cosines[r], sines[r], cols, pos, centres)
+            mass = self.joints[j - 2][-1]
+            if mass > 0.0:
+                com = com + mass * centres[j]
+        for array in [*pos.values(), *centres.values(), *(c for v in cols.values() for c in v)]:
+            array.setflags(write=False)
+        part = (cols, pos, centres, com)
+        self._last_still = (key, part)
+        return part
+
+    def _joint(
+        self, j: int, cq: NDArray, sq: NDArray, cols: dict, pos: dict, centres: dict
+    ) -> None:
+        """Joint ``j``'s rotation columns, origin and body COM (pinocchio id ``j``) from its
+        parent's, with ``cos q`` and ``sin q`` (T,) or (1,), into the dicts."""
+        _, parent, axis_id, k1, offset, lever, mass = self.joints[j - 2]
+        c_par, p_par = cols[parent], pos[parent]
+        if axis_id >= 0:  # R @ rot_axis(q): the two other columns turn
+            a, b = (axis_id + 1) % 3, (axis_id + 2) % 3
+            new = list(c_par)
+            new[a] = cq * c_par[a] + sq * c_par[b]
+            new[b] = cq * c_par[b] - sq * c_par[a]
+        else:  # Rodrigues: R M with M = I + s K + (1 - c) K^2, (3, 3, T)
+            turn = _EYE[:, :, None] + k1[:, :, None] * sq + (k1 @ k1)[:, :, None] * (1.0 - cq)
+            new = [
+                c_par[0] * turn[0, m] + c_par[1] * turn[1, m] + c_par[2] * turn[2, m]
+                for m in range(3)
+            ]
+        cols[j] = new
+        pos[j] = p_par + _combine(c_par, offset)
+        if mass > 0.0:
+            centres[j] = pos[j] + _combine(new, lever)
+
+
+_EYE = np.eye(3)
 
 
 def _cross_matrix(v: NDArray) -> NDArray:
@@ -177,5 +239,8 @@ def _combine(columns: list[NDArray], weights: NDArray) -> NDArray:
         return np.zeros_like(columns[0])
     out = terms[0]
     for term in terms[1:]:
-        out += term
+        if out.shape == term.shape or term.shape[1] == 1:
+            out += term
+        else:  # a still (3, 1) column and a moving (3, T) one
+            out = out + term
     return out

@@ -15,7 +15,11 @@ sample, so that a disagreement of their verdicts can be traced to where it start
   position-controlled model splits it (joint references that hold both soles still, legs of
   equal stiffness, the body's motion ignored: each sole keeps the tangential force it had at
   the touch-down, and a change of the total is shared equally; up a slope the control replay
-  measures more than that on the trailing foot, down a slope between the two splits);
+  measures more than that on the trailing foot, down a slope between the two splits); then
+  the trailing foot's force ratio under each split and in the control replay, and its forward
+  force in the control replay beside the servo-compliance split's
+  (:mod:`slipplan.verification.compliance`: legs as springs from their Jacobians and one
+  servo stiffness, the landing sole unloaded at the touch-down);
 * **slides**: how far the stance soles slide in the replay on the walk's floor beyond the
   control run, summed over the windows around the touch-downs, around the lift-offs and in the
   rest of the stance (mm).
@@ -72,6 +76,44 @@ def _position_controlled(total_t: NDArray, before: NDArray, trailing: int) -> ND
     return out
 
 
+def trailing_ratios(report) -> list[tuple[float, int, NDArray, NDArray, NDArray]]:  # type: ignore[no-untyped-def]
+    """Per double support after a single support: its start (s), the trailing foot (0 left, 1
+    right), the samples after the impact window, and the trailing foot's ``|f_t| / f_n`` under
+    verify's split and under the position-controlled split at those samples."""
+    on, normal, force = report.contacts, report.normal, report.force_n
+    out = []
+    for run in _runs(on.all(axis=1)):
+        if run[0] == 0:
+            continue
+        before = run[0] - 1
+        trailing = 0 if on[before, 0] else 1
+        total = _tangential(force[run].sum(axis=1), normal[run, 0])
+        split = _position_controlled(
+            total, _tangential(force[before].sum(axis=0), normal[before, 0]), trailing
+        )
+        fn = np.sum(force[run, trailing] * normal[run, trailing], axis=-1)
+        keep = (report.times_s[run] - report.times_s[run[0]] > IMPACT_S) & (fn > 0.0)
+        ft = np.linalg.norm(_tangential(force[run, trailing], normal[run, trailing]), axis=-1)
+        pc = np.linalg.norm(split[:, trailing], axis=-1)
+        out.append((float(report.times_s[run[0]]), trailing, run[keep],
+                    ft[keep] / fn[keep], pc[keep] / fn[keep]))  # fmt: skip
+    return out
+
+
+def _servo_forces(trajectory, problem, anchor_xy_m) -> NDArray:  # type: ignore[no-untyped-def]
+    """The soles' forces under :func:`slipplan.verification.compliance.compliance_split`
+    (T, 2, 3), N; NaN outside the double supports it splits."""
+    from slipplan.verification.centroidal import placed_wrench
+    from slipplan.verification.compliance import compliance_split
+    from slipplan.verification.kinematics import configurations, default_nao
+
+    nao = default_nao()
+    kin, wrench = placed_wrench(trajectory, nao, terrain=problem.terrain, anchor_xy_m=anchor_xy_m)
+    q = configurations(trajectory, nao)
+    return compliance_split(nao, q, kin.torso_pose, kin.com_m, wrench.force_n,
+                            wrench.moment_nm, kin.contacts)  # fmt: skip
+
+
 def _replay(job: Path, problem, mu: float, torque_limits: bool):  # type: ignore[no-untyped-def]
     from slipplan.motion.trajectory import JointTrajectory
     from slipplan.planner.result import Plan
@@ -119,8 +161,11 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
     t, on, normal = report.times_s, report.contacts, report.normal
     idx = np.clip(np.searchsorted(runs[mu].times_s, t - 1e-9), 0, runs[mu].times_s.size - 1)
     weight = float(np.linalg.norm(np.sum(report.force_n[0], axis=0)))
+    servo = verify(trajectory, (problem.terrain, problem.friction), anchor_xy_m=anchor[:2],
+                   double_support="compliance")  # fmt: skip
     lines = [f"job {job.name}: verify {report.verdict}, worst utilisation "
-             f"{np.nanmax(report.utilisation):.2f} at mu {mu:g}"]  # fmt: skip
+             f"{np.nanmax(report.utilisation):.2f} at mu {mu:g}; with double_support="
+             f"'compliance': {servo.verdict}, {servo.max_utilisation:.2f}"]  # fmt: skip
     single = on.sum(axis=1) == 1
     for label, where in (("single support", single), ("double support", on.all(axis=1))):
         diff = np.linalg.norm(
@@ -177,6 +222,36 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
         ]
         row = " | ".join(f"{c[keep].mean():.1f}" for c in cells)
         lines.append(f"| {t[run[0]]:.2f} | {('left', 'right')[trailing]} | {row} |")
+    lines += _header(
+        "double support from s",
+        "trailing foot \\|f_t\\|/f_n: control replay (median)",
+        "verify's split (largest)",
+        "position-controlled split (largest)",
+        "control replay minus that split: forward / sideways N",
+        "forward N: control replay / servo-compliance split",
+    )
+    forces = _servo_forces(trajectory, problem, anchor[:2])
+    for start, trailing, rows, ratio, pc in trailing_ratios(report):
+        f = control[rows, trailing]
+        fn = np.sum(f * normal[rows, trailing], axis=-1)
+        measured = np.linalg.norm(_tangential(f, normal[rows, trailing]), axis=-1)
+        median = np.nanmedian(np.divide(measured, fn, out=np.full(fn.shape, np.nan), where=fn > 0))
+        run = next(r for r in _runs(on.all(axis=1)) if r[0] > 0 and t[r[0]] == start)
+        before = run[0] - 1
+        total = _tangential(report.force_n[run].sum(axis=1), normal[run, 0])
+        split = _position_controlled(
+            total, _tangential(report.force_n[before].sum(axis=0), normal[before, 0]), trailing
+        )[np.isin(run, rows), trailing]
+        excess = np.mean(_tangential(f, normal[rows, trailing]) - split, axis=0)
+        forward = _tangential(np.array([1.0, 0.0, 0.0]), normal[rows[0], trailing])
+        forward /= np.linalg.norm(forward)
+        side = np.cross(normal[rows[0], trailing], forward)
+        ahead = (np.mean(_tangential(f, normal[rows, trailing]), axis=0) @ forward,
+                 np.mean(_tangential(forces[rows, trailing], normal[rows, trailing]), axis=0)
+                 @ forward)  # fmt: skip
+        lines.append(f"| {start:.2f} | {median:.2f} | {ratio.max():.2f} | {pc.max():.2f} | "
+                     f"{excess @ forward:+.1f} / {excess @ side:+.1f} | "
+                     f"{ahead[0]:+.1f} / {ahead[1]:+.1f} |")  # fmt: skip
     lines += _header(
         "replay slides beyond the control run, mm", "touch-downs", "lift-offs", "rest of the stance"
     )

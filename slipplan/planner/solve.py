@@ -83,6 +83,14 @@ FASTIP_HINT = "install its linear solver: pip install 'slipplan[fast]' (qdldl)"
 #: IPOPT's nlpsol options that drop ``lam_p`` and the function that computes it.
 LEAN_NLPSOL = {"calc_lam_p": False, "no_nlp_grad": True}
 
+#: IPOPT's search directions without a residual check and without a forced iterative
+#: refinement step: MUMPS's solution of the (well scaled) KKT system is used as it is. It
+#: saves 8-20 % of a cold solve's CPU time on the shipped problems with the same iterations;
+#: where the iterates differ in rounding and IPOPT takes another path to the same optimum
+#: (flat_carpet: 49 iterations instead of 55) the plan moves by at most 0.02 mm and 0.03 N
+#: (tests/test_solver_cache.py states the tolerance; benchmarks/RESULTS.md, "First plan").
+LEAN_STEPS: dict[str, Any] = {"fast_step_computation": "yes", "min_refinement_steps": 0}
+
 
 def status_name(raw: Any) -> str:
     """A readable solver status: IPOPT's names as they are, fatrop's flags by name."""
@@ -148,6 +156,7 @@ def solver_options(
         # AMD ordering: the banded (knot-by-knot) KKT matrix factors about 15 % faster than
         # with MUMPS's automatic choice (same pivots, same iterations).
         "mumps_pivot_order": 0,
+        **LEAN_STEPS,
     }
     if max_time_s is not None:
         ipopt["max_wall_time"] = float(max_time_s)

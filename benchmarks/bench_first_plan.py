@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import resource
 import statistics
@@ -55,6 +56,23 @@ def run_plan(
     wall = time.perf_counter() - start
     _cpu.append(_children_cpu() - cpu)
     return wall, json.loads((out / "plan.json").read_text())
+
+
+def _largest_gap(a: object, b: object) -> float:
+    """The largest absolute difference between the numbers of two plan.json trees (inf where
+    their shapes or other fields differ)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return math.inf
+        return max((_largest_gap(a[k], b[k]) for k in a), default=0.0)
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return math.inf
+        return max((_largest_gap(x, y) for x, y in zip(a, b, strict=True)), default=0.0)
+    numeric = (int, float)
+    if isinstance(a, numeric) and isinstance(b, numeric) and not isinstance(a, bool):
+        return abs(float(a) - float(b))
+    return 0.0 if a == b else math.inf
 
 
 def run_python(code: str, env: dict[str, str]) -> float:
@@ -134,7 +152,16 @@ def main() -> None:
                 plans[mode] = data
             floors["python -c pass"].append(run_python("pass", env))
             floors["import slipplan.planner"].append(run_python("import slipplan.planner", env))
-        same = all(p == plans["--no-cache"] for m, p in plans.items() if "fastip" not in m)
+        same = all(
+            p == plans["--no-cache"]
+            for m, p in plans.items()
+            if "fastip" not in m and not m.startswith("baseline")
+        )
+        baseline_gap = (
+            _largest_gap(plans["baseline source, its warm cache"], plans["--no-cache"])
+            if args.baseline_src is not None
+            else None
+        )
         same_fast = plans.get("--solver fastip --no-cache") == plans.get(
             "--solver fastip, warm cache"
         )
@@ -169,7 +196,10 @@ def main() -> None:
         cpu = statistics.median(cpus[mode])
         print(f"{mode} / {reference}: {warm / today:.2f} ({today / warm:.1f}x faster); "
               f"target <= 0.6 s: {verdict} (wall {warm:.3f} s, CPU {cpu:.3f} s)")  # fmt: skip
-    print(f"identical plan.json numbers in every IPOPT mode: {same}")
+    print(f"identical plan.json numbers in every IPOPT mode of this source: {same}")
+    if baseline_gap is not None:
+        print(f"largest difference of any plan.json number from the baseline source's plan: "
+              f"{baseline_gap:.3g}")  # fmt: skip
     if args.fastip:
         print(f"identical plan.json numbers in both fastip modes: {same_fast}")
 

@@ -405,7 +405,8 @@ def test_lean_ipopt_steps_keep_the_plan_within_the_stated_tolerance(
     full = plan(problem, cache=full_cache)
     assert "fast_step_computation" not in full.solver["options"]["ipopt"]
     assert lean.status == full.status == "Solve_Succeeded"
-    feet = [(a.position_m, b.position_m) for a, b in zip(lean.footholds, full.footholds, strict=True)]
+    pairs = zip(lean.footholds, full.footholds, strict=True)
+    feet = [(a.position_m, b.position_m) for a, b in pairs]
     assert max(float(np.max(np.abs(np.subtract(a, b)))) for a, b in feet) < LEAN_TOLERANCE_M
     assert float(np.max(np.abs(lean.com_m - full.com_m))) < LEAN_TOLERANCE_M
     for side in lean.forces_n:

@@ -85,10 +85,11 @@ LEAN_NLPSOL = {"calc_lam_p": False, "no_nlp_grad": True}
 
 #: IPOPT's search directions without a residual check and without a forced iterative
 #: refinement step: MUMPS's solution of the (well scaled) KKT system is used as it is. It
-#: saves 8-20 % of a cold solve's CPU time on the shipped problems with the same iterations;
-#: where the iterates differ in rounding and IPOPT takes another path to the same optimum
-#: (flat_carpet: 49 iterations instead of 55) the plan moves by at most 0.02 mm and 0.03 N
-#: (tests/test_solver_cache.py states the tolerance; benchmarks/RESULTS.md, "First plan").
+#: saves 0-27 % of a cold solve's CPU time on the shipped problems (6 % on flat_wood), with
+#: the same iterations and plans within rounding on 8 of 9; on flat_carpet the iterates
+#: differ in rounding and IPOPT takes another path to the same optimum (49 iterations instead
+#: of 55): the plan moves by 0.021 mm and 0.024 N (tests/test_solver_cache.py holds it within
+#: 0.1 mm and 0.1 N; benchmarks/bench_ipopt_steps.py; RESULTS.md, "First plan of a process").
 LEAN_STEPS: dict[str, Any] = {"fast_step_computation": "yes", "min_refinement_steps": 0}
 
 

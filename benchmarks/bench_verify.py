@@ -14,6 +14,9 @@ medians over the repeats (wall clock, ``time.perf_counter``):
 * its parts: relative forward kinematics (batched numpy) against the same quantities from one
   pinocchio call per sample (the baseline the batching replaces), the world placement, and the
   centroidal wrench (batched) against pinocchio's ``computeCentroidalMomentum`` per sample;
+* the distribution of the walk's total ground wrench over the soles
+  (:func:`slipplan.verification.wrench.distribute`, the arithmetic of issue 10 item 3's last
+  open row), alone;
 * the same walk with every joint moving: slipplan's IK holds the arms and head still, which the
   verification exploits (those bodies are placed once and summed as one rigid body with the
   torso); nudging every joint by 1e-13 rad at the last sample takes that away, so this row is
@@ -34,12 +37,13 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 from _common import benchmark_walk, median_time
 
 from slipplan.motion.ik import build_ik, solve_ik, to_joints
 from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import load_nao
-from slipplan.verification.centroidal import centroidal_wrench_from_bodies
+from slipplan.verification.centroidal import centroidal_wrench_from_bodies, placed_wrench
 from slipplan.verification.kinematics import (
     batched_kinematics,
     configurations,
@@ -48,6 +52,7 @@ from slipplan.verification.kinematics import (
     trajectory_kinematics,
 )
 from slipplan.verification.verify import verify
+from slipplan.verification.wrench import distribute
 
 
 def _pinocchio_momentum(trajectory: JointTrajectory, kin, nao) -> None:
@@ -102,6 +107,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     q = configurations(trajectory, nao)
     com_rel, sole_rel, bodies = batched.with_bodies(q)
     kin = trajectory_kinematics(trajectory, nao=nao, relative=(com_rel, sole_rel))
+    placed, wrench = placed_wrench(trajectory, nao)
+    mu = np.full((n, 2), 0.5)
+    soles = (wrench.force_n, wrench.moment_nm, wrench.com_m, placed.sole_pose, placed.normal)
 
     def timed(fn) -> float:
         return median_time(fn, args.repeats, warmup=True)
@@ -140,6 +148,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     kin.times_s, kin.torso_pose, q, bodies, batched
                 )
             ),
+        ),
+        (
+            "distribution over the soles (wrench.distribute)",
+            timed(lambda: distribute(*soles, mu, placed.contacts)),
         ),
         (
             "centroidal momentum, one pinocchio call per sample",

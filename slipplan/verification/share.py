@@ -5,6 +5,8 @@ tangential couple that supplies a yaw moment beyond the soles' torsional capacit
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -34,20 +36,31 @@ def towards(alpha: NDArray, beta: NDArray, best: NDArray, mu_s: NDArray) -> NDAr
     return np.where(mu_s[:, 0] > mu_s[:, 1], hi, lo)
 
 
+@cache
+def _pairs(lines: int) -> tuple[NDArray, NDArray]:
+    """The index pairs ``j < k`` of ``lines`` lines (built once per count)."""
+    return np.triu_indices(lines, 1)
+
+
 def max_min(alpha: NDArray, beta: NDArray) -> tuple[NDArray, NDArray]:
     """``argmax`` and ``max`` over ``lam`` in [0, 1] of ``min_j alpha_j + beta_j lam`` (rows
     of (S, L)): the optimum of a concave piecewise-linear function is at an end or at the
-    crossing of two of its lines."""
-    j, k = np.triu_indices(alpha.shape[1], 1)
+    crossing of two of its lines (the first candidate of the largest value: the ends, then
+    the crossings in the order of :func:`numpy.triu_indices`)."""
+    j, k = _pairs(alpha.shape[1])
+    cand = np.empty((alpha.shape[0], 2 + j.size))
+    cand[:, 0] = 0.0
+    cand[:, 1] = 1.0
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         cross = (alpha[:, k] - alpha[:, j]) / (beta[:, j] - beta[:, k])
-    cross = np.where(np.isfinite(cross), cross, 0.0)
-    ends = np.zeros((alpha.shape[0], 2))
-    ends[:, 1] = 1.0
-    cand = np.clip(np.concatenate([ends, cross], axis=1), 0.0, 1.0)
+    cand[:, 2:] = np.where(np.isfinite(cross), cross, 0.0)
+    np.clip(cand, 0.0, 1.0, out=cand)
     values = alpha[:, :1] + beta[:, :1] * cand
+    line_value = np.empty_like(values)
     for line in range(1, alpha.shape[1]):
-        np.minimum(values, alpha[:, line, None] + beta[:, line, None] * cand, out=values)
+        np.multiply(beta[:, line, None], cand, out=line_value)
+        line_value += alpha[:, line, None]
+        np.minimum(values, line_value, out=values)
     pick = np.argmax(values, axis=1)
     rows = np.arange(alpha.shape[0])
     return cand[rows, pick], values[rows, pick]

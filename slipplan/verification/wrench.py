@@ -136,12 +136,15 @@ def _dot(a: NDArray, b: NDArray) -> NDArray:
 
 
 def _cross(a: NDArray, b: NDArray) -> NDArray:
-    a, b = np.broadcast_arrays(a, b)
-    out = np.empty(a.shape)
+    out = np.empty(np.broadcast(a, b).shape)
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
     out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
     return out
+
+
+#: Half length and width of both soles side by side (the double-support margins' rows).
+_HALF_2 = np.tile(SOLE_HALF_M, 2)
 
 
 def distribute(
@@ -189,135 +192,159 @@ def distribute(
         normal_force_n=np.zeros(n_samples),
         com_height_m=np.zeros(n_samples),
     )
-    double = on[:, 0] & on[:, 1]
+    double = np.flatnonzero(on[:, 0] & on[:, 1])
     single = np.flatnonzero(on[:, 0] ^ on[:, 1])
-    for rows, sides in (
-        (np.flatnonzero(double), np.array([[0, 1]])),
-        (single, np.where(on[single, 0], 0, 1)[:, None]),  # the one sole on the ground
+    # each support kind's (sample, sole) pairs as flat indices of the (T * 2, ...) arrays
+    for rows, flat in (
+        (double, (2 * double[:, None] + np.arange(2)).ravel()),
+        (single, 2 * single + np.where(on[single, 0], 0, 1)),  # the one sole on the ground
     ):
         if rows.size:
-            index = (rows[:, None], sides)
-            geometry = (x_col[index], normal[index], centre_w[index])
-            _solve(out, index, force_n[rows], moment_nm[rows], com_m[rows], geometry, mu[index])
+            slots = flat.size // rows.size
+            x_s, nrm_s, ctr = (
+                a.reshape(-1, 3)[flat].reshape(rows.size, slots, 3)
+                for a in (x_col, normal, centre_w)
+            )
+            wrench = (force_n[rows], moment_nm[rows], com_m[rows])
+            mu_s = mu.reshape(-1)[flat].reshape(rows.size, slots)
+            _solve(out, rows, flat, wrench, (x_s, nrm_s, ctr), mu_s)
     return out
+
+
+def _put(array: NDArray, flat: NDArray, value: NDArray) -> None:
+    """Write ``value`` (R, slots, ...) at the flat (sample, sole) indices of ``array``."""
+    tail = array.shape[2:]
+    array.reshape(-1, *tail)[flat] = value.reshape(-1, *tail)
 
 
 def _solve(
     out: Distribution,
-    index: tuple[NDArray, NDArray],
-    f_tot: NDArray,
-    m_tot: NDArray,
-    c: NDArray,
+    rows: NDArray,
+    flat: NDArray,
+    wrench: tuple[NDArray, NDArray, NDArray],
     geometry: tuple[NDArray, NDArray, NDArray],
     mu_s: NDArray,
 ) -> None:
-    """The distribution on the samples ``index[0]`` (R, 1) with the soles ``index[1]`` (R or 1,
-    slots) in contact, one or two, written into ``out``. Arrays are (R, slots, ...); with two
-    slots, ``lam`` is the first's share."""
+    """The distribution on the samples ``rows`` (R,) with one or two soles in contact (their
+    flat (sample, sole) indices ``flat``, R x slots), written into ``out``. Arrays are (R,
+    slots, ...); with two slots, ``lam`` is the first's share. With one slot the load is all
+    on it (``lam = 1``): the terms of the second slot vanish and are not formed."""
+    f_tot, m_tot, c = wrench
     x_s, nrm_s, ctr = geometry
-    rows = index[0][:, 0]
-    two = index[1].shape[1] == 2
+    two = nrm_s.shape[1] == 2
     nbar = _unit(nrm_s[:, 0] + nrm_s[:, 1]) if two else nrm_s[:, 0]
-    axis_x = _unit(x_s - _dot(x_s, nbar[:, None])[..., None] * nbar[:, None])
-    axis_y = _cross(nbar[:, None], axis_x)
+    nbar_s = nbar[:, None]
+    axis_x = _unit(x_s - _dot(x_s, nbar_s)[..., None] * nbar_s)
+    axis_y = _cross(nbar_s, axis_x)
     f_n = _dot(f_tot, nbar)
     pushed = f_n > 0.0
     fn_safe = np.where(pushed, f_n, 1.0)[:, None]
     f_t = f_tot - f_n[:, None] * nbar
     lever = ctr - c[:, None]  # (R, slots, 3), sole centres from the COM
-    height = _dot(lever, nbar[:, None])  # (R, slots), negative below the COM
-    lever_par = lever - height[..., None] * nbar[:, None]
+    height = _dot(lever, nbar_s)  # (R, slots), negative below the COM
+    lever_par = lever - height[..., None] * nbar_s
     m_par = m_tot - _dot(m_tot, nbar)[:, None] * nbar
     # the ZMP from the COM, z(lam) = z0 + lam z1, and the common CoP offset d0 + lam d1
     z0 = (_cross(nbar, m_par) + height[:, -1, None] * f_t) / fn_safe
-    d0 = z0 - lever_par[:, -1]
-    d1 = (
-        ((height[:, 0] - height[:, -1])[:, None] * f_t) / fn_safe
-        - lever_par[:, 0]
-        + lever_par[:, -1]
-    )
+    d0 = (z0 - lever_par[:, -1])[:, None]
     # edge margins, linear in lam: alpha + beta lam (slot, axis, sign)
-    axes = np.stack([axis_x, axis_y], axis=2)  # (R, slots, 2 axes, 3)
-    p0 = _dot(axes, d0[:, None, None]).reshape(rows.size, -1)
-    p1 = _dot(axes, d1[:, None, None]).reshape(rows.size, -1)
-    half = np.tile(SOLE_HALF_M, 2 if two else 1)
-    alpha = np.concatenate([half - p0, half + p0], axis=1)
-    beta = np.concatenate([-p1, p1], axis=1)
-    if two:
-        lam, best = max_min(alpha, beta)
-    else:  # one sole: the whole load on it
-        lam, best = np.ones(rows.size), np.min(alpha + beta, axis=1)
-    h_com = -(lam * height[:, 0] + (1.0 - lam) * height[:, -1])
-    tol = UNBALANCED_FRACTION * np.maximum(h_com, 0.0)
-    shares = np.stack([lam, 1.0 - lam], axis=1) if two else np.ones((rows.size, 1))
-    weights = shares
+    p0 = np.stack([_dot(axis_x, d0), _dot(axis_y, d0)], axis=2).reshape(rows.size, -1)
     uneven = np.zeros(rows.size, dtype=bool)
-    if two:
-        uneven = np.abs(mu_s[:, 0] - mu_s[:, 1]) > 1e-12
-        if np.any(uneven):  # the share towards the higher mu, at no worse margin
-            lam = np.where(uneven, towards(alpha, beta, best, mu_s), lam)
-            shares = np.stack([lam, 1.0 - lam], axis=1)
-            cap_w = mu_s * shares
-            weights = np.where(
-                uneven[:, None], cap_w / np.sum(cap_w, axis=1, keepdims=True), shares
-            )
-        # exact (module docstring): one normal, one heading, and one height or one mu
-        apart = (
-            (_dot(nrm_s[:, 0], nrm_s[:, 1]) < 1.0 - 1e-9)
-            | (np.abs(_dot(axis_x[:, 0], axis_y[:, 1])) > 1e-6)
-            | (uneven & (np.abs(height[:, 0] - height[:, 1]) > 1e-9))
-        )
-        out.exact[rows[apart]] = False
-    delta = d0 + lam[:, None] * d1
-    local = _dot(axes, delta[:, None, None])  # (R, slots, 2) CoP offsets in each sole's axes
-    margin = np.min(SOLE_HALF_M - np.abs(local), axis=2)
-    local_c = np.clip(local, -SOLE_HALF_M, SOLE_HALF_M)
-    cop = ctr + local_c[..., :1] * axis_x + local_c[..., 1:] * axis_y
-    forces = shares[..., None] * (f_n[:, None] * nbar)[:, None] + weights[..., None] * f_t[:, None]
-    # the yaw moment left at the CoPs, and the soles' torsional capacities
-    arm = cop - c[:, None]
-    tau_req = _dot(m_tot, nbar) - np.sum(_dot(_cross(arm, forces), nbar[:, None]), axis=1)
-    kappa = _radius(local_c, tau_req, forces, nbar, mu_s, shares * f_n[:, None], pushed)
-    cap = mu_s * shares * f_n[:, None] * kappa  # (R, slots)
-    cap_tot = np.sum(cap, axis=1)
-    fits = np.abs(tau_req) <= cap_tot
     with np.errstate(divide="ignore", invalid="ignore"):
+        if two:
+            d1 = (
+                ((height[:, 0] - height[:, -1])[:, None] * f_t) / fn_safe
+                - lever_par[:, 0]
+                + lever_par[:, -1]
+            )[:, None]
+            p1 = np.stack([_dot(axis_x, d1), _dot(axis_y, d1)], axis=2).reshape(rows.size, -1)
+            alpha = np.concatenate([_HALF_2 - p0, _HALF_2 + p0], axis=1)
+            beta = np.concatenate([-p1, p1], axis=1)
+            lam, best = max_min(alpha, beta)
+            shares = np.stack([lam, 1.0 - lam], axis=1)
+            h_com = -(lam * height[:, 0] + (1.0 - lam) * height[:, -1])
+            weights = shares
+            uneven = np.abs(mu_s[:, 0] - mu_s[:, 1]) > 1e-12
+            if np.any(uneven):  # the share towards the higher mu, at no worse margin
+                lam = np.where(uneven, towards(alpha, beta, best, mu_s), lam)
+                shares = np.stack([lam, 1.0 - lam], axis=1)
+                cap_w = mu_s * shares
+                weights = np.where(
+                    uneven[:, None], cap_w / np.sum(cap_w, axis=1, keepdims=True), shares
+                )
+            # exact (module docstring): one normal, one heading, and one height or one mu
+            apart = (
+                (_dot(nrm_s[:, 0], nrm_s[:, 1]) < 1.0 - 1e-9)
+                | (np.abs(_dot(axis_x[:, 0], axis_y[:, 1])) > 1e-6)
+                | (uneven & (np.abs(height[:, 0] - height[:, 1]) > 1e-9))
+            )
+            out.exact[rows[apart]] = False
+            delta = d0 + lam[:, None, None] * d1
+            local = np.stack([_dot(axis_x, delta), _dot(axis_y, delta)], axis=2)
+            margin = np.min(SOLE_HALF_M - np.abs(local), axis=2)
+            normal_s = shares * f_n[:, None]
+            forces = (
+                shares[..., None] * (f_n[:, None] * nbar)[:, None]
+                + weights[..., None] * f_t[:, None]
+            )
+        else:  # one sole: the whole load on it, its CoP the ZMP
+            local = p0[:, None]
+            margin = np.min(SOLE_HALF_M - np.abs(local), axis=2)
+            best = margin[:, 0]
+            lam = np.ones(rows.size)
+            h_com = -height[:, 0]
+            normal_s = f_n[:, None]
+            forces = (f_n[:, None] * nbar + f_t)[:, None]
+        tol = UNBALANCED_FRACTION * np.maximum(h_com, 0.0)
+        local_c = np.clip(local, -SOLE_HALF_M, SOLE_HALF_M)
+        cop = ctr + local_c[..., :1] * axis_x + local_c[..., 1:] * axis_y
+        # the yaw moment left at the CoPs, and the soles' torsional capacities
+        arm = cop - c[:, None]
+        turn = _dot(_cross(arm, forces), nbar_s)
+        tau_req = _dot(m_tot, nbar) - (turn[:, 0] + turn[:, 1] if two else turn[:, 0])
+        kappa = _radius(local_c, tau_req, forces, nbar, mu_s, normal_s, pushed)
+        cap = (mu_s * shares * f_n[:, None] if two else mu_s * f_n[:, None]) * kappa
+        cap_tot = cap[:, 0] + cap[:, 1] if two else cap[:, 0]
+        fits = np.abs(tau_req) <= cap_tot
         yaw = np.where(fits[:, None], tau_req[:, None] * cap / cap_tot[:, None],
                        np.sign(tau_req)[:, None] * cap)  # fmt: skip
         yaw = np.where(np.isfinite(yaw), yaw, 0.0)
         yaw_u = np.abs(tau_req) / cap_tot
         need = np.where(np.isfinite(yaw_u)[:, None], tau_req[:, None] * cap / cap_tot[:, None], 0.0)
-    couple = np.zeros(rows.size, dtype=bool)
-    if two:
-        # beyond the capacity the feet add a couple (an upper bound, not exact; under the
-        # soft-finger bound a sole at its capacity has no friction left for it: slip); with
-        # all the load on one sole (at the share the margins chose) that sole alone twists
-        couple = ~fits & pushed & (lam > 0.0) & (lam < 1.0)
-        yaw_u = np.where(couple, 1.0, yaw_u)
-        out.exact[rows[~fits & ~couple]] = False
-        if np.any(couple):
-            limit = mu_s[couple] * shares[couple] * f_n[couple, None]
-            beyond = tau_req[couple] - np.sum(yaw[couple], axis=1)
-            forces[couple] = add_couple(forces[couple], cop[couple], nbar[couple], limit, beyond)
-            out.exact[rows[couple]] = False
-    # each sole's utilisation with its own normal
-    fn_own = _dot(forces, nrm_s)
-    tangent = forces - fn_own[..., None] * nrm_s
-    loaded = fn_own > 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        util = np.where(loaded, np.sqrt(_dot(tangent, tangent)) / (mu_s * fn_own), np.nan)
+        couple = np.zeros(rows.size, dtype=bool)
+        if two:
+            # beyond the capacity the feet add a couple (an upper bound, not exact; under the
+            # soft-finger bound a sole at its capacity has no friction left for it: slip); with
+            # all the load on one sole (at the share the margins chose) that sole alone twists
+            couple = ~fits & pushed & (lam > 0.0) & (lam < 1.0)
+            yaw_u = np.where(couple, 1.0, yaw_u)
+            out.exact[rows[~fits & ~couple]] = False
+            if np.any(couple):
+                limit = mu_s[couple] * shares[couple] * f_n[couple, None]
+                beyond = tau_req[couple] - np.sum(yaw[couple], axis=1)
+                forces[couple] = add_couple(
+                    forces[couple], cop[couple], nbar[couple], limit, beyond
+                )
+                out.exact[rows[couple]] = False
+        # each sole's utilisation with its own normal
+        fn_own = _dot(forces, nrm_s)
+        tangent = forces - fn_own[..., None] * nrm_s
+        loaded = fn_own > 0.0
+        slide = np.sqrt(_dot(tangent, tangent))
+        util = np.where(loaded, slide / (mu_s * fn_own), np.nan)
     yaw_u = np.where(loaded, yaw_u[:, None], np.nan)
     forces[~pushed] = 0.0  # pulled away (F_n <= 0): no force, all of F is the residual
     yaw[~pushed] = 0.0
-    gap_f = f_tot - np.sum(forces, axis=1)
-    moments = _cross(arm, forces) + yaw[..., None] * nbar[:, None]
-    gap_m = np.where(pushed[:, None], m_tot - np.sum(moments, axis=1), 0.0)
-    out.force_n[index] = forces
-    out.cop_m[index] = cop
-    out.yaw_moment_nm[index] = yaw
-    out.utilisation[index] = util
-    out.yaw_utilisation[index] = yaw_u
-    out.cop_margin_m[index] = margin
+    gap_f = f_tot - (forces[:, 0] + forces[:, 1] if two else forces[:, 0])
+    moments = _cross(arm, forces) + yaw[..., None] * nbar_s
+    gap_m = m_tot - (moments[:, 0] + moments[:, 1] if two else moments[:, 0])
+    gap_m[~pushed] = 0.0
+    _put(out.force_n, flat, forces)
+    _put(out.cop_m, flat, cop)
+    _put(out.yaw_moment_nm, flat, yaw)
+    _put(out.utilisation, flat, util)
+    _put(out.yaw_utilisation, flat, yaw_u)
+    _put(out.cop_margin_m, flat, margin)
     out.tip[rows] = pushed & (best < -tol)
     out.residual_n[rows] = np.sqrt(_dot(gap_f, gap_f))
     out.moment_residual_nm[rows] = np.sqrt(_dot(gap_m, gap_m))
@@ -325,11 +352,8 @@ def _solve(
     # the soft-finger bound shared with the planner: the yaw each sole needs (beyond the
     # capacity in single support: all of it), or what it carries beside a couple
     need = np.where((fits | couple)[:, None], yaw, need)
-    out.friction_utilisation[index] = soft_finger_utilisation(
-        np.sqrt(_dot(tangent, tangent)), need, np.where(loaded, fn_own, 0.0), mu_s, kappa
-    )
+    soft = soft_finger_utilisation(slide, need, np.where(loaded, fn_own, 0.0), mu_s, kappa)
     # where that bound fails with the ZMP on the soles, the exact test: corner forces
-    soft = out.friction_utilisation[index]
     with np.errstate(invalid="ignore"):
         flagged = pushed & (best >= 0.0) & np.any(soft >= 1.0, axis=1) & np.all(util < 1.0, 1)
     if two:  # one plane: one normal (the heights are checked by the test)
@@ -337,9 +361,8 @@ def _solve(
     if np.any(flagged):
         frame = (nbar, axis_x, axis_y)
         judged, corner = judge_soles(flagged, frame, ctr, c, (f_tot, m_tot), mu_s, SOLE_HALF_M)
-        out.friction_utilisation[index] = np.where(
-            judged[:, None] & loaded, np.minimum(soft, corner), soft
-        )
+        soft = np.where(judged[:, None] & loaded, np.minimum(soft, corner), soft)
+    _put(out.friction_utilisation, flat, soft)
     out.edge_excess_m[rows] = np.where(pushed, -best, np.nan)
     out.normal_force_n[rows] = np.where(pushed, f_n, 0.0)
     out.com_height_m[rows] = h_com

@@ -143,6 +143,21 @@ def _cross(a: NDArray, b: NDArray) -> NDArray:
     return out
 
 
+def _total(x: NDArray) -> NDArray:
+    """``np.sum(x, axis=1)`` of one or two slots (R, slots), without a reduction's cost."""
+    return x[:, 0] + x[:, 1] if x.shape[1] == 2 else x[:, 0]
+
+
+def _either(x: NDArray) -> NDArray:
+    """``np.any(x, axis=1)`` of one or two slots (R, slots) bool."""
+    return x[:, 0] | x[:, 1] if x.shape[1] == 2 else x[:, 0]
+
+
+def _smaller(x: NDArray) -> NDArray:
+    """``np.min(x, axis=-1)`` of a last axis of two (NaN wins, as in the reduction)."""
+    return np.minimum(x[..., 0], x[..., 1])
+
+
 #: Half length and width of both soles side by side (the double-support margins' rows).
 _HALF_2 = np.tile(SOLE_HALF_M, 2)
 
@@ -281,7 +296,7 @@ def _solve(
             out.exact[rows[apart]] = False
             delta = d0 + lam[:, None, None] * d1
             local = np.stack([_dot(axis_x, delta), _dot(axis_y, delta)], axis=2)
-            margin = np.min(SOLE_HALF_M - np.abs(local), axis=2)
+            margin = _smaller(SOLE_HALF_M - np.abs(local))
             normal_s = shares * f_n[:, None]
             forces = (
                 shares[..., None] * (f_n[:, None] * nbar)[:, None]
@@ -289,7 +304,7 @@ def _solve(
             )
         else:  # one sole: the whole load on it, its CoP the ZMP
             local = p0[:, None]
-            margin = np.min(SOLE_HALF_M - np.abs(local), axis=2)
+            margin = _smaller(SOLE_HALF_M - np.abs(local))
             best = margin[:, 0]
             lam = np.ones(rows.size)
             h_com = -height[:, 0]
@@ -301,10 +316,10 @@ def _solve(
         # the yaw moment left at the CoPs, and the soles' torsional capacities
         arm = cop - c[:, None]
         turn = _dot(_cross(arm, forces), nbar_s)
-        tau_req = _dot(m_tot, nbar) - (turn[:, 0] + turn[:, 1] if two else turn[:, 0])
+        tau_req = _dot(m_tot, nbar) - _total(turn)
         kappa = _radius(local_c, tau_req, forces, nbar, mu_s, normal_s, pushed)
         cap = (mu_s * shares * f_n[:, None] if two else mu_s * f_n[:, None]) * kappa
-        cap_tot = cap[:, 0] + cap[:, 1] if two else cap[:, 0]
+        cap_tot = _total(cap)
         fits = np.abs(tau_req) <= cap_tot
         yaw = np.where(fits[:, None], tau_req[:, None] * cap / cap_tot[:, None],
                        np.sign(tau_req)[:, None] * cap)  # fmt: skip
@@ -335,9 +350,9 @@ def _solve(
     yaw_u = np.where(loaded, yaw_u[:, None], np.nan)
     forces[~pushed] = 0.0  # pulled away (F_n <= 0): no force, all of F is the residual
     yaw[~pushed] = 0.0
-    gap_f = f_tot - (forces[:, 0] + forces[:, 1] if two else forces[:, 0])
+    gap_f = f_tot - _total(forces)
     moments = _cross(arm, forces) + yaw[..., None] * nbar_s
-    gap_m = m_tot - (moments[:, 0] + moments[:, 1] if two else moments[:, 0])
+    gap_m = m_tot - _total(moments)
     gap_m[~pushed] = 0.0
     _put(out.force_n, flat, forces)
     _put(out.cop_m, flat, cop)
@@ -355,7 +370,7 @@ def _solve(
     soft = soft_finger_utilisation(slide, need, np.where(loaded, fn_own, 0.0), mu_s, kappa)
     # where that bound fails with the ZMP on the soles, the exact test: corner forces
     with np.errstate(invalid="ignore"):
-        flagged = pushed & (best >= 0.0) & np.any(soft >= 1.0, axis=1) & np.all(util < 1.0, 1)
+        flagged = pushed & (best >= 0.0) & _either(soft >= 1.0) & ~_either(~(util < 1.0))
     if two:  # one plane: one normal (the heights are checked by the test)
         flagged &= _dot(nrm_s[:, 0], nrm_s[:, 1]) >= 1.0 - 1e-9
     if np.any(flagged):
@@ -384,8 +399,8 @@ def _radius(
     tang = forces - _dot(forces, nbar[:, None])[..., None] * nbar[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
         slide = np.sqrt(_dot(tang, tang)) / (mu_s * normal)
-        twist = np.abs(tau_req) / np.sum(mu_s * normal * kappa, axis=1)
-        short = pushed & (tau_req != 0.0) & np.any(slide + twist[:, None] >= 1.0, axis=1)
+        twist = np.abs(tau_req) / _total(mu_s * normal * kappa)
+        short = pushed & (tau_req != 0.0) & _either(slide + twist[:, None] >= 1.0)
     if np.any(short):
         kappa[short] = twist_radius_m(local[short][..., 0], local[short][..., 1], *SOLE_HALF_M)
     return kappa

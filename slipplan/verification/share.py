@@ -48,22 +48,23 @@ def max_min(alpha: NDArray, beta: NDArray) -> tuple[NDArray, NDArray]:
     crossing of two of its lines (the first candidate of the largest value: the ends, then
     the crossings in the order of :func:`numpy.triu_indices`)."""
     j, k = _pairs(alpha.shape[1])
-    cand = np.empty((alpha.shape[0], 2 + j.size))
-    cand[:, 0] = 0.0
-    cand[:, 1] = 1.0
+    a_t, b_t = alpha.T.copy(), beta.T.copy()  # (L, S): each line's rows contiguous
+    cand = np.empty((2 + j.size, alpha.shape[0]))  # (candidates, S)
+    cand[0] = 0.0
+    cand[1] = 1.0
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        cross = (alpha[:, k] - alpha[:, j]) / (beta[:, j] - beta[:, k])
-    cand[:, 2:] = np.where(np.isfinite(cross), cross, 0.0)
+        cross = (a_t[k] - a_t[j]) / (b_t[j] - b_t[k])
+    cand[2:] = np.where(np.isfinite(cross), cross, 0.0)
     np.clip(cand, 0.0, 1.0, out=cand)
-    values = alpha[:, :1] + beta[:, :1] * cand
+    values = a_t[0] + b_t[0] * cand
     line_value = np.empty_like(values)
     for line in range(1, alpha.shape[1]):
-        np.multiply(beta[:, line, None], cand, out=line_value)
-        line_value += alpha[:, line, None]
+        np.multiply(b_t[line], cand, out=line_value)
+        line_value += a_t[line]
         np.minimum(values, line_value, out=values)
-    pick = np.argmax(values, axis=1)
+    pick = np.argmax(values, axis=0)
     rows = np.arange(alpha.shape[0])
-    return cand[rows, pick], values[rows, pick]
+    return cand[pick, rows], values[pick, rows]
 
 
 def add_couple(

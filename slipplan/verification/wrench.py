@@ -317,7 +317,12 @@ def _solve(
         arm = cop - c[:, None]
         turn = _dot(_cross(arm, forces), nbar_s)
         tau_req = _dot(m_tot, nbar) - _total(turn)
-        kappa = _radius(local_c, tau_req, forces, nbar, mu_s, normal_s, pushed)
+        # each sole's tangential force about the mean normal (one sole: its own normal, so
+        # that this is also its utilisation's, below, unless a couple is added)
+        fn_own = _dot(forces, nbar_s)
+        tangent = forces - fn_own[..., None] * nbar_s
+        slide = np.sqrt(_dot(tangent, tangent))
+        kappa = _radius(local_c, tau_req, slide, mu_s, normal_s, pushed)
         cap = (mu_s * shares * f_n[:, None] if two else mu_s * f_n[:, None]) * kappa
         cap_tot = _total(cap)
         fits = np.abs(tau_req) <= cap_tot
@@ -341,11 +346,11 @@ def _solve(
                     forces[couple], cop[couple], nbar[couple], limit, beyond
                 )
                 out.exact[rows[couple]] = False
-        # each sole's utilisation with its own normal
-        fn_own = _dot(forces, nrm_s)
-        tangent = forces - fn_own[..., None] * nrm_s
+        if two:  # each sole's utilisation with its own normal
+            fn_own = _dot(forces, nrm_s)
+            tangent = forces - fn_own[..., None] * nrm_s
+            slide = np.sqrt(_dot(tangent, tangent))
         loaded = fn_own > 0.0
-        slide = np.sqrt(_dot(tangent, tangent))
         util = np.where(loaded, slide / (mu_s * fn_own), np.nan)
     yaw_u = np.where(loaded, yaw_u[:, None], np.nan)
     forces[~pushed] = 0.0  # pulled away (F_n <= 0): no force, all of F is the residual
@@ -386,20 +391,20 @@ def _solve(
 def _radius(
     local: NDArray,
     tau_req: NDArray,
-    forces: NDArray,
-    nbar: NDArray,
+    tangential: NDArray,
     mu_s: NDArray,
     normal: NDArray,
     pushed: NDArray,
 ) -> NDArray:
     """Each sole's torsion radius (R, slots): the cheap one, and the exact one
     (:func:`~slipplan.model.sole_friction.twist_radius_m`) where the cheap one fails the
-    soft-finger bound (the yaw need shared in proportion to the capacities)."""
+    soft-finger bound (the yaw need shared in proportion to the capacities). ``tangential``:
+    each sole's tangential force about the mean normal (N), ``normal`` its normal share (N)."""
     kappa = torsion_radius_m(local[..., 0], local[..., 1])
-    tang = forces - _dot(forces, nbar[:, None])[..., None] * nbar[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
-        slide = np.sqrt(_dot(tang, tang)) / (mu_s * normal)
-        twist = np.abs(tau_req) / _total(mu_s * normal * kappa)
+        capacity = mu_s * normal
+        slide = tangential / capacity
+        twist = np.abs(tau_req) / _total(capacity * kappa)
         short = pushed & (tau_req != 0.0) & _either(slide + twist[:, None] >= 1.0)
     if np.any(short):
         kappa[short] = twist_radius_m(local[short][..., 0], local[short][..., 1], *SOLE_HALF_M)

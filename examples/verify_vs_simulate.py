@@ -25,7 +25,9 @@ Run headless::
     python examples/verify_vs_simulate.py --verify-model wrench --double-support compliance
 
 ``--double-support compliance`` judges with the wrench model's servo-compliance split of the
-double supports (:mod:`slipplan.verification.compliance`).
+double supports (:mod:`slipplan.verification.compliance`); ``--double-support slide`` by that
+split's estimated slide of the trailing sole (:mod:`slipplan.verification.slide`; the tables
+then give the longest estimated slide beside the worst utilisation).
 """
 
 from __future__ import annotations
@@ -87,7 +89,8 @@ class Row:
 
     walk: str
     mu: float
-    verdicts: dict[str, tuple[str, float]]  # model -> (verdict, worst utilisation)
+    #: model -> (verdict, worst utilisation[, longest estimated slide m])
+    verdicts: dict[str, tuple[str, float] | tuple[str, float, float]]
     sim_verdict: str
     slide_m: float
     shift_m: float
@@ -146,7 +149,7 @@ def _walks(cache: Path, only: Sequence[str] | None = None) -> list[Walk]:
 
 def _verify(
     walk: Walk, mu: float, model: str, double_support: str = "friction_optimal"
-) -> tuple[str, float]:
+) -> tuple[str, float] | tuple[str, float, float]:
     kwargs = {}
     if double_support != "friction_optimal":
         kwargs["double_support"] = double_support
@@ -160,6 +163,9 @@ def _verify(
         anchor = (float(left.position_m[0]), float(left.position_m[1]))
     report = verify(walk.trajectory, float(mu), anchor_xy_m=anchor, **kwargs)
     verdict = getattr(report, "verdict", "verified" if report.verified else "slip")
+    slide = getattr(report, "slide_m", None)
+    if slide is not None:  # double_support="slide": the longest estimated slide, m
+        return str(verdict), float(report.max_utilisation), float(np.nanmax(slide, initial=0.0))
     return str(verdict), float(report.max_utilisation)
 
 
@@ -232,6 +238,12 @@ def _agree(row: Row, model: str, unclear: set[tuple[str, float]]) -> str:
     return "yes" if row.verify_slips(model) == row.sim_slips else "**no**"
 
 
+def _verdict_cells(verdict: Sequence) -> str:  # type: ignore[type-arg]
+    """verify's verdict and worst utilisation (and its longest estimated slide, mm)."""
+    text = f"{verdict[0]} | {verdict[1]:.2f}"
+    return text + (f", slide {verdict[2] * 1e3:.2f} mm" if len(verdict) > 2 else "")
+
+
 def markdown_table(
     rows: Sequence[Row], verify_model: str, unclear: set[tuple[str, float]] = frozenset()
 ) -> str:
@@ -245,9 +257,8 @@ def markdown_table(
     ]
     for r in rows:
         agree = _agree(r, verify_model, unclear)
-        verdict, util = r.verdicts[verify_model]
         lines.append(
-            f"| {r.walk} | {r.mu:g} | {verdict} | {util:.2f} | "
+            f"| {r.walk} | {r.mu:g} | {_verdict_cells(r.verdicts[verify_model])} | "
             f"{r.sim_verdict} | {r.slide_m * 1e3:.2f} | {r.shift_m * 1e3:.2f} | "
             f"{r.noise_floor_m * 1e3:.2f} | "
             f"{r.excess_slide_m * 1e3:+.2f} | {r.ratio_single_p95:.3f} / "
@@ -268,9 +279,9 @@ def compact_table(
         "| --- | ---: | --- | ---: | --- | ---: | ---: | --- |",
     ]
     for r in rows:
-        verdict, util = r.verdicts[verify_model]
         lines.append(
-            f"| {r.walk} | {r.mu:g} | {verdict} | {util:.2f} | {r.sim_verdict} | "
+            f"| {r.walk} | {r.mu:g} | {_verdict_cells(r.verdicts[verify_model])} | "
+            f"{r.sim_verdict} | "
             f"{r.excess_slide_m * 1e3:+.2f} | {100 * r.cop_near_edge_share:.1f} % | "
             f"{_agree(r, verify_model, unclear)} |"
         )
@@ -318,7 +329,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )  # fmt: skip
     parser.add_argument("--walks", nargs="*", help="only these walks (names as in the table)")
     parser.add_argument(
-        "--double-support", choices=("friction_optimal", "compliance"),
+        "--double-support", choices=("friction_optimal", "compliance", "slide"),
         default="friction_optimal", help="verify(double_support=...) of the wrench model",
     )  # fmt: skip
     parser.add_argument(

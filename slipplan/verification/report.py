@@ -83,6 +83,9 @@ class VerificationReport:
         moment_residual_nm: Wrench: moment the distribution leaves unbalanced (T,), N m.
         exact: Wrench: the distribution is the program's optimum (T,) (see
             :mod:`slipplan.verification.wrench`).
+        slide_m: Wrench model with ``double_support="slide"``: how far each trailing sole
+            has slid since its double support began (T, 2), m, NaN elsewhere
+            (:mod:`slipplan.verification.slide`).
     """
 
     times_s: NDArray
@@ -113,6 +116,7 @@ class VerificationReport:
     moment_nm: NDArray | None = None
     moment_residual_nm: NDArray | None = None
     exact: NDArray | None = None
+    slide_m: NDArray | None = None
 
     @property
     def slip(self) -> NDArray:
@@ -317,7 +321,7 @@ def _runs(flags: NDArray) -> list[tuple[int, int]]:
 
 
 _OPTIONAL = ("cop_m", "cop_margin_m", "yaw_moment_nm", "yaw_utilisation", "moment_nm",
-             "moment_residual_nm", "exact")  # fmt: skip
+             "moment_residual_nm", "exact", "slide_m")  # fmt: skip
 
 
 def _clean(value: Any) -> Any:

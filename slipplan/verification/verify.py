@@ -74,8 +74,10 @@ __all__ = [
 #: The verification models: NAO's sole wrench cones (the default) and the paper's leg axis.
 MODELS = ("wrench", "leg_axis")
 #: How the wrench model splits a double support: the friction-optimal split (the default),
-#: or also the servo-compliance split's trailing sole (:mod:`slipplan.verification.compliance`).
-DOUBLE_SUPPORT = ("friction_optimal", "compliance")
+#: also the servo-compliance split's trailing sole in its cone
+#: (:mod:`slipplan.verification.compliance`), or that sole's estimated slide within
+#: :data:`~slipplan.verification.slide.SLIP_MARGIN_M` (:mod:`slipplan.verification.slide`).
+DOUBLE_SUPPORT = ("friction_optimal", "compliance", "slide")
 
 
 def _unit_xyz(normal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -136,7 +138,10 @@ def verify(
             support by the split that loads the cones least; ``"compliance"`` also requires
             the trailing sole's force under the position-controlled legs' split inside its
             cone (:func:`slipplan.verification.compliance.trailing_utilisation`; measured
-            against the MuJoCo replay in the README, "Where verify and the replay part").
+            against the MuJoCo replay in the README, "Where verify and the replay part");
+            ``"slide"`` instead requires that sole's estimated slide where the split leaves
+            its cone to stay within 1 mm (:func:`slipplan.verification.slide.
+            trailing_slides`, the replay's own margin; the report's ``slide_m``).
 
     Returns:
         A :class:`VerificationReport`.
@@ -150,7 +155,9 @@ def verify(
     if model not in MODELS:
         raise ParameterError("model", model, "'wrench' or 'leg_axis'")
     if double_support not in DOUBLE_SUPPORT:
-        raise ParameterError("double_support", double_support, "'friction_optimal' or 'compliance'")
+        raise ParameterError(
+            "double_support", double_support, "'friction_optimal', 'compliance' or 'slide'"
+        )
     ground = Surface.of(surface)
     terrain, friction = ground.terrain, ground.friction
     nao = default_nao() if nao is None else nao
@@ -183,11 +190,11 @@ def verify(
         report = _wrench_report(
             trajectory, kin, wrench, mu, robot, nao, ground.description, placement
         )
-        return (
-            report
-            if double_support == "friction_optimal"
-            else _servo_split(report, trajectory, kin, wrench, nao)
-        )
+        if double_support == "compliance":
+            return _servo_split(report, trajectory, kin, wrench, nao)
+        if double_support == "slide":
+            return _servo_slide(report, trajectory, kin, wrench, nao)
+        return report
     # One pass over both feet of every sample, one array per coordinate: the feet in contact
     # carry the robot (both: two-leg least squares; one: that leg alone), the others nothing.
     on = kin.contacts
@@ -256,6 +263,26 @@ def _servo_split(
         utilisation=np.where(worse, servo, report.utilisation),
         angle_margin_rad=np.where(worse, angle, report.angle_margin_rad),
         state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
+    )
+
+
+def _servo_slide(
+    report: VerificationReport, trajectory: JointTrajectory, kin: Any, wrench: Any, nao: NaoModel
+) -> VerificationReport:
+    """``report`` with the trailing soles' estimated slides, and such a sole slipping from
+    the sample its slide passes :data:`~slipplan.verification.slide.SLIP_MARGIN_M` to the
+    end of its double support."""
+    from slipplan.verification.slide import SLIP_MARGIN_M, trailing_slides
+
+    slides = trailing_slides(
+        nao, configurations(trajectory, nao), kin.times_s, kin.torso_pose, kin.com_m,
+        wrench.force_n, wrench.moment_nm, kin.contacts, kin.normal, report.mu,
+    )  # fmt: skip
+    slips = (slides.slide_m > SLIP_MARGIN_M) & (report.state == FootLabel.STICK)
+    return dataclasses.replace(
+        report,
+        state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
+        slide_m=slides.slide_m,
     )
 
 

@@ -22,7 +22,10 @@ sample, so that a disagreement of their verdicts can be traced to where it start
   servo stiffness, the landing sole unloaded at the touch-down);
 * **slides**: how far the stance soles slide in the replay on the walk's floor beyond the
   control run, summed over the windows around the touch-downs, around the lift-offs and in the
-  rest of the stance (mm).
+  rest of the stance (mm); and per double support after a single support, how far its
+  trailing sole slides in the replay (beyond the control run, from the touch-down to the
+  planned lift-off) beside the estimate of :mod:`slipplan.verification.slide` (the
+  servo-compliance split's excess over the cone moving the sole against the legs' springs).
 
 By default it plans the atlas job whose replay slips although verify verifies it (mu 0.25, a
 10-degree uphill, six steps of at most 9 cm, :func:`slipplan.atlas.spec.apply_atlas_overrides`
@@ -163,9 +166,14 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
     weight = float(np.linalg.norm(np.sum(report.force_n[0], axis=0)))
     servo = verify(trajectory, (problem.terrain, problem.friction), anchor_xy_m=anchor[:2],
                    double_support="compliance")  # fmt: skip
+    slid = verify(trajectory, (problem.terrain, problem.friction), anchor_xy_m=anchor[:2],
+                  double_support="slide")  # fmt: skip
+    slides = np.zeros(on.shape) if slid.slide_m is None else slid.slide_m
     lines = [f"job {job.name}: verify {report.verdict}, worst utilisation "
              f"{np.nanmax(report.utilisation):.2f} at mu {mu:g}; with double_support="
-             f"'compliance': {servo.verdict}, {servo.max_utilisation:.2f}"]  # fmt: skip
+             f"'compliance': {servo.verdict}, {servo.max_utilisation:.2f}; with "
+             f"double_support='slide': {slid.verdict}, longest estimated slide "
+             f"{np.nanmax(slides, initial=0.0) * 1e3:.2f} mm"]  # fmt: skip
     single = on.sum(axis=1) == 1
     for label, where in (("single support", single), ("double support", on.all(axis=1))):
         diff = np.linalg.norm(
@@ -270,6 +278,24 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
                        for s in (0, 1)) for w in range(3)]  # fmt: skip
     excess = " | ".join(f"{a - b:+.2f}" for a, b in zip(sums[mu], sums[CONTROL_MU], strict=True))
     lines.append(f"| both soles, mu {mu:g} against mu {CONTROL_MU:g} | {excess} |")
+    lines += _header(
+        "double support from s",
+        "trailing foot",
+        f"its slide in the replay at mu {mu:g} beyond the control run, mm",
+        "estimated (slipplan.verification.slide), mm",
+    )
+    for run in _runs(on.all(axis=1)):
+        if run[0] == 0:
+            continue
+        trailing = 0 if on[run[0] - 1, 0] else 1
+        paths = []
+        for r in (runs[mu], runs[CONTROL_MU]):
+            inside = (r.times_s >= t[run[0]] - 1e-9) & (r.times_s <= t[run[-1]] + 1e-9)
+            inside &= r.planned_contacts[:, trailing]
+            paths.append(_path_mm(r.sole_position_m[:, trailing], inside))
+        estimate = slides[run[-1], trailing] * 1e3
+        lines.append(f"| {t[run[0]]:.2f} | {('left', 'right')[trailing]} | "
+                     f"{paths[0] - paths[1]:+.2f} | {estimate:.2f} |")  # fmt: skip
     return lines
 
 

@@ -18,8 +18,11 @@ run), so this module estimates the distance, not the cone test:
   leg's joint-space inertia with each joint's reflected rotor inertia added.
 * **Friction.** Coulomb's: the sole sticks while the force the ground must give,
   ``f_0 + K s + (c / k) K s'`` (``f_0`` the split's tangential force), is inside
-  ``mu f_n`` (``f_n`` the split's normal force, at least 0); it slides against ``mu f_n``
-  otherwise. From the touch-down (no slide) to the last sample the sole is planned in
+  ``mu f_n``; it slides against ``mu f_n`` otherwise. ``f_n`` (at least 0) is the split's
+  normal force or one given: ``verify(double_support="slide")`` gives its own split's, set
+  by where the soles' centres of pressure must be, because the compliance split keeps most
+  of the load on the trailing sole to the last sample where the MuJoCo replay shares it
+  about equally after the landing (README, "Where verify and the replay part"). From the touch-down (no slide) to the last sample the sole is planned in
   contact; there the sole lifts off and the slide ends, so a cone exceeded only in the last
   sample moves the sole only as far as the excess accelerates its mass before it leaves.
 
@@ -178,6 +181,7 @@ def trailing_slides(
     *,
     servo_stiffness_nm_per_rad: float = SERVO_STIFFNESS_NM_PER_RAD,
     servo_damping_nms_per_rad: float = SERVO_DAMPING_NMS_PER_RAD,
+    normal_force_n: NDArray | None = None,
 ) -> TrailingSlides:
     """The trailing soles' slides under the servo-compliance split (module docstring).
 
@@ -189,6 +193,8 @@ def trailing_slides(
         mu: Friction coefficient under each sole (T, 2).
         servo_stiffness_nm_per_rad: The leg servos' stiffness (N m / rad).
         servo_damping_nms_per_rad: Their damping (N m s / rad).
+        normal_force_n: Each sole's normal force (T, 2), N, for the friction limit; default
+            the servo-compliance split's.
     """
     on = np.asarray(contacts, dtype=bool)
     forces = compliance_split(nao, q, torso_pose, com_m, force_n, moment_nm, on)
@@ -197,29 +203,48 @@ def trailing_slides(
     both = on[:, 0] & on[:, 1]
     edges = np.flatnonzero(np.diff(both.astype(int)) != 0) + 1
     ratio = servo_damping_nms_per_rad / servo_stiffness_nm_per_rad
+    f_normal = (np.einsum("tsi,tsi->ts", forces, normal) if normal_force_n is None
+                else np.asarray(normal_force_n, dtype=float))  # fmt: skip
     for run in np.split(np.arange(on.shape[0]), edges):
         if not both[run[0]] or run[0] == 0 or on[run[0] - 1].sum() != 1:
             continue
-        trail = 0 if on[run[0] - 1, 0] else 1
-        n = run.size
-        f_n = np.einsum("ti,ti->t", forces[run, trail], normal[run, trail])
-        f_t = np.linalg.norm(forces[run, trail] - f_n[:, None] * normal[run, trail], axis=1)
-        if np.all(f_t <= mu[run, trail] * f_n):  # inside the cone throughout: no slide
-            out[run, trail] = 0.0
-            phases.append((int(run[0]), int(run[-1]), trail, 0.0))
-            continue
-        tangential, cap = np.empty((n, 2)), np.empty(n)
-        stiffness, mass = np.empty((n, 2, 2)), np.empty((n, 2, 2))
-        for i, k in enumerate(run):
-            basis = _tangent_basis(normal[k, trail])
-            local = torso_pose[k, :3, :3].T @ basis  # tangent plane in the torso frame
-            legs = leg_stiffness(nao, q[k])
-            series = np.linalg.inv(np.linalg.inv(legs[trail]) + np.linalg.inv(legs[1 - trail]))
-            stiffness[i] = servo_stiffness_nm_per_rad * local.T @ series[:3, :3] @ local
-            mass[i] = local.T @ sole_mass_kg(nao, q[k])[trail] @ local
-            tangential[i] = basis.T @ forces[k, trail]
-            cap[i] = mu[k, trail] * float(forces[k, trail] @ normal[k, trail])
-        path = slide_path_m(times_s[run], tangential, cap, stiffness, mass, ratio)
-        out[run, trail] = path
-        phases.append((int(run[0]), int(run[-1]), trail, float(path[-1])))
+        trailing = 0 if on[run[0] - 1, 0] else 1
+        path = _run_slide(nao, q, times_s, torso_pose, forces, normal, mu, f_normal, run,
+                          trailing, servo_stiffness_nm_per_rad, ratio)  # fmt: skip
+        out[run, trailing] = path
+        phases.append((int(run[0]), int(run[-1]), trailing, float(path[-1])))
     return TrailingSlides(slide_m=out, phases=tuple(phases))
+
+
+def _run_slide(
+    nao: NaoModel,
+    q: NDArray,
+    times_s: NDArray,
+    torso_pose: NDArray,
+    forces: NDArray,
+    normal: NDArray,
+    mu: NDArray,
+    f_normal: NDArray,
+    run: NDArray,
+    sole: int,
+    servo_stiffness: float,
+    ratio: float,
+) -> NDArray:
+    """The path sole ``sole`` slides over the double support ``run`` (samples), m."""
+    f_n = f_normal[run, sole]
+    f_t = np.linalg.norm(forces[run, sole] - np.einsum("ti,ti->t", forces[run, sole],
+                         normal[run, sole])[:, None] * normal[run, sole], axis=1)  # fmt: skip
+    if np.all(f_t <= mu[run, sole] * f_n):  # inside the cone throughout: no slide
+        return np.zeros(run.size)
+    n = run.size
+    tangential, cap = np.empty((n, 2)), mu[run, sole] * f_n
+    stiffness, mass = np.empty((n, 2, 2)), np.empty((n, 2, 2))
+    for i, k in enumerate(run):
+        basis = _tangent_basis(normal[k, sole])
+        local = torso_pose[k, :3, :3].T @ basis  # tangent plane in the torso frame
+        legs = leg_stiffness(nao, q[k])
+        series = np.linalg.inv(np.linalg.inv(legs[0]) + np.linalg.inv(legs[1]))
+        stiffness[i] = servo_stiffness * local.T @ series[:3, :3] @ local
+        mass[i] = local.T @ sole_mass_kg(nao, q[k])[sole] @ local
+        tangential[i] = basis.T @ forces[k, sole]
+    return slide_path_m(times_s[run], tangential, cap, stiffness, mass, ratio)

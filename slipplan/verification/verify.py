@@ -269,7 +269,9 @@ def _servo_split(
 def _servo_slide(
     report: VerificationReport, trajectory: JointTrajectory, kin: Any, wrench: Any, nao: NaoModel
 ) -> VerificationReport:
-    """``report`` with the trailing soles' estimated slides, and such a sole slipping from
+    """``report`` with the trailing soles' estimated slides (tangential forces of the
+    servo-compliance split, friction limits from the normal forces of ``report``'s split),
+    and such a sole slipping from
     the sample its slide passes :data:`~slipplan.verification.slide.SLIP_MARGIN_M` to the
     end of its double support."""
     from slipplan.verification.slide import SLIP_MARGIN_M, trailing_slides
@@ -277,6 +279,7 @@ def _servo_slide(
     slides = trailing_slides(
         nao, configurations(trajectory, nao), kin.times_s, kin.torso_pose, kin.com_m,
         wrench.force_n, wrench.moment_nm, kin.contacts, kin.normal, report.mu,
+        normal_force_n=np.einsum("tsi,tsi->ts", report.force_n, report.normal),
     )  # fmt: skip
     slips = (slides.slide_m > SLIP_MARGIN_M) & (report.state == FootLabel.STICK)
     return dataclasses.replace(

@@ -22,9 +22,15 @@ run), so this module estimates the distance, not the cone test:
   normal force or one given: ``verify(double_support="slide")`` gives its own split's, set
   by where the soles' centres of pressure must be, because the compliance split keeps most
   of the load on the trailing sole to the last sample where the MuJoCo replay shares it
-  about equally after the landing (README, "Where verify and the replay part"). From the touch-down (no slide) to the last sample the sole is planned in
-  contact; there the sole lifts off and the slide ends, so a cone exceeded only in the last
-  sample moves the sole only as far as the excess accelerates its mass before it leaves.
+  about equally after the landing (README, "Where verify and the replay part"). From the
+  touch-down (no slide) to the last sample the sole is planned in contact; there the sole
+  lifts off and the slide ends, so a cone exceeded only in the last samples moves the sole
+  only as far as the excess accelerates its mass against the spring before it leaves.
+
+On the slope jobs of ``examples/wrench_vs_replay.py`` it estimates 0.3-0.4 mm per double
+support up a 10-degree slope at mu 0.25 where the replay's trailing sole slides 0.4-0.8 mm
+beyond its control run, and at most 0.4 mm anywhere measured: the legs in series are about
+20 kN/m stiff, so a 1 mm slide takes about 20 N over the cone.
 
 The forces, stiffness and mass are interpolated linearly between the samples and the motion
 integrated at :data:`SUBSTEP_S`. What it neglects: how a slide changes the normal forces, the

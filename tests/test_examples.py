@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -145,6 +146,17 @@ def test_wrench_vs_replay_example(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert verify(joints, surface, anchor_xy_m=anchor[:2]).verdict == "verified"
     servo = verify(joints, surface, anchor_xy_m=anchor[:2], double_support="compliance")
     assert servo.verdict == "slip found"
+    # the trailing sole's slide: the replay's beyond its control run is positive in the
+    # double supports between the first and the last step, the estimate from the servo
+    # split's excess over the cone is positive too but stays below the replay's 1 mm margin
+    # (the stiff legs: the false negative it does not catch)
+    slides = [[float(x) for x in c[3:5]] for c in cells
+              if len(c) == 6 and c[2] in ("left", "right")]  # fmt: skip
+    assert len(slides) == len(double)
+    assert all(replay > 0.0 and 0.1 < estimate < 1.0 for replay, estimate in slides[1:-1])
+    slid = verify(joints, surface, anchor_xy_m=anchor[:2], double_support="slide")
+    assert slid.verdict == "verified" and slid.slide_m is not None
+    assert 0.1e-3 < np.nanmax(slid.slide_m) < 1e-3
     assert example.main(["--out", str(tmp_path / "bad"), "--mu", "-1"]) == 2
 
 

@@ -1,0 +1,211 @@
+"""Every job of an atlas judged three ways: verify, verify's compliance split, and the replay.
+
+``slipplan atlas`` keeps a gait when ``slipplan.verify`` (NAO's sole wrench model, the
+friction-optimal split of the double supports) calls its joints verified. This example takes
+each job folder of an atlas output (``OUT/jobs/JOB``: ``joints.csv``, ``plan.json`` and
+``problem.toml``, the problem it planned) and puts beside that verdict
+
+* verify with ``double_support="compliance"`` (the servo-compliance split of the double
+  supports, :mod:`slipplan.verification.compliance`), and
+* the MuJoCo replay, exactly as ``slipplan simulate OUT/jobs/JOB --torque-limits urdf`` gives
+  it (the job's own floor, NAO's effort limits, the control run at mu 2): its verdict, the
+  largest slide of a stance phase beyond the control run's (the verdict "slips" beyond
+  :data:`~slipplan.verification.simulate.SLIP_MARGIN_M`), the noise floor (the control run's
+  largest slide), the largest single-support ``|F_t|/F_n`` and its 95th percentile (the
+  larger of the two feet's), and the stance phase that slid most beyond the control run.
+
+A replay ``sim.json`` already in a job folder (from ``slipplan simulate``) is read instead of
+replaying again when it is newer than the job's joints and was made with the effort limits;
+otherwise the replay runs here and its ``sim.json`` is written when the folder has none. Each
+job's row is kept in ``JOB/atlas_vs_replay.json`` with a fingerprint of the job's inputs, so a
+rerun only judges jobs that are new or changed (resumable). Bounded: each replay is at most
+60 s of trajectory (simulate's limit), and no new job starts after ``--time-budget-s``.
+
+Run (after the atlas; one replay takes 1-2 minutes on a loaded 2-core machine)::
+
+    slipplan atlas problems/atlas/atlas_nao.toml -o out/atlas
+    python examples/atlas_vs_replay.py out/atlas --table out/atlas_vs_replay.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from slipplan.errors import ParameterError, SlipplanError
+
+#: The files whose bytes make a job's fingerprint.
+INPUTS = ("joints.csv", "plan.json", "problem.toml")
+#: Where each job's row is kept.
+RECORD = "atlas_vs_replay.json"
+#: A replay whose slide beyond the noise floor lies this close to the slip threshold (m) is
+#: marked "near" the threshold: its verdict is not clear.
+NEAR_THRESHOLD_M = 0.3e-3
+
+
+def fingerprint(job: Path) -> str:
+    """SHA-256 of the job's input files (``INPUTS``, in order)."""
+    digest = hashlib.sha256()
+    for name in INPUTS:
+        digest.update(name.encode() + b"\0" + (job / name).read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def job_folders(atlas: Path) -> list[Path]:
+    """The atlas's job folders that hold joints to judge, in name order."""
+    jobs = atlas / "jobs"
+    if not jobs.is_dir():
+        raise ParameterError("ATLAS", str(atlas), "an atlas output folder (slipplan atlas -o OUT)")
+    return sorted(j for j in jobs.iterdir() if all((j / n).is_file() for n in INPUTS))
+
+
+def replay_figures(sim: dict[str, Any]) -> dict[str, Any]:
+    """The replay's row cells from a ``SimReport.to_dict()`` (lengths in mm)."""
+    metrics = sim["metrics"]
+    excess = [e if e is not None else 0.0 for e in sim["excess_slides_m"]]
+    worst = max(range(len(excess)), key=excess.__getitem__) if excess else None
+    phase = metrics["phases"][worst] if worst is not None else None
+    ratios = [r for r in metrics["ratio_single"] if r is not None]
+    p95 = [r for r in metrics["ratio_single_p95"] if r is not None]
+    return {
+        "verdict": sim["verdict"],
+        "beyond_noise_mm": 1e3 * sim["max_excess_slide_m"],
+        "max_slide_mm": 1e3 * (metrics["max_slide_m"] or 0.0),
+        "noise_floor_mm": 1e3 * (sim["noise_floor_m"] or math.nan),
+        "single_ratio": max(ratios, default=math.nan),
+        "single_ratio_p95": max(p95, default=math.nan),
+        "worst_phase": None
+        if phase is None
+        else f"{phase['foot']} {phase['t_start_s']:.2f}-{phase['t_end_s']:.2f} s",
+        "peak_torque_ratio": max(metrics["torque_ratio"].values()),
+    }
+
+
+def _replay(job: Path) -> dict[str, Any]:
+    sim_json = job / "sim.json"
+    if sim_json.is_file() and sim_json.stat().st_mtime >= (job / "joints.csv").stat().st_mtime:
+        sim = json.loads(sim_json.read_text())
+        if sim.get("torque_limits") is True and sim.get("control_mu") == 2.0:
+            return replay_figures(sim)
+    from slipplan.commands.simulate import simulate_folder
+
+    report = simulate_folder(job, torque_limits=True)
+    if not sim_json.exists():
+        report.to_json(sim_json)
+    return replay_figures(report.to_dict())
+
+
+def judge(job: Path) -> dict[str, Any]:
+    """One job's row: both verify verdicts and the replay's figures."""
+    from slipplan.motion.trajectory import JointTrajectory
+    from slipplan.pipeline import verification_model
+    from slipplan.planner.result import Plan
+    from slipplan.problem import load_problem
+    from slipplan.verification.anchor import verification_anchor_m
+    from slipplan.verification.surface import Surface
+    from slipplan.verification.verify import verify
+
+    problem = load_problem(job / "problem.toml")
+    trajectory = JointTrajectory.from_csv(job / "joints.csv")
+    plan = Plan.from_json(job / "plan.json")
+    anchor = verification_anchor_m(plan, trajectory.contacts)
+    row: dict[str, Any] = {"job": job.name, "fingerprint": fingerprint(job)}
+    for key, split in (("verify", "friction_optimal"), ("compliance", "compliance")):
+        report = verify(trajectory, Surface(problem.terrain, problem.friction),
+                        anchor_xy_m=anchor[:2], model=verification_model(problem),
+                        double_support=split)  # fmt: skip
+        row[key] = {"verdict": report.verdict, "max_utilisation": report.max_utilisation}
+    row["replay"] = _replay(job)
+    return row
+
+
+def agreement(row: dict[str, Any], key: str) -> str:
+    """``"agrees"``, ``"false negative"`` (verified, the replay slips or falls), ``"false
+    positive"`` (not verified, the replay walks); ``" (near)"`` added when the replay's slide
+    beyond the noise floor lies within :data:`NEAR_THRESHOLD_M` of the slip threshold."""
+    from slipplan.verification.simulate import SLIP_MARGIN_M
+
+    replay = row["replay"]
+    walks = replay["verdict"] == "walks"
+    verified = row[key]["verdict"] == "verified"
+    word = "agrees" if walks == verified else ("false negative" if verified else "false positive")
+    near = abs(replay["beyond_noise_mm"] * 1e-3 - SLIP_MARGIN_M) <= NEAR_THRESHOLD_M
+    return word + (" (near)" if near else "")
+
+
+def table(rows: Sequence[dict[str, Any]]) -> str:
+    """The rows as a Markdown table and a count of the agreements."""
+    lines = [
+        "| job | verify | worst utilisation | compliance | its utilisation | replay | "
+        "slide beyond noise mm | noise floor mm | single-support \\|Ft\\|/Fn max / 95th pct | "
+        "slid most | "
+        "verify vs replay | compliance vs replay |",
+        "| --- | --- | ---: | --- | ---: | --- | ---: | ---: | ---: | --- | --- | --- |",
+    ]
+    for r in rows:
+        v, c, s = r["verify"], r["compliance"], r["replay"]
+        lines.append(
+            f"| {r['job']} | {v['verdict']} | {v['max_utilisation']:.2f} | {c['verdict']} | "
+            f"{c['max_utilisation']:.2f} | {s['verdict']} | {s['beyond_noise_mm']:+.2f} | "
+            f"{s['noise_floor_mm']:.2f} | {s['single_ratio']:.2f} / {s['single_ratio_p95']:.3f} | "
+            f"{s['worst_phase']} | "
+            f"{agreement(r, 'verify')} | {agreement(r, 'compliance')} |"
+        )
+    for key in ("verify", "compliance"):
+        words = [agreement(r, key) for r in rows]
+        clear = [w for w in words if not w.endswith("(near)")]
+        lines.append(
+            f"\n{key}: agrees with the replay on {words.count('agrees')} of {len(rows)} jobs, "
+            f"{clear.count('agrees')} of the {len(clear)} clear ones; false negatives "
+            f"{sum(w.startswith('false negative') for w in words)}, false positives "
+            f"{sum(w.startswith('false positive') for w in words)}"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Judge every job of the atlas folder (resuming), print and optionally write the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("atlas", type=Path, nargs="?", default=Path("out/atlas"),
+                        help="atlas output folder (slipplan atlas -o OUT)")  # fmt: skip
+    parser.add_argument("--table", type=Path, help="also write the Markdown table here")
+    parser.add_argument("--time-budget-s", type=float, default=3600.0,
+                        help="start no new job after this much wall time (s)")  # fmt: skip
+    parser.add_argument("--max-jobs", type=int, help="judge at most this many new jobs")
+    args = parser.parse_args(argv)
+    try:
+        if not (math.isfinite(args.time_budget_s) and args.time_budget_s > 0.0):
+            raise ParameterError("--time-budget-s", args.time_budget_s, "a time > 0 s")
+        started, judged, rows = time.monotonic(), 0, []
+        for job in job_folders(args.atlas):
+            record = job / RECORD
+            row = json.loads(record.read_text()) if record.is_file() else None
+            if row is None or row.get("fingerprint") != fingerprint(job):
+                out_of_time = time.monotonic() - started > args.time_budget_s
+                if out_of_time or (args.max_jobs is not None and judged >= args.max_jobs):
+                    print(f"{job.name}: not judged (budget)", file=sys.stderr)
+                    continue
+                row, judged = judge(job), judged + 1
+                record.write_text(json.dumps(row, indent=1) + "\n")
+                print(f"{job.name}: {row['verify']['verdict']} / {row['replay']['verdict']}",
+                      file=sys.stderr)  # fmt: skip
+            rows.append(row)
+        text = table(rows)
+        print(text)
+        if args.table is not None:
+            args.table.write_text(text + "\n")
+    except SlipplanError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -20,6 +20,8 @@ otherwise the replay runs here and its ``sim.json`` is written when the folder h
 job's row is kept in ``JOB/atlas_vs_replay.json`` with a fingerprint of the job's inputs, so a
 rerun only judges jobs that are new or changed (resumable). Bounded: each replay is at most
 60 s of trajectory (simulate's limit), and no new job starts after ``--time-budget-s``.
+Prints a table of the jobs with the agreement counts and, for a spec over mu, slope and step
+length like the shipped one, the same verdicts as one grid (:func:`matrix`, the README's).
 
 Run (after the atlas; one replay takes 1-2 minutes on a loaded 2-core machine)::
 
@@ -140,6 +142,47 @@ def agreement(row: dict[str, Any], key: str) -> str:
     return word + (" (near)" if near else "")
 
 
+def _cell(row: dict[str, Any]) -> str:
+    code = {"verified": "v", "slip found": "S", "tip found": "T"}
+    v, c, s = row["verify"], row["compliance"], row["replay"]
+    cell = (f"{code.get(v['verdict'], '?')} {v['max_utilisation']:.2f} / "
+            f"{code.get(c['verdict'], '?')} {c['max_utilisation']:.2f} / {s['verdict']} "
+            f"{s['beyond_noise_mm']:+.2f} ({s['noise_floor_mm']:.2f})")  # fmt: skip
+    walks = s["verdict"] == "walks"
+    disagree = any((row[k]["verdict"] == "verified") != walks for k in ("verify", "compliance"))
+    return f"**{cell}**" if disagree else cell
+
+
+def matrix(rows: Sequence[dict[str, Any]], jobs_csv: Path) -> str:
+    """The rows as one Markdown grid (the README's): a line per slope and step limit, a column
+    per mu, read from the atlas's ``jobs.csv``; ``""`` when the spec has no such grid. A cell:
+    verify's verdict (v verified, S slip found, T tip found) and worst utilisation / the same
+    with the compliance split / the replay's verdict, slide beyond the noise floor (mm) and the
+    noise floor (mm) in brackets; bold where a verify disagrees with the replay."""
+    import csv
+
+    if not jobs_csv.is_file():
+        return ""
+    with jobs_csv.open(newline="") as f:
+        values = {r["job"]: r for r in csv.DictReader(f)}
+    if not all(k in next(iter(values.values()), {}) for k in ("mu", "slope_deg", "step_length_m")):
+        return ""
+    grid: dict[tuple[float, float], dict[float, str]] = {}
+    for row in rows:
+        v = values.get(row["job"])
+        if v is not None:
+            key = (-float(v["slope_deg"]), float(v["step_length_m"]))
+            grid.setdefault(key, {})[float(v["mu"])] = _cell(row)
+    mus = sorted({mu for line in grid.values() for mu in line})
+    lines = ["| slope, step limit | " + " | ".join(f"mu {mu:.2f}" for mu in mus) + " |",
+             "| --- |" + " --- |" * len(mus)]  # fmt: skip
+    for (down, length), line in sorted(grid.items()):
+        where = "level" if down == 0 else f"{abs(down):g} deg {'down' if down > 0 else 'up'}"
+        cells = " | ".join(line.get(mu, "-") for mu in mus)
+        lines.append(f"| {where}, {100 * length:g} cm | {cells} |")
+    return "\n".join(lines)
+
+
 def table(rows: Sequence[dict[str, Any]]) -> str:
     """The rows as a Markdown table and a count of the agreements."""
     lines = [
@@ -198,6 +241,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                       file=sys.stderr)  # fmt: skip
             rows.append(row)
         text = table(rows)
+        grid = matrix(rows, args.atlas / "jobs.csv")
+        text += f"\n\n{grid}" if grid else ""
         print(text)
         if args.table is not None:
             args.table.write_text(text + "\n")

@@ -119,3 +119,23 @@ def test_a_folder_without_jobs_is_bad_input(
 ) -> None:
     assert example.main([str(tmp_path)]) == 2
     assert capsys.readouterr().err.startswith("error: ")
+
+
+def test_matrix_puts_each_job_in_its_slope_length_line_and_mu_column(
+    tmp_path: Path, example: ModuleType
+) -> None:
+    jobs_csv = tmp_path / "jobs.csv"
+    jobs_csv.write_text(
+        "job,mu,slope_deg,step_length_m\nup,0.25,10,0.09\nflat,0.9,0,0.12\ndown,0.25,-10,0.12\n"
+    )
+    rows = [
+        _row("verified", "slips", 2.2) | {"job": "up"},
+        _row("verified", "walks", 0.1) | {"job": "flat"},
+        _row("slip found", "slips", 5.0) | {"job": "down"},
+    ]
+    lines = example.matrix(rows, jobs_csv).splitlines()
+    assert lines[0] == "| slope, step limit | mu 0.25 | mu 0.90 |"
+    assert lines[2] == "| 10 deg up, 9 cm | **v 0.50 / v 0.50 / slips +2.20 (0.40)** | - |"
+    assert lines[3] == "| level, 12 cm | - | v 0.50 / v 0.50 / walks +0.10 (0.40) |"
+    assert lines[4] == "| 10 deg down, 12 cm | S 0.50 / S 0.50 / slips +5.00 (0.40) | - |"
+    assert example.matrix(rows, tmp_path / "missing.csv") == ""

@@ -20,6 +20,13 @@ otherwise the replay runs here and its ``sim.json`` is written when the folder h
 job's row is kept in ``JOB/atlas_vs_replay.json`` with a fingerprint of the job's inputs, so a
 rerun only judges jobs that are new or changed (resumable). Bounded: each replay is at most
 60 s of trajectory (simulate's limit), and no new job starts after ``--time-budget-s``.
+``--sensitivity`` replays each job where a verify disagrees with the replay again at half and
+twice the servo gains, the time step and the contact time constant (the knobs of
+``examples/verify_vs_simulate.py --sensitivity``): a job whose replay verdict flips under one
+of them is not clearly on one side, and its disagreement is marked "(near)". Jobs without that
+study are marked "(near)" when their slide beyond the noise floor lies within
+:data:`NEAR_THRESHOLD_M` of the slip threshold.
+
 Prints a table of the jobs with the agreement counts and, for a spec over mu, slope and step
 length like the shipped one, the same verdicts as one grid (:func:`matrix`, the README's).
 
@@ -27,6 +34,7 @@ Run (after the atlas; one replay takes 1-2 minutes on a loaded 2-core machine)::
 
     slipplan atlas problems/atlas/atlas_nao.toml -o out/atlas
     python examples/atlas_vs_replay.py out/atlas --table out/atlas_vs_replay.md
+    python examples/atlas_vs_replay.py out/atlas --sensitivity
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -104,6 +113,43 @@ def _replay(job: Path) -> dict[str, Any]:
     return replay_figures(report.to_dict())
 
 
+def sensitivity_settings() -> dict[str, Any]:
+    """The replay's settings of the sensitivity study: name -> ContactSettings, each knob (the
+    servo gains, the time step, the contact time constant) at half and at twice its default."""
+    from slipplan.verification.simulate import ContactSettings
+
+    base, out = ContactSettings(), {}
+    for f in (0.5, 2.0):
+        out[f"gains x{f:g}"] = replace(base, kp_nm_per_rad=f * base.kp_nm_per_rad,
+                                       kd_nms_per_rad=f * base.kd_nms_per_rad)  # fmt: skip
+        out[f"dt x{f:g}"] = replace(base, timestep_s=f * base.timestep_s)
+        out[f"contact x{f:g}"] = replace(base, solref_timeconst_s=f * base.solref_timeconst_s)
+    return out
+
+
+def sensitivity(job: Path) -> dict[str, dict[str, Any]]:
+    """The job's replay (effort limits, control run at mu 2) under each of
+    :func:`sensitivity_settings`: name -> its verdict and slide beyond the noise floor (mm)."""
+    from slipplan.motion.trajectory import JointTrajectory
+    from slipplan.planner.result import Plan
+    from slipplan.problem import load_problem
+    from slipplan.verification.simulate import simulate
+
+    trajectory = JointTrajectory.from_csv(job / "joints.csv")
+    plan, problem = Plan.from_json(job / "plan.json"), load_problem(job / "problem.toml")
+    out = {}
+    for name, settings in sensitivity_settings().items():
+        report = simulate(trajectory, problem, plan=plan, torque_limits=True, settings=settings)
+        out[name] = {"verdict": report.verdict, "beyond_noise_mm": 1e3 * report.max_excess_slide_m}
+    return out
+
+
+def disagrees(row: dict[str, Any]) -> bool:
+    """Some verify's verdict (verified or not) differs from the replay's (walks or not)."""
+    walks = row["replay"]["verdict"] == "walks"
+    return any((row[k]["verdict"] == "verified") != walks for k in ("verify", "compliance"))
+
+
 def judge(job: Path) -> dict[str, Any]:
     """One job's row: both verify verdicts and the replay's figures."""
     from slipplan.motion.trajectory import JointTrajectory
@@ -130,15 +176,20 @@ def judge(job: Path) -> dict[str, Any]:
 
 def agreement(row: dict[str, Any], key: str) -> str:
     """``"agrees"``, ``"false negative"`` (verified, the replay slips or falls), ``"false
-    positive"`` (not verified, the replay walks); ``" (near)"`` added when the replay's slide
-    beyond the noise floor lies within :data:`NEAR_THRESHOLD_M` of the slip threshold."""
+    positive"`` (not verified, the replay walks); ``" (near)"`` added when the replay is not
+    clearly on one side: with a sensitivity study in the row, when some setting's replay walks
+    where the default's does not or the other way round; without one, when its slide beyond the
+    noise floor lies within :data:`NEAR_THRESHOLD_M` of the slip threshold."""
     from slipplan.verification.simulate import SLIP_MARGIN_M
 
     replay = row["replay"]
     walks = replay["verdict"] == "walks"
     verified = row[key]["verdict"] == "verified"
     word = "agrees" if walks == verified else ("false negative" if verified else "false positive")
-    near = abs(replay["beyond_noise_mm"] * 1e-3 - SLIP_MARGIN_M) <= NEAR_THRESHOLD_M
+    if "sensitivity" in row:
+        near = any((r["verdict"] == "walks") != walks for r in row["sensitivity"].values())
+    else:
+        near = abs(replay["beyond_noise_mm"] * 1e-3 - SLIP_MARGIN_M) <= NEAR_THRESHOLD_M
     return word + (" (near)" if near else "")
 
 
@@ -148,9 +199,11 @@ def _cell(row: dict[str, Any]) -> str:
     cell = (f"{code.get(v['verdict'], '?')} {v['max_utilisation']:.2f} / "
             f"{code.get(c['verdict'], '?')} {c['max_utilisation']:.2f} / {s['verdict']} "
             f"{s['beyond_noise_mm']:+.2f} ({s['noise_floor_mm']:.2f})")  # fmt: skip
-    walks = s["verdict"] == "walks"
-    disagree = any((row[k]["verdict"] == "verified") != walks for k in ("verify", "compliance"))
-    return f"**{cell}**" if disagree else cell
+    if "sensitivity" in row:
+        flips = sum((r["verdict"] == "walks") != (s["verdict"] == "walks")
+                    for r in row["sensitivity"].values())  # fmt: skip
+        cell += f", {flips} of {len(row['sensitivity'])} flip"
+    return f"**{cell}**" if disagrees(row) else cell
 
 
 def matrix(rows: Sequence[dict[str, Any]], jobs_csv: Path) -> str:
@@ -222,6 +275,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--time-budget-s", type=float, default=3600.0,
                         help="start no new job after this much wall time (s)")  # fmt: skip
     parser.add_argument("--max-jobs", type=int, help="judge at most this many new jobs")
+    parser.add_argument(
+        "--sensitivity", action="store_true",
+        help="replay every job where a verify disagrees with the replay again at half and twice "
+        "the servo gains, time step and contact time constant (6 more replays each); a replay "
+        "verdict that flips is not clear",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     try:
         if not (math.isfinite(args.time_budget_s) and args.time_budget_s > 0.0):
@@ -239,6 +298,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 record.write_text(json.dumps(row, indent=1) + "\n")
                 print(f"{job.name}: {row['verify']['verdict']} / {row['replay']['verdict']}",
                       file=sys.stderr)  # fmt: skip
+            if args.sensitivity and disagrees(row) and "sensitivity" not in row:
+                if time.monotonic() - started > args.time_budget_s:
+                    print(f"{job.name}: no sensitivity study (budget)", file=sys.stderr)
+                else:
+                    row["sensitivity"] = sensitivity(job)
+                    record.write_text(json.dumps(row, indent=1) + "\n")
             rows.append(row)
         text = table(rows)
         grid = matrix(rows, args.atlas / "jobs.csv")

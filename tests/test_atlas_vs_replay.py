@@ -139,3 +139,28 @@ def test_matrix_puts_each_job_in_its_slope_length_line_and_mu_column(
     assert lines[3] == "| level, 12 cm | - | v 0.50 / v 0.50 / walks +0.10 (0.40) |"
     assert lines[4] == "| 10 deg down, 12 cm | S 0.50 / S 0.50 / slips +5.00 (0.40) | - |"
     assert example.matrix(rows, tmp_path / "missing.csv") == ""
+
+
+def test_a_sensitivity_study_decides_what_is_near_the_threshold(example: ModuleType) -> None:
+    # far from the threshold by its slide, but one setting's replay walks: not clear
+    row = _row("verified", "slips", 5.0)
+    assert example.disagrees(row)
+    row["sensitivity"] = {"gains x2": {"verdict": "walks"}, "dt x0.5": {"verdict": "slips"}}
+    assert example.agreement(row, "verify") == "false negative (near)"
+    assert example._cell(row).endswith(", 1 of 2 flip**")
+    # on the threshold by its slide, but no setting flips it: clear
+    row = _row("verified", "slips", 1.05)
+    row["sensitivity"] = {"gains x2": {"verdict": "slips"}, "dt x0.5": {"verdict": "falls"}}
+    assert example.agreement(row, "verify") == "false negative"
+    assert not example.disagrees(_row("verified", "walks", 0.5))
+
+
+def test_sensitivity_settings_halve_and_double_each_knob(example: ModuleType) -> None:
+    base = ContactSettings()
+    settings = example.sensitivity_settings()
+    assert len(settings) == 6
+    assert settings["gains x0.5"].kp_nm_per_rad == 0.5 * base.kp_nm_per_rad
+    assert settings["gains x2"].kd_nms_per_rad == 2.0 * base.kd_nms_per_rad
+    assert settings["dt x0.5"].timestep_s == 0.5 * base.timestep_s
+    assert settings["contact x2"].solref_timeconst_s == 2.0 * base.solref_timeconst_s
+    assert settings["dt x2"].kp_nm_per_rad == base.kp_nm_per_rad

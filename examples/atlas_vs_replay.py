@@ -30,7 +30,7 @@ study are marked "(near)" when their slide beyond the noise floor lies within
 Prints a table of the jobs with the agreement counts and, for a spec over mu, slope and step
 length like the shipped one, the same verdicts as one grid (:func:`matrix`, the README's).
 
-Run (after the atlas; a replay took 3-13 s here, the 36 jobs 3 min, the sensitivity study 3 min)::
+Run (after the atlas; a replay took 3-13 s here, the 36 jobs 4 min, the sensitivity study 3 min)::
 
     slipplan atlas problems/atlas/atlas_nao.toml -o out/atlas
     python examples/atlas_vs_replay.py out/atlas --table out/atlas_vs_replay.md

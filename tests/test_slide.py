@@ -85,3 +85,16 @@ def test_verify_names_the_slide_option_in_its_error() -> None:
     walk = standing((0.0, 0.05, 0.0), (0.0, -0.05, 0.0), (0.01, 0.0, 0.27), n=4)
     with pytest.raises(ParameterError, match="slide"):
         verify(walk, 0.5, double_support="slides")
+
+
+def test_the_servo_and_margin_figures_are_the_replays() -> None:
+    # the estimate is judged against slipplan simulate: its servos, rotors and slip margin
+    from slipplan.verification import slide
+    from slipplan.verification.simulate import ContactSettings
+    from slipplan.verification.simulate.report import SLIP_MARGIN_M
+
+    replay = ContactSettings()
+    assert replay.kp_nm_per_rad == slide.SERVO_STIFFNESS_NM_PER_RAD
+    assert replay.kd_nms_per_rad == slide.SERVO_DAMPING_NMS_PER_RAD
+    assert replay.armature_kgm2 == slide.ROTOR_INERTIA_KGM2
+    assert slide.SLIP_MARGIN_M == SLIP_MARGIN_M

@@ -339,6 +339,28 @@ def test_cli_model_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     assert "\n" not in capsys.readouterr().err.strip()
 
 
+def test_cli_double_support_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from slipplan.cli import main
+
+    joints = _standing([0.0, 0.05, 0.0], [0.0, -0.05, 0.0], [0.0, 0.0, 0.26]).to_csv(
+        tmp_path / "joints.csv"
+    )
+    for check in ("friction_optimal", "compliance", "slide"):
+        out = tmp_path / f"{check}.json"
+        code = main(
+            ["verify", str(joints), "--mu", "0.05", "--double-support", check, "-o", str(out)]
+        )
+        assert code == 0  # standing still: no check finds a slip
+        slide = json.loads(out.read_text())["samples"].get("slide_m")
+        assert (slide is not None) == (check == "slide")  # the option reached verify
+    capsys.readouterr()
+    leg_axis = ["--model", "leg_axis", "--double-support", "slide"]
+    assert main(["verify", str(joints), "--mu", "0.05", *leg_axis]) == 2
+    assert "--double-support" in capsys.readouterr().err
+
+
 def test_pipeline_verifies_with_the_plans_model() -> None:
     from slipplan.pipeline import default_problem, verification_model
 

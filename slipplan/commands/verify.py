@@ -21,7 +21,8 @@ on its sole and each force in its friction cone (the smallest worst utilisation)
 is stick, slip, tip (no distribution keeps the CoPs on the soles) or separation per sample.
 --model leg_axis: the paper's model, each foot in contact pushes along sole -> COM. Contacts
 come from the file, or are inferred from the sole gap and speed when the file has none (or
-with --infer-contacts).
+with --infer-contacts). --double-support (wrench model only) picks how a double support is
+judged: compliance and slide are measured against the MuJoCo replay in the README.
 
 Refused (exit 2, one line): a missing leg joint, a joint past its URDF limits by more than
 0.1 rad, times that are not seconds (a median spacing outside 0.1 ms to 0.5 s), and a
@@ -45,6 +46,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--model", default="wrench", metavar="{wrench,leg_axis}",
         help="contact model: sole wrench cones (default) or the paper's leg axis",
+    )  # fmt: skip
+    parser.add_argument(
+        "--double-support", default="friction_optimal",
+        choices=("friction_optimal", "compliance", "slide"),
+        help="wrench model's double-support check: the split that loads the cones least "
+        "(default), also the servo-compliance split's trailing sole in its cone, or that "
+        "sole's estimated slide within 1 mm (README: 'Where verify and the replay part')",
     )  # fmt: skip
     parser.add_argument("-o", "--out", metavar="REPORT", help="write the report as JSON")
     parser.add_argument("--plot", metavar="PNG", help="write the utilisation figure")
@@ -77,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
     from slipplan.verification.surface import Surface
     from slipplan.verification.verify import verify
 
+    if args.model != "wrench" and args.double_support != "friction_optimal":
+        raise ParameterError("--double-support", args.double_support, "a check of --model wrench")
     if args.out is not None:
         check_output_file("--out", args.out, force=args.force)
     if args.plot is not None:
@@ -119,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
         gap_tol_m=args.gap_tol_m,
         velocity_tol_mps=args.velocity_tol_mps,
         model=args.model,
+        double_support=args.double_support,
     )
     if not report.matches:  # no verdict to give: nothing is written
         raise DataFileError(str(joints), report.mismatch)

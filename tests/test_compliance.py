@@ -97,3 +97,16 @@ def test_verify_names_its_double_support_choices() -> None:
     b = verify(_crouched(), 0.5, double_support="compliance")
     assert a.verdict == b.verdict == "verified"
     np.testing.assert_array_equal(a.utilisation, b.utilisation)
+
+
+def test_trailing_soles_marks_the_sole_that_carried_the_single_support() -> None:
+    from slipplan.verification.compliance import trailing_soles
+
+    both, left, right, none = (True, True), (True, False), (False, True), (False, False)
+    contacts = np.array([both, both, left, both, both, right, both, none, both, both, left])
+    held = trailing_soles(contacts)
+    expected = np.zeros((11, 2), dtype=bool)
+    expected[[3, 4], 0] = True  # after the left single support: the left sole trails
+    expected[6, 1] = True  # after the right one: the right sole
+    # the start's double support and the one after a flight follow no single support
+    np.testing.assert_array_equal(held, expected)

@@ -135,6 +135,22 @@ def share(
     return -trailing @ body, leading @ (deflection - body)
 
 
+def trailing_soles(contacts: NDArray) -> NDArray:
+    """In each double support that follows a single support, the sole that carried that
+    single support (the trailing sole), over the whole double support (T, 2) bool; False
+    elsewhere (single supports, flights, and a double support after a flight or at the start).
+
+    Args:
+        contacts: Which soles are in contact (T, 2) bool.
+    """
+    on = np.asarray(contacts, dtype=bool)
+    held = np.zeros(on.shape, dtype=bool)
+    for k in range(1, on.shape[0]):
+        if on[k, 0] and on[k, 1]:
+            held[k] = held[k - 1] if (on[k - 1, 0] and on[k - 1, 1]) else on[k - 1]
+    return held
+
+
 def trailing_utilisation(
     nao: NaoModel,
     q: NDArray,
@@ -163,10 +179,7 @@ def trailing_utilisation(
     """
     on = np.asarray(contacts, dtype=bool)
     forces = compliance_split(nao, q, torso_pose, com_m, force_n, moment_nm, on)
-    held = np.zeros(on.shape, dtype=bool)
-    for k in range(1, on.shape[0]):
-        if on[k, 0] and on[k, 1]:
-            held[k] = held[k - 1] if (on[k - 1, 0] and on[k - 1, 1]) else on[k - 1]
+    held = trailing_soles(on)
     f_n = np.einsum("tsi,tsi->ts", forces, normal)
     f_t = np.linalg.norm(forces - f_n[..., None] * normal, axis=-1)
     judged = held & np.isfinite(f_n) & (f_n > 0.0)

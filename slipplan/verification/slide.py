@@ -47,7 +47,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipplan.robots import NaoModel
-from slipplan.verification.compliance import LEG_JOINTS, compliance_split, leg_stiffness
+from slipplan.verification.compliance import (
+    LEG_JOINTS,
+    compliance_split,
+    leg_stiffness,
+    trailing_soles,
+)
 from slipplan.verification.kinematics import SOLE_FRAMES
 
 __all__ = [
@@ -206,15 +211,15 @@ def trailing_slides(
     forces = compliance_split(nao, q, torso_pose, com_m, force_n, moment_nm, on)
     out = np.full(on.shape, np.nan)
     phases = []
-    both = on[:, 0] & on[:, 1]
+    both, held = on[:, 0] & on[:, 1], trailing_soles(on)
     edges = np.flatnonzero(np.diff(both.astype(int)) != 0) + 1
     ratio = servo_damping_nms_per_rad / servo_stiffness_nm_per_rad
     f_normal = (np.einsum("tsi,tsi->ts", forces, normal) if normal_force_n is None
                 else np.asarray(normal_force_n, dtype=float))  # fmt: skip
     for run in np.split(np.arange(on.shape[0]), edges):
-        if not both[run[0]] or run[0] == 0 or on[run[0] - 1].sum() != 1:
+        if not both[run[0]] or not held[run[0]].any():
             continue
-        trailing = 0 if on[run[0] - 1, 0] else 1
+        trailing = int(np.argmax(held[run[0]]))
         path = _run_slide(nao, q, times_s, torso_pose, forces, normal, mu, f_normal, run,
                           trailing, servo_stiffness_nm_per_rad, ratio)  # fmt: skip
         out[run, trailing] = path

@@ -241,9 +241,9 @@ class _Moving:
         self.index = np.flatnonzero(~bodies.still)
         self.mass = batched.body_mass[self.index]
         self.inertia = batched.body_inertia[self.index]
-        self.centre = bodies.moving_centre_m  # (K, 3, T)
-        self.rotation = bodies.moving_rotation  # (K, 3, 3, T)
-        self.axes = bodies.moving_axes  # (J_moving, 3, T)
+        self.centre = [bodies.centre_m[k] for k in self.index]
+        self.rotation = [col for k in self.index for col in bodies.rotation[k]]
+        self.axes = [bodies.axes[j] for j in joints]
         self.rates = rates  # (J_moving, T)
         self.total = total
         self.n_joints = len(batched.joints)
@@ -298,7 +298,8 @@ def _block_momentum(
     com_sum, vel_sum, cross_sum, spin_still = (part[:, lo:hi] for part in rigid)
     rt, pt = np.ascontiguousarray(rt_all[..., a:b]), torso_pose[a:b, :3, 3].T
     k_bodies = mass.size
-    world = np.einsum("ijt,kjt->kit", rt, moving.centre[..., a:b])
+    y = np.array([c[:, a:b] for c in moving.centre]).reshape(k_bodies, 3, b - a)
+    world = np.einsum("ijt,kjt->kit", rt, y)
     world += pt
     vel = _block_rates(world, lo, hi, a, slope, n)  # (K, 3, hi - lo)
     inner = world[..., lo - a : hi - a]
@@ -310,14 +311,16 @@ def _block_momentum(
         orbit[i] = mass @ (inner[:, j] * vel[:, k] - inner[:, k] * vel[:, j]) + cross_sum[i]
         orbit[i] -= total * (com[j] * com_vel[k] - com[k] * com_vel[j])
     # each body's angular velocity (torso frame): the joint rates along the tree
-    spin_axes = moving.axes[..., lo:hi] * moving.rates[:, None, lo:hi]
+    spin_axes = np.array([axis[:, lo:hi] for axis in moving.axes]).reshape(-1, 3, width)
+    spin_axes *= moving.rates[:, None, lo:hi]
     joint_w = np.empty((moving.n_joints + 2, 3, width))  # by pinocchio joint id
     joint_w[1] = w_torso[:, lo:hi]
     joint_w[moving.still_ids] = w_torso[:, lo:hi]
     for child, parent, rows in moving.levels:
         joint_w[child] = joint_w[parent] + spin_axes[rows]
     w = joint_w[moving.body_joints]  # (K, 3, m)
-    r = moving.rotation[..., lo:hi]  # r[k, m, i]: component i of column m
+    r = np.array([col[:, lo:hi] for col in moving.rotation])
+    r = r.reshape(k_bodies, 3, 3, width)  # r[k, m, i]: component i of column m
     u = np.einsum("kmit,kit->kmt", r, w)  # R'^T w, body frames
     v = np.einsum("kcd,kdt->kct", moving.inertia, u)  # I R'^T w
     spin_t = np.einsum("kmit,kmt->it", r, v)  # sum_k R' I R'^T w, torso frame
@@ -383,7 +386,7 @@ def placed_wrench(
     kinematics. With fewer than three samples the robot is taken at rest (F = -m g, M = 0)."""
     q = configurations(trajectory, nao)
     batched = batched_kinematics(nao)
-    com_rel, sole_rel, bodies = batched.with_bodies(q, scratch=True)  # used up here
+    com_rel, sole_rel, bodies = batched.with_bodies(q)
     kin = trajectory_kinematics(trajectory, nao=nao, relative=(com_rel, sole_rel), **placement)
     if trajectory.n_samples >= 3:
         return kin, centroidal_wrench_from_bodies(

@@ -8,16 +8,20 @@ cluster), streams each result back to the driver, which writes its files and ``d
 writes one tidy table per cell (``atlas.parquet`` / ``.csv``: the best verified gait by the
 spec's criterion, its required mu, margins, timings, output folder), one per job
 (``jobs.parquet`` / ``.csv``) and the maps ``atlas.png``. Resumable like ``slipplan batch``.
-:func:`read_atlas` and :func:`lookup` read a table back.
+:func:`read_atlas` and :func:`lookup` read a table back. With the spec's ``replay``, each
+cell's best verified gait is confirmed by a MuJoCo replay, the next best taking its place
+when it does not walk (:mod:`~slipplan.atlas.confirm`; the ``sim`` extra).
 
 Dask and pyarrow are the ``atlas`` extra: ``pip install 'slipplan[atlas]'``.
 
 Module layout: :mod:`~slipplan.atlas.spec` (spec files, jobs, values applied to a problem),
 :mod:`~slipplan.atlas.metrics` (required mu, margins), :mod:`~slipplan.atlas.job` (worker
 side), :mod:`~slipplan.atlas.engines`, :mod:`~slipplan.atlas.runner` (driver),
+:mod:`~slipplan.atlas.confirm` (replays),
 :mod:`~slipplan.atlas.table`, :mod:`~slipplan.atlas.figures`, :mod:`~slipplan.atlas.lookup`.
 """
 
+from slipplan.atlas.confirm import ReplayRow, replay_atlas_job
 from slipplan.atlas.engines import ENGINES, DaskEngine, LocalEngine, make_engine
 from slipplan.atlas.job import JobResult, run_atlas_job
 from slipplan.atlas.lookup import lookup
@@ -47,12 +51,14 @@ __all__ = [
     "JobResult",
     "JobRow",
     "LocalEngine",
+    "ReplayRow",
     "apply_atlas_overrides",
     "best_row",
     "load_atlas_spec",
     "lookup",
     "make_engine",
     "read_atlas",
+    "replay_atlas_job",
     "required_mu",
     "run_atlas",
     "run_atlas_job",

@@ -18,6 +18,8 @@ _LABELS = {"mu": "mu", "slope_deg": "slope (deg, + uphill)", "stair_height_m": "
 def atlas_figure(spec: AtlasSpec, cells: Sequence[dict[str, Any]]) -> Figure:
     """Two maps over mu (x) and the slope or riser height (y): the best gait's longest step
     (mm) and its required mu, with each cell's value written in it (``-``: no verified gait).
+    In an atlas whose gaits were replayed (the spec's ``replay``) the maps show the best
+    replay-confirmed gait and a ``*`` marks the cells whose best verified gait did not walk.
 
     Returns:
         A matplotlib Figure (the caller saves and closes it).
@@ -34,11 +36,13 @@ def atlas_figure(spec: AtlasSpec, cells: Sequence[dict[str, Any]]) -> Figure:
     ys = list(surface[y_key]) if y_key else [0.0]
     step = np.full((len(ys), len(mus)), np.nan)
     need = np.full((len(ys), len(mus)), np.nan)
+    moved = np.zeros((len(ys), len(mus)), dtype=bool)
     for cell in cells:
         i = ys.index(cell[y_key]) if y_key else 0
         j = mus.index(cell["mu"])
         step[i, j] = 1e3 * cell["longest_step_m"]
         need[i, j] = cell["required_mu"]
+        moved[i, j] = spec.replay and cell["best_job"] != cell["best_verified_job"]
     figure, axes = plt.subplots(1, 2, figsize=(10, 1.2 + 0.55 * len(ys) + 2.2), squeeze=True)
     panels = (
         (axes[0], step, "longest step of the best gait (mm)", "viridis", "{:.0f}"),
@@ -52,7 +56,7 @@ def atlas_figure(spec: AtlasSpec, cells: Sequence[dict[str, Any]]) -> Figure:
         figure.colorbar(image, ax=ax, shrink=0.85)
         for (i, j), value in np.ndenumerate(values):
             empty = math.isnan(value)
-            text = "-" if empty else fmt.format(value)
+            text = ("-" if empty else fmt.format(value)) + ("*" if moved[i, j] else "")
             red, green, blue, _ = (0.85, 0.85, 0.85, 1.0) if empty else image.to_rgba(value)
             light = 0.299 * red + 0.587 * green + 0.114 * blue > 0.5  # perceived brightness
             colour = "black" if light else "white"
@@ -63,6 +67,11 @@ def atlas_figure(spec: AtlasSpec, cells: Sequence[dict[str, Any]]) -> Figure:
         ax.set_ylabel(_LABELS[y_key] if y_key else "")
         ax.set_title(title, fontsize=10)
     title = f"{spec.path.name}: best verified gait per surface ({spec.criterion})"
+    if spec.replay:
+        title = (
+            f"{spec.path.name}: best verified gait that walks in the MuJoCo replay per surface "
+            f"({spec.criterion}; *: verify's best slipped or fell there)"
+        )
     figure.suptitle(title, fontsize=10)
     figure.tight_layout()
     return figure

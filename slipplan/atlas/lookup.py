@@ -1,4 +1,5 @@
-"""Look up a surface in an atlas table: the best verified gait that is safe there."""
+"""Look up a surface in an atlas table: the best verified gait that is safe there (in an atlas
+whose gaits a MuJoCo replay confirmed, the best replay-confirmed one)."""
 
 from __future__ import annotations
 
@@ -26,6 +27,8 @@ def lookup(
     whose mu is at most ``mu`` and whose slope (or riser) is the given one is safe; of those
     cells' best gaits the one with the largest value of the atlas's criterion is returned
     (ties: the larger mu). Slopes and risers are not interpolated: they must be grid values.
+    When the table's gaits were confirmed by a replay (:func:`replay_confirmed`), only cells
+    whose best gait the replay confirmed answer; the row's ``confirmed_by`` says which.
 
     Args:
         atlas: An atlas folder, an ``atlas.parquet`` file, or rows from
@@ -38,7 +41,8 @@ def lookup(
     Raises:
         ParameterError: A bad mu, a slope or riser that is not on the grid, or mu below the
             atlas's smallest.
-        NoSafeStep: No cell that applies has a verified gait.
+        NoSafeStep: No cell that applies has a verified (or, in a replayed atlas, a
+            replay-confirmed) gait.
         DataFileError: The table cannot be read.
     """
     from slipplan.atlas.table import CRITERION_COLUMN, read_atlas
@@ -66,9 +70,23 @@ def lookup(
     lowest = min(float(r["mu"]) for r in rows)
     if mu < lowest:
         raise ParameterError("mu", mu, f"at least the atlas's smallest mu, {lowest:g}")
-    safe = [r for r in rows if float(r["mu"]) <= mu and r["best_job"]]
+    replayed = replay_confirmed(rows)
+    safe = [
+        r
+        for r in rows
+        if float(r["mu"]) <= mu
+        and r["best_job"]
+        and (not replayed or r["replay_verdict"] == "walks")
+    ]
     if not safe:
         slope = math.radians(float(value)) if key == "slope_deg" and value else 0.0
-        raise NoSafeStep(mu, slope, f"the atlas has no verified gait for mu <= {mu:g} here")
+        kind = "replay-confirmed" if replayed else "verified"
+        raise NoSafeStep(mu, slope, f"the atlas has no {kind} gait for mu <= {mu:g} here")
     column = CRITERION_COLUMN[str(safe[0]["criterion"])]
     return max(safe, key=lambda r: (round(float(r[column]) / 1e-6), float(r["mu"])))
+
+
+def replay_confirmed(rows: Sequence[dict[str, Any]]) -> bool:
+    """Whether an atlas table's best gaits were confirmed by a MuJoCo replay (its spec's
+    ``replay``); False for a table written before the atlas could replay."""
+    return any(r.get("confirmed_by") == "replay" for r in rows)

@@ -5,6 +5,7 @@ The driver is the only process that writes into the atlas folder ``OUT``::
     OUT/atlas.json            the manifest: spec, criterion, jobs
     OUT/jobs/<job>/           one job's outputs (plan.json, joints.csv, ...), problem.toml
                               (the problem it planned, which plan.json names) and done.json
+                              (with ``replay``: sim.json and replay.json, its replay's)
     OUT/atlas.parquet/.csv    one row per surface cell: its best verified gait
     OUT/jobs.parquet/.csv     one row per job
     OUT/atlas.png             maps of the best step length and its required mu
@@ -13,7 +14,8 @@ A job's folder is written next to its final place and renamed into it with ``don
 inside, so a folder is either complete or absent. Resume works as in ``slipplan batch``: a job
 whose ``done.json`` matches its input's fingerprint (base problem bytes, data files, values)
 and whose listed outputs exist is never recomputed; an edited spec computes only the jobs
-whose values or base changed.
+whose values or base changed. With the spec's ``replay`` the jobs are followed by the
+replays that confirm each cell's best gait (:mod:`slipplan.atlas.confirm`), as resumable.
 """
 
 from __future__ import annotations
@@ -23,14 +25,23 @@ import json
 import os
 import shutil
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from slipplan._io import remove_stale_temporaries, temporary_path
+from slipplan.atlas.confirm import (
+    ERROR,
+    ReplayResult,
+    ReplayRow,
+    read_inputs,
+    read_replay,
+    replay_atlas_job,
+    write_replay,
+)
 from slipplan.atlas.job import JobResult, run_atlas_job
 from slipplan.atlas.spec import AtlasJob, AtlasSpec, load_atlas_spec
-from slipplan.atlas.table import AtlasResult, JobRow, write_tables
+from slipplan.atlas.table import AtlasResult, JobRow, confirmed, write_tables
 from slipplan.batch import Outcome
 from slipplan.batch.derived import DERIVED_FILE, derived_problem
 from slipplan.batch.lock import output_folder_lock
@@ -53,6 +64,7 @@ def run_atlas(
     force: bool = False,
     progress: bool | TextIO = True,
     job_fn: Callable[..., RunLike] | None = None,
+    replay_fn: Callable[[Path, Any], Any] | None = None,
 ) -> AtlasResult:
     """Compute an atlas (every job not done yet) and write its tables and figure.
 
@@ -67,6 +79,8 @@ def run_atlas(
         progress: True: one line per finished job on stderr; False: silent; or a text stream.
         job_fn: The job function (default :func:`slipplan.pipeline.run`), see
             :func:`~slipplan.atlas.job.run_atlas_job`.
+        replay_fn: The replay function when the spec asks for replays (default
+            ``slipplan simulate``'s, see :func:`~slipplan.atlas.confirm.replay_atlas_job`).
 
     Raises:
         ProblemFileError, ParameterError: A bad spec or a value its base cannot take (before
@@ -74,7 +88,8 @@ def run_atlas(
         OutputExists: ``out_dir`` holds something else than an atlas, without ``force``.
         OutputLocked: Another live run writes to ``out_dir``.
         OutputError: ``out_dir`` cannot be written (permissions, read-only file system...).
-        MissingExtra: pyarrow (or the engine's package) is not installed.
+        MissingExtra: pyarrow (or the engine's package) is not installed, or the spec asks
+            for replays and mujoco (the ``sim`` extra) is not.
         KeyboardInterrupt: After cancelling the engine's work and writing the tables of the
             jobs that finished.
     """
@@ -83,6 +98,10 @@ def run_atlas(
     import_extra("pyarrow")
     if not isinstance(spec, AtlasSpec):
         spec = load_atlas_spec(spec)
+    if spec.replay and replay_fn is None:
+        from slipplan.verification.simulate import require_mujoco
+
+        require_mujoco()
     jobs = spec.jobs()
     names = [job.name for job in jobs]
     if len(set(names)) != len(names):
@@ -96,6 +115,7 @@ def run_atlas(
         remove_stale_temporaries(out / JOBS_DIR)  # of an earlier run that was killed
         _write_manifest(out, spec, jobs)
         rows: dict[str, JobRow] = {}
+        replays: dict[str, ReplayRow] = {}
         todo = []
         for job in jobs:
             earlier = None if force else _read_done(out, job)
@@ -107,14 +127,17 @@ def run_atlas(
         try:
             if todo:
                 _run(engine, todo, problems, job_fn, out, rows, stream, len(jobs))
+            if spec.replay:
+                _fill_interrupted(jobs, rows, "not finished")
+                confirm_cells(engine, spec, jobs, rows, problems, out, replays, replay_fn, stream)
         except KeyboardInterrupt:
             _fill_interrupted(jobs, rows, "interrupted (Ctrl-C)")
             left = sum(r.outcome is Outcome.INTERRUPTED for r in rows.values())
             _note(stream, f"atlas interrupted: {left} job(s) unfinished; run again to resume")
-            write_tables(out, spec, jobs, rows)
+            write_tables(out, spec, jobs, rows, replays)
             raise
         _fill_interrupted(jobs, rows, "not finished")
-        return write_tables(out, spec, jobs, rows)
+        return write_tables(out, spec, jobs, rows, replays)
 
 
 def _load_all(jobs: Sequence[AtlasJob], out: Path) -> dict[str, tuple[Any, str]]:
@@ -206,6 +229,70 @@ def _read_done(out: Path, job: AtlasJob) -> JobRow | None:
         return row
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
+
+
+def confirm_cells(
+    engine: Any,
+    spec: AtlasSpec,
+    jobs: Sequence[AtlasJob],
+    rows: Mapping[str, JobRow],
+    problems: Mapping[str, tuple[Any, str]],
+    out: Path,
+    replays: dict[str, ReplayRow],
+    replay_fn: Callable[[Path, Any], Any] | None,
+    stream: TextIO | None,
+) -> None:
+    """Replay, round by round on ``engine``, each cell's best verified gait not replayed yet
+    until every cell has one that walks or has none left (the module docstring); ``replays``
+    (job name -> row) receives the kept replays read back and every new one."""
+    folders = {job.name: out / JOBS_DIR / job.name for job in jobs}
+    for job in jobs:
+        if rows[job.name].outcome is Outcome.VERIFIED and job.name not in replays:
+            earlier = read_replay(folders[job.name])
+            if earlier is not None:
+                replays[job.name] = earlier
+    cells = [[rows[j.name] for j in jobs if dict(j.cell) == cell] for cell in spec.cells()]
+    kept = len(replays)
+    done = 0
+    while todo := next_replays(cells, spec.criterion, replays):
+        inputs = {row.name: read_inputs(folders[row.name]) for row in todo}
+        calls = []
+        for row in todo:
+            files = inputs[row.name]
+            if files is None:  # a job folder without joints: nothing to replay
+                replays[row.name] = ReplayRow(ERROR, reason="its joints.csv/plan.json is gone")
+                continue
+            arguments = (row.name, problems[row.name][0], files, spec.replay_time_s, replay_fn)
+            calls.append((row.name, replay_atlas_job, arguments))
+        futures = engine.submit_all(calls)
+        pending = dict(futures)
+        try:
+            for future, result in engine.as_completed(list(futures)):
+                name = pending.pop(future)
+                if isinstance(result, ReplayResult):
+                    write_replay(folders[name], result, inputs[name] or {})
+                    replay = result.row
+                else:
+                    why = f"lost: {type(result).__name__}: {' '.join(str(result).split())}"
+                    replay = ReplayRow(ERROR, reason=why[:300], deterministic=False)
+                replays[name] = replay
+                done += 1
+                _note(stream, f"atlas replay [{done}, {kept} kept] {name}: {replay.line()}")
+        except BaseException:
+            engine.cancel(list(pending))
+            raise
+
+
+def next_replays(
+    cells: Sequence[Sequence[JobRow]], criterion: str, replays: Mapping[str, ReplayRow]
+) -> list[JobRow]:
+    """The rows to replay next: per cell without a confirmed gait, its best row not replayed."""
+    out = []
+    for members in cells:
+        _, todo = confirmed(members, criterion, replays)
+        if todo is not None:
+            out.append(todo)
+    return out
 
 
 def _write_manifest(out: Path, spec: AtlasSpec, jobs: Sequence[AtlasJob]) -> None:

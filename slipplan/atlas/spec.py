@@ -11,6 +11,8 @@ An atlas spec (TOML) is written like a sweep file (:func:`slipplan.batch.expand_
     step_length_m = [0.06, 0.08]     # gait
     single_support_s = [0.7]         # gait
     diagnose = false                 # the default
+    replay = false                   # the default: true confirms each cell's best by MuJoCo
+    replay_time_s = 120.0            # wall-time limit of one replay (s)
 
 Surface keys (:data:`SURFACE_KEYS`) make the cells, gait keys (:data:`GAIT_KEYS`) the
 candidates tried in every cell; the jobs are their cartesian product, in key order (outermost
@@ -22,6 +24,11 @@ first) and file order within a list, named from the values, e.g.
 problem's ``[solver] diagnose``): no atlas column depends on it (an infeasible job's reason
 then names the block the solver's last iterate violated most, the diagnosis' blocks with
 ``diagnose = true``), so an atlas skips it unless its spec asks.
+
+``replay`` (default false) confirms each cell's best verified gait by a MuJoCo replay and falls
+back to the next best when it does not walk (:mod:`slipplan.atlas.confirm`; needs the ``sim``
+extra); ``replay_time_s`` (default :data:`REPLAY_TIME_S`) bounds each replay's wall time.
+Neither is part of a job's fingerprint: turning replays on replays the finished jobs.
 """
 
 from __future__ import annotations
@@ -65,6 +72,11 @@ _RANGES = {
     "single_support_s": (0.0, 5.0, "seconds, 0 < duration <= 5"),
     "double_support_s": (0.0, 5.0, "seconds, 0 < duration <= 5"),
 }
+#: Default wall-time limit of one replay and its control run (s): a replay of an atlas job took
+#: 3-13 s here, a 60 s trajectory (simulate's longest) about 60 s.
+REPLAY_TIME_S = 120.0
+#: Longest ``replay_time_s`` a spec may ask for (s).
+REPLAY_TIME_MAX_S = 3600.0
 #: Keys whose high bound is inclusive.
 _INCLUSIVE_HIGH = frozenset({"step_length_m", "single_support_s", "double_support_s"})
 
@@ -115,6 +127,8 @@ class AtlasSpec:
         surface: ``(key, values)`` per surface key given, in :data:`SURFACE_KEYS` order.
         gait: ``(key, values)`` per gait key given, in :data:`GAIT_KEYS` order.
         diagnose: Whether infeasible jobs are diagnosed (the module docstring).
+        replay: Whether each cell's best gait is confirmed by a MuJoCo replay.
+        replay_time_s: Wall-time limit of one replay (s).
     """
 
     path: Path
@@ -123,6 +137,8 @@ class AtlasSpec:
     surface: tuple[tuple[str, tuple[float, ...]], ...]
     gait: tuple[tuple[str, tuple[float | int, ...]], ...]
     diagnose: bool = False
+    replay: bool = False
+    replay_time_s: float = REPLAY_TIME_S
 
     def cells(self) -> list[dict[str, float]]:
         """The surface cells, in product order."""
@@ -188,7 +204,7 @@ def load_atlas_spec(path: str | os.PathLike[str]) -> AtlasSpec:
         raise ProblemFileError(where, "", f"cannot read the atlas spec: {exc.strerror}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(where, "", f"invalid TOML: {exc}") from exc
-    known = ("base", "criterion", "diagnose", *SURFACE_KEYS, *GAIT_KEYS)
+    known = ("base", "criterion", "diagnose", "replay", "replay_time_s", *SURFACE_KEYS, *GAIT_KEYS)
     for key in data:
         if key not in known:
             raise ProblemFileError(where, key, f"unknown key (valid keys: {', '.join(known)})")
@@ -204,6 +220,17 @@ def load_atlas_spec(path: str | os.PathLike[str]) -> AtlasSpec:
     diagnose = data.get("diagnose", False)
     if not isinstance(diagnose, bool):
         raise ProblemFileError(where, "diagnose", f"{diagnose!r}: expected true or false")
+    replay = data.get("replay", False)
+    if not isinstance(replay, bool):
+        raise ProblemFileError(where, "replay", f"{replay!r}: expected true or false")
+    replay_time = data.get("replay_time_s", REPLAY_TIME_S)
+    if (
+        isinstance(replay_time, bool)
+        or not isinstance(replay_time, int | float)
+        or not 0.0 < replay_time <= REPLAY_TIME_MAX_S
+    ):
+        detail = f"{replay_time!r}: expected seconds, 0 < s <= {REPLAY_TIME_MAX_S:g}"
+        raise ProblemFileError(where, "replay_time_s", detail)
     if "mu" not in data:
         raise ProblemFileError(where, "mu", "required: a list of friction coefficients")
     if "slope_deg" in data and "stair_height_m" in data:
@@ -213,7 +240,16 @@ def load_atlas_spec(path: str | os.PathLike[str]) -> AtlasSpec:
         (key, tuple(_values(where, key, data[key]))) for key in SURFACE_KEYS if key in data
     )
     gait = tuple((key, tuple(_values(where, key, data[key]))) for key in GAIT_KEYS if key in data)
-    spec = AtlasSpec(spec_path, base_path, str(criterion), surface, gait, diagnose)  # type: ignore[arg-type]
+    spec = AtlasSpec(
+        spec_path,
+        base_path,
+        str(criterion),
+        surface,
+        gait,  # type: ignore[arg-type]
+        diagnose,
+        replay,
+        float(replay_time),
+    )
     return spec
 
 

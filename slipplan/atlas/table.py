@@ -11,6 +11,12 @@ verified job (outcome ``solved-verified``) with the largest value of the spec's 
 Values within :data:`TIE` of each other count as equal; ties go to the larger friction
 margin, then to the job that comes first in the spec's order. A cell without a verified job
 has a row with ``best_job`` empty and its gait and metric columns null.
+
+With the spec's ``replay`` (:mod:`slipplan.atlas.confirm`) a cell's ``best_job`` is its best
+verified gait that a MuJoCo replay confirmed (``confirmed_by`` ``"replay"``), and
+``best_verified_job`` verify's own best; the replay columns (:data:`REPLAY_COLUMNS`) give the
+best job's replay in the atlas table and each replayed job's in the job table (null where none
+ran). Without it ``confirmed_by`` is ``"verify"`` and ``best_job`` is ``best_verified_job``.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from slipplan.atlas.confirm import REPLAY_COLUMNS, ReplayRow
 from slipplan.atlas.job import JobResult
 from slipplan.atlas.metrics import METRIC_COLUMNS
 from slipplan.atlas.spec import GAIT_KEYS, SURFACE_KEYS, AtlasJob, AtlasSpec, job_name
@@ -190,6 +197,31 @@ def best_row(rows: Sequence[JobRow], criterion: str) -> JobRow | None:
     return best
 
 
+def ranked(rows: Sequence[JobRow], criterion: str) -> list[JobRow]:
+    """A cell's verified rows, best first by ``criterion`` (the order of repeated
+    :func:`~slipplan.atlas.table.best_row`: its ties go the same way)."""
+    left, out = list(rows), []
+    while (best := best_row(left, criterion)) is not None:
+        out.append(best)
+        left = [r for r in left if r is not best]
+    return out
+
+
+def confirmed(
+    rows: Sequence[JobRow], criterion: str, replays: Mapping[str, ReplayRow]
+) -> tuple[JobRow | None, JobRow | None]:
+    """``(best confirmed row, next row to replay)`` of one cell: the first ranked row whose
+    replay walks, when every better one was replayed and does not; else the first ranked row
+    not replayed yet (None when all were)."""
+    for row in ranked(rows, criterion):
+        replay = replays.get(row.name)
+        if replay is None:
+            return None, row
+        if replay.walks:
+            return row, None
+    return None, None
+
+
 def job_columns(spec: AtlasSpec) -> list[str]:
     """Column names of the job table."""
     keys = [k for k, _ in spec.surface] + [k for k, _ in spec.gait]
@@ -203,6 +235,7 @@ def job_columns(spec: AtlasSpec) -> list[str]:
         *METRIC_COLUMNS,
         "wall_s",
         *(f"{s}_s" for s in STAGES),
+        *REPLAY_COLUMNS,
         "worker",
         "resumed",
         "output_dir",
@@ -218,15 +251,19 @@ def cell_columns(spec: AtlasSpec) -> list[str]:
         "criterion",
         "n_jobs",
         "n_verified",
+        "confirmed_by",
+        "n_replayed",
         "best_job",
+        "best_verified_job",
         *gait,
         *METRIC_COLUMNS,
+        *REPLAY_COLUMNS,
         "output_dir",
     ]
 
 
-def job_record(row: JobRow) -> dict[str, Any]:
-    """A row of the job table."""
+def job_record(row: JobRow, replay: ReplayRow | None = None) -> dict[str, Any]:
+    """A row of the job table (``replay``: its replay, if one ran)."""
     return {
         "job": row.name,
         "cell": job_name(row.cell),
@@ -237,43 +274,61 @@ def job_record(row: JobRow) -> dict[str, Any]:
         **{k: row.metrics.get(k, math.nan) for k in METRIC_COLUMNS},
         "wall_s": row.wall_s,
         **{f"{s}_s": row.timings_s.get(s, math.nan) for s in STAGES},
+        **(replay.record() if replay else dict.fromkeys(REPLAY_COLUMNS)),
         "worker": row.worker,
         "resumed": row.resumed,
         "output_dir": f"jobs/{row.name}" if row.outcome is not Outcome.INTERRUPTED else "",
     }
 
 
-def cell_records(spec: AtlasSpec, rows: Sequence[JobRow]) -> list[dict[str, Any]]:
-    """The atlas table's rows: each cell's best gait by the spec's criterion."""
+def cell_records(
+    spec: AtlasSpec, rows: Sequence[JobRow], replays: Mapping[str, ReplayRow] | None = None
+) -> list[dict[str, Any]]:
+    """The atlas table's rows: each cell's best gait by the spec's criterion (with the spec's
+    ``replay``: the best one its replay confirmed, from ``replays``, job name -> replay)."""
     gait = [k for k, _ in spec.gait]
+    replays = {} if replays is None else replays
     out = []
     for cell in spec.cells():
         members = [r for r in rows if dict(r.cell) == cell]
-        best = best_row(members, spec.criterion)
+        verified = best_row(members, spec.criterion)
+        best = confirmed(members, spec.criterion, replays)[0] if spec.replay else verified
         record: dict[str, Any] = {
             **cell,
             "criterion": spec.criterion,
             "n_jobs": len(members),
             "n_verified": sum(r.outcome is Outcome.VERIFIED for r in members),
+            "confirmed_by": "replay" if spec.replay else "verify",
+            "n_replayed": sum(r.name in replays for r in members),
             "best_job": best.name if best else "",
+            "best_verified_job": verified.name if verified else "",
         }
         record.update({k: best.values[k] if best else None for k in gait})
         record.update({k: best.metrics[k] if best else math.nan for k in METRIC_COLUMNS})
+        replay = replays.get(best.name) if best else None
+        record.update(replay.record() if replay else dict.fromkeys(REPLAY_COLUMNS))
         record["output_dir"] = f"jobs/{best.name}" if best else ""
         out.append(record)
     return out
 
 
 def write_tables(
-    out: Path, spec: AtlasSpec, jobs: Sequence[AtlasJob], rows: Mapping[str, JobRow]
+    out: Path,
+    spec: AtlasSpec,
+    jobs: Sequence[AtlasJob],
+    rows: Mapping[str, JobRow],
+    replays: Mapping[str, ReplayRow] | None = None,
 ) -> AtlasResult:
-    """Write both tables (Parquet and CSV) and the figure; returns the :class:`AtlasResult`."""
+    """Write both tables (Parquet and CSV) and the figure; returns the :class:`AtlasResult`
+    (``replays``: job name -> its replay, with the spec's ``replay``)."""
     from slipplan.atlas.figures import atlas_figure
 
+    replays = {} if replays is None else replays
     ordered = tuple(rows[job.name] for job in jobs)
-    cells = cell_records(spec, ordered)
+    cells = cell_records(spec, ordered, replays)
     paths: dict[str, Path] = {}
-    paths.update(_write(out, "jobs", job_columns(spec), [job_record(r) for r in ordered]))
+    records = [job_record(r, replays.get(r.name)) for r in ordered]
+    paths.update(_write(out, "jobs", job_columns(spec), records))
     paths.update(_write(out, "atlas", cell_columns(spec), cells))
     figure = atlas_figure(spec, cells)
     png = out / "atlas.png"
@@ -288,11 +343,12 @@ def write_tables(
 
 
 def _arrow_type(column: str, pa: Any) -> Any:
-    if column in ("steps", "n_jobs", "n_verified"):
+    if column in ("steps", "n_jobs", "n_verified", "n_replayed"):
         return pa.int64()
     if column == "resumed":
         return pa.bool_()
-    if column in (*SURFACE_KEYS, *GAIT_KEYS, *METRIC_COLUMNS, "wall_s") or column.endswith("_s"):
+    numbers = (*SURFACE_KEYS, *GAIT_KEYS, *METRIC_COLUMNS, *REPLAY_COLUMNS[1:], "wall_s")
+    if column in numbers or column.endswith("_s"):
         return pa.float64()
     return pa.string()
 

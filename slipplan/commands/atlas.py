@@ -24,12 +24,21 @@ margin left by the verification), its required mu, margins, timings and output f
 OUT/jobs.parquet/.csv one row per job; OUT/atlas.png maps the best step and its required mu.
 Running the same command again computes only the jobs not done yet or whose input changed.
 
+--replay (or `replay = true` in the spec; needs the sim extra: pip install 'slipplan[sim]')
+then confirms each cell's best verified gait by a MuJoCo replay, as `slipplan simulate
+OUT/jobs/JOB --torque-limits urdf` does (the job's own floor, NAO's effort limits, a control
+run at mu 2): a gait that slips, falls or runs out of --replay-time-s is passed over for the
+next best, until one walks. Each replay's verdict and slide are in both tables and in
+OUT/jobs/JOB/replay.json and sim.json (kept: a rerun replays only what changed); best_job is
+then the best replay-confirmed gait and best_verified_job verify's own.
+
 Engines: local (worker processes on this machine, --workers N) or dask (a running Dask
 scheduler: --scheduler tcp://HOST:8786; start workers with `dask worker ADDRESS --nthreads 1`
 in an environment where slipplan is installed). Needs the atlas extra: pip install
 'slipplan[atlas]'.
 
-Exit status: 0 every cell has a verified gait; 1 some cell has none or a job was lost; 2 bad
+Exit status: 0 every cell has a verified gait (with --replay: a replay-confirmed one); 1 some
+cell has none or a job was lost; 2 bad
 input (spec, folder, missing extra, unreachable scheduler); 130 Ctrl-C or SIGTERM (the
 cluster's pending jobs are cancelled; run again to resume).
 """
@@ -55,6 +64,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="local worker processes (default: min(2, CPUs))",
     )
     parser.add_argument(
+        "--replay",
+        action="store_true",
+        help="confirm each cell's best verified gait by a MuJoCo replay (spec: replay = true)",
+    )
+    parser.add_argument(
+        "--replay-time-s",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wall-time limit of one replay in seconds (spec: replay_time_s; default 120)",
+    )
+    parser.add_argument(
         "--force",
         action="store_true",
         help="recompute every job and write into an existing non-atlas folder",
@@ -63,14 +84,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Check the spec, the engine and the extras, then compute the atlas."""
+    import dataclasses
+    import math
     import signal
 
     from slipplan.atlas.engines import import_extra, make_engine
     from slipplan.atlas.runner import run_atlas
-    from slipplan.atlas.spec import load_atlas_spec
+    from slipplan.atlas.spec import REPLAY_TIME_MAX_S, load_atlas_spec
+    from slipplan.errors import ParameterError
 
     import_extra("pyarrow")
     spec = load_atlas_spec(args.spec)
+    if args.replay:
+        spec = dataclasses.replace(spec, replay=True)
+    if args.replay_time_s is not None:
+        limit = args.replay_time_s
+        if not (math.isfinite(limit) and 0.0 < limit <= REPLAY_TIME_MAX_S):
+            valid = f"seconds, 0 < s <= {REPLAY_TIME_MAX_S:g}"
+            raise ParameterError("--replay-time-s", limit, valid)
+        spec = dataclasses.replace(spec, replay_time_s=float(limit))
+    if spec.replay:
+        from slipplan.verification.simulate import require_mujoco
+
+        require_mujoco()  # before any job (exit 2)
     for job in spec.jobs():  # bad values fail here, before any worker starts (exit 2)
         job.load()
     engine = make_engine(args.engine, workers=args.workers, scheduler=args.scheduler)
@@ -81,9 +117,15 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, previous)
     counts = ", ".join(f"{n} {o}" for o, n in result.counts.items() if n)
     covered = sum(bool(c["best_job"]) for c in result.cells)
+    kind = "replay-confirmed" if spec.replay else "verified"
+    replayed = ""
+    if spec.replay:
+        n = sum(int(c["n_replayed"]) for c in result.cells)
+        moved = sum(c["best_job"] != c["best_verified_job"] for c in result.cells)
+        replayed = f"; {n} replays, {moved} cell(s) whose best verified gait did not walk"
     print(
-        f"{len(result.rows)} jobs: {counts}; {covered}/{len(result.cells)} cells with a "
-        f"verified gait; table: {result.paths['atlas.parquet']}"
+        f"{len(result.rows)} jobs: {counts}{replayed}; {covered}/{len(result.cells)} cells "
+        f"with a {kind} gait; table: {result.paths['atlas.parquet']}"
     )
     return 0 if result.complete and covered == len(result.cells) else 1
 

@@ -80,7 +80,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--atlas",
         metavar="OUT",
-        help="answer from a `slipplan atlas` folder (NAO's verified gaits; needs --mu)",
+        help=(
+            "answer from a `slipplan atlas` folder (NAO's verified gaits; only the replay-"
+            "confirmed ones of an atlas run with --replay; needs --mu)"
+        ),
     )
 
 
@@ -198,7 +201,8 @@ def _run_nao(args: argparse.Namespace, slope_deg: float) -> int:
 
 
 def _from_atlas(args: argparse.Namespace) -> int:
-    """The best verified gait of an atlas for --mu and the signed slope (down: negative)."""
+    """The best verified gait of an atlas for --mu and the signed slope (down: negative); of an
+    atlas whose gaits were replayed, the best replay-confirmed one."""
     import json
 
     from slipplan.atlas import lookup
@@ -211,12 +215,21 @@ def _from_atlas(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(row, indent=2))
         return 0
+    if row.get("confirmed_by") == "replay":
+        kind = "best replay-confirmed gait"
+        judged = (
+            f"; confirmed by a MuJoCo replay (walks, slide {1e3 * row['replay_slide_m']:+.2f} mm "
+            f"beyond the control run's; only replay-confirmed gaits answer)"
+        )
+    else:
+        kind = "best verified gait"
+        judged = "; verified from the joints, not replayed (slipplan atlas --replay confirms)"
     print(
-        f"mu {args.mu:g} on a {slope:+g} deg slope: the atlas's best verified gait is "
+        f"mu {args.mu:g} on a {slope:+g} deg slope: the atlas's {kind} is "
         f"{row['best_job']} (cell mu {row['mu']:g}, {row['criterion']}): longest step "
         f"{1e3 * row['longest_step_m']:.1f} mm, {row['speed_mps']:.3f} m/s, required mu "
-        f"{row['required_mu']:.3f}, friction margin {row['friction_margin']:.3f}; outputs in "
-        f"{args.atlas}/jobs/{row['best_job']}"
+        f"{row['required_mu']:.3f}, friction margin {row['friction_margin']:.3f}{judged}; "
+        f"outputs in {args.atlas}/jobs/{row['best_job']}"
     )
     return 0
 

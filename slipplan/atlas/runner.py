@@ -277,7 +277,7 @@ def confirm_cells(
                     replay = ReplayRow(ERROR, reason=why[:300], deterministic=False)
                 replays[name] = replay
                 done += 1
-                _note(stream, f"atlas replay [{done}, {kept} kept] {name}: {replay.line()}")
+                _note(stream, f"atlas replay {done} (+{kept} kept) {name}: {replay.line()}")
         except BaseException:
             engine.cancel(list(pending))
             raise

@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     if spec.replay:
         n = sum(int(c["n_replayed"]) for c in result.cells)
         moved = sum(c["best_job"] != c["best_verified_job"] for c in result.cells)
-        replayed = f"; {n} replays, {moved} cell(s) whose best verified gait did not walk"
+        replayed = f"; {n} gaits replayed, {moved} cell(s) whose best verified gait did not walk"
     print(
         f"{len(result.rows)} jobs: {counts}{replayed}; {covered}/{len(result.cells)} cells "
         f"with a {kind} gait; table: {result.paths['atlas.parquet']}"

@@ -201,6 +201,13 @@ def test_a_best_gait_that_slips_gives_way_to_the_next_and_a_rerun_replays_nothin
     code = main(["max-step", "--atlas", str(tmp_path / "out"), "--mu", "1.0"])
     out = capsys.readouterr().out
     assert code == 0 and SHORT in out and "replay-confirmed" in out and "+0.10 mm" in out
+    # without replays the tables are verify's again, and the lookup says it was not replayed
+    plain = run_atlas(write_spec(tmp_path, TWO), tmp_path / "out", engine=InlineEngine(),
+                      progress=False)  # fmt: skip
+    assert plain.cells[0]["confirmed_by"] == "verify" and plain.cells[0]["best_job"] == LONG
+    assert plain.cells[0]["replay_verdict"] is None
+    assert main(["max-step", "--atlas", str(tmp_path / "out"), "--mu", "1.0"]) == 0
+    assert "not replayed" in capsys.readouterr().out
 
 
 def replayed_atlas_rerun(tmp_path, replay_fn):

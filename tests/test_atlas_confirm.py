@@ -276,3 +276,21 @@ def test_cli_replay_options_fail_in_one_line_before_any_job(tmp_path, capsys, mo
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "slipplan[sim]" in err[0]
     assert not out.exists()
+
+
+def test_dask_gives_each_call_its_own_task_when_a_name_comes_again():
+    # a job's replay is a second call under the job's name: Dask answers a task whose key it
+    # has finished with that task's result, so each call needs a key of its own
+    distributed = pytest.importorskip("distributed")
+    from slipplan.atlas import DaskEngine
+
+    with (
+        distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+        DaskEngine(client) as engine,
+    ):
+        results = []
+        for fn, arg in ((int, "7"), (str, 7)):
+            futures = engine.submit_all([("job", fn, (arg,))])
+            results += [r for _, r in engine.as_completed(list(futures))]
+    assert results == [7, "7"]

@@ -153,6 +153,7 @@ class DaskEngine:
         self._client: Any = None
         self._own_client = False
         self._run = uuid.uuid4().hex[:8]
+        self._submitted = 0  # calls submitted so far (a serial number in each task key)
 
     def __enter__(self) -> DaskEngine:
         distributed = self._distributed
@@ -174,11 +175,17 @@ class DaskEngine:
         self._client = None
 
     def submit_all(self, calls: Sequence[Call]) -> dict[Any, str]:
-        """Submit every call as one task with a unique key; returns future -> job name."""
+        """Submit every call as one task with a unique key; returns future -> job name.
+
+        A key is never used twice in a run (a serial number in it): Dask gives a new task
+        with the key of a finished one that task's result, so a job's replay submitted under
+        the job's name would get the job's result back.
+        """
         client = self._client
         out = {}
         for name, fn, args in calls:
-            key = f"slipplan-atlas-{self._run}-{name}"
+            self._submitted += 1
+            key = f"slipplan-atlas-{self._run}-{self._submitted}-{name}"
             out[client.submit(fn, *args, key=key, pure=False, retries=0)] = name
         return out
 

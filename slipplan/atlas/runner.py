@@ -263,12 +263,12 @@ def confirm_cells(
                 replays[row.name] = ReplayRow(ERROR, reason="its joints.csv/plan.json is gone")
                 continue
             arguments = (row.name, problems[row.name][0], files, spec.replay_time_s, replay_fn)
-            calls.append((row.name, replay_atlas_job, arguments))
+            calls.append((f"replay-{row.name}", replay_atlas_job, arguments))
         futures = engine.submit_all(calls)
         pending = dict(futures)
         try:
             for future, result in engine.as_completed(list(futures)):
-                name = pending.pop(future)
+                name = pending.pop(future).removeprefix("replay-")
                 if isinstance(result, ReplayResult):
                     write_replay(folders[name], result, inputs[name] or {})
                     replay = result.row

@@ -242,7 +242,7 @@ def run(
         t = time.perf_counter()
         planned = make_plan(problem, warm_start=warm_start)
         stage("plan", t)
-        written.update(_write_plan(planned, out, figures))
+        written.update(_write_plan(planned, out, figures, final))
 
         t = time.perf_counter()
         targets = targets_from_plan(
@@ -334,12 +334,15 @@ def verification_model(problem: Problem) -> str:
     return "leg_axis" if problem.model.kind == "leg_axis" else "wrench"
 
 
-def _write_plan(planned: Plan, out: Path, figures: bool = True) -> dict[str, str]:
-    """Write plan.json and (``figures``) the plan's figures into ``out``; returns name -> file
-    name."""
+def _write_plan(
+    planned: Plan, out: Path, figures: bool = True, final: Path | None = None
+) -> dict[str, str]:
+    """Write plan.json and (``figures``) the plan's figures into ``out`` (a temporary folder
+    that becomes ``final``, which plan.json's problem_file is relative to); returns name ->
+    file name."""
     from slipplan.plots.plan import all_figures
 
-    planned.to_json(out / "plan.json")
+    planned.to_json(out / "plan.json", folder=final)
     written = {"plan.json": "plan.json"}
     if not figures:
         return written

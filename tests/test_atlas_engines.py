@@ -234,7 +234,7 @@ def test_each_job_folder_holds_the_problem_it_planned_and_plan_json_names_it(loc
         assert done["outputs"]["problem.toml"] == "problem.toml"
         problem = load_problem(derived)
         plan_json = json.loads((folder / "plan.json").read_text(encoding="utf-8"))
-        assert plan_json["problem_file"] == str(derived.resolve())
+        assert plan_json["problem_file"] == "problem.toml"  # relative: the folder can move
         plan = Plan.from_json(folder / "plan.json")
         assert plan.problem is not None and plan.problem.source == derived.resolve()
         mu = float(folder.name.split("_")[0].removeprefix("mu"))

@@ -532,7 +532,7 @@ def test_a_sweep_runs_the_planner_with_its_overrides(tmp_path: Path) -> None:
         assert problem.goal == load_problem(base).goal  # the base's goal kept
     done = out / "mu0.90_slope+10_steps4"
     plan_json = json.loads((done / "plan.json").read_text())
-    assert plan_json["problem_file"] == str((done / "problem.toml").resolve())
+    assert plan_json["problem_file"] == "problem.toml"  # relative: the folder can move
     replanned = Plan.from_json(done / "plan.json")
     assert replanned.problem is not None and replanned.problem.name.startswith("flat_wood (")
 
@@ -557,11 +557,15 @@ def test_simulate_replays_a_sloped_sweep_job_on_its_slope_without_problem(
     assert main(["simulate", str(job)]) == 0, capsys.readouterr().err
     sim = json.loads((job / "sim.json").read_text(encoding="utf-8"))
     assert sim["surface"] == "flat_wood (slope_deg=5)"
-    # The same plan naming the base file: its footholds are off level ground, so the replay
-    # cannot guess the floor and asks for it.
+    # The same plan naming the base file, which does not give its footholds: the job's
+    # problem.toml beside plan.json still does; without it the footholds are off level
+    # ground, so the replay cannot guess the floor and asks for it.
     data = json.loads((job / "plan.json").read_text(encoding="utf-8"))
     data["problem_file"] = str(base)
     (job / "plan.json").write_text(json.dumps(data), encoding="utf-8")
+    found = Plan.from_json(job / "plan.json").problem
+    assert found is not None and found.source == (job / "problem.toml").resolve()
+    (job / "problem.toml").unlink()
     assert main(["simulate", str(job), "--force"]) == 2
     assert "--problem" in capsys.readouterr().err
 

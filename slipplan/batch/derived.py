@@ -4,8 +4,9 @@ A sweep or atlas job plans its base problem file with other values (mu, slope, s
 step limit, phase durations), so the base file does not describe its plan. The job's folder
 gets :data:`DERIVED_FILE`, a problem file that does, and the job plans the problem read back
 from it, so ``plan.json``'s ``problem_file`` names a file that gives the plan's own terrain,
-friction and footholds: ``slipplan simulate JOBDIR`` replays a sloped job on its slope and
-``slipplan plan JOBDIR/problem.toml`` plans it again.
+friction and footholds (by a relative name: the folder can be moved, and ``Plan.from_json``
+also finds the file beside plan.json in a renamed one): ``slipplan simulate JOBDIR`` replays a
+sloped job on its slope and ``slipplan plan JOBDIR/problem.toml`` plans it again.
 
 :func:`derived_problem` writes the text from the base file's tables with the tables the values
 change rewritten from the derived :class:`~slipplan.problem.Problem` (``[terrain]``,
@@ -30,14 +31,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slipplan.errors import ParameterError
+from slipplan.planner.problem_file import BESIDE_PLAN
 
 if TYPE_CHECKING:
     from slipplan.problem import Problem
 
 __all__ = ["DERIVED_FILE", "MATCH_TOL", "derived_problem", "problem_toml"]
 
-#: The derived problem file's name in a job folder.
-DERIVED_FILE = "problem.toml"
+#: The derived problem file's name in a job folder (the one ``Plan.from_json`` looks for
+#: beside plan.json when the file plan.json names is gone).
+DERIVED_FILE = BESIDE_PLAN
 #: How close the read-back terrain's heights (m) and normals (unit vector components) must be
 #: (degrees in the file: a plane's angles round-trip within a few 1e-16).
 MATCH_TOL = 1e-9

@@ -13,7 +13,8 @@ HELP = "turn a plan.json or a targets .npz into NAO joint angles with whole-body
 
 _EPILOG = """\
 TARGETS is either a plan.json written by `slipplan plan` (its times, com and footholds are
-used; a file with just those keys works too) or a gait-targets .npz written by
+used; a file with just those keys works too), a folder holding one (`slipplan plan -o OUT`,
+a batch or atlas job folder), or a gait-targets .npz written by
 slipplan.motion.targets.GaitTargets.to_npz. The output is a CSV (time_s, then one column per NAOqi
 joint in rad, then contacts and tracking errors) or, for a .json name, the arguments of
 NAOqi's ALMotion.angleInterpolation.
@@ -27,7 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``slipplan ik``."""
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = _EPILOG
-    parser.add_argument("targets", metavar="TARGETS", help="plan.json or targets .npz")
+    parser.add_argument(
+        "targets", metavar="TARGETS", help="plan.json, a folder holding one, or targets .npz"
+    )
     parser.add_argument("-o", "--out", required=True, metavar="JOINTS", help="joints .csv/.json")
     parser.add_argument(
         "--rate-hz",
@@ -96,8 +99,12 @@ def _load_targets(path: Path, rate_hz: float, clearance_m: float, com_dz_m: floa
     from slipplan.errors import DataFileError, ParameterError
     from slipplan.motion.targets import GaitTargets, targets_from_plan
 
+    if path.is_dir():  # a plan's folder
+        path = path / "plan.json"
     if not path.is_file():
-        raise ParameterError("TARGETS", str(path), "an existing plan.json or targets .npz file")
+        raise ParameterError(
+            "TARGETS", str(path), "an existing plan.json, a folder holding one, or a targets .npz"
+        )
     if path.suffix.lower() == ".npz":
         return GaitTargets.from_npz(path)
     try:

@@ -18,9 +18,10 @@ _EPILOG = """\
 OUT is a folder written by `slipplan run` (or any folder with a joints.csv; plan.json, when
 present, gives the COM to track and the first stance foothold). The floor is --mu (level
 ground) or --problem (terrain and friction patches of a TOML problem file); with neither, the
-problem file that plan.json names (its problem_file: the stairs, slope or height map the plan
-was made for; a batch or atlas job folder's problem.toml); if that file is gone or no longer
-gives the plan's footholds (edited since), the mu of plan.json's footholds on level ground,
+problem file that plan.json names (its problem_file, relative to OUT: the stairs, slope or
+height map the plan was made for; a batch or atlas job folder's problem.toml), else a
+problem.toml beside plan.json (a moved or renamed job folder); if neither gives the plan's
+footholds (gone, or edited since), the mu of plan.json's footholds on level ground,
 refused when the footholds are not on level ground at z = 0 (then give --problem). NAO (the
 package's URDF, free-floating, 160 x 88 mm sole boxes) stands in the first posture, settles for
 0.5 s, the PD servos track the joints at 1 kHz, and the last posture is held for 0.5 s. The

@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from slipplan.problem import Problem
 
 NAME = "verify"
 HELP = "verify a NAO joint trajectory (CSV or NAOqi JSON) against slipping on a surface"
@@ -12,9 +16,12 @@ HELP = "verify a NAO joint trajectory (CSV or NAOqi JSON) against slipping on a 
 _EPILOG = """\
 JOINTS is a CSV (time_s, then one column per NAOqi joint in rad, optionally contact_left,
 contact_right and tracking errors) or a NAOqi angleInterpolation JSON, as written by
-`slipplan ik`. The surface is either --mu (level ground, one friction coefficient) or
---problem (the terrain and friction patches of a TOML problem file; the first stance sole is
-placed at the problem's start position). Forward kinematics gives the COM and the soles.
+`slipplan ik`, or a folder holding joints.csv (written by `slipplan run -o OUT`). The surface
+is either --mu (level ground, one friction coefficient) or --problem (the terrain and
+friction patches of a TOML problem file; the first stance sole is placed at the problem's
+start position); with neither, a folder's plan.json gives the problem file (the one it names,
+relative to the folder, else the problem.toml beside it; either only if it still gives the
+plan's footholds). Forward kinematics gives the COM and the soles.
 --model wrench (the default; NAO's soles are 160 x 88 mm): the whole-body centroidal momentum
 gives the total ground wrench, distributed over the stance soles with each centre of pressure
 on its sole and each force in its friction cone (the smallest worst utilisation); each foot
@@ -39,8 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``slipplan verify``."""
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = _EPILOG
-    parser.add_argument("joints", metavar="JOINTS", help="joint trajectory (.csv or .json)")
-    surface = parser.add_mutually_exclusive_group(required=True)
+    parser.add_argument(
+        "joints", metavar="JOINTS", help="joint trajectory (.csv or .json) or a run folder"
+    )
+    surface = parser.add_mutually_exclusive_group()
     surface.add_argument("--mu", type=float, help="friction coefficient of level ground (> 0)")
     surface.add_argument("--problem", metavar="TOML", help="problem file: terrain and friction")
     parser.add_argument(
@@ -93,7 +102,17 @@ def run(args: argparse.Namespace) -> int:
         check_image_file("--plot", args.plot, force=args.force)
     if args.out is not None and args.plot is not None and Path(args.out) == Path(args.plot):
         raise ParameterError("--plot", args.plot, "a file other than --out")
-    joints = Path(args.joints)
+    folder = Path(args.joints) if Path(args.joints).is_dir() else None
+    joints = Path(args.joints) if folder is None else folder / "joints.csv"
+    if folder is not None and not joints.is_file():
+        raise ParameterError("JOINTS", str(folder), "a folder holding joints.csv (run -o OUT)")
+    problem = None
+    if args.problem is not None:
+        from slipplan.problem import load_problem
+
+        problem = load_problem(args.problem)
+    elif args.mu is None:
+        problem = folder_problem(folder)
     suffix = joints.suffix.lower()
     if suffix == ".csv":
         trajectory = JointTrajectory.from_csv(joints)
@@ -103,11 +122,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("JOINTS", str(joints), "a .csv or NAOqi .json joint trajectory")
 
     anchor = (0.0, 0.0)
-    problem = None
-    if args.problem is not None:
-        from slipplan.problem import load_problem
-
-        problem = load_problem(args.problem)
+    if problem is not None:
         surface = Surface(problem.terrain, problem.friction)
         used = None if args.infer_contacts else trajectory.contacts
         anchor = (problem.start.left_m, problem.start.right_m)[first_anchor(used)]
@@ -146,6 +161,29 @@ def run(args: argparse.Namespace) -> int:
     write_files(files, force=args.force)  # both or neither
     print(report.summary())
     return 0 if report.verified else 1
+
+
+def folder_problem(folder: Path | None) -> Problem:
+    """The problem of a run folder's plan.json (``Plan.from_json``: the problem file it names,
+    else the problem.toml beside it), for a command given no floor.
+
+    Raises:
+        ParameterError: No folder, no plan.json in it, or no problem file that gives the
+            plan's footholds.
+    """
+    from slipplan.errors import ParameterError
+    from slipplan.planner.result import Plan
+
+    plan = folder / "plan.json" if folder is not None else None
+    problem = Plan.from_json(plan).problem if plan is not None and plan.is_file() else None
+    if problem is None:
+        raise ParameterError(
+            "--mu / --problem",
+            None,
+            "a floor: --mu MU or --problem TOML (or a folder whose plan.json names a problem "
+            "file, or holds a problem.toml beside it, that gives the plan's footholds)",
+        )
+    return problem
 
 
 def _warn_if_not_level(trajectory: object) -> None:

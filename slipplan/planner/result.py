@@ -12,7 +12,8 @@ the foot is still down and unloaded. Each loaded foot's force acts at its centre
 ``yaw_moment_nm`` about the sole normal there (zero but under the wrench model), so the
 moments about the COM, ``sum (cop - com) x f + yaw n``, vanish at every knot (the planner's
 zero angular momentum). ``plan.json`` keeps every field but the problem itself
-(it records the problem file's path) and the solver's raw solution.
+(it records the problem file's path, relative to plan.json where it can:
+:mod:`~slipplan.planner.problem_file`) and the solver's raw solution.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import numpy as np
 
 from slipplan._validate import as_float_array
 from slipplan.errors import DataFileError
+from slipplan.planner.problem_file import plan_problem, problem_file_entry
 from slipplan.problem import SIDES, Problem
 
 PLAN_FORMAT = "slipplan.plan/1"
@@ -198,13 +200,15 @@ class Plan:
         return PlanSample(t, c, v, a, contact, forces)
 
     # --------------------------------------------------------------------- JSON
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dictionary (lists of floats, SI units)."""
+    def to_dict(self, folder: str | Path | None = None) -> dict[str, Any]:
+        """A JSON-ready dictionary (lists of floats, SI units); ``problem_file`` is written
+        relative to ``folder`` (the one plan.json goes into) where :func:`problem_file_entry`
+        can, else absolute."""
         source = self.problem.source if self.problem is not None else None
         robot = self.problem.robot if self.problem is not None else None
         return {
             "format": PLAN_FORMAT,
-            "problem_file": str(source) if source is not None else None,
+            "problem_file": problem_file_entry(source, folder),
             "problem_name": self.problem.name if self.problem is not None else None,
             "times": self.times_s.tolist(),
             "com": self.com_m.tolist(),
@@ -250,20 +254,27 @@ class Plan:
             "solver": self.solver,
         }
 
-    def to_json(self, path: str | Path) -> Path:
+    def to_json(self, path: str | Path, *, folder: str | Path | None = None) -> Path:
         """Write ``plan.json`` to ``path`` atomically (an existing file is replaced whole);
-        returns the path.
+        returns the path. ``folder``: where the file will live, which its ``problem_file`` is
+        relative to (default ``path``'s folder; a writer of a temporary folder that it then
+        renames gives the final one).
 
         Raises:
             OutputError: The file cannot be written.
         """
         from slipplan._io import write_text
 
-        return write_text(path, json.dumps(self.to_dict(), indent=1) + "\n", force=True)
+        folder = Path(path).parent if folder is None else folder
+        text = json.dumps(self.to_dict(folder), indent=1) + "\n"
+        return write_text(path, text, force=True)
 
     @classmethod
     def from_json(cls, path: str | Path) -> Plan:
-        """Read a plan written by :meth:`to_json`.
+        """Read a plan written by :meth:`to_json`. Its ``problem`` is the problem file that
+        plan.json names (relative to plan.json's folder), else a ``problem.toml`` beside
+        plan.json, if one of them gives the plan's footholds, else ``None``
+        (:func:`~slipplan.planner.problem_file.plan_problem`).
 
         Raises:
             DataFileError: Unreadable file, not a plan, or malformed fields.
@@ -276,12 +287,12 @@ class Plan:
         if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
             raise DataFileError(str(path), f"not a slipplan plan (format {PLAN_FORMAT!r})")
         try:
-            return cls._from_dict(data)
+            return cls._from_dict(data, path.parent)
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise DataFileError(str(path), f"malformed plan field: {exc!r}") from exc
 
     @classmethod
-    def _from_dict(cls, data: dict[str, Any]) -> Plan:
+    def _from_dict(cls, data: dict[str, Any], folder: Path) -> Plan:
         times = np.asarray(data["times"], dtype=float)
         n = len(times)
         if times.ndim != 1 or n < 2 or not np.all(np.isfinite(times)):
@@ -327,14 +338,7 @@ class Plan:
             math.isfinite(f.mu) and f.mu > 0 for f in footholds
         ):
             raise ValueError("a foothold holds NaN, infinity or a mu <= 0")
-        problem = None
-        source = data.get("problem_file")
-        if source and Path(source).is_file():
-            from slipplan.problem import load_problem
-
-            problem = load_problem(source)
-            if not _describes(problem, footholds):
-                problem = None  # edited since, or a batch/atlas job derived from it
+        problem = plan_problem(data.get("problem_file"), folder, footholds)
         util = {
             side: np.array([math.nan if u is None else float(u) for u in data["utilisation"][side]])
             for side in SIDES
@@ -364,29 +368,3 @@ class Plan:
             solver=dict(data.get("solver") or {}),
             problem=problem,
         )
-
-
-def _describes(problem: Problem, footholds: tuple[Foothold, ...]) -> bool:
-    """Whether ``problem``'s terrain and friction give every foothold's height, normal and mu.
-
-    A plan's ``problem_file`` names the file it was loaded from; a batch or atlas job changes
-    that problem's mu, slope or steps before planning, and a file can be edited afterwards, so
-    a file that no longer gives the plan's own footholds does not describe the plan.
-    """
-    if not footholds:
-        return True
-    x = np.array([f.position_m[0] for f in footholds])
-    y = np.array([f.position_m[1] for f in footholds])
-    z = np.array([f.position_m[2] for f in footholds])
-    normals = np.array([f.normal for f in footholds])
-    mus = np.array([f.mu for f in footholds])
-    return bool(
-        np.allclose(problem.terrain.height(x, y), z, rtol=0.0, atol=_MATCH_TOL)
-        and np.allclose(
-            np.asarray(problem.terrain.normal(x, y)), normals, rtol=0.0, atol=_MATCH_TOL
-        )
-        and np.allclose(problem.friction.mu(x, y), mus, rtol=_MATCH_TOL, atol=0.0)
-    )
-
-
-_MATCH_TOL = 1e-6  # m, unit-normal components, relative mu: far below any terrain feature

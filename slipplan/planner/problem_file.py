@@ -1,0 +1,103 @@
+"""Where a plan's problem file is: ``plan.json``'s ``problem_file`` written and found again.
+
+``plan.json`` names the problem file its plan was made from, so that ``slipplan simulate``,
+``verify`` and ``ik`` can take the plan's terrain and friction from the folder alone. The name
+is written relative to plan.json's folder when the file lies in that folder, below it or in
+a sibling's tree (a batch or atlas job's own ``problem.toml``, written into a temporary folder
+beside the final one), so the folder (or the tree holding both) can be moved; a file further
+away is named by its absolute path, so that a run folder moved elsewhere on the machine keeps
+it. Reading, the named file (relative to plan.json's folder) comes first, then
+:data:`BESIDE_PLAN` beside plan.json; the first that loads and gives every foothold's height,
+normal and mu is the plan's problem.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from slipplan.errors import SlipplanError
+
+if TYPE_CHECKING:
+    from slipplan.planner.result import Foothold
+    from slipplan.problem import Problem
+
+__all__ = ["BESIDE_PLAN", "MATCH_TOL", "describes", "plan_problem", "problem_file_entry"]
+
+#: The problem file a job folder holds beside its plan.json (batch and atlas jobs).
+BESIDE_PLAN = "problem.toml"
+#: How far a foothold may be from the problem's terrain and friction and still be described by
+#: it (m, unit-normal components, relative mu): far below any terrain feature.
+MATCH_TOL = 1e-6
+#: A relative name climbs out of plan.json's folder at most this many levels (the folder's
+#: parent: a sibling's tree); a file further away is named by its absolute path.
+_MAX_UP_LEVELS = 1
+
+
+def problem_file_entry(source: str | Path | None, folder: str | Path | None) -> str | None:
+    """``plan.json``'s ``problem_file`` for a problem loaded from ``source``, with plan.json
+    written into ``folder`` (see the module; ``None`` without a source, absolute without a
+    folder). Relative names use ``/`` on every system."""
+    if source is None:
+        return None
+    absolute = Path(source).resolve()
+    if folder is None:
+        return str(absolute)
+    try:
+        relative = Path(os.path.relpath(absolute, Path(folder).resolve()))
+    except ValueError:  # another drive (Windows): no relative name exists
+        return str(absolute)
+    if relative.parts.count("..") > _MAX_UP_LEVELS:
+        return str(absolute)
+    return relative.as_posix()
+
+
+def plan_problem(
+    entry: str | None, folder: str | Path, footholds: Sequence[Foothold]
+) -> Problem | None:
+    """The problem of a plan read from ``folder``/plan.json: the file ``entry`` names
+    (relative to ``folder`` unless absolute), else :data:`BESIDE_PLAN` in ``folder``; the
+    first that loads and :func:`describes` the footholds, or ``None``."""
+    from slipplan.problem import load_problem
+
+    folder = Path(folder)
+    candidates = [] if not entry else [folder / Path(entry)]  # an absolute entry stays whole
+    candidates.append(folder / BESIDE_PLAN)
+    tried: set[Path] = set()
+    for candidate in candidates:
+        path = candidate.resolve()
+        if path in tried or not path.is_file():
+            continue
+        tried.add(path)
+        try:
+            problem = load_problem(path)
+        except SlipplanError:  # not a problem file (any more): the next candidate
+            continue
+        if describes(problem, footholds):
+            return problem
+    return None
+
+
+def describes(problem: Problem, footholds: Sequence[Foothold]) -> bool:
+    """Whether ``problem``'s terrain and friction give every foothold's height, normal and mu.
+
+    A plan's ``problem_file`` names the file it was loaded from; a batch or atlas job changes
+    that problem's mu, slope or steps before planning, and a file can be edited afterwards, so
+    a file that no longer gives the plan's own footholds does not describe the plan.
+    """
+    if not footholds:
+        return True
+    x = np.array([f.position_m[0] for f in footholds])
+    y = np.array([f.position_m[1] for f in footholds])
+    z = np.array([f.position_m[2] for f in footholds])
+    normals = np.array([f.normal for f in footholds])
+    mus = np.array([f.mu for f in footholds])
+    return bool(
+        np.allclose(problem.terrain.height(x, y), z, rtol=0.0, atol=MATCH_TOL)
+        and np.allclose(np.asarray(problem.terrain.normal(x, y)), normals, rtol=0.0, atol=MATCH_TOL)
+        and np.allclose(problem.friction.mu(x, y), mus, rtol=MATCH_TOL, atol=0.0)
+    )

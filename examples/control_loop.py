@@ -35,10 +35,11 @@ import math
 import statistics
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from slipplan.errors import PlanInfeasible, SolverFailed
+from slipplan.errors import ParameterError, PlanInfeasible, SolverFailed
 from slipplan.planner import plan
 from slipplan.planner.cache import SolverCache
 from slipplan.planner.result import Plan
@@ -59,7 +60,7 @@ def measured_problem(previous: Plan, cycle: int, steps_left: int) -> tuple[Probl
     """The problem of the next cycle: from ``previous``'s state at its next touch-down,
     perturbed deterministically, with the same goal and ``steps_left`` steps; and that time (s)
     after ``previous``'s start."""
-    problem = previous.problem
+    problem = _problem_of(previous)
     landed = previous.footholds[walked_steps(cycle) + 1]
     t_s = landed.t_start_s
     state = previous.sample(t_s)
@@ -83,6 +84,18 @@ def measured_problem(previous: Plan, cycle: int, steps_left: int) -> tuple[Probl
     return dataclasses.replace(problem, start=start, steps=steps), t_s
 
 
+def _problem_of(planned: Plan) -> Problem:
+    """The problem ``planned`` was made for (every plan of :func:`slipplan.planner.plan` keeps
+    it; a plan read from JSON without its problem file has none).
+
+    Raises:
+        ParameterError: ``planned`` carries no problem.
+    """
+    if planned.problem is None:
+        raise ParameterError("previous", "a plan without its problem", "a plan of slipplan.plan")
+    return planned.problem
+
+
 def walked_steps(cycle: int) -> int:
     """Steps of the previous plan walked before re-plan ``cycle`` (0-based). From rest the
     first step only shuffles sideways (a point mass at rest above its feet starts moving
@@ -97,7 +110,7 @@ def run_loop(
     cold: bool = True,
     horizon: str = "shrinking",
     cache: SolverCache | None = None,
-) -> list[dict[str, object]]:
+) -> list[dict[str, Any]]:
     """Run up to ``cycles`` re-planning cycles after a first plan (``None``: until the walk's
     steps are used up or a re-plan is refused); one record per cycle. A refused re-plan ends
     the loop with a record whose ``plan`` is ``None`` and whose ``refused`` says why. Every
@@ -108,9 +121,9 @@ def run_loop(
     solver = dataclasses.replace(problem.solver, max_time_s=MAX_TIME_S, diagnose=False)
     problem = dataclasses.replace(problem, solver=solver)
     previous = plan(problem, cache=cache)
-    walk_steps = int(previous.problem.steps.count or len(previous.footholds) - 2)
+    walk_steps = int(_problem_of(previous).steps.count or len(previous.footholds) - 2)
     walk_left = walk_steps  # steps of the first plan's walk not walked yet (either horizon)
-    records: list[dict[str, object]] = []
+    records: list[dict[str, Any]] = []
     elapsed = 0.0
     cycle = 0
     while cycles is None or cycle < cycles:
@@ -120,7 +133,7 @@ def run_loop(
         steps_left = walk_left if horizon == "shrinking" else walk_steps
         measured, t_s = measured_problem(previous, cycle, steps_left)
         elapsed += t_s
-        record: dict[str, object] = {"cycle": cycle + 1, "time_s": elapsed, "problem": measured}
+        record: dict[str, Any] = {"cycle": cycle + 1, "time_s": elapsed, "problem": measured}
         start = time.perf_counter()
         try:
             current = plan(measured, warm_start=previous, cache=cache)

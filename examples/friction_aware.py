@@ -34,6 +34,7 @@ from slipplan.errors import SlipplanError
 from slipplan.motion.ik import to_joints
 from slipplan.motion.ik_walk import WalkSpec, placo_walk_targets
 from slipplan.motion.trajectory import JointTrajectory
+from slipplan.planner.result import Plan
 from slipplan.verification.simulate import SimReport, simulate
 from slipplan.verification.verify import verify
 
@@ -77,7 +78,7 @@ def _judge(
     name: str,
     trajectory: JointTrajectory,
     mu: float,
-    plan: object,
+    plan: Plan | None,
     control: SimReport,
     torque_limits: bool,
     anchor: tuple[float, float],

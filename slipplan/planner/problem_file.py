@@ -16,17 +16,16 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from slipplan.errors import SlipplanError
 
 if TYPE_CHECKING:
-    from slipplan.planner.result import Foothold
     from slipplan.problem import Problem
 
-__all__ = ["BESIDE_PLAN", "MATCH_TOL", "describes", "plan_problem", "problem_file_entry"]
+__all__ = ["BESIDE_PLAN", "MATCH_TOL", "Placed", "describes", "plan_problem", "problem_file_entry"]
 
 #: The problem file a job folder holds beside its plan.json (batch and atlas jobs).
 BESIDE_PLAN = "problem.toml"
@@ -36,6 +35,18 @@ MATCH_TOL = 1e-6
 #: A relative name climbs out of plan.json's folder at most this many levels (the folder's
 #: parent: a sibling's tree); a file further away is named by its absolute path.
 _MAX_UP_LEVELS = 1
+
+
+class Placed(Protocol):
+    """What a foothold gives to be checked against a problem (a :class:`Foothold
+    <slipplan.planner.result.Foothold>`): its position (m), unit normal and mu."""
+
+    @property
+    def position_m(self) -> tuple[float, float, float]: ...
+    @property
+    def normal(self) -> tuple[float, float, float]: ...
+    @property
+    def mu(self) -> float: ...
 
 
 def problem_file_entry(source: str | Path | None, folder: str | Path | None) -> str | None:
@@ -57,7 +68,7 @@ def problem_file_entry(source: str | Path | None, folder: str | Path | None) -> 
 
 
 def plan_problem(
-    entry: str | None, folder: str | Path, footholds: Sequence[Foothold]
+    entry: str | None, folder: str | Path, footholds: Sequence[Placed]
 ) -> Problem | None:
     """The problem of a plan read from ``folder``/plan.json: the file ``entry`` names
     (relative to ``folder`` unless absolute), else :data:`BESIDE_PLAN` in ``folder``; the
@@ -82,7 +93,7 @@ def plan_problem(
     return None
 
 
-def describes(problem: Problem, footholds: Sequence[Foothold]) -> bool:
+def describes(problem: Problem, footholds: Sequence[Placed]) -> bool:
     """Whether ``problem``'s terrain and friction give every foothold's height, normal and mu.
 
     A plan's ``problem_file`` names the file it was loaded from; a batch or atlas job changes

@@ -92,6 +92,18 @@ LEAN_NLPSOL = {"calc_lam_p": False, "no_nlp_grad": True}
 #: 0.1 mm and 0.1 N; benchmarks/bench_ipopt_steps.py; RESULTS.md, "First plan of a process").
 LEAN_STEPS: dict[str, Any] = {"fast_step_computation": "yes", "min_refinement_steps": 0}
 
+#: The largest Hessian regularisation IPOPT's inertia correction may add (its
+#: ``max_hessian_perturbation``, default 1e20); beyond it IPOPT gives the iteration to its
+#: restoration phase. IPOPT checks ``max_time_s`` only between iterations, and on problems
+#: that drive the regularisation up (a slope steeper than the friction angle under the
+#: precheck's radius, e.g. 20 deg of carpet with an ice strip across the path) one iteration
+#: grew to 143 s (MUMPS refactorising an ill-conditioned KKT matrix at 10^6.3, with a memory
+#: reallocation): 168 s of IPOPT against the 60 s limit. Capped, its longest iteration took
+#: 1.1 s (steep ice with the precheck bypassed: 4.2 s, stopped 0.1 s past the limit); the
+#: largest regularisation a shipped problem reaches is 10^4.2 (mixed_ice_patch), so their
+#: plans do not change (benchmarks/RESULTS.md, "IPOPT's time limit, bounded per iteration").
+MAX_HESSIAN_PERTURBATION = 1e5
+
 
 def status_name(raw: Any) -> str:
     """A readable solver status: IPOPT's names as they are, fatrop's flags by name."""
@@ -158,6 +170,7 @@ def solver_options(
         # with MUMPS's automatic choice (same pivots, same iterations).
         "mumps_pivot_order": 0,
         **LEAN_STEPS,
+        "max_hessian_perturbation": MAX_HESSIAN_PERTURBATION,
     }
     if max_time_s is not None:
         ipopt["max_wall_time"] = float(max_time_s)

@@ -37,9 +37,10 @@ import dataclasses
 import inspect
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Sequence, Set
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -150,7 +151,7 @@ def _walks(cache: Path, only: Sequence[str] | None = None) -> list[Walk]:
 def _verify(
     walk: Walk, mu: float, model: str, double_support: str = "friction_optimal"
 ) -> tuple[str, float] | tuple[str, float, float]:
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     if double_support != "friction_optimal":
         kwargs["double_support"] = double_support
     if "model" in inspect.signature(verify).parameters:
@@ -232,7 +233,7 @@ def judge(
     return rows
 
 
-def _agree(row: Row, model: str, unclear: set[tuple[str, float]]) -> str:
+def _agree(row: Row, model: str, unclear: Set[tuple[str, float]]) -> str:
     if (row.walk, row.mu) in unclear:
         return "at the threshold"
     return "yes" if row.verify_slips(model) == row.sim_slips else "**no**"
@@ -245,7 +246,7 @@ def _verdict_cells(verdict: Sequence) -> str:  # type: ignore[type-arg]
 
 
 def markdown_table(
-    rows: Sequence[Row], verify_model: str, unclear: set[tuple[str, float]] = frozenset()
+    rows: Sequence[Row], verify_model: str, unclear: Set[tuple[str, float]] = frozenset()
 ) -> str:
     """The rows as a Markdown table (mm, ratios)."""
     lines = [
@@ -270,7 +271,7 @@ def markdown_table(
 
 
 def compact_table(
-    rows: Sequence[Row], verify_model: str, unclear: set[tuple[str, float]] = frozenset()
+    rows: Sequence[Row], verify_model: str, unclear: Set[tuple[str, float]] = frozenset()
 ) -> str:
     """The verdicts of one model beside the simulation's main figures."""
     lines = [

@@ -41,6 +41,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,7 +63,7 @@ def _tangential(force: NDArray, normal: NDArray) -> NDArray:
     return force - np.sum(force * normal, axis=-1, keepdims=True) * normal
 
 
-def _runs(flags: NDArray) -> list[NDArray]:
+def _runs(flags: Any) -> list[NDArray]:
     edges = np.flatnonzero(np.diff(flags.astype(int)) != 0) + 1
     return [r for r in np.split(np.arange(flags.size), edges) if flags[r[0]]]
 
@@ -221,14 +222,14 @@ def compare(job: Path, problem, torque_limits: bool = True) -> list[str]:  # typ
             total, _tangential(report.force_n[before].sum(axis=0), normal[before, 0]), trailing
         )
         keep = t[run] - t[run[0]] > IMPACT_S
-        cells = [
+        magnitudes = [
             np.linalg.norm(_tangential(control[run, trailing], normal[run, trailing]), axis=-1),
             np.linalg.norm(
                 _tangential(report.force_n[run, trailing], normal[run, trailing]), axis=-1
             ),
             np.linalg.norm(split[:, trailing], axis=-1),
         ]
-        row = " | ".join(f"{c[keep].mean():.1f}" for c in cells)
+        row = " | ".join(f"{c[keep].mean():.1f}" for c in magnitudes)
         lines.append(f"| {t[run[0]]:.2f} | {('left', 'right')[trailing]} | {row} |")
     lines += _header(
         "double support from s",

@@ -63,17 +63,31 @@ def _entry(folder: Path) -> str:
     return json.loads((folder / "plan.json").read_text(encoding="utf-8"))["problem_file"]
 
 
-def test_the_entry_is_relative_near_plan_json_and_absolute_far_from_it(tmp_path: Path) -> None:
+def test_the_entry_is_relative_to_plan_json(tmp_path: Path) -> None:
     root = tmp_path / "a" / "b"
     plans = root / "out" / "job"
     assert problem_file_entry(plans / "problem.toml", plans) == "problem.toml"
     assert problem_file_entry(plans / "in" / "p.toml", plans) == "in/p.toml"
-    assert problem_file_entry(root / "out" / "p.toml", plans) == "../p.toml"
     assert problem_file_entry(root / "out" / "tmp" / "p.toml", plans) == "../tmp/p.toml"
-    far = root / "problems" / "p.toml"  # two levels up: a run folder moved keeps it by name
-    assert problem_file_entry(far, plans) == str(far.resolve())
-    assert problem_file_entry(far, None) == str(far.resolve())
+    far = root / "problems" / "p.toml"
+    assert problem_file_entry(far, plans) == "../../problems/p.toml"
+    assert (plans / "../../problems/p.toml").resolve() == far.resolve()
+    assert problem_file_entry(far, None) == str(far.resolve())  # no folder: no relative name
     assert problem_file_entry(None, plans) is None
+
+
+def test_a_tree_moved_whole_keeps_a_run_folders_problem(tmp_path: Path) -> None:
+    """``slipplan run problems/x.toml -o out/x`` in a checkout that is then moved (or cloned
+    elsewhere): the relative name still finds the problem."""
+    tree = tmp_path / "checkout"
+    (tree / "problems").mkdir(parents=True)
+    (tree / "problems" / "x.toml").write_text(_problem_text(0.5, "x"), encoding="utf-8")
+    (tree / "out" / "x").mkdir(parents=True)
+    _plan(tree / "problems" / "x.toml", 0.5).to_json(tree / "out" / "x" / "plan.json")
+    assert _entry(tree / "out" / "x") == "../../problems/x.toml"
+    shutil.move(tree, tmp_path / "moved")
+    problem = Plan.from_json(tmp_path / "moved" / "out" / "x" / "plan.json").problem
+    assert problem is not None and problem.name == "x"
 
 
 def test_a_moved_job_folder_keeps_its_problem(tmp_path: Path) -> None:

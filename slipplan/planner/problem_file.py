@@ -1,14 +1,13 @@
 """Where a plan's problem file is: ``plan.json``'s ``problem_file`` written and found again.
 
-``plan.json`` names the problem file its plan was made from, so that ``slipplan simulate``,
-``verify`` and ``ik`` can take the plan's terrain and friction from the folder alone. The name
-is written relative to plan.json's folder when the file lies in that folder, below it or in
-a sibling's tree (a batch or atlas job's own ``problem.toml``, written into a temporary folder
-beside the final one), so the folder (or the tree holding both) can be moved; a file further
-away is named by its absolute path, so that a run folder moved elsewhere on the machine keeps
-it. Reading, the named file (relative to plan.json's folder) comes first, then
-:data:`BESIDE_PLAN` beside plan.json; the first that loads and gives every foothold's height,
-normal and mu is the plan's problem.
+``plan.json`` names the problem file its plan was made from, so that ``slipplan simulate``
+and ``verify`` can take the plan's terrain and friction from its folder alone. The name is
+relative to plan.json's folder (``/``-separated; absolute only where no relative name exists,
+another drive on Windows), so a tree that holds both can be moved or copied, and no path of
+the machine that wrote it is kept. A folder moved away from its problem file loses it, unless
+the file is :data:`BESIDE_PLAN` in the folder itself (a batch or atlas job's own problem):
+reading, the named file comes first, then :data:`BESIDE_PLAN` beside plan.json; the first
+that loads and gives every foothold's height, normal and mu is the plan's problem.
 """
 
 from __future__ import annotations
@@ -32,9 +31,6 @@ BESIDE_PLAN = "problem.toml"
 #: How far a foothold may be from the problem's terrain and friction and still be described by
 #: it (m, unit-normal components, relative mu): far below any terrain feature.
 MATCH_TOL = 1e-6
-#: A relative name climbs out of plan.json's folder at most this many levels (the folder's
-#: parent: a sibling's tree); a file further away is named by its absolute path.
-_MAX_UP_LEVELS = 1
 
 
 class Placed(Protocol):
@@ -51,20 +47,17 @@ class Placed(Protocol):
 
 def problem_file_entry(source: str | Path | None, folder: str | Path | None) -> str | None:
     """``plan.json``'s ``problem_file`` for a problem loaded from ``source``, with plan.json
-    written into ``folder`` (see the module; ``None`` without a source, absolute without a
-    folder). Relative names use ``/`` on every system."""
+    written into ``folder``: relative to it (``/`` on every system), absolute where no relative
+    name exists (another drive) or without a folder; ``None`` without a source."""
     if source is None:
         return None
     absolute = Path(source).resolve()
     if folder is None:
         return str(absolute)
     try:
-        relative = Path(os.path.relpath(absolute, Path(folder).resolve()))
+        return Path(os.path.relpath(absolute, Path(folder).resolve())).as_posix()
     except ValueError:  # another drive (Windows): no relative name exists
         return str(absolute)
-    if relative.parts.count("..") > _MAX_UP_LEVELS:
-        return str(absolute)
-    return relative.as_posix()
 
 
 def plan_problem(

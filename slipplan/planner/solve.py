@@ -95,13 +95,13 @@ LEAN_STEPS: dict[str, Any] = {"fast_step_computation": "yes", "min_refinement_st
 #: The largest Hessian regularisation IPOPT's inertia correction may add (its
 #: ``max_hessian_perturbation``, default 1e20); beyond it IPOPT gives the iteration to its
 #: restoration phase. IPOPT checks ``max_time_s`` only between iterations, and on problems
-#: that drive the regularisation up (a slope steeper than the friction angle under the
-#: precheck's radius, e.g. 20 deg of carpet with an ice strip across the path) one iteration
-#: grew to 143 s (MUMPS refactorising an ill-conditioned KKT matrix at 10^6.3, with a memory
-#: reallocation): 168 s of IPOPT against the 60 s limit. Capped, its longest iteration took
-#: 1.1 s (steep ice with the precheck bypassed: 4.2 s, stopped 0.1 s past the limit); the
-#: largest regularisation a shipped problem reaches is 10^4.2 (mixed_ice_patch), so their
-#: plans do not change (benchmarks/RESULTS.md, "IPOPT's time limit, bounded per iteration").
+#: that drive the regularisation up one iteration grows to minutes (MUMPS refactorising an
+#: ill-conditioned KKT matrix, reallocating its memory). A 20 deg plane of carpet with an ice
+#: strip across the path (past the precheck, which looks at the start and the goal) reached
+#: 10^6.3: one iteration of 96 s, 110 s against the 60 s limit; capped, 60.1 s, the longest
+#: iteration 3.2 s (steep ice past the precheck: 77.9 s and 27 s uncapped, 60.3 s and 11 s
+#: capped). The shipped problems peak at 10^4.2 (mixed_ice_patch), so their plans do not
+#: change (``benchmarks/bench_time_bound.py``, RESULTS.md).
 MAX_HESSIAN_PERTURBATION = 1e5
 
 

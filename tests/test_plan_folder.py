@@ -74,6 +74,8 @@ def test_the_entry_is_relative_to_plan_json(tmp_path: Path) -> None:
     assert (plans / "../../problems/p.toml").resolve() == far.resolve()
     assert problem_file_entry(far, None) == str(far.resolve())  # no folder: no relative name
     assert problem_file_entry(None, plans) is None
+    # a job's problem.toml, not written yet (an atlas worker writes plan.json elsewhere first)
+    assert problem_file_entry(tmp_path / "atlas" / "jobs" / "j" / BESIDE_PLAN, plans) == BESIDE_PLAN
 
 
 def test_a_tree_moved_whole_keeps_a_run_folders_problem(tmp_path: Path) -> None:

@@ -48,10 +48,15 @@ class Placed(Protocol):
 def problem_file_entry(source: str | Path | None, folder: str | Path | None) -> str | None:
     """``plan.json``'s ``problem_file`` for a problem loaded from ``source``, with plan.json
     written into ``folder``: relative to it (``/`` on every system), absolute where no relative
-    name exists (another drive) or without a folder; ``None`` without a source."""
+    name exists (another drive) or without a folder; ``None`` without a source. A source named
+    :data:`BESIDE_PLAN` that does not exist yet is a batch or atlas job's problem, written
+    into the job's folder beside plan.json once the job is done (plan.json itself may be
+    written elsewhere first, in a worker's temporary folder): its entry is that name."""
     if source is None:
         return None
     absolute = Path(source).resolve()
+    if absolute.name == BESIDE_PLAN and not absolute.exists():
+        return BESIDE_PLAN
     if folder is None:
         return str(absolute)
     try:

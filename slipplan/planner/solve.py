@@ -92,6 +92,18 @@ LEAN_NLPSOL = {"calc_lam_p": False, "no_nlp_grad": True}
 #: 0.1 mm and 0.1 N; benchmarks/bench_ipopt_steps.py; RESULTS.md, "First plan of a process").
 LEAN_STEPS: dict[str, Any] = {"fast_step_computation": "yes", "min_refinement_steps": 0}
 
+#: The largest Hessian regularisation IPOPT's inertia correction may add (its
+#: ``max_hessian_perturbation``, default 1e20); beyond it IPOPT gives the iteration to its
+#: restoration phase. IPOPT checks ``max_time_s`` only between iterations, and on problems
+#: that drive the regularisation up one iteration grows to minutes (MUMPS refactorising an
+#: ill-conditioned KKT matrix, reallocating its memory). A 20 deg plane of carpet with an ice
+#: strip across the path (past the precheck, which looks at the start and the goal) reached
+#: 10^6.3: one iteration of 96 s, 110 s against the 60 s limit; capped, 60.1 s, the longest
+#: iteration 3.2 s (steep ice past the precheck: 77.9 s and 27 s uncapped, 60.3 s and 11 s
+#: capped). The shipped problems peak at 10^4.2 (mixed_ice_patch), so their plans do not
+#: change (``benchmarks/bench_time_bound.py``, RESULTS.md).
+MAX_HESSIAN_PERTURBATION = 1e5
+
 
 def status_name(raw: Any) -> str:
     """A readable solver status: IPOPT's names as they are, fatrop's flags by name."""
@@ -158,6 +170,7 @@ def solver_options(
         # with MUMPS's automatic choice (same pivots, same iterations).
         "mumps_pivot_order": 0,
         **LEAN_STEPS,
+        "max_hessian_perturbation": MAX_HESSIAN_PERTURBATION,
     }
     if max_time_s is not None:
         ipopt["max_wall_time"] = float(max_time_s)

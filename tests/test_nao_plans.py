@@ -129,25 +129,14 @@ def test_stance_legs_by_forward_kinematics_stay_in_the_planners_range(runs, name
     assert every.max() <= robot.leg_max_m + 0.006
 
 
-OVERREACHES_ON_THE_STAIRS = pytest.mark.xfail(
-    strict=True,
-    reason="stairs_2cm under the wrench model's 0.268 m COM: the right leg reaches 198.6 mm "
-    "0.26 s after it lifts off the middle tread, past the planner's 190.9 mm + 6 mm slack the "
-    "swing timing keeps to (NAO's straight leg is 202.9 mm; the IK tracks it, and the walk "
-    "walks in the replay): the timing's hip is the COM plus a constant offset, which the "
-    "trailing leg's mass moves by about 10 mm",
-)
-
-
-@pytest.mark.parametrize(
-    "name",
-    [pytest.param(c, marks=OVERREACHES_ON_THE_STAIRS) if c == "stairs_2cm" else c for c in CASES],
-)
+@pytest.mark.parametrize("name", CASES)
 def test_swing_legs_by_forward_kinematics_stay_within_their_reach(runs, name: str) -> None:
     """The swinging leg (hip-pitch to ankle-pitch axis, by forward kinematics of the joints) is
     never asked past the swing reach the targets were built for (the planner's longest leg
     plus :data:`~slipplan.motion.swing_timing.SWING_REACH_SLACK_M`), nor folded below the
-    shortest."""
+    shortest. On ``stairs_2cm`` this holds because the swing timing places the hips where the
+    whole body puts them (:mod:`slipplan.motion.body_hips`): with the COM plus the planner's
+    constant hip offset the right leg reached 198.6 mm, against 196.9 mm."""
     from slipplan.motion.swing_timing import SWING_REACH_SLACK_M
 
     result = runs[name]

@@ -227,6 +227,8 @@ def test_bad_inputs_are_reported_by_name():
         targets_from_footholds(times, com, teleport)
     with pytest.raises(ParameterError, match="side"):
         targets_from_footholds(times, com, [ContactSpan("middle", (0, 0, 0), t_end_s=1.0)])
+    with pytest.raises(ParameterError, match=r"hips.*'body' or 'offset'"):
+        targets_from_footholds(times, com, [left, right], hips="pelvis")
 
 
 def test_targets_from_plan_use_the_exact_com_sampler_offset_and_problem_terrain():
@@ -410,10 +412,15 @@ def _long_step(step_m):
 
 
 def _swing_lengths(targets, robot):
+    """The swinging left leg's hip -> ankle lengths (m), the hips where NAO's whole body
+    puts them (:mod:`slipplan.motion.body_hips`, checked against pinocchio in its tests)."""
+    from slipplan.motion.body_hips import body_hips_m
+
+    hips = body_hips_m(targets.com_m, targets.left_sole, targets.right_sole, np.eye(3))[0]
     air = ~targets.contacts[:, 0]
     sole = targets.left_sole[air]
     ankle = sole[:, :3, 3] + robot.ankle_height_m * sole[:, :3, 2]
-    return np.linalg.norm(ankle - targets.com_m[air] - robot.hip_offsets()[0], axis=1)
+    return np.linalg.norm(ankle - hips[air], axis=1)
 
 
 @pytest.mark.parametrize("step_m", [0.16, 0.18])

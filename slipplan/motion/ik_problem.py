@@ -35,14 +35,8 @@ from numpy.typing import NDArray
 from slipplan._validate import check_scalar
 from slipplan.errors import IKFailed, ParameterError
 from slipplan.motion.ik_errors import FRAMES
+from slipplan.robots.nao.posture import REST_POSTURE_RAD
 
-#: NAO rest posture (rad; hands: open fraction), close to NAOqi's "StandInit".
-REST_POSTURE_RAD: dict[str, float] = {
-    "LShoulderPitch": 1.40, "LShoulderRoll": 0.30, "LElbowYaw": -1.39, "LElbowRoll": -1.00,
-    "RShoulderPitch": 1.40, "RShoulderRoll": -0.30, "RElbowYaw": 1.39, "RElbowRoll": 1.00,
-    "LHand": 0.25, "RHand": 0.25, "LHipPitch": -0.45, "LKneePitch": 0.70, "LAnklePitch": -0.35,
-    "RHipPitch": -0.45, "RKneePitch": 0.70, "RAnklePitch": -0.35,
-}  # fmt: skip
 _LEG_PREFIXES = ("LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle")
 
 

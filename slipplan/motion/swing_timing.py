@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -115,6 +116,16 @@ class LegReach:
         side: ``"left"`` or ``"right"`` to check NAO's joints too; ``None``: distance only.
         times_s: Sample times (T,), s, for the joint speeds (with ``side``); ``None``: no
             speed check.
+        hip_gain: How the hip moves with this side's ankle (T, 3, 3), d hip / d ankle (the
+            whole body's: :func:`slipplan.motion.body_hips.body_hips_m`); ``None``: the hips
+            stay at ``hips_m`` wherever the ankle goes.
+        ankles_m: The ankle positions (T, 3), m, at which the hips are ``hips_m`` (needed
+            with ``hip_gain``): a candidate ankle ``a`` has its hip at
+            ``hips_m + hip_gain @ (a - ankles_m)``.
+        clock_hips_m: The hips (T, 3), m, whose progress along the step a travel that
+            follows the hip follows (:class:`SwingTiming`); ``None``: ``hips_m``. The whole
+            body's hips move against the swinging foot, so a clock on them would chase the
+            foot; the COM's (the planner's hips) carry the body's progress alone.
     """
 
     hips_m: NDArray
@@ -123,10 +134,44 @@ class LegReach:
     ankle_height_m: float
     side: str | None = None
     times_s: NDArray | None = None
+    hip_gain: NDArray | None = None
+    ankles_m: NDArray | None = None
+    clock_hips_m: NDArray | None = None
+
+    @classmethod
+    def of(
+        cls,
+        robot: Any,
+        hips_m: NDArray,
+        side: str,
+        times_s: NDArray,
+        hip_gain: NDArray | None = None,
+        ankles_m: NDArray | None = None,
+        clock_hips_m: NDArray | None = None,
+    ) -> LegReach:
+        """The swing reach of ``robot`` (a :class:`~slipplan.model.robot.RobotParams`: its
+        leg range, the longest plus :data:`SWING_REACH_SLACK_M`, and ankle height) for the
+        leg of ``side`` with its hip at ``hips_m`` (T, 3), m, at ``times_s`` (T,), s."""
+        longest = robot.leg_max_m + SWING_REACH_SLACK_M
+        return cls(
+            hips_m,
+            robot.leg_min_m,
+            longest,
+            robot.ankle_height_m,
+            side,
+            times_s,
+            hip_gain,
+            ankles_m,
+            clock_hips_m,
+        )
 
     def _offsets(self, poses: NDArray, rows: NDArray) -> NDArray:
         ankles = poses[:, :3, 3] + self.ankle_height_m * poses[:, :3, 2]
-        return ankles - self.hips_m[rows]
+        hips = self.hips_m[rows]
+        if self.hip_gain is not None and self.ankles_m is not None:
+            moved = ankles - self.ankles_m[rows]
+            hips = hips + np.einsum("nij,nj->ni", self.hip_gain[rows], moved)
+        return ankles - hips
 
     def margins_m(self, poses: NDArray, rows: NDArray) -> NDArray:
         """How far (m) the ankle of each of ``poses`` (n, 4, 4) (sole poses at the sample rows
@@ -198,7 +243,8 @@ def choose_timing(
     step = end[:2, 3] - start[:2, 3]
     length = float(np.linalg.norm(step))
     along = step / length if length > 1e-9 else np.zeros(2)
-    progress = reach.hips_m[rows, :2] @ along
+    clock = reach.hips_m if reach.clock_hips_m is None else reach.clock_hips_m
+    progress = clock[rows, :2] @ along
     best, best_score = np.empty((0, 4, 4)), -np.inf
     for k, timing in enumerate(timing_candidates(vertical_fraction)):
         trial = make(timing, progress)

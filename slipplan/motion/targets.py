@@ -50,11 +50,16 @@ from slipplan.motion.swing import (
     side_spans,
     sole_track,
 )
-from slipplan.motion.swing_timing import SWING_REACH_SLACK_M, LegReach
+from slipplan.motion.swing_timing import LegReach
 from slipplan.planner.result import Plan
 from slipplan.terrain import Terrain
 
 _ORTHO_TOL = 1e-6
+#: How the swing timing may place the hips (see :func:`targets_from_footholds`).
+HIP_MODELS = ("body", "offset")
+#: Most re-timings of the swings on the whole body's hips (each one body-hip solve and one
+#: timing of every swing); the timing settles after one or two on the shipped walks.
+BODY_HIP_TIMING_PASSES = 3
 
 
 class FootholdLike(Protocol):
@@ -226,6 +231,7 @@ def targets_from_footholds(
     trunk_rpy_rad: ArrayLike | None = None,
     robot: RobotParams | None = None,
     landing: LandingTilt | None = None,
+    hips: str = "body",
 ) -> GaitTargets:
     """Targets sampled at ``rate_hz`` from a COM trajectory and footholds.
 
@@ -259,6 +265,11 @@ def targets_from_footholds(
             reference before its touch-down and back over the start of the stance; ``None``
             (default): the sole stays parallel to its foothold (measured in the replay: the
             README's ``slipplan simulate`` section, "Landing").
+        hips: Where the swing timing (with a ``robot``) puts each leg's hip: ``"body"``
+            (default), where NAO's whole body puts it for the COM and both soles
+            (:func:`slipplan.motion.body_hips.body_hips_m`, on the targets of a first pass,
+            re-timed until the timing settles, at most :data:`BODY_HIP_TIMING_PASSES` times);
+            ``"offset"``, the COM plus the robot's constant hip offset (the planner's hips).
 
     Raises:
         ParameterError: Bad shapes or values, overlapping footholds, a foot with no foothold at
@@ -287,25 +298,36 @@ def targets_from_footholds(
             return np.zeros(np.broadcast(x, y).shape)
         return np.asarray(terrain.height(x, y), dtype=float)
 
+    if hips not in HIP_MODELS:
+        raise ParameterError("hips", hips, " or ".join(repr(h) for h in HIP_MODELS))
     times = sample_times(float(times_in[0]), float(times_in[-1]), rate)
     com = natural_cubic(times_in, com_in, times)
     rpy = np.broadcast_to(trunk, (times.size, 3))
-    hips = None
+    spans = [side_spans(footholds, side, yaw) for side in SIDES]
+
+    def track(reaches: Sequence[LegReach | None]) -> tuple[list[NDArray], list[NDArray]]:
+        tracks = [
+            sole_track(spans[s], side, times, height, clearance, points[side], frac, reach, landing)
+            for s, (side, reach) in enumerate(zip(SIDES, reaches, strict=True))
+        ]
+        return [t[0] for t in tracks], [t[1] for t in tracks]
+
+    rotation = rpy_to_matrix(trunk)
+    reaches: list[LegReach | None] = [None, None]
     if robot is not None:
-        offsets = np.einsum("ij,sj->si", rpy_to_matrix(trunk), robot.hip_offsets())
-        hips = com[None, :, :] + offsets[:, None, :]
-    poses, contacts = [], []
-    for s, side in enumerate(SIDES):
-        spans = side_spans(footholds, side, yaw)
-        reach = None
-        if robot is not None and hips is not None:
-            longest = robot.leg_max_m + SWING_REACH_SLACK_M
-            reach = LegReach(hips[s], robot.leg_min_m, longest, robot.ankle_height_m, side, times)
-        pose, contact = sole_track(
-            spans, side, times, height, clearance, points[side], frac, reach, landing
-        )
-        poses.append(pose)
-        contacts.append(contact)
+        offsets = np.einsum("ij,sj->si", rotation, robot.hip_offsets())
+        reaches = [
+            LegReach.of(robot, com + offsets[s], side, times) for s, side in enumerate(SIDES)
+        ]
+    poses, contacts = track(reaches)
+    for _ in range(BODY_HIP_TIMING_PASSES if robot is not None and hips == "body" else 0):
+        from slipplan.motion.body_hips import body_reaches
+
+        again, _ = track(body_reaches(robot, com, poses, contacts, rotation, times))
+        settled = all(np.array_equal(a, b) for a, b in zip(again, poses, strict=True))
+        poses = again
+        if settled:
+            break
     return GaitTargets(times, com, poses[0], poses[1], rpy, np.stack(contacts, axis=1))
 
 

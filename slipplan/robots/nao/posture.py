@@ -20,7 +20,7 @@ from slipplan.errors import IKFailed
 from slipplan.robots import NaoModel, load_nao
 from slipplan.robots.nao.params import LEFT_LEG, RIGHT_LEG, link_m
 
-__all__ = ["ARMS_DOWN_RAD", "Posture", "stance_posture"]
+__all__ = ["ARMS_DOWN_RAD", "REST_POSTURE_RAD", "Posture", "stance_posture"]
 
 #: Arms hanging beside the body (rad): shoulders pitched down, elbows almost straight.
 ARMS_DOWN_RAD: dict[str, float] = {
@@ -31,6 +31,15 @@ ARMS_DOWN_RAD: dict[str, float] = {
     "RShoulderRoll": -0.15,
     "RElbowRoll": 0.05,
 }
+
+#: NAO rest posture (rad; hands: open fraction), close to NAOqi's "StandInit": the whole-body
+#: IK (:mod:`slipplan.motion.ik_problem`) holds the arms and head there.
+REST_POSTURE_RAD: dict[str, float] = {
+    "LShoulderPitch": 1.40, "LShoulderRoll": 0.30, "LElbowYaw": -1.39, "LElbowRoll": -1.00,
+    "RShoulderPitch": 1.40, "RShoulderRoll": -0.30, "RElbowYaw": 1.39, "RElbowRoll": 1.00,
+    "LHand": 0.25, "RHand": 0.25, "LHipPitch": -0.45, "LKneePitch": 0.70, "LAnklePitch": -0.35,
+    "RHipPitch": -0.45, "RKneePitch": 0.70, "RAnklePitch": -0.35,
+}  # fmt: skip
 
 _TRUNK_WEIGHT = 0.3
 #: Largest change of any coordinate per Gauss-Newton step (rad or m): keeps far starts stable.

@@ -12,7 +12,8 @@ swing-foot trajectories between the footholds of each foot:
   path with the sole's orientation, at least ``clearance_m`` above the terrain
   (:func:`slipplan.motion.swing.swing_raise_m`);
 * with a ``robot``, each swing's timing keeps the swinging ankle within the leg's reach from
-  the hip (:func:`slipplan.motion.swing_timing.choose_timing`);
+  the hip (:func:`slipplan.motion.swing_timing.choose_timing`), the hip where NAO's whole body
+  puts it (:mod:`slipplan.motion.body_hips`);
 * with a ``landing`` tilt (:class:`slipplan.motion.swing.LandingTilt`), each swinging sole's
   reference is rotated toe- and outer-edge-up before its touch-down and back at the start of
   the stance (off by default);

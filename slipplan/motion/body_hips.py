@@ -63,7 +63,7 @@ def hip_points_m() -> NDArray:
 @functools.cache
 def _kinematics() -> tuple[Any, Any, NDArray, dict[str, int]]:
     """NAO's model, its batched forward kinematics, the rest configuration in the torso frame
-    and the configuration columns of the leg joints (built once per process)."""
+    and each joint's configuration column (built once per process)."""
     from slipplan.robots import load_nao
     from slipplan.robots.batched import BatchedForwardKinematics
     from slipplan.robots.nao.posture import REST_POSTURE_RAD
@@ -94,7 +94,9 @@ def body_hips_m(
         right_sole: World poses of the right sole frame (T, 4, 4).
         trunk_rotation: Trunk (torso) rotations (T, 3, 3) or one (3, 3).
         max_passes: Most torso updates (each one forward kinematics of all samples).
-        tol_m: Stop when no sample's torso moved more than this in a pass (m).
+        tol_m: Stop when no sample's torso moved more than this in a pass (m); after
+            ``max_passes`` passes the last pass's hips are returned (each pass shrinks the
+            error 3-4 fold, so 30 passes take a 0.1 m start below 1e-15 m).
 
     Raises:
         ParameterError: Arrays of the wrong shapes, or a bad pass count or tolerance.

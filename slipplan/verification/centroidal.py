@@ -12,8 +12,10 @@ rotational inertia I_k about c_k in the body frame, world angular velocity w_k)
     L_G = sum_k m_k (c_k - c) x c_k' + R_k I_k R_k^T w_k
 
 (pinocchio's ``computeCentroidalMomentum``: ``data.hg.angular``). The orbital part
-``sum_k m_k c_k x c_k' - c x m c'`` uses the finite-difference velocities of the bodies'
-world COMs (``sum_k m_k c_k' = m c'`` holds to rounding by linearity). The angular
+``sum_k m_k (c_k - c) x (c_k' - c')`` uses the finite-difference velocities of the bodies'
+world COMs; as the differences are linear in the samples, it is formed from the bodies' mass
+moments in the torso frame between neighbouring samples (no per-body world positions or
+velocities, see :func:`_orbit`). The angular
 velocities come from the joint rates along the tree, expressed in the torso frame,
 
     w_k = R_t (w_t + sum_{j moves k} a_j q_j'),          hat(w_t) = R_t^T R_t'
@@ -123,16 +125,19 @@ def centroidal_wrench_from_bodies(
 ) -> CentroidalWrench:
     """:func:`centroidal_wrench` from the bodies of ``batched.with_bodies(q)`` (T >= 3).
 
-    The bodies still relative to the torso (``bodies.still``: NAO's arms and head where the
-    IK holds them) move as one rigid body with it: their sums are taken from their constant
-    mass moments (:func:`_rigid_sums`, the same sums by linearity of the differences). The
-    moving bodies' momentum is computed in blocks (:data:`_BLOCK_BODY_SAMPLES`) (with one sample
-    of overlap for the differences, the same stencils as over the whole trajectory), so that
-    every temporary array stays small: cache-resident and reused by the allocator.
+    The orbital part is taken from mass moments in the torso frame (:func:`_orbit`): with
+    ``c_k = R_t y_k + p_t`` and ``c = R_t y_c + p_t``, ``c_k - c = R_t z_k`` (``z_k = y_k -
+    y_c``), and the differences are linear in the samples, so ``sum m_k (c_k - c) x (c_k' -
+    c')`` needs only ``Z(t, s) = sum m_k z_k(t) z_k(s)^T`` of neighbouring samples (the
+    torso's position drops out). The bodies still relative to the torso (``bodies.still``:
+    NAO's arms and head where the IK holds them) add constant moments, and their spin is
+    that of one rigid body with the torso (:func:`_rigid_sums`). The moving bodies' moments
+    and spin are computed in blocks (:data:`_BLOCK_BODY_SAMPLES`) so that every temporary
+    array stays small: cache-resident and reused by the allocator.
     """
     n = times_s.size
     slope, curvature = stencil_weights(times_s)
-    rt_all = np.moveaxis(torso_pose[:, :3, :3], 0, -1)  # (3, 3, T)
+    rt_all = np.ascontiguousarray(np.moveaxis(torso_pose[:, :3, :3], 0, -1))  # (3, 3, T)
     rt_dot = apply_stencil(rt_all.reshape(9, n), slope).reshape(3, 3, n)
     w_torso = np.empty((3, n))  # torso angular velocity (torso frame): hat(w) = R_t^T R_t'
     for i in range(3):
@@ -141,20 +146,24 @@ def centroidal_wrench_from_bodies(
     moving_joints = np.flatnonzero(~bodies.still_joints)
     rates = apply_stencil(np.ascontiguousarray(q[:, batched.q_columns[moving_joints]].T), slope)
     total = float(np.sum(batched.body_mass))
-    rigid = _rigid_sums(torso_pose, rt_all, rt_dot, w_torso, bodies, batched, slope)
+    first, second, spin_still = _rigid_sums(rt_all, w_torso, bodies, batched)
     moving = _Moving(bodies, batched, moving_joints, rates, total)
-    com = np.empty((3, n))
-    com_vel = np.empty((3, n))
+    moments = np.empty((3, n))  # sum_k m_k y_k (torso frame)
+    pairs = np.empty((3, 3, n - 1))  # sum_k m_k y_k(t) y_k(t + 1)^T
     momentum = np.empty((3, n))
     block = max(16, _BLOCK_BODY_SAMPLES // max(moving.mass.size, 1))
     for lo in range(0, n, block):
         hi = min(n, lo + block)
         if n - hi < 2:  # no block shorter than two samples at the end
             hi = n
-        _block_momentum(lo, hi, times_s, torso_pose, rt_all, w_torso, moving, rigid, slope,
-                        com, com_vel, momentum)  # fmt: skip
+        _block_moments(lo, hi, rt_all, w_torso, moving, spin_still, moments, pairs, momentum)
         if hi == n:
             break
+    moments += first
+    pairs += second
+    y_com = moments / total
+    momentum += _orbit(rt_all, y_com, pairs, moving, second, total, slope)
+    com = np.einsum("ijt,jt->it", rt_all, y_com) + torso_pose[:, :3, 3].T
     moment = apply_stencil(momentum, slope)
     com_acc = apply_stencil(com, curvature)
     force = total * com_acc
@@ -179,23 +188,12 @@ _BLOCK_BODY_SAMPLES = 6400
 
 
 def _rigid_sums(
-    torso_pose: NDArray,
-    rt_all: NDArray,
-    rt_dot: NDArray,
-    w_torso: NDArray,
-    bodies: BodyKinematics,
-    batched: BatchedForwardKinematics,
-    slope: tuple[NDArray, NDArray, NDArray],
-) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """The still bodies' ``sum m_k c_k``, ``sum m_k c_k'``, ``sum m_k c_k x c_k'`` and spin
-    ``sum R_k I_k R_k^T w_k`` (world frame, (3, T) each).
-
-    With ``c_k = R_t y_k + p_t`` (``y_k`` constant in the torso frame) the differences are
-    ``c_k' = R_t' y_k + p_t'`` (the stencil is linear), so the sums need only the mass
-    moments ``m``, ``Y = sum m_k y_k``, ``S = sum m_k y_k y_k^T``:
-    ``sum m_k c_k x c_k' = eps : (R_t S R_t'^T) + R_t Y x p_t' + p_t x R_t' Y + m p_t x p_t'``;
-    their angular velocity is the torso's, so the spin is ``R_t (sum R'_k I_k R'_k^T) w_t``.
-    """
+    rt_all: NDArray, w_torso: NDArray, bodies: BodyKinematics, batched: BatchedForwardKinematics
+) -> tuple[NDArray, NDArray, NDArray]:
+    """The still bodies' mass moments in the torso frame, ``Y = sum m_k y_k`` (3, 1) and
+    ``S = sum m_k y_k y_k^T`` (3, 3, 1), and their spin ``sum R_k I_k R_k^T w_k`` (world
+    frame, (3, T)): their angular velocity is the torso's, so the spin is
+    ``R_t (sum R'_k I_k R'_k^T) w_t``."""
     still = np.flatnonzero(bodies.still)
     mass = batched.body_mass[still]
     y = np.array([bodies.centre_m[k][:, 0] for k in still])  # (C, 3), torso frame
@@ -203,28 +201,55 @@ def _rigid_sums(
     first = mass @ y
     second = np.einsum("k,ki,kj->ij", mass, y, y)
     inertia = np.einsum("kmi,kmn,knj->ij", r, batched.body_inertia[still], r)
-    pt = np.ascontiguousarray(torso_pose[:, :3, 3].T)
-    pt_dot = apply_stencil(pt, slope)
-    ry = np.tensordot(first, rt_all, axes=([0], [1]))  # R_t Y, (3, T)
-    ry_dot = np.tensordot(first, rt_dot, axes=([0], [1]))
-    m_c = float(np.sum(mass))
-    com_sum = m_c * pt + ry
-    vel_sum = m_c * pt_dot + ry_dot
-    rs = np.tensordot(second, rt_all, axes=([0], [1]))  # rs[j, b] = (R_t S)[b, j]
-    cross = _cross3(ry, pt_dot) + _cross3(pt, ry_dot) + m_c * _cross3(pt, pt_dot)
-    for i in range(3):  # + eps : (R_t S R_t'^T)
-        j, k = (i + 1) % 3, (i + 2) % 3
-        cross[i] += np.sum(rs[:, j] * rt_dot[k] - rs[:, k] * rt_dot[j], axis=0)
     w = np.tensordot(inertia, w_torso, axes=([1], [0]))
     spin = np.sum(rt_all * w[None], axis=1)  # R_t (sum R'_k I_k R'_k^T) w_t
-    return com_sum, vel_sum, cross, spin
+    return first[:, None], second[:, :, None], spin
 
 
-def _cross3(a: NDArray, b: NDArray) -> NDArray:
-    """Cross products of (3, T) rows."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
+def _orbit(
+    rt_all: NDArray,
+    y_com: NDArray,
+    pairs: NDArray,
+    moving: _Moving,
+    second: NDArray,
+    total: float,
+    slope: tuple[NDArray, NDArray, NDArray],
+) -> NDArray:
+    """The orbital angular momentum ``sum m_k (c_k - c) x (c_k' - c')`` (world, (3, T)).
+
+    With ``r_k(t) = R_t z_k(t)`` and the stencil ``c'(t) = sum_s w_s(t) c(s)`` (its own
+    sample drops out: ``r x r = 0``), the sum is ``sum_s w_s(t) vee(P(t, s))`` with
+    ``P(t, s) = R_t Z(t, s) R_s^T`` and ``vee(A)_i = eps_ijk A_jk``; ``Z(t, s) = S(t, s) -
+    m y_c(t) y_c(s)^T`` from the pairs ``S(t, s) = sum m_k y_k(t) y_k(s)^T``. Inside,
+    ``s = t +- 1`` (``P(t, t - 1) = P(t - 1, t)^T``); the end stencils also reach
+    ``s = t +- 2``."""
+    n = y_com.shape[1]
+    wa, wb, wc = slope
+    z = pairs - total * y_com[:, None, :-1] * y_com[None, :, 1:]  # Z(t, t + 1)
+    near = _vee(rt_all[..., :-1], z, rt_all[..., 1:])  # vee P(t, t + 1), (3, T - 1)
+    ends = []
+    for t, s in ((0, 2), (n - 3, n - 1)):  # Z(t, t + 2) of the end stencils
+        ys, yt = (np.array([c[:, k] for c in moving.centre]).reshape(-1, 3)
+                  for k in (s, t))  # fmt: skip
+        far = np.einsum("k,ki,kj->ij", moving.mass, yt, ys) + second[..., 0]
+        far -= total * np.outer(y_com[:, t], y_com[:, s])
+        ends.append(_vee(rt_all[..., t, None], far[..., None], rt_all[..., s, None])[:, 0])
+    orbit = np.empty((3, n))
+    orbit[:, 1:-1] = wc[1:-1] * near[:, 1:] - wa[1:-1] * near[:, :-1]
+    orbit[:, 0] = wb[0] * near[:, 0] + wc[0] * ends[0]
+    orbit[:, -1] = -wa[-1] * ends[1] - wb[-1] * near[:, -1]
+    return orbit
+
+
+def _vee(rt: NDArray, z: NDArray, rs: NDArray) -> NDArray:
+    """``eps_ijk (R_t Z R_s^T)_jk`` per sample of (3, 3, T) arrays, (3, T)."""
+    a = [[rt[i, 0] * z[0, m] + rt[i, 1] * z[1, m] + rt[i, 2] * z[2, m] for m in range(3)]
+         for i in range(3)]  # fmt: skip
+    out = np.empty((3, z.shape[-1]))
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        out[i] = sum(a[j][m] * rs[k, m] - a[k][m] * rs[j, m] for m in range(3))
+    return out
 
 
 class _Moving:
@@ -246,132 +271,45 @@ class _Moving:
         self.axes = [bodies.axes[j] for j in joints]
         self.rates = rates  # (J_moving, T)
         self.total = total
-        self.n_joints = len(batched.joints)
-        self.body_joints = np.array(batched.bodies, dtype=np.intp)[self.index]
-        self.still_ids = np.flatnonzero(bodies.still_joints) + 2
-        self.levels = _moving_levels(batched, bodies.still_joints)
+        #: chain[k, j]: moving joint j turns moving body k (a still joint's rate is zero)
+        self.chain = np.ascontiguousarray(batched.chain[np.ix_(self.index, joints)])
 
 
-_MOVING_LEVELS: list[tuple[BatchedForwardKinematics, bytes, list[Any]]] = []
-
-
-def _moving_levels(batched: BatchedForwardKinematics, still_joints: NDArray) -> list[Any]:
-    """The moving joints by depth (pinocchio ids), with their parents' ids and their rows
-    among the moving joints (kept for the last model and still pattern)."""
-    key = still_joints.tobytes()
-    if _MOVING_LEVELS and _MOVING_LEVELS[0][0] is batched and _MOVING_LEVELS[0][1] == key:
-        return _MOVING_LEVELS[0][2]
-    row = {int(j) + 2: r for r, j in enumerate(np.flatnonzero(~still_joints))}
-    levels = []
-    for child, parent in _levels(batched):
-        keep = [r for r, c in enumerate(child.tolist()) if c in row]
-        if keep:
-            ids = child[keep]
-            levels.append((ids, parent[keep], np.array([row[c] for c in ids.tolist()])))
-    _MOVING_LEVELS[:] = [(batched, key, levels)]
-    return levels
-
-
-def _block_momentum(
+def _block_moments(
     lo: int,
     hi: int,
-    times_s: NDArray,
-    torso_pose: NDArray,
     rt_all: NDArray,
     w_torso: NDArray,
     moving: _Moving,
-    rigid: tuple[NDArray, NDArray, NDArray, NDArray],
-    slope: tuple[NDArray, NDArray, NDArray],
-    com_out: NDArray,
-    com_vel_out: NDArray,
+    spin_still: NDArray,
+    moments_out: NDArray,
+    pairs_out: NDArray,
     momentum_out: NDArray,
 ) -> None:
-    """COM, COM velocity and L_G of samples [lo, hi) into the output arrays (3, T): the
-    moving bodies' arrays are (K, 3, samples), the still ones' sums ``rigid`` are added."""
-    n = times_s.size
-    a, b = max(lo - 1, 0), min(hi + 1, n)  # the block with its neighbours
-    if hi == n:
-        a = min(a, n - 3)  # the last sample's stencil reaches two back
-    if lo == 0:
-        b = max(b, 3)
-    mass, total, width = moving.mass, moving.total, hi - lo
-    com_sum, vel_sum, cross_sum, spin_still = (part[:, lo:hi] for part in rigid)
-    rt, pt = np.ascontiguousarray(rt_all[..., a:b]), torso_pose[a:b, :3, 3].T
-    k_bodies = mass.size
-    y = np.array([c[:, a:b] for c in moving.centre]).reshape(k_bodies, 3, b - a)
-    world = np.einsum("ijt,kjt->kit", rt, y)
-    world += pt
-    vel = _block_rates(world, lo, hi, a, slope, n)  # (K, 3, hi - lo)
-    inner = world[..., lo - a : hi - a]
-    com = ((mass @ inner.reshape(k_bodies, 3 * width)).reshape(3, width) + com_sum) / total
-    com_vel = ((mass @ vel.reshape(k_bodies, 3 * width)).reshape(3, width) + vel_sum) / total
-    orbit = np.empty((3, width))
+    """The moving bodies' moments ``sum m_k y_k`` of samples [lo, hi) and pairs ``sum m_k
+    y_k(t) y_k(t + 1)^T`` of t in [lo, min(hi, T - 1)) (torso frame), and the spin of all
+    bodies (world) into the output arrays: the moving bodies' arrays are (K, 3, samples)."""
+    n = rt_all.shape[-1]
+    mass, width, k_bodies = moving.mass, hi - lo, moving.mass.size
+    b = min(hi + 1, n)  # the block and the next sample
+    y = np.array([c[:, lo:b] for c in moving.centre]).reshape(k_bodies, 3, b - lo)
+    my = y * mass[:, None, None]
+    moments_out[:, lo:hi] = my[..., :width].sum(axis=0)
+    e = min(hi, n - 1) - lo
     for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        orbit[i] = mass @ (inner[:, j] * vel[:, k] - inner[:, k] * vel[:, j]) + cross_sum[i]
-        orbit[i] -= total * (com[j] * com_vel[k] - com[k] * com_vel[j])
+        pairs_out[i, :, lo : lo + e] = np.einsum("kt,kjt->jt", my[:, i, :e], y[..., 1 : e + 1])
     # each body's angular velocity (torso frame): the joint rates along the tree
     spin_axes = np.array([axis[:, lo:hi] for axis in moving.axes]).reshape(-1, 3, width)
     spin_axes *= moving.rates[:, None, lo:hi]
-    joint_w = np.empty((moving.n_joints + 2, 3, width))  # by pinocchio joint id
-    joint_w[1] = w_torso[:, lo:hi]
-    joint_w[moving.still_ids] = w_torso[:, lo:hi]
-    for child, parent, rows in moving.levels:
-        joint_w[child] = joint_w[parent] + spin_axes[rows]
-    w = joint_w[moving.body_joints]  # (K, 3, m)
+    w = (moving.chain @ spin_axes.reshape(-1, 3 * width)).reshape(k_bodies, 3, width)
+    w += w_torso[:, lo:hi]  # (K, 3, m)
     r = np.array([col[:, lo:hi] for col in moving.rotation])
     r = r.reshape(k_bodies, 3, 3, width)  # r[k, m, i]: component i of column m
     u = np.einsum("kmit,kit->kmt", r, w)  # R'^T w, body frames
     v = np.einsum("kcd,kdt->kct", moving.inertia, u)  # I R'^T w
     spin_t = np.einsum("kmit,kmt->it", r, v)  # sum_k R' I R'^T w, torso frame
-    spin = np.einsum("ijt,jt->it", rt[..., lo - a : hi - a], spin_t)
-    com_out[:, lo:hi] = com
-    com_vel_out[:, lo:hi] = com_vel
-    momentum_out[:, lo:hi] = orbit + spin + spin_still
-
-
-_LEVELS: dict[int, tuple[BatchedForwardKinematics, list[tuple[NDArray, NDArray]]]] = {}
-
-
-def _levels(batched: BatchedForwardKinematics) -> list[tuple[NDArray, NDArray]]:
-    """The joints (pinocchio ids) by depth below the root, with their parents' ids (kept for
-    the last model)."""
-    cached = _LEVELS.get(id(batched))
-    if cached is not None and cached[0] is batched:
-        return cached[1]
-    depth = {1: 0}
-    for j, item in enumerate(batched.joints, 2):
-        depth[j] = depth[item[1]] + 1
-    levels = []
-    for d in range(1, max(depth.values()) + 1):
-        ids = [j for j in depth if depth[j] == d]
-        parents = [batched.joints[j - 2][1] for j in ids]
-        levels.append((np.array(ids, dtype=np.intp), np.array(parents, dtype=np.intp)))
-    _LEVELS.clear()
-    _LEVELS[id(batched)] = (batched, levels)
-    return levels
-
-
-def _block_rates(
-    x: NDArray, lo: int, hi: int, a: int, slope: tuple[NDArray, NDArray, NDArray], n: int
-) -> NDArray:
-    """First differences of samples [lo, hi) of ``x`` (..., m), whose column 0 is sample
-    ``a``, with the whole trajectory's stencils (central inside, one-sided at its ends)."""
-    wa, wb, wc = slope
-    out = np.empty((*x.shape[:-1], hi - lo))
-    first, last = max(lo, 1), min(hi, n - 1)
-    k = slice(first - a, last - a)
-    out[..., first - lo : last - lo] = (
-        wa[first:last] * x[..., first - a - 1 : last - a - 1]
-        + wb[first:last] * x[..., k]
-        + wc[first:last] * x[..., first - a + 1 : last - a + 1]
-    )
-    if lo == 0:
-        out[..., 0] = wa[0] * x[..., -a] + wb[0] * x[..., 1 - a] + wc[0] * x[..., 2 - a]
-    if hi == n:
-        end = n - 1 - a
-        out[..., -1] = wa[-1] * x[..., end - 2] + wb[-1] * x[..., end - 1] + wc[-1] * x[..., end]
-    return out
+    spin = np.einsum("ijt,jt->it", rt_all[..., lo:hi], spin_t)
+    momentum_out[:, lo:hi] = spin + spin_still[:, lo:hi]
 
 
 def placed_wrench(

@@ -1,15 +1,17 @@
-"""Benchmark: the batched forward kinematics with the body poses and the centroidal wrench
-from them, this tree against another checkout's, interleaved in one process (an A/B).
+"""Benchmark: the batched forward kinematics with the body poses, the world placement and the
+centroidal wrench, this tree against another checkout's, interleaved in one process (an A/B).
 
 Under a loaded machine two runs of ``bench_verify.py`` (one per tree) differ by more than
 a change of a few per cent; here both versions run alternately in the same process on the
 same inputs, so that both see the same load. The other tree's
-``slipplan/robots/batched.py`` and ``slipplan/verification/centroidal.py`` are loaded from
+``slipplan/robots/batched.py``, ``slipplan/verification/centroidal.py`` and
+``slipplan/verification/kinematics.py`` (``trajectory_kinematics``) are loaded from
 ``--baseline`` (a checkout or ``git archive`` of the older commit); everything else is this
 tree's. Both walks of ``bench_verify.py``: the bench walk (NAO's arms and head still) and
 the same walk with every joint nudged by 1e-13 rad at its last sample (every joint moving).
-The script first checks that both versions give the same wrench bit for bit, and reports
-it. Timed: CPU time of the process (``time.process_time``), medians over the pairs.
+The script reports the largest differences between both versions' wrenches and
+placements (0 when bit for bit the same). Timed: CPU time of the process
+(``time.process_time``), medians over the pairs.
 
 Run: ``python benchmarks/bench_fk_centroidal_ab.py --baseline ../old-tree --pairs 100``.
 """
@@ -59,15 +61,20 @@ def _version(batched: Any, centroidal: Any, nao: Any) -> tuple[Any, Any, dict]:
     return fk, centroidal, {"scratch": True} if scratch else {}
 
 
-def _run(version: tuple[Any, Any, dict], q: Any, kin: Any) -> tuple[float, float, Any]:
-    """CPU seconds of one version's FK with the bodies and of its centroidal wrench, and
-    the wrench."""
+def _run(
+    version: tuple[Any, Any, dict], q: Any, kin: Any, walk: Any, place: Any, nao: Any
+) -> tuple[float, float, float, Any, Any]:
+    """CPU seconds of one version's FK with the bodies, of its placement
+    (``trajectory_kinematics`` from that FK's relative poses) and of its centroidal wrench,
+    and the wrench and the placement."""
     fk, centroidal, keywords = version
     start = time.process_time()
-    _, _, bodies = fk.with_bodies(q, **keywords)
+    com, soles, bodies = fk.with_bodies(q, **keywords)
     middle = time.process_time()
+    placed = place(walk, nao=nao, relative=(com, soles))
+    placed_s = time.process_time()
     wrench = centroidal.centroidal_wrench_from_bodies(kin.times_s, kin.torso_pose, q, bodies, fk)
-    return middle - start, time.process_time() - middle, wrench
+    return middle - start, placed_s - middle, time.process_time() - placed_s, wrench, placed
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -81,6 +88,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.baseline / "slipplan" / "verification" / "centroidal.py",
         (("from slipplan.robots.batched import", "from baseline_batched import"),),
     )
+    old_kinematics = _load(
+        "baseline_kinematics",
+        args.baseline / "slipplan" / "verification" / "kinematics.py",
+        (("from slipplan.robots.batched import", "from baseline_batched import"),),
+    )
+    places = {
+        "baseline": old_kinematics.trajectory_kinematics,
+        "this tree": trajectory_kinematics,
+    }
     trajectory = to_joints(benchmark_walk())
     nudged = trajectory.positions_rad.copy()
     nudged[-1] += 1e-13
@@ -88,8 +104,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     walks = {"bench walk": trajectory, "every joint moving": moving}
     nao = load_nao()
     print(f"{args.pairs} interleaved pairs, CPU time, medians (ms); baseline {args.baseline}")
-    print("| walk | tree | FK + body poses | centroidal wrench | both |")
-    print("| --- | --- | ---: | ---: | ---: |")
+    print("| walk | tree | FK + body poses | placement | centroidal wrench | all three |")
+    print("| --- | --- | ---: | ---: | ---: | ---: |")
     for label, walk in walks.items():
         q = configurations(walk, nao)
         kin = trajectory_kinematics(walk, nao=nao)
@@ -97,25 +113,27 @@ def main(argv: Sequence[str] | None = None) -> int:
             "baseline": _version(old_batched, old_centroidal, nao),
             "this tree": _version(new_batched, new_centroidal, nao),
         }
-        first, second = (
-            _run(versions["baseline"], q, kin)[2],
-            _run(versions["this tree"], q, kin)[2],
+        first, second = (_run(versions[v], q, kin, walk, places[v], nao) for v in versions)
+        fields = ("com_m", "force_n", "moment_nm", "angular_momentum")
+        wrench_diff = max(
+            np.max(np.abs(getattr(first[3], f) - getattr(second[3], f))) for f in fields
         )
-        same = all(
-            np.array_equal(getattr(first, f), getattr(second, f))
-            for f in ("com_m", "force_n", "moment_nm", "angular_momentum")
+        placed = ("torso_pose", "sole_pose", "com_m", "com_acc_mps2", "sole_velocity_mps")
+        place_diff = max(
+            np.max(np.abs(getattr(first[4], f) - getattr(second[4], f))) for f in placed
         )
-        times: dict[str, list[tuple[float, float]]] = {name: [] for name in versions}
+        times: dict[str, list[tuple[float, float, float]]] = {name: [] for name in versions}
         for i in range(args.pairs):
             for version in ("baseline", "this tree") if i % 2 else ("this tree", "baseline"):
-                fk_s, wrench_s, _ = _run(versions[version], q, kin)
-                times[version].append((fk_s, wrench_s))
-        for version, pairs in times.items():
-            fk_ms = statistics.median(p[0] for p in pairs) * 1e3
-            wrench_ms = statistics.median(p[1] for p in pairs) * 1e3
-            both_ms = statistics.median(p[0] + p[1] for p in pairs) * 1e3
-            print(f"| {label} | {version} | {fk_ms:.3f} | {wrench_ms:.3f} | {both_ms:.3f} |")
-        print(f"| {label} | same wrench bit for bit | {same} | | |")
+                run = _run(versions[version], q, kin, walk, places[version], nao)
+                times[version].append(run[:3])
+        for version, runs in times.items():
+            parts = [statistics.median(r[i] for r in runs) * 1e3 for i in range(3)]
+            all_ms = statistics.median(sum(r) for r in runs) * 1e3
+            print(f"| {label} | {version} | {parts[0]:.3f} | {parts[1]:.3f} | {parts[2]:.3f} | "
+                  f"{all_ms:.3f} |")  # fmt: skip
+        print(f"| {label} | largest difference (wrench, placement) | {wrench_diff:.1e} | "
+              f"{place_diff:.1e} | | |")  # fmt: skip
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     return 0
 

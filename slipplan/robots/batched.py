@@ -220,7 +220,8 @@ class BatchedForwardKinematics:
                 for m in range(3)
             ]
         cols[j] = new
-        pos[j] = p_par + _combine(c_par, offset)
+        # a joint at its parent's origin shares the parent's (read-only) origin array
+        pos[j] = p_par + _combine(c_par, offset) if offset.any() else p_par
         if mass > 0.0:
             centres[j] = pos[j] + _combine(new, lever)
 

@@ -242,14 +242,9 @@ def _orbit(
 
 
 def _vee(rt: NDArray, z: NDArray, rs: NDArray) -> NDArray:
-    """``eps_ijk (R_t Z R_s^T)_jk`` per sample of (3, 3, T) arrays, (3, T)."""
-    a = [[rt[i, 0] * z[0, m] + rt[i, 1] * z[1, m] + rt[i, 2] * z[2, m] for m in range(3)]
-         for i in range(3)]  # fmt: skip
-    out = np.empty((3, z.shape[-1]))
-    for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        out[i] = sum(a[j][m] * rs[k, m] - a[k][m] * rs[j, m] for m in range(3))
-    return out
+    """``eps_ijk (R_t Z R_s^T)_jk`` per sample of contiguous (3, 3, T) arrays, (3, T)."""
+    c = np.einsum("jmt,kmt->jkt", np.einsum("ijt,jmt->imt", rt, z), rs)  # R_t Z R_s^T
+    return np.array([c[1, 2] - c[2, 1], c[2, 0] - c[0, 2], c[0, 1] - c[1, 0]])
 
 
 class _Moving:

@@ -307,9 +307,9 @@ def trajectory_kinematics(
     else:
         anchor, torso = _place_inferred(terrain, sole_rel, world_anchor)
 
-    # both soles as one (4, 8) product per sample (one matmul of (T, 4, 4) by (T, 4, 8))
-    wide = sole_rel.transpose(0, 2, 1, 3).reshape(n, 4, 4 * sole_rel.shape[1])
-    sole_world = np.ascontiguousarray((torso @ wide).reshape(n, 4, -1, 4).transpose(0, 2, 1, 3))
+    sole_world = np.empty(sole_rel.shape)  # one matmul per sole, written in place
+    for side in range(sole_rel.shape[1]):
+        np.matmul(torso, sole_rel[:, side], out=sole_world[:, side])
     com = np.einsum("sij,sj->si", torso[:, :3, :3], com_rel) + torso[:, :3, 3]
     # One difference pass for the COM and both soles (same stencil), one row per coordinate.
     rows = np.empty((9, n))

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from postures import nao
 
 from slipplan.verification.centroidal import centroidal_wrench
@@ -59,15 +60,19 @@ def test_the_body_poses_and_axes_are_pinocchios() -> None:
             np.testing.assert_allclose(bodies.axes[j][:, s], pose.rotation @ axis, atol=1e-12)
 
 
-def test_the_centroidal_momentum_is_the_sum_over_the_bodies() -> None:
+@pytest.mark.parametrize("n", [12, 700])
+def test_the_centroidal_momentum_is_the_sum_over_the_bodies(n: int) -> None:
     """L_G = sum_k m_k (c_k - c) x c_k' + R_k I_k R_k^T w_k, body by body in a plain loop,
     with the same finite differences (c_k' of the world COMs, w_k the joint rates along the
-    tree added to the torso's), for a moving torso."""
+    tree added to the torso's), for a moving torso; 700 samples at uneven steps span
+    several of the centroidal wrench's blocks (the mass moments of neighbouring samples
+    across a block's edge, and the end stencils' samples two apart)."""
     robot = nao()
     model = robot.model
     batched = batched_kinematics(robot)
-    qs = _random_motion(3, n=12)
-    t = np.arange(qs.shape[0]) * 0.01
+    qs = _random_motion(3, n=n)
+    steps = np.random.default_rng(5).uniform(0.5, 1.5, n - 1) * (0.01 if n < 50 else 0.001)
+    t = np.concatenate(([0.0], np.cumsum(steps)))
     rng = np.random.default_rng(4)
     twist = rng.normal(0.0, 0.5, 6)
     torso = np.array([pin.exp6(pin.Motion(twist * tk)).homogeneous for tk in t])
@@ -99,4 +104,6 @@ def test_the_centroidal_momentum_is_the_sum_over_the_bodies() -> None:
     com = np.einsum("k,kti->ti", batched.body_mass, np.array(centres)) / batched.total_mass
     orbit -= batched.total_mass * np.cross(com, derivative(com, t))
     np.testing.assert_allclose(cw.com_m, com, rtol=0.0, atol=1e-14)
-    np.testing.assert_allclose(cw.angular_momentum, orbit + spin, rtol=0.0, atol=1e-12)
+    # rounding of the positions (about 1e-16 m) over the finite differences' step
+    atol = 1e-14 / float(np.min(np.diff(t)))
+    np.testing.assert_allclose(cw.angular_momentum, orbit + spin, rtol=0.0, atol=atol)

@@ -413,3 +413,34 @@ def test_lean_ipopt_steps_keep_the_plan_within_the_stated_tolerance(
         gap = np.max(np.abs(np.asarray(lean.forces_n[side]) - np.asarray(full.forces_n[side])))
         assert float(gap) < LEAN_TOLERANCE_N
     assert abs(lean.required_mu - full.required_mu) < 1e-4
+
+
+def test_mumps_working_space_leaves_the_plan_bit_identical(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """MUMPS's working space (``solve.MUMPS_MEM_PERCENT``, IPOPT's default 1000 %) changes
+    neither pivots nor iterates: the plan, cold and warm-started, equals IPOPT's default's."""
+    import importlib
+
+    solve_module = importlib.import_module("slipplan.planner.solve")
+    assert solve_module.MUMPS_MEM_PERCENT < 1000  # the default allocates less than IPOPT's
+    problem = load_problem(ROOT / "problems" / "flat_wet.toml")
+    goal = dataclasses.replace(problem.goal, position_m=(0.29, 0.0))  # 1 cm nearer: a warm re-solve
+    small_cache = SolverCache(disk=False)
+    small = plan(problem, cache=small_cache)
+    small_warm = plan(dataclasses.replace(problem, goal=goal), warm_start=small, cache=small_cache)
+    ipopt_cache = SolverCache(disk=False)  # the same structure, no solver yet
+    for key, structure in small_cache.memory.items():
+        ipopt_cache.memory[key] = dataclasses.replace(structure, solvers={})
+    monkeypatch.setattr(solve_module, "MUMPS_MEM_PERCENT", 1000)
+    default = plan(problem, cache=ipopt_cache)
+    default_warm = plan(
+        dataclasses.replace(problem, goal=goal), warm_start=default, cache=ipopt_cache
+    )
+    assert small.solver["options"]["ipopt"]["mumps_mem_percent"] < 1000
+    assert default.solver["options"]["ipopt"]["mumps_mem_percent"] == 1000
+    for a, b in ((small, default), (small_warm, default_warm)):
+        assert a.status == b.status == "Solve_Succeeded" and a.iterations == b.iterations
+        assert a.solver_state is not None and b.solver_state is not None
+        assert np.array_equal(a.solver_state.x, b.solver_state.x)
+        assert np.array_equal(a.solver_state.lam_g, b.solver_state.lam_g)

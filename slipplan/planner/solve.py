@@ -92,6 +92,13 @@ LEAN_NLPSOL = {"calc_lam_p": False, "no_nlp_grad": True}
 #: 0.1 mm and 0.1 N; benchmarks/bench_ipopt_steps.py; RESULTS.md, "First plan of a process").
 LEAN_STEPS: dict[str, Any] = {"fast_step_computation": "yes", "min_refinement_steps": 0}
 
+#: MUMPS's working space as a percentage over its own estimate (IPOPT's default is 1000: an
+#: 11-fold allocation that MUMPS sets up at every factorisation). Twice the estimate gives the
+#: same pivots and the same iterates, bit for bit, on every shipped problem, and 2-13 % less
+#: CPU per solve (RESULTS.md, "First plan of a process"); should a factorisation need more,
+#: IPOPT raises the percentage and factors again (the same numbers, more time).
+MUMPS_MEM_PERCENT = 100
+
 
 def status_name(raw: Any) -> str:
     """A readable solver status: IPOPT's names as they are, fatrop's flags by name."""
@@ -157,6 +164,7 @@ def solver_options(
         # AMD ordering: the banded (knot-by-knot) KKT matrix factors about 15 % faster than
         # with MUMPS's automatic choice (same pivots, same iterations).
         "mumps_pivot_order": 0,
+        "mumps_mem_percent": MUMPS_MEM_PERCENT,
         **LEAN_STEPS,
     }
     if max_time_s is not None:

@@ -1,5 +1,6 @@
 """What a solver-cache file holds and what reading it costs: each section's size, each IPOPT
-function's instructions, size and deserialisation CPU time, and the same for a solver built
+function's instructions, size and deserialisation CPU time (the whole solver from a Python
+string and from a file, as the cache reads it), and the same for a solver built
 on the NLP with casadi's common-subexpression elimination (``cse``), in the same run.
 
     .venv/bin/python benchmarks/bench_cache_file.py [--problem PATH] [--repeats 3]
@@ -53,6 +54,12 @@ def describe(label: str, solver: casadi.Function, repeats: int) -> None:
         print(f"| {label} | {name} | {fn.n_instructions()} | {len(piece) / 1e6:.2f} | "
               f"{load:.3f} |")  # fmt: skip
     print(f"| {label} | whole solver | {total} | {len(text) / 1e6:.2f} | {whole:.3f} |")
+    with tempfile.TemporaryDirectory(prefix="slipplan-bench-") as tmp:
+        target = str(Path(tmp) / "solver")
+        solver.save(target)  # how the cache file's solver file is written (and read)
+        read = cpu(lambda: casadi.FileDeserializer(target).unpack(), repeats)
+        size = Path(target).stat().st_size
+    print(f"| {label} | whole solver, from a file | {total} | {size / 1e6:.2f} | {read:.3f} |")
 
 
 def main() -> None:
@@ -70,6 +77,7 @@ def main() -> None:
         print(f"{path.name}: {path.stat().st_size / 1e6:.1f} MB")
         for name, size, _ in header["sections"]:
             print(f"  section {name}: {size / 1e6:.2f} MB")
+        print(f"  solver file beside it: {header['solver_file'][0] / 1e6:.2f} MB")
     cache = SolverCache(disk=False)
     nlp = build_nlp(problem, cache=cache)
     opts = problem.solver

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from slipplan.errors import ParameterError
-from slipplan.planner import build_nlp, plan
+from slipplan.planner import build_nlp, cache_file, plan
 from slipplan.planner.cache import SUFFIX, SolverCache, SolverCacheWarning
 from slipplan.planner.structure import solver_key
 from slipplan.problem import load_problem
@@ -77,14 +77,27 @@ def test_plan_json_records_solver_and_options(cold: dict) -> None:
     assert record["casadi_version"] == casadi.__version__
 
 
-@pytest.mark.parametrize("damage", ["flip", "truncate", "garbage", "check"])
+@pytest.mark.parametrize(
+    "damage", ["flip", "truncate", "garbage", "check", "solver_flip", "solver_cut", "solver_gone"]
+)
 def test_damaged_file_is_rebuilt_with_a_warning_and_the_same_plan(
     tmp_path: Path, cold: dict, damage: str
 ) -> None:
     plan(small(), cache=SolverCache(directory=tmp_path, disk=True))
     (path,) = files(tmp_path)
     raw = path.read_bytes()
-    if damage == "flip":  # one byte inside the solver's section
+    solver_file = cache_file.solver_path(path)
+    solver_raw = solver_file.read_bytes()
+    if damage == "solver_flip":  # one byte inside the solver's own file
+        i = len(solver_raw) // 2
+        solver_file.write_bytes(
+            solver_raw[:i] + bytes([solver_raw[i] ^ 0x01]) + solver_raw[i + 1 :]
+        )
+    elif damage == "solver_cut":
+        solver_file.write_bytes(solver_raw[:-100])
+    elif damage == "solver_gone":
+        solver_file.unlink()
+    elif damage == "flip":  # one byte inside the NLP's section
         i = len(raw) - 1000
         path.write_bytes(raw[:i] + bytes([raw[i] ^ 0x01]) + raw[i + 1 :])
     elif damage == "truncate":
@@ -162,9 +175,10 @@ def test_disk_layer_keeps_its_size_bound(tmp_path: Path) -> None:
     cache = SolverCache(directory=tmp_path, disk=True, max_disk_mb=1e-3)  # smaller than one file
     plan(small(1), cache=cache)
     plan(small(2), cache=cache)
-    (kept,) = files(tmp_path)  # the newest only
+    (kept,) = files(tmp_path)  # the newest only, with its solver file
     key = cache.memory[next(reversed(cache.memory))].key
     assert kept == cache.path(key, solver_key(small(2).solver, False))
+    assert sorted(tmp_path.iterdir()) == [kept, cache_file.solver_path(kept)]
 
 
 @pytest.mark.parametrize("value", [0, -1, 1.5, True])

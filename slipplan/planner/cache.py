@@ -306,6 +306,8 @@ class SolverCache:
             _warn(f"solver cache file {path} is unusable ({exc}); rebuilding it")
             with contextlib.suppress(OSError):
                 path.unlink()  # read once: the rebuild writes it anew
+            with contextlib.suppress(OSError):
+                cache_file.solver_path(path).unlink()
             return None
         if loaded is not None:
             with contextlib.suppress(OSError):

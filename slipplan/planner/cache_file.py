@@ -1,21 +1,25 @@
 """The on-disk format of :class:`~slipplan.planner.cache.SolverCache` (internal): one file per
 (NLP structure, solver options), read back only when every check passes.
 
-A file is a first line naming the format, a JSON header line and four sections: the
+A file is a first line naming the format, a JSON header line and three sections: the
 structure's skeleton (variable and parameter layouts, constraint blocks, labels and bounds,
-as JSON), the ``plan_outputs`` function, the solver and the NLP function ``nlp(x, p) -> (f, g)``
+as JSON), the ``plan_outputs`` function and the NLP function ``nlp(x, p) -> (f, g)``
 (casadi-serialized; the last is only deserialized when a solver with other options is created
 on the structure, so that it is created from exactly the graph a fresh build gives). The
-solver is an nlpsol Function (IPOPT, fatrop) or fastip's Functions ``(fastip_fg, fastip_jh)``
-(:func:`slipplan.planner.kkt.functions`, packed together; header ``kind``). The header holds
-the identity the file was written for (the structure key, the solver key, the casadi and
-slipplan versions and a fingerprint of the code that builds the NLP), each section's length
+solver, an nlpsol Function (IPOPT, fatrop) or fastip's Functions ``(fastip_fg, fastip_jh)``
+(:func:`slipplan.planner.kkt.functions`, packed together; header ``kind``), is written beside
+it in a file of its own (:func:`solver_path`) by casadi's file serializer: casadi reads a file
+about 15 % faster than the same text from a Python string (0.51 s against 0.60 s CPU for the
+8-step flat problem's 34 MB IPOPT solver; RESULTS.md). The header holds the identity the file
+was written for (the structure key, the solver key, the casadi and slipplan versions and a
+fingerprint of the code that builds the NLP), each section's and the solver file's length
 and CRC-32, and a numeric self-check: the objective, a weighted sum of the constraints and of
 the outputs at a fixed test point. :func:`read` returns ``None`` for a file written for
 another identity (a miss) and raises :class:`CacheFileError` for a file that is truncated,
-corrupt or fails its self-check; casadi only ever sees sections whose CRC matched.
-:func:`write` writes a temporary file beside the target and renames it over the target, so a
-reader sees a whole file or none, whichever of several writers wins.
+corrupt or fails its self-check, or whose solver file is missing, truncated or corrupt;
+casadi only ever sees sections and solver files whose CRC matched. :func:`write` writes each
+file to a temporary file beside its target and renames it over the target (the solver file
+first), so a reader sees whole files or none, whichever of several writers wins.
 """
 
 from __future__ import annotations
@@ -35,12 +39,14 @@ import numpy as np
 from slipplan._version import __version__
 from slipplan.planner.layout import Constraints, Layout, Limit, Ref
 
-MAGIC = b"slipplan-solver-cache 2\n"
+MAGIC = b"slipplan-solver-cache 3\n"
 #: Longest header line read (bytes): a foreign file cannot make the reader swallow it whole.
 MAX_HEADER_BYTES = 1 << 20
 #: Relative tolerance of the self-check (the same casadi evaluates the same graph).
 CHECK_RTOL = 1e-9
-SECTIONS = ("skeleton", "outputs", "solver", "nlp")
+SECTIONS = ("skeleton", "outputs", "nlp")
+#: The solver file beside a cache file: its name is the cache file's with this ending added.
+SOLVER_FILE_SUFFIX = "-fn"
 #: What the solver section holds: one nlpsol Function, or fastip's packed Functions.
 KINDS = ("nlpsol", "functions")
 
@@ -224,22 +230,42 @@ def self_check(solver: Solver, outputs: casadi.Function) -> list[float]:
     return values
 
 
-def _serialize(solver: Solver) -> bytes:
-    if not isinstance(solver, tuple):
-        return solver.serialize().encode("latin-1")
-    packer = casadi.StringSerializer()
-    packer.pack(list(solver))
-    return packer.encode().encode("latin-1")
+def solver_path(path: Path) -> Path:
+    """The solver file of the cache file ``path``."""
+    return path.with_name(path.name + SOLVER_FILE_SUFFIX)
 
 
-def _deserialize(raw: bytes, kind: str) -> Solver:
-    text = raw.decode("latin-1")
-    if kind == "nlpsol":
-        return casadi.Function.deserialize(text)
-    functions = casadi.StringDeserializer(text).unpack()
-    if not isinstance(functions, list) or len(functions) != 2:
-        raise CacheFileError("the solver section does not hold fastip's two Functions")
-    return tuple(functions)
+def _write_solver(target: Path, solver: Solver) -> tuple[int, int]:
+    """Write ``solver`` to ``target`` atomically with casadi's file serializer; returns the
+    file's length and CRC-32."""
+    fd, tmp = tempfile.mkstemp(prefix=target.name + ".", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    try:
+        packer = casadi.FileSerializer(tmp)
+        packer.pack(list(solver) if isinstance(solver, tuple) else solver)
+        del packer  # closes the file
+        raw = Path(tmp).read_bytes()
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return len(raw), zlib.crc32(raw)
+
+
+def _read_solver(target: Path, size: int, crc: int, kind: str) -> Solver:
+    """The solver in ``target`` once its length and CRC-32 match the header's."""
+    try:
+        raw = target.read_bytes()
+    except OSError as exc:
+        raise CacheFileError(f"its solver file cannot be read ({exc})") from exc
+    if len(raw) != size or zlib.crc32(raw) != crc:
+        raise CacheFileError("its solver file is truncated or corrupt")
+    made = casadi.FileDeserializer(str(target)).unpack()
+    if kind == "nlpsol" and isinstance(made, casadi.Function):
+        return made
+    if kind == "functions" and isinstance(made, list) and len(made) == 2:
+        return tuple(made)
+    raise CacheFileError(f"the solver file does not hold the {kind} the header names")
 
 
 def write(path: Path, identity: dict[str, str], x: Layout, p: Layout, g: Constraints,
@@ -253,16 +279,16 @@ def write(path: Path, identity: dict[str, str], x: Layout, p: Layout, g: Constra
     sections = {
         "skeleton": _skeleton(x, p, g),
         "outputs": outputs.serialize().encode("latin-1"),
-        "solver": _serialize(solver),
         "nlp": nlp.serialize().encode("latin-1"),
     }
+    path.parent.mkdir(parents=True, exist_ok=True)
     header = {
         "identity": identity,
         "kind": KINDS[isinstance(solver, tuple)],
         "sections": [[name, len(sections[name]), zlib.crc32(sections[name])] for name in SECTIONS],
+        "solver_file": list(_write_solver(solver_path(path), solver)),
         "check": self_check(solver, outputs),
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -278,12 +304,13 @@ def write(path: Path, identity: dict[str, str], x: Layout, p: Layout, g: Constra
 
 def read(path: Path, identity: dict[str, str], *, solver: bool = True) -> Loaded | None:
     """Read a cache file written for ``identity``; ``None`` when it is missing or was written
-    for another identity (a foreign file). Without ``solver`` the solver section is skipped
-    unread (the caller makes the solver from a compiled library and self-checks it against
+    for another identity (a foreign file). Without ``solver`` the solver file is not read
+    (the caller makes the solver from a compiled library and self-checks it against
     :attr:`Loaded.check`).
 
     Raises:
-        CacheFileError: The file is truncated or corrupt, or its functions fail the self-check.
+        CacheFileError: The file or its solver file is missing, truncated or corrupt, or its
+            functions fail the self-check.
     """
     try:
         fh = path.open("rb")
@@ -299,6 +326,7 @@ def read(path: Path, identity: dict[str, str], *, solver: bool = True) -> Loaded
             spec = [(str(n), int(size), int(crc)) for n, size, crc in header["sections"]]
             check = [float(v) for v in header["check"]]
             kind = str(header["kind"])
+            solver_size, solver_crc = (int(v) for v in header["solver_file"])
         except (ValueError, KeyError, TypeError) as exc:
             raise CacheFileError(f"unreadable header ({exc})") from exc
         if stored_identity != identity:
@@ -307,10 +335,6 @@ def read(path: Path, identity: dict[str, str], *, solver: bool = True) -> Loaded
             raise CacheFileError("unexpected sections or solver kind")
         raw: dict[str, bytes] = {}
         for name, size, crc in spec:
-            if name == "solver" and not solver:
-                fh.seek(size, os.SEEK_CUR)
-                raw[name] = b""
-                continue
             raw[name] = fh.read(size)
             if len(raw[name]) != size:
                 raise CacheFileError(f"truncated in section {name!r}")
@@ -321,7 +345,7 @@ def read(path: Path, identity: dict[str, str], *, solver: bool = True) -> Loaded
     try:
         x, p, g = _unskeleton(raw["skeleton"])
         outputs = casadi.Function.deserialize(raw["outputs"].decode("latin-1"))
-        made = _deserialize(raw["solver"], kind) if solver else None
+        made = _read_solver(solver_path(path), solver_size, solver_crc, kind) if solver else None
     except (RuntimeError, ValueError, KeyError, TypeError) as exc:
         raise CacheFileError(f"cannot rebuild the functions ({exc})") from exc
     if made is not None:
@@ -349,16 +373,25 @@ def verify(solver: Solver, outputs: casadi.Function, x: Layout, p: Layout,
 
 def evict(directory: Path, limit_bytes: float, keep: Path) -> None:
     """Remove the least recently used cache files (solvers, libraries, manifests) of
-    ``directory`` while they take more than ``limit_bytes`` (never ``keep``)."""
+    ``directory`` while they take more than ``limit_bytes`` (never ``keep``); a cache file
+    and its solver file go together, by the cache file's time."""
     files = []
     for entry in directory.glob("*.slipplan-*"):
         if entry.name.endswith(".tmp"):
             continue
+        name = entry.name
+        if (
+            name.endswith(SOLVER_FILE_SUFFIX)
+            and entry.with_name(name[: -len(SOLVER_FILE_SUFFIX)]).exists()
+        ):
+            continue  # counted with its cache file
         try:
             stat = entry.stat()
+            side = solver_path(entry)
+            size = stat.st_size + (side.stat().st_size if side.exists() else 0)
         except OSError:
             continue
-        files.append((stat.st_mtime, stat.st_size, entry))
+        files.append((stat.st_mtime, size, entry))
     total = sum(size for _, size, _ in files)
     for _, size, entry in sorted(files, key=lambda f: f[0]):
         if total <= limit_bytes:
@@ -366,4 +399,5 @@ def evict(directory: Path, limit_bytes: float, keep: Path) -> None:
         if entry == keep:
             continue
         entry.unlink(missing_ok=True)
+        solver_path(entry).unlink(missing_ok=True)
         total -= size

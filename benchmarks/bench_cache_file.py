@@ -16,6 +16,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -55,11 +58,37 @@ def describe(label: str, solver: casadi.Function, repeats: int) -> None:
               f"{load:.3f} |")  # fmt: skip
     print(f"| {label} | whole solver | {total} | {len(text) / 1e6:.2f} | {whole:.3f} |")
     with tempfile.TemporaryDirectory(prefix="slipplan-bench-") as tmp:
-        target = str(Path(tmp) / "solver")
-        solver.save(target)  # how the cache file's solver file is written (and read)
-        read = cpu(lambda: casadi.FileDeserializer(target).unpack(), repeats)
-        size = Path(target).stat().st_size
+        target = Path(tmp) / "solver"
+        solver.save(str(target))  # how the cache file's solver file is written (and read)
+        (Path(tmp) / "text").write_text(text, encoding="latin-1")
+        read = cpu(lambda: casadi.FileDeserializer(str(target)).unpack(), repeats)
+        size = target.stat().st_size
+        fresh = fresh_reads(Path(tmp), repeats)
     print(f"| {label} | whole solver, from a file | {total} | {size / 1e6:.2f} | {read:.3f} |")
+    print(f"| {label} | whole solver, fresh processes (medians): from a string / from a file "
+          f"| {total} | | {fresh[0]:.3f} / {fresh[1]:.3f} |")  # fmt: skip
+
+
+#: One read of the solver in a new process (as a first plan reads it), its CPU time printed:
+#: from the text as a Python string (the cache before format 3) or from its own file.
+READ = {
+    "string": "text = open('text', encoding='latin-1').read()\n"
+    "t = time.process_time(); casadi.Function.deserialize(text)",
+    "file": "t = time.process_time(); casadi.FileDeserializer('solver').unpack()",
+}
+
+
+def fresh_reads(folder: Path, repeats: int) -> tuple[float, float]:
+    """Median CPU time (s) of deserialising the solver in a fresh process, from a string and
+    from a file, the two interleaved ``repeats`` times (at least 3)."""
+    times: dict[str, list[float]] = {"string": [], "file": []}
+    for _ in range(max(3, repeats)):
+        for how, code in READ.items():
+            script = f"import time, casadi\n{code}\nprint(time.process_time() - t)"
+            run = subprocess.run([sys.executable, "-c", script], cwd=folder, check=True,
+                                 capture_output=True, text=True)  # fmt: skip
+            times[how].append(float(run.stdout.split()[-1]))
+    return statistics.median(times["string"]), statistics.median(times["file"])
 
 
 def main() -> None:

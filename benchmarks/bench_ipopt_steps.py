@@ -2,7 +2,7 @@
 time of a cold solve, its iterations and status, and how far the plan moves.
 
     .venv/bin/python benchmarks/bench_ipopt_steps.py [--repeats 2] [--problems flat_wood ...]
-        [--variants full-steps qf4]
+        [--variants full-steps qf4 mumps-mem-1000]
 
 For each problem the NLP is built once; each variant creates its own IPOPT solver on it
 (``nlpsol`` with the default options, ``solve.LEAN_STEPS`` taken out for ``full-steps``, or
@@ -40,6 +40,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "full-steps": {"fast_step_computation": None, "min_refinement_steps": None},
     # fewer golden-section steps of the adaptive barrier's quality function (default 8)
     "qf4": {"quality_function_max_section_steps": 4},
+    # IPOPT's own MUMPS working space (1000 % over MUMPS's estimate; the default is
+    # solve.MUMPS_MEM_PERCENT)
+    "mumps-mem-1000": {"mumps_mem_percent": 1000},
 }
 
 solve_module = importlib.import_module("slipplan.planner.solve")

@@ -8,18 +8,19 @@ as JSON), the ``plan_outputs`` function and the NLP function ``nlp(x, p) -> (f, 
 on the structure, so that it is created from exactly the graph a fresh build gives). The
 solver, an nlpsol Function (IPOPT, fatrop) or fastip's Functions ``(fastip_fg, fastip_jh)``
 (:func:`slipplan.planner.kkt.functions`, packed together; header ``kind``), is written beside
-it in a file of its own (:func:`solver_path`) by casadi's file serializer: casadi reads a file
-about 15 % faster than the same text from a Python string (0.51 s against 0.60 s CPU for the
-8-step flat problem's 34 MB IPOPT solver; RESULTS.md). The header holds the identity the file
-was written for (the structure key, the solver key, the casadi and slipplan versions and a
-fingerprint of the code that builds the NLP), each section's and the solver file's length
-and CRC-32, and a numeric self-check: the objective, a weighted sum of the constraints and of
-the outputs at a fixed test point. :func:`read` returns ``None`` for a file written for
-another identity (a miss) and raises :class:`CacheFileError` for a file that is truncated,
-corrupt or fails its self-check, or whose solver file is missing, truncated or corrupt;
-casadi only ever sees sections and solver files whose CRC matched. :func:`write` writes each
-file to a temporary file beside its target and renames it over the target (the solver file
-first), so a reader sees whole files or none, whichever of several writers wins.
+it in a file of its own (:func:`solver_path`) by casadi's file serializer: a fresh process
+reads it from a file with 10-27 % less CPU than the same text from a Python string (0.61 s
+against 0.83 s for the 8-step flat problem's 34 MB IPOPT solver; RESULTS.md). The header
+holds the identity the file was written for (the structure key, the solver key, the casadi
+and slipplan versions and a fingerprint of the code that builds the NLP), each section's and
+the solver file's length and CRC-32, and a numeric self-check: the objective, a weighted sum
+of the constraints and of the outputs at a fixed test point. :func:`read` returns ``None``
+for a file written for another identity (a miss) and raises :class:`CacheFileError` for a
+file that is truncated, corrupt or fails its self-check, or whose solver file is missing,
+truncated or corrupt; casadi only ever sees sections and solver files whose CRC matched.
+:func:`write` writes each file to a temporary file beside its target and renames it over the
+target (the solver file first), so a reader sees whole files or none, whichever of several
+writers wins.
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ Building the NLP of a structure (:func:`slipplan.planner.build.structure_key`) a
 its solver take most of a first plan; problems of one structure share both. A
 :class:`SolverCache` keeps them in memory (the ``max_entries`` used last) and optionally on
 disk: one file per (structure, solver options) with the layouts, the constraint metadata,
-``plan_outputs`` and the serialized solver (or fastip's Functions;
-:mod:`slipplan.planner.cache_file`), keyed by the structure, the solver options, the casadi
+``plan_outputs`` and the serialized solver (or fastip's Functions) in a file of its own beside
+it (:mod:`slipplan.planner.cache_file`), keyed by the structure, the solver options, the casadi
 and slipplan versions and a fingerprint of the code that builds the NLP; and, with a C
 compiler, one compiled library of the IPOPT functions (and one of fastip's) per structure
 (:mod:`slipplan.planner.compiled`), from which a solver is made in milliseconds.

@@ -4,8 +4,8 @@ Building the NLP of a structure (:func:`slipplan.planner.build.structure_key`) a
 its solver take most of a first plan; problems of one structure share both. A
 :class:`SolverCache` keeps them in memory (the ``max_entries`` used last) and optionally on
 disk: one file per (structure, solver options) with the layouts, the constraint metadata,
-``plan_outputs`` and the serialized solver (or fastip's Functions;
-:mod:`slipplan.planner.cache_file`), keyed by the structure, the solver options, the casadi
+``plan_outputs`` and the serialized solver (or fastip's Functions) in a file of its own beside
+it (:mod:`slipplan.planner.cache_file`), keyed by the structure, the solver options, the casadi
 and slipplan versions and a fingerprint of the code that builds the NLP; and, with a C
 compiler, one compiled library of the IPOPT functions (and one of fastip's) per structure
 (:mod:`slipplan.planner.compiled`), from which a solver is made in milliseconds.
@@ -306,6 +306,8 @@ class SolverCache:
             _warn(f"solver cache file {path} is unusable ({exc}); rebuilding it")
             with contextlib.suppress(OSError):
                 path.unlink()  # read once: the rebuild writes it anew
+            with contextlib.suppress(OSError):
+                cache_file.solver_path(path).unlink()
             return None
         if loaded is not None:
             with contextlib.suppress(OSError):

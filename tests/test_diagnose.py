@@ -174,3 +174,25 @@ def test_bad_diagnosis_settings_are_refused(tmp_path: Path, line: str, key: str)
     path.write_text(STEEP_ICE.read_text(encoding="utf-8") + f"\n[solver]\n{line}\n")
     with pytest.raises(SlipplanError, match=key.replace(".", r"\.")):
         load_problem(path)
+
+
+def test_the_elastic_solver_takes_the_planners_cap_on_the_hessian_regularisation(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The elastic re-solve is an IPOPT solve of the same KKT structure: the planner's cap on
+    the inertia correction (``solve.MAX_HESSIAN_PERTURBATION``) bounds its iterations too, read
+    from that one constant when the elastic NLP is built (IPOPT refuses an unknown option, so
+    the build below also shows casadi passes it on)."""
+    import importlib
+
+    from slipplan.planner.diagnose import _Elastic
+
+    solve_module = importlib.import_module("slipplan.planner.solve")  # not planner's solve()
+
+    nlp = build_nlp(steep_ice())
+    built = _Elastic(nlp, ["friction_cone"])
+    assert built.options["ipopt"]["max_hessian_perturbation"] == (
+        solve_module.MAX_HESSIAN_PERTURBATION
+    )
+    monkeypatch.setattr(solve_module, "MAX_HESSIAN_PERTURBATION", 123.0)
+    assert _Elastic(nlp, ["friction_cone"]).options["ipopt"]["max_hessian_perturbation"] == 123.0

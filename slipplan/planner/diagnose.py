@@ -204,6 +204,11 @@ class _Elastic:
         }
         n = int(np.size(nlp.x0))
         self.deadline = _Deadline(n + 2 * m + nb, ng + 2 * m, int(np.size(nlp.p)))
+        # the planner's cap on IPOPT's Hessian regularisation (its own time bound between
+        # iterations holds only if one iteration cannot run for minutes); imported here:
+        # solve imports this module
+        from slipplan.planner.solve import MAX_HESSIAN_PERTURBATION
+
         ipopt: dict[str, Any] = {
             "print_level": 0,
             "sb": "yes",
@@ -211,14 +216,16 @@ class _Elastic:
             "tol": nlp.problem.solver.tol,
             "linear_solver": "mumps",
             "mu_strategy": "adaptive",
+            "max_hessian_perturbation": MAX_HESSIAN_PERTURBATION,
         }
-        options: dict[str, Any] = {
+        #: The elastic solver's nlpsol options (IPOPT's under ``"ipopt"``).
+        self.options: dict[str, Any] = {
             "expand": True,
             "print_time": False,
             "ipopt": ipopt,
             "iteration_callback": self.deadline,
         }
-        self.solver = casadi.nlpsol("slipplan_elastic", "ipopt", problem, options)
+        self.solver = casadi.nlpsol("slipplan_elastic", "ipopt", problem, self.options)
 
     def solve(
         self, nlp: Nlp, relax: list[str], deadline: float

@@ -602,18 +602,34 @@ def test_a_jobs_problem_file_reads_back_as_the_job_it_describes(mu, slope_deg, s
     assert float(read.terrain.height(mid_x, mid_y + 0.3)) == pytest.approx(z_mid, abs=1e-12)
 
 
-def test_a_height_map_jobs_problem_file_names_its_grid_wherever_the_folder_is() -> None:
+def test_a_height_map_jobs_problem_file_names_its_grid_relative_to_it_and_moves_with_it(
+    tmp_path: Path,
+) -> None:
+    """A height-map job's problem.toml names the grid by a path relative to its own folder
+    (no path of this machine in it): the tree that holds the base problem, its grid and the
+    batch folder reads the same terrain after it is moved."""
+    import shutil
+
     from slipplan.batch.derived import derived_problem
     from slipplan.problem import load_problem
 
-    path = REPO / "problems" / "rough.toml"
-    problem, text = derived_problem(
-        Job("j", path, {"mu": 0.3}).load(), path, Path("anywhere") / "problem.toml"
-    )
-    with tempfile.TemporaryDirectory() as tmp:
-        (Path(tmp) / "problem.toml").write_text(text, encoding="utf-8")
-        read = load_problem(Path(tmp) / "problem.toml")
-    base = load_problem(path)
+    tree = tmp_path / "tree"
+    (tree / "problems").mkdir(parents=True)
+    for name in ("rough.toml", "rough_heightmap.csv"):
+        shutil.copy(REPO / "problems" / name, tree / "problems" / name)
+    path = tree / "problems" / "rough.toml"
+    final = tree / "out" / "j" / "problem.toml"
+    problem, text = derived_problem(Job("j", path, {"mu": 0.3}).load(), path, final)
+    entry = tomllib.loads(text)["terrain"]["file"]
+    assert entry == "../../problems/rough_heightmap.csv" and str(tmp_path) not in text
+    assert problem.source == final.resolve()
+    final.parent.mkdir(parents=True)
+    final.write_text(text, encoding="utf-8")
+    moved = tmp_path / "elsewhere" / "moved"
+    moved.parent.mkdir()
+    tree.rename(moved)
+    read = load_problem(moved / "out" / "j" / "problem.toml")
+    base = load_problem(REPO / "problems" / "rough.toml")
     x, y = np.meshgrid(np.linspace(0.0, 0.6, 13), np.linspace(-0.2, 0.2, 9))
     assert np.array_equal(read.terrain.height(x, y), base.terrain.height(x, y))
     assert read.friction.default_mu == 0.3 == problem.friction.default_mu

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import re
 import tempfile
 import tomllib
@@ -60,7 +61,8 @@ def derived_problem(
     Args:
         problem: The job's problem (its base file with the job's values applied).
         base_path: The base problem file (its other tables are copied; a height map's grid
-            file is named by its absolute path).
+            file is named relative to ``final_path``'s folder, so a tree holding both can be
+            moved: :func:`problem_toml`).
         final_path: Where the job's folder will hold the file: the returned problem's
             ``source``, which ``plan.json`` records as its ``problem_file``.
 
@@ -77,10 +79,14 @@ def derived_problem(
     from slipplan.errors import ProblemFileError
     from slipplan.problem import load_problem
 
-    text = problem_toml(problem, base_path)
+    final = Path(final_path).resolve()
+    text = problem_toml(problem, base_path, final.parent)
     with tempfile.TemporaryDirectory(prefix="slipplan-derived-") as tmp:
         path = Path(tmp) / DERIVED_FILE
-        path.write_text(text, encoding="utf-8")
+        # read back from a temporary folder: the text with the grid file named absolutely,
+        # the one place where it differs from the text written (whose relative name gives
+        # the same file from final_path's folder: _grid_name)
+        path.write_text(problem_toml(problem, base_path), encoding="utf-8")
         try:
             loaded = load_problem(path)
         except ProblemFileError as exc:  # named by the job, not by the temporary file
@@ -101,12 +107,19 @@ def derived_problem(
         raise ParameterError(
             f"{problem.name}: terrain", problem.terrain_spec, "a terrain a problem file can hold"
         )
-    return dataclasses.replace(loaded, source=Path(final_path).resolve()), text
+    return dataclasses.replace(loaded, source=final), text
 
 
-def problem_toml(problem: Problem, base_path: str | Path) -> str:
+def problem_toml(problem: Problem, base_path: str | Path, folder: str | Path | None = None) -> str:
     """The TOML text of ``problem``: the base file's tables, with those a job's values can
     change written from ``problem`` (see the module).
+
+    Args:
+        problem: The job's problem.
+        base_path: Its base problem file.
+        folder: The folder the text will be written into: a height map's grid file is named
+            relative to it (``/``-separated, as ``plan.json``'s ``problem_file``), absolute
+            where no relative name exists (another drive) or without a folder.
 
     Raises:
         ProblemFileError: The base file cannot be read or is not TOML.
@@ -124,7 +137,7 @@ def problem_toml(problem: Problem, base_path: str | Path) -> str:
     terrain: dict[str, Any] = {"kind": problem.terrain_spec.kind}
     for key, value in problem.terrain_spec.parameters:
         if key == "file":  # a height map's grid, relative to the base file
-            value = str((base.parent / value).resolve())
+            value = _grid_name((base.parent / value).resolve(), folder)
         terrain[key] = value
     data["terrain"] = terrain
     friction = dict(data.get("friction") or {})
@@ -157,6 +170,16 @@ def problem_toml(problem: Problem, base_path: str | Path) -> str:
         "# values applied (written by slipplan; plan.json's problem_file names this file).\n"
     )
     return header + dumps(data)
+
+
+def _grid_name(grid: Path, folder: str | Path | None) -> str:
+    """A grid file's name in a problem file written into ``folder`` (see :func:`problem_toml`)."""
+    if folder is None:
+        return str(grid)
+    try:
+        return Path(os.path.relpath(grid, Path(folder).resolve())).as_posix()
+    except ValueError:  # another drive (Windows): no relative name exists
+        return str(grid)
 
 
 def dumps(data: Mapping[str, Any]) -> str:

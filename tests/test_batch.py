@@ -157,6 +157,17 @@ def refused_job(problem: object, out_dir: Path, *, force: bool = False, progress
     raise PlanInfeasible("Infeasible_Problem_Detected", "dynamics", f"diagnosis on: {on}")
 
 
+def sleeping_job(problem: Path, out_dir: Path, *, force: bool = False, progress: object = None):
+    """A job that says it started (``<out_dir>.started`` beside its folder) and then sleeps
+    for the problem's ``sleep_s``: a worker busy for as long as a test needs."""
+    data = tomllib.loads(Path(problem).read_text(encoding="utf-8"))
+    started = out_dir.parent / f"{out_dir.name}.started"
+    started.with_suffix(".part").write_text(str(os.getpid()))
+    started.with_suffix(".part").replace(started)  # whole when it appears
+    time.sleep(float(data["sleep_s"]))
+    return standing_job(problem, out_dir, force=force, progress=progress)
+
+
 def write_problem(folder: Path, name: str, **values: object) -> Path:
     calls = folder / "calls"
     calls.mkdir(exist_ok=True)
@@ -891,3 +902,70 @@ def test_no_diagnose_runs_every_job_without_the_elastic_diagnosis(tmp_path: Path
         (record,) = summary.records
         assert record.outcome is Outcome.INFEASIBLE
         assert record.reason.endswith(f"diagnosis on: {diagnose}"), record.reason
+
+
+def test_a_signal_while_the_pool_runs_is_deferred_to_the_batch_loop_and_raised_once() -> None:
+    """Inside the batch loop SIGINT and SIGTERM are recorded, not raised at whatever line the
+    main thread is on (inside concurrent.futures' locks); check() raises them through their
+    own handlers (KeyboardInterrupt, the CLI's Terminated), once; the handlers come back."""
+    from slipplan.batch.engine import _Deferred
+    from slipplan.errors import Terminated
+
+    def terminated(signum: int, frame: object) -> None:
+        raise Terminated(signum)
+
+    before = signal.signal(signal.SIGTERM, terminated)
+    try:
+        with _Deferred() as stop:
+            os.kill(os.getpid(), signal.SIGTERM)
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # both handled by now: nothing raised
+            assert stop.caught == [signal.SIGTERM, signal.SIGINT]
+            with pytest.raises(Terminated):
+                stop.check()
+            stop.check()  # raised once
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        assert signal.getsignal(signal.SIGTERM) is terminated
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
+def test_workers_ignore_a_ctrl_c_and_end_themselves_when_the_batch_process_dies(
+    tmp_path: Path,
+) -> None:
+    """A worker ignores SIGINT (the batch process alone acts on it, killing its workers), and
+    a batch process killed outright (SIGKILL: no clean-up) leaves no worker running its job:
+    each ends itself within a second, long before its 60 s job would."""
+    problem = write_problem(tmp_path, "slow", mu=0.5, slope_deg=5.0, sleep_s=60.0)
+    out = tmp_path / "out"
+    script = (
+        "import sys; from pathlib import Path; import test_batch as t; "
+        "from slipplan.batch import Job, run_batch; "
+        "run_batch([Job.from_file(Path(sys.argv[1]))], Path(sys.argv[2]), workers=1, "
+        "job_fn=t.sleeping_job, progress=False)"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO / "tests"), str(REPO)])}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script, str(problem), str(out)], start_new_session=True, env=env
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "slow.started").exists():
+            assert proc.poll() is None and time.monotonic() < deadline, "the job did not start"
+            time.sleep(0.01)
+        worker = int((out / "slow.started").read_text())
+        assert worker in _children(proc.pid)
+        os.kill(worker, signal.SIGINT)  # ignored
+        time.sleep(0.5)
+        assert not _gone(worker) and proc.poll() is None
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+        until = time.monotonic() + 20  # it polls twice a second; slack for a loaded machine
+        while not _gone(worker) and time.monotonic() < until:
+            time.sleep(0.05)
+        assert _gone(worker), "a worker outlived its batch process"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert not (out / "slow" / "done.json").exists()

@@ -25,13 +25,16 @@ is refused without ``force``: its summary is not overwritten.
 
 Worker processes use the ``spawn`` start method: casadi, IPOPT and placo hold threads and
 native state that a forked child must not inherit, and ``spawn`` behaves the same on Linux,
-macOS and Windows. Workers die at once on SIGINT and SIGTERM (the default actions, effective
-even inside native code), leaving no marker. When the parent is interrupted (Ctrl-C reaches the
-whole process group; ``kill -INT`` or ``kill -TERM`` of its pid reaches only it; the CLI turns
-SIGTERM into :class:`~slipplan.errors.Terminated`), it kills and reaps every worker (no
-orphans), removes their half-written temporary folders, records as finished exactly the jobs
-whose ``done.json`` this run wrote, writes the summary and re-raises; the CLI exits 130
-(SIGINT) or 143 (SIGTERM), and running the batch again completes exactly the rest.
+macOS and Windows. Workers ignore SIGINT and SIGTERM (they start with both blocked): the
+batch process alone takes them, records them while its pool runs and acts on them between two
+waits for its jobs, never inside the pool's locks; a worker whose batch process died ends
+itself within half a second. When the parent is interrupted (Ctrl-C reaches the whole process
+group; ``kill -INT`` or ``kill -TERM`` of its pid reaches only it; the CLI turns SIGTERM into
+:class:`~slipplan.errors.Terminated`), it kills (SIGKILL, effective even inside native code)
+and reaps every worker (no orphans, no marker), removes their half-written temporary folders,
+records as finished exactly the jobs whose ``done.json`` this run wrote, writes the summary
+and re-raises; the CLI exits 130 (SIGINT) or 143 (SIGTERM), and running the batch again
+completes exactly the rest.
 A worker that dies (killed, out of memory, a crash in native code) breaks the pool: every job
 not finished by then is reported ``interrupted``, without a marker, and the batch returns;
 running it again resumes them.

@@ -13,7 +13,8 @@ import os
 import pickle
 import secrets
 import signal
-from collections.abc import Callable, Iterable, Sequence
+import threading
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from functools import partial
@@ -215,28 +216,106 @@ def _run_pool(
 ) -> None:
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=worker_init)
-    try:
-        pending: dict[Future[JobRecord], Job] = {}
+    with _Deferred() as stop:
+        try:
+            _run_futures(pool, stop, todo, out, job_fn, force, records, bar, run_id)
+        except BaseException:  # Ctrl-C, SIGTERM (cli), a bug: no worker may outlive the batch
+            _stop_workers(pool)
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        stop.check()  # a signal that came while the pool shut down
+
+
+def _run_futures(
+    pool: ProcessPoolExecutor,
+    stop: _Deferred,
+    todo: list[Job],
+    out: Path,
+    job_fn: Callable[..., RunLike] | None,
+    force: bool,
+    records: dict[str, JobRecord],
+    bar: Progress,
+    run_id: str,
+) -> None:
+    """Submit the jobs and collect their records; a deferred signal is raised only between
+    two waits (``stop.check()``), never inside the pool's own locking."""
+    pending: dict[Future[JobRecord], Job] = {}
+    with _blocked():  # the workers start (spawn) with SIGINT and SIGTERM blocked
         for job in todo:
             job_force = force or (out / job.name).exists()
             future = pool.submit(run_job, job, out / job.name, job_fn, job_force, run_id)
             pending[future] = job
-        while pending:
-            done, _ = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
-            bar.tick()
-            for future in sorted(done, key=lambda f: pending[f].name):
-                job = pending.pop(future)
-                try:
-                    record = future.result()
-                except BrokenProcessPool:
-                    record = JobRecord(job.name, Outcome.INTERRUPTED, "a worker process died")
-                records[job.name] = record
-                bar.finished(record)
-    except BaseException:  # Ctrl-C, SIGTERM (cli), a bug: no worker may outlive the batch
-        _stop_workers(pool)
-        raise
+    while pending:
+        done, _ = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
+        stop.check()  # before a finished job is recorded: done.json is the truth then
+        bar.tick()
+        for future in sorted(done, key=lambda f: pending[f].name):
+            job = pending.pop(future)
+            try:
+                record = future.result()
+            except BrokenProcessPool:
+                record = JobRecord(job.name, Outcome.INTERRUPTED, "a worker process died")
+            records[job.name] = record
+            bar.finished(record)
+
+
+#: The batch's longest wait (s) between two looks at its jobs and at a deferred signal.
+_POLL_S = 0.1
+#: The signals the batch process handles for its workers (they ignore them).
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class _Deferred:
+    """While the pool runs, SIGINT and SIGTERM are recorded instead of raising at whatever
+    line the main thread is on (inside :mod:`concurrent.futures`' locks, which an exception
+    there can leave held, hanging the pool's shutdown); :meth:`check` then calls the handler
+    they had (Python's KeyboardInterrupt, the CLI's :class:`~slipplan.errors.Terminated`).
+    A signal whose handler is not a Python function (default, ignored), or a batch run
+    outside the main thread, is left as it is."""
+
+    def __init__(self) -> None:
+        self.previous: dict[int, Any] = {}
+        self.caught: list[int] = []
+
+    def __enter__(self) -> _Deferred:
+        if threading.current_thread() is threading.main_thread():
+            for signum in _STOP_SIGNALS:
+                handler = signal.getsignal(signum)
+                if callable(handler):
+                    self.previous[signum] = signal.signal(signum, self._record)
+        return self
+
+    def _record(self, signum: int, frame: object) -> None:
+        self.caught.append(signum)
+
+    def __exit__(self, *exc: object) -> None:
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+
+    def check(self) -> None:
+        """Call the first recorded signal's own handler (it raises), once."""
+        if self.caught:
+            signum = self.caught[0]
+            self.caught.clear()
+            self.previous[signum](signum, None)
+
+
+@contextlib.contextmanager
+def _blocked() -> Iterator[None]:
+    """SIGINT and SIGTERM blocked in this thread for the block (POSIX; elsewhere nothing):
+    a process started meanwhile inherits the mask, so a signal cannot reach a worker before
+    :func:`~slipplan.batch.worker.worker_init` ignores it (Python's start-up would print a
+    KeyboardInterrupt traceback); the signals wait and arrive when the block ends."""
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = mask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        mask(signal.SIG_SETMASK, before)
 
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:

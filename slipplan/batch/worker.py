@@ -13,6 +13,7 @@ import math
 import os
 import shutil
 import signal
+import threading
 import time
 import traceback
 from collections.abc import Callable, Mapping
@@ -72,10 +73,33 @@ def read_done(job_dir: Path, job: Job, run_id: str) -> JobRecord | None:
 
 
 def worker_init() -> None:
-    """Worker start-up: Ctrl-C (SIGINT to the process group) and SIGTERM end the worker at
-    once, even inside native code (the default actions), writing nothing more (no marker)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    """Worker start-up: SIGINT and SIGTERM are ignored (the batch process alone handles them:
+    a Ctrl-C reaches the whole process group, and a worker that died of it first would break
+    the pool before the batch knew why; the batch kills its workers at once itself), and the
+    worker ends itself (no marker) within :data:`PARENT_POLL_S` of its batch process dying.
+
+    The batch starts its workers with both signals blocked (so none arrives before they are
+    ignored); they are unblocked here."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    threading.Thread(
+        target=_exit_without_parent, args=(os.getppid(),), name="slipplan-parent", daemon=True
+    ).start()
+
+
+#: How often (s) a worker looks whether its batch process still lives.
+PARENT_POLL_S = 0.5
+#: A worker's exit code when its batch process died (no job of its is finished after it).
+EXIT_ORPHANED = 70
+
+
+def _exit_without_parent(parent: int) -> None:
+    """End this process once its parent ``parent`` is gone (it is then re-parented)."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(EXIT_ORPHANED)
 
 
 def run_job(

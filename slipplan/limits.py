@@ -15,6 +15,7 @@ __all__ = [
     "DEFAULT_IK_TIME_S",
     "DEFAULT_SOLVE_TIME_S",
     "MAX_CLEARANCE_M",
+    "MAX_HESSIAN_PERTURBATION",
     "MAX_IK_SAMPLES",
     "MAX_KNOTS",
     "MAX_MU",
@@ -67,3 +68,16 @@ MAX_CLEARANCE_M = 0.05
 #: (rubber on dry concrete); beyond 10 the cone constraint loses all meaning and its scaling
 #: stalls the solver (mu = 1e9 ran into the time limit).
 MAX_MU = 10.0
+
+#: The largest Hessian regularisation IPOPT's inertia correction may add, in the planner's solves
+#: (:mod:`slipplan.planner.solve`) and in the elastic diagnosis's
+#: (:mod:`slipplan.planner.diagnose`): IPOPT's ``max_hessian_perturbation``, default 1e20; beyond it
+#: IPOPT gives the iteration to its restoration phase. IPOPT checks ``max_time_s`` only between
+#: iterations, and on problems that drive the regularisation up one iteration grows to minutes
+#: (MUMPS refactorising an ill-conditioned KKT matrix, reallocating its memory). A 20 deg plane of
+#: carpet with an ice strip across the path (past the precheck, which looks at the start and the
+#: goal) reached 10^6.3: one iteration of 96 s, 110 s against the 60 s limit; capped, 60.1 s, the
+#: longest iteration 3.2 s (steep ice past the precheck: 77.9 s and 27 s uncapped, 60.3 s and 11 s
+#: capped). The shipped problems peak at 10^4.2 (mixed_ice_patch), so their plans do not change
+#: (``benchmarks/bench_time_bound.py``, RESULTS.md).
+MAX_HESSIAN_PERTURBATION = 1e5

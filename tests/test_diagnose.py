@@ -180,19 +180,19 @@ def test_the_elastic_solver_takes_the_planners_cap_on_the_hessian_regularisation
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """The elastic re-solve is an IPOPT solve of the same KKT structure: the planner's cap on
-    the inertia correction (``solve.MAX_HESSIAN_PERTURBATION``) bounds its iterations too, read
-    from that one constant when the elastic NLP is built (IPOPT refuses an unknown option, so
-    the build below also shows casadi passes it on)."""
+    the inertia correction (``limits.MAX_HESSIAN_PERTURBATION``, the one constant both use)
+    bounds its iterations too, read when the elastic NLP is built (IPOPT refuses an unknown
+    option, so the builds below also show casadi passes it on)."""
     import importlib
 
+    from slipplan import limits
     from slipplan.planner.diagnose import _Elastic
 
     solve_module = importlib.import_module("slipplan.planner.solve")  # not planner's solve()
-
+    planner_cap = solve_module.solver_options("ipopt", 300, 1e-6, False)["ipopt"]
     nlp = build_nlp(steep_ice())
     built = _Elastic(nlp, ["friction_cone"])
-    assert built.options["ipopt"]["max_hessian_perturbation"] == (
-        solve_module.MAX_HESSIAN_PERTURBATION
-    )
-    monkeypatch.setattr(solve_module, "MAX_HESSIAN_PERTURBATION", 123.0)
+    cap = built.options["ipopt"]["max_hessian_perturbation"]
+    assert cap == planner_cap["max_hessian_perturbation"] == limits.MAX_HESSIAN_PERTURBATION
+    monkeypatch.setattr(limits, "MAX_HESSIAN_PERTURBATION", 123.0)
     assert _Elastic(nlp, ["friction_cone"]).options["ipopt"]["max_hessian_perturbation"] == 123.0

@@ -54,6 +54,7 @@ from typing import Any
 import casadi
 import numpy as np
 
+from slipplan import limits
 from slipplan.errors import PlanInfeasible
 from slipplan.planner.structure import Nlp, symbolic
 
@@ -204,11 +205,6 @@ class _Elastic:
         }
         n = int(np.size(nlp.x0))
         self.deadline = _Deadline(n + 2 * m + nb, ng + 2 * m, int(np.size(nlp.p)))
-        # the planner's cap on IPOPT's Hessian regularisation (its own time bound between
-        # iterations holds only if one iteration cannot run for minutes); imported here:
-        # solve imports this module
-        from slipplan.planner.solve import MAX_HESSIAN_PERTURBATION
-
         ipopt: dict[str, Any] = {
             "print_level": 0,
             "sb": "yes",
@@ -216,7 +212,9 @@ class _Elastic:
             "tol": nlp.problem.solver.tol,
             "linear_solver": "mumps",
             "mu_strategy": "adaptive",
-            "max_hessian_perturbation": MAX_HESSIAN_PERTURBATION,
+            # the planner's cap (one iteration cannot run for minutes between two looks at
+            # the deadline), read when the elastic NLP is built
+            "max_hessian_perturbation": limits.MAX_HESSIAN_PERTURBATION,
         }
         #: The elastic solver's nlpsol options (IPOPT's under ``"ipopt"``).
         self.options: dict[str, Any] = {

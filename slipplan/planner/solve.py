@@ -18,6 +18,7 @@ import casadi
 import numpy as np
 
 from slipplan.errors import ParameterError, SolverFailed
+from slipplan.limits import MAX_HESSIAN_PERTURBATION
 from slipplan.planner.build import Nlp
 from slipplan.planner.diagnose import infeasible
 from slipplan.planner.recheck import assemble_plan
@@ -91,18 +92,6 @@ LEAN_NLPSOL = {"calc_lam_p": False, "no_nlp_grad": True}
 #: of 55): the plan moves by 0.021 mm and 0.024 N (tests/test_solver_cache.py holds it within
 #: 0.1 mm and 0.1 N; benchmarks/bench_ipopt_steps.py; RESULTS.md, "First plan of a process").
 LEAN_STEPS: dict[str, Any] = {"fast_step_computation": "yes", "min_refinement_steps": 0}
-
-#: The largest Hessian regularisation IPOPT's inertia correction may add (its
-#: ``max_hessian_perturbation``, default 1e20); beyond it IPOPT gives the iteration to its
-#: restoration phase. IPOPT checks ``max_time_s`` only between iterations, and on problems
-#: that drive the regularisation up one iteration grows to minutes (MUMPS refactorising an
-#: ill-conditioned KKT matrix, reallocating its memory). A 20 deg plane of carpet with an ice
-#: strip across the path (past the precheck, which looks at the start and the goal) reached
-#: 10^6.3: one iteration of 96 s, 110 s against the 60 s limit; capped, 60.1 s, the longest
-#: iteration 3.2 s (steep ice past the precheck: 77.9 s and 27 s uncapped, 60.3 s and 11 s
-#: capped). The shipped problems peak at 10^4.2 (mixed_ice_patch), so their plans do not
-#: change (``benchmarks/bench_time_bound.py``, RESULTS.md).
-MAX_HESSIAN_PERTURBATION = 1e5
 
 
 def status_name(raw: Any) -> str:

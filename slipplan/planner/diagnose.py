@@ -54,6 +54,7 @@ from typing import Any
 import casadi
 import numpy as np
 
+from slipplan import limits
 from slipplan.errors import PlanInfeasible
 from slipplan.planner.structure import Nlp, symbolic
 
@@ -211,14 +212,18 @@ class _Elastic:
             "tol": nlp.problem.solver.tol,
             "linear_solver": "mumps",
             "mu_strategy": "adaptive",
+            # the planner's cap (one iteration cannot run for minutes between two looks at
+            # the deadline), read when the elastic NLP is built
+            "max_hessian_perturbation": limits.MAX_HESSIAN_PERTURBATION,
         }
-        options: dict[str, Any] = {
+        #: The elastic solver's nlpsol options (IPOPT's under ``"ipopt"``).
+        self.options: dict[str, Any] = {
             "expand": True,
             "print_time": False,
             "ipopt": ipopt,
             "iteration_callback": self.deadline,
         }
-        self.solver = casadi.nlpsol("slipplan_elastic", "ipopt", problem, options)
+        self.solver = casadi.nlpsol("slipplan_elastic", "ipopt", problem, self.options)
 
     def solve(
         self, nlp: Nlp, relax: list[str], deadline: float

@@ -24,9 +24,11 @@ Run headless::
     python examples/verify_vs_simulate.py --verify-model wrench
     python examples/verify_vs_simulate.py --verify-model wrench --double-support compliance
 
-``--double-support compliance`` judges with the wrench model's servo-compliance split of the
-double supports (:mod:`slipplan.verification.compliance`); ``--double-support slide`` by that
-split's estimated slide of the trailing sole (:mod:`slipplan.verification.slide`; the tables
+``--effort-limits`` judges with the wrench model's stance-ankle effort limits
+(:mod:`slipplan.verification.effort`). ``--double-support compliance`` judges with the wrench
+model's servo-compliance split of the double supports
+(:mod:`slipplan.verification.compliance`); ``--double-support slide`` by that split's
+estimated slide of the trailing sole (:mod:`slipplan.verification.slide`; the tables
 then give the longest estimated slide beside the worst utilisation).
 """
 
@@ -148,11 +150,17 @@ def _walks(cache: Path, only: Sequence[str] | None = None) -> list[Walk]:
 
 
 def _verify(
-    walk: Walk, mu: float, model: str, double_support: str = "friction_optimal"
+    walk: Walk,
+    mu: float,
+    model: str,
+    double_support: str = "friction_optimal",
+    effort_limits: bool = False,
 ) -> tuple[str, float] | tuple[str, float, float]:
-    kwargs = {}
+    kwargs: dict[str, object] = {}
     if double_support != "friction_optimal":
         kwargs["double_support"] = double_support
+    if effort_limits and model == "wrench":
+        kwargs["effort_limits"] = True
     if "model" in inspect.signature(verify).parameters:
         kwargs["model"] = model
     elif model != "leg_axis":
@@ -189,6 +197,7 @@ def judge(
     verify_models: Sequence[str],
     replays: dict[tuple[str, float], dict] | None = None,
     double_support: str = "friction_optimal",
+    effort_limits: bool = False,
 ) -> list[Row]:
     """Every walk on every floor, judged by verify (its wrench model's ``double_support``)
     and by the simulation (or with the simulation's figures of ``replays``, an earlier run's
@@ -198,14 +207,18 @@ def judge(
         if replays is not None:
             for mu in walk.mus:
                 old = dict(replays[(walk.name, float(mu))])
-                old["verdicts"] = {m: _verify(walk, mu, m, double_support) for m in verify_models}
+                old["verdicts"] = {
+                    m: _verify(walk, mu, m, double_support, effort_limits) for m in verify_models
+                }
                 rows.append(Row(**old))
             continue
         control = simulate(
             walk.trajectory, CONTROL_MU, plan=walk.plan, control_mu=None, settings=settings
         )
         for mu in walk.mus:
-            verdicts = {model: _verify(walk, mu, model, double_support) for model in verify_models}
+            verdicts = {
+                m: _verify(walk, mu, m, double_support, effort_limits) for m in verify_models
+            }
             sim = _simulate(walk, mu, settings, control)
             m = sim.metrics
             rows.append(
@@ -333,6 +346,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="friction_optimal", help="verify(double_support=...) of the wrench model",
     )  # fmt: skip
     parser.add_argument(
+        "--effort-limits", action="store_true",
+        help="verify(effort_limits=True) of the wrench model (the stance ankles' effort limits)",
+    )  # fmt: skip
+    parser.add_argument(
         "--replays", type=Path,
         help="take the simulation's figures from this earlier --json output (verify only)",
     )  # fmt: skip
@@ -342,7 +359,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         walks = _walks(args.cache, args.walks)
         replays = _replays(args.replays)
         rows = judge(
-            walks, SETTINGS["default"], models, replays.get("default"), args.double_support
+            walks,
+            SETTINGS["default"],
+            models,
+            replays.get("default"),
+            args.double_support,
+            args.effort_limits,
         )
         results = {"default": [dataclasses.asdict(r) for r in rows]}
         unclear: set[tuple[str, float]] = set()

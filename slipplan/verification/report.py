@@ -86,6 +86,9 @@ class VerificationReport:
         slide_m: Wrench model with ``double_support="slide"``: how far each trailing sole
             has slid since its double support began (T, 2), m, NaN elsewhere
             (:mod:`slipplan.verification.slide`).
+        effort_tilt_n: Wrench model with ``effort_limits=True``: the change of each stance
+            sole's tangential force its ankle's effort deficit makes (T, 2), N, NaN out of
+            contact (:mod:`slipplan.verification.effort`).
     """
 
     times_s: NDArray
@@ -117,6 +120,7 @@ class VerificationReport:
     moment_residual_nm: NDArray | None = None
     exact: NDArray | None = None
     slide_m: NDArray | None = None
+    effort_tilt_n: NDArray | None = None
 
     @property
     def slip(self) -> NDArray:
@@ -321,7 +325,7 @@ def _runs(flags: NDArray) -> list[tuple[int, int]]:
 
 
 _OPTIONAL = ("cop_m", "cop_margin_m", "yaw_moment_nm", "yaw_utilisation", "moment_nm",
-             "moment_residual_nm", "exact", "slide_m")  # fmt: skip
+             "moment_residual_nm", "exact", "slide_m", "effort_tilt_n")  # fmt: skip
 
 
 def _clean(value: Any) -> Any:

@@ -111,6 +111,7 @@ def verify(
     model: str = "wrench",
     joint_limit_tol_rad: float | None = JOINT_LIMIT_TOLERANCE_RAD,
     double_support: str = "friction_optimal",
+    effort_limits: bool = False,
 ) -> VerificationReport:
     """Verify a joint trajectory against slipping, from its joint angles alone.
 
@@ -142,6 +143,11 @@ def verify(
             ``"slide"`` instead requires that sole's estimated slide where the split leaves
             its cone to stay within 1 mm (:func:`slipplan.verification.slide.
             trailing_slides`, the replay's own margin; the report's ``slide_m``).
+        effort_limits: Wrench model: also judge each single-support sole by what its
+            ankle's URDF effort limit leaves of the wrench: where the ankle would need more,
+            the sole must carry ``|F_t| + |dF|``, ``dF`` the force tilt of the moment it
+            does not get (:mod:`slipplan.verification.effort`; the report's
+            ``effort_tilt_n``).
 
     Returns:
         A :class:`VerificationReport`.
@@ -158,6 +164,8 @@ def verify(
         raise ParameterError(
             "double_support", double_support, "'friction_optimal', 'compliance' or 'slide'"
         )
+    if effort_limits and model != "wrench":
+        raise ParameterError("effort_limits", effort_limits, "False under model 'leg_axis'")
     ground = Surface.of(surface)
     terrain, friction = ground.terrain, ground.friction
     nao = default_nao() if nao is None else nao
@@ -191,10 +199,10 @@ def verify(
             trajectory, kin, wrench, mu, robot, nao, ground.description, placement
         )
         if double_support == "compliance":
-            return _servo_split(report, trajectory, kin, wrench, nao)
-        if double_support == "slide":
-            return _servo_slide(report, trajectory, kin, wrench, nao)
-        return report
+            report = _servo_split(report, trajectory, kin, wrench, nao)
+        elif double_support == "slide":
+            report = _servo_slide(report, trajectory, kin, wrench, nao)
+        return _effort_limited(report, trajectory, kin, nao) if effort_limits else report
     # One pass over both feet of every sample, one array per coordinate: the feet in contact
     # carry the robot (both: two-leg least squares; one: that leg alone), the others nothing.
     on = kin.contacts
@@ -286,6 +294,40 @@ def _servo_slide(
         report,
         state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
         slide_m=slides.slide_m,
+    )
+
+
+def _effort_limited(
+    report: VerificationReport, trajectory: JointTrajectory, kin: Any, nao: NaoModel
+) -> VerificationReport:
+    """``report`` with the single-support soles' utilisation under their ankles' effort
+    limits where it is the larger, and such a sole slipping where it reaches 1."""
+    from slipplan.verification.effort import (
+        ankle_tilt,
+        effort_utilisation,
+        leg_efforts,
+        leg_torques,
+    )
+
+    assert report.cop_m is not None and report.yaw_moment_nm is not None  # the wrench model's
+    tau, axes = leg_torques(
+        nao, configurations(trajectory, nao), kin.torso_pose, report.contacts, report.force_n,
+        report.cop_m, report.yaw_moment_nm, report.normal,
+    )  # fmt: skip
+    height = np.einsum("tk,tsk->ts", report.com_m, report.normal) - np.einsum(
+        "tsk,tsk->ts", report.cop_m, report.normal
+    )
+    tilt = ankle_tilt(tau, axes, leg_efforts(nao), report.normal, height)
+    limited = effort_utilisation(tilt, report.force_n, report.normal, report.mu, report.contacts)
+    worse = np.isfinite(limited) & ~(limited <= report.utilisation)
+    slips = worse & (limited >= 1.0) & (report.state == FootLabel.STICK)
+    angle = np.arctan(report.mu) - np.arctan(limited * report.mu)
+    return dataclasses.replace(
+        report,
+        utilisation=np.where(worse, limited, report.utilisation),
+        angle_margin_rad=np.where(worse, angle, report.angle_margin_rad),
+        state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
+        effort_tilt_n=np.where(report.contacts, np.linalg.norm(tilt, axis=-1), np.nan),
     )
 
 

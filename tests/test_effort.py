@@ -12,10 +12,13 @@ from postures import nao, standing
 from slipplan.errors import ParameterError
 from slipplan.verification.compliance import LEG_JOINTS
 from slipplan.verification.effort import (
+    ankle_geometry,
     ankle_tilt,
+    ankle_torques,
     effort_utilisation,
     leg_efforts,
     leg_torques,
+    may_exceed,
 )
 from slipplan.verification.kinematics import configurations
 from slipplan.verification.verify import verify
@@ -90,14 +93,37 @@ def test_leg_torques_are_the_moments_about_each_joint_axis(
     np.testing.assert_allclose(np.linalg.norm(axes[0, 0], axis=-1), 1.0, atol=1e-12)
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_cheap_bound_misses_no_sample_over_the_limit(seed: int) -> None:
+    model = nao()
+    geometry = ankle_geometry(model)
+    rng = np.random.default_rng(seed)
+    n = 400
+    pose = np.tile(np.eye(4), (n, 2, 1, 1))
+    for s in (0, 1):
+        for k in range(n):
+            pose[k, s, :3, :3] = pin.rpy.rpyToMatrix(*rng.uniform(-0.3, 0.3, 3))
+    pose[..., :3, 3] = rng.uniform(-0.2, 0.2, (n, 2, 3))
+    force = rng.normal(size=(n, 2, 3)) * rng.uniform(1.0, 60.0, (n, 2, 1))
+    cop = pose[..., :3, 3] + rng.uniform(-0.1, 0.1, (n, 2, 3))
+    yaw = rng.normal(size=(n, 2))
+    roll = rng.uniform(-0.4, 0.4, (n, 2))
+    tau, _ = ankle_torques(geometry, pose, roll, force, cop, yaw, pose[..., :3, 2])
+    over = np.any(np.abs(tau) > geometry.effort_nm[None], axis=-1)
+    flagged = may_exceed(geometry, pose, force, cop, yaw)
+    assert over.any() and not flagged.all()  # both kinds occur in the draw
+    assert not np.any(over & ~flagged)
+
+
 def test_ankle_tilt_closed_form() -> None:
-    effort = np.full((2, 6), 3.0)
+    effort = np.full((2, 2), 3.0)
     normal = np.tile([0.0, 0.0, 1.0], (3, 2, 1))
     axes = np.tile(np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]), (3, 2, 1, 1))
-    tau = np.zeros((3, 2, 6))
-    tau[0, 0, 4] = 4.5  # pitch 1.5 N m beyond its limit
-    tau[1, 0, 4] = -2.9  # within it
-    tau[2, 1, 5] = -3.6  # roll 0.6 N m beyond, the other sign
+    tau = np.zeros((3, 2, 2))
+    tau[0, 0, 0] = 4.5  # pitch 1.5 N m beyond its limit
+    tau[1, 0, 0] = -2.9  # within it
+    tau[2, 1, 1] = -3.6  # roll 0.6 N m beyond, the other sign
     height = np.full((3, 2), 0.25)
     tilt = ankle_tilt(tau, axes, effort, normal, height)
     # dF = (n x dM) / z: a pitch moment (about +y) tilts the force along -x
@@ -105,6 +131,38 @@ def test_ankle_tilt_closed_form() -> None:
     np.testing.assert_allclose(tilt[1], 0.0, atol=1e-12)
     np.testing.assert_allclose(tilt[2, 1], [0.0, -0.6 / 0.25, 0.0], atol=1e-12)
     np.testing.assert_allclose(tilt[0, 1], 0.0, atol=1e-12)
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-0.03, 0.03), st.floats(0.22, 0.27))
+def test_ankle_torques_from_the_sole_poses_match_the_legs_jacobians(
+    seed: int, com_y: float, com_z: float
+) -> None:
+    # the fast path (sole pose and roll angle only) against J^T W over the whole leg
+    model = nao()
+    rng = np.random.default_rng(seed)
+    trajectory = standing((0.0, 0.05, 0.0), (0.02, -0.05, 0.0), (0.01, com_y, com_z), n=1)
+    q = configurations(trajectory, model)[0]
+    torso = np.eye(4)
+    torso[:3, :3] = pin.rpy.rpyToMatrix(*rng.uniform(-0.2, 0.2, 3))
+    torso[:3, 3] = rng.uniform(-0.1, 0.1, 3)
+    data = model.model.createData()
+    pin.framesForwardKinematics(model.model, data, q)
+    sole_pose = np.empty((1, 2, 4, 4))
+    for s, frame in enumerate(("l_sole", "r_sole")):
+        sole_pose[0, s] = torso @ data.oMf[model.frame_id(frame)].homogeneous
+    force = rng.normal(size=(1, 2, 3)) * 10.0
+    cop = sole_pose[:, :, :3, 3] + rng.uniform(-0.05, 0.05, (1, 2, 3))
+    normal = sole_pose[:, :, :3, 2]
+    yaw = rng.normal(size=(1, 2))
+    contacts = np.array([[True, True]])
+    full, _ = leg_torques(model, q[None], torso[None], contacts, force, cop, yaw, normal)
+    index = {n: j for j, n in enumerate(trajectory.joint_names)}
+    roll = trajectory.positions_rad[:, [index["LAnkleRoll"], index["RAnkleRoll"]]]
+    tau, axes = ankle_torques(ankle_geometry(model), sole_pose, roll, force, cop, yaw, normal)
+    np.testing.assert_allclose(tau, full[..., 4:6], atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(axes, axis=-1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(ankle_geometry(model).effort_nm, leg_efforts(model)[:, 4:6])
 
 
 def test_effort_utilisation_only_in_single_support_with_a_deficit() -> None:

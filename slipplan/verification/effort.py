@@ -35,6 +35,8 @@ and the servos' own ringing.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -44,10 +46,14 @@ from slipplan.verification.kinematics import SOLE_FRAMES
 
 __all__ = [
     "ANKLE_JOINTS",
+    "AnkleGeometry",
+    "ankle_geometry",
     "ankle_tilt",
+    "ankle_torques",
     "effort_utilisation",
     "leg_efforts",
     "leg_torques",
+    "may_exceed",
 ]
 
 #: The joints that set a sole's centre of pressure (indices 4 and 5 of
@@ -117,6 +123,145 @@ def leg_torques(
     return tau, axes
 
 
+@dataclass(frozen=True)
+class AnkleGeometry:
+    """Where each ankle's joints lie in its sole's frame (the foot is rigid below them).
+
+    Attributes:
+        roll_origin_m: The roll joint's origin (2, 3), m, sole frame.
+        roll_axis: The roll joint's unit axis (2, 3), sole frame (fixed in the foot).
+        pitch_origin_m: The pitch joint's origin at zero roll (2, 3), m, sole frame.
+        pitch_axis: The pitch joint's unit axis at zero roll (2, 3), sole frame; a roll of
+            ``q`` turns it (and that origin) by ``-q`` about the roll axis.
+        effort_nm: The [pitch, roll] effort limits (2, 2), N m.
+    """
+
+    roll_origin_m: NDArray
+    roll_axis: NDArray
+    pitch_origin_m: NDArray
+    pitch_axis: NDArray
+    effort_nm: NDArray
+
+
+def ankle_geometry(nao: NaoModel) -> AnkleGeometry:
+    """:class:`AnkleGeometry` of the loaded model, from its zero configuration (built once
+    for the last model passed)."""
+    if not _LAST_GEOMETRY or _LAST_GEOMETRY[0][0] is not nao:
+        _LAST_GEOMETRY[:] = [(nao, _geometry(nao))]
+    return _LAST_GEOMETRY[0][1]
+
+
+_LAST_GEOMETRY: list[tuple[NaoModel, AnkleGeometry]] = []
+
+
+def _geometry(nao: NaoModel) -> AnkleGeometry:
+    import pinocchio as pin
+
+    model = nao.model
+    data = model.createData()
+    q = pin.neutral(model)
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    out: dict[str, list[NDArray]] = {k: [] for k in ("ro", "ra", "po", "pa")}
+    for s, prefix in enumerate("LR"):
+        sole = data.oMf[nao.frame_id(SOLE_FRAMES[s])]
+        for key, name in (("r", "AnkleRoll"), ("p", "AnklePitch")):
+            jid = model.getJointId(prefix + name)
+            local = pin.getJointJacobian(model, data, jid, pin.LOCAL)[3:, model.joints[jid].idx_v]
+            axis = sole.rotation.T @ data.oMi[jid].rotation @ local
+            out[key + "a"].append(axis / np.linalg.norm(axis))
+            out[key + "o"].append(sole.rotation.T @ (data.oMi[jid].translation - sole.translation))
+    effort = leg_efforts(nao)[:, _ANKLES]
+    return AnkleGeometry(*(np.array(out[k]) for k in ("ro", "ra", "po", "pa")), effort_nm=effort)
+
+
+def _turn(axis: NDArray, angle: NDArray, v: NDArray) -> NDArray:
+    """``v`` (3,) turned by ``angle`` (T,) about the unit ``axis`` (3,) (Rodrigues) (T, 3)."""
+    c, s = np.cos(angle), np.sin(angle)
+    k = axis
+    kxv = np.array(
+        [k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2], k[0] * v[1] - k[1] * v[0]]
+    )
+    return np.multiply.outer(c, v - k * (k @ v)) + np.multiply.outer(s, kxv) + k * (k @ v)
+
+
+def _triple(a: NDArray, r: NDArray, f: NDArray) -> NDArray:
+    """``a . (r x f)`` row by row (T,) for (T, 3) or (3,) arrays."""
+    return (
+        a[..., 0] * (r[..., 1] * f[..., 2] - r[..., 2] * f[..., 1])
+        + a[..., 1] * (r[..., 2] * f[..., 0] - r[..., 0] * f[..., 2])
+        + a[..., 2] * (r[..., 0] * f[..., 1] - r[..., 1] * f[..., 0])
+    )
+
+
+def ankle_torques(
+    geometry: AnkleGeometry,
+    sole_pose: NDArray,
+    roll_rad: NDArray,
+    force_n: NDArray,
+    cop_m: NDArray,
+    yaw_moment_nm: NDArray,
+    normal: NDArray,
+) -> tuple[NDArray, NDArray]:
+    """The ankle joints' torques that hold each sole's ground wrench, from the sole poses and
+    the roll angles alone (:func:`leg_torques`' ankle columns, without a pass of the model).
+
+    Args:
+        geometry: :func:`ankle_geometry`.
+        sole_pose: Sole poses in the world (T, 2, 4, 4).
+        roll_rad: The ankle roll angles (T, 2), rad.
+        force_n: Each sole's ground force (T, 2, 3), N, world.
+        cop_m: Each sole's centre of pressure (T, 2, 3), m, world.
+        yaw_moment_nm: Each sole's moment about its normal at the CoP (T, 2), N m.
+        normal: The ground's unit normal under each sole (T, 2, 3).
+
+    Returns:
+        [pitch, roll] torques (T, 2, 2), N m (signs as :func:`leg_torques`), and the joints'
+        world axes (T, 2, 2, 3).
+    """
+    n = sole_pose.shape[0]
+    tau = np.empty((n, 2, 2))
+    axes = np.empty((n, 2, 2, 3))
+    for s in (0, 1):
+        rot, origin = sole_pose[:, s, :3, :3], sole_pose[:, s, :3, 3]
+        # the wrench in the sole's frame
+        force = np.einsum("tji,tj->ti", rot, force_n[:, s])
+        cop = np.einsum("tji,tj->ti", rot, cop_m[:, s] - origin)
+        yaw = np.einsum("tji,tj->ti", rot, normal[:, s]) * yaw_moment_nm[:, s, None]
+        ra, ro = geometry.roll_axis[s], geometry.roll_origin_m[s]
+        pa = _turn(ra, -roll_rad[:, s], geometry.pitch_axis[s])
+        po = ro + _turn(ra, -roll_rad[:, s], geometry.pitch_origin_m[s] - ro)
+        tau[:, s, 0] = _triple(pa, cop - po, force) + np.einsum("ti,ti->t", pa, yaw)
+        tau[:, s, 1] = _triple(ra, cop - ro, force) + yaw @ ra
+        axes[:, s, 0] = np.einsum("tij,tj->ti", rot, pa)
+        axes[:, s, 1] = rot @ ra
+    return tau, axes
+
+
+def may_exceed(
+    geometry: AnkleGeometry,
+    sole_pose: NDArray,
+    force_n: NDArray,
+    cop_m: NDArray,
+    yaw_moment_nm: NDArray,
+) -> NDArray:
+    """Where an ankle joint may need more than its limit (T, 2) bool: a cheap bound on the
+    moment about the ankle, ``|c - o| |F| + |d_n| |F_t| + |d_t| |F| + |yaw|`` (``o`` the
+    sole point, ``d`` the farthest joint origin from it in the sole frame, split along and
+    across the sole's normal, ``F_t`` the force across that normal), below the smaller limit
+    everywhere else. Arguments as :func:`ankle_torques`."""
+    origins = np.concatenate([geometry.roll_origin_m, geometry.pitch_origin_m])
+    reach = np.linalg.norm(geometry.pitch_origin_m - geometry.roll_origin_m, axis=1).max()
+    d_n = np.abs(origins[:, 2]).max() + reach
+    d_t = np.hypot(origins[:, 0], origins[:, 1]).max() + reach
+    arm = np.linalg.norm(cop_m - sole_pose[..., :3, 3], axis=-1)
+    force = np.linalg.norm(force_n, axis=-1)
+    along = np.einsum("tsk,tsk->ts", force_n, sole_pose[..., :3, 2])
+    across = np.sqrt(np.maximum(force * force - along * along, 0.0))
+    bound = arm * force + d_n * across + d_t * force + np.abs(yaw_moment_nm)
+    return ~(bound < geometry.effort_nm.min())
+
+
 def ankle_tilt(
     tau: NDArray, axes: NDArray, effort: NDArray, normal: NDArray, height_m: NDArray
 ) -> NDArray:
@@ -124,14 +269,15 @@ def ankle_tilt(
     3), N, world (module docstring); zero where no ankle joint exceeds its limit.
 
     Args:
-        tau: Leg torques (T, 2, 6), N m (:func:`leg_torques`; NaN out of contact).
-        axes: The ankle joints' world axes (T, 2, 2, 3).
-        effort: Effort limits (2, 6), N m (:func:`leg_efforts`).
+        tau: The ankles' [pitch, roll] torques (T, 2, 2), N m (:func:`ankle_torques`; NaN
+            counts as none).
+        axes: Those joints' world axes (T, 2, 2, 3).
+        effort: Their effort limits (2, 2), N m (:attr:`AnkleGeometry.effort_nm`).
         normal: Ground normals (T, 2, 3).
         height_m: The COM's height over each sole's CoP along its normal (T, 2), m (> 0).
     """
-    ankle = np.nan_to_num(tau[..., _ANKLES])
-    excess = np.sign(ankle) * np.maximum(np.abs(ankle) - effort[None, :, _ANKLES], 0.0)
+    ankle = np.nan_to_num(tau)
+    excess = np.sign(ankle) * np.maximum(np.abs(ankle) - effort[None], 0.0)
     deficit = np.einsum("tsa,tsak->tsk", excess, np.nan_to_num(axes))
     along = np.einsum("tsk,tsk->ts", deficit, normal)
     tangential = deficit - along[..., None] * normal

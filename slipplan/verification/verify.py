@@ -303,21 +303,34 @@ def _effort_limited(
     """``report`` with the single-support soles' utilisation under their ankles' effort
     limits where it is the larger, and such a sole slipping where it reaches 1."""
     from slipplan.verification.effort import (
+        ankle_geometry,
         ankle_tilt,
+        ankle_torques,
         effort_utilisation,
-        leg_efforts,
-        leg_torques,
+        may_exceed,
     )
 
-    assert report.cop_m is not None and report.yaw_moment_nm is not None  # the wrench model's
-    tau, axes = leg_torques(
-        nao, configurations(trajectory, nao), kin.torso_pose, report.contacts, report.force_n,
-        report.cop_m, report.yaw_moment_nm, report.normal,
-    )  # fmt: skip
-    height = np.einsum("tk,tsk->ts", report.com_m, report.normal) - np.einsum(
-        "tsk,tsk->ts", report.cop_m, report.normal
+    if report.cop_m is None or report.yaw_moment_nm is None:  # not the wrench model's report
+        raise ParameterError("effort_limits", True, "False under model 'leg_axis'")
+    on = report.contacts
+    geometry = ankle_geometry(nao)
+    cop, yaw = np.nan_to_num(report.cop_m), np.nan_to_num(report.yaw_moment_nm)
+    judged = (on[:, 0] != on[:, 1]) & np.any(  # only single supports are judged
+        on & may_exceed(geometry, kin.sole_pose, report.force_n, cop, yaw), axis=1
     )
-    tilt = ankle_tilt(tau, axes, leg_efforts(nao), report.normal, height)
+    single = np.flatnonzero(judged)
+    index = {name: j for j, name in enumerate(trajectory.joint_names)}
+    roll = trajectory.positions_rad[single][:, [index["LAnkleRoll"], index["RAnkleRoll"]]]
+    normal = report.normal[single]
+    tau, axes = ankle_torques(
+        geometry, kin.sole_pose[single], roll, report.force_n[single], report.cop_m[single],
+        report.yaw_moment_nm[single], normal,
+    )  # fmt: skip
+    height = np.einsum("tk,tsk->ts", report.com_m[single], normal) - np.einsum(
+        "tsk,tsk->ts", report.cop_m[single], normal
+    )
+    tilt = np.zeros(report.force_n.shape)
+    tilt[single] = ankle_tilt(tau, axes, geometry.effort_nm, normal, height)
     limited = effort_utilisation(tilt, report.force_n, report.normal, report.mu, report.contacts)
     worse = np.isfinite(limited) & ~(limited <= report.utilisation)
     slips = worse & (limited >= 1.0) & (report.state == FootLabel.STICK)

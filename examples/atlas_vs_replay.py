@@ -7,8 +7,9 @@ each job folder of an atlas output (``OUT/jobs/JOB``: ``joints.csv``, ``plan.jso
 
 * verify with ``double_support="compliance"`` (the servo-compliance split of the double
   supports, :mod:`slipplan.verification.compliance`), and
-* verify with ``effort_limits=True`` (the stance ankles' effort limits in single support,
-  :mod:`slipplan.verification.effort`; its agreement count follows the table), and
+* verify with ``effort_limits=False`` (without the stance ankles' effort limits in single
+  support, :mod:`slipplan.verification.effort`, which verify's default has; its agreement
+  count follows the table), and
 * the MuJoCo replay, exactly as ``slipplan simulate OUT/jobs/JOB --torque-limits urdf`` gives
   it (the job's own floor, NAO's effort limits, the control run at mu 2): its verdict, the
   largest slide of a stance phase beyond the control run's (the verdict "slips" beyond
@@ -174,8 +175,8 @@ def judge(job: Path) -> dict[str, Any]:
         row[key] = {"verdict": report.verdict, "max_utilisation": report.max_utilisation}
     report = verify(trajectory, Surface(problem.terrain, problem.friction),
                     anchor_xy_m=anchor[:2], model=verification_model(problem),
-                    effort_limits=verification_model(problem) == "wrench")  # fmt: skip
-    row["effort"] = {"verdict": report.verdict, "max_utilisation": report.max_utilisation}
+                    effort_limits=False)  # fmt: skip
+    row["no_effort"] = {"verdict": report.verdict, "max_utilisation": report.max_utilisation}
     row["replay"] = _replay(job)
     return row
 
@@ -260,7 +261,7 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
             f"{s['worst_phase']} | "
             f"{agreement(r, 'verify')} | {agreement(r, 'compliance')} |"
         )
-    for key in ("verify", "compliance", "effort"):
+    for key in ("verify", "compliance", "no_effort"):
         if not all(key in r for r in rows):
             continue
         words = [agreement(r, key) for r in rows]
@@ -297,7 +298,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for job in job_folders(args.atlas):
             record = job / RECORD
             row = json.loads(record.read_text()) if record.is_file() else None
-            if row is None or "effort" not in row or row.get("fingerprint") != fingerprint(job):
+            if row is None or "no_effort" not in row or row.get("fingerprint") != fingerprint(job):
                 out_of_time = time.monotonic() - started > args.time_budget_s
                 if out_of_time or (args.max_jobs is not None and judged >= args.max_jobs):
                     print(f"{job.name}: not judged (budget)", file=sys.stderr)

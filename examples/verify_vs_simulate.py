@@ -24,9 +24,9 @@ Run headless::
     python examples/verify_vs_simulate.py --verify-model wrench
     python examples/verify_vs_simulate.py --verify-model wrench --double-support compliance
 
-``--effort-limits`` judges with the wrench model's stance-ankle effort limits
-(:mod:`slipplan.verification.effort`). ``--double-support compliance`` judges with the wrench
-model's servo-compliance split of the double supports
+``--no-effort-limits`` judges without the wrench model's stance-ankle effort limits
+(:mod:`slipplan.verification.effort`, on by default). ``--double-support compliance`` judges
+with the wrench model's servo-compliance split of the double supports
 (:mod:`slipplan.verification.compliance`); ``--double-support slide`` by that split's
 estimated slide of the trailing sole (:mod:`slipplan.verification.slide`; the tables
 then give the longest estimated slide beside the worst utilisation).
@@ -154,13 +154,13 @@ def _verify(
     mu: float,
     model: str,
     double_support: str = "friction_optimal",
-    effort_limits: bool = False,
+    effort_limits: bool = True,
 ) -> tuple[str, float] | tuple[str, float, float]:
     kwargs: dict[str, object] = {}
     if double_support != "friction_optimal":
         kwargs["double_support"] = double_support
-    if effort_limits and model == "wrench":
-        kwargs["effort_limits"] = True
+    if not effort_limits and model == "wrench":
+        kwargs["effort_limits"] = False
     if "model" in inspect.signature(verify).parameters:
         kwargs["model"] = model
     elif model != "leg_axis":
@@ -197,7 +197,7 @@ def judge(
     verify_models: Sequence[str],
     replays: dict[tuple[str, float], dict] | None = None,
     double_support: str = "friction_optimal",
-    effort_limits: bool = False,
+    effort_limits: bool = True,
 ) -> list[Row]:
     """Every walk on every floor, judged by verify (its wrench model's ``double_support``)
     and by the simulation (or with the simulation's figures of ``replays``, an earlier run's
@@ -346,8 +346,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="friction_optimal", help="verify(double_support=...) of the wrench model",
     )  # fmt: skip
     parser.add_argument(
-        "--effort-limits", action="store_true",
-        help="verify(effort_limits=True) of the wrench model (the stance ankles' effort limits)",
+        "--no-effort-limits", dest="effort_limits", action="store_false",
+        help="verify(effort_limits=False): the wrench model without the stance ankles' limits",
     )  # fmt: skip
     parser.add_argument(
         "--replays", type=Path,

@@ -184,8 +184,10 @@ def test_a_lean_beyond_the_ankles_limit_slips_where_the_default_verifies() -> No
     # at rest on one sole, the CoP under the COM: the ankle holds m g (x_COM - x_ankle)
     model = nao()
     trajectory = _single_support(0.075)
-    plain = verify(trajectory, 0.03, nao=model)
-    limited = verify(trajectory, 0.03, nao=model, effort_limits=True)
+    plain = verify(trajectory, 0.03, nao=model, effort_limits=False)
+    limited = verify(trajectory, 0.03, nao=model)  # the default under the wrench model
+    explicit = verify(trajectory, 0.03, nao=model, effort_limits=True)
+    np.testing.assert_array_equal(explicit.utilisation, limited.utilisation)
     assert plain.verdict == "verified"
     assert plain.max_utilisation < 1e-6  # no tangential force at rest
     mass = plain.mass_kg
@@ -220,7 +222,7 @@ def test_a_lean_beyond_the_ankles_limit_slips_where_the_default_verifies() -> No
     assert np.nanmax(limited.effort_tilt_n) == pytest.approx(tilt, rel=1e-6)
     # within the limit (the COM over the ankle) nothing changes
     near = _single_support(0.02)
-    a, b = verify(near, 0.03, nao=model), verify(near, 0.03, nao=model, effort_limits=True)
+    a, b = verify(near, 0.03, nao=model, effort_limits=False), verify(near, 0.03, nao=model)
     assert b.verdict == a.verdict
     np.testing.assert_array_equal(b.utilisation, a.utilisation)
     np.testing.assert_allclose(np.nan_to_num(b.effort_tilt_n), 0.0)
@@ -230,3 +232,6 @@ def test_effort_limits_need_the_wrench_model() -> None:
     trajectory = _single_support(0.02)
     with pytest.raises(ParameterError, match="effort_limits"):
         verify(trajectory, 0.5, model="leg_axis", effort_limits=True)
+    # the paper's model has no effort limits: its default judges the friction alone
+    report = verify(trajectory, 0.5, model="leg_axis")
+    assert report.effort_tilt_n is None

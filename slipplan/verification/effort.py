@@ -172,7 +172,13 @@ def _geometry(nao: NaoModel) -> AnkleGeometry:
             out[key + "a"].append(axis / np.linalg.norm(axis))
             out[key + "o"].append(sole.rotation.T @ (data.oMi[jid].translation - sole.translation))
     effort = leg_efforts(nao)[:, _ANKLES]
-    return AnkleGeometry(*(np.array(out[k]) for k in ("ro", "ra", "po", "pa")), effort_nm=effort)
+    return AnkleGeometry(
+        roll_origin_m=np.array(out["ro"]),
+        roll_axis=np.array(out["ra"]),
+        pitch_origin_m=np.array(out["po"]),
+        pitch_axis=np.array(out["pa"]),
+        effort_nm=effort,
+    )
 
 
 def _turn(axis: NDArray, angle: NDArray, v: NDArray) -> NDArray:

@@ -111,7 +111,7 @@ def verify(
     model: str = "wrench",
     joint_limit_tol_rad: float | None = JOINT_LIMIT_TOLERANCE_RAD,
     double_support: str = "friction_optimal",
-    effort_limits: bool = False,
+    effort_limits: bool | None = None,
 ) -> VerificationReport:
     """Verify a joint trajectory against slipping, from its joint angles alone.
 
@@ -147,7 +147,9 @@ def verify(
             ankle's URDF effort limit leaves of the wrench: where the ankle would need more,
             the sole must carry ``|F_t| + |dF|``, ``dF`` the force tilt of the moment it
             does not get (:mod:`slipplan.verification.effort`; the report's
-            ``effort_tilt_n``).
+            ``effort_tilt_n``). ``None`` (the default): on under the wrench model, off under
+            ``leg_axis`` (the paper's robot has no such limit); ``True`` needs the wrench
+            model; ``False`` gives the friction test alone.
 
     Returns:
         A :class:`VerificationReport`.
@@ -165,7 +167,7 @@ def verify(
             "double_support", double_support, "'friction_optimal', 'compliance' or 'slide'"
         )
     if effort_limits and model != "wrench":
-        raise ParameterError("effort_limits", effort_limits, "False under model 'leg_axis'")
+        raise ParameterError("effort_limits", effort_limits, "False or None under 'leg_axis'")
     ground = Surface.of(surface)
     terrain, friction = ground.terrain, ground.friction
     nao = default_nao() if nao is None else nao
@@ -202,7 +204,9 @@ def verify(
             report = _servo_split(report, trajectory, kin, wrench, nao)
         elif double_support == "slide":
             report = _servo_slide(report, trajectory, kin, wrench, nao)
-        return _effort_limited(report, trajectory, kin, nao) if effort_limits else report
+        if effort_limits is False:
+            return report
+        return _effort_limited(report, trajectory, kin, nao)
     # One pass over both feet of every sample, one array per coordinate: the feet in contact
     # carry the robot (both: two-leg least squares; one: that leg alone), the others nothing.
     on = kin.contacts

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -235,3 +237,12 @@ def test_effort_limits_need_the_wrench_model() -> None:
     # the paper's model has no effort limits: its default judges the friction alone
     report = verify(trajectory, 0.5, model="leg_axis")
     assert report.effort_tilt_n is None
+
+
+def test_cli_no_effort_limits(tmp_path: Path) -> None:
+    from slipplan.cli import main
+
+    joints = tmp_path / "lean.csv"
+    _single_support(0.075).to_csv(joints)
+    assert main(["verify", str(joints), "--mu", "0.03"]) == 1  # the ankle's limit: a slip
+    assert main(["verify", str(joints), "--mu", "0.03", "--no-effort-limits"]) == 0

@@ -54,6 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(default), also the servo-compliance split's trailing sole in its cone, or that "
         "sole's estimated slide within 1 mm (README: 'Where verify and the replay part')",
     )  # fmt: skip
+    parser.add_argument(
+        "--no-effort-limits", dest="effort_limits", action="store_false",
+        help="wrench model: judge friction alone, without the stance ankles' URDF effort limits "
+        "(on by default; README: 'Where verify and the replay part')",
+    )  # fmt: skip
     parser.add_argument("-o", "--out", metavar="REPORT", help="write the report as JSON")
     parser.add_argument("--plot", metavar="PNG", help="write the utilisation figure")
     parser.add_argument("--force", action="store_true", help="overwrite REPORT / PNG")
@@ -130,6 +135,7 @@ def run(args: argparse.Namespace) -> int:
         velocity_tol_mps=args.velocity_tol_mps,
         model=args.model,
         double_support=args.double_support,
+        effort_limits=None if args.effort_limits else False,
     )
     if not report.matches:  # no verdict to give: nothing is written
         raise DataFileError(str(joints), report.mismatch)

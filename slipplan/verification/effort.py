@@ -255,14 +255,15 @@ def may_exceed(
     moment about the ankle, ``|c - o| |F| + |d_n| |F_t| + |d_t| |F| + |yaw|`` (``o`` the
     sole point, ``d`` the farthest joint origin from it in the sole frame, split along and
     across the sole's normal, ``F_t`` the force across that normal), below the smaller limit
-    everywhere else. Arguments as :func:`ankle_torques`."""
+    everywhere else. Arguments as :func:`ankle_torques`, or one sole per sample (the
+    ``(T, 2)`` axes as ``(T,)``)."""
     origins = np.concatenate([geometry.roll_origin_m, geometry.pitch_origin_m])
     reach = np.linalg.norm(geometry.pitch_origin_m - geometry.roll_origin_m, axis=1).max()
     d_n = np.abs(origins[:, 2]).max() + reach
     d_t = np.hypot(origins[:, 0], origins[:, 1]).max() + reach
     arm = np.linalg.norm(cop_m - sole_pose[..., :3, 3], axis=-1)
     force = np.linalg.norm(force_n, axis=-1)
-    along = np.einsum("tsk,tsk->ts", force_n, sole_pose[..., :3, 2])
+    along = np.einsum("...k,...k->...", force_n, sole_pose[..., :3, 2])
     across = np.sqrt(np.maximum(force * force - along * along, 0.0))
     bound = arm * force + d_n * across + d_t * force + np.abs(yaw_moment_nm)
     return ~(bound < geometry.effort_nm.min())

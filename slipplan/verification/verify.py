@@ -318,23 +318,29 @@ def _effort_limited(
         raise ParameterError("effort_limits", True, "False under model 'leg_axis'")
     on = report.contacts
     geometry = ankle_geometry(nao)
-    cop, yaw = np.nan_to_num(report.cop_m), np.nan_to_num(report.yaw_moment_nm)
-    judged = (on[:, 0] != on[:, 1]) & np.any(  # only single supports are judged
-        on & may_exceed(geometry, kin.sole_pose, report.force_n, cop, yaw), axis=1
-    )
-    single = np.flatnonzero(judged)
+    rows = np.flatnonzero(on[:, 0] != on[:, 1])  # only single supports are judged
+    side = np.where(on[rows, 0], 0, 1)
+    near = may_exceed(
+        geometry, kin.sole_pose[rows, side], report.force_n[rows, side],
+        report.cop_m[rows, side], report.yaw_moment_nm[rows, side],
+    )  # fmt: skip
+    single = rows[near]
+    if single.size == 0:  # no ankle near its limit: the friction test's report stands
+        return dataclasses.replace(report, effort_tilt_n=np.where(on, 0.0, np.nan))
     index = {name: j for j, name in enumerate(trajectory.joint_names)}
     roll = trajectory.positions_rad[single][:, [index["LAnkleRoll"], index["RAnkleRoll"]]]
     normal = report.normal[single]
     tau, axes = ankle_torques(
-        geometry, kin.sole_pose[single], roll, report.force_n[single], report.cop_m[single],
-        report.yaw_moment_nm[single], normal,
+        geometry, kin.sole_pose[single], roll, report.force_n[single],
+        np.nan_to_num(report.cop_m[single]), np.nan_to_num(report.yaw_moment_nm[single]),
+        normal,
     )  # fmt: skip
     height = np.einsum("tk,tsk->ts", report.com_m[single], normal) - np.einsum(
-        "tsk,tsk->ts", report.cop_m[single], normal
+        "tsk,tsk->ts", np.nan_to_num(report.cop_m[single]), normal
     )
     tilt = np.zeros(report.force_n.shape)
     tilt[single] = ankle_tilt(tau, axes, geometry.effort_nm, normal, height)
+    tilt[single, 1 - side[near]] = 0.0  # the swing sole's (out of contact) is no tilt
     limited = effort_utilisation(tilt, report.force_n, report.normal, report.mu, report.contacts)
     worse = np.isfinite(limited) & ~(limited <= report.utilisation)
     slips = worse & (limited >= 1.0) & (report.state == FootLabel.STICK)

@@ -298,7 +298,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for job in job_folders(args.atlas):
             record = job / RECORD
             row = json.loads(record.read_text()) if record.is_file() else None
-            if row is None or "no_effort" not in row or row.get("fingerprint") != fingerprint(job):
+            if row is None or row.get("fingerprint") != fingerprint(job):
                 out_of_time = time.monotonic() - started > args.time_budget_s
                 if out_of_time or (args.max_jobs is not None and judged >= args.max_jobs):
                     print(f"{job.name}: not judged (budget)", file=sys.stderr)

@@ -26,8 +26,9 @@ give the wrench the joints need, and the ground force is not verify's:
   ``dF`` in either direction, and the bound it must carry is ``|F_t| + |dF|``.
 
 :func:`effort_utilisation` gives ``(|F_t| + |dF|) / (mu F_n)`` on the single-support samples
-whose ankle exceeds its limit; ``verify(..., effort_limits=True)`` labels a stance sole that
-reaches 1 there a slip (README, "Where verify and the replay part"). What it neglects: the
+whose ankle exceeds its limit; :func:`effort_limited` is what ``verify`` does with it by
+default (``effort_limits=False`` turns it off): a stance sole that reaches 1 there is a slip
+(README, "Where verify and the replay part"). What it neglects: the
 body's rotational inertia (it makes ``dF`` smaller), the knee's and hip's limits (they move the
 body, not the centre of pressure), the double supports (the other sole can take the deficit)
 and the servos' own ringing.
@@ -35,14 +36,20 @@ and the servos' own ringing.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from slipplan.errors import ParameterError
+from slipplan.motion.trajectory import JointTrajectory
 from slipplan.robots import NaoModel
 from slipplan.verification.compliance import LEG_JOINTS
 from slipplan.verification.kinematics import SOLE_FRAMES
+from slipplan.verification.report import VerificationReport
+from slipplan.verification.sole import FootLabel
 
 __all__ = [
     "ANKLE_JOINTS",
@@ -50,6 +57,7 @@ __all__ = [
     "ankle_geometry",
     "ankle_tilt",
     "ankle_torques",
+    "effort_limited",
     "effort_utilisation",
     "leg_efforts",
     "leg_torques",
@@ -313,3 +321,49 @@ def effort_utilisation(
     judged = single & (extra > 0.0) & (fn > 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(judged, (ft + extra) / (mu * fn), np.nan)
+
+
+def effort_limited(
+    report: VerificationReport, trajectory: JointTrajectory, kin: Any, nao: NaoModel
+) -> VerificationReport:
+    """``report`` (the wrench model's) with the single-support soles' utilisation under their
+    ankles' effort limits where it is the larger, such a sole slipping where it reaches 1, and
+    ``effort_tilt_n``; ``kin`` the trajectory's world kinematics (its ``sole_pose``)."""
+    if report.cop_m is None or report.yaw_moment_nm is None:  # not the wrench model's report
+        raise ParameterError("effort_limits", True, "False under model 'leg_axis'")
+    on = report.contacts
+    geometry = ankle_geometry(nao)
+    rows = np.flatnonzero(on[:, 0] != on[:, 1])  # only single supports are judged
+    side = np.where(on[rows, 0], 0, 1)
+    near = may_exceed(
+        geometry, kin.sole_pose[rows, side], report.force_n[rows, side],
+        report.cop_m[rows, side], report.yaw_moment_nm[rows, side],
+    )  # fmt: skip
+    single = rows[near]
+    if single.size == 0:  # no ankle near its limit: the friction test's report stands
+        return dataclasses.replace(report, effort_tilt_n=np.where(on, 0.0, np.nan))
+    index = {name: j for j, name in enumerate(trajectory.joint_names)}
+    roll = trajectory.positions_rad[single][:, [index["LAnkleRoll"], index["RAnkleRoll"]]]
+    normal = report.normal[single]
+    tau, axes = ankle_torques(
+        geometry, kin.sole_pose[single], roll, report.force_n[single],
+        np.nan_to_num(report.cop_m[single]), np.nan_to_num(report.yaw_moment_nm[single]),
+        normal,
+    )  # fmt: skip
+    height = np.einsum("tk,tsk->ts", report.com_m[single], normal) - np.einsum(
+        "tsk,tsk->ts", np.nan_to_num(report.cop_m[single]), normal
+    )
+    tilt = np.zeros(report.force_n.shape)
+    tilt[single] = ankle_tilt(tau, axes, geometry.effort_nm, normal, height)
+    tilt[single, 1 - side[near]] = 0.0  # the swing sole's (out of contact) is no tilt
+    limited = effort_utilisation(tilt, report.force_n, report.normal, report.mu, report.contacts)
+    worse = np.isfinite(limited) & ~(limited <= report.utilisation)
+    slips = worse & (limited >= 1.0) & (report.state == FootLabel.STICK)
+    angle = np.arctan(report.mu) - np.arctan(limited * report.mu)
+    return dataclasses.replace(
+        report,
+        utilisation=np.where(worse, limited, report.utilisation),
+        angle_margin_rad=np.where(worse, angle, report.angle_margin_rad),
+        state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
+        effort_tilt_n=np.where(report.contacts, np.linalg.norm(tilt, axis=-1), np.nan),
+    )

@@ -86,7 +86,7 @@ class VerificationReport:
         slide_m: Wrench model with ``double_support="slide"``: how far each trailing sole
             has slid since its double support began (T, 2), m, NaN elsewhere
             (:mod:`slipplan.verification.slide`).
-        effort_tilt_n: Wrench model with ``effort_limits=True``: the change of each stance
+        effort_tilt_n: Wrench model with the effort limits (the default): the change of each stance
             sole's tangential force its ankle's effort deficit makes (T, 2), N, NaN out of
             contact (:mod:`slipplan.verification.effort`).
     """

@@ -206,7 +206,9 @@ def verify(
             report = _servo_slide(report, trajectory, kin, wrench, nao)
         if effort_limits is False:
             return report
-        return _effort_limited(report, trajectory, kin, nao)
+        from slipplan.verification.effort import effort_limited
+
+        return effort_limited(report, trajectory, kin, nao)
     # One pass over both feet of every sample, one array per coordinate: the feet in contact
     # carry the robot (both: two-leg least squares; one: that leg alone), the others nothing.
     on = kin.contacts
@@ -298,59 +300,6 @@ def _servo_slide(
         report,
         state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
         slide_m=slides.slide_m,
-    )
-
-
-def _effort_limited(
-    report: VerificationReport, trajectory: JointTrajectory, kin: Any, nao: NaoModel
-) -> VerificationReport:
-    """``report`` with the single-support soles' utilisation under their ankles' effort
-    limits where it is the larger, and such a sole slipping where it reaches 1."""
-    from slipplan.verification.effort import (
-        ankle_geometry,
-        ankle_tilt,
-        ankle_torques,
-        effort_utilisation,
-        may_exceed,
-    )
-
-    if report.cop_m is None or report.yaw_moment_nm is None:  # not the wrench model's report
-        raise ParameterError("effort_limits", True, "False under model 'leg_axis'")
-    on = report.contacts
-    geometry = ankle_geometry(nao)
-    rows = np.flatnonzero(on[:, 0] != on[:, 1])  # only single supports are judged
-    side = np.where(on[rows, 0], 0, 1)
-    near = may_exceed(
-        geometry, kin.sole_pose[rows, side], report.force_n[rows, side],
-        report.cop_m[rows, side], report.yaw_moment_nm[rows, side],
-    )  # fmt: skip
-    single = rows[near]
-    if single.size == 0:  # no ankle near its limit: the friction test's report stands
-        return dataclasses.replace(report, effort_tilt_n=np.where(on, 0.0, np.nan))
-    index = {name: j for j, name in enumerate(trajectory.joint_names)}
-    roll = trajectory.positions_rad[single][:, [index["LAnkleRoll"], index["RAnkleRoll"]]]
-    normal = report.normal[single]
-    tau, axes = ankle_torques(
-        geometry, kin.sole_pose[single], roll, report.force_n[single],
-        np.nan_to_num(report.cop_m[single]), np.nan_to_num(report.yaw_moment_nm[single]),
-        normal,
-    )  # fmt: skip
-    height = np.einsum("tk,tsk->ts", report.com_m[single], normal) - np.einsum(
-        "tsk,tsk->ts", np.nan_to_num(report.cop_m[single]), normal
-    )
-    tilt = np.zeros(report.force_n.shape)
-    tilt[single] = ankle_tilt(tau, axes, geometry.effort_nm, normal, height)
-    tilt[single, 1 - side[near]] = 0.0  # the swing sole's (out of contact) is no tilt
-    limited = effort_utilisation(tilt, report.force_n, report.normal, report.mu, report.contacts)
-    worse = np.isfinite(limited) & ~(limited <= report.utilisation)
-    slips = worse & (limited >= 1.0) & (report.state == FootLabel.STICK)
-    angle = np.arctan(report.mu) - np.arctan(limited * report.mu)
-    return dataclasses.replace(
-        report,
-        utilisation=np.where(worse, limited, report.utilisation),
-        angle_margin_rad=np.where(worse, angle, report.angle_margin_rad),
-        state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
-        effort_tilt_n=np.where(report.contacts, np.linalg.norm(tilt, axis=-1), np.nan),
     )
 
 

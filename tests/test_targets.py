@@ -507,18 +507,21 @@ def test_an_edge_crossed_between_the_raise_probes_is_cleared_too(start_x):
     assert gap.min() >= clearance - 1e-9
 
 
-def test_when_the_symmetric_timing_fails_the_swing_takes_the_candidate_with_the_most_room():
+def test_when_the_symmetric_timing_fails_the_swing_takes_the_fitting_candidate_slowest_to_lift():
     """Brute force over :func:`timing_candidates` on the first left crossing of ``stairs_2cm``
     (a 16 cm step up a 2 cm riser in 0.9 s, the hip on that plan's COM path): the symmetric
-    timing runs a leg joint past its velocity limit, and :func:`choose_timing` returns the
-    candidate whose smaller room (the ankle's margin inside the reach, or SPEED_ROOM_M per
-    unit of velocity room) is the largest, not the first that fits (which runs a joint at 98 %
-    of its limit: the IK then hit it)."""
+    timing runs a leg joint past its velocity limit, and :func:`choose_timing` returns, among
+    the candidates that keep the ankle in reach and every joint within FIT_SPEED_RATIO of its
+    velocity limit, the one whose shorter vertical phase (lift-off or touch-down) is longest,
+    on a tie the one whose smaller room (the ankle's margin inside the reach, or SPEED_ROOM_M
+    per unit of velocity room) is largest; not the first that fits (which runs a joint at 98 %
+    of its limit: the IK then hit it), nor the one with the most room (a 15 % lift-off)."""
     import functools
 
     from slipplan.model.robot import RobotParams
     from slipplan.motion.swing import NAO_FOOTPRINT_M, footprint_points, swing_poses
     from slipplan.motion.swing_timing import (
+        FIT_SPEED_RATIO,
         SPEED_ROOM_M,
         SWING_REACH_SLACK_M,
         LegReach,
@@ -568,10 +571,14 @@ def test_when_the_symmetric_timing_fails_the_swing_takes_the_candidate_with_the_
     speeds = np.array([reach.speed_ratio(p, rows) for p in trials])
     assert speeds[0] > 1.0
     rooms = np.minimum(margins, SPEED_ROOM_M * (1.0 - speeds))
-    best = int(np.argmax(rooms))
+    phases = [sorted(round(v, 9) for v in (t.lift_end, 1.0 - t.drop_start)) for t in candidates]
+    vertical = np.array([p[0] for p in phases])
+    fitting = np.flatnonzero((margins >= 0.0) & (speeds <= FIT_SPEED_RATIO))
+    best = max(fitting, key=lambda k: (*phases[k], rooms[k]))
     chosen = choose_timing(make, reach, rows, start, end, 0.25)
     np.testing.assert_array_equal(chosen, trials[best])
-    assert speeds[best] < 0.8
+    assert speeds[best] <= FIT_SPEED_RATIO and margins[best] >= 0.0
+    assert vertical[best] > vertical[int(np.argmax(rooms))]
     fits = np.flatnonzero((margins >= 0.003) & (speeds <= 1.0))
     assert speeds[fits[0]] > 0.95
 

@@ -7,8 +7,10 @@ quintic in time) ignores the body: on a long step it can put the swinging ankle 
 where the leg reaches before the hip has come forward, or leave it behind after the hip has
 gone. :func:`choose_timing` keeps the symmetric timing when the ankle stays within
 :class:`LegReach` and otherwise takes, among earlier lift-off ends, later touch-down starts and
-travels that follow the hip's progress (:func:`timing_candidates`), the one with the most room
-in the leg's reach and in its joints' velocity limits.
+travels that follow the hip's progress (:func:`timing_candidates`), among those that fit, the
+one slowest to lift off and touch down (a 15 % lift-off on the stairs, where 20 % fits, ran
+the stance knee into its effort limit in the replay), else the one with the most room in the
+leg's reach and in its joints' velocity limits.
 Units: m, s (phases are shares of a swing's duration).
 """
 
@@ -24,6 +26,7 @@ from numpy.typing import NDArray
 from slipplan.robots.nao.params import link_m
 
 __all__ = [
+    "FIT_SPEED_RATIO",
     "SPEED_ROOM_M",
     "SWING_REACH_SLACK_M",
     "LegReach",
@@ -46,6 +49,10 @@ SPEED_ROOM_M = 0.01
 #: further out whatever the swing path; NAO's legs reach it (the stance legs' own hip offset
 #: moves with the posture by as much).
 SWING_REACH_SLACK_M = 0.006
+#: Fastest leg joint, as a fraction of its velocity limit, at which a candidate timing counts
+#: as fitting (:func:`choose_timing`); the whole-body IK adds the trunk's motion to the
+#: closed-form leg's, and a swing at 98 % of a limit drove the IK into it.
+FIT_SPEED_RATIO = 0.95
 
 
 def smoothstep(u: NDArray) -> NDArray:
@@ -226,11 +233,17 @@ def choose_timing(
     """Sole poses (n, 4, 4) of one swing on the timing that suits the leg.
 
     The symmetric timing of ``vertical_fraction`` when it keeps the ankle within ``reach``
-    and the joints within their velocity limits; else the one of :func:`timing_candidates`
-    with the most room, the smaller of the ankle's margin inside the reach and
-    :data:`SPEED_ROOM_M` times the fastest joint's room under its velocity limit (1 - speed
-    ratio); the first such on a tie. If none has room, the one that comes closest (the
-    whole-body IK then has the last word).
+    and the joints within their velocity limits; else, of the candidates of
+    :func:`timing_candidates` that fit (the ankle within ``reach``, no joint past
+    :data:`FIT_SPEED_RATIO` of its velocity limit), the one whose shorter vertical phase
+    (lift-off or touch-down) is longest, then whose longer one is, then with the most room:
+    the smaller of the ankle's margin inside the reach and :data:`SPEED_ROOM_M` times the
+    fastest joint's room under its velocity limit (1 - speed ratio). A quick lift-off
+    accelerates the swing leg up and the IK drops the trunk against it to hold the COM, which
+    the stance knee pays for (measured on ``stairs_2cm``: the right foot lifting off over 15 %
+    of its swing where 20 % fits saturated the left knee at its effort limit, its servo asking
+    5.5x the limit, 1.18x at 20 %). If none fits, the one with the most room; if none has room,
+    the one that comes closest (the whole-body IK then has the last word).
 
     Args:
         make: ``make(timing, hip_progress)`` -> the swing's sole poses at the sample ``rows``.
@@ -246,6 +259,7 @@ def choose_timing(
     clock = reach.hips_m if reach.clock_hips_m is None else reach.clock_hips_m
     progress = clock[rows, :2] @ along
     best, best_score = np.empty((0, 4, 4)), -np.inf
+    fit, fit_key = None, (-np.inf, -np.inf, -np.inf)
     for k, timing in enumerate(timing_candidates(vertical_fraction)):
         trial = make(timing, progress)
         margin = reach.margin_m(trial, rows)
@@ -255,4 +269,7 @@ def choose_timing(
         score = min(margin, SPEED_ROOM_M * (1.0 - speed))
         if score > best_score:
             best, best_score = trial, score
-    return best
+        key = (*sorted(round(v, 9) for v in (timing.lift_end, 1.0 - timing.drop_start)), score)
+        if speed <= FIT_SPEED_RATIO and margin >= 0.0 and key > fit_key:
+            fit, fit_key = trial, key
+    return best if fit is None else fit

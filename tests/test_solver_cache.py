@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from slipplan.errors import ParameterError
-from slipplan.planner import build_nlp, plan
+from slipplan.planner import build_nlp, cache_file, plan
 from slipplan.planner.cache import SUFFIX, SolverCache, SolverCacheWarning
 from slipplan.planner.structure import solver_key
 from slipplan.problem import load_problem
@@ -77,14 +77,27 @@ def test_plan_json_records_solver_and_options(cold: dict) -> None:
     assert record["casadi_version"] == casadi.__version__
 
 
-@pytest.mark.parametrize("damage", ["flip", "truncate", "garbage", "check"])
+@pytest.mark.parametrize(
+    "damage", ["flip", "truncate", "garbage", "check", "solver_flip", "solver_cut", "solver_gone"]
+)
 def test_damaged_file_is_rebuilt_with_a_warning_and_the_same_plan(
     tmp_path: Path, cold: dict, damage: str
 ) -> None:
     plan(small(), cache=SolverCache(directory=tmp_path, disk=True))
     (path,) = files(tmp_path)
     raw = path.read_bytes()
-    if damage == "flip":  # one byte inside the solver's section
+    solver_file = cache_file.solver_path(path)
+    solver_raw = solver_file.read_bytes()
+    if damage == "solver_flip":  # one byte inside the solver's own file
+        i = len(solver_raw) // 2
+        solver_file.write_bytes(
+            solver_raw[:i] + bytes([solver_raw[i] ^ 0x01]) + solver_raw[i + 1 :]
+        )
+    elif damage == "solver_cut":
+        solver_file.write_bytes(solver_raw[:-100])
+    elif damage == "solver_gone":
+        solver_file.unlink()
+    elif damage == "flip":  # one byte inside the NLP's section
         i = len(raw) - 1000
         path.write_bytes(raw[:i] + bytes([raw[i] ^ 0x01]) + raw[i + 1 :])
     elif damage == "truncate":
@@ -162,9 +175,10 @@ def test_disk_layer_keeps_its_size_bound(tmp_path: Path) -> None:
     cache = SolverCache(directory=tmp_path, disk=True, max_disk_mb=1e-3)  # smaller than one file
     plan(small(1), cache=cache)
     plan(small(2), cache=cache)
-    (kept,) = files(tmp_path)  # the newest only
+    (kept,) = files(tmp_path)  # the newest only, with its solver file
     key = cache.memory[next(reversed(cache.memory))].key
     assert kept == cache.path(key, solver_key(small(2).solver, False))
+    assert sorted(tmp_path.iterdir()) == [kept, cache_file.solver_path(kept)]
 
 
 @pytest.mark.parametrize("value", [0, -1, 1.5, True])
@@ -413,3 +427,34 @@ def test_lean_ipopt_steps_keep_the_plan_within_the_stated_tolerance(
         gap = np.max(np.abs(np.asarray(lean.forces_n[side]) - np.asarray(full.forces_n[side])))
         assert float(gap) < LEAN_TOLERANCE_N
     assert abs(lean.required_mu - full.required_mu) < 1e-4
+
+
+def test_mumps_working_space_leaves_the_plan_bit_identical(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """MUMPS's working space (``solve.MUMPS_MEM_PERCENT``, IPOPT's default 1000 %) changes
+    neither pivots nor iterates: the plan, cold and warm-started, equals IPOPT's default's."""
+    import importlib
+
+    solve_module = importlib.import_module("slipplan.planner.solve")
+    assert solve_module.MUMPS_MEM_PERCENT < 1000  # the default allocates less than IPOPT's
+    problem = load_problem(ROOT / "problems" / "flat_wet.toml")
+    goal = dataclasses.replace(problem.goal, position_m=(0.29, 0.0))  # 1 cm nearer: a warm re-solve
+    small_cache = SolverCache(disk=False)
+    small = plan(problem, cache=small_cache)
+    small_warm = plan(dataclasses.replace(problem, goal=goal), warm_start=small, cache=small_cache)
+    ipopt_cache = SolverCache(disk=False)  # the same structure, no solver yet
+    for key, structure in small_cache.memory.items():
+        ipopt_cache.memory[key] = dataclasses.replace(structure, solvers={})
+    monkeypatch.setattr(solve_module, "MUMPS_MEM_PERCENT", 1000)
+    default = plan(problem, cache=ipopt_cache)
+    default_warm = plan(
+        dataclasses.replace(problem, goal=goal), warm_start=default, cache=ipopt_cache
+    )
+    assert small.solver["options"]["ipopt"]["mumps_mem_percent"] < 1000
+    assert default.solver["options"]["ipopt"]["mumps_mem_percent"] == 1000
+    for a, b in ((small, default), (small_warm, default_warm)):
+        assert a.status == b.status == "Solve_Succeeded" and a.iterations == b.iterations
+        assert a.solver_state is not None and b.solver_state is not None
+        assert np.array_equal(a.solver_state.x, b.solver_state.x)
+        assert np.array_equal(a.solver_state.lam_g, b.solver_state.lam_g)

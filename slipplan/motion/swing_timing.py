@@ -269,7 +269,9 @@ def choose_timing(
         score = min(margin, SPEED_ROOM_M * (1.0 - speed))
         if score > best_score:
             best, best_score = trial, score
-        key = (*sorted(round(v, 9) for v in (timing.lift_end, 1.0 - timing.drop_start)), score)
+        # the vertical phases, shorter first, rounded past the shares' last bits
+        short, long = sorted(round(v, 9) for v in (timing.lift_end, 1.0 - timing.drop_start))
+        key = (short, long, score)
         if speed <= FIT_SPEED_RATIO and margin >= 0.0 and key > fit_key:
             fit, fit_key = trial, key
     return best if fit is None else fit

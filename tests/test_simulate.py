@@ -224,6 +224,31 @@ def test_torque_limits_clamp_every_servo_to_its_effort() -> None:
     assert report.metrics.torque_over_s == 0.0
 
 
+
+@pytest.mark.parametrize("torque_limits", [False, True])
+def test_a_servo_far_from_its_target_is_clamped_only_with_torque_limits(torque_limits) -> None:
+    """With ``torque_limits`` off the servos are ideal: a knee servo 0.5 rad from its target
+    applies kp x 0.5 (500 N m, 165x NAO's 3.02 N m) to its joint. MuJoCo's URDF importer caps
+    each joint at its effort by itself, which once clamped the "unclamped" replays unseen;
+    with the limits on, actuator and joint both stop at the effort."""
+    import mujoco
+
+    sim = build_model(Flat(), FrictionMap(0.5), torque_limits=torque_limits)
+    m = sim.model
+    d = mujoco.MjData(m)
+    k = sim.joint_names.index("LKneePitch")
+    d.ctrl[k] = d.qpos[sim.qpos_adr[k]] + 0.5
+    mujoco.mj_forward(m, d)
+    applied = abs(float(d.qfrc_actuator[sim.dof_adr[k]]))
+    effort = float(sim.effort_nm[k])
+    if torque_limits:
+        assert applied == pytest.approx(effort, rel=1e-9)
+    else:
+        kp = sim.settings.kp_nm_per_rad
+        assert applied == pytest.approx(0.5 * kp, rel=1e-6)
+        assert applied > 100.0 * effort
+
+
 _STEPS_PROBLEM = """\
 name = "platform_ahead"
 [terrain]

@@ -13,7 +13,9 @@ Choices (each one deliberate; the README's "Physics ground truth" section gives 
   ``tau = kp (q_ref - q) + kd (qd_ref - qd)``,
   a PD with velocity feed-forward, written as ``gain * ctrl + bias`` with
   ``ctrl = q_ref + (kd / kp) qd_ref`` so that the damping term is integrated implicitly
-  (``implicitfast``). With ``torque_limits`` the actuator force is clamped to the URDF effort.
+  (``implicitfast``). With ``torque_limits`` the actuator force is clamped to the URDF effort;
+  without, neither the actuator nor the joint is clamped (MuJoCo's URDF importer would cap the
+  joint at its effort on its own).
 * **Contacts.** Only the two 160 x 88 mm sole boxes touch anything: every geom has
   ``contype = conaffinity = 0`` and each sole meets each floor geom through an explicit
   ``<pair>`` (``condim`` 3, elliptic cone, ``impratio`` 100 so that friction is as stiff as the
@@ -331,8 +333,16 @@ def build_model(
         act.gainprm[0] = kp
         act.biasprm[0:3] = [0.0, -kp, -kd]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        # MuJoCo's URDF importer caps every joint's actuator force at its URDF effort
+        # (actfrclimited); the clamp is set here on both levels or on neither, so that
+        # torque_limits=False replays ideal servos and not servos saturating unseen.
+        limited = (
+            mujoco.mjtLimited.mjLIMITED_TRUE if torque_limits else mujoco.mjtLimited.mjLIMITED_FALSE
+        )
+        j.actfrclimited = limited
+        act.forcelimited = limited
         if torque_limits:
-            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            j.actfrcrange = [-effort[name], effort[name]]
             act.forcerange = [-effort[name], effort[name]]
     # The sole boxes are the only geoms of the sole links.
     sole_geoms = []

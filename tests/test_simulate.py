@@ -224,9 +224,10 @@ def test_torque_limits_clamp_every_servo_to_its_effort() -> None:
     assert report.metrics.torque_over_s == 0.0
 
 
-
 @pytest.mark.parametrize("torque_limits", [False, True])
-def test_a_servo_far_from_its_target_is_clamped_only_with_torque_limits(torque_limits) -> None:
+def test_a_servo_far_from_its_target_is_clamped_only_with_torque_limits(
+    torque_limits: bool,
+) -> None:
     """With ``torque_limits`` off the servos are ideal: a knee servo 0.5 rad from its target
     applies kp x 0.5 (500 N m, 165x NAO's 3.02 N m) to its joint. MuJoCo's URDF importer caps
     each joint at its effort by itself, which once clamped the "unclamped" replays unseen;

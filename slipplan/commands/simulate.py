@@ -49,7 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite sim.json / sim.png")
     parser.add_argument(
         "--torque-limits", choices=("urdf", "off"), default="off",
-        help="clamp the servos to the URDF effort limits (urdf) or not (off, default)",
+        help="clamp the servos and joints to the URDF effort limits (urdf) or replay "
+        "ideal servos (off, default)",
     )  # fmt: skip
     parser.add_argument(
         "--control-mu", type=float, default=2.0,

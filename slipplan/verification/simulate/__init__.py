@@ -135,7 +135,8 @@ def simulate(
         anchor_xy_m: World (x, y) of the first stance sole (m); default the plan's first
             foothold of that foot, else the problem's start foot, else (0, 0).
         anchor_yaw_rad: Heading of the first stance sole (rad).
-        torque_limits: Clamp the servos to the URDF effort limits.
+        torque_limits: Clamp the servos to the URDF effort limits (False: ideal servos,
+            neither actuator nor joint clamped).
         control_mu: Friction of the control run that measures the noise floor (None: no
             control run; every slide then counts).
         settings: Time step, servo gains and contact softness.

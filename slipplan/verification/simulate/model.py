@@ -279,7 +279,8 @@ def build_model(
     Args:
         terrain: A slipplan terrain (``Flat``, ``Plane``, ``Steps`` or ``HeightMap``).
         friction: Anything with vectorised ``mu(x, y)`` (a ``FrictionMap``).
-        torque_limits: Clamp every servo to the URDF effort limit.
+        torque_limits: Clamp every servo and its joint to the URDF effort limit (False:
+            neither; MuJoCo's URDF importer would otherwise cap each joint itself).
         settings: Time step, servo gains and contact softness (default :class:`ContactSettings`).
 
     Returns:

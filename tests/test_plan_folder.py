@@ -68,7 +68,7 @@ def test_the_entry_is_relative_to_plan_json(tmp_path: Path) -> None:
     plans = root / "out" / "job"
     assert problem_file_entry(plans / "problem.toml", plans) == "problem.toml"
     assert problem_file_entry(plans / "in" / "p.toml", plans) == "in/p.toml"
-    assert problem_file_entry(root / "out" / "tmp" / "p.toml", plans) == "../tmp/p.toml"
+    assert problem_file_entry(root / "out" / "other" / "p.toml", plans) == "../other/p.toml"
     far = root / "problems" / "p.toml"
     assert problem_file_entry(far, plans) == "../../problems/p.toml"
     assert (plans / "../../problems/p.toml").resolve() == far.resolve()

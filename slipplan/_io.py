@@ -41,6 +41,16 @@ def reason(exc: OSError) -> str:
     return exc.strerror or str(exc) or type(exc).__name__
 
 
+def relative_name(path: str | Path, folder: str | Path) -> str:
+    """``path`` named from ``folder`` (resolved), ``/``-separated on every system, for a file
+    that names another one (plan.json's problem, a problem file's grid); ``str(path)`` where no
+    relative name exists (another drive on Windows)."""
+    try:
+        return Path(os.path.relpath(path, Path(folder).resolve())).as_posix()
+    except ValueError:
+        return str(path)
+
+
 def read_bytes(path: str | Path) -> bytes:
     """The bytes of a user's file; any :class:`OSError` becomes a DataFileError."""
     try:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import re
 import tempfile
 import tomllib
@@ -31,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from slipplan._io import relative_name
 from slipplan.errors import ParameterError
 from slipplan.planner.problem_file import BESIDE_PLAN
 
@@ -174,12 +174,7 @@ def problem_toml(problem: Problem, base_path: str | Path, folder: str | Path | N
 
 def _grid_name(grid: Path, folder: str | Path | None) -> str:
     """A grid file's name in a problem file written into ``folder`` (see :func:`problem_toml`)."""
-    if folder is None:
-        return str(grid)
-    try:
-        return Path(os.path.relpath(grid, Path(folder).resolve())).as_posix()
-    except ValueError:  # another drive (Windows): no relative name exists
-        return str(grid)
+    return str(grid) if folder is None else relative_name(grid, folder)
 
 
 def dumps(data: Mapping[str, Any]) -> str:

@@ -12,13 +12,13 @@ that loads and gives every foothold's height, normal and mu is the plan's proble
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from slipplan._io import relative_name
 from slipplan.errors import SlipplanError
 
 if TYPE_CHECKING:
@@ -59,10 +59,7 @@ def problem_file_entry(source: str | Path | None, folder: str | Path | None) -> 
         return BESIDE_PLAN
     if folder is None:
         return str(absolute)
-    try:
-        return Path(os.path.relpath(absolute, Path(folder).resolve())).as_posix()
-    except ValueError:  # another drive (Windows): no relative name exists
-        return str(absolute)
+    return relative_name(absolute, folder)
 
 
 def plan_problem(

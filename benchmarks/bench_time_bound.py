@@ -26,13 +26,13 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
 
 import casadi
 import numpy as np
 
 from slipplan.planner import build_nlp
 from slipplan.planner.cache import disable_disk_cache
+from slipplan.planner.callback import IterationCallback
 from slipplan.planner.solve import MAX_HESSIAN_PERTURBATION, solver_options, solver_status
 from slipplan.problem import load_problem
 
@@ -61,34 +61,16 @@ foothold_search_m = 0.04
 """
 
 
-class Clock(casadi.Callback):  # type: ignore[misc]
+class Clock(IterationCallback):
     """IPOPT's iteration callback: the time (s, ``perf_counter``) of every iteration's end."""
 
     def __init__(self, nx: int, ng: int, np_: int) -> None:
-        casadi.Callback.__init__(self)
+        super().__init__("bench_clock", nx, ng, np_)
         self.times: list[float] = []
-        self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "lam_p": np_, "f": 1}
-        self.construct("bench_clock", {})
 
-    def get_n_in(self) -> int:
-        return int(casadi.nlpsol_n_out())
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return str(casadi.nlpsol_out(i))
-
-    def get_name_out(self, i: int) -> str:
-        return "ret"
-
-    def get_sparsity_in(self, i: int) -> casadi.Sparsity:
-        size = self._sizes.get(str(casadi.nlpsol_out(i)), 0)
-        return casadi.Sparsity.dense(size) if size else casadi.Sparsity(0, 0)
-
-    def eval(self, arg: Any) -> list[int]:
+    def iteration(self) -> bool:
         self.times.append(time.perf_counter())
-        return [0]
+        return False
 
 
 def problem_of(case: str):  # type: ignore[no-untyped-def]

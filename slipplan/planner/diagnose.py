@@ -56,6 +56,7 @@ import numpy as np
 
 from slipplan import limits
 from slipplan.errors import PlanInfeasible
+from slipplan.planner.callback import IterationCallback
 from slipplan.planner.structure import Nlp, symbolic
 
 __all__ = [
@@ -142,34 +143,16 @@ def budget_s(nlp: Nlp) -> float:
     return float(nlp.problem.solver.diagnose_time_s)
 
 
-class _Deadline(casadi.Callback):  # type: ignore[misc]
+class _Deadline(IterationCallback):
     """IPOPT's iteration callback: stops the solve once ``time.perf_counter()`` passes
     :attr:`at` (s), so that one built solver serves solves of different budgets."""
 
     def __init__(self, nx: int, ng: int, np_: int) -> None:
-        casadi.Callback.__init__(self)
+        super().__init__("slipplan_elastic_deadline", nx, ng, np_)
         self.at = math.inf
-        self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "lam_p": np_, "f": 1}
-        self.construct("slipplan_elastic_deadline", {})
 
-    def get_n_in(self) -> int:
-        return int(casadi.nlpsol_n_out())
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return str(casadi.nlpsol_out(i))
-
-    def get_name_out(self, i: int) -> str:
-        return "ret"
-
-    def get_sparsity_in(self, i: int) -> casadi.Sparsity:
-        size = self._sizes.get(str(casadi.nlpsol_out(i)), 0)
-        return casadi.Sparsity.dense(size) if size else casadi.Sparsity(0, 0)
-
-    def eval(self, arg: Any) -> list[int]:
-        return [int(time.perf_counter() > self.at)]
+    def iteration(self) -> bool:
+        return time.perf_counter() > self.at
 
 
 class _Elastic:

@@ -49,7 +49,6 @@ from slipplan.robots import NaoModel
 from slipplan.verification.compliance import LEG_JOINTS
 from slipplan.verification.kinematics import SOLE_FRAMES
 from slipplan.verification.report import VerificationReport
-from slipplan.verification.sole import FootLabel
 
 __all__ = [
     "ANKLE_JOINTS",
@@ -357,13 +356,6 @@ def effort_limited(
     tilt[single] = ankle_tilt(tau, axes, geometry.effort_nm, normal, height)
     tilt[single, 1 - side[near]] = 0.0  # the swing sole's (out of contact) is no tilt
     limited = effort_utilisation(tilt, report.force_n, report.normal, report.mu, report.contacts)
-    worse = np.isfinite(limited) & ~(limited <= report.utilisation)
-    slips = worse & (limited >= 1.0) & (report.state == FootLabel.STICK)
-    angle = np.arctan(report.mu) - np.arctan(limited * report.mu)
-    return dataclasses.replace(
-        report,
-        utilisation=np.where(worse, limited, report.utilisation),
-        angle_margin_rad=np.where(worse, angle, report.angle_margin_rad),
-        state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
-        effort_tilt_n=np.where(report.contacts, np.linalg.norm(tilt, axis=-1), np.nan),
+    return report.stricter(
+        limited, effort_tilt_n=np.where(report.contacts, np.linalg.norm(tilt, axis=-1), np.nan)
     )

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -309,6 +309,22 @@ class VerificationReport:
                 **{k: _clean(getattr(self, k)) for k in _OPTIONAL if getattr(self, k) is not None},
             },
         }
+
+    def stricter(self, utilisation: NDArray, **fields: Any) -> VerificationReport:
+        """This report with each foot-sample's utilisation raised to ``utilisation`` (same
+        shape; NaN: no opinion) where that is larger, its angle margin following, and a
+        sticking sample whose raised utilisation reaches 1 labelled a slip; ``fields``
+        replace other attributes too (a stricter check's own figures)."""
+        worse = np.isfinite(utilisation) & ~(utilisation <= self.utilisation)
+        slips = worse & (utilisation >= 1.0) & (self.state == FootLabel.STICK)
+        angle = np.arctan(self.mu) - np.arctan(utilisation * self.mu)
+        return replace(
+            self,
+            utilisation=np.where(worse, utilisation, self.utilisation),
+            angle_margin_rad=np.where(worse, angle, self.angle_margin_rad),
+            state=np.where(slips, np.int8(FootLabel.SLIP), self.state).astype(np.int8),
+            **fields,
+        )
 
     def to_json(self, path: str | Path, *, force: bool = False) -> Path:
         """Write :meth:`to_dict` as JSON; never overwrites without ``force``."""

@@ -269,15 +269,7 @@ def _servo_split(
         nao, configurations(trajectory, nao), kin.torso_pose, kin.com_m, wrench.force_n,
         wrench.moment_nm, kin.contacts, kin.normal, report.mu,
     )  # fmt: skip
-    worse = np.isfinite(servo) & ~(servo <= report.utilisation)
-    slips = worse & (servo >= 1.0) & (report.state == FootLabel.STICK)
-    angle = np.arctan(report.mu) - np.arctan(servo * report.mu)
-    return dataclasses.replace(
-        report,
-        utilisation=np.where(worse, servo, report.utilisation),
-        angle_margin_rad=np.where(worse, angle, report.angle_margin_rad),
-        state=np.where(slips, np.int8(FootLabel.SLIP), report.state).astype(np.int8),
-    )
+    return report.stricter(servo)
 
 
 def _servo_slide(
